@@ -1,0 +1,5 @@
+import sys
+
+from splatwear.cli import main
+
+sys.exit(main())

@@ -1,0 +1,19 @@
+"""Loading anny's default body model once per process (the build is cached on disk)."""
+
+from __future__ import annotations
+
+import functools
+
+__all__ = ["load_anny_model"]
+
+
+@functools.lru_cache(maxsize=None)
+def load_anny_model():
+    """anny's default model (13,718 vertices, 104 bones), float32 on the CPU.
+
+    The first call on a machine builds anny's cache under ``$ANNY_CACHE_DIR`` (~1 min, ~0.8 GB).
+    """
+    import splatwear  # noqa: F401 - sets ANNY_CACHE_DIR before anny is imported
+    import anny
+
+    return anny.Anny()

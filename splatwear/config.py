@@ -1,0 +1,222 @@
+"""Every tunable of splatwear, one dataclass per stage, with the paper's defaults (DESIGN.md).
+
+A :class:`Config` can be read from a TOML or JSON file whose tables are the stage names
+(``[sim]``, ``[layers]``, ...) and overridden with ``section.field=value`` strings
+(the CLI's ``--set``). Unknown sections or fields are errors, never silently ignored.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from splatwear.errors import InputError, SplatwearError
+
+__all__ = [
+    "BodyConfig",
+    "MotionConfig",
+    "GarmentConfig",
+    "SimConfig",
+    "LayerConfig",
+    "RenderConfig",
+    "SessionConfig",
+    "Config",
+    "load_config",
+]
+
+
+@dataclass
+class BodyConfig:
+    """The avatar: anny phenotype (each in [0, 1], anny's own scale) and visibility."""
+
+    gender: float = 0.5  # 0 female … 1 male
+    age: float = 0.5  # anny's age axis (0.5 ≈ 25 years)
+    muscle: float = 0.5
+    weight: float = 0.5
+    height: float = 0.5  # 0.5 ≈ 1.63 m
+    proportions: float = 0.5
+    # Body parts whose triangles are always drawn (paper §3.4: head, hands, legs).
+    always_visible: tuple[str, ...] = ("head", "hand_l", "hand_r", "thigh_l", "thigh_r", "shin_l", "shin_r", "foot_l", "foot_r")
+    capsule_cover_tolerance: float = 0.01  # m: skin vertices should lie within radius + this
+
+
+@dataclass
+class MotionConfig:
+    """Motion playback: simulation rate and the blend from the rest pose."""
+
+    fps: float = 40.0  # simulation frame rate (dt = 1/40 s)
+    blend_in_seconds: float = 1.0  # rest pose → first frame
+    loop: bool = True
+
+
+@dataclass
+class GarmentConfig:
+    """Procedural garments and their Gaussians."""
+
+    target_vertices: int = 1800  # paper: 1000–2500 vertices, 2000–5000 triangles
+    gaussians_per_garment_cpu: int = 30_000
+    gaussians_per_garment_paper: int = 250_000
+    body_gaussians_cpu: int = 60_000
+    body_gaussians_paper: int = 1_200_000
+    max_binding_distance: float = 0.03  # m: Gaussians farther from their triangle fail validation
+
+
+@dataclass
+class SimConfig:
+    """XPBD cloth (paper §3.4)."""
+
+    dt: float = 1.0 / 40.0  # s per frame
+    substeps: int = 30
+    gravity: float = -9.81  # m/s², along world Y
+    stretch_compliance: float = 1e-8  # m/N
+    bend_compliance: float = 1e-5
+    mass_per_area: float = 0.15  # kg/m²
+    damping: float = 0.02  # fraction of velocity removed per frame
+    friction: float = 0.3
+    collision_thickness: float = 0.005  # m, cloth-capsule
+    layer_thickness: float = 0.004  # m, one-sided spring rest distance to the inner layer
+    layer_springs: bool = True  # Fig. 9 ablation switch
+    layer_compliance: float = 1e-7
+    max_speed: float = 20.0  # m/s; above it the frame is reported and rolled back
+
+
+@dataclass
+class LayerConfig:
+    """Screen-space layer resolution (paper §3.1, Algorithm 1)."""
+
+    views: str = "17"  # rig layout: "17" (paper D), "A", "B", "C", "E" or an integer count
+    layers: int = 5  # k depth-peeling layers
+    resolution_cpu: int = 128
+    resolution_paper: int = 512
+    depth_tolerance: float = 0.05  # ε_d, m
+    normal_angle_deg: float = 70.0  # a triangle faces the camera when n·to_camera > cos(70°)
+    history: int = 3  # m: draw a triangle seen in any of the last m frames
+    include_user_view: bool = True
+    method: str = "ours"  # ours | naive | single_view_visible | single_view_processed
+
+    @property
+    def normal_cos(self) -> float:
+        return math.cos(math.radians(self.normal_angle_deg))
+
+
+@dataclass
+class RenderConfig:
+    """3DGS splatting."""
+
+    width: int = 512
+    height: int = 512
+    fov_y_deg: float = 40.0
+    background: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    sh: bool = True  # False: degree 0 only
+    tile_size: int = 16
+    backend: str = "warp"  # warp | gsplat (CUDA only)
+
+
+@dataclass
+class SessionConfig:
+    """The try-on session and its outputs."""
+
+    orbit_degrees_per_second: float = 20.0
+    camera_distance: float = 2.6  # m
+    camera_elevation_deg: float = 5.0
+    video_fps: int = 20
+
+
+@dataclass
+class Config:
+    """All stages together; ``Config()`` is the paper's setup at CPU scale."""
+
+    body: BodyConfig = field(default_factory=BodyConfig)
+    motion: MotionConfig = field(default_factory=MotionConfig)
+    garment: GarmentConfig = field(default_factory=GarmentConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    layers: LayerConfig = field(default_factory=LayerConfig)
+    render: RenderConfig = field(default_factory=RenderConfig)
+    session: SessionConfig = field(default_factory=SessionConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def update(self, values: dict[str, Any], source: str = "config") -> "Config":
+        """Apply ``{section: {field: value}}`` in place; unknown names raise :class:`SplatwearError`."""
+        for section, fields in values.items():
+            stage = getattr(self, section, None) if section in _sections() else None
+            if stage is None:
+                raise SplatwearError(f"{source}: unknown section {section!r} (known: {', '.join(_sections())})")
+            if not isinstance(fields, dict):
+                raise SplatwearError(f"{source}: section {section!r} must be a table of values")
+            for name, value in fields.items():
+                _set_field(stage, section, name, value, source)
+        return self
+
+    def override(self, assignments: list[str]) -> "Config":
+        """Apply ``section.field=value`` strings (values parsed as JSON when possible)."""
+        for item in assignments:
+            key, sep, raw = item.partition("=")
+            section, dot, name = key.strip().partition(".")
+            if not sep or not dot or not name:
+                raise SplatwearError(f"--set {item!r}: expected section.field=value, e.g. sim.substeps=20")
+            try:
+                value = json.loads(raw)
+            except json.JSONDecodeError:
+                value = raw
+            self.update({section: {name: value}}, source=f"--set {item}")
+        return self
+
+
+def _sections() -> list[str]:
+    return [f.name for f in dataclasses.fields(Config)]
+
+
+def _set_field(stage: Any, section: str, name: str, value: Any, source: str) -> None:
+    known = {f.name: f for f in dataclasses.fields(stage)}
+    if name not in known:
+        raise SplatwearError(f"{source}: unknown field {section}.{name} (known: {', '.join(known)})")
+    current = getattr(stage, name)
+    try:
+        if isinstance(current, bool):
+            if not isinstance(value, bool):
+                raise TypeError
+            cast = value
+        elif isinstance(current, tuple):
+            cast = tuple(type(current[0])(v) for v in value) if current else tuple(value)
+        elif isinstance(current, (int, float)) and not isinstance(value, (int, float)):
+            raise TypeError
+        else:
+            cast = type(current)(value)
+    except (TypeError, ValueError):
+        raise SplatwearError(
+            f"{source}: {section}.{name} expects {type(current).__name__}, got {value!r}"
+        ) from None
+    setattr(stage, name, cast)
+
+
+def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
+    """Defaults, then the TOML/JSON file at ``path`` (if any), then ``overrides``."""
+    config = Config()
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(path, "config file does not exist")
+        text = path.read_text()
+        try:
+            if path.suffix.lower() == ".json":
+                values = json.loads(text)
+            else:
+                try:
+                    import tomllib
+                except ModuleNotFoundError:  # Python 3.10
+                    import tomli as tomllib
+                values = tomllib.loads(text)
+        except Exception as exc:  # parse errors of either format
+            raise InputError(path, f"cannot parse config: {exc}") from None
+        if not isinstance(values, dict):
+            raise InputError(path, "config must be a table of sections")
+        config.update(values, source=str(path))
+    if overrides:
+        config.override(overrides)
+    return config

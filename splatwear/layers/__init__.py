@@ -1,0 +1,1 @@
+"""splatwear.layers"""
