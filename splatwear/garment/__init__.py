@@ -1,1 +1,5 @@
 """splatwear.garment"""
+
+from splatwear.garment.binding import Binding, bind_gaussians
+
+__all__ = ["Binding", "bind_gaussians"]

@@ -1,0 +1,151 @@
+"""Warp kernels for Gaussian skinning (launched by :mod:`splatwear.skin.skinning`).
+
+Maths (Sumner & Popović 2004, paper §3.3). For a triangle (x0, x1, x2) with e1 = x1 − x0,
+e2 = x2 − x0 and n = e1 × e2, the implicit tetrahedron's fourth edge is n / √|n|, and the
+frame matrix has the columns D = [e1, e2, n/√|n|]. The deformation gradient is
+F = D · D_rest⁻¹; it maps every triangle edge exactly and scales the normal direction by the
+square root of the area change. R = U Vᵀ from the SVD F = U Σ Vᵀ is the polar rotation
+(Warp's ``svd3`` returns rotations U, V and puts a reflection's sign on the smallest singular
+value, so R is proper; the kernel still flips that axis should det(R) come out negative).
+
+Per Gaussian i on triangle t with anchor vertex a and rest offset r:
+mean = x_a + F_t r, covariance = (F_t M_i)(F_t M_i)ᵀ with M_i = R(q_i) S_i its rest
+square root (Σ_i = M_i M_iᵀ), and the SH view rotation R_t (d_rest = R_tᵀ d).
+"""
+
+from __future__ import annotations
+
+import splatwear  # noqa: F401  (Warp's kernel cache goes under $SPLATWEAR_CACHE)
+import warp as wp
+
+__all__ = [
+    "tet_frame",
+    "polar_rotation",
+    "mark_triangles_kernel",
+    "triangle_gradients_kernel",
+    "skin_gaussians_kernel",
+    "rest_view_dirs_kernel",
+    "closest_triangle_kernel",
+]
+
+
+@wp.func
+def tet_frame(x0: wp.vec3, x1: wp.vec3, x2: wp.vec3) -> wp.mat33:
+    """Columns e1, e2, n/√|n| of the implicit tetrahedron (n = 0 for a collapsed triangle)."""
+    e1 = x1 - x0
+    e2 = x2 - x0
+    n = wp.cross(e1, e2)
+    length = wp.length(n)
+    if length > 0.0:
+        n = n / wp.sqrt(length)
+    return wp.matrix_from_cols(e1, e2, n)
+
+
+@wp.func
+def polar_rotation(f: wp.mat33) -> wp.mat33:
+    """The rotation R = U Vᵀ closest to ``f``, with det R = +1."""
+    u = wp.mat33()
+    sigma = wp.vec3()
+    v = wp.mat33()
+    wp.svd3(f, u, sigma, v)
+    r = u * wp.transpose(v)
+    if wp.determinant(r) < 0.0:
+        # flip the axis of the smallest singular value (svd3 sorts them by magnitude)
+        u = wp.matrix_from_cols(u[:, 0], u[:, 1], -u[:, 2])
+        r = u * wp.transpose(v)
+    return r
+
+
+@wp.kernel
+def mark_triangles_kernel(
+    ids: wp.array(dtype=wp.int64),
+    gaussian_triangle: wp.array(dtype=wp.int32),
+    stamp: wp.array(dtype=wp.int32),
+    current: wp.int32,
+):
+    """stamp[triangle of Gaussian ids[m]] = current (all writers write the same value)."""
+    m = wp.tid()
+    stamp[gaussian_triangle[ids[m]]] = current
+
+
+@wp.kernel
+def triangle_gradients_kernel(
+    vertices: wp.array(dtype=wp.vec3),
+    triangles: wp.array2d(dtype=wp.int32),
+    rest_inverse: wp.array(dtype=wp.mat33),
+    stamp: wp.array(dtype=wp.int32),
+    current: wp.int32,
+    with_rotations: wp.int32,
+    out_f: wp.array(dtype=wp.mat33),
+    out_r: wp.array(dtype=wp.mat33),
+):
+    """F_t = D_t D_rest,t⁻¹ and (when ``with_rotations``) its polar rotation, for triangles whose
+    stamp is ``current`` (every triangle when ``current`` < 0)."""
+    t = wp.tid()
+    if current >= 0 and stamp[t] != current:
+        return
+    x0 = vertices[triangles[t, 0]]
+    x1 = vertices[triangles[t, 1]]
+    x2 = vertices[triangles[t, 2]]
+    f = tet_frame(x0, x1, x2) * rest_inverse[t]
+    out_f[t] = f
+    if with_rotations != 0:
+        out_r[t] = polar_rotation(f)
+
+
+@wp.kernel
+def skin_gaussians_kernel(
+    ids: wp.array(dtype=wp.int64),
+    gaussian_triangle: wp.array(dtype=wp.int32),
+    anchor: wp.array(dtype=wp.int32),
+    offset: wp.array(dtype=wp.vec3),
+    rest_sqrt_cov: wp.array(dtype=wp.mat33),
+    vertices: wp.array(dtype=wp.vec3),
+    tri_f: wp.array(dtype=wp.mat33),
+    tri_r: wp.array(dtype=wp.mat33),
+    with_rotations: wp.int32,
+    out_means: wp.array(dtype=wp.vec3),
+    out_covars: wp.array(dtype=wp.mat33),
+    out_rotations: wp.array(dtype=wp.mat33),
+):
+    """Output slot m holds Gaussian ids[m]: mean x_a + F r, covariance (F M)(F M)ᵀ, rotation R."""
+    m = wp.tid()
+    i = ids[m]
+    t = gaussian_triangle[i]
+    f = tri_f[t]
+    out_means[m] = vertices[anchor[i]] + f * offset[i]
+    a = f * rest_sqrt_cov[i]
+    out_covars[m] = a * wp.transpose(a)
+    if with_rotations != 0:
+        out_rotations[m] = tri_r[t]
+
+
+@wp.kernel
+def rest_view_dirs_kernel(
+    means: wp.array(dtype=wp.vec3),
+    rotations: wp.array(dtype=wp.mat33),
+    camera_center: wp.vec3,
+    out_dirs: wp.array(dtype=wp.vec3),
+):
+    """d_rest = Rᵀ (mean − camera centre): the SH lookup direction in the rest frame (not unit)."""
+    m = wp.tid()
+    out_dirs[m] = wp.transpose(rotations[m]) * (means[m] - camera_center)
+
+
+@wp.kernel
+def closest_triangle_kernel(
+    mesh: wp.uint64,
+    points: wp.array(dtype=wp.vec3),
+    max_distance: float,
+    out_face: wp.array(dtype=wp.int32),
+    out_closest: wp.array(dtype=wp.vec3),
+):
+    """Nearest triangle of a Warp BVH mesh to each point (−1 when none within ``max_distance``)."""
+    i = wp.tid()
+    query = wp.mesh_query_point_no_sign(mesh, points[i], max_distance)
+    if query.result:
+        out_face[i] = query.face
+        out_closest[i] = wp.mesh_eval_position(mesh, query.face, query.u, query.v)
+    else:
+        out_face[i] = -1
+        out_closest[i] = points[i]
