@@ -46,11 +46,13 @@ class BodyConfig:
 
 @dataclass
 class MotionConfig:
-    """Motion playback: simulation rate and the blend from the rest pose."""
+    """Motion playback (splatwear.motion.playback_clip): which clip, its rate, looping, blend from rest."""
 
     fps: float = 40.0  # simulation frame rate (dt = 1/40 s)
     blend_in_seconds: float = 1.0  # rest pose → first frame
     loop: bool = True
+    clip: str = "walk"  # default clip: a built-in name (splatwear motion list) or a motion file
+    show_frames: int = 6  # columns of `splatwear motion show`
 
 
 @dataclass
@@ -63,6 +65,21 @@ class GarmentConfig:
     body_gaussians_cpu: int = 60_000
     body_gaussians_paper: int = 1_200_000
     max_binding_distance: float = 0.03  # m: Gaussians farther from their triangle fail validation
+    # Rest-pose looseness per kind (m from the skin); increasing in the usual layer order.
+    looseness_singlet: float = 0.004
+    looseness_tee: float = 0.012
+    looseness_longsleeve: float = 0.020
+    looseness_vest: float = 0.030
+    looseness_hoodie: float = 0.032
+    remesh_iterations: int = 6  # Botsch–Kobbelt split/collapse/flip/relax rounds
+    offset_remesh_iterations: int = 2  # remesh rounds on the offset surface
+    poisson_candidates: int = 20  # Bridson's k
+    disc_sigma: float = 1.1  # Gaussian std in the tangent plane, × the mean spacing √(area / N)
+    disc_flatness: float = 0.12  # normal std / tangent std of a surface Gaussian
+    disc_opacity: float = 0.95
+    fur_length: float = 0.015  # m: fur Gaussians spread up to this far off the surface
+    sh_degree: int = 0  # SH degree of procedural Gaussians (higher bands zero)
+    min_triangle_angle_deg: float = 1.0  # validation: smaller angles count as degenerate
 
 
 @dataclass
@@ -82,6 +99,18 @@ class SimConfig:
     layer_springs: bool = True  # Fig. 9 ablation switch
     layer_compliance: float = 1e-7
     max_speed: float = 20.0  # m/s; above it the frame is reported and rolled back
+    kinetic_friction: float = 0.25  # default kinetic coefficient (friction above is the static one)
+    iterations: int = 1  # constraint sweeps per substep (λ accumulates across them)
+    capsule_candidates: int = 4  # capsules tested per particle in a substep (nearest, chosen per frame)
+    capsule_margin: float = 0.02  # m: capsules whose surface stays farther than this during a frame are skipped
+    max_depenetration: float = 0.0005  # m per substep (0.6 m/s): how fast a starting penetration is removed
+    layer_search_radius: float = 0.03  # m: inner triangles farther than this get no layer spring
+    fit_max_distance: float = 0.2  # m: a rest vertex this far from every capsule is "off the body"
+    fit_far_fraction: float = 0.25  # more such vertices than this fraction → the garment does not fit
+    fit_inside_fraction: float = 0.5  # more rest vertices inside capsules than this → does not fit
+    min_triangle_area: float = 1e-10  # m²: smaller triangles are rejected as degenerate
+    graph_capture: bool = True  # record the 30 substeps as one Warp graph (CPU and CUDA)
+    color_launches: str = "auto"  # auto | per_color | fused (CPU: one serial launch in colour order)
 
 
 @dataclass
@@ -90,13 +119,17 @@ class LayerConfig:
 
     views: str = "17"  # rig layout: "17" (paper D), "A", "B", "C", "E" or an integer count
     layers: int = 5  # k depth-peeling layers
-    resolution_cpu: int = 128
+    resolution_cpu: int = 256  # 128² leaves triangles smaller than a pixel unsampled (holes); see benchmarks/layers.md
     resolution_paper: int = 512
     depth_tolerance: float = 0.05  # ε_d, m
     normal_angle_deg: float = 70.0  # a triangle faces the camera when n·to_camera > cos(70°)
     history: int = 3  # m: draw a triangle seen in any of the last m frames
-    include_user_view: bool = True
     method: str = "ours"  # ours | naive | single_view_visible | single_view_processed
+    raster_strategy: str = "kbuffer"  # kbuffer (one pass, atomic-min chain) | peel (k passes); measured in docs/layers.md
+    near: float = 0.01  # m: triangles with a vertex nearer the user camera than this are skipped
+    frame_margin: float = 1.05  # virtual views frame the avatar's bounding sphere × this
+    cpu_threads: int = 1  # CPU only: rasterize groups of views from this many Python threads at once
+    fall_through_bad: bool = False  # extension: a user-view top still in `bad` shows the first non-bad triangle behind it
 
     @property
     def normal_cos(self) -> float:
@@ -114,6 +147,15 @@ class RenderConfig:
     sh: bool = True  # False: degree 0 only
     tile_size: int = 16
     backend: str = "warp"  # warp | gsplat (CUDA only)
+    near_plane: float = 0.01  # m: Gaussians with camera z below it are culled
+    eps2d: float = 0.3  # px²: low-pass added to the 2D covariance diagonal (3DGS)
+    extent_sigma: float = 3.0  # footprint cut at this many σ (Mahalanobis radius)
+    alpha_min: float = 1.0 / 255.0  # contributions below it are skipped
+    alpha_max: float = 0.99  # per-Gaussian alpha clamp
+    transmittance_min: float = 1e-4  # a pixel stops before T would fall to ≤ this
+    capacity_growth: float = 1.5  # buffers regrow to this × the needed size
+    composite: str = "auto"  # loop order: tile (CPU's best), pixel (GPU's best), auto picks by device
+    cpu_threads: int = 0  # CPU compositing threads (disjoint tiles); 0 = all cores
 
 
 @dataclass

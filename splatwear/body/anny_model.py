@@ -9,7 +9,7 @@ __all__ = ["load_anny_model"]
 
 @functools.lru_cache(maxsize=None)
 def load_anny_model():
-    """anny's default model (13,718 vertices, 104 bones), float32 on the CPU.
+    """anny's default model (13,718 vertices, 104 bones), float64 (anny's default) on the CPU.
 
     The first call on a machine builds anny's cache under ``$ANNY_CACHE_DIR`` (~1 min, ~0.8 GB).
     """
