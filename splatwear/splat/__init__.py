@@ -1,1 +1,26 @@
-"""splatwear.splat"""
+"""splatwear.splat: Gaussian sets, 3DGS PLY I/O and spherical harmonics."""
+
+from splatwear.splat.gaussians import GaussianSet, covariances_from, quat_to_rotmat
+from splatwear.splat.ply import PlyQuaternionWarning, read_ply, write_ply
+from splatwear.splat.camera import intrinsics_from_fov, look_at
+from splatwear.splat.rasterize import Rasterizer, rasterize
+from splatwear.splat.sh import eval_sh, num_sh_coeffs, rgb_to_sh0, sh0_to_rgb, sh_basis, sh_degree_of
+
+__all__ = [
+    "GaussianSet",
+    "quat_to_rotmat",
+    "covariances_from",
+    "read_ply",
+    "write_ply",
+    "PlyQuaternionWarning",
+    "eval_sh",
+    "sh_basis",
+    "num_sh_coeffs",
+    "sh_degree_of",
+    "rgb_to_sh0",
+    "sh0_to_rgb",
+    "rasterize",
+    "Rasterizer",
+    "look_at",
+    "intrinsics_from_fov",
+]

@@ -1,0 +1,444 @@
+"""Tile-based 3DGS rasterizer in Warp: torch tensors in and out, on CPU or CUDA.
+
+:func:`rasterize` is the function API; :class:`Rasterizer` is the object behind it, which keeps
+its buffers between frames (regrown only when a frame needs more) and can time its stages.
+The maths of each stage is in ``docs/rasterizer.md``; the kernels in
+:mod:`splatwear.splat.rasterize_kernels`; a dense torch reference in
+:mod:`splatwear.splat.reference`.
+
+Output of one frame (H, W = height, width):
+
+- ``rgb`` (H, W, 3) float32: Σ_i c_i α_i T_i + T_final · background;
+- ``alpha`` (H, W): 1 − T_final;
+- ``depth`` (H, W): Σ_i z_i α_i T_i / Σ_i α_i T_i, the alpha-weighted mean camera z (metres;
+  orthographic too), 0 where nothing was composited;
+- ``dominant_id`` (H, W) int64: the Gaussian with the largest α_i T_i, −1 where empty;
+- ``final_T`` (H, W): transmittance left after the last composited Gaussian;
+- ``last_id`` (H, W) int64: the last composited Gaussian (front-to-back), −1 where empty.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from typing import Sequence
+
+import torch
+
+from splatwear.config import RenderConfig
+from splatwear.errors import SplatwearError
+from splatwear.splat.camera import CameraModel, resolve_camera
+from splatwear.splat.sh import sh_degree_of
+
+__all__ = ["rasterize", "Rasterizer", "STAGES", "prepare_inputs"]
+
+STAGES = ("project", "sort_depth", "bin", "sort_tiles", "ranges", "composite")
+"""Stage names of :attr:`Rasterizer.timings` (ms): projection + SH; global depth sort; depth
+ranks, scan of the tile counts and emission of the tile entries; sort of the entries by
+(tile, depth rank); per-tile ranges; compositing."""
+
+_OUTPUTS = ("rgb", "alpha", "depth", "dominant_id", "final_T", "last_id")
+
+
+def prepare_inputs(means, quats, scales, opacities, sh, sh_degree=None, view_dirs=None, covars=None) -> dict:
+    """Validate shapes/devices and return float32 contiguous tensors plus the SH degree used.
+
+    ``quats``/``scales`` may be ``None`` when ``covars`` (N, 3, 3) is given. Raises
+    :class:`SplatwearError` naming the offending argument.
+    """
+    if not isinstance(means, torch.Tensor) or means.ndim != 2 or means.shape[1] != 3:
+        raise SplatwearError(f"means must be a (N, 3) torch tensor, got {_shape(means)}")
+    n = means.shape[0]
+    device = means.device
+    out = {"means": means}
+    expected = {"opacities": (n,), "quats": (n, 4), "scales": (n, 3), "view_dirs": (n, 3), "covars": (n, 3, 3)}
+    given = {"opacities": opacities, "quats": quats, "scales": scales, "view_dirs": view_dirs, "covars": covars}
+    if covars is None and (quats is None or scales is None):
+        raise SplatwearError("quats and scales are required unless covars is given")
+    for name, value in given.items():
+        if value is None:
+            out[name] = None
+            continue
+        if not isinstance(value, torch.Tensor) or tuple(value.shape) != expected[name]:
+            raise SplatwearError(f"{name} must be a tensor of shape {expected[name]} for N={n}, got {_shape(value)}")
+        out[name] = value
+    if not isinstance(sh, torch.Tensor) or sh.ndim != 3 or sh.shape[0] != n or sh.shape[2] != 3:
+        raise SplatwearError(f"sh must be a (N, (deg+1)², 3) tensor for N={n}, got {_shape(sh)}")
+    try:
+        available = sh_degree_of(sh.shape[1])
+    except ValueError as exc:
+        raise SplatwearError(f"sh: {exc}") from None
+    degree = available if sh_degree is None else int(sh_degree)
+    if not 0 <= degree <= available:
+        raise SplatwearError(
+            f"sh_degree={sh_degree} is not in 0..{available}: sh has {sh.shape[1]} coefficients per channel"
+        )
+    out["sh"] = sh
+    for name, value in list(out.items()):
+        if value is None:
+            continue
+        if value.device != device:
+            raise SplatwearError(f"{name} is on {value.device} but means is on {device}")
+        out[name] = value.detach().to(torch.float32).contiguous()
+    out["sh_degree"] = degree
+    return out
+
+
+def _shape(value) -> str:
+    return str(tuple(value.shape)) if isinstance(value, torch.Tensor) else type(value).__name__
+
+
+def _background(background) -> tuple[float, float, float]:
+    values = [float(v) for v in (background.tolist() if isinstance(background, torch.Tensor) else background)]
+    if len(values) != 3:
+        raise SplatwearError(f"background must be 3 values (RGB), got {background!r}")
+    return values[0], values[1], values[2]
+
+
+class Rasterizer:
+    """3DGS rasterizer bound to one device, reusing its buffers across frames.
+
+    ``render`` returns tensors that are the rasterizer's own buffers: they stay valid until the
+    next call (clone them to keep). With ``profile=True`` every stage is synchronised and timed
+    into :attr:`timings` (wall ms per stage, keys :data:`STAGES`) and :attr:`cpu_timings` (CPU
+    ms of the calling thread: all of a stage's work on CPU when it runs on one thread; steadier
+    than wall time on a busy machine); :attr:`num_intersections` is the tile-list length.
+    One Rasterizer serves one caller thread at a time (it owns its buffers). With
+    ``config.backend = "gsplat"`` (CUDA only) the result has rgb, alpha, depth and final_T only
+    (see :mod:`splatwear.splat.gsplat_backend`).
+    """
+
+    def __init__(self, device: str = "cpu", config: RenderConfig | None = None, profile: bool = False):
+        import warp as wp
+
+        from splatwear.device import warp_device
+
+        self.config = config or RenderConfig()
+        if self.config.backend not in ("warp", "gsplat"):
+            raise SplatwearError(f"render.backend must be 'warp' or 'gsplat', got {self.config.backend!r}")
+        if self.config.composite not in ("auto", "tile", "pixel"):
+            raise SplatwearError(f"render.composite must be 'auto', 'tile' or 'pixel', got {self.config.composite!r}")
+        if not 0 < self.config.tile_size <= 31:
+            raise SplatwearError(f"render.tile_size must be in 1..31, got {self.config.tile_size}")
+        if self.config.cpu_threads < 0:
+            raise SplatwearError(f"render.cpu_threads must be ≥ 0 (0 = all cores), got {self.config.cpu_threads}")
+        self.device = str(device)
+        self.profile = profile
+        self.timings: dict[str, float] = {}
+        self.cpu_timings: dict[str, float] = {}
+        self.num_intersections = 0
+        self._num_tiles = 0
+        self._wp = wp
+        self._wp_device = warp_device(self.device)
+        order = self.config.composite
+        self._tile_major = order == "tile" or (order == "auto" and not self.device.startswith("cuda"))
+        threads = self.config.cpu_threads or os.cpu_count() or 1
+        self._threads = threads if self.device == "cpu" and self._tile_major else 1
+        self._pool = ThreadPoolExecutor(self._threads) if self._threads > 1 else None
+        self._n_cap = 0
+        self._m_cap = 0
+        self._tiles_cap = 0
+        self._pixels = None
+        self._pixel_shape = (0, 0)
+        self._dummy = {
+            "vec3": wp.zeros(1, dtype=wp.vec3, device=self._wp_device),
+            "vec4": wp.zeros(1, dtype=wp.vec4, device=self._wp_device),
+            "mat33": wp.zeros(1, dtype=wp.mat33, device=self._wp_device),
+        }
+
+    # ------------------------------------------------------------------ buffers
+    def _grow(self, needed: int) -> int:
+        return max(int(needed * self.config.capacity_growth), needed, 1024)
+
+    def _ensure_gaussians(self, n: int) -> None:
+        if n <= self._n_cap:
+            return
+        from splatwear.splat.rasterize_kernels import Splat
+
+        wp, dev = self._wp, self._wp_device
+        cap = self._grow(n)
+        self._splats = wp.empty(cap, dtype=Splat, device=dev)
+        self._touched = wp.empty(cap, dtype=wp.int32, device=dev)
+        self._rank = wp.empty(cap, dtype=wp.int32, device=dev)
+        self._ends = wp.empty(cap, dtype=wp.int32, device=dev)
+        self._depth_keys = wp.empty(2 * cap, dtype=float, device=dev)  # radix sort needs 2× room
+        self._order = wp.empty(2 * cap, dtype=wp.int32, device=dev)
+        self._n_cap = cap
+
+    def _ensure_intersections(self, m: int) -> None:
+        if m <= self._m_cap:
+            return
+        wp, dev = self._wp, self._wp_device
+        cap = self._grow(m)
+        self._tile_keys = wp.empty(2 * cap, dtype=wp.int64, device=dev)
+        self._tile_values = wp.empty(2 * cap, dtype=wp.int32, device=dev)
+        self._m_cap = cap
+
+    def _ensure_tiles(self, tiles: int) -> None:
+        if tiles <= self._tiles_cap:
+            return
+        wp, dev = self._wp, self._wp_device
+        self._tile_start = wp.zeros(tiles, dtype=wp.int32, device=dev)
+        self._tile_end = wp.zeros(tiles, dtype=wp.int32, device=dev)
+        self._tiles_cap = tiles
+
+    def _ensure_pixels(self, height: int, width: int) -> dict:
+        if self._pixel_shape == (height, width):
+            return self._pixels
+        wp = self._wp
+        kw = {"device": self.device}
+        torch_out = {
+            "rgb": torch.empty(height, width, 3, dtype=torch.float32, **kw),
+            "alpha": torch.empty(height, width, dtype=torch.float32, **kw),
+            "depth": torch.empty(height, width, dtype=torch.float32, **kw),
+            "dominant_id": torch.empty(height, width, dtype=torch.int64, **kw),
+            "final_T": torch.empty(height, width, dtype=torch.float32, **kw),
+            "last_id": torch.empty(height, width, dtype=torch.int64, **kw),
+        }
+        self._last_slot_t = torch.empty(height, width, dtype=torch.int32, **kw)
+        from splatwear.splat.rasterize_kernels import PixelState
+
+        self._state = wp.empty((height, width), dtype=PixelState, device=self._wp_device)
+        tiles_x = (width + self.config.tile_size - 1) // self.config.tile_size
+        self._live = wp.empty((height, tiles_x), dtype=wp.int32, device=self._wp_device)
+        self._pixels = torch_out
+        self._pixels_wp = [
+            wp.from_torch(torch_out["rgb"], dtype=wp.vec3),
+            wp.from_torch(torch_out["alpha"]),
+            wp.from_torch(torch_out["depth"]),
+            wp.from_torch(torch_out["dominant_id"]),
+            wp.from_torch(torch_out["final_T"]),
+            wp.from_torch(torch_out["last_id"]),
+            wp.from_torch(self._last_slot_t),
+        ]
+        self._pixel_shape = (height, width)
+        return torch_out
+
+    @property
+    def last_slot(self) -> torch.Tensor | None:
+        """(H, W) int32 of the last frame: position, in the tile's sorted list
+        (``tile_lists()``), of the last composited Gaussian; −1 where none. For a backward pass."""
+        return self._last_slot_t if self._pixels is not None else None
+
+    def tile_lists(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The last frame's binning (views): ``tile_start``, ``tile_end`` (tiles,) int32 and
+        ``gaussian_ids`` (intersections,) int32: tile t's Gaussians front to back are
+        ``gaussian_ids[tile_start[t]:tile_end[t]]``."""
+        wp = self._wp
+        return (
+            wp.to_torch(self._tile_start)[: self._num_tiles],
+            wp.to_torch(self._tile_end)[: self._num_tiles],
+            wp.to_torch(self._tile_values)[: self.num_intersections],
+        )
+
+    # ------------------------------------------------------------------ timing
+    def _tick(self, stage: str, start: tuple[float, float]) -> tuple[float, float]:
+        if not self.profile:
+            return start
+        self._wp.synchronize_device(self._wp_device)
+        now = (time.perf_counter(), time.thread_time())
+        self.timings[stage] = (now[0] - start[0]) * 1e3
+        self.cpu_timings[stage] = (now[1] - start[1]) * 1e3
+        return now
+
+    # ------------------------------------------------------------------ render
+    def render(
+        self,
+        means: torch.Tensor,
+        quats: torch.Tensor | None,
+        scales: torch.Tensor | None,
+        opacities: torch.Tensor,
+        sh: torch.Tensor,
+        viewmat: torch.Tensor,
+        K: torch.Tensor | None,
+        width: int,
+        height: int,
+        sh_degree: int | None = None,
+        background: Sequence[float] | torch.Tensor = (0.0, 0.0, 0.0),
+        camera: str = "perspective",
+        ortho_extent: Sequence[float] | None = None,
+        view_dirs: torch.Tensor | None = None,
+        covars: torch.Tensor | None = None,
+    ) -> dict[str, torch.Tensor]:
+        """One frame; arguments as :func:`rasterize` (``RenderConfig.sh = False`` forces degree 0).
+        Returns views of this object's buffers."""
+        inputs = prepare_inputs(means, quats, scales, opacities, sh, sh_degree if self.config.sh else 0, view_dirs, covars)
+        mine = torch.device(self.device)
+        if means.device.type != mine.type or (means.device.index or 0) != (mine.index or 0):
+            raise SplatwearError(f"this Rasterizer runs on {self.device} but the Gaussians are on {means.device}")
+        cam = resolve_camera(viewmat, K, width, height, camera, ortho_extent)
+        bg = _background(background)
+        if self.config.backend == "gsplat":
+            from splatwear.splat.gsplat_backend import render_gsplat
+
+            return render_gsplat(inputs, cam, bg, self.config)
+        if mine.type == "cuda":  # run on torch's current stream: ordered with the torch ops around
+            with self._wp.ScopedStream(self._wp.stream_from_torch(means.device)):
+                return self._render_warp(inputs, cam, bg)
+        return self._render_warp(inputs, cam, bg)
+
+    def _render_warp(self, inputs: dict, cam: CameraModel, bg: tuple[float, float, float]) -> dict:
+        wp, dev, cfg = self._wp, self._wp_device, self.config
+        import splatwear.splat.rasterize_kernels as kern
+
+        n = inputs["means"].shape[0]
+        h, w = cam.height, cam.width
+        ts = cfg.tile_size
+        tiles_x = (w + ts - 1) // ts
+        num_tiles = tiles_x * ((h + ts - 1) // ts)
+        rank_bits = max(1, (n - 1).bit_length())
+        pixels = self._ensure_pixels(h, w)
+        self._ensure_gaussians(max(n, 1))
+        self._ensure_tiles(num_tiles)
+        self.timings, self.cpu_timings = {}, {}
+        t0 = (time.perf_counter(), time.thread_time())
+
+        if n > 0:
+            use_cov = inputs["covars"] is not None
+            use_dirs = inputs["view_dirs"] is not None
+            wp.launch(
+                kern.project_gaussians,
+                dim=n,
+                inputs=[
+                    wp.from_torch(inputs["means"], dtype=wp.vec3),
+                    self._dummy["vec4"] if use_cov else wp.from_torch(inputs["quats"], dtype=wp.vec4),
+                    self._dummy["vec3"] if use_cov else wp.from_torch(inputs["scales"], dtype=wp.vec3),
+                    wp.from_torch(inputs["covars"], dtype=wp.mat33) if use_cov else self._dummy["mat33"],
+                    int(use_cov),
+                    wp.from_torch(inputs["opacities"]),
+                    wp.from_torch(inputs["sh"], dtype=wp.vec3),
+                    inputs["sh_degree"],
+                    wp.from_torch(inputs["view_dirs"], dtype=wp.vec3) if use_dirs else self._dummy["vec3"],
+                    int(use_dirs),
+                    wp.mat33(*[v for row in cam.rotation for v in row]),
+                    wp.vec3(*cam.translation),
+                    wp.vec3(*cam.centre),
+                    wp.vec3(*cam.forward),
+                    int(cam.orthographic),
+                    cam.fx,
+                    cam.fy,
+                    cam.cx,
+                    cam.cy,
+                    w,
+                    h,
+                    ts,
+                    cfg.near_plane,
+                    cfg.eps2d,
+                    cfg.extent_sigma,
+                    cfg.alpha_min,
+                ],
+                outputs=[self._splats, self._touched, self._depth_keys, self._order],
+                device=dev,
+            )
+            t0 = self._tick("project", t0)
+            wp.utils.radix_sort_pairs(self._depth_keys, self._order, n)
+            t0 = self._tick("sort_depth", t0)
+            wp.launch(kern.invert_order, dim=n, inputs=[self._order], outputs=[self._rank], device=dev)
+            wp.utils.array_scan(self._touched[:n], self._ends[:n], inclusive=True)
+            m = int(self._ends[n - 1 : n].numpy()[0])
+        else:
+            m = 0
+        self._ensure_intersections(max(m, 1))
+        if m > 0:
+            wp.launch(
+                kern.emit_intersections,
+                dim=n,
+                inputs=[self._splats, self._ends, self._rank, ts, tiles_x, rank_bits],
+                outputs=[self._tile_keys, self._tile_values],
+                device=dev,
+            )
+            t0 = self._tick("bin", t0)
+            key_bits = rank_bits + max(1, (num_tiles - 1).bit_length())
+            wp.utils.radix_sort_pairs(self._tile_keys, self._tile_values, m, 0, key_bits)
+            t0 = self._tick("sort_tiles", t0)
+        self._tile_start.zero_()
+        self._tile_end.zero_()
+        if m > 0:
+            wp.launch(
+                kern.tile_ranges,
+                dim=m,
+                inputs=[self._tile_keys, m, rank_bits],
+                outputs=[self._tile_start, self._tile_end],
+                device=dev,
+            )
+        t0 = self._tick("ranges", t0)
+        gaussians = [self._tile_start, self._tile_end, self._tile_values, self._splats]
+        rules = [wp.vec3(*bg), cfg.extent_sigma, cfg.alpha_min, cfg.alpha_max, cfg.transmittance_min]
+        if self._tile_major:
+            stride = min(self._threads, num_tiles)
+
+            def launch(first: int) -> None:
+                wp.launch(
+                    kern.composite_tiles,
+                    dim=(num_tiles - first + stride - 1) // stride,
+                    inputs=[*gaussians, w, h, ts, tiles_x, num_tiles, first, stride, *rules],
+                    outputs=[self._state, self._live, *self._pixels_wp],
+                    device=dev,
+                )
+
+            if stride > 1:  # CPU launches from several Python threads run in parallel
+                list(self._pool.map(launch, range(stride)))
+            else:
+                launch(0)
+        else:
+            wp.launch(
+                kern.composite_pixels,
+                dim=(h, w),
+                inputs=[*gaussians, ts, tiles_x, *rules],
+                outputs=self._pixels_wp,
+                device=dev,
+            )
+        self._tick("composite", t0)
+        self.num_intersections = m
+        self._num_tiles = num_tiles
+        return pixels
+
+
+_RASTERIZERS: dict[str, Rasterizer] = {}
+
+
+def rasterize(
+    means: torch.Tensor,
+    quats: torch.Tensor | None,
+    scales: torch.Tensor | None,
+    opacities: torch.Tensor,
+    sh: torch.Tensor,
+    viewmat: torch.Tensor,
+    K: torch.Tensor | None,
+    width: int,
+    height: int,
+    sh_degree: int | None = None,
+    background: Sequence[float] | torch.Tensor = (0.0, 0.0, 0.0),
+    camera: str = "perspective",
+    ortho_extent: Sequence[float] | None = None,
+    view_dirs: torch.Tensor | None = None,
+    covars: torch.Tensor | None = None,
+) -> dict[str, torch.Tensor]:
+    """Render N Gaussians into a ``height``×``width`` image with 3DGS splatting.
+
+    Args (torch tensors on one device, CPU or CUDA; float32 used inside):
+        means (N, 3) world positions, metres. quats (N, 4) rotations (w, x, y, z), normalised
+        here. scales (N, 3) linear standard deviations, metres. opacities (N,) in [0, 1].
+        sh (N, (deg+1)², 3) SH coefficients (3DGS order); ``sh_degree`` uses the first
+        (sh_degree+1)² (default: all). viewmat (4, 4) world→camera, OpenCV axes. K (3, 3)
+        intrinsics in pixels (pixel (u, v) centred at (u+0.5, v+0.5)). ``camera`` perspective or
+        orthographic; ``ortho_extent`` (half_width, half_height) metres for orthographic views
+        (then K is ignored; without it K is pixels per metre). ``view_dirs`` (N, 3) overrides
+        the SH direction (default: camera centre → mean; orthographic: the view axis).
+        ``covars`` (N, 3, 3) world covariances (m²) override quats/scales.
+
+    Returns a dict of fresh tensors on the input device: rgb (H, W, 3), alpha, depth, final_T
+    (H, W) float32, dominant_id and last_id (H, W) int64 (−1 where empty); definitions in the
+    module docstring. One cached :class:`Rasterizer` per device does the work.
+    """
+    device = str(means.device) if isinstance(means, torch.Tensor) else "cpu"
+    rasterizer = _RASTERIZERS.get(device)
+    if rasterizer is None:
+        rasterizer = _RASTERIZERS[device] = Rasterizer(device)
+    out = rasterizer.render(
+        means, quats, scales, opacities, sh, viewmat, K, width, height,
+        sh_degree=sh_degree, background=background, camera=camera, ortho_extent=ortho_extent,
+        view_dirs=view_dirs, covars=covars,
+    )  # fmt: skip
+    return {name: out[name].clone() for name in _OUTPUTS}

@@ -1,0 +1,142 @@
+"""Dense pure-torch 3DGS rasterizer: the slow reference of :mod:`splatwear.splat.rasterize`.
+
+Same inputs, outputs and semantics as :func:`splatwear.splat.rasterize.rasterize`, but every
+pixel tests every Gaussian (memory O(H·W·N)) and the front-to-back loop runs in Python over
+the depth-sorted Gaussians: small scenes only (tests). No tiles are involved, so agreement
+with the tiled kernels also checks the binning.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import torch
+
+from splatwear.config import RenderConfig
+from splatwear.splat.camera import resolve_camera
+from splatwear.splat.gaussians import quat_to_rotmat
+from splatwear.splat.rasterize import _background, prepare_inputs
+from splatwear.splat.sh import eval_sh
+
+__all__ = ["project_reference", "rasterize_reference"]
+
+
+def project_reference(inputs: dict, cam, config: RenderConfig) -> dict:
+    """Per-Gaussian projection (torch, float32): pixel centre ``xy`` (N, 2), ``conic`` (N, 3) =
+    (a, b, c) of Σ₂⁻¹ = [[a, b], [b, c]], camera ``depth`` (N,), ``colour`` (N, 3), and ``valid``
+    (N,) = in front of the near plane, opacity ≥ alpha_min and a positive-definite Σ₂."""
+    means = inputs["means"]
+    dev = means.device
+    rot = torch.tensor(cam.rotation, dtype=torch.float32, device=dev)
+    trans = torch.tensor(cam.translation, dtype=torch.float32, device=dev)
+    p = means @ rot.T + trans
+    x, y, z = p.unbind(-1)
+    if inputs["covars"] is not None:
+        sigma = inputs["covars"]
+    else:
+        m = quat_to_rotmat(inputs["quats"]) * inputs["scales"].unsqueeze(-2)
+        sigma = m @ m.transpose(-1, -2)
+    sigma_cam = rot @ sigma @ rot.T
+    zeros = torch.zeros_like(z)
+    safe_z = torch.where(z > 0, z, torch.ones_like(z))
+    if cam.orthographic:
+        u, v = cam.fx * x + cam.cx, cam.fy * y + cam.cy
+        j0 = torch.stack([zeros + cam.fx, zeros, zeros], -1)
+        j1 = torch.stack([zeros, zeros + cam.fy, zeros], -1)
+    else:
+        u, v = cam.fx * x / safe_z + cam.cx, cam.fy * y / safe_z + cam.cy
+        w, h = cam.width, cam.height
+        tan_x, tan_y = 0.5 * w / cam.fx, 0.5 * h / cam.fy
+        tx = safe_z * torch.clamp(x / safe_z, -(cam.cx / cam.fx + 0.3 * tan_x), (w - cam.cx) / cam.fx + 0.3 * tan_x)
+        ty = safe_z * torch.clamp(y / safe_z, -(cam.cy / cam.fy + 0.3 * tan_y), (h - cam.cy) / cam.fy + 0.3 * tan_y)
+        j0 = torch.stack([cam.fx / safe_z, zeros, -cam.fx * tx / safe_z**2], -1)
+        j1 = torch.stack([zeros, cam.fy / safe_z, -cam.fy * ty / safe_z**2], -1)
+    a = torch.einsum("ni,nij,nj->n", j0, sigma_cam, j0) + config.eps2d
+    b = torch.einsum("ni,nij,nj->n", j0, sigma_cam, j1)
+    c = torch.einsum("ni,nij,nj->n", j1, sigma_cam, j1) + config.eps2d
+    det = a * c - b * b
+    valid = (z >= config.near_plane) & (inputs["opacities"] >= config.alpha_min) & (det > 0)
+    safe_det = torch.where(det > 0, det, torch.ones_like(det))
+    if inputs["view_dirs"] is not None:
+        dirs = inputs["view_dirs"]
+    elif cam.orthographic:
+        dirs = torch.tensor(cam.forward, dtype=torch.float32, device=dev).expand_as(means)
+    else:
+        dirs = means - torch.tensor(cam.centre, dtype=torch.float32, device=dev)
+    colour = eval_sh(inputs["sh"], dirs, inputs["sh_degree"])
+    return {
+        "xy": torch.stack([u, v], -1),
+        "conic": torch.stack([c / safe_det, -b / safe_det, a / safe_det], -1),
+        "depth": z,
+        "colour": colour,
+        "valid": valid,
+    }
+
+
+def rasterize_reference(
+    means: torch.Tensor,
+    quats: torch.Tensor | None,
+    scales: torch.Tensor | None,
+    opacities: torch.Tensor,
+    sh: torch.Tensor,
+    viewmat: torch.Tensor,
+    K: torch.Tensor | None,
+    width: int,
+    height: int,
+    sh_degree: int | None = None,
+    background: Sequence[float] | torch.Tensor = (0.0, 0.0, 0.0),
+    camera: str = "perspective",
+    ortho_extent: Sequence[float] | None = None,
+    view_dirs: torch.Tensor | None = None,
+    covars: torch.Tensor | None = None,
+    config: RenderConfig | None = None,
+) -> dict[str, torch.Tensor]:
+    """Dense reference of :func:`~splatwear.splat.rasterize.rasterize` (same arguments, outputs)."""
+    config = config or RenderConfig()
+    inputs = prepare_inputs(means, quats, scales, opacities, sh, sh_degree, view_dirs, covars)
+    cam = resolve_camera(viewmat, K, width, height, camera, ortho_extent)
+    bg = torch.tensor(_background(background), dtype=torch.float32, device=means.device)
+    dev = means.device
+    h, w = int(height), int(width)
+    t = torch.ones(h * w, device=dev)
+    rgb = torch.zeros(h * w, 3, device=dev)
+    dsum = torch.zeros(h * w, device=dev)
+    best_w = torch.zeros(h * w, device=dev)
+    best = torch.full((h * w,), -1, dtype=torch.int64, device=dev)
+    last = torch.full((h * w,), -1, dtype=torch.int64, device=dev)
+    done = torch.zeros(h * w, dtype=torch.bool, device=dev)
+    if means.shape[0] > 0:
+        proj = project_reference(inputs, cam, config)
+        rows, cols = torch.meshgrid(torch.arange(h, device=dev), torch.arange(w, device=dev), indexing="ij")
+        centres = torch.stack([cols.reshape(-1) + 0.5, rows.reshape(-1) + 0.5], -1).float()
+        order = torch.argsort(proj["depth"], stable=True)
+        order = order[proj["valid"][order]]
+        power_max = 0.5 * config.extent_sigma**2
+        for g in order.tolist():
+            d = proj["xy"][g] - centres
+            q = proj["conic"][g]
+            power = 0.5 * (q[0] * d[:, 0] ** 2 + q[2] * d[:, 1] ** 2) + q[1] * d[:, 0] * d[:, 1]
+            alpha = torch.clamp(inputs["opacities"][g] * torch.exp(-power), max=config.alpha_max)
+            hit = (power <= power_max) & (alpha >= config.alpha_min) & ~done
+            next_t = t * (1.0 - alpha)
+            stop = hit & (next_t <= config.transmittance_min)
+            done |= stop
+            hit &= ~stop
+            weight = torch.where(hit, alpha * t, torch.zeros_like(t))
+            rgb += weight[:, None] * proj["colour"][g]
+            dsum += weight * proj["depth"][g]
+            better = hit & (weight > best_w)
+            best_w = torch.where(better, weight, best_w)
+            best[better] = g
+            last[hit] = g
+            t = torch.where(hit, next_t, t)
+    alpha_out = 1.0 - t
+    depth = torch.where(t < 1.0, dsum / torch.clamp(alpha_out, min=1e-12), torch.zeros_like(dsum))
+    return {
+        "rgb": (rgb + t[:, None] * bg).reshape(h, w, 3),
+        "alpha": alpha_out.reshape(h, w),
+        "depth": depth.reshape(h, w),
+        "dominant_id": best.reshape(h, w),
+        "final_T": t.reshape(h, w),
+        "last_id": last.reshape(h, w),
+    }
