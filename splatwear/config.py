@@ -73,6 +73,7 @@ class GarmentConfig:
     looseness_hoodie: float = 0.032
     remesh_iterations: int = 6  # Botsch–Kobbelt split/collapse/flip/relax rounds
     offset_remesh_iterations: int = 2  # remesh rounds on the offset surface
+    bridge_steps: int = 10  # smoothing steps that let the cloth span concave creases (armpits); 0: off
     poisson_candidates: int = 20  # Bridson's k
     disc_sigma: float = 1.1  # Gaussian std in the tangent plane, × the mean spacing √(area / N)
     disc_flatness: float = 0.12  # normal std / tangent std of a surface Gaussian
@@ -97,7 +98,7 @@ class SimConfig:
     collision_thickness: float = 0.005  # m, cloth-capsule
     layer_thickness: float = 0.004  # m, one-sided spring rest distance to the inner layer
     layer_springs: bool = True  # Fig. 9 ablation switch
-    layer_compliance: float = 1e-7
+    layer_compliance: float = 1e-3  # m/N; stiffer (1e-7) fought pinched armpits into rollback loops
     max_speed: float = 20.0  # m/s; above it the frame is reported and rolled back
     kinetic_friction: float = 0.25  # default kinetic coefficient (friction above is the static one)
     iterations: int = 1  # constraint sweeps per substep (λ accumulates across them)

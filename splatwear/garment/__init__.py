@@ -1,5 +1,29 @@
-"""splatwear.garment"""
+"""splatwear.garment: the garment asset format, procedural garments and the sample wardrobe."""
 
+from splatwear.garment.asset import FORMAT_VERSION, Garment, load_garment, save_garment, validate_garment
 from splatwear.garment.binding import Binding, bind_gaussians
+from splatwear.garment.body_gaussians import body_gaussians, make_body_gaussians
+from splatwear.garment.procedural import KIND_SHAPES, make_garment
+from splatwear.garment.sampling import poisson_disc_sample
+from splatwear.garment.textures import PATTERNS, Pattern
+from splatwear.garment.wardrobe import WARDROBE, resolve_garment, sample_wardrobe
 
-__all__ = ["Binding", "bind_gaussians"]
+__all__ = [
+    "Binding",
+    "bind_gaussians",
+    "Garment",
+    "FORMAT_VERSION",
+    "load_garment",
+    "save_garment",
+    "validate_garment",
+    "make_garment",
+    "KIND_SHAPES",
+    "Pattern",
+    "PATTERNS",
+    "poisson_disc_sample",
+    "make_body_gaussians",
+    "body_gaussians",
+    "WARDROBE",
+    "sample_wardrobe",
+    "resolve_garment",
+]

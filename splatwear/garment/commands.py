@@ -1,4 +1,4 @@
-"""CLI commands of splatwear.garment (filled in by the garment work)."""
+"""CLI: ``splatwear garment list|build-samples|make|show`` and ``splatwear export``."""
 
 from __future__ import annotations
 
@@ -6,4 +6,164 @@ __all__ = ["register"]
 
 
 def register(subparsers, common) -> None:
-    return None
+    parser = subparsers.add_parser("garment", help="garment assets: list, build the sample wardrobe, make, show")
+    inner = parser.add_subparsers(dest="garment_command", metavar="ACTION")
+
+    p = inner.add_parser("list", parents=[common], help="list the sample wardrobe (and whether it is built)")
+    p.add_argument("--scale", choices=["cpu", "paper"], default="cpu")
+    p.set_defaults(handler=_list)
+
+    p = inner.add_parser("build-samples", parents=[common], help="build the sample wardrobe into the cache")
+    p.add_argument("--scale", choices=["cpu", "paper"], default="cpu", help="Gaussian counts: cpu (tens of thousands) or paper (Table 2, 200k–500k)")
+    p.add_argument("--force", action="store_true", help="rebuild even if the cache is current")
+    p.set_defaults(handler=_build)
+
+    p = inner.add_parser("make", parents=[common], help="make one procedural garment")
+    p.add_argument("--kind", required=True, choices=["singlet", "tee", "longsleeve", "vest", "hoodie"])
+    p.add_argument("--pattern", default="solid", choices=["solid", "stripes", "plaid", "print", "fur"])
+    p.add_argument("--motif", default="", choices=["", "text", "birds"], help="print patterns: text or birds")
+    p.add_argument("--text", default="", help="text of a text print")
+    p.add_argument("--color", action="append", default=[], metavar="R,G,B", help="pattern colour in [0,1] (repeat for 2nd/3rd)")
+    p.add_argument("--period", type=float, default=0.06, help="pattern length scale in metres")
+    p.add_argument("--looseness", type=float, default=None, help="metres from the skin (default: per kind, see config)")
+    p.add_argument("--gaussians", type=int, default=None, help="number of Gaussians (default: by --scale)")
+    p.add_argument("--scale", choices=["cpu", "paper"], default="cpu", help="default Gaussian count: garment.gaussians_per_garment_cpu or _paper")
+    p.add_argument("--vertices", type=int, default=None, help="target simulation-mesh vertices (default: garment.target_vertices)")
+    p.add_argument("--fur", action="store_true", help="spread the Gaussians off the surface (fur)")
+    p.add_argument("--name", default=None)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="output NAME.garment directory")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing garment asset")
+    p.set_defaults(handler=_make)
+
+    p = inner.add_parser("show", parents=[common], help="render a turntable strip of a garment on the body")
+    p.add_argument("garment", nargs="+", help=".garment directories or sample names, inner to outer")
+    p.add_argument("--out", required=True, help="output PNG")
+    p.add_argument("--size", type=int, default=320, help="pixels per view")
+    p.add_argument("--views", type=int, default=6, help="turntable angles")
+    p.add_argument("--no-body", action="store_true", help="the garment(s) alone")
+    p.set_defaults(handler=_show)
+
+    p = subparsers.add_parser("export", parents=[common], help="export garment Gaussians as one 3DGS PLY (world space)")
+    p.add_argument("garment", nargs="+", help=".garment directories or sample names")
+    p.add_argument("--out", required=True, help="output .ply")
+    p.add_argument("--with-body", action="store_true", help="include the avatar's Gaussians")
+    p.set_defaults(handler=_export)
+
+
+def _list(args, config) -> int:
+    import json
+
+    from splatwear.garment.wardrobe import WARDROBE, garment_count, wardrobe_dir
+
+    directory = wardrobe_dir(args.scale)
+    print(f"sample wardrobe ({args.scale} scale) in {directory}")
+    for item in WARDROBE:
+        path = directory / f"{item.name}.garment"
+        info = path / "garment.json"
+        if info.is_file():
+            counts = json.loads(info.read_text()).get("counts", {})
+            status = f"built: {counts.get('vertices')} vertices, {counts.get('triangles')} triangles, {counts.get('gaussians')} Gaussians"
+        else:
+            status = f"not built ({garment_count(item, args.scale, config.garment)} Gaussians)"
+        print(f"  {item.name:<11} {item.kind:<10} {item.pattern.kind:<8} {status}")
+    return 0
+
+
+def _build(args, config) -> int:
+    import json
+    import time
+
+    from splatwear.garment.wardrobe import sample_wardrobe, wardrobe_dir
+
+    start = time.perf_counter()
+    paths = sample_wardrobe(args.scale, config.garment, config.body, force=args.force)
+    manifest = json.loads((wardrobe_dir(args.scale) / "wardrobe.json").read_text())
+    for name, path in paths.items():
+        print(f"{name:<11} {path}")
+    print(f"wardrobe ready in {time.perf_counter() - start:.1f} s (last full build: {manifest.get('build_seconds')} s)")
+    return 0
+
+
+def _parse_colours(values: list[str]) -> tuple:
+    from splatwear.errors import SplatwearError
+
+    out = []
+    for value in values:
+        try:
+            rgb = tuple(float(x) for x in value.split(","))
+        except ValueError:
+            rgb = ()
+        if len(rgb) != 3:
+            raise SplatwearError(f"--color {value!r}: expected R,G,B with numbers in [0, 1]")
+        out.append(rgb)
+    return tuple(out) or ((0.45, 0.5, 0.55),)
+
+
+def _make(args, config) -> int:
+    from splatwear.body import Body
+    from splatwear.garment.asset import save_garment
+    from splatwear.garment.procedural import make_garment
+    from splatwear.garment.textures import Pattern
+
+    pattern = Pattern(args.pattern, _parse_colours(args.color), period=args.period, motif=args.motif, text=args.text)
+    body = Body(config.body)
+    count = args.gaussians or (config.garment.gaussians_per_garment_paper if args.scale == "paper" else config.garment.gaussians_per_garment_cpu)
+    garment = make_garment(
+        body, args.kind, pattern, looseness=args.looseness, n_gaussians=count, name=args.name,
+        fur=args.fur, target_vertices=args.vertices, seed=args.seed, config=config.garment,
+    )  # fmt: skip
+    path = save_garment(garment, args.out, overwrite=args.overwrite)
+    q = garment.meta["mesh_quality"]
+    print(f"wrote {path}: {q['vertices']} vertices, {q['triangles']} triangles (min angle {q['min_angle_deg']:.1f}°), {len(garment.gaussians)} Gaussians")
+    return 0
+
+
+def _garments(names, config):
+    from splatwear.garment.asset import load_garment
+    from splatwear.garment.wardrobe import resolve_garment
+
+    return [load_garment(resolve_garment(n, config=config.garment), config.garment) for n in names]
+
+
+def _show(args, config) -> int:
+    from pathlib import Path
+
+    from PIL import Image
+
+    from splatwear.garment.preview import preview_strip
+
+    garments = _garments(args.garment, config)
+    body = None
+    if not args.no_body:
+        from splatwear.body import Body
+        from splatwear.garment.body_gaussians import body_gaussians
+
+        body, _ = body_gaussians(Body(config.body), "cpu", config.garment, config.body)
+    angles = [360.0 * i / args.views for i in range(args.views)]
+    image = preview_strip([g.gaussians for g in garments], body, angles, args.size)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(image).save(out)
+    print(f"wrote {out} ({image.shape[1]}×{image.shape[0]})")
+    return 0
+
+
+def _export(args, config) -> int:
+    from pathlib import Path
+
+    from splatwear.splat import GaussianSet, write_ply
+
+    garments = _garments(args.garment, config)
+    sets = [g.gaussians for g in garments]
+    if args.with_body:
+        from splatwear.body import Body
+        from splatwear.garment.body_gaussians import body_gaussians
+
+        sets.insert(0, body_gaussians(Body(config.body), "cpu", config.garment, config.body)[0])
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    gaussians = GaussianSet.cat(sets)
+    write_ply(out, gaussians, comment="splatwear export: " + ", ".join(g.name for g in garments))
+    print(f"wrote {out}: {len(gaussians)} Gaussians")
+    return 0

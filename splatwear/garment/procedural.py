@@ -1,0 +1,473 @@
+"""Procedural garments shaped from the body's rest surface.
+
+A garment of a given *kind* is made in five steps (units metres, our Y-up world):
+
+1. **Crop** the body's rest surface with scalar cut fields, each cut exactly along its zero
+   level (triangles crossing a cut are split): the hem (a height), the neckline (a height that
+   drops towards the front), the sleeve ends (a coordinate along the arm's bone chain:
+   0 at the shoulder joint, 1 at the elbow, 2 at the wrist) and, for sleeveless kinds, an
+   armhole sphere around the shoulder joint. Head, hands and feet are dropped by part label;
+   the largest connected piece is kept.
+2. **Remesh** the crop to near-equilateral triangles of the edge length that gives
+   ``GarmentConfig.target_vertices`` (:mod:`splatwear.garment.remesh`).
+3. **Offset** every vertex to the level set "distance ``looseness`` from the body": the nearest
+   body point plus ``looseness`` times the body's smooth normal there.
+4. **Drape**: below the chest the torso part hangs straight down instead of following the
+   waist in: in each of 64 directions around the vertical torso axis, the radius is raised to
+   the largest body radius between the chest and that height, plus the looseness
+   (``drape`` ∈ [0, 1] blends this in).
+5. **Remesh** briefly on that offset surface (same projection) so the triangles stay even,
+   then **bridge** concave creases (the armpits): ``bridge_steps`` Laplacian smoothing steps
+   after each of which vertices that went inside the surface of steps 3–4 are put back on it
+   (crease vertices move outward and stay), and one more remesh round that only pushes
+   inside vertices out.
+
+Steps 3–4 are monotone in the looseness (and ``drape``), which is what makes the usual layer
+orders nest at rest: a looser garment lies outside a tighter one wherever both exist.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from splatwear.config import GarmentConfig
+from splatwear.errors import SplatwearError
+from splatwear.garment.geometry import (
+    SurfaceProjector,
+    compact,
+    connected_components,
+    mesh_quality,
+    triangle_areas,
+    unique_edges,
+    vertex_normals,
+)
+from splatwear.garment.remesh import isotropic_remesh, target_edge_length
+from splatwear.garment.asset import Garment
+from splatwear.garment.binding import bind_gaussians
+from splatwear.garment.sampling import uniform_surface_sample
+from splatwear.garment.seeding import surface_gaussians
+from splatwear.garment.textures import Pattern, texture
+
+__all__ = ["KIND_SHAPES", "KindShape", "make_garment", "dress_mesh", "garment_mesh", "BodySurface", "cut_mesh", "looseness_for"]
+
+
+@dataclass(frozen=True)
+class KindShape:
+    """The cut of one garment kind (a property of the kind, not a tunable).
+
+    Heights are fractions of the way from the crotch (0) to the shoulder joints (1); sleeve
+    ends are arm coordinates (0 shoulder joint, 1 elbow, 2 wrist); lengths in metres."""
+
+    layer_hint: str
+    hem: float
+    sleeve: float | None  # None: sleeveless (armholes)
+    neck_back: float  # neckline height at the back, relative to the neck joint (m, negative = lower)
+    neck_front_drop: float  # extra drop of the neckline at the front (m)
+    armhole_radius: float = 0.0  # sleeveless kinds: half-height of the armhole ellipsoid (m)
+    drape: float = 1.0  # how much of the torso hangs straight from the chest (0–1)
+    mass_per_area: float = 0.15  # kg/m², solver hint
+    bend_compliance: float = 1e-5  # solver hint (softer cloth: larger)
+    stretch_compliance: float = 1e-8  # m/N, solver hint
+    friction: float = 0.3
+
+    def material(self) -> dict:
+        return {
+            "stretch_compliance": self.stretch_compliance,
+            "bend_compliance": self.bend_compliance,
+            "mass_per_area": self.mass_per_area,
+            "friction": self.friction,
+        }
+
+
+KIND_SHAPES: dict[str, KindShape] = {
+    "singlet": KindShape("inner", hem=0.17, sleeve=None, neck_back=-0.025, neck_front_drop=0.07, armhole_radius=0.13, drape=0.4,
+                         mass_per_area=0.10, bend_compliance=2e-5),
+    "tee": KindShape("middle", hem=0.15, sleeve=0.55, neck_back=-0.010, neck_front_drop=0.045, drape=0.9),
+    "longsleeve": KindShape("middle", hem=0.13, sleeve=1.90, neck_back=-0.005, neck_front_drop=0.035, drape=0.9, mass_per_area=0.20),
+    "vest": KindShape("outer", hem=0.22, sleeve=None, neck_back=-0.015, neck_front_drop=0.06, armhole_radius=0.14, drape=1.0,
+                      mass_per_area=0.45, bend_compliance=3e-6, friction=0.5),
+    "hoodie": KindShape("outer", hem=0.10, sleeve=1.93, neck_back=0.000, neck_front_drop=0.030, drape=1.0,
+                        mass_per_area=0.30, bend_compliance=5e-6, friction=0.4),
+}  # fmt: skip
+
+_DROP_PARTS = ("head", "hand_l", "hand_r", "foot_l", "foot_r", "shin_l", "shin_r")
+
+
+def looseness_for(kind: str, config: GarmentConfig) -> float:
+    """The kind's default looseness (m) from :class:`GarmentConfig`."""
+    return float(getattr(config, f"looseness_{kind}"))
+
+
+class BodySurface:
+    """The body's rest surface as numpy arrays, with the landmarks the cuts use."""
+
+    def __init__(self, body):
+        from splatwear.body import PART_NAMES
+
+        self.vertices = body.rest_vertices.detach().cpu().numpy().astype(np.float64)
+        self.triangles = body.triangles.detach().cpu().numpy().astype(np.int64)
+        self.vertex_part = body.vertex_part.detach().cpu().numpy()
+        self.triangle_part = body.triangle_part.detach().cpu().numpy()
+        self.part_names = PART_NAMES
+        skin = getattr(body, "skin", None)
+        self.skin = np.ones(len(self.vertices), dtype=bool) if skin is None else skin.detach().cpu().numpy().astype(bool)
+        joints = body.rest_joints.detach().cpu().numpy().astype(np.float64)
+        names = list(body.bone_names)
+
+        def joint(name: str) -> np.ndarray:
+            if name not in names:
+                raise SplatwearError(f"body has no bone {name!r} (needed by the garment cuts)")
+            return joints[names.index(name)]
+
+        self.neck = joint("neck01")
+        self.shoulder = {s: joint(f"upperarm01.{s}") for s in "LR"}
+        self.elbow = {s: joint(f"lowerarm01.{s}") for s in "LR"}
+        self.wrist = {s: joint(f"wrist.{s}") for s in "LR"}
+        torso = self.vertex_part == PART_NAMES.index("torso")
+        self.crotch_y = float(self.vertices[torso, 1].min())
+        self.shoulder_y = float(0.5 * (self.shoulder["L"][1] + self.shoulder["R"][1]))
+        # The surface without the eye/mouth cavities: what garments are offset from.
+        outer = self.skin[self.triangles].all(axis=1)
+        self.outer_triangles = self.triangles[outer]
+        self.outer_triangle_part = self.triangle_part[outer]
+        self.normals = vertex_normals(self.vertices, self.outer_triangles)
+        self._projector: SurfaceProjector | None = None
+
+    def height(self, fraction: float) -> float:
+        """World height of a crotch→shoulder fraction."""
+        return self.crotch_y + fraction * (self.shoulder_y - self.crotch_y)
+
+    @property
+    def projector(self) -> SurfaceProjector:
+        if self._projector is None:
+            self._projector = SurfaceProjector(self.vertices, self.outer_triangles, k=10)
+        return self._projector
+
+    def arm_coordinate(self, points: np.ndarray, side: str) -> np.ndarray:
+        """0 at the shoulder joint, 1 at the elbow, 2 at the wrist, by projection onto the bone
+        chain (beyond the wrist it keeps growing at the forearm's rate)."""
+        s, e, w = self.shoulder[side], self.elbow[side], self.wrist[side]
+        t_upper = np.clip((points - s) @ (e - s) / np.dot(e - s, e - s), -np.inf, 1.0)
+        t_fore = np.clip((points - e) @ (w - e) / np.dot(w - e, w - e), 0.0, np.inf)
+        d_upper = np.linalg.norm(points - (s + t_upper[:, None] * (e - s)), axis=1)
+        d_fore = np.linalg.norm(points - (e + t_fore[:, None] * (w - e)), axis=1)
+        return np.where(d_upper <= d_fore, t_upper, 1.0 + t_fore)
+
+
+def cut_mesh(vertices: np.ndarray, triangles: np.ndarray, field: np.ndarray, attributes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Keep the part of the mesh where the per-vertex ``field`` ≤ 0, cutting triangles exactly
+    along the linear interpolation of its zero level. Per-vertex ``attributes`` (V, k) are
+    interpolated the same way. Returns (vertices, triangles, attributes) with the input's
+    orientation; unused vertices are dropped."""
+    field = np.asarray(field, dtype=np.float64).copy()
+    scale = max(np.abs(field).max(), 1e-12)
+    field[np.abs(field) < 1e-9 * scale] = -1e-9 * scale  # no vertex exactly on the cut
+    inside = field <= 0
+    n_in = inside[triangles].sum(axis=1)
+    keep = [triangles[n_in == 3]]
+    new_vertices = [vertices]
+    new_attributes = [attributes] if attributes is not None else None
+    edge_vertex: dict[tuple[int, int], int] = {}
+    next_index = len(vertices)
+
+    def crossing(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        nonlocal next_index
+        out = np.empty(len(a), dtype=np.int64)
+        fresh, fresh_attr = [], []
+        for i, (x, y) in enumerate(zip(a.tolist(), b.tolist())):
+            key = (x, y) if x < y else (y, x)
+            idx = edge_vertex.get(key)
+            if idx is None:
+                idx = edge_vertex[key] = next_index
+                next_index += 1
+                t = field[x] / (field[x] - field[y])
+                fresh.append(vertices[x] + t * (vertices[y] - vertices[x]))
+                if attributes is not None:
+                    fresh_attr.append(attributes[x] + t * (attributes[y] - attributes[x]))
+            out[i] = idx
+        if fresh:
+            new_vertices.append(np.array(fresh))
+            if attributes is not None:
+                new_attributes.append(np.array(fresh_attr))
+        return out
+
+    for n in (1, 2):
+        sel = triangles[n_in == n]
+        if len(sel) == 0:
+            continue
+        flag = inside[sel] if n == 1 else ~inside[sel]
+        rot = np.argmax(flag, axis=1)  # the lone inside (n=1) or lone outside (n=2) corner first
+        idx = (rot[:, None] + np.arange(3)[None, :]) % 3
+        t = np.take_along_axis(sel, idx, axis=1)
+        a, b, c = t[:, 0], t[:, 1], t[:, 2]
+        ab, ac = crossing(a, b), crossing(a, c)
+        if n == 1:
+            keep.append(np.stack([a, ab, ac], 1))
+        else:  # a outside, b and c inside: quad ab, b, c, ac
+            keep += [np.stack([ab, b, c], 1), np.stack([ab, c, ac], 1)]
+    v = np.concatenate(new_vertices)
+    f = np.concatenate(keep)
+    v, f, used = compact(v, f)
+    attr = np.concatenate(new_attributes)[used] if attributes is not None else None
+    return v, f, attr
+
+
+class _OffsetProjection:
+    """Points → the garment's offset surface: nearest body point + looseness · smooth normal,
+    then the torso drape (see the module docstring). Boundary points are treated alike."""
+
+    def __init__(self, surface: BodySurface, looseness: float, drape: float, hem_y: float):
+        self.surface = surface
+        self.looseness = looseness
+        self.drape = drape
+        torso_parts = [surface.part_names.index(p) for p in ("torso", "thigh_l", "thigh_r")]
+        self.torso_parts = np.array(torso_parts)
+        # Radial profile of the torso: max radius per (height bin, direction bin).
+        sel = np.isin(surface.outer_triangle_part, self.torso_parts)
+        pts, _ = uniform_surface_sample(surface.vertices, surface.outer_triangles[sel], 200_000, np.random.default_rng(0))
+        self.chest_y = surface.height(0.72)
+        self.axis = np.array([0.0, float(np.median(pts[pts[:, 1] > self.chest_y - 0.1, 2]))])  # (x, z) of the vertical axis
+        self.bin_h = 0.01
+        self.y0 = min(hem_y, surface.crotch_y) - 0.05
+        ny = int(np.ceil((self.chest_y - self.y0) / self.bin_h)) + 1
+        self.n_theta = 64
+        r, theta = self._polar(pts)
+        yi = np.clip(((pts[:, 1] - self.y0) / self.bin_h).astype(int), 0, ny - 1)
+        ti = (theta / (2 * np.pi) * self.n_theta).astype(int) % self.n_theta
+        profile = np.zeros((ny, self.n_theta))
+        np.maximum.at(profile, (yi, ti), r)
+        profile = np.maximum(profile, np.roll(profile, 1, axis=1))  # fill sparse bins
+        profile = np.maximum(profile, np.roll(profile, -1, axis=1))
+        self.profile = profile
+        # Hang: running max from the chest downward (index ny-1 is the chest).
+        self.hang = np.maximum.accumulate(profile[::-1], axis=0)[::-1]
+
+    def _polar(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        dx, dz = p[:, 0] - self.axis[0], p[:, 2] - self.axis[1]
+        return np.hypot(dx, dz), np.mod(np.arctan2(dz, dx), 2 * np.pi)
+
+    def _hang_radius(self, theta: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Radius (m) of the hanging torso at (direction, height), bilinear in the bins."""
+        fy = np.clip((y - self.y0) / self.bin_h, 0, self.hang.shape[0] - 1.001)
+        ft = theta / (2 * np.pi) * self.n_theta
+        y_lo, t_lo = fy.astype(int), ft.astype(int)
+        wy, wt = fy - y_lo, ft - t_lo
+        t_hi = (t_lo + 1) % self.n_theta
+        t_lo %= self.n_theta
+
+        def bilinear(h):
+            return (1 - wy) * ((1 - wt) * h[y_lo, t_lo] + wt * h[y_lo, t_hi]) + wy * ((1 - wt) * h[y_lo + 1, t_lo] + wt * h[y_lo + 1, t_hi])
+
+        # blend the hang in over the 8 cm below the chest so the shoulders keep their shape
+        ramp = np.clip((self.chest_y - y) / 0.08, 0.0, 1.0)
+        own = bilinear(self.profile)
+        return own + self.drape * ramp * np.maximum(bilinear(self.hang) - own, 0.0) + self.looseness
+
+    def _level_set(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(nearest body point + looseness · smooth normal, distance to the body, part label)."""
+        s = self.surface
+        q, tri, bary = s.projector.project(points)
+        n = np.einsum("ij,ijk->ik", bary, s.normals[s.outer_triangles[tri]])
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+        return q + self.looseness * n, np.linalg.norm(points - q, axis=1), s.outer_triangle_part[tri]
+
+    def inside(self, points: np.ndarray) -> np.ndarray:
+        """(N,) True where a point lies inside the garment's surface: nearer the body than the
+        looseness, or (hanging torso) inside the hang radius."""
+        s = self.surface
+        q, tri, _ = s.projector.project(points)
+        inside = np.linalg.norm(points - q, axis=1) < self.looseness
+        if self.drape > 0:
+            torso = np.isin(s.outer_triangle_part[tri], self.torso_parts) & (points[:, 1] < self.chest_y)
+            r, theta = self._polar(points[torso])
+            inside[torso] |= r < self._hang_radius(theta, points[torso, 1]) - 1e-9
+        return inside
+
+    def outside(self, points: np.ndarray, on_boundary: np.ndarray | None = None) -> np.ndarray:
+        """Points inside the garment surface go onto it; points outside stay (a cloth may bridge)."""
+        out = points.copy()
+        inside = self.inside(points)
+        out[inside] = self(points[inside])
+        return out
+
+    def __call__(self, points: np.ndarray, on_boundary: np.ndarray | None = None) -> np.ndarray:
+        """Project onto the surface {r = max(level-set radius, hang radius)} of the torso below the
+        chest, and onto the level set elsewhere. On the hanging part the projection is radial,
+        so a point keeps its height and direction (which keeps relaxation stable)."""
+        out, _, part = self._level_set(points)
+        torso = np.isin(part, self.torso_parts) & (points[:, 1] < self.chest_y)
+        if self.drape > 0 and torso.any():
+            p = points[torso]
+            _, theta = self._polar(p)
+            radius = self._hang_radius(theta, p[:, 1])
+            direction = np.stack([np.cos(theta), np.zeros_like(theta), np.sin(theta)], axis=1)
+            hung = np.stack([self.axis[0] + radius * direction[:, 0], p[:, 1], self.axis[1] + radius * direction[:, 2]], axis=1)
+            _, distance, _ = self._level_set(hung)
+            outside = distance >= self.looseness
+            sub = out[torso]
+            sub[outside] = hung[outside]
+            out[torso] = sub
+        return out
+
+
+def _cut_fields(surface: BodySurface, shape: KindShape) -> list:
+    """The kind's cut fields, each a function of vertex positions (V, 3) and the interpolated
+    arm label (V, 2) (left, right: 1 on arm/hand vertices, 0 elsewhere) → (V,), ≤ 0 kept."""
+    neck = surface.neck
+
+    def hem(v, arm):
+        return surface.height(shape.hem) - v[:, 1]
+
+    def neckline(v, arm):
+        # a height that drops towards the front and rises steeply away from the neck sideways
+        # (so the cut opens the neck only, never the tops of the shoulders)
+        t = np.clip((v[:, 2] - neck[2]) / 0.08, 0.0, 1.0)
+        front = t * t * (3 - 2 * t)
+        side = np.maximum(np.abs(v[:, 0] - neck[0]) - 0.05, 0.0)
+        return v[:, 1] - (neck[1] + shape.neck_back - shape.neck_front_drop * front + 1.5 * side)
+
+    def sleeve(side, column):
+        def field(v, arm):
+            # only the arm is cut by the sleeve end
+            return np.where(arm[:, column] > 0.5, surface.arm_coordinate(v, side) - shape.sleeve, -1.0)
+
+        return field
+
+    def armhole(side, sign):
+        # an upright ellipsoid around the shoulder joint, shifted out and down, leaving a strap
+        centre = surface.shoulder[side] + np.array([sign * 0.02, -0.035, 0.0])
+        radii = shape.armhole_radius * np.array([0.75, 1.0, 1.0])
+        return lambda v, arm: 1.0 - np.linalg.norm((v - centre) / radii, axis=1)
+
+    fields = [hem, neckline]
+    for column, (side, sign) in enumerate((("L", 1.0), ("R", -1.0))):
+        fields.append(sleeve(side, column) if shape.sleeve is not None else armhole(side, sign))
+    return fields
+
+
+def _crop(surface: BodySurface, shape: KindShape) -> tuple[np.ndarray, np.ndarray]:
+    drop = np.isin(surface.outer_triangle_part, [surface.part_names.index(p) for p in _DROP_PARTS])
+    v, f, used = compact(surface.vertices, surface.outer_triangles, ~drop)
+    names = surface.part_names
+    part = surface.vertex_part[used]
+    arm = np.stack(
+        [np.isin(part, [names.index(f"{p}_{s}") for p in ("upperarm", "forearm", "hand")]) for s in "lr"], axis=1
+    ).astype(np.float64)
+    for field in _cut_fields(surface, shape):
+        v, f, arm = cut_mesh(v, f, field(v, arm), arm)
+    labels = connected_components(len(v), f)
+    best = np.argmax(np.bincount(labels, weights=triangle_areas(v, f)))
+    v, f, _ = compact(v, f, labels == best)
+    return v, f
+
+
+def garment_mesh(body_surface: BodySurface, kind: str, looseness: float, config: GarmentConfig, target_vertices: int | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The rest-pose simulation mesh of a ``kind`` (see :data:`KIND_SHAPES`).
+
+    Returns vertices (V, 3), triangles (F, 3) and the mesh statistics
+    (:func:`~splatwear.garment.geometry.mesh_quality`)."""
+    if kind not in KIND_SHAPES:
+        raise SplatwearError(f"unknown garment kind {kind!r} (known: {', '.join(KIND_SHAPES)})")
+    shape = KIND_SHAPES[kind]
+    v, f = _crop(body_surface, shape)
+    target = target_vertices or config.target_vertices
+    edge = target_edge_length(float(triangle_areas(v, f).sum()), target)
+    v, f = isotropic_remesh(v, f, edge, iterations=config.remesh_iterations)
+    project = _OffsetProjection(body_surface, looseness, shape.drape, body_surface.height(shape.hem))
+    v = project(v)
+    # A short remesh on the offset surface evens out what the offset squeezed (armpits) or
+    # stretched (the hanging hem), at the edge length that keeps the vertex count.
+    edge = target_edge_length(float(triangle_areas(v, f).sum()), target)
+    v, f = isotropic_remesh(v, f, edge, iterations=config.offset_remesh_iterations, project=project)
+    if config.bridge_steps:
+        v = _bridge_creases(v, f, project, config.bridge_steps)
+        v, f = isotropic_remesh(v, f, edge, iterations=1, project=project.outside)
+    return v, f, mesh_quality(v, f)
+
+
+def _bridge_creases(v: np.ndarray, f: np.ndarray, project: _OffsetProjection, steps: int) -> np.ndarray:
+    """Let the cloth span concave creases (the armpits) instead of following the offset surface
+    into them: Laplacian smoothing steps of the interior vertices, each followed by putting the
+    vertices it moved inside the garment surface back onto it. Smoothing moves crease vertices
+    outward (kept) and convex ones inward (put back), so mainly the creases change."""
+    from splatwear.garment.remesh import boundary_vertex_mask
+
+    edges, _, _ = unique_edges(f)
+    interior = ~boundary_vertex_mask(len(v), f)
+    degree = np.bincount(edges.ravel(), minlength=len(v)).astype(np.float64)
+    for _ in range(steps):
+        centroid = np.zeros_like(v)
+        np.add.at(centroid, edges[:, 0], v[edges[:, 1]])
+        np.add.at(centroid, edges[:, 1], v[edges[:, 0]])
+        centroid /= np.maximum(degree, 1.0)[:, None]
+        moved = v.copy()
+        moved[interior] += 0.3 * (centroid[interior] - v[interior])
+        v = project.outside(moved)
+    return v
+
+
+def make_garment(
+    body,
+    kind: str,
+    pattern: Pattern | None = None,
+    looseness: float | None = None,
+    n_gaussians: int | None = None,
+    name: str | None = None,
+    fur: bool | None = None,
+    target_vertices: int | None = None,
+    seed: int = 0,
+    config: GarmentConfig | None = None,
+    surface: BodySurface | None = None,
+) -> Garment:
+    """A procedural garment of ``kind`` (:data:`KIND_SHAPES`) for ``body`` (a
+    :class:`~splatwear.body.Body`; pass ``surface`` to reuse its :class:`BodySurface`).
+
+    ``looseness`` (m) defaults to the kind's ``GarmentConfig.looseness_<kind>``; ``n_gaussians``
+    to ``gaussians_per_garment_cpu``; ``fur`` (Gaussians spread off the surface) to False;
+    ``target_vertices`` to ``config.target_vertices``."""
+    config = config or GarmentConfig()
+    if kind not in KIND_SHAPES:
+        raise SplatwearError(f"unknown garment kind {kind!r} (known: {', '.join(KIND_SHAPES)})")
+    looseness = looseness_for(kind, config) if looseness is None else float(looseness)
+    if not 0.0 <= looseness <= 0.2:
+        raise SplatwearError(f"looseness must be in [0, 0.2] m, got {looseness}")
+    surface = surface or BodySurface(body)
+    vertices, triangles, quality = garment_mesh(surface, kind, looseness, config, target_vertices)
+    garment = dress_mesh(vertices, triangles, kind, pattern, n_gaussians, name, fur, seed, config)
+    garment.meta.update({"looseness_m": looseness, "mesh_quality": quality})
+    return garment
+
+
+def dress_mesh(
+    vertices: np.ndarray,
+    triangles: np.ndarray,
+    kind: str,
+    pattern: Pattern | None = None,
+    n_gaussians: int | None = None,
+    name: str | None = None,
+    fur: bool | None = None,
+    seed: int = 0,
+    config: GarmentConfig | None = None,
+) -> Garment:
+    """Seed textured Gaussians on a rest-pose simulation mesh (V, 3) / (F, 3) and bind them:
+    the garment asset of that mesh (its ``kind`` gives the layer hint and material)."""
+    config = config or GarmentConfig()
+    if kind not in KIND_SHAPES:
+        raise SplatwearError(f"unknown garment kind {kind!r} (known: {', '.join(KIND_SHAPES)})")
+    n_gaussians = config.gaussians_per_garment_cpu if n_gaussians is None else int(n_gaussians)
+    if n_gaussians < 1:
+        raise SplatwearError(f"n_gaussians must be ≥ 1, got {n_gaussians}")
+    shape = KIND_SHAPES[kind]
+    pattern = pattern or Pattern("solid", ((0.45, 0.5, 0.55),))
+    fur = bool(fur)
+    gaussians, samples = surface_gaussians(
+        vertices, triangles, n_gaussians, lambda p, n: texture(pattern, p, n, seed=seed), config, seed=seed, fur=fur
+    )
+    v = torch.from_numpy(np.asarray(vertices)).float()
+    f = torch.from_numpy(np.asarray(triangles, dtype=np.int64))
+    binding = bind_gaussians(v, f, gaussians)
+    meta = {"pattern": pattern.to_dict(), "fur": fur, "seed": seed, "poisson_radius_m": samples.radius}
+    return Garment(name or kind, kind, shape.layer_hint, v, f, gaussians, binding, shape.material(), "procedural", meta)
