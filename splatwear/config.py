@@ -161,12 +161,24 @@ class RenderConfig:
 
 @dataclass
 class SessionConfig:
-    """The try-on session and its outputs."""
+    """The try-on session (splatwear.tryon) and ``splatwear demo``'s outputs."""
 
+    scale: str = "cpu"  # cpu | paper: Gaussian counts of the sample wardrobe and the body
+    camera_mode: str = "orbit"  # orbit (azimuth advances every step) | fixed
     orbit_degrees_per_second: float = 20.0
-    camera_distance: float = 2.6  # m
+    camera_azimuth_deg: float = 0.0  # 0: in front of the avatar (on +Z), positive towards +X
+    camera_distance: float = 2.6  # m from the target
     camera_elevation_deg: float = 5.0
+    camera_target: tuple[float, float, float] = (0.0, 0.9, 0.0)  # m, world point the camera looks at
+    torch_threads: int = 1  # torch intra-op threads while stepping (0: leave torch's setting)
     video_fps: int = 20
+    render_every: int = 2  # demo: simulation steps (1/40 s) per rendered video frame
+    demo_garments: str = "singlet,bad_books,fur_vest"  # inner → outer
+    demo_motion: str = "walk+arm_raise"  # clips joined with '+' play one after another
+    demo_frames: int = 0  # rendered frames (× render_every simulation steps); 0: one pass of the motion
+    demo_resolution: tuple[int, int] = (512, 512)  # W, H of the demo video
+    transition_seconds: float = 0.5  # blend between joined clips
+    contact_frames: int = 8  # frames on the contact sheet
 
 
 @dataclass

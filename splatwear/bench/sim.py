@@ -1,0 +1,212 @@
+"""``splatwear bench sim``: XPBD cloth cost and quality for 1, 2 and 3 layered garments.
+
+Each case dresses the rest body in garments (inner → outer), plays the procedural walk (with
+its blend-in from rest) and reports the median wall time of :meth:`ClothSolver.step` per
+1/40 s frame after warm-up (lowest of ``--repeats`` replays: the machine is shared), and,
+sampled every ``--sample-every`` frames of the first replay: mean edge strain,
+the fraction of particles inside a capsule (deeper than the collision thickness) and the
+fraction of outer-garment particles inside the garment just beneath. Every case runs with the
+layer springs on and off. Garments come from the sample wardrobe (built into the cache on
+first use), or from the procedural meshes of its items when the wardrobe cannot be built.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+DESCRIPTION = "cloth simulation: ms per frame, stretch, tunnelling, layer penetration (1-3 garments, springs on/off)"
+
+# inner → outer, sample-wardrobe names; bad_books + longsleeve is the "two garments of ~2000
+# particles" target case.
+TARGET_MS = 15.0  # issue 4: two garments of ~2000 particles, one 1/40 s frame on this CPU
+OUTFITS = (("bad_books",), ("bad_books", "longsleeve"), ("bad_books", "hoodie"), ("singlet", "bad_books", "hoodie"))
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--frames", type=int, default=120, help="frames to time per case after warm-up (default 120 = 3 s)")
+    parser.add_argument("--warmup", type=int, default=5, help="untimed frames first (graph capture, caches)")
+    parser.add_argument("--sample-every", type=int, default=10, help="quality metrics every N frames")
+    parser.add_argument("--repeats", type=int, default=2, help="timed replays per case; the lowest median is reported (default 2)")
+    parser.add_argument(
+        "--outfits", default=None,
+        help="';'-separated outfits of ','-separated sample garments, inner first (default: "
+        + "; ".join(",".join(o) for o in OUTFITS) + ")",
+    )
+
+
+def _wardrobe(config):
+    """``({name: path}, None)`` of the built sample wardrobe, or ``(None, reason)`` when it cannot be built."""
+    from splatwear.errors import SplatwearError
+    from splatwear.garment import sample_wardrobe
+
+    try:
+        return sample_wardrobe(scale="cpu", config=config.garment, body_config=config.body), None
+    except SplatwearError as exc:
+        print(f"sample wardrobe unavailable ({exc}); using the procedural meshes of its items")
+        return None, str(exc)
+
+
+def _garments(names, wardrobe, config, body):
+    """[(name, vertices, triangles, material)] of sample-wardrobe garments (inner → outer): the
+    built assets, or without a wardrobe the procedural meshes of the same items (same kind and
+    vertex count, no Gaussians)."""
+    from splatwear.errors import SplatwearError
+    from splatwear.garment import KIND_SHAPES, WARDROBE, load_garment
+
+    items = {item.name: item for item in WARDROBE}
+    missing = [n for n in names if n not in items]
+    if missing:
+        raise SplatwearError(f"bench sim: unknown sample garment(s) {missing} (known: {', '.join(items)})")
+    if wardrobe is not None:
+        loaded = [load_garment(wardrobe[n]) for n in names]
+        return [(g.name, g.vertices, g.triangles, g.material) for g in loaded]
+    from splatwear.garment.procedural import BodySurface, garment_mesh, looseness_for
+
+    surface = BodySurface(body)
+    out = []
+    for name in names:
+        kind = items[name].kind
+        v, f, _ = garment_mesh(surface, kind, looseness_for(kind, config.garment), config.garment, target_vertices=items[name].vertices)
+        out.append((name, v, f, KIND_SHAPES[kind].material()))
+    return out
+
+
+def _walk_joints(body, frames: int, config):
+    from splatwear.motion.procedural import walk
+    from splatwear.motion.skeleton import Skeleton
+
+    sk = Skeleton.from_rest(body.bone_names, body.bone_parents, body.rest_joints.cpu().numpy(), body.rest_vertices.cpu().numpy())
+    clip = walk(sk, fps=1.0 / config.sim.dt).with_blend_in(config.motion.blend_in_seconds)
+    index = [clip.frame_index(k) for k in range(frames)]
+    joints = []
+    for start in range(0, frames, 64):  # batched posing, in chunks to bound memory
+        chunk = index[start : start + 64]
+        joints.append(body.pose(clip.rotations[chunk], clip.root_translation[chunk]).joints)
+    import torch
+
+    return torch.cat(joints)
+
+
+def _replay(body, garments, joints, sim_config, device, args, measure: bool):
+    """One replay of the clip: (solver, wall times, thread CPU times, metric samples)."""
+    from splatwear.device import synchronize
+    from splatwear.sim import ClothSolver
+
+    solver = ClothSolver([(v, f, m) for _, v, f, m in garments], body.capsules, sim_config, device, rest_joints=body.rest_joints)
+    times, cpu_times, samples = [], [], []
+    previous = body.rest_joints
+    for k in range(len(joints)):
+        synchronize(device)
+        t0, c0 = time.perf_counter(), time.thread_time()
+        solver.step(previous, joints[k])
+        synchronize(device)
+        if k >= args.warmup:
+            times.append(time.perf_counter() - t0)
+            cpu_times.append(time.thread_time() - c0)
+            if measure and (k - args.warmup) % args.sample_every == 0:
+                samples.append((solver.stretch(), solver.tunnel_fraction(joints[k]), solver.layer_penetration_fraction()))
+        previous = joints[k]
+    return solver, times, cpu_times, samples
+
+
+def _run_case(body, garments, joints, sim_config, device, args):
+    """Quality metrics from the first replay; times: the lowest per-replay median of ``--repeats`` replays."""
+    solver, times, cpu_times, samples = _replay(body, garments, joints, sim_config, device, args, measure=True)
+    medians = [np.median(times)]
+    cpu_medians = [np.median(cpu_times)]
+    p90 = [np.percentile(times, 90)]
+    for _ in range(args.repeats - 1):
+        _, t, c, _ = _replay(body, garments, joints, sim_config, device, args, measure=False)
+        medians.append(np.median(t))
+        cpu_medians.append(np.median(c))
+        p90.append(np.percentile(t, 90))
+    best = int(np.argmin(medians))
+    stretch, tunnel, layer = (float(np.mean(col)) for col in zip(*samples))
+    return {
+        "garments": [name for name, *_ in garments],
+        "layer_springs": sim_config.layer_springs,
+        "particles": solver.num_particles,
+        "constraints": solver.num_constraints,
+        "colors": len(solver.color_ranges),
+        "ms_per_frame_median": round(1e3 * float(medians[best]), 3),
+        "ms_per_frame_p90": round(1e3 * float(p90[best]), 3),
+        "thread_cpu_ms_per_frame_median": round(1e3 * float(cpu_medians[best]), 3),
+        "ms_per_frame_median_per_replay": [round(1e3 * float(m), 3) for m in medians],
+        "stretch_mean": round(stretch, 5),
+        "tunnel_fraction": round(tunnel, 5),
+        "layer_penetration_fraction": round(layer, 5),
+        "rollbacks": solver.rollbacks,
+    }
+
+
+def run(args, config) -> dict:
+    from splatwear.bench.commands import machine_summary
+    from splatwear.body import Body
+
+    outfits = OUTFITS if not args.outfits else tuple(tuple(k.strip() for k in o.split(",")) for o in args.outfits.split(";"))
+    body = Body(config.body, device=args.device)
+    frames = args.warmup + args.frames
+    joints = _walk_joints(body, frames, config)
+    wardrobe, failure = _wardrobe(config)
+    source = "sample wardrobe (cpu scale)" if wardrobe is not None else f"procedural meshes of the sample-wardrobe items (wardrobe build failed: {failure})"
+    cases = []
+    for names in outfits:
+        garments = _garments(names, wardrobe, config, body)
+        for springs in (True, False):
+            sim_config = dataclasses.replace(config.sim, layer_springs=springs)
+            case = _run_case(body, garments, joints, sim_config, args.device, args)
+            print(f"{'+'.join(case['garments'])} springs {'on' if springs else 'off'}: {case['particles']} particles, "
+                  f"{case['ms_per_frame_median']:.1f} ms/frame ({case['thread_cpu_ms_per_frame_median']:.1f} ms CPU), "
+                  f"tunnel {case['tunnel_fraction']:.2%}, layer penetration {case['layer_penetration_fraction']:.2%}, rollbacks {case['rollbacks']}")
+            cases.append(case)
+    import os
+
+    return {
+        "device": args.device,
+        "machine": machine_summary(args.device),
+        "load_average_1min_after": round(os.getloadavg()[0], 2),
+        "substeps": config.sim.substeps,
+        "dt": config.sim.dt,
+        "frames": args.frames,
+        "repeats": args.repeats,
+        "motion": f"procedural walk after a {config.motion.blend_in_seconds:g} s blend-in from rest",
+        "garment_source": source,
+        "cases": cases,
+    }
+
+
+def to_markdown(result: dict) -> str:
+    lines = [
+        "# Cloth simulation benchmark",
+        "",
+        f"`splatwear bench sim` — {result['machine']}.",
+        f"{result['substeps']} substeps per {result['dt']:.4f} s frame, {result['frames']} timed frames of a {result['motion']}, "
+        f"replayed {result['repeats']}× per case (times: the replay with the lowest median; quality: the first replay); "
+        f"garments from the {result['garment_source']}. "
+        f"Machine load (1-min average) at the end of the run: {result['load_average_1min_after']} — other jobs share the cores, so wall times are upper bounds; "
+        "the thread CPU time of the stepping thread (Warp runs CPU kernels on it) is the better estimate of an idle machine's wall time.",
+        "Stretch = mean |L/L₀ − 1| over edges; tunnel = particles inside a capsule (deeper than the collision thickness); "
+        "layer penetration = outer-garment particles inside the garment beneath. Quality columns are means over frames sampled every few frames.",
+        "",
+        "| garments (inner → outer) | layer springs | particles | ms/frame (median) | ms/frame (p90) | thread CPU ms/frame (median) | stretch | tunnel | layer penetration | rollbacks |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    target = [c for c in result["cases"] if c["garments"] == list(OUTFITS[1]) and c["layer_springs"]]
+    if target:
+        t = target[0]
+        verdict = "meets" if t["ms_per_frame_median"] <= TARGET_MS else f"misses by {t['ms_per_frame_median'] - TARGET_MS:.1f} ms"
+        lines[3:3] = [
+            f"Target: ≤ {TARGET_MS:g} ms per frame for two garments of ~2000 particles each with layer springs "
+            f"({' + '.join(OUTFITS[1])}, {t['particles']} particles): {t['ms_per_frame_median']:.1f} ms median wall, "
+            f"{t['thread_cpu_ms_per_frame_median']:.1f} ms thread CPU — {verdict}. Repeated runs on the shared machine vary by about ±30 %.",
+            "",
+        ]
+    for c in result["cases"]:
+        lines.append(
+            f"| {', '.join(c['garments'])} | {'on' if c['layer_springs'] else 'off'} | {c['particles']} | {c['ms_per_frame_median']:.2f} | "
+            f"{c['ms_per_frame_p90']:.2f} | {c['thread_cpu_ms_per_frame_median']:.2f} | {c['stretch_mean']:.2%} | {c['tunnel_fraction']:.2%} | {c['layer_penetration_fraction']:.2%} | {c['rollbacks']} |"
+        )
+    return "\n".join(lines) + "\n"

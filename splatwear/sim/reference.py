@@ -1,0 +1,245 @@
+"""Plain numpy twins of the kernels in :mod:`splatwear.sim.sim_kernels` (slow; tests only).
+
+Each function takes and returns numpy arrays (float64 is fine) with the kernel's argument
+names and processes elements one after the other in index order, so a kernel launched per
+colour (or over all colours on the CPU) must match it up to float32 rounding.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "predict",
+    "solve_distance",
+    "solve_layer",
+    "collide_capsules",
+    "interpolate_capsule_ends",
+    "find_capsule_candidates",
+    "closest_point_on_triangle",
+    "nearest_triangles",
+    "gather_positions",
+]
+
+
+def _segment_param(p, a, b) -> float:
+    ab = b - a
+    den = ab @ ab
+    return float(np.clip((p - a) @ ab / den, 0.0, 1.0)) if den > 1e-12 else 0.0
+
+
+def _surface_distance(p, a, b, ra, rb) -> float:
+    t = _segment_param(p, a, b)
+    return float(np.linalg.norm(p - (a + (b - a) * t)) - (ra + (rb - ra) * t))
+
+
+def predict(x, v, inv_mass, damp, gravity, h):
+    """x_prev = x; x ← x + (v + g h)·damp·h for particles with inverse mass > 0. Returns (x, x_prev)."""
+    x_prev = x.copy()
+    moving = inv_mass > 0
+    x = x.copy()
+    x[moving] += (v[moving] + np.asarray(gravity) * h) * damp[moving, None] * h
+    return x, x_prev
+
+
+def solve_distance(x, inv_mass, pairs, rest, alpha_tilde, lam, first_iteration):
+    """XPBD distance constraints projected sequentially in index order. Returns (x, lam)."""
+    x, lam = x.copy(), lam.copy()
+    for c, (i, j) in enumerate(pairs):
+        wsum = inv_mass[i] + inv_mass[j] + alpha_tilde[c]
+        if wsum <= 0:
+            continue
+        d = x[i] - x[j]
+        length = np.linalg.norm(d)
+        if length < 1e-9:
+            continue
+        lam0 = 0.0 if first_iteration else lam[c]
+        dlam = (-(length - rest[c]) - alpha_tilde[c] * lam0) / wsum
+        lam[c] = lam0 + dlam
+        n = d / length
+        x[i] += n * inv_mass[i] * dlam
+        x[j] -= n * inv_mass[j] * dlam
+    return x, lam
+
+
+def _friction(p, pp, n, push, surface_motion, mu_s, mu_k):
+    rel = (p - pp) - surface_motion
+    tang = rel - n * (rel @ n)
+    tl = np.linalg.norm(tang)
+    if tl < mu_s * push:
+        return p - tang
+    if tl > 0:
+        return p - tang * min(mu_k * push / tl, 1.0)
+    return p
+
+
+def solve_layer(x, x_prev, inv_mass, particles, tri, bary, contact, mu_static, mu_kinetic, thickness, max_depenetration, alpha_tilde, lam, first_iteration):
+    """One-sided layer springs with friction, skipped for particles in capsule contact (see the kernel). Returns (x, lam)."""
+    x, lam = x.copy(), lam.copy()
+    for k, i in enumerate(particles):
+        a, b, c = tri[k]
+        if a < 0 or contact[i] or inv_mass[i] <= 0:
+            continue
+        u, v = bary[k]
+        q = x[a] * u + x[b] * v + x[c] * (1 - u - v)
+        nn = np.cross(x[b] - x[a], x[c] - x[a])
+        if np.linalg.norm(nn) < 1e-12:
+            continue
+        n = nn / np.linalg.norm(nn)
+        w = inv_mass[i]
+        q_prev = x_prev[a] * u + x_prev[b] * v + x_prev[c] * (1 - u - v)
+        nn_prev = np.cross(x_prev[b] - x_prev[a], x_prev[c] - x_prev[a])
+        pen_prev = 0.0
+        if np.linalg.norm(nn_prev) > 1e-12:
+            pen_prev = max(thickness - (x_prev[i] - q_prev) @ (nn_prev / np.linalg.norm(nn_prev)), 0.0)
+        cval = (x[i] - q) @ n - thickness + max(pen_prev - max_depenetration, 0.0)
+        lam0 = 0.0 if first_iteration else lam[k]
+        lam_new = max(lam0 + (-cval - alpha_tilde * lam0) / (w + alpha_tilde), 0.0)
+        dlam = lam_new - lam0
+        lam[k] = lam_new
+        if dlam <= 0:
+            continue
+        push = w * dlam
+        p = x[i] + n * push
+        x[i] = _friction(p, x_prev[i], n, push, q - q_prev, mu_static[i], mu_kinetic[i])
+    return x, lam
+
+
+def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, radius_b,
+                     candidates, candidate_count, mu_static, mu_kinetic, thickness,
+                     max_depenetration, h, max_speed, gravity, predict_next):
+    """Capsule push-out, friction, velocity, health flag and optional next prediction (see the kernel).
+
+    ends_prev, ends_now (C,2,3): capsule end points at the substep's start and end. Returns (x, x_prev, v, contact, bad).
+    """
+    x, x_prev = x.copy(), x_prev.copy()
+    v = np.zeros_like(x)
+    contact = np.zeros(len(x), dtype=np.int64)
+    bad = 0
+    for i in range(len(x)):
+        p, pp = x[i].copy(), x_prev[i].copy()
+        if inv_mass[i] > 0:
+            for k in range(candidate_count[i]):
+                c = candidates[i, k]
+                a1, b1 = ends_now[c]
+                a0, b0 = ends_prev[c]
+                ra, rb = radius_a[c], radius_b[c]
+                t = _segment_param(p, a1, b1)
+                q = a1 + (b1 - a1) * t
+                d = np.linalg.norm(p - q)
+                reach = ra + (rb - ra) * t + thickness
+                if d >= reach:
+                    continue
+                if d > 1e-9:
+                    n = (p - q) / d
+                else:
+                    axis = b1 - a1
+                    n = np.cross(axis, [1.0, 0.0, 0.0])
+                    if np.linalg.norm(n) < 1e-9 * np.linalg.norm(axis) + 1e-12:
+                        n = np.cross(axis, [0.0, 0.0, 1.0])
+                    n = n / np.linalg.norm(n)
+                t0 = _segment_param(pp, a0, b0)
+                start_side = pp - (a0 + (b0 - a0) * t0)
+                pen_prev = max(thickness + ra + (rb - ra) * t0 - np.linalg.norm(start_side), 0.0)
+                residual = max(pen_prev - max_depenetration, 0.0)
+                push = (reach - d) - residual
+                if start_side @ (p - q) < 0:  # crossed the axis: leave on the side it came from
+                    axis = b1 - a1
+                    side = start_side - axis * (start_side @ axis) / (axis @ axis) if axis @ axis > 1e-18 else start_side
+                    if np.linalg.norm(side) > 1e-9:
+                        n = side / np.linalg.norm(side)
+                        push = reach - (p - q) @ n - residual
+                if push <= 0:
+                    continue
+                contact[i] = 1
+                p = p + n * push
+                p = _friction(p, pp, n, push, q - (a0 + (b0 - a0) * t), mu_static[i], mu_kinetic[i])
+        vel = (p - pp) / h
+        v[i] = vel
+        if not np.isfinite(p).all():
+            bad = 2
+        elif not predict_next and vel @ vel > max_speed**2:
+            bad = max(bad, 1)
+        if predict_next and inv_mass[i] > 0:
+            x_prev[i] = p
+            x[i] = p + (vel + np.asarray(gravity) * h) * damp[i] * h
+        else:
+            x_prev[i] = pp
+            x[i] = p
+    return x, x_prev, v, contact, bad
+
+
+def interpolate_capsule_ends(ends0, ends1, substeps):
+    """(substeps + 1, E, 3): the ends at each substep boundary s, ends0 (1 − s/S) + ends1 s/S."""
+    f = np.arange(substeps + 1)[:, None, None] / substeps
+    return ends0[None] * (1 - f) + ends1[None] * f
+
+
+def find_capsule_candidates(x, ends0, ends1, radius_a, radius_b, margin, kmax):
+    """Per particle, up to kmax capsule indices, nearest first by the distance d to the mid-frame
+    capsule, among those with d < margin + slack (largest end displacement from mid-frame)."""
+    mid = 0.5 * (ends0 + ends1)
+    slack = np.linalg.norm(ends1 - mid, axis=2).max(axis=1)
+    out = []
+    for p in x:
+        found = []
+        for c in range(len(radius_a)):
+            d = _surface_distance(p, mid[c, 0], mid[c, 1], radius_a[c], radius_b[c])
+            if d < margin + slack[c]:
+                found.append((d, c))
+        found.sort(key=lambda item: item[0])  # stable: ties keep capsule order
+        out.append([c for _, c in found[:kmax]])
+    return out
+
+
+def closest_point_on_triangle(p, a, b, c):
+    """Barycentrics (u, v, w) of the point of triangle abc closest to p: q = u a + v b + w c.
+
+    Ericson, Real-Time Collision Detection §5.1.5 (Voronoi regions of vertices, edges, face).
+    """
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = ab @ ap, ac @ ap
+    if d1 <= 0 and d2 <= 0:
+        return 1.0, 0.0, 0.0
+    bp = p - b
+    d3, d4 = ab @ bp, ac @ bp
+    if d3 >= 0 and d4 <= d3:
+        return 0.0, 1.0, 0.0
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0 and d1 >= 0 and d3 <= 0:
+        v = d1 / (d1 - d3)
+        return 1 - v, v, 0.0
+    cp = p - c
+    d5, d6 = ab @ cp, ac @ cp
+    if d6 >= 0 and d5 <= d6:
+        return 0.0, 0.0, 1.0
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0 and d2 >= 0 and d6 <= 0:
+        w = d2 / (d2 - d6)
+        return 1 - w, 0.0, w
+    va = d3 * d6 - d5 * d4
+    if va <= 0 and (d4 - d3) >= 0 and (d5 - d6) >= 0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return 0.0, 1 - w, w
+    denom = 1.0 / (va + vb + vc)
+    v, w = vb * denom, vc * denom
+    return 1 - v - w, v, w
+
+
+def nearest_triangles(points, vertices, triangles, max_distance):
+    """Brute-force nearest triangle of each point: (distance (N,), closest point (N,3)); inf where none within max_distance."""
+    dist = np.full(len(points), np.inf)
+    closest = np.zeros((len(points), 3))
+    for k, p in enumerate(points):
+        for a, b, c in triangles:
+            u, v, w = closest_point_on_triangle(p, vertices[a], vertices[b], vertices[c])
+            q = u * vertices[a] + v * vertices[b] + w * vertices[c]
+            d = np.linalg.norm(p - q)
+            if d < dist[k] and d < max_distance:
+                dist[k], closest[k] = d, q
+    return dist, closest
+
+
+def gather_positions(x, to_internal):
+    """out[i] = x[to_internal[i]]."""
+    return x[to_internal]

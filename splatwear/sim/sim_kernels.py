@@ -1,0 +1,479 @@
+"""Warp kernels of the XPBD cloth solver (:class:`splatwear.sim.ClothSolver` launches them).
+
+Every kernel has a plain numpy twin in :mod:`splatwear.sim.reference`, compared in
+``tests/sim/test_kernels.py``. Units: metres, seconds, kilograms; ``h`` is the substep length.
+
+One substep is three launches (``predict`` runs once per frame; later substeps' predictions
+are fused into the previous substep's ``collide_capsules``)::
+
+    predict            x_prev ← x;  v ← (v + g h)·damp;  x ← x + v h
+    solve_distance     XPBD distance constraints (stretch edges and bending pairs), colour order
+    solve_layer        one-sided layer springs: outer particle ≥ thickness outside its inner triangle
+    collide_capsules   capsule push-out + static/kinetic friction, then v ← (x − x_prev)/h, NaN
+                       check, and the next substep's predict
+
+Per frame, ``interpolate_capsule_ends`` places the capsules at every substep boundary,
+``capsule_bounds`` and ``find_capsule_candidates`` pick the few capsules near each particle and
+``query_layer_triangles`` the nearest inner-garment triangle of each outer particle.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+__all__ = [
+    "predict",
+    "solve_distance",
+    "solve_layer",
+    "collide_capsules",
+    "interpolate_capsule_ends",
+    "capsule_bounds",
+    "find_capsule_candidates",
+    "query_layer_triangles",
+    "capsule_depths",
+    "layer_signed_distances",
+    "gather_positions",
+]
+
+
+@wp.func
+def segment_param(p: wp.vec3, a: wp.vec3, b: wp.vec3) -> float:
+    """t ∈ [0, 1] of the point of segment ab closest to p."""
+    ab = b - a
+    den = wp.dot(ab, ab)
+    t = float(0.0)
+    if den > 1.0e-12:
+        t = wp.clamp(wp.dot(p - a, ab) / den, 0.0, 1.0)
+    return t
+
+
+
+
+@wp.func
+def capsule_surface_distance(p: wp.vec3, a: wp.vec3, b: wp.vec3, ra: float, rb: float) -> float:
+    """Signed distance of p to the tapered capsule (a, ra)–(b, rb): |p − axis point| − r(t)."""
+    t = segment_param(p, a, b)
+    q = a + (b - a) * t
+    return wp.length(p - q) - (ra + (rb - ra) * t)
+
+
+@wp.kernel
+def predict(
+    x: wp.array(dtype=wp.vec3),
+    x_prev: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=float),
+    damp: wp.array(dtype=float),
+    gravity: wp.vec3,
+    h: float,
+):
+    """Explicit prediction; ``damp`` is the per-substep velocity factor of the particle's garment."""
+    i = wp.tid()
+    p = x[i]
+    x_prev[i] = p
+    if inv_mass[i] > 0.0:
+        vel = (v[i] + gravity * h) * damp[i]
+        x[i] = p + vel * h
+
+
+@wp.kernel
+def solve_distance(
+    x: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=float),
+    pairs: wp.array(dtype=wp.vec2i),
+    rest: wp.array(dtype=float),
+    alpha_tilde: wp.array(dtype=float),
+    lam: wp.array(dtype=float),
+    first_iteration: int,
+    offset: int,
+):
+    """XPBD distance constraint C = |x_i − x_j| − L (Macklin et al. 2016).
+
+    Δλ = (−C − α̃ λ) / (w_i + w_j + α̃),  x_i += w_i Δλ n,  x_j −= w_j Δλ n,  α̃ = α / h².
+    λ accumulates over the iterations of one substep (``first_iteration`` = 1 starts it at 0).
+    Constraint ``offset + tid``: launched once per colour (CUDA) or once over all colours in
+    colour order (CPU, where a launch is a serial loop) — both give the same result because
+    the constraints of one colour share no particle.
+    """
+    c = wp.tid() + offset
+    ij = pairs[c]
+    i = ij[0]
+    j = ij[1]
+    wi = inv_mass[i]
+    wj = inv_mass[j]
+    at = alpha_tilde[c]
+    wsum = wi + wj + at
+    if wsum <= 0.0:
+        return
+    d = x[i] - x[j]
+    length = wp.length(d)
+    if length < 1.0e-9:
+        return
+    lam0 = float(0.0)
+    if first_iteration == 0:
+        lam0 = lam[c]
+    dlam = (-(length - rest[c]) - at * lam0) / wsum
+    lam[c] = lam0 + dlam
+    n = d / length
+    x[i] = x[i] + n * (wi * dlam)
+    x[j] = x[j] - n * (wj * dlam)
+
+
+@wp.kernel
+def solve_layer(
+    x: wp.array(dtype=wp.vec3),
+    x_prev: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=float),
+    particles: wp.array(dtype=int),
+    tri: wp.array(dtype=wp.vec3i),
+    bary: wp.array(dtype=wp.vec2),
+    contact: wp.array(dtype=int),
+    mu_static: wp.array(dtype=float),
+    mu_kinetic: wp.array(dtype=float),
+    thickness: float,
+    max_depenetration: float,
+    alpha_tilde: float,
+    lam: wp.array(dtype=float),
+    first_iteration: int,
+):
+    """One-sided layer spring of outer particle k against its inner triangle (a, b, c).
+
+    q = u a + v b + (1 − u − v) c (barycentrics from the frame's nearest-triangle query),
+    n = normalize((b − a) × (c − a)) (outward winding), C = (x − q)·n − thickness ≥ 0.
+    Penetration that existed at the substep's start (the same C at x_prev) is removed at most
+    ``max_depenetration`` per substep, as for capsules: C ≥ −max(pen_prev − max_depenetration, 0).
+    A particle that a capsule pushed in the previous substep (``contact``) gets no layer spring:
+    where layers are pinched between body capsules (an armpit) the body wins, instead of the two
+    projections ratcheting the cloth sideways.
+    Only the outer particle moves (the inner garment acts as kinematic here), so particles are
+    independent and the launch order does not matter. λ is clamped to pushes (λ ≥ 0).
+    Friction: the tangential motion of x relative to q over the substep is cancelled when below
+    μ_s·Δn and otherwise reduced by μ_k·Δn, where Δn is the normal correction.
+    """
+    k = wp.tid()
+    t = tri[k]
+    if t[0] < 0:
+        return
+    i = particles[k]
+    if contact[i] != 0:
+        return
+    w = inv_mass[i]
+    if w <= 0.0:
+        return
+    uv = bary[k]
+    u = uv[0]
+    vb = uv[1]
+    xa = x[t[0]]
+    xb = x[t[1]]
+    xc = x[t[2]]
+    q = xa * u + xb * vb + xc * (1.0 - u - vb)
+    nn = wp.cross(xb - xa, xc - xa)
+    nl = wp.length(nn)
+    if nl < 1.0e-12:
+        return
+    n = nn / nl
+    p = x[i]
+    pa = x_prev[t[0]]
+    pb = x_prev[t[1]]
+    pc = x_prev[t[2]]
+    q_prev = pa * u + pb * vb + pc * (1.0 - u - vb)
+    pen_prev = float(0.0)
+    nn_prev = wp.cross(pb - pa, pc - pa)
+    npl = wp.length(nn_prev)
+    if npl > 1.0e-12:
+        pen_prev = wp.max(thickness - wp.dot(x_prev[i] - q_prev, nn_prev / npl), 0.0)
+    c_val = wp.dot(p - q, n) - thickness + wp.max(pen_prev - max_depenetration, 0.0)
+    lam0 = float(0.0)
+    if first_iteration == 0:
+        lam0 = lam[k]
+    dlam = (-c_val - alpha_tilde * lam0) / (w + alpha_tilde)
+    lam_new = wp.max(lam0 + dlam, 0.0)
+    dlam = lam_new - lam0
+    lam[k] = lam_new
+    if dlam <= 0.0:
+        return
+    push = w * dlam
+    p = p + n * push
+    rel = (p - x_prev[i]) - (q - q_prev)
+    tang = rel - n * wp.dot(rel, n)
+    tl = wp.length(tang)
+    if tl < mu_static[i] * push:
+        p = p - tang
+    elif tl > 0.0:
+        p = p - tang * wp.min(mu_kinetic[i] * push / tl, 1.0)
+    x[i] = p
+
+
+@wp.kernel
+def collide_capsules(
+    x: wp.array(dtype=wp.vec3),
+    x_prev: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=float),
+    damp: wp.array(dtype=float),
+    ends_prev: wp.array(dtype=wp.vec3),
+    ends_now: wp.array(dtype=wp.vec3),
+    radius_a: wp.array(dtype=float),
+    radius_b: wp.array(dtype=float),
+    candidates: wp.array2d(dtype=int),
+    candidate_count: wp.array(dtype=int),
+    mu_static: wp.array(dtype=float),
+    mu_kinetic: wp.array(dtype=float),
+    thickness: float,
+    max_depenetration: float,
+    h: float,
+    max_speed: float,
+    gravity: wp.vec3,
+    predict_next: int,
+    contact: wp.array(dtype=int),
+    bad: wp.array(dtype=int),
+):
+    """Capsule collisions with friction, the velocity update, the health check and (when
+    ``predict_next`` = 1) the next substep's :func:`predict`, fused into one pass.
+
+    Capsule c runs from ``ends[2c]`` to ``ends[2c + 1]``: ``ends_now`` at the substep's end,
+    ``ends_prev`` at its start (rows of :func:`interpolate_capsule_ends`). For each candidate
+    capsule, with axis point q(t) and radius r(t): pen = r + thickness − |x − q|.
+    If pen > 0 the particle moves out along the shortest way n = (x − q)/|x − q| — unless it
+    crossed the capsule's axis during the substep (x − q and x_prev − q_prev point to opposite
+    sides), when it leaves on the side it came from (n = that side's direction perpendicular
+    to the axis, push to the plane at distance r + thickness), so cloth pinched between
+    capsules is not shoved through a limb. Depth that
+    already existed at the substep's start (x_prev against the previous capsule, pen_prev) is
+    removed at most ``max_depenetration`` per substep, so particles starting inside a capsule
+    leave it at ≤ max_depenetration / h instead of exploding (and a push fighting the cloth's
+    own constraints settles into an equilibrium rather than pumping velocity).
+    Friction against the capsule's axis motion as in :func:`solve_layer`.
+    ``contact[i]`` = 1 when any capsule pushed the particle in this substep, else 0.
+    Then v = (x − x_prev)/h. A non-finite position sets ``bad[0]`` to 2; |v| > max_speed at the
+    frame's last substep (``predict_next`` = 0) sets it to 1 — a constraint snapping back inside
+    the frame is transient, a runaway is still fast at the frame's end.
+    """
+    i = wp.tid()
+    p = x[i]
+    pp = x_prev[i]
+    w = inv_mass[i]
+    touched = int(0)
+    if w > 0.0:
+        for k in range(candidate_count[i]):
+            c = candidates[i, k]
+            a1 = ends_now[2 * c]
+            b1 = ends_now[2 * c + 1]
+            ra = radius_a[c]
+            rb = radius_b[c]
+            t = segment_param(p, a1, b1)
+            q = a1 + (b1 - a1) * t
+            diff = p - q
+            reach = ra + (rb - ra) * t + thickness
+            d2 = wp.dot(diff, diff)
+            if d2 < reach * reach:
+                d = wp.sqrt(d2)
+                pen = reach - d
+                n = wp.vec3(0.0)
+                if d > 1.0e-9:
+                    n = diff / d
+                else:
+                    axis = b1 - a1
+                    n = wp.cross(axis, wp.vec3(1.0, 0.0, 0.0))
+                    if wp.length(n) < 1.0e-9 * wp.length(axis) + 1.0e-12:
+                        n = wp.cross(axis, wp.vec3(0.0, 0.0, 1.0))
+                    n = wp.normalize(n)
+                a0 = ends_prev[2 * c]
+                b0 = ends_prev[2 * c + 1]
+                t0 = segment_param(pp, a0, b0)
+                start_side = pp - (a0 + (b0 - a0) * t0)
+                pen_prev = wp.max(thickness + ra + (rb - ra) * t0 - wp.length(start_side), 0.0)
+                residual = wp.max(pen_prev - max_depenetration, 0.0)
+                push = pen - residual
+                if wp.dot(start_side, diff) < 0.0:
+                    # crossed the axis during the substep: leave on the side it came from
+                    axis = b1 - a1
+                    al = wp.length(axis)
+                    side = start_side
+                    if al > 1.0e-9:
+                        side = start_side - axis * (wp.dot(start_side, axis) / (al * al))
+                    sl = wp.length(side)
+                    if sl > 1.0e-9:
+                        n = side / sl
+                        push = reach - wp.dot(diff, n) - residual
+                if push > 0.0:
+                    touched = 1
+                    p = p + n * push
+                    surface_motion = q - (a0 + (b0 - a0) * t)
+                    rel = (p - pp) - surface_motion
+                    tang = rel - n * wp.dot(rel, n)
+                    tl = wp.length(tang)
+                    if tl < mu_static[i] * push:
+                        p = p - tang
+                    elif tl > 0.0:
+                        p = p - tang * wp.min(mu_kinetic[i] * push / tl, 1.0)
+    contact[i] = touched
+    vel = (p - pp) / h
+    v[i] = vel
+    if not wp.isfinite(p):
+        wp.atomic_max(bad, 0, 2)
+    elif predict_next == 0 and wp.dot(vel, vel) > max_speed * max_speed:
+        wp.atomic_max(bad, 0, 1)
+    if predict_next != 0 and w > 0.0:
+        x_prev[i] = p
+        x[i] = p + (vel + gravity * h) * damp[i] * h
+    else:
+        x_prev[i] = pp
+        x[i] = p
+
+
+@wp.kernel
+def interpolate_capsule_ends(ends0: wp.array(dtype=wp.vec3), ends1: wp.array(dtype=wp.vec3), out: wp.array2d(dtype=wp.vec3)):
+    """Per frame: ``out[s, e]`` = capsule end e at substep boundary s of S = out.shape[0] − 1,
+    linearly between the frame's start (``ends0``, s = 0) and end (``ends1``, s = S)."""
+    s, e = wp.tid()
+    f = float(s) / float(out.shape[0] - 1)
+    out[s, e] = ends0[e] * (1.0 - f) + ends1[e] * f
+
+
+@wp.kernel
+def capsule_bounds(
+    ends0: wp.array(dtype=wp.vec3),
+    ends1: wp.array(dtype=wp.vec3),
+    radius_a: wp.array(dtype=float),
+    radius_b: wp.array(dtype=float),
+    mid: wp.array(dtype=wp.vec3),
+    slack: wp.array(dtype=float),
+    bounds: wp.array(dtype=wp.vec4),
+):
+    """Per frame, capsule c: its mid-frame ends ``mid[2c], mid[2c+1]`` = (ends0 + ends1)/2, the
+    largest distance ``slack[c]`` an end moves from there during the frame, and a bounding
+    sphere ``bounds[c]`` (centre xyz, radius w) of the mid-frame capsule."""
+    c = wp.tid()
+    a = (ends0[2 * c] + ends1[2 * c]) * 0.5
+    b = (ends0[2 * c + 1] + ends1[2 * c + 1]) * 0.5
+    mid[2 * c] = a
+    mid[2 * c + 1] = b
+    slack[c] = wp.max(wp.length(ends1[2 * c] - a), wp.length(ends1[2 * c + 1] - b))
+    center = (a + b) * 0.5
+    bounds[c] = wp.vec4(center[0], center[1], center[2], wp.length(b - a) * 0.5 + wp.max(radius_a[c], radius_b[c]))
+
+
+@wp.kernel
+def find_capsule_candidates(
+    x: wp.array(dtype=wp.vec3),
+    mid: wp.array(dtype=wp.vec3),
+    slack: wp.array(dtype=float),
+    bounds: wp.array(dtype=wp.vec4),
+    radius_a: wp.array(dtype=float),
+    radius_b: wp.array(dtype=float),
+    margin: float,
+    candidates: wp.array2d(dtype=int),
+    candidate_distance: wp.array2d(dtype=float),
+    candidate_count: wp.array(dtype=int),
+):
+    """Per frame: the (at most K = candidates.shape[1]) capsules nearest to each particle, by the
+    signed distance d to the mid-frame capsule (:func:`capsule_bounds`), among those with
+    d < margin + slack (ties keep capsule order). The distance is 1-Lipschitz in the end
+    points, so this keeps every capsule whose surface comes within ``margin`` of the particle
+    at any time in the frame. Capsules whose bounding sphere is too far are skipped at once.
+    Substeps only test the candidates."""
+    i = wp.tid()
+    p = x[i]
+    kmax = candidates.shape[1]
+    count = int(0)
+    for c in range(radius_a.shape[0]):
+        sphere = bounds[c]
+        limit = margin + slack[c]
+        reach = sphere[3] + limit
+        off = p - wp.vec3(sphere[0], sphere[1], sphere[2])
+        if wp.dot(off, off) < reach * reach:
+            d = capsule_surface_distance(p, mid[2 * c], mid[2 * c + 1], radius_a[c], radius_b[c])
+            if d < limit:
+                # insertion into the sorted list, dropping the farthest when full
+                slot = count
+                if count < kmax:
+                    count += 1
+                elif d >= candidate_distance[i, kmax - 1]:
+                    slot = -1
+                else:
+                    slot = kmax - 1
+                if slot >= 0:
+                    while slot > 0 and candidate_distance[i, slot - 1] > d:
+                        candidates[i, slot] = candidates[i, slot - 1]
+                        candidate_distance[i, slot] = candidate_distance[i, slot - 1]
+                        slot -= 1
+                    candidates[i, slot] = c
+                    candidate_distance[i, slot] = d
+    candidate_count[i] = count
+
+
+@wp.kernel
+def query_layer_triangles(
+    x: wp.array(dtype=wp.vec3),
+    particles: wp.array(dtype=int),
+    layer_slot: wp.array(dtype=int),
+    mesh_ids: wp.array(dtype=wp.uint64),
+    inner_triangles: wp.array(dtype=wp.vec3i),
+    inner_triangle_offset: wp.array(dtype=int),
+    max_distance: float,
+    tri: wp.array(dtype=wp.vec3i),
+    bary: wp.array(dtype=wp.vec2),
+):
+    """Per frame: nearest triangle of the garment just inside, for each outer particle k.
+
+    ``mesh_ids[layer_slot[k]]`` is the BVH of that inner garment (points = its slice of x,
+    refit beforehand); ``inner_triangles`` holds every inner garment's triangles in global
+    particle indices, garment g's starting at ``inner_triangle_offset[g]``. Writes the global
+    vertex indices of the triangle and (u, v) with q = u a + v b + (1 − u − v) c, or
+    tri = (−1, −1, −1) when no triangle is closer than ``max_distance``.
+    """
+    k = wp.tid()
+    slot = layer_slot[k]
+    res = wp.mesh_query_point_no_sign(mesh_ids[slot], x[particles[k]], max_distance)
+    if res.result:
+        tri[k] = inner_triangles[inner_triangle_offset[slot] + res.face]
+        bary[k] = wp.vec2(res.u, res.v)
+    else:
+        tri[k] = wp.vec3i(-1, -1, -1)
+
+
+@wp.kernel
+def capsule_depths(
+    x: wp.array(dtype=wp.vec3),
+    ends: wp.array(dtype=wp.vec3),
+    radius_a: wp.array(dtype=float),
+    radius_b: wp.array(dtype=float),
+    out: wp.array(dtype=float),
+):
+    """Diagnostics: signed distance of each particle to the nearest capsule surface (m, < 0 inside)."""
+    i = wp.tid()
+    p = x[i]
+    best = float(1.0e30)
+    for c in range(radius_a.shape[0]):
+        best = wp.min(best, capsule_surface_distance(p, ends[2 * c], ends[2 * c + 1], radius_a[c], radius_b[c]))
+    out[i] = best
+
+
+@wp.kernel
+def layer_signed_distances(
+    x: wp.array(dtype=wp.vec3),
+    particles: wp.array(dtype=int),
+    layer_slot: wp.array(dtype=int),
+    mesh_ids: wp.array(dtype=wp.uint64),
+    max_distance: float,
+    out: wp.array(dtype=float),
+):
+    """Diagnostics: signed distance of each outer particle to the garment just inside it, sign
+    from the angle-weighted pseudo-normal (< 0: inside the inner garment); ``max_distance`` + 1
+    when no inner triangle is within ``max_distance``."""
+    k = wp.tid()
+    p = x[particles[k]]
+    res = wp.mesh_query_point_sign_normal(mesh_ids[layer_slot[k]], p, max_distance)
+    if res.result:
+        q = wp.mesh_eval_position(mesh_ids[layer_slot[k]], res.face, res.u, res.v)
+        out[k] = res.sign * wp.length(p - q)
+    else:
+        out[k] = max_distance + 1.0
+
+
+@wp.kernel
+def gather_positions(x: wp.array(dtype=wp.vec3), to_internal: wp.array(dtype=int), out: wp.array(dtype=wp.vec3)):
+    """out[i] = x[to_internal[i]]: the solver's locality-ordered state in the garments' vertex order."""
+    i = wp.tid()
+    out[i] = x[to_internal[i]]

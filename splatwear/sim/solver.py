@@ -1,0 +1,465 @@
+"""XPBD cloth of a whole outfit in one particle system (paper §3.4); design notes in docs/cloth.md.
+
+    solver = ClothSolver(garments, capsules, SimConfig(), device="cpu", rest_joints=body.rest_joints)
+    positions = solver.step(joints_start, joints_end)     # (P,3) torch view, advanced by one dt
+
+``garments`` is the inner → outer layer order: a list of ``(vertices (V,3), triangles (F,3),
+material)`` tuples or objects with ``vertices``, ``triangles``, ``material`` (and ``name``),
+e.g. :class:`splatwear.garment.Garment`. ``capsules`` has ``radius_a``, ``radius_b`` (C,) metres
+and ``endpoints(joints (B,3)) -> (C,2,3)`` (:attr:`splatwear.body.Body.capsules`); a frame's
+capsule ends are computed from its start and end joints and interpolated across the substeps.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from typing import Any
+
+import numpy as np
+
+from splatwear.config import SimConfig
+from splatwear.device import warp_device
+from splatwear.errors import SplatwearError
+from splatwear.sim.coloring import color_pairs
+from splatwear.sim.prepare import (
+    as_numpy,
+    check_distinct,
+    check_fit,
+    locality_order,
+    mesh_constraints,
+    resolve_material,
+    validate_mesh,
+    vertex_masses,
+)
+
+__all__ = ["ClothSolver", "SimulationWarning"]
+
+log = logging.getLogger(__name__)
+
+
+class SimulationWarning(RuntimeWarning):
+    """A frame produced NaN or runaway velocities and was rolled back."""
+
+
+def _garment_parts(garment: Any, index: int) -> tuple[Any, Any, Any, str]:
+    if isinstance(garment, (tuple, list)):
+        if len(garment) != 3:
+            raise SplatwearError(f"garment {index}: expected (vertices, triangles, material), got {len(garment)} items")
+        vertices, triangles, material = garment
+        return vertices, triangles, material, f"garment {index}"
+    if hasattr(garment, "vertices") and hasattr(garment, "triangles"):
+        name = str(getattr(garment, "name", f"garment {index}"))
+        return garment.vertices, garment.triangles, getattr(garment, "material", None), name
+    raise SplatwearError(f"garment {index}: expected (vertices, triangles, material) or a Garment, got {type(garment).__name__}")
+
+
+class ClothSolver:
+    """All garments of an outfit as one XPBD particle system, colliding with body capsules.
+
+    State lives on ``device`` as Warp arrays, each garment's particles stored internally in a
+    locality order (:func:`~splatwear.sim.prepare.locality_order`); :attr:`positions` (P,3) is a
+    torch view of the Warp buffer that holds them in the garments' own vertex order (one gather
+    launch per frame). Garment g owns particles ``garment_slices[g]``.
+    Stepping allocates no Warp memory: the frame's capsule ends (a few small torch ops on the
+    joints) are copied into fixed buffers and the substeps replay a captured Warp graph. A frame whose particles become non-finite or faster than
+    ``config.max_speed`` is rolled back to the last good frame (velocities zeroed), counted in
+    :attr:`rollbacks` and reported with a :class:`SimulationWarning`.
+    """
+
+    def __init__(self, garments, capsules, config: SimConfig | None = None, device: str = "cpu", rest_joints=None):
+        import warp as wp
+        import torch
+
+        self.config = config = config or SimConfig()
+        if config.substeps < 1 or config.iterations < 1 or config.dt <= 0.0:
+            raise SplatwearError(f"sim: need substeps ≥ 1, iterations ≥ 1 and dt > 0 (got {config.substeps}, {config.iterations}, {config.dt})")
+        if config.color_launches not in ("auto", "per_color", "fused"):
+            raise SplatwearError(f"sim.color_launches must be auto, per_color or fused, got {config.color_launches!r}")
+        if not garments:
+            raise SplatwearError("ClothSolver needs at least one garment")
+        self.device = device
+        self._wp_device = wp.get_device(warp_device(device))
+        self._torch_device = torch.device(device)
+
+        # ---- garments: checks, materials, topology (host, once) ----
+        parts = [_garment_parts(g, k) for k, g in enumerate(garments)]
+        self.names = [p[3] for p in parts]
+        meshes = [(as_numpy(v, np.float64), as_numpy(f, np.int64)) for v, f, _, _ in parts]
+        for (verts, tris), name in zip(meshes, self.names):
+            validate_mesh(verts, tris, name, config.min_triangle_area)
+        check_distinct(meshes, self.names)
+        self.materials = [resolve_material(p[2], config, n) for p, n in zip(parts, self.names)]
+
+        if not hasattr(capsules, "endpoints"):
+            raise SplatwearError(f"capsules must provide radius_a, radius_b and endpoints(joints), got {type(capsules).__name__}")
+        self._capsules = capsules
+        self._capsule_radii = (as_numpy(capsules.radius_a, np.float64), as_numpy(capsules.radius_b, np.float64))
+        num_capsules = len(self._capsule_radii[0])
+        if num_capsules == 0 or len(self._capsule_radii[1]) != num_capsules:
+            raise SplatwearError("capsules: radius_a and radius_b must be non-empty and of equal length")
+        if not all(np.isfinite(r).all() and (r >= 0).all() for r in self._capsule_radii):
+            raise SplatwearError("capsules: radii must be finite and ≥ 0")
+        self._rest_meshes = meshes
+        self._fit_checked = False
+        self._num_joints = None if rest_joints is None else int(rest_joints.shape[0])
+        if rest_joints is not None:
+            self._check_fit(rest_joints)
+
+        h = config.dt / config.substeps
+        self._h = h
+        offsets = np.cumsum([0] + [len(v) for v, _ in meshes])
+        # internal (locality) order: internal particle offsets[g] + k is vertex order[k] of garment g
+        to_internal = []
+        for g, (verts, tris) in enumerate(meshes):
+            order = locality_order(len(verts), tris)
+            inverse = np.empty_like(order)
+            inverse[order] = np.arange(len(order))
+            meshes[g] = (verts[order], inverse[tris])
+            to_internal.append(inverse + offsets[g])
+        self._to_internal_np = np.concatenate(to_internal)
+        self.garment_slices = [slice(int(offsets[g]), int(offsets[g + 1])) for g in range(len(meshes))]
+        self.num_particles = P = int(offsets[-1])
+        rest = np.concatenate([v for v, _ in meshes]).astype(np.float32)
+        mass = np.concatenate([vertex_masses(v, f, m.mass_per_area) for (v, f), m in zip(meshes, self.materials)])
+        per_particle = lambda values: np.concatenate([np.full(len(v), val) for (v, _), val in zip(meshes, values)])  # noqa: E731
+        damp = per_particle([(1.0 - m.damping) ** (1.0 / config.substeps) for m in self.materials])
+        mu_s = per_particle([m.friction for m in self.materials])
+        mu_k = per_particle([m.kinetic_friction for m in self.materials])
+
+        pairs, rest_len, alpha = [], [], []
+        self._stretch_pairs, self._stretch_rest = [], []  # per garment, for the stretch diagnostic
+        for g, ((verts, tris), mat) in enumerate(zip(meshes, self.materials)):
+            edges, bend = mesh_constraints(verts, tris)
+            for kind, comp in ((edges, mat.stretch_compliance), (bend, mat.bend_compliance)):
+                pairs.append(kind + offsets[g])
+                rest_len.append(np.linalg.norm(verts[kind[:, 0]] - verts[kind[:, 1]], axis=1))
+                alpha.append(np.full(len(kind), comp / (h * h)))
+            self._stretch_pairs.append(pairs[-2])
+            self._stretch_rest.append(rest_len[-2])
+        pairs_all = np.concatenate(pairs)
+        colors = color_pairs(pairs_all, P)
+        order = np.argsort(colors, kind="stable")
+        pairs_all, colors = pairs_all[order], colors[order]
+        rest_all = np.concatenate(rest_len)[order]
+        alpha_all = np.concatenate(alpha)[order]
+        bounds = np.searchsorted(colors, np.arange(colors.max() + 2))
+        self.color_ranges = [(int(bounds[c]), int(bounds[c + 1])) for c in range(len(bounds) - 1)]
+        self.num_constraints = len(pairs_all)
+
+        dev = self._wp_device
+        f32 = lambda a: wp.array(np.asarray(a, dtype=np.float32), dtype=float, device=dev)  # noqa: E731
+        self._rest_positions = wp.array(rest, dtype=wp.vec3, device=dev)
+        self._x = wp.array(rest, dtype=wp.vec3, device=dev)
+        self._x_prev = wp.zeros_like(self._x)
+        self._v = wp.zeros_like(self._x)
+        self._x_good = wp.array(rest, dtype=wp.vec3, device=dev)
+        self._out = wp.zeros_like(self._x)
+        self._to_internal = wp.array(self._to_internal_np.astype(np.int32), dtype=int, device=dev)
+        self._inv_mass = f32(1.0 / mass)
+        self._damp = f32(damp)
+        self._mu_s = f32(mu_s)
+        self._mu_k = f32(mu_k)
+        self._pairs = wp.array(pairs_all.astype(np.int32), dtype=wp.vec2i, device=dev)
+        self._rest_len = f32(rest_all)
+        self._alpha = f32(alpha_all)
+        self._lam = wp.zeros(self.num_constraints, dtype=float, device=dev)
+
+        self._ends0 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)  # capsule c: ends[2c], ends[2c+1]
+        self._ends1 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)
+        self._ends0_t, self._ends1_t = wp.to_torch(self._ends0), wp.to_torch(self._ends1)
+        self._ends_sub = wp.zeros((config.substeps + 1, 2 * num_capsules), dtype=wp.vec3, device=dev)  # per substep boundary
+        self._bounds = wp.zeros(num_capsules, dtype=wp.vec4, device=dev)
+        self._ends_mid = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)
+        self._slack = wp.zeros(num_capsules, dtype=float, device=dev)
+        self._rad_a = f32(self._capsule_radii[0])
+        self._rad_b = f32(self._capsule_radii[1])
+        kmax = max(1, min(config.capsule_candidates, num_capsules))
+        self._cand = wp.zeros((P, kmax), dtype=int, device=dev)
+        self._cand_dist = wp.zeros((P, kmax), dtype=float, device=dev)
+        self._cand_count = wp.zeros(P, dtype=int, device=dev)
+
+        # ---- layer springs: every particle of garment g ≥ 1 against garment g − 1 ----
+        self._layer_enabled = config.layer_springs and len(meshes) > 1
+        self._meshes = []
+        if len(meshes) > 1:
+            inner_tris, tri_offset = [], []
+            for g in range(len(meshes) - 1):
+                tris = meshes[g][1]
+                tri_offset.append(sum(len(t) for t in inner_tris))
+                inner_tris.append(tris + offsets[g])
+                self._meshes.append(
+                    wp.Mesh(points=self._x[self.garment_slices[g].start : self.garment_slices[g].stop],
+                            indices=wp.array(tris.astype(np.int32).ravel(), dtype=int, device=dev))
+                )
+            outer = np.arange(offsets[1], P)
+            slot = np.concatenate([np.full(len(meshes[g][0]), g - 1) for g in range(1, len(meshes))])
+            self._layer_particles = wp.array(outer.astype(np.int32), dtype=int, device=dev)
+            self._layer_slot = wp.array(slot.astype(np.int32), dtype=int, device=dev)
+            self._mesh_ids = wp.array(np.array([m.id for m in self._meshes], dtype=np.uint64), dtype=wp.uint64, device=dev)
+            self._inner_tris = wp.array(np.concatenate(inner_tris).astype(np.int32), dtype=wp.vec3i, device=dev)
+            self._inner_tri_offset = wp.array(np.array(tri_offset, dtype=np.int32), dtype=int, device=dev)
+            self._layer_tri = wp.full(len(outer), wp.vec3i(-1, -1, -1), dtype=wp.vec3i, device=dev)
+            self._layer_bary = wp.zeros(len(outer), dtype=wp.vec2, device=dev)
+            self._layer_lam = wp.zeros(len(outer), dtype=float, device=dev)
+            self._layer_dist = wp.zeros(len(outer), dtype=float, device=dev)
+        self._depth = wp.zeros(P, dtype=float, device=dev)
+        self._contact = wp.zeros(P, dtype=int, device=dev)  # pushed by a capsule in the last substep
+
+        self._bad = wp.zeros(1, dtype=int, device=dev)
+        self._bad_host = wp.zeros(1, dtype=int, device="cpu", pinned=dev.is_cuda)
+        if config.color_launches == "auto":
+            self._fused_colors = not dev.is_cuda
+        else:
+            self._fused_colors = config.color_launches == "fused"
+        self._graph = None
+        self._last_joints = None  # joints_end of the last step (its capsule ends are in _ends1)
+        self.rollbacks = 0
+        self._rolled_back = False  # the last frame was rolled back
+        self.frame = 0
+        self.positions = wp.to_torch(self._out)  # (P,3) float32 view, garments' vertex order
+        self._publish()
+
+    # ------------------------------------------------------------------ set-up helpers
+    def _capsule_ends(self, joints):
+        """Capsule end points (C,2,3) torch for joints (B,3) (torch or array-like)."""
+        import torch
+
+        if not isinstance(joints, torch.Tensor):
+            joints = torch.as_tensor(np.asarray(joints, dtype=np.float32))
+        if joints.ndim != 2 or joints.shape[1] != 3 or (self._num_joints is not None and joints.shape[0] != self._num_joints):
+            expected = f"({self._num_joints},3)" if self._num_joints is not None else "(B,3)"
+            raise SplatwearError(f"joints must be {expected}, got shape {tuple(joints.shape)}")
+        if not bool(torch.isfinite(joints).all()):
+            raise SplatwearError("joints contain NaN or infinite values")
+        device = self._capsules.radius_a.device if hasattr(self._capsules.radius_a, "device") else joints.device
+        return self._capsules.endpoints(joints.to(device=device, dtype=torch.float32))
+
+    def _check_fit(self, joints) -> None:
+        ends = self._capsule_ends(joints).detach().cpu().numpy().astype(np.float64)
+        capsule_ends = (ends[:, 0], ends[:, 1], self._capsule_radii[0], self._capsule_radii[1])
+        for (verts, tris), name in zip(self._rest_meshes, self.names):
+            check_fit(verts, tris, capsule_ends, name, self.config)
+        self._fit_checked = True
+
+    # ------------------------------------------------------------------ public API
+    def reset(self) -> None:
+        """Back to the rest garments, at rest (velocities zero)."""
+        import warp as wp
+
+        wp.copy(self._x, self._rest_positions)
+        self._v.zero_()
+        self._contact.zero_()
+        wp.copy(self._x_good, self._rest_positions)
+        self.frame = 0
+        self._publish()
+
+    def step(self, joints_start, joints_end):
+        """Advance one frame (``config.dt``) in ``config.substeps`` substeps; returns :attr:`positions`.
+
+        ``joints_start``, ``joints_end`` (B,3): joint positions at the frame's start and end; the
+        capsules follow their linear interpolation across the substeps.
+        """
+        import torch
+        import warp as wp
+
+        if not self._fit_checked:
+            self._check_fit(joints_start)
+        joints_start = torch.as_tensor(joints_start)
+        if self._last_joints is not None and joints_start.shape == self._last_joints.shape and torch.equal(joints_start.to(self._last_joints), self._last_joints):
+            self._ends0_t.copy_(self._ends1_t)  # the usual chain: this frame starts where the last one ended
+        else:
+            self._ends0_t.copy_(self._capsule_ends(joints_start).reshape(-1, 3))
+        self._ends1_t.copy_(self._capsule_ends(joints_end).reshape(-1, 3))
+        if self._wp_device.is_cuda:  # the copies ran on torch's stream; Warp launches on its own
+            torch.cuda.synchronize(self._torch_device)
+        if self._num_joints is None:
+            self._num_joints = int(joints_start.shape[0])
+        if self._last_joints is None:
+            self._last_joints = torch.empty((self._num_joints, 3), dtype=torch.float32, device=self._ends1_t.device)
+        self._last_joints.copy_(torch.as_tensor(joints_end))
+        self._frame_setup()
+        if self.config.graph_capture:
+            if self._graph is None:
+                with wp.ScopedCapture(device=self._wp_device, force_module_load=True) as capture:
+                    self._substeps()
+                self._graph = capture.graph
+            wp.capture_launch(self._graph)
+        else:
+            self._substeps()
+        self._finish_frame()
+        self._publish()
+        if self._wp_device.is_cuda:  # consumers read positions on torch's stream
+            wp.synchronize_device(self._wp_device)
+        self.frame += 1
+        return self.positions
+
+    def _publish(self) -> None:
+        """Refresh :attr:`positions` from the internal state."""
+        import warp as wp
+
+        from splatwear.sim import sim_kernels as K
+
+        wp.launch(K.gather_positions, dim=self.num_particles, inputs=[self._x, self._to_internal], outputs=[self._out], device=self._wp_device)
+
+    # ------------------------------------------------------------------ per frame
+    def _frame_setup(self) -> None:
+        import warp as wp
+
+        from splatwear.sim import sim_kernels as K
+
+        cfg = self.config
+        wp.launch(K.interpolate_capsule_ends, dim=self._ends_sub.shape, inputs=[self._ends0, self._ends1], outputs=[self._ends_sub], device=self._wp_device)
+        wp.launch(K.capsule_bounds, dim=len(self._rad_a), inputs=[self._ends0, self._ends1, self._rad_a, self._rad_b],
+                  outputs=[self._ends_mid, self._slack, self._bounds], device=self._wp_device)
+        wp.launch(
+            K.find_capsule_candidates,
+            dim=self.num_particles,
+            inputs=[self._x, self._ends_mid, self._slack, self._bounds, self._rad_a, self._rad_b, cfg.capsule_margin + cfg.collision_thickness],
+            outputs=[self._cand, self._cand_dist, self._cand_count],
+            device=self._wp_device,
+        )
+        if self._layer_enabled:
+            self._query_layers()
+
+    def _query_layers(self) -> None:
+        import warp as wp
+
+        from splatwear.sim import sim_kernels as K
+
+        for mesh in self._meshes:
+            mesh.refit()
+        wp.launch(
+            K.query_layer_triangles,
+            dim=len(self._layer_tri),
+            inputs=[self._x, self._layer_particles, self._layer_slot, self._mesh_ids, self._inner_tris, self._inner_tri_offset, self.config.layer_search_radius],
+            outputs=[self._layer_tri, self._layer_bary],
+            device=self._wp_device,
+        )
+
+    def _substeps(self) -> None:
+        """The launches of one frame: predict once, then per substep distance (one launch per colour,
+        or one over all colours), layer springs, and capsules fused with the next prediction."""
+        import warp as wp
+
+        from splatwear.sim import sim_kernels as K
+
+        cfg, dev, h = self.config, self._wp_device, self._h
+        gravity = wp.vec3(0.0, cfg.gravity, 0.0)
+        layer_alpha = cfg.layer_compliance / (h * h)
+        ranges = [(0, self.num_constraints)] if self._fused_colors else self.color_ranges
+        wp.launch(K.predict, dim=self.num_particles, inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, gravity, h], device=dev)
+        for s in range(cfg.substeps):
+            for it in range(cfg.iterations):
+                first = 1 if it == 0 else 0
+                for start, stop in ranges:
+                    wp.launch(
+                        K.solve_distance,
+                        dim=stop - start,
+                        inputs=[self._x, self._inv_mass, self._pairs, self._rest_len, self._alpha, self._lam, first, start],
+                        device=dev,
+                    )
+                if self._layer_enabled:
+                    wp.launch(
+                        K.solve_layer,
+                        dim=len(self._layer_tri),
+                        inputs=[self._x, self._x_prev, self._inv_mass, self._layer_particles, self._layer_tri, self._layer_bary,
+                                self._contact, self._mu_s, self._mu_k, cfg.layer_thickness, cfg.max_depenetration, layer_alpha, self._layer_lam, first],
+                        device=dev,
+                    )
+            wp.launch(
+                K.collide_capsules,
+                dim=self.num_particles,
+                inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, self._ends_sub[s], self._ends_sub[s + 1], self._rad_a,
+                        self._rad_b, self._cand, self._cand_count, self._mu_s, self._mu_k, cfg.collision_thickness, cfg.max_depenetration,
+                        h, cfg.max_speed, gravity, 1 if s + 1 < cfg.substeps else 0, self._contact, self._bad],
+                device=dev,
+            )
+
+    def _finish_frame(self) -> None:
+        """Health check of the frame just simulated.
+
+        A non-finite position (flag 2) restores the last good positions. A runaway speed (flag 1)
+        does too — unless the previous frame was rolled back already: restoring again would
+        freeze the cloth while the body moves on (every later frame starting from the same stale
+        state), so a second runaway in a row keeps the new, finite positions instead. Either way
+        velocities are zeroed, :attr:`rollbacks` counts the frame and a warning is emitted.
+        """
+        import warp as wp
+
+        wp.copy(self._bad_host, self._bad)
+        if self._wp_device.is_cuda:
+            wp.synchronize_device(self._wp_device)
+        flag = int(self._bad_host.numpy()[0])
+        if flag == 0:
+            wp.copy(self._x_good, self._x)
+            self._rolled_back = False
+            return
+        self._bad.zero_()
+        restore = flag >= 2 or not self._rolled_back
+        if restore:
+            wp.copy(self._x, self._x_good)
+        else:
+            wp.copy(self._x_good, self._x)
+        self._v.zero_()
+        self._rolled_back = True
+        self.rollbacks += 1
+        cause = "non-finite positions" if flag >= 2 else f"speed above {self.config.max_speed} m/s"
+        action = "rolled back to the last good frame" if restore else "kept the new positions (second runaway in a row)"
+        message = f"cloth frame {self.frame}: {cause}; {action}, velocities zeroed ({self.rollbacks} rollback(s) so far)"
+        log.warning(message)
+        warnings.warn(message, SimulationWarning, stacklevel=3)
+
+    # ------------------------------------------------------------------ diagnostics (not for the hot path)
+    def stretch(self) -> float:
+        """Mean edge strain |L/L₀ − 1| over every garment's stretch edges, at the current positions."""
+        x = self._x.numpy().astype(np.float64)
+        strains = [np.abs(np.linalg.norm(x[e[:, 0]] - x[e[:, 1]], axis=1) / r - 1.0) for e, r in zip(self._stretch_pairs, self._stretch_rest)]
+        return float(np.concatenate(strains).mean())
+
+    def capsule_depths(self, joints) -> np.ndarray:
+        """Signed distance (P,) m of each particle to the nearest capsule surface at ``joints`` (B,3); < 0 inside."""
+        import warp as wp
+
+        from splatwear.sim import sim_kernels as K
+
+        ends = self._capsule_ends(joints).detach().cpu().numpy().reshape(-1, 3)
+        e = wp.array(ends.astype(np.float32), dtype=wp.vec3, device=self._wp_device)
+        wp.launch(K.capsule_depths, dim=self.num_particles, inputs=[self._x, e, self._rad_a, self._rad_b],
+                  outputs=[self._depth], device=self._wp_device)
+        return self._depth.numpy()[self._to_internal_np]
+
+    def speeds(self) -> np.ndarray:
+        """Particle speeds (P,) m/s at the end of the last substep, garments' vertex order."""
+        v = self._v.numpy()[self._to_internal_np]
+        return np.linalg.norm(v, axis=1)
+
+    def tunnel_fraction(self, joints) -> float:
+        """Fraction of particles inside a capsule itself, i.e. deeper than the collision thickness."""
+        return float(np.mean(self.capsule_depths(joints) < 0.0))
+
+    def layer_signed_distances(self) -> np.ndarray:
+        """Signed distance (P − V₀,) m of every outer-garment particle (vertex order) to the garment just inside it.
+
+        Sign from the inner garment's angle-weighted pseudo-normal (< 0: inside it);
+        ``layer_search_radius`` + 1 where no inner triangle lies within ``layer_search_radius``.
+        """
+        import warp as wp
+
+        from splatwear.sim import sim_kernels as K
+
+        if len(self._meshes) == 0:
+            return np.zeros(0)
+        for mesh in self._meshes:
+            mesh.refit()
+        wp.launch(K.layer_signed_distances, dim=len(self._layer_dist),
+                  inputs=[self._x, self._layer_particles, self._layer_slot, self._mesh_ids, self.config.layer_search_radius],
+                  outputs=[self._layer_dist], device=self._wp_device)
+        first = self.garment_slices[1].start
+        return self._layer_dist.numpy()[self._to_internal_np[first:] - first]
+
+    def layer_penetration_fraction(self) -> float:
+        """Fraction of outer-garment particles inside the garment just inside them (0 for one garment)."""
+        d = self.layer_signed_distances()
+        return float(np.mean(d < 0.0)) if len(d) else 0.0
+

@@ -1,0 +1,292 @@
+"""Each cloth kernel against its numpy twin in splatwear.sim.reference, on small random inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from splatwear.sim import reference as ref
+from splatwear.sim.coloring import color_pairs
+from splatwear.sim.prepare import capsule_distances, mesh_constraints
+from splatwear.sim.synthetic import cloth_square, cylinder
+
+wp = pytest.importorskip("warp")
+from splatwear.sim import sim_kernels as K  # noqa: E402
+
+ATOL = 2e-5
+
+
+def _arr(a, dtype, device):
+    return wp.array(np.asarray(a), dtype=dtype, device=device)
+
+
+def _f32(a, device):
+    return wp.array(np.asarray(a, dtype=np.float32), dtype=float, device=device)
+
+
+def _v3(a, device):
+    return wp.array(np.asarray(a, dtype=np.float32), dtype=wp.vec3, device=device)
+
+
+def _i32(a, device):
+    return wp.array(np.asarray(a, dtype=np.int32), dtype=int, device=device)
+
+
+def _capsule_case(rng):
+    """Two tapered capsules (C,2,3 ends at the frame's start and end) and particles around them."""
+    ends0 = np.array([[[0.0, 1.0, 0.0], [0.3, 1.0, 0.0]], [[0.0, 1.0, 0.0], [0.0, 0.6, 0.0]]])
+    ends1 = ends0 + rng.normal(0, 0.01, ends0.shape)
+    radius_a, radius_b = np.array([0.05, 0.09]), np.array([0.04, 0.07])
+    x = np.concatenate([rng.uniform([-0.1, 0.5, -0.15], [0.4, 1.15, 0.15], (60, 3)), ends0[0, :1] + [0.001, 0.0, 0.0]])
+    return ends0, ends1, radius_a, radius_b, x
+
+
+def _ends(e, device):
+    return _v3(e.reshape(-1, 3), device)
+
+
+def test_coloring_is_proper_and_deterministic():
+    v, f = cloth_square(7, 0.3)
+    edges, bend = mesh_constraints(v, f)
+    pairs = np.concatenate([edges, bend])
+    colors = color_pairs(pairs, len(v))
+    assert np.array_equal(colors, color_pairs(pairs, len(v)))
+    for c in np.unique(colors):
+        members = pairs[colors == c].ravel()
+        assert len(members) == len(np.unique(members)), f"colour {c} has two constraints on one particle"
+
+
+def test_mesh_constraints_square():
+    v, f = cloth_square(3, 1.0)  # 9 vertices, 8 triangles
+    edges, bend = mesh_constraints(v, f)
+    assert len(edges) == 16  # 12 grid edges + 4 diagonals
+    assert len(bend) == 8  # one pair per interior edge (8 interior edges), none duplicates an edge
+    assert not ({tuple(e) for e in edges.tolist()} & {tuple(b) for b in bend.tolist()})
+
+
+def test_predict_matches_reference(device):
+    rng = np.random.default_rng(0)
+    n = 50
+    x, v = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    inv_mass = rng.uniform(0.5, 2.0, n)
+    inv_mass[3] = 0.0
+    damp = rng.uniform(0.9, 1.0, n)
+    h, g = 1.0 / 1200, (0.0, -9.81, 0.0)
+    xw, xpw, vw = _v3(x, device), _v3(np.zeros((n, 3)), device), _v3(v, device)
+    wp.launch(K.predict, dim=n, inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), wp.vec3(*g), h], device=device)
+    x_ref, xp_ref = ref.predict(x, v, inv_mass, damp, g, h)
+    np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
+    np.testing.assert_allclose(xpw.numpy(), xp_ref, atol=ATOL)
+
+
+@pytest.mark.parametrize("per_color", [True, False])
+def test_distance_matches_reference(device, per_color):
+    rng = np.random.default_rng(1)
+    v, f = cloth_square(6, 0.3)
+    edges, bend = mesh_constraints(v, f)
+    pairs = np.concatenate([edges, bend])
+    rest = np.linalg.norm(v[pairs[:, 0]] - v[pairs[:, 1]], axis=1)
+    colors = color_pairs(pairs, len(v))
+    order = np.argsort(colors, kind="stable")
+    pairs, rest, colors = pairs[order], rest[order], colors[order]
+    alpha = rng.uniform(0.0, 0.5, len(pairs))
+    inv_mass = rng.uniform(0.5, 2.0, len(v))
+    inv_mass[0] = 0.0
+    x = v + rng.normal(0, 0.01, v.shape)
+    xw, lw = _v3(x, device), _f32(np.zeros(len(pairs)), device)
+    args = [_f32(inv_mass, device), _arr(pairs.astype(np.int32), wp.vec2i, device), _f32(rest, device), _f32(alpha, device), lw]
+    bounds = np.searchsorted(colors, np.arange(colors.max() + 2))
+    ranges = list(zip(bounds[:-1], bounds[1:])) if per_color else [(0, len(pairs))]
+    x_ref, lam_ref = x, np.zeros(len(pairs))
+    for first in (1, 0):  # second sweep accumulates λ
+        for start, stop in ranges:
+            wp.launch(K.solve_distance, dim=int(stop - start), inputs=[xw, *args, first, int(start)], device=device)
+        x_ref, lam_ref = ref.solve_distance(x_ref, inv_mass, pairs, rest, alpha, lam_ref, first)
+    np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
+    np.testing.assert_allclose(lw.numpy(), lam_ref, atol=1e-4, rtol=1e-3)
+    assert np.abs(x_ref - x).max() > 1e-3  # the projection did something
+
+
+def test_capsule_candidates_and_depths_match_reference(device):
+    rng = np.random.default_rng(2)
+    e0, e1, ra, rb, x = _capsule_case(rng)
+    n, kmax = len(x), 1
+    cand, cdist, count = wp.zeros((n, kmax), dtype=int, device=device), wp.zeros((n, kmax), dtype=float, device=device), wp.zeros(n, dtype=int, device=device)
+    radii = [_f32(ra, device), _f32(rb, device)]
+    bounds = wp.zeros(len(ra), dtype=wp.vec4, device=device)
+    mid, slack = wp.zeros(2 * len(ra), dtype=wp.vec3, device=device), wp.zeros(len(ra), dtype=float, device=device)
+    wp.launch(K.capsule_bounds, dim=len(ra), inputs=[_ends(e0, device), _ends(e1, device), *radii], outputs=[mid, slack, bounds], device=device)
+    np.testing.assert_allclose(mid.numpy().reshape(-1, 2, 3), 0.5 * (e0 + e1), atol=ATOL)
+    np.testing.assert_allclose(slack.numpy(), 0.5 * np.linalg.norm(e1 - e0, axis=2).max(axis=1), atol=ATOL)
+    b = bounds.numpy()
+    for c in range(len(ra)):  # each bounding sphere holds its mid-frame capsule
+        assert np.linalg.norm(0.5 * (e0[c] + e1[c]) - b[c, :3], axis=1).max() + max(ra[c], rb[c]) <= b[c, 3] + 1e-6
+    wp.launch(K.find_capsule_candidates, dim=n, inputs=[_v3(x, device), mid, slack, bounds, *radii, 0.05],
+              outputs=[cand, cdist, count], device=device)
+    expected = ref.find_capsule_candidates(x, e0, e1, ra, rb, 0.05, kmax)
+    got = [list(row[:c]) for row, c in zip(cand.numpy(), count.numpy())]
+    assert got == expected
+    assert any(len(e) == 0 for e in expected) and any(len(e) == 1 for e in expected)
+    depth = wp.zeros(n, dtype=float, device=device)
+    wp.launch(K.capsule_depths, dim=n, inputs=[_v3(x, device), _ends(e0, device), *radii], outputs=[depth], device=device)
+    np.testing.assert_allclose(depth.numpy(), capsule_distances(x, e0[:, 0], e0[:, 1], ra, rb), atol=ATOL)
+
+
+@pytest.mark.parametrize("predict_next", [0, 1])
+def test_collide_matches_reference(device, predict_next):
+    rng = np.random.default_rng(3)
+    e0, e1, ra, rb, x = _capsule_case(rng)
+    x_prev = x + rng.normal(0, 0.002, x.shape)
+    # one particle that crossed capsule 0's axis (y = 1) during the substep: it must leave upward
+    x = np.concatenate([x, [[0.15, 0.99, 0.0]]])
+    x_prev = np.concatenate([x_prev, [[0.15, 1.06, 0.0]]])
+    n = len(x)
+    inv_mass = np.ones(n)
+    inv_mass[5] = 0.0
+    damp = np.full(n, 0.999)
+    mu_s, mu_k = rng.uniform(0.1, 0.6, n), rng.uniform(0.05, 0.3, n)
+    kmax = 2
+    cands = ref.find_capsule_candidates(x, e0, e1, ra, rb, 0.05, kmax)
+    cand = np.zeros((n, kmax), dtype=np.int32)
+    count = np.array([len(c) for c in cands], dtype=np.int32)
+    for i, c in enumerate(cands):
+        cand[i, : len(c)] = c
+    h, th, max_dep, max_speed, g = 1 / 1200, 0.005, 0.002, 2.0, (0.0, -9.81, 0.0)
+    sub = ref.interpolate_capsule_ends(e0.reshape(-1, 3), e1.reshape(-1, 3), 10)
+    ends_prev, ends_now = sub[4].reshape(-1, 2, 3), sub[5].reshape(-1, 2, 3)  # substep 4 → 5 of 10
+    xw, xpw, vw, bad = _v3(x, device), _v3(x_prev, device), _v3(np.zeros((n, 3)), device), wp.zeros(1, dtype=int, device=device)
+    contact = wp.zeros(n, dtype=int, device=device)
+    wp.launch(
+        K.collide_capsules, dim=n,
+        inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), _ends(ends_prev, device), _ends(ends_now, device), _f32(ra, device), _f32(rb, device), _arr(cand, int, device), _i32(count, device), _f32(mu_s, device), _f32(mu_k, device),
+                th, max_dep, h, max_speed, wp.vec3(*g), predict_next, contact, bad],
+        device=device,
+    )
+    x_ref, xp_ref, v_ref, contact_ref, bad_ref = ref.collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, ra, rb, cand, count,
+                                                                      mu_s, mu_k, th, max_dep, h, max_speed, g, predict_next)
+    np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
+    np.testing.assert_allclose(xpw.numpy(), xp_ref, atol=ATOL)
+    np.testing.assert_allclose(vw.numpy(), v_ref, atol=0.05)  # velocity = Δx / h amplifies float32 rounding by 1200
+    assert int(bad.numpy()[0]) == bad_ref == (0 if predict_next else 1)  # speed is checked at the frame's last substep
+    assert np.array_equal(contact.numpy(), contact_ref) and 0 < contact_ref.sum() < n
+    assert np.abs(x_ref - x).max() > 1e-3  # some particles were pushed out
+    resolved = (xpw if predict_next else xw).numpy()  # predict_next: x_prev holds the resolved position
+    assert resolved[-1, 1] > 1.0 + 0.035  # the crossing particle left on its own side, not through the capsule
+
+
+def _layer_case(rng):
+    vi, fi = cylinder(0.1, 0.2, 12, 5)
+    vo, fo = cylinder(0.103, 0.2, 14, 5, twist=0.3)
+    vo = vo + rng.normal(0, 0.004, vo.shape)  # some outer particles inside the inner tube
+    x = np.concatenate([vi, vo])
+    return x, fi, len(vi)
+
+
+def test_layer_query_matches_brute_force(device):
+    rng = np.random.default_rng(4)
+    x, fi, n_inner = _layer_case(rng)
+    xw = _v3(x, device)
+    mesh = wp.Mesh(points=xw[:n_inner], indices=_i32(fi.ravel(), device))
+    outer = np.arange(n_inner, len(x))
+    tri = wp.zeros(len(outer), dtype=wp.vec3i, device=device)
+    bary = wp.zeros(len(outer), dtype=wp.vec2, device=device)
+    wp.launch(
+        K.query_layer_triangles, dim=len(outer),
+        inputs=[xw, _i32(outer, device), _i32(np.zeros(len(outer)), device), _arr(np.array([mesh.id], dtype=np.uint64), wp.uint64, device),
+                _arr(fi.astype(np.int32), wp.vec3i, device), _i32([0], device), 0.05],
+        outputs=[tri, bary], device=device,
+    )
+    t, b = tri.numpy(), bary.numpy()
+    q = b[:, :1] * x[t[:, 0]] + b[:, 1:] * x[t[:, 1]] + (1 - b.sum(1, keepdims=True)) * x[t[:, 2]]
+    dist_ref, _ = ref.nearest_triangles(x[outer], x[:n_inner], fi, 0.05)
+    np.testing.assert_allclose(np.linalg.norm(x[outer] - q, axis=1), dist_ref, atol=ATOL)
+
+
+def test_layer_projection_matches_reference(device):
+    rng = np.random.default_rng(5)
+    x, fi, n_inner = _layer_case(rng)
+    outer = np.arange(n_inner, len(x))
+    tri = fi[rng.integers(0, len(fi), len(outer))]
+    tri[2] = -1  # a particle without an inner triangle
+    bary = rng.dirichlet([2, 2, 2], len(outer))[:, :2]
+    x_prev = x + rng.normal(0, 0.001, x.shape)
+    inv_mass = rng.uniform(0.5, 2.0, len(x))
+    mu_s, mu_k = np.full(len(x), 0.4), np.full(len(x), 0.2)
+    contact = (rng.random(len(x)) < 0.2).astype(np.int32)  # some particles touched a capsule
+    xw, lw = _v3(x, device), _f32(np.zeros(len(outer)), device)
+    args = [_v3(x_prev, device), _f32(inv_mass, device), _i32(outer, device), _arr(tri.astype(np.int32), wp.vec3i, device),
+            _arr(bary.astype(np.float32), wp.vec2, device), _i32(contact, device), _f32(mu_s, device), _f32(mu_k, device), 0.004, 0.002, 0.3, lw]
+    x_ref, lam_ref = x, np.zeros(len(outer))
+    for first in (1, 0):
+        wp.launch(K.solve_layer, dim=len(outer), inputs=[xw, *args, first], device=device)
+        x_ref, lam_ref = ref.solve_layer(x_ref, x_prev, inv_mass, outer, tri, bary, contact, mu_s, mu_k, 0.004, 0.002, 0.3, lam_ref, first)
+    np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
+    np.testing.assert_allclose(lw.numpy(), lam_ref, atol=1e-4, rtol=1e-3)
+    assert np.abs(x_ref - x).max() > 1e-3
+
+
+def test_layer_signed_distance_matches_brute_force(device):
+    rng = np.random.default_rng(6)
+    vi, fi = cylinder(0.1, 0.3, 16, 6)
+    angle, y = rng.uniform(0, 2 * np.pi, 40), rng.uniform(-0.1, 0.1, 40)
+    radius = np.where(np.arange(40) % 2 == 0, 0.09, 0.11)  # alternately inside / outside the tube
+    points = np.stack([radius * np.cos(angle), y, radius * np.sin(angle)], axis=1)
+    x = np.concatenate([vi, points])
+    xw = _v3(x, device)
+    mesh = wp.Mesh(points=xw[: len(vi)], indices=_i32(fi.ravel(), device))
+    out = wp.zeros(len(points), dtype=float, device=device)
+    wp.launch(
+        K.layer_signed_distances, dim=len(points),
+        inputs=[xw, _i32(np.arange(len(vi), len(x)), device), _i32(np.zeros(len(points)), device),
+                _arr(np.array([mesh.id], dtype=np.uint64), wp.uint64, device), 0.05],
+        outputs=[out], device=device,
+    )
+    dist_ref, _ = ref.nearest_triangles(points, vi, fi, 0.05)
+    expected = np.where(radius < 0.1, -1.0, 1.0) * dist_ref
+    np.testing.assert_allclose(out.numpy(), expected, atol=ATOL)
+
+
+def test_gather_matches_reference(device):
+    rng = np.random.default_rng(7)
+    x = rng.normal(size=(30, 3))
+    perm = rng.permutation(30)
+    out = wp.zeros(30, dtype=wp.vec3, device=device)
+    wp.launch(K.gather_positions, dim=30, inputs=[_v3(x, device), _i32(perm, device)], outputs=[out], device=device)
+    np.testing.assert_allclose(out.numpy(), ref.gather_positions(x, perm), atol=1e-7)
+
+
+def test_locality_order_is_a_permutation():
+    from splatwear.sim.prepare import locality_order
+
+    v, f = cylinder(0.1, 0.2, 12, 5)
+    rng = np.random.default_rng(8)
+    shuffle = rng.permutation(len(v))
+    inverse = np.argsort(shuffle)
+    order = locality_order(len(v), inverse[f])
+    assert sorted(order.tolist()) == list(range(len(v)))
+    edges = mesh_constraints(v[shuffle], inverse[f])[0]
+    rank = np.argsort(order)
+    assert np.abs(rank[edges[:, 0]] - rank[edges[:, 1]]).max() < np.abs(edges[:, 0] - edges[:, 1]).max()  # neighbours closer
+
+
+def test_collide_flags_non_finite(device):
+    x = np.array([[0.0, 2.0, 0.0], [np.nan, 2.0, 0.0]])
+    xw, xpw, vw = _v3(x, device), _v3(x, device), _v3(np.zeros((2, 3)), device)
+    bad, contact = wp.zeros(1, dtype=int, device=device), wp.zeros(2, dtype=int, device=device)
+    ends = _ends(np.array([[[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]]]), device)
+    wp.launch(
+        K.collide_capsules, dim=2,
+        inputs=[xw, xpw, vw, _f32([1.0, 1.0], device), _f32([1.0, 1.0], device), ends, ends, _f32([0.05], device), _f32([0.05], device),
+                wp.zeros((2, 1), dtype=int, device=device), _i32([0, 0], device), _f32([0.3, 0.3], device), _f32([0.2, 0.2], device),
+                0.005, 0.001, 1 / 1200, 20.0, wp.vec3(0.0, -9.81, 0.0), 1, contact, bad],
+        device=device,
+    )
+    assert int(bad.numpy()[0]) == 2
+
+
+def test_interpolate_capsule_ends_matches_reference(device):
+    rng = np.random.default_rng(9)
+    e0, e1 = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
+    out = wp.zeros((31, 6), dtype=wp.vec3, device=device)
+    wp.launch(K.interpolate_capsule_ends, dim=out.shape, inputs=[_v3(e0, device), _v3(e1, device)], outputs=[out], device=device)
+    np.testing.assert_allclose(out.numpy(), ref.interpolate_capsule_ends(e0, e1, 30), atol=1e-6)

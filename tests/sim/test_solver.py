@@ -1,0 +1,140 @@
+"""ClothSolver behaviour on synthetic scenes (no body needed): settling, determinism, rollback, layers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from splatwear.config import SimConfig
+from splatwear.sim import ClothSolver, SimulationWarning
+from splatwear.sim.synthetic import sleeve_scene, square_on_capsule_scene
+
+wp = pytest.importorskip("warp")
+
+
+def _run(solver, joints, frames):
+    for _ in range(frames):
+        solver.step(joints, joints)
+    return solver.positions.clone()
+
+
+def test_square_settles_on_capsule(device):
+    garments, capsules, joints = square_on_capsule_scene(n=16)
+    solver = ClothSolver(garments, capsules, SimConfig(), device, rest_joints=joints)
+    _run(solver, joints, 60)  # 1.5 s
+    depth = solver.capsule_depths(joints)
+    assert solver.rollbacks == 0
+    assert depth.min() >= 0.0, f"a particle is {-depth.min() * 1000:.1f} mm inside the capsule (deeper than the thickness)"
+    assert depth.min() < 2 * solver.config.collision_thickness  # it rests on the capsule, not above it
+    assert solver.tunnel_fraction(joints) == 0.0
+    assert solver.stretch() <= 0.05
+    y = solver.positions[:, 1].cpu().numpy()
+    assert y.min() < 1.0  # the sides draped down past the capsule's axis (y = 1)
+
+
+def test_particles_starting_inside_are_pushed_out_smoothly():
+    # a sleeve of radius 6 cm on an arm tapering from 8 to 4 cm: a third of it starts up to 1.3 cm inside
+    garments, capsules, joints = sleeve_scene(layers=1, around=24, rows=8, arm_radii=(0.08, 0.04))
+    solver = ClothSolver(garments, capsules, SimConfig(), "cpu", rest_joints=joints)
+    assert (solver.capsule_depths(joints) < -0.005).mean() > 0.2
+    top_speed = 0.0
+    for _ in range(40):
+        solver.step(joints, joints)
+        top_speed = max(top_speed, float(solver.speeds().max()))
+    assert solver.rollbacks == 0
+    limit = solver.config.max_depenetration * solver.config.substeps / solver.config.dt
+    assert top_speed < 2 * limit, f"push-out exploded: {top_speed:.2f} m/s"
+    assert solver.capsule_depths(joints).min() >= 0.0
+    assert torch.isfinite(solver.positions).all()
+
+
+def test_runs_are_deterministic_and_launch_modes_agree():
+    garments, capsules, joints = sleeve_scene(layers=2, around=16, rows=6)
+    moving = joints + torch.tensor([0.0, 0.03, 0.0])
+    results = []
+    for overrides in ({}, {}, {"graph_capture": False}, {"color_launches": "per_color"}):
+        solver = ClothSolver(garments, capsules, SimConfig(**overrides), "cpu", rest_joints=joints)
+        for f in range(12):
+            solver.step(joints if f % 2 else moving, moving if f % 2 else joints)
+        results.append(solver.positions.clone())
+    for other in results[1:]:
+        assert torch.equal(results[0], other)
+
+
+def test_reset_restores_rest_state():
+    garments, capsules, joints = square_on_capsule_scene(n=8)
+    solver = ClothSolver(garments, capsules, SimConfig(), "cpu", rest_joints=joints)
+    rest = solver.positions.clone()
+    first = _run(solver, joints, 5)
+    solver.reset()
+    assert torch.equal(solver.positions, rest) and solver.speeds().max() == 0.0
+    assert torch.equal(_run(solver, joints, 5), first)
+
+
+def test_positions_are_a_stable_view_in_vertex_order():
+    garments, capsules, joints = sleeve_scene(layers=2, around=12, rows=4)
+    solver = ClothSolver(garments, capsules, SimConfig(), "cpu", rest_joints=joints)
+    rest = np.concatenate([g[0] for g in garments])
+    np.testing.assert_allclose(solver.positions.numpy(), rest, atol=1e-6)  # garments' own vertex order
+    out = solver.step(joints, joints)
+    assert out is solver.positions and out.shape == (solver.num_particles, 3)
+    assert out.data_ptr() == solver.step(joints, joints).data_ptr()
+    assert [s.stop - s.start for s in solver.garment_slices] == [len(g[0]) for g in garments]
+
+
+@pytest.mark.parametrize("corrupt", ["nan", "speed"])
+def test_bad_frame_rolls_back(corrupt):
+    garments, capsules, joints = square_on_capsule_scene(n=8)
+    solver = ClothSolver(garments, capsules, SimConfig(), "cpu", rest_joints=joints)
+    good = _run(solver, joints, 3)
+    # white-box fault injection into the internal state
+    if corrupt == "nan":
+        wp.to_torch(solver._x)[4] = float("nan")
+    else:
+        wp.to_torch(solver._v)[:] = 100.0  # m/s, above max_speed
+    with pytest.warns(SimulationWarning, match="rolled back"):
+        solver.step(joints, joints)
+    assert solver.rollbacks == 1
+    assert torch.equal(solver.positions, good)
+    _run(solver, joints, 2)  # recovers: no further rollback
+    assert solver.rollbacks == 1 and torch.isfinite(solver.positions).all()
+
+
+def test_second_runaway_in_a_row_keeps_the_cloth_moving():
+    garments, capsules, joints = square_on_capsule_scene(n=8)
+    solver = ClothSolver(garments, capsules, SimConfig(), "cpu", rest_joints=joints)
+    good = _run(solver, joints, 3)
+    for expected in (1, 2):
+        wp.to_torch(solver._v)[:] = 100.0
+        with pytest.warns(SimulationWarning):
+            solver.step(joints, joints)
+        assert solver.rollbacks == expected
+    # the first runaway restored the last good frame; the second kept its (finite) positions
+    assert not torch.equal(solver.positions, good) and torch.isfinite(solver.positions).all()
+    assert solver.speeds().max() == 0.0
+    _run(solver, joints, 2)
+    assert solver.rollbacks == 2
+
+
+def _layer_penetration(springs: bool) -> float:
+    garments, capsules, joints = sleeve_scene(layers=2, around=24, rows=8)
+    solver = ClothSolver(garments, capsules, SimConfig(layer_springs=springs), "cpu", rest_joints=joints)
+
+    def at(frame):  # the arm bobs up and down ±10 cm at 1.5 Hz
+        return joints + torch.tensor([0.0, 0.1 * np.sin(2 * np.pi * 1.5 * frame / 40.0), 0.0])
+
+    samples = []
+    for f in range(80):
+        solver.step(at(f), at(f + 1))
+        if f % 2:
+            samples.append(solver.layer_penetration_fraction())
+    assert solver.rollbacks == 0
+    return float(np.mean(samples))
+
+
+def test_layer_springs_keep_outer_layer_outside():
+    off, on = _layer_penetration(False), _layer_penetration(True)
+    assert off > 0.01, f"scenario too easy: only {off:.3%} penetration without springs"
+    assert on * 10 <= off, f"layer springs: {on:.3%} vs {off:.3%} without"
+
