@@ -1,26 +1,186 @@
-"""``splatwear demo``: the product's main job on the built-in default."""
+"""``splatwear demo``: dress the default avatar in three layers, play a motion, write the videos."""
 
 from __future__ import annotations
 
-__all__ = ["register"]
+import contextlib
+import statistics
+import time
+from pathlib import Path
 
-_PLAN = """\
-splatwear demo — the try-on session is not wired up yet (it arrives with the try-on issue).
-When it is, this command will:
-  1. build (or reuse from $SPLATWEAR_CACHE) the sample wardrobe,
-  2. dress the default anny avatar in three layers (singlet < printed tee < fur vest),
-  3. play a built-in walk with an arm raise while the camera orbits, simulating the cloth
-     with XPBD and hiding poking-through inner layers by screen-space layer resolution,
-  4. write {out}/demo.mp4, {out}/compare.mp4 (naive | ours) and {out}/contact.png.
-Today, try: splatwear motion list, splatwear bench body."""
+from splatwear.errors import SplatwearError
+
+__all__ = ["register", "parse_resolution", "parse_garments", "run_demo"]
+
+OUTPUTS = ("demo.mp4", "compare.mp4", "contact.png")
 
 
 def register(subparsers, common) -> None:
-    parser = subparsers.add_parser("demo", parents=[common], help="dress the default avatar and write a video")
+    parser = subparsers.add_parser(
+        "demo",
+        parents=[common],
+        help="dress the default avatar in three layers and write demo.mp4, compare.mp4 (naive | ours), contact.png",
+        description="Dress the default avatar in layered sample garments, play a motion while the camera orbits, "
+        "and write OUT/demo.mp4, OUT/compare.mp4 (naive | ours side by side) and OUT/contact.png. "
+        "Defaults come from the [session] settings (session.demo_*).",
+    )
+    parser.add_argument("--garments", default=None, help="comma-separated garments, inner → outer: sample names or .garment paths (default: singlet,bad_books,fur_vest)")
+    parser.add_argument("--motion", default=None, help="built-in clip or motion file; join clips with '+' (default: walk+arm_raise)")
+    parser.add_argument("--frames", type=int, default=None, help="rendered video frames (default: one pass of the motion)")
+    parser.add_argument("--resolution", default=None, metavar="WxH", help="video size in pixels (default: 512x512)")
+    parser.add_argument("--method", default=None, choices=["ours", "naive", "single_view_visible", "single_view_processed"], help="layer method of demo.mp4 (default: ours)")
     parser.add_argument("--out", default="splatwear-demo", help="output folder (default: splatwear-demo)")
+    parser.add_argument("--scale", default=None, choices=["cpu", "paper"], help="Gaussian counts: cpu (default) or paper (slow to build on a CPU)")
     parser.set_defaults(handler=_demo)
 
 
+def parse_resolution(text: str) -> tuple[int, int]:
+    """``"WxH"`` → (W, H) pixels, each 16…4096."""
+    parts = str(text).lower().replace("×", "x").split("x")
+    try:
+        w, h = (int(p) for p in parts)
+    except ValueError:
+        raise SplatwearError(f"--resolution {text!r}: expected WxH in pixels, e.g. 512x512") from None
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise SplatwearError(f"--resolution {text!r}: width and height must lie in 16…4096 pixels")
+    return w, h
+
+
+def parse_garments(text: str) -> list[str]:
+    """``"a,b,c"`` → ["a", "b", "c"] (inner → outer); an empty string is the bare avatar."""
+    names = [n.strip() for n in str(text).split(",")]
+    if names == [""]:
+        return []
+    if any(not n for n in names):
+        raise SplatwearError(f"--garments {text!r}: empty name in the list (expected e.g. singlet,bad_books,fur_vest)")
+    return names
+
+
+@contextlib.contextmanager
+def torch_threads(count: int):
+    """Run the block with ``count`` torch intra-op threads (0: unchanged)."""
+    import torch
+
+    before = torch.get_num_threads()
+    if count > 0:
+        torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def _median(values) -> float:
+    return float(statistics.median(values)) if values else 0.0
+
+
+def run_demo(config, device: str, out: Path, garments, motion: str, frames: int | None, width: int, height: int,
+             method: str = "ours", progress_bar: bool | None = None) -> dict:  # fmt: skip
+    """Run the demo and write :data:`OUTPUTS` into ``out``; returns the summary numbers."""
+    import imageio.v2 as imageio
+
+    from splatwear.body import Body
+    from splatwear.progress import progress
+    from splatwear.tryon.camera import OrbitCamera
+    from splatwear.tryon.motion import session_clip
+    from splatwear.tryon.session import STAGES, Session
+    from splatwear.tryon.video import VideoWriter, contact_sheet, label_image, side_by_side
+
+    sc = config.session
+    if frames is not None and frames < 1:
+        raise SplatwearError(f"--frames must be ≥ 1, got {frames}")
+    if sc.render_every < 1:
+        raise SplatwearError(f"session.render_every must be ≥ 1, got {sc.render_every}")
+    if out.exists() and not out.is_dir():
+        raise SplatwearError(f"--out {out}: exists and is not a folder")
+    start = time.perf_counter()
+    body = Body(config.body, device="cpu")
+    clip = session_clip(motion, body, config.motion, sc.transition_seconds)
+    camera = OrbitCamera.from_config(sc, config.render, width, height)
+    session = Session(body, garments, clip, config, device, camera=camera)
+    steps_per_pass = clip.num_frames
+    frames = frames or max(1, -(-steps_per_pass // sc.render_every))
+    setup_s = time.perf_counter() - start
+    out.mkdir(parents=True, exist_ok=True)
+    existing = [name for name in OUTPUTS if (out / name).exists()]
+    if existing:
+        print(f"replacing {', '.join(existing)} in {out}/")
+    compare_methods = ("naive", "ours")
+    shown = list(dict.fromkeys([method, *compare_methods]))
+    stats = {m: {k: [] for k in STAGES} | {"drawn": []} for m in shown}
+    contact_every = max(1, frames // max(1, sc.contact_frames))
+    contact, captions = [], []
+    loop_start = time.perf_counter()
+    with torch_threads(sc.torch_threads), VideoWriter(out / "demo.mp4", sc.video_fps) as demo_video, VideoWriter(out / "compare.mp4", sc.video_fps) as compare_video:
+        for index in progress(range(frames), desc="demo", enabled=progress_bar):
+            for _ in range(sc.render_every - 1):
+                session.step(render=False)
+            sim_ms = session.step(render=False).timings["sim"]
+            images = {}
+            for m in shown:
+                frame = session.render(method=m)
+                images[m] = frame.image_uint8()
+                for key in STAGES:
+                    stats[m][key].append(frame.timings[key] + (sim_ms if key in ("sim", "total") else 0.0))
+                stats[m]["drawn"].append(frame.drawn)
+            demo_video.write(images[method])
+            compare_video.write(side_by_side(label_image(images["naive"], "naive"), label_image(images["ours"], "ours")))
+            if index % contact_every == 0 and len(contact) < sc.contact_frames:
+                contact.append(images[method])
+                captions.append(f"{method}  t = {(index + 1) * sc.render_every * config.sim.dt:.2f} s")
+    loop_s = time.perf_counter() - loop_start
+    imageio.imwrite(out / "contact.png", contact_sheet(contact, columns=4, captions=captions))
+    summary = {
+        "frames": frames,
+        "simulation_steps": frames * sc.render_every,
+        "resolution": [width, height],
+        "garments": session.garment_names,
+        "motion": clip.name,
+        "device": device,
+        "gaussians_total": session.num_gaussians,
+        "setup_seconds": round(setup_s, 1),
+        "loop_seconds": round(loop_s, 1),
+        "wall_seconds": round(time.perf_counter() - start, 1),
+        "rollbacks": session.solver.rollbacks if session.solver is not None else 0,
+        "methods": {
+            m: {
+                "ms": {k: round(_median(stats[m][k]), 1) for k in STAGES},
+                "fps": round(1e3 / _median(stats[m]["total"]), 2) if stats[m]["total"] else 0.0,
+                "gaussians_drawn": int(_median(stats[m]["drawn"])),
+            }
+            for m in shown
+        },
+        "outputs": [str(out / name) for name in OUTPUTS],
+    }
+    return summary
+
+
+def _print_summary(s: dict) -> None:
+    w, h = s["resolution"]
+    print(
+        f"splatwear demo: {s['frames']} frames ({s['simulation_steps']} simulation steps of 1/40 s) at {w}×{h}, "
+        f"{' < '.join(s['garments']) or 'no garments'} (inner → outer), motion {s['motion']}, device {s['device']}"
+    )
+    for m, r in s["methods"].items():
+        ms = r["ms"]
+        print(
+            f"  {m:>22}: {r['fps']:5.2f} fps  (median ms: sim {ms['sim']:.1f} · layers {ms['layers']:.1f} · skin {ms['skin']:.1f} "
+            f"· splat {ms['splat']:.1f} · total {ms['total']:.1f})  Gaussians drawn {r['gaussians_drawn']:,} of {s['gaussians_total']:,} "
+            f"({100.0 * r['gaussians_drawn'] / max(1, s['gaussians_total']):.0f} %)"
+        )
+    print(f"  wall time {s['wall_seconds']:.1f} s (setup {s['setup_seconds']:.1f} s, frames {s['loop_seconds']:.1f} s); cloth rollbacks: {s['rollbacks']}")
+    print(f"  fps = one simulation step + one render of that method per frame; the demo renders {len(s['methods'])} methods per frame")
+    print("  wrote " + ", ".join(s["outputs"]))
+
+
 def _demo(args, config) -> int:
-    print(_PLAN.format(out=args.out))
+    sc = config.session
+    if args.scale:
+        sc.scale = args.scale
+    garments = parse_garments(args.garments if args.garments is not None else sc.demo_garments)
+    width, height = parse_resolution(args.resolution) if args.resolution else tuple(sc.demo_resolution)
+    summary = run_demo(
+        config, args.device, Path(args.out), garments, args.motion or sc.demo_motion,
+        args.frames if args.frames is not None else (sc.demo_frames or None), width, height, args.method or config.layers.method,
+    )  # fmt: skip
+    _print_summary(summary)
     return 0
