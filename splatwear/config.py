@@ -167,12 +167,12 @@ class SessionConfig:
     camera_mode: str = "orbit"  # orbit (azimuth advances every step) | fixed
     orbit_degrees_per_second: float = 20.0
     camera_azimuth_deg: float = 0.0  # 0: in front of the avatar (on +Z), positive towards +X
-    camera_distance: float = 2.6  # m from the target
+    camera_distance: float = 3.0  # m from the target (frames a 1.63 m avatar with raised arms at 40° fov)
     camera_elevation_deg: float = 5.0
-    camera_target: tuple[float, float, float] = (0.0, 0.9, 0.0)  # m, world point the camera looks at
+    camera_target: tuple[float, float, float] = (0.0, 1.0, 0.0)  # m, world point the camera looks at
     torch_threads: int = 1  # torch intra-op threads while stepping (0: leave torch's setting)
-    video_fps: int = 20
-    render_every: int = 2  # demo: simulation steps (1/40 s) per rendered video frame
+    video_fps: int = 40  # 40 with render_every 1 plays in real time (1/40 s per simulation step)
+    render_every: int = 1  # demo: simulation steps (1/40 s) per rendered video frame
     demo_garments: str = "singlet,bad_books,fur_vest"  # inner → outer
     demo_motion: str = "walk+arm_raise"  # clips joined with '+' play one after another
     demo_frames: int = 0  # rendered frames (× render_every simulation steps); 0: one pass of the motion

@@ -160,10 +160,11 @@ def _print_summary(s: dict) -> None:
         f"splatwear demo: {s['frames']} frames ({s['simulation_steps']} simulation steps of 1/40 s) at {w}×{h}, "
         f"{' < '.join(s['garments']) or 'no garments'} (inner → outer), motion {s['motion']}, device {s['device']}"
     )
+    width = max(len(m) for m in s["methods"])
     for m, r in s["methods"].items():
         ms = r["ms"]
         print(
-            f"  {m:>22}: {r['fps']:5.2f} fps  (median ms: sim {ms['sim']:.1f} · layers {ms['layers']:.1f} · skin {ms['skin']:.1f} "
+            f"  {m:>{width}}: {r['fps']:5.2f} fps  (median ms: sim {ms['sim']:.1f} · layers {ms['layers']:.1f} · skin {ms['skin']:.1f} "
             f"· splat {ms['splat']:.1f} · total {ms['total']:.1f})  Gaussians drawn {r['gaussians_drawn']:,} of {s['gaussians_total']:,} "
             f"({100.0 * r['gaussians_drawn'] / max(1, s['gaussians_total']):.0f} %)"
         )

@@ -1,0 +1,239 @@
+"""``splatwear bench fps``: the paper's Table 1 on this machine.
+
+Outfits B, B+P, B+P+S ("Bad Books" tee, "Pigeons" tee, "Singlet"), SH on/off, ``ours`` vs
+``naive``, each run by a
+:class:`splatwear.tryon.Session` playing the walk while the camera orbits, 512² output.
+Every row restarts the session (cloth at rest, empty layer history), runs ``--warmup``
+frames, then times ``--frames`` frames; medians per stage (sim, layers, skin, splat, total;
+wall ms between device synchronisations) and fps = 1000 / median total.
+
+Layer order (inner → outer) by looseness: singlet, bad_books, pigeons. The sample wardrobe's
+two tees share one rest mesh (the cloth solver rightly refuses a layer order that repeats a
+mesh), so here "pigeons" is worn over "bad_books" with its rest mesh inflated by
+``INFLATE_LAYERS × sim.layer_thickness`` along the vertex normals (its Gaussians follow: they
+are bound to the mesh) — a second, slightly looser tee.
+
+SH: the sample assets carry degree-0 colours at CPU scale. "SH on" rows pad every Gaussian's
+SH to degree ``--sh-degree`` (3, the paper's) with zero higher bands: the image is the same,
+the cost is the paper's (a polar rotation per drawn triangle, rest-frame view directions,
+degree-3 SH evaluation per drawn Gaussian). "SH off" draws degree 0.
+"""
+
+from __future__ import annotations
+
+import copy
+import statistics
+import time
+
+DESCRIPTION = "Table 1: fps and stage ms of the try-on session, outfits B, B+P, B+P+S, SH on/off, ours vs naive"
+
+OUTFITS = {"B": ("bad_books",), "B+P": ("bad_books", "pigeons"), "B+P+S": ("singlet", "bad_books", "pigeons")}  # inner → outer
+INFLATE_LAYERS = 2  # pigeons' rest mesh is pushed out by this many sim.layer_thickness
+# The paper's Table 1 (RTX 4090, paper-scale Gaussians): fps by (outfit, SH, method).
+PAPER_FPS = {
+    ("B", True, "ours"): 21, ("B", True, "naive"): 31, ("B", False, "ours"): 24, ("B", False, "naive"): 45,
+    ("B+P", True, "ours"): 19, ("B+P", True, "naive"): 26, ("B+P", False, "ours"): 21, ("B+P", False, "naive"): 39,
+    ("B+P+S", True, "ours"): 18, ("B+P+S", True, "naive"): 24, ("B+P+S", False, "ours"): 20, ("B+P+S", False, "naive"): 34,
+}  # fmt: skip
+STAGES = ("sim", "layers", "skin", "splat", "total")
+RATIO_TARGET = 0.8  # ours fps ≥ 0.8 × naive fps on every row
+FPS_TARGET_CPU = 5.0  # B+P+S with SH at 512², CPU scale
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--scale", choices=["cpu", "paper"], default="cpu", help="Gaussian counts (paper: Table 2's, and the 512² layer rig)")
+    parser.add_argument("--frames", type=int, default=50, help="timed frames per row (default 50)")
+    parser.add_argument("--warmup", type=int, default=10, help="untimed frames per row first (default 10)")
+    parser.add_argument("--resolution", default="512x512", metavar="WxH", help="output size (default 512x512)")
+    parser.add_argument("--sh-degree", type=int, default=3, help="SH degree of the 'SH on' rows (default 3, zero-padded)")
+    parser.add_argument("--outfits", default=None, help="outfits to run, e.g. 'B,B+P+S' (default: all three)")
+
+
+def _pad_sh(gaussians, degree: int):
+    import torch
+
+    from splatwear.splat import GaussianSet
+
+    coeffs = (degree + 1) ** 2
+    sh = gaussians.sh
+    if sh.shape[1] >= coeffs:
+        return gaussians
+    padded = torch.zeros((sh.shape[0], coeffs, 3), dtype=sh.dtype, device=sh.device)
+    padded[:, : sh.shape[1]] = sh
+    return GaussianSet(gaussians.means, gaussians.quats, gaussians.log_scales, gaussians.logit_opacities, padded)
+
+
+def _inflated(garment, distance: float):
+    """``garment`` with its rest vertices moved ``distance`` m along the area-weighted vertex normals."""
+    import dataclasses
+
+    import torch
+
+    v, f = garment.vertices.double(), garment.triangles
+    face = torch.linalg.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    normal = torch.zeros_like(v).index_add_(0, f.reshape(-1), face.repeat_interleave(3, 0))
+    normal = normal / normal.norm(dim=1, keepdim=True).clamp(min=1e-12)
+    return dataclasses.replace(garment, vertices=(v + distance * normal).to(garment.vertices.dtype))
+
+
+def _median(values) -> float:
+    return float(statistics.median(values))
+
+
+def run(args, config) -> dict:
+    import dataclasses
+
+    from splatwear.bench.commands import machine_summary
+    from splatwear.body import Body
+    from splatwear.errors import SplatwearError
+    from splatwear.garment import body_gaussians, load_garment, sample_wardrobe
+    from splatwear.tryon import OrbitCamera, Session
+    from splatwear.tryon.commands import parse_resolution, torch_threads
+    from splatwear.tryon.motion import session_clip
+
+    if args.frames < 1 or args.warmup < 0:
+        raise SplatwearError("--frames must be ≥ 1 and --warmup ≥ 0")
+    if not 0 <= args.sh_degree <= 3:
+        raise SplatwearError(f"--sh-degree must be 0…3, got {args.sh_degree}")
+    width, height = parse_resolution(args.resolution)
+    wanted = [o.strip() for o in args.outfits.split(",")] if args.outfits else list(OUTFITS)
+    outfits = OUTFITS
+    unknown = [o for o in wanted if o not in outfits]
+    if unknown:
+        raise SplatwearError(f"--outfits: unknown {unknown} (known: {', '.join(outfits)})")
+    config = copy.deepcopy(config)
+    config.session.scale = args.scale
+    if args.scale == "paper":
+        config.layers.resolution_cpu = config.layers.resolution_paper
+    device = args.device
+    body = Body(config.body)
+    wardrobe = sample_wardrobe(args.scale, config.garment, config.body)
+    sets, binding = body_gaussians(body, args.scale, config.garment, config.body)
+    garments = {}
+    for name in ("bad_books", "pigeons", "singlet"):
+        g = load_garment(wardrobe[name], config.garment)
+        garments[name] = dataclasses.replace(g, gaussians=_pad_sh(g.gaussians, args.sh_degree))
+    garments["pigeons"] = _inflated(garments["pigeons"], INFLATE_LAYERS * config.sim.layer_thickness)
+    clip = session_clip(config.motion.clip, body, config.motion, config.session.transition_seconds)
+    camera = OrbitCamera.from_config(config.session, config.render, width, height)
+    session = Session(body, [], clip, config, device, camera=camera, body_gaussians=(_pad_sh(sets, args.sh_degree), binding))
+    rows = []
+    with torch_threads(config.session.torch_threads):
+        for label in wanted:
+            session.set_garments([garments[n] for n in outfits[label]])
+            for sh in (True, False):
+                for method in ("ours", "naive"):
+                    session.restart()
+                    session.camera.azimuth_deg = config.session.camera_azimuth_deg
+                    session.method, session.sh = method, sh
+                    times = {k: [] for k in STAGES}
+                    drawn = []
+                    start = time.perf_counter()
+                    for k in range(args.warmup + args.frames):
+                        frame = session.step()
+                        if k >= args.warmup:
+                            for key in STAGES:
+                                times[key].append(frame.timings[key])
+                            drawn.append(frame.drawn)
+                    ms = {key: round(_median(v), 2) for key, v in times.items()}
+                    row = {
+                        "garments": list(outfits[label]),
+                        "outfit": label,
+                        "sh": sh,
+                        "method": method,
+                        "fps": round(1e3 / ms["total"], 2),
+                        "ms": ms,
+                        "gaussians_drawn": int(_median(drawn)),
+                        "gaussians_total": session.num_gaussians,
+                        "paper_fps": PAPER_FPS[(label, sh, method)],
+                    }
+                    rows.append(row)
+                    print(f"{label:6} SH {'on ' if sh else 'off'} {method:5}: {row['fps']:6.2f} fps  {ms}  ({time.perf_counter() - start:.0f} s)")
+    return {
+        "device": device,
+        "machine": machine_summary(device),
+        "scale": args.scale,
+        "resolution": [width, height],
+        "layer_resolution": session.layer_resolution,
+        "sh_degree_on": args.sh_degree,
+        "frames": args.frames,
+        "warmup": args.warmup,
+        "motion": clip.name,
+        "layer_order": "singlet < bad_books < pigeons",
+        "pigeons_inflated_mm": round(1e3 * INFLATE_LAYERS * config.sim.layer_thickness, 2),
+        "rows": rows,
+    }
+
+
+def _ratios(result) -> dict:
+    by = {(r["outfit"], r["sh"], r["method"]): r for r in result["rows"]}
+    return {
+        (o, sh): by[(o, sh, "ours")]["fps"] / by[(o, sh, "naive")]["fps"]
+        for (o, sh, m) in by
+        if m == "ours" and (o, sh, "naive") in by
+    }
+
+
+def to_markdown(result: dict) -> str:
+    w, h = result["resolution"]
+    lines = [
+        "# Try-on fps (the paper's Table 1)",
+        "",
+        f"`splatwear bench fps --scale {result['scale']} --frames {result['frames']} --warmup {result['warmup']}` · {result['machine']}",
+        "",
+        f"Session per row (`splatwear.tryon.Session`): motion `{result['motion']}`, orbit camera, {w}×{h} output, "
+        f"layer rig {result['layer_resolution']}², B = bad_books, P = pigeons, S = singlet, layered inner → outer "
+        f"{result['layer_order']} (pigeons' rest mesh inflated {result['pigeons_inflated_mm']:g} mm: the sample wardrobe's two tees share one mesh). Medians of {result['frames']} frames after {result['warmup']} warm-up frames; fps = 1000 / median total. "
+        f"'SH on' = degree {result['sh_degree_on']} (the CPU-scale assets' colours are degree 0; their SH is zero-padded, so the cost is "
+        "the paper's and the image unchanged). The paper's numbers are an RTX 4090 at paper scale (1.2M body + 250k–500k per "
+        "garment); compare ratios, not absolute fps.",
+        "",
+        "| outfit | SH | method | fps | ours/naive | paper fps | paper ours/naive | sim ms | layers ms | skin ms | splat ms | total ms | Gaussians drawn |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    ratios = _ratios(result)
+    paper_ratio = {(o, sh): PAPER_FPS[(o, sh, "ours")] / PAPER_FPS[(o, sh, "naive")] for (o, sh, m) in PAPER_FPS if m == "ours"}
+    for r in result["rows"]:
+        key = (r["outfit"], r["sh"])
+        ours = r["method"] == "ours"
+        ms = r["ms"]
+        lines.append(
+            f"| {r['outfit']} | {'Y' if r['sh'] else 'N'} | {r['method']} | {r['fps']:.2f} | {f'{ratios[key]:.2f}' if ours and key in ratios else ''} "
+            f"| {r['paper_fps']} | {f'{paper_ratio[key]:.2f}' if ours else ''} | {ms['sim']:.1f} | {ms['layers']:.1f} | {ms['skin']:.1f} "
+            f"| {ms['splat']:.1f} | {ms['total']:.1f} | {r['gaussians_drawn']:,} / {r['gaussians_total']:,} |"
+        )
+    lines += ["", "## Targets", ""]
+    worst = min(ratios.items(), key=lambda kv: kv[1]) if ratios else None
+    if worst:
+        ok = worst[1] >= RATIO_TARGET
+        lines.append(
+            f"- ours fps ≥ {RATIO_TARGET} × naive on every row: **{'met' if ok else 'missed'}** — ratios "
+            + ", ".join(f"{o} SH {'on' if sh else 'off'} {v:.2f}" for (o, sh), v in ratios.items())
+            + " (the paper: 0.53–0.75)."
+        )
+    target_row = next((r for r in result["rows"] if r["outfit"] == "B+P+S" and r["sh"] and r["method"] == "ours"), None)
+    if target_row is not None and result["scale"] == "cpu":
+        ok = target_row["fps"] >= FPS_TARGET_CPU
+        ms = target_row["ms"]
+        limit = max(("sim", "layers", "skin", "splat"), key=lambda k: ms[k])
+        lines.append(
+            f"- B+P+S with SH at {w}×{h}, CPU scale, ≥ {FPS_TARGET_CPU:g} fps: **{'met' if ok else 'missed'}** — {target_row['fps']:.2f} fps "
+            f"(largest stage: {limit}, {ms[limit]:.1f} of {ms['total']:.1f} ms)."
+        )
+    by = {(r["outfit"], r["sh"], r["method"]): r for r in result["rows"]}
+    trade = []
+    for (o, sh), _ in ratios.items():
+        ours, naive = by[(o, sh, "ours")]["ms"], by[(o, sh, "naive")]["ms"]
+        saved = naive["skin"] + naive["splat"] - ours["skin"] - ours["splat"]
+        trade.append(f"{o} SH {'on' if sh else 'off'}: saves {saved:.1f} ms of skin + splat, spends {ours['layers']:.1f} ms on layers")
+    if trade:
+        lines += [
+            "",
+            "Where the time goes (ours vs naive, median ms): " + "; ".join(trade) + ". The splat stage is bound by per-pixel "
+            "compositing at this output size more than by the Gaussian count, so drawing a third of the Gaussians saves less "
+            "than the layer rig (18 views × k = 5 layers) costs on one CPU thread.",
+            "",
+            "Wall times on a shared machine: single runs vary by up to ~20–30 % with the load of other jobs (compare rows of one "
+            "run, not across runs).",
+        ]
+    return "\n".join(lines) + "\n"

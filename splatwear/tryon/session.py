@@ -1,0 +1,407 @@
+"""The try-on session: one avatar, a layered outfit and a motion, advanced one 1/40 s frame a call.
+
+    session = Session(body, ["singlet", "bad_books", "fur_vest"], clip, config, device="cpu")
+    frame = session.step()          # frame.image (H,W,3) float32 in [0,1], frame.timings (ms)
+    session.method = "naive"        # live switch: ours | naive | single_view_visible | single_view_processed
+    session.sh = False              # degree-0 colours only
+    session.set_garments(["bad_books", "singlet"])   # new outfit / order, restarts the motion
+
+``garments`` is the layer order **inner → outer** (the first is worn next to the skin), as
+everywhere in splatwear's code (docs/interfaces.md). Items are sample-wardrobe names, paths to
+``.garment`` directories or :class:`~splatwear.garment.Garment` objects; the list may be empty
+(the bare avatar). A repeated garment is an error; unknown names list the wardrobe.
+
+One :meth:`Session.step`:
+
+1. **sim**: pose the body at the next clip frame (skinned vertices, joints), then one cloth
+   frame (:class:`~splatwear.sim.ClothSolver`: capsules between the previous and the new
+   joints, 30 XPBD substeps);
+2. **layers**: body + garment vertices into one scene buffer (body first, garments inner →
+   outer), :class:`~splatwear.layers.LayerResolver` from the current user camera → visible
+   triangles → visible Gaussians;
+3. **skin**: only the visible Gaussians are deformed (:class:`~splatwear.skin.GaussianSkinner`:
+   mean X₀ + F r, covariance F Σ Fᵀ; with SH of degree > 0 also the rest-frame view
+   directions Rᵀ(μ − c));
+4. **splat**: the drawn Gaussians through the session's :class:`~splatwear.splat.Rasterizer`
+   from the user camera.
+
+Each stage is timed between device synchronisations (:func:`splatwear.device.synchronize`),
+so the ms are true on CUDA too. The per-Gaussian inputs that never change (opacities, SH) are
+concatenated once per outfit; the per-frame outputs (scene vertices, means, covariances, view
+directions, gathered opacities/SH) are buffers allocated once per outfit and filled in place.
+:meth:`set_garments` keeps every garment it has loaded (asset, skinner) and the layer
+resolvers' and rasterizer's compiled kernels; it rebuilds the cloth solver (its constraint
+colouring depends on the order) and the scene index arrays.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+
+from splatwear.config import Config
+from splatwear.device import synchronize
+from splatwear.errors import SplatwearError
+
+__all__ = ["Session", "Frame", "STAGES"]
+
+
+STAGES = ("sim", "layers", "skin", "splat", "total")
+"""Keys of :attr:`Frame.timings` (wall ms): pose + cloth; layer resolution; skinning of the
+drawn Gaussians; splatting; the whole step."""
+
+
+@dataclass
+class Frame:
+    """One step's result. ``image`` (H,W,3) float32 in [0, 1] and ``dominant_id`` (H,W) int64
+    (index into the session's Gaussians, −1 where empty) are the rasterizer's buffers, valid
+    until the next step (clone to keep); ``timings`` in ms (:data:`STAGES`); ``drawn`` /
+    ``total`` Gaussians; ``step`` is the simulation step just shown (0 = the first)."""
+
+    image: torch.Tensor | None
+    dominant_id: torch.Tensor | None
+    alpha: torch.Tensor | None
+    timings: dict[str, float]
+    drawn: int
+    total: int
+    step: int
+    method: str
+
+    def image_uint8(self):
+        """The image as an (H,W,3) uint8 numpy array (a copy)."""
+        if self.image is None:
+            raise SplatwearError("this step was not rendered (step(render=False))")
+        return (self.image.clamp(0.0, 1.0) * 255.0 + 0.5).to(torch.uint8).cpu().numpy()
+
+
+class _Part:
+    """One skinned Gaussian set of the scene (the body or a garment) and its skinner."""
+
+    def __init__(self, name, rest_vertices, triangles, binding, gaussians, device):
+        from splatwear.skin import GaussianSkinner
+
+        self.name = name
+        self.rest_vertices = rest_vertices.detach().to("cpu", torch.float32)
+        self.triangles = triangles.detach().to("cpu", torch.int64)
+        self.gaussians = gaussians
+        self.binding = binding
+        self.skinner = GaussianSkinner(self.rest_vertices, self.triangles, binding, gaussians, device)
+        self.num_gaussians = len(gaussians)
+
+
+class Session:
+    """A try-on session on ``device``; see the module docstring for one step's stages.
+
+    Args:
+        body: a :class:`splatwear.body.Body`.
+        garments: inner → outer list of sample names, ``.garment`` paths or Garment objects.
+        clip: a :class:`~splatwear.motion.MotionClip` at the simulation rate (1/``sim.dt``), or
+            None for ``config.motion.clip`` via :func:`splatwear.tryon.motion.session_clip`.
+        config: :class:`~splatwear.config.Config` (stages' settings; ``config.session`` for the
+            camera and scale).
+        device: "cpu" or "cuda".
+        camera: an :class:`~splatwear.tryon.camera.OrbitCamera` (default from the config).
+        body_gaussians: ``(GaussianSet, Binding)`` of the avatar's own Gaussians (default:
+            :func:`splatwear.garment.body_gaussians` at ``config.session.scale``).
+    """
+
+    def __init__(self, body, garments=(), clip=None, config: Config | None = None, device: str = "cpu", camera=None, body_gaussians=None):
+        from splatwear.splat import Rasterizer
+        from splatwear.tryon.camera import OrbitCamera
+        from splatwear.tryon.motion import session_clip
+
+        self.config = config = config or Config()
+        self.device = str(device)
+        self.body = body
+        self.scale = config.session.scale
+        if self.scale not in ("cpu", "paper"):
+            raise SplatwearError(f"session.scale must be 'cpu' or 'paper', got {self.scale!r}")
+        self.clip = clip if clip is not None else session_clip(config.motion.clip, body, config.motion, config.session.transition_seconds)
+        if abs(self.clip.fps * config.sim.dt - 1.0) > 1e-6:
+            raise SplatwearError(f"motion clip {self.clip.name!r} runs at {self.clip.fps} fps but the simulation steps {config.sim.dt} s: resample it to {1.0 / config.sim.dt:g} fps")
+        self.camera = camera or OrbitCamera.from_config(config.session, config.render)
+        if body_gaussians is None:
+            from splatwear.garment import body_gaussians as make
+
+            body_gaussians = make(body, self.scale, config.garment, config.body)
+        self._body_part = _Part("body", body.rest_vertices, body.triangles, body_gaussians[1], body_gaussians[0], self.device)
+        self._always_visible = body.always_visible.detach().to(self.device)
+        self._loaded: dict[str, tuple[object, _Part]] = {}  # garment key → (Garment, _Part), kept across outfits
+        self._resolvers: dict[str, object] = {}
+        self._method = config.layers.method
+        self.sh = bool(config.render.sh)
+        self.rasterizer = Rasterizer(self.device, config.render)
+        self.set_garments(garments)
+
+    # ------------------------------------------------------------------ outfit
+    @property
+    def garment_names(self) -> list[str]:
+        """The current outfit, inner → outer."""
+        return [p.name for p in self._parts[1:]]
+
+    def _load(self, item):
+        from splatwear.garment import WARDROBE, Garment, load_garment, resolve_garment, sample_wardrobe
+
+        if isinstance(item, Garment):
+            key = f"object:{id(item)}"
+            if key not in self._loaded:
+                self._loaded[key] = (item, _Part(item.name, item.vertices, item.triangles, item.binding, item.gaussians, self.device))
+            return self._loaded[key]
+        text = str(item).strip()
+        if text in {w.name for w in WARDROBE}:  # the wardrobe built for this session's body settings
+            path = sample_wardrobe(self.scale, self.config.garment, self.config.body)[text]
+        else:
+            path = resolve_garment(text, self.scale, self.config.garment)
+        key = str(Path(path).resolve())
+        if key not in self._loaded:
+            garment = load_garment(path, self.config.garment)
+            self._loaded[key] = (garment, _Part(garment.name, garment.vertices, garment.triangles, garment.binding, garment.gaussians, self.device))
+        return self._loaded[key]
+
+    @staticmethod
+    def _check_names(garments) -> None:
+        """Unknown names and repeated names fail before anything is loaded or built."""
+        from splatwear.garment import WARDROBE, Garment, resolve_garment
+
+        texts = []
+        for item in garments:
+            if isinstance(item, Garment):
+                continue
+            if not isinstance(item, (str, Path)) or not str(item).strip():
+                raise SplatwearError(f"garments: expected sample names, .garment paths or Garment objects, got {item!r}")
+            text = str(item).strip()
+            if text not in {w.name for w in WARDROBE}:
+                resolve_garment(text)  # raises for a name that is neither a path nor a sample garment
+            if text in texts:
+                raise SplatwearError(f"garment {text!r} appears twice in the layer order {[str(g) for g in garments]} (inner → outer): each garment can be worn once")
+            texts.append(text)
+
+    def set_garments(self, garments) -> None:
+        """Dress the avatar in ``garments`` (inner → outer) and restart the motion from its first
+        frame. Garments loaded before are reused (no file reads, no new skinners)."""
+        from splatwear.layers import gaussian_triangle_index, triangle_layers
+        from splatwear.sim import ClothSolver
+
+        if isinstance(garments, (str, Path)):
+            raise SplatwearError(f"garments must be a list (inner → outer), got the single value {garments!r}")
+        garments = list(garments)
+        self._check_names(garments)
+        loaded = [self._load(g) for g in garments]
+        names = [garment.name for garment, _ in loaded]
+        for i, name in enumerate(names):
+            if name in names[:i]:
+                raise SplatwearError(f"garment {name!r} appears twice in the layer order {names} (inner → outer): each garment can be worn once")
+        keys = [id(part) for _, part in loaded]
+        if len(set(keys)) != len(keys):
+            raise SplatwearError(f"the layer order {names} lists the same garment twice")
+        dev = self.device
+        parts = [self._body_part] + [part for _, part in loaded]
+        solver = None
+        if loaded:
+            solver = ClothSolver([g for g, _ in loaded], self.body.capsules, self.config.sim, dev, rest_joints=self.body.rest_joints)
+        self.garments = [g for g, _ in loaded]
+        self._parts = parts
+        self.solver = solver
+        # Scene index arrays: body first, then garments inner → outer.
+        self._vslices, self._gslices, tris = [], [], []
+        v0 = g0 = 0
+        for part in parts:
+            self._vslices.append(slice(v0, v0 + part.rest_vertices.shape[0]))
+            self._gslices.append(slice(g0, g0 + part.num_gaussians))
+            tris.append(part.triangles + v0)
+            v0 += part.rest_vertices.shape[0]
+            g0 += part.num_gaussians
+        self.num_gaussians = g0
+        self._triangles = torch.cat(tris).to(dev)
+        counts = [int(p.triangles.shape[0]) for p in parts]
+        self._tri_layer = triangle_layers(counts, dev)
+        self._gauss_tri = gaussian_triangle_index([p.skinner.triangle.long().cpu() for p in parts], counts).to(dev)
+        self.gaussian_layer = torch.cat([torch.full((p.num_gaussians,), i, dtype=torch.int64) for i, p in enumerate(parts)]).to(dev)
+        degree = max(p.gaussians.sh_degree for p in parts)
+        coeffs = (degree + 1) ** 2
+        self.sh_degree_asset = degree
+        self._opacity_all = torch.cat([p.gaussians.opacities for p in parts]).to(dev, torch.float32).contiguous()
+        sh = torch.zeros((g0, coeffs, 3), dtype=torch.float32, device=dev)
+        for part, sl in zip(parts, self._gslices):
+            src = part.gaussians.sh.to(dev, torch.float32)
+            sh[sl, : src.shape[1]] = src
+        self._sh_all = sh
+        # Per-frame buffers.
+        self._scene_vertices = torch.zeros((v0, 3), dtype=torch.float32, device=dev)
+        self._means = torch.zeros((g0, 3), dtype=torch.float32, device=dev)
+        self._covars = torch.zeros((g0, 3, 3), dtype=torch.float32, device=dev)
+        self._view_dirs = torch.zeros((g0, 3), dtype=torch.float32, device=dev)
+        self._opacity = torch.zeros(g0, dtype=torch.float32, device=dev)
+        self._sh = torch.zeros_like(sh)
+        self._drawn_ids = torch.arange(g0, dtype=torch.int64, device=dev)
+        self._last_drawn_ids = self._drawn_ids
+        self._resolvers = {}
+        self.restart()
+
+    def restart(self) -> None:
+        """Back to the clip's first frame: cloth at rest, layer history cleared."""
+        if self.solver is not None:
+            self.solver.reset()
+        for resolver in self._resolvers.values():
+            resolver.reset()
+        self._step = -1
+        self._joints = self.body.rest_joints.detach().to(self.device)
+        self._scene_vertices[self._vslices[0]] = self.body.rest_vertices.to(self.device)
+        for part, sl in zip(self._parts[1:], self._vslices[1:]):
+            self._scene_vertices[sl] = part.rest_vertices.to(self.device)
+
+    # ------------------------------------------------------------------ live settings
+    @property
+    def method(self) -> str:
+        return self._method
+
+    @method.setter
+    def method(self, name: str) -> None:
+        from splatwear.layers import METHODS
+
+        if name not in METHODS:
+            raise SplatwearError(f"method must be one of {', '.join(METHODS)}, got {name!r}")
+        if name != self._method and name in self._resolvers:
+            self._resolvers[name].reset()
+        self._method = name
+
+    def _resolver(self, method: str):
+        from splatwear.layers import LayerResolver
+
+        resolver = self._resolvers.get(method)
+        if resolver is None:
+            resolver = self._resolvers[method] = LayerResolver(
+                self._triangles, self._tri_layer, self._always_visible, self._gauss_tri, self.config.layers, self.device, method=method
+            )
+        return resolver
+
+    @property
+    def layer_resolution(self) -> int:
+        """Pixels per side of the layer rig's views (``layers.resolution_cpu`` / ``_paper``)."""
+        return self._resolver("ours").resolution
+
+    @property
+    def sh_degree(self) -> int:
+        """SH degree drawn now: the assets' degree with ``sh`` on, 0 with it off."""
+        return self.sh_degree_asset if self.sh else 0
+
+    @property
+    def scene_vertices(self) -> torch.Tensor:
+        """(Vt,3) current vertices, body first then garments inner → outer (a buffer, overwritten)."""
+        return self._scene_vertices
+
+    @property
+    def vertex_slices(self) -> list[slice]:
+        """Rows of :attr:`scene_vertices` per part: [body, innermost garment, …]."""
+        return list(self._vslices)
+
+    @property
+    def drawn_ids(self) -> torch.Tensor:
+        """(M,) int64 session Gaussian ids drawn by the last render, in the order the rasterizer
+        got them: ``Frame.dominant_id`` indexes this (a buffer, overwritten)."""
+        return self._last_drawn_ids
+
+    # ------------------------------------------------------------------ the frame
+    def step(self, render: bool = True) -> Frame:
+        """Advance one simulation frame (``config.sim.dt``, 1/40 s) and, when ``render``, resolve
+        the layers and draw it from the current camera. The orbit camera moves on by dt."""
+        dev = self.device
+        synchronize(dev)
+        t0 = time.perf_counter()
+        self._step += 1
+        k = self.clip.frame_index(self._step)
+        pose = self.body.pose(self.clip.rotations[k], self.clip.root_translation[k])
+        joints = pose.joints[0].to(dev)
+        self._scene_vertices[self._vslices[0]] = pose.vertices[0]
+        if self.solver is not None:
+            positions = self.solver.step(self._joints, joints)
+            self._scene_vertices[self._vslices[1].start :] = positions
+        self._joints = joints
+        self.camera.advance(self.config.sim.dt)
+        synchronize(dev)
+        t_sim = time.perf_counter()
+        if not render:
+            ms = 1e3 * (t_sim - t0)
+            return Frame(None, None, None, {"sim": ms, "layers": 0.0, "skin": 0.0, "splat": 0.0, "total": ms}, 0, self.num_gaussians, self._step, self._method)
+        frame = self.render()
+        frame.timings["sim"] = 1e3 * (t_sim - t0)
+        frame.timings["total"] += frame.timings["sim"]
+        return frame
+
+    def render(self, vertices: torch.Tensor | None = None, method: str | None = None) -> Frame:
+        """Layer resolution, skinning and splatting of the current state (no simulation step).
+
+        ``vertices`` (Vt,3) replaces the scene vertices (body first, garments inner → outer) for
+        this call — e.g. a posed scene built elsewhere; ``method`` overrides :attr:`method` for
+        this call (the history of each method's resolver is its own)."""
+        from splatwear.splat.camera import camera_centre
+
+        dev = self.device
+        method = method or self._method
+        if method != self._method:
+            from splatwear.layers import METHODS
+
+            if method not in METHODS:
+                raise SplatwearError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+        if vertices is not None:
+            if tuple(vertices.shape) != tuple(self._scene_vertices.shape):
+                raise SplatwearError(f"render: vertices must be {tuple(self._scene_vertices.shape)} (body + garments), got {tuple(vertices.shape)}")
+            self._scene_vertices.copy_(vertices)
+        cam = self.camera
+        viewmat, K = cam.viewmat().to(dev), cam.K().to(dev)
+        synchronize(dev)
+        t0 = time.perf_counter()
+        from splatwear.layers import UserCamera
+
+        resolver = self._resolver(method)
+        naive = method == "naive"
+        if not naive:
+            resolver.resolve(self._scene_vertices, UserCamera(viewmat, cam.width, cam.height, K=K))
+            gmask = resolver.gaussian_mask()
+        synchronize(dev)
+        t1 = time.perf_counter()
+        rotations = self.sh_degree > 0
+        offset = 0
+        ids_parts = []
+        for part, vsl, gsl in zip(self._parts, self._vslices, self._gslices):
+            local = None if naive else torch.nonzero(gmask[gsl]).squeeze(1)
+            means, covars, _ = part.skinner.deform(self._scene_vertices[vsl], mask=local, rotations=rotations)
+            m = means.shape[0]
+            self._means[offset : offset + m] = means
+            self._covars[offset : offset + m] = covars
+            if rotations:
+                self._view_dirs[offset : offset + m] = part.skinner.rest_view_dirs(camera_centre(viewmat))
+            if not naive:
+                ids_parts.append(local + gsl.start)
+            offset += m
+        if naive:
+            drawn_ids = self._drawn_ids  # all, in order
+            opacity, sh = self._opacity_all, self._sh_all
+        else:
+            drawn_ids = torch.cat(ids_parts) if ids_parts else self._drawn_ids[:0]
+            opacity, sh = self._opacity[:offset], self._sh[:offset]
+            torch.index_select(self._opacity_all, 0, drawn_ids, out=opacity)
+            torch.index_select(self._sh_all, 0, drawn_ids, out=sh)
+        self._last_drawn_ids = drawn_ids
+        synchronize(dev)
+        t2 = time.perf_counter()
+        out = self.rasterizer.render(
+            self._means[:offset], None, None, opacity, sh, viewmat, K, cam.width, cam.height,
+            sh_degree=self.sh_degree, background=self.config.render.background,
+            view_dirs=self._view_dirs[:offset] if rotations else None, covars=self._covars[:offset],
+        )  # fmt: skip
+        synchronize(dev)
+        t3 = time.perf_counter()
+        timings = {"sim": 0.0, "layers": 1e3 * (t1 - t0), "skin": 1e3 * (t2 - t1), "splat": 1e3 * (t3 - t2), "total": 1e3 * (t3 - t0)}
+        return Frame(out["rgb"], out["dominant_id"], out["alpha"], timings, offset, self.num_gaussians, max(self._step, 0), method)
+
+    def dominant_layer(self, frame: Frame, alpha_min: float = 0.5) -> torch.Tensor:
+        """(H,W) int64 layer of each pixel's dominant Gaussian (0 body, 1 innermost garment, …;
+        −1 where empty or alpha < ``alpha_min``), for the last rendered ``frame``."""
+        dom = frame.dominant_id
+        ok = (dom >= 0) & (frame.alpha >= alpha_min)
+        scene_id = self.drawn_ids[dom.clamp(min=0)]
+        return torch.where(ok, self.gaussian_layer[scene_id], torch.full_like(dom, -1))
