@@ -1,0 +1,163 @@
+"""k-layer triangle rasterizer: per view and pixel, the first k triangles a ray meets.
+
+The output of :meth:`KLayerRasterizer.rasterize` is one tensor ``keys`` (V, k, R, R) int64
+holding uint64 bit patterns ``(q << 32) | triangle`` sorted front to back per pixel
+(q = round(depth · 2²⁰), depth = camera z in metres); an empty slot is −1 (all bits set).
+:func:`decode_keys` turns it into triangle ids (−1 empty) and depths (+inf empty). A pixel's
+normal is its triangle's face normal (flat shading), gathered by id where needed, so no normal
+map is stored. Coverage and depth are defined exactly in :mod:`splatwear.layers.kbuffer_kernels`.
+
+Two strategies fill the slots (``LayerConfig.raster_strategy``):
+
+- ``"kbuffer"`` (default, measured faster, see docs/layers.md): one pass; each fragment is
+  inserted with a chain of 64-bit ``atomic_min`` over the k slots;
+- ``"peel"``: k passes of depth peeling with packed keys, pass L keeping the smallest key
+  above slot L−1's.
+
+Both give identical keys. On the CPU, Warp runs a launch on one thread; ``threads > 1``
+rasterizes disjoint groups of views from that many Python threads at once.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import torch
+
+from splatwear.device import warp_device
+from splatwear.errors import SplatwearError
+from splatwear.layers.rig import Views
+
+__all__ = ["KLayerRasterizer", "decode_keys", "STRATEGIES"]
+
+STRATEGIES = ("kbuffer", "peel")
+
+
+def decode_keys(keys: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``keys`` (…) int64 → (triangle ids (…) int64, −1 where empty; depths (…) float32 in
+    metres, +inf where empty)."""
+    from splatwear.layers.kbuffer_kernels import DEPTH_SCALE, ID_MASK
+
+    empty = keys == -1
+    ids = torch.where(empty, torch.full_like(keys, -1), keys & ID_MASK)
+    depth = (keys >> 32).to(torch.float64) / DEPTH_SCALE
+    depth = torch.where(empty, torch.full_like(depth, float("inf")), depth)
+    return ids, depth.to(torch.float32)
+
+
+class KLayerRasterizer:
+    """Rasterizes triangle meshes into k sorted layers for a batch of views.
+
+    Buffers are allocated on first use and reused while the sizes stay the same (no per-frame
+    allocation); the returned ``keys`` tensor is overwritten by the next call.
+    """
+
+    def __init__(self, layers: int = 5, strategy: str = "kbuffer", near: float = 0.01, threads: int = 1, device: str = "cpu"):
+        if int(layers) < 1:
+            raise SplatwearError(f"layers.layers must be ≥ 1, got {layers}")
+        if strategy not in STRATEGIES:
+            raise SplatwearError(f"layers.raster_strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
+        if not near > 0.0:
+            raise SplatwearError(f"layers.near must be > 0 m, got {near}")
+        if int(threads) < 1:
+            raise SplatwearError(f"layers.cpu_threads must be ≥ 1, got {threads}")
+        import warp as wp
+
+        wp.init()
+        from splatwear.layers import kbuffer_kernels
+
+        self._wp = wp
+        self._kernels = kbuffer_kernels
+        self.layers = int(layers)
+        self.strategy = strategy
+        self.near = float(near)
+        self.device = device
+        self.threads = int(threads) if device == "cpu" else 1
+        self._wdev = warp_device(device)
+        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self._keys: torch.Tensor | None = None
+        self._keys_wp = None
+        self._proj_buffers: tuple | None = None
+
+    def _buffers(self, views: int, vertices: int, resolution: int):
+        shape = (views, self.layers, resolution, resolution)
+        if self._keys is None or tuple(self._keys.shape) != shape:
+            self._keys = torch.empty(shape, dtype=torch.int64, device=self.device)
+            self._keys_wp = self._wp.from_torch(self._keys, dtype=self._wp.uint64)
+            self._flat_wp = self._wp.from_torch(self._keys.view(-1), dtype=self._wp.uint64)
+        if self._proj_buffers is None or self._proj_buffers[0].shape != (views, vertices):
+            sx = torch.empty((views, vertices), dtype=torch.int64, device=self.device)
+            sy = torch.empty_like(sx)
+            sz = torch.empty((views, vertices), dtype=torch.float64, device=self.device)
+            wp = self._wp
+            self._proj_buffers = (sx, sy, sz, wp.from_torch(sx), wp.from_torch(sy), wp.from_torch(sz, dtype=wp.float64))
+        return self._keys, self._proj_buffers[3:]
+
+    @property
+    def keys_warp(self):
+        """The last :meth:`rasterize` output as a Warp (V, k, R, R) uint64 array (shared memory;
+        None before the first call)."""
+        return self._keys_wp
+
+    def project(self, vertices: torch.Tensor, views: Views) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Per (view, vertex): fixed-point screen x, y (V, N) int64 (256 per pixel) and camera
+        depth (V, N) float64, −1 where the vertex is unusable (see the kernels module)."""
+        self._buffers(views.count, int(vertices.shape[0]), views.resolution)
+        self._project(vertices, views)
+        return self._proj_buffers[:3]
+
+    def _project(self, vertices: torch.Tensor, views: Views) -> None:
+        wp = self._wp
+        sx, sy, sz = self._proj_buffers[3:]
+        wp.launch(
+            self._kernels.project_vertices_kernel,
+            dim=(views.count, int(vertices.shape[0])),
+            inputs=[
+                wp.from_torch(vertices.contiguous(), dtype=wp.vec3),
+                wp.from_torch(views.viewmats.contiguous(), dtype=wp.mat44),
+                wp.from_torch(views.proj.contiguous(), dtype=wp.vec4),
+                wp.from_torch(views.ortho),
+                self.near,
+                sx,
+                sy,
+                sz,
+            ],
+            device=self._wdev,
+        )
+
+    def rasterize(self, vertices: torch.Tensor, triangles: torch.Tensor, views: Views) -> torch.Tensor:
+        """``vertices`` (N, 3) float32, ``triangles`` (F, 3) int32 (contiguous, on the device),
+        ``views`` (V views at R²) → ``keys`` (V, k, R, R) int64 as described in the module.
+        Triangle indices must lie in [0, N) (not checked here: that would read the device)."""
+        wp = self._wp
+        kern = self._kernels
+        if triangles.dtype != torch.int32 or triangles.ndim != 2 or triangles.shape[1] != 3:
+            raise SplatwearError("KLayerRasterizer.rasterize: triangles must be (F, 3) int32 (convert once, outside the frame loop)")
+        n_views, res = views.count, views.resolution
+        keys, (sx, sy, sz) = self._buffers(n_views, int(vertices.shape[0]), res)
+        keys.fill_(-1)
+        if n_views == 0 or triangles.shape[0] == 0:
+            return keys
+        self._project(vertices, views)
+        tris_wp = wp.from_torch(triangles)
+        ortho = wp.from_torch(views.ortho)
+        passes = [-1] if self.strategy == "kbuffer" else list(range(self.layers))
+
+        def launch(first: int, count: int) -> None:
+            for layer in passes:
+                wp.launch(
+                    kern.rasterize_kernel,
+                    dim=(count, int(triangles.shape[0])),
+                    inputs=[tris_wp, sx, sy, sz, ortho, first, layer, self._flat_wp, self.layers, res, res],
+                    device=self._wdev,
+                )
+
+        if self._pool is None or n_views < 2:
+            launch(0, n_views)
+        else:
+            groups = min(self.threads, n_views)
+            bounds = [round(g * n_views / groups) for g in range(groups + 1)]
+            futures = [self._pool.submit(launch, a, b - a) for a, b in zip(bounds[:-1], bounds[1:])]
+            for future in futures:
+                future.result()
+        return keys

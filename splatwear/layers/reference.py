@@ -1,0 +1,174 @@
+"""Slow, plain numpy references of the layer-resolution kernels (for tests on small inputs).
+
+- :func:`rasterize_reference`: brute force per view and triangle, every pixel tested, all
+  fragments of a pixel collected and sorted; the first k keys kept. Same exact coverage and
+  depth definition as :mod:`splatwear.layers.kbuffer_kernels`.
+- :func:`face_normals_reference`: unit face normals.
+- :func:`algorithm1_reference`: Algorithm 1 as DESIGN.md reads it, with an explicit Python
+  set ``bad`` and one step per line of the paper's pseudo-code.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["project_reference", "rasterize_reference", "face_normals_reference", "algorithm1_reference", "visible_reference"]
+
+_SUB = 256
+_DEPTH_SCALE = float(1 << 20)
+_MAX_DEPTH = 4096.0
+_LIMIT = float(1 << 19)
+
+
+def project_reference(vertices, viewmat, proj, ortho: bool, near: float):
+    """One view: fixed-point screen positions (N,) int64 ×2 and depths (N,) float64 (−1 invalid)."""
+    v = np.asarray(vertices, dtype=np.float32).astype(np.float64)
+    m = np.asarray(viewmat, dtype=np.float32).astype(np.float64)
+    f = np.asarray(proj, dtype=np.float32).astype(np.float64)
+    cam = v @ m[:3, :3].T + m[:3, 3]
+    xc, yc, zc = cam[:, 0], cam[:, 1], cam[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = xc if ortho else xc / zc
+        w = yc if ortho else yc / zc
+    u = f[0] * u + f[2]
+    w = f[1] * w + f[3]
+    valid = (zc > near) & (zc < _MAX_DEPTH) & (np.abs(u) <= _LIMIT) & (np.abs(w) <= _LIMIT)
+    sx = np.where(valid, np.floor(np.where(valid, u, 0.0) * _SUB + 0.5), 0).astype(np.int64)
+    sy = np.where(valid, np.floor(np.where(valid, w, 0.0) * _SUB + 0.5), 0).astype(np.int64)
+    sz = np.where(valid, zc, -1.0)
+    return sx, sy, sz
+
+
+def _owns(ax, ay, bx, by) -> int:
+    dy, dx = by - ay, bx - ax
+    return 0 if (dy > 0 or (dy == 0 and dx < 0)) else 1
+
+
+def rasterize_reference(vertices, triangles, viewmats, proj, ortho, resolution: int, layers: int, near: float = 0.01) -> np.ndarray:
+    """Keys (V, k, R, R) int64 (uint64 bit patterns, −1 empty): for every view and pixel all
+    triangles are tested, the covered ones' keys sorted ascending, the first ``layers`` kept."""
+    tris = np.asarray(triangles, dtype=np.int64)
+    n_views = len(viewmats)
+    out = np.full((n_views, layers, resolution, resolution), -1, dtype=np.int64)
+    centres = np.arange(resolution, dtype=np.int64) * _SUB + _SUB // 2
+    py, px = np.meshgrid(centres, centres, indexing="ij")
+    for view in range(n_views):
+        sx, sy, sz = project_reference(vertices, viewmats[view], proj[view], bool(ortho[view]), near)
+        fragments: list[list[list[int]]] = [[[] for _ in range(resolution)] for _ in range(resolution)]
+        for t, (a, b, c) in enumerate(tris):
+            if sz[a] <= 0 or sz[b] <= 0 or sz[c] <= 0:
+                continue
+            p = [(sx[a], sy[a], sz[a]), (sx[b], sy[b], sz[b]), (sx[c], sy[c], sz[c])]
+            area = (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]) - (p[2][1] - p[0][1]) * (p[1][0] - p[0][0])
+            if area == 0:
+                continue
+            if area < 0:
+                p[1], p[2] = p[2], p[1]
+                area = -area
+            (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = p
+            w0 = (px - x1) * (y2 - y1) - (py - y1) * (x2 - x1)
+            w1 = (px - x2) * (y0 - y2) - (py - y2) * (x0 - x2)
+            w2 = (px - x0) * (y1 - y0) - (py - y0) * (x1 - x0)
+            inside = (w0 >= _owns(x1, y1, x2, y2)) & (w1 >= _owns(x2, y2, x0, y0)) & (w2 >= _owns(x0, y0, x1, y1))
+            for yy, xx in zip(*np.nonzero(inside)):
+                f0, f1, f2 = float(w0[yy, xx]), float(w1[yy, xx]), float(w2[yy, xx])
+                if ortho[view]:
+                    z = (f0 * z0 + f1 * z1 + f2 * z2) * (1.0 / float(area))
+                else:
+                    z = 1.0 / ((f0 * (1.0 / z0) + f1 * (1.0 / z1) + f2 * (1.0 / z2)) * (1.0 / float(area)))
+                q = int(np.floor(z * _DEPTH_SCALE + 0.5))
+                fragments[yy][xx].append((q << 32) | t)
+        for yy in range(resolution):
+            for xx in range(resolution):
+                keys = sorted(fragments[yy][xx])[:layers]
+                out[view, : len(keys), yy, xx] = keys
+    return out
+
+
+def face_normals_reference(vertices, triangles) -> np.ndarray:
+    """Unit face normals (F, 3) float64 of (b − a) × (c − a); zero for degenerate triangles."""
+    v = np.asarray(vertices, dtype=np.float64)
+    t = np.asarray(triangles, dtype=np.int64)
+    n = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
+
+
+def _to_camera_dirs(viewmat, proj, ortho: bool, resolution: int) -> np.ndarray:
+    """(R, R, 3) unit world directions from each pixel's surface point towards the camera."""
+    m = np.asarray(viewmat, dtype=np.float64)
+    f = np.asarray(proj, dtype=np.float64)
+    if ortho:
+        ray = np.broadcast_to(np.array([0.0, 0.0, 1.0]), (resolution, resolution, 3))
+    else:
+        c = np.arange(resolution) + 0.5
+        yy, xx = np.meshgrid(c, c, indexing="ij")
+        ray = np.stack([(xx - f[2]) / f[0], (yy - f[3]) / f[1], np.ones_like(xx)], axis=-1)
+    ray = ray / np.linalg.norm(ray, axis=-1, keepdims=True)
+    return -(ray @ m[:3, :3])  # camera → world is Rᵀ: row-vector form ray·R
+
+
+def algorithm1_reference(keys, vertices, triangles, tri_layer, viewmats, proj, ortho, depth_tolerance: float, normal_cos: float):
+    """Algorithm 1 (DESIGN.md's reading) on the rasterizer's keys (V, k, R, R); returns (processed top ids (V, R, R)
+    int64, bad set as a Python set of triangle ids).
+
+    for i = 1 … k−1:
+        intra: in every view, pixel penetrating ⇔ layer[id₀] < layer[idᵢ] ∧ dᵢ − d₀ < ε_d
+               ∧ nᵢ · to_camera > cos θ;  bad ← bad ∪ id₀[penetrating]
+        inter: in every view, where id₀ ∈ bad ∧ layer[idᵢ] > layer[id₀]: (id, d)₀ ← (id, d)ᵢ
+    """
+    keys = np.moveaxis(np.asarray(keys, dtype=np.int64), 1, -1)  # (V, R, R, k)
+    n_views, res, _, k = keys.shape
+    empty = keys == -1
+    ids = np.where(empty, -1, keys & 0xFFFFFFFF)
+    q = np.where(empty, -1, keys >> 32)  # integer depth units (2⁻²⁰ m)
+    eps_q = int(np.floor(depth_tolerance * _DEPTH_SCALE + 0.5))
+    layer = np.asarray(tri_layer, dtype=np.int64)
+    normals = face_normals_reference(np.asarray(vertices, dtype=np.float32), triangles)
+    facing = np.stack([
+        np.sum(normals[np.maximum(ids[v], 0)] * _to_camera_dirs(viewmats[v], proj[v], bool(ortho[v]), res)[:, :, None, :], axis=-1)
+        for v in range(n_views)
+    ])
+    id0, q0 = ids[..., 0].copy(), q[..., 0].copy()
+    bad: set[int] = set()
+    for i in range(1, k):
+        idi, qi = ids[..., i], q[..., i]
+        both = (id0 >= 0) & (idi >= 0)
+        l0 = layer[np.maximum(id0, 0)]
+        li = layer[np.maximum(idi, 0)]
+        id_mask = both & (l0 < li)
+        d_mask = (qi - q0) < eps_q
+        n_mask = facing[..., i] > normal_cos
+        bad |= set(int(t) for t in id0[id_mask & d_mask & n_mask])
+        in_bad = np.isin(id0, np.fromiter(bad, dtype=np.int64, count=len(bad)))
+        replace = both & in_bad & (li > l0)
+        id0 = np.where(replace, idi, id0)
+        q0 = np.where(replace, qi, q0)
+    return id0, bad
+
+
+def visible_reference(top_ids, num_triangles: int, keys=None, bad=None) -> np.ndarray:
+    """(F,) bool: triangles appearing in a top-id map (R, R) (−1 = empty ignored). With the raw
+    keys (k, R, R) of that view and the set ``bad`` (fall-through): where the top triangle is in
+    ``bad``, the first triangle behind it (raw layers, in depth order) that is not in ``bad``."""
+    out = np.zeros(num_triangles, dtype=bool)
+    top = np.asarray(top_ids)
+    for (y, x), t in np.ndenumerate(top):
+        if t < 0:
+            continue
+        if bad is None or int(t) not in bad:
+            out[t] = True
+            continue
+        raw = np.asarray(keys)[:, y, x]
+        depth_top = None
+        for key in raw:
+            if key == -1:
+                break
+            tri = int(key & 0xFFFFFFFF)
+            if tri == t and depth_top is None:
+                depth_top = key
+                continue
+            if depth_top is not None and key > depth_top and tri not in bad:
+                out[tri] = True
+                break
+    return out

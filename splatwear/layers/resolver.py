@@ -1,0 +1,251 @@
+"""Screen-space layer resolution (paper §3.1, Algorithm 1 as DESIGN.md reads it).
+
+Per frame: rasterize the scene (body + garments, one triangle list, layer per triangle) into
+k layers from every view, run Algorithm 1 over all views for k − 1 iterations, read the
+visible triangles off the user view's processed top-id map, OR the last m frames (history
+filter) and the always-visible triangles, and hand out a triangle mask and a Gaussian mask.
+Everything stays on the device: no host read-back in :meth:`LayerResolver.resolve`.
+
+Methods (``LayerConfig.method``, the paper's ablation of Fig. 10):
+
+- ``naive``: every triangle (and so every Gaussian) is visible;
+- ``single_view_visible``: the user view's raw top ids, no Algorithm 1;
+- ``single_view_processed``: Algorithm 1 with only the user view;
+- ``ours``: Algorithm 1 over the virtual rig plus the user view.
+
+The history filter and the always-visible set apply to all but ``naive``, so the methods
+differ only in the views and in Algorithm 1.
+
+``LayerConfig.fall_through_bad`` (off by default: an extension beyond DESIGN.md's reading) makes
+a user-view pixel whose processed top triangle is still in ``bad`` (no higher layer behind it to
+take its place, e.g. a protrusion outside the outer garment's silhouette) show the first
+triangle behind it that is not in ``bad``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Sequence
+
+import torch
+
+from splatwear.config import LayerConfig
+from splatwear.device import synchronize, warp_device
+from splatwear.errors import SplatwearError
+from splatwear.layers.kbuffer import KLayerRasterizer, decode_keys
+from splatwear.layers.rig import UserCamera, VirtualCameraRig
+
+__all__ = ["LayerResolver", "METHODS", "triangle_layers", "gaussian_triangle_index"]
+
+METHODS = ("naive", "single_view_visible", "single_view_processed", "ours")
+
+
+def triangle_layers(counts: Sequence[int], device: str = "cpu") -> torch.Tensor:
+    """Layer of every scene triangle (Ft,) int32 from per-layer triangle counts
+    ``[body, innermost garment, …, outermost]``: 0 for the body, 1, 2, … outwards."""
+    return torch.repeat_interleave(torch.arange(len(counts), dtype=torch.int32), torch.as_tensor(list(counts), dtype=torch.int64)).to(device)
+
+
+def gaussian_triangle_index(bindings: Sequence[torch.Tensor], counts: Sequence[int]) -> torch.Tensor:
+    """Scene triangle of every Gaussian (N,) int64: ``bindings[g]`` is part g's per-Gaussian
+    local triangle index (``Binding.triangle``), ``counts[g]`` its triangle count; parts in
+    scene order (body first, then garments inner → outer). Local index + the part's offset."""
+    if len(bindings) != len(counts):
+        raise SplatwearError(f"gaussian_triangle_index: {len(bindings)} bindings but {len(counts)} triangle counts")
+    offsets = [0]
+    for c in counts[:-1]:
+        offsets.append(offsets[-1] + int(c))
+    return torch.cat([b.to(torch.int64) + off for b, off in zip(bindings, offsets)]) if bindings else torch.zeros(0, dtype=torch.int64)
+
+
+class LayerResolver:
+    """Visible-triangle and Gaussian masks for one scene (fixed triangles and layers).
+
+    ``triangles`` (Ft, 3) int, ``tri_layer`` (Ft,) int (0 body, 1 innermost garment, …),
+    ``always_visible`` (Ft,) bool, or a shorter prefix mask (the body's) padded with False;
+    ``gaussian_triangle`` (N,) int64 scene triangle per Gaussian (:func:`gaussian_triangle_index`).
+    Returned masks are internal buffers, overwritten by the next call.
+    """
+
+    def __init__(
+        self,
+        triangles: torch.Tensor,
+        tri_layer: torch.Tensor,
+        always_visible: torch.Tensor | None = None,
+        gaussian_triangle: torch.Tensor | None = None,
+        config: LayerConfig | None = None,
+        device: str = "cpu",
+        method: str | None = None,
+        resolution: int | None = None,
+        layout: str | None = None,
+    ):
+        import warp as wp
+
+        wp.init()
+        from splatwear.layers import resolver_kernels
+
+        self.config = config or LayerConfig()
+        cfg = self.config
+        self.method = method or cfg.method
+        if self.method not in METHODS:
+            raise SplatwearError(f"layers.method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if cfg.layers < 2:
+            raise SplatwearError(f"layers.layers must be ≥ 2 for Algorithm 1, got {cfg.layers}")
+        if cfg.history < 1:
+            raise SplatwearError(f"layers.history must be ≥ 1 frame, got {cfg.history}")
+        if not cfg.depth_tolerance > 0.0 or not 0.0 <= cfg.normal_angle_deg <= 180.0:
+            raise SplatwearError(f"layers: depth_tolerance must be > 0 m and normal_angle_deg in [0, 180], got {cfg.depth_tolerance}, {cfg.normal_angle_deg}")
+        self.device = device
+        self._wp = wp
+        self._kern = resolver_kernels
+        self._wdev = warp_device(device)
+        tris = torch.as_tensor(triangles)
+        if tris.ndim != 2 or tris.shape[1] != 3:
+            raise SplatwearError(f"LayerResolver: triangles must be (F, 3), got {tuple(tris.shape)}")
+        self.num_triangles = int(tris.shape[0])
+        layer = torch.as_tensor(tri_layer)
+        if tuple(layer.shape) != (self.num_triangles,):
+            raise SplatwearError(f"LayerResolver: tri_layer must be ({self.num_triangles},), got {tuple(layer.shape)}")
+        if self.num_triangles and int(layer.min()) < 0:
+            raise SplatwearError("LayerResolver: tri_layer must be ≥ 0 (0 = body, 1 = innermost garment, …)")
+        if self.num_triangles and int(tris.min()) < 0:
+            raise SplatwearError("LayerResolver: triangles has negative vertex indices")
+        self._vertices_needed = int(tris.max()) + 1 if self.num_triangles else 0
+        self.triangles = tris.to(device=device, dtype=torch.int32).contiguous()
+        self.tri_layer = layer.to(device=device, dtype=torch.int32).contiguous()
+        self.always_visible = torch.zeros(self.num_triangles, dtype=torch.bool, device=device)
+        if always_visible is not None:
+            av = torch.as_tensor(always_visible).to(device=device, dtype=torch.bool)
+            if av.ndim != 1 or av.shape[0] > self.num_triangles:
+                raise SplatwearError(f"LayerResolver: always_visible must be (≤{self.num_triangles},) bool, got {tuple(av.shape)}")
+            self.always_visible[: av.shape[0]] = av
+        self.gaussian_triangle = None
+        if gaussian_triangle is not None:
+            gt = torch.as_tensor(gaussian_triangle).to(device=device, dtype=torch.int64)
+            if gt.numel() and (int(gt.min()) < 0 or int(gt.max()) >= self.num_triangles):
+                raise SplatwearError(f"LayerResolver: gaussian_triangle indices must lie in [0, {self.num_triangles})")
+            self.gaussian_triangle = gt
+        self.resolution = int(resolution or (cfg.resolution_cpu if device == "cpu" else cfg.resolution_paper))
+        rig_layout = (layout or cfg.views) if self.method == "ours" else None
+        self.rig = VirtualCameraRig(rig_layout, self.resolution, cfg.frame_margin, device)
+        self.rasterizer = KLayerRasterizer(cfg.layers, cfg.raster_strategy, cfg.near, cfg.cpu_threads, device)
+        self._eps_q = int(round(cfg.depth_tolerance * float(1 << 20)))
+        self._normals = torch.zeros((self.num_triangles, 3), dtype=torch.float32, device=device)
+        self._bad_iter = torch.full((self.num_triangles,), cfg.layers, dtype=torch.int32, device=device)
+        self._now = torch.zeros(self.num_triangles, dtype=torch.uint8, device=device)
+        self._history = torch.zeros((cfg.history, self.num_triangles), dtype=torch.uint8, device=device)
+        self._visible = torch.ones(self.num_triangles, dtype=torch.bool, device=device)
+        self._now_wp = wp.from_torch(self._now)
+        self._always_wp = wp.from_torch(self.always_visible.view(torch.uint8))
+        self._history_wp = wp.from_torch(self._history)
+        self._visible_wp = wp.from_torch(self._visible.view(torch.uint8))
+        self._gauss = None if self.gaussian_triangle is None else torch.ones(self.gaussian_triangle.shape[0], dtype=torch.bool, device=device)
+        self._frame = 0
+        n_views = self.rig.num_virtual + 1
+        self._count = torch.zeros(1, dtype=torch.int32, device=device)
+        self._pixels = torch.empty(n_views * self.resolution * self.resolution, dtype=torch.int32, device=device)
+        # Threads of the grid-stride launches: the CPU runs a launch serially anyway.
+        self._stride = 1 if device == "cpu" else 1 << 16
+        self.keys: torch.Tensor | None = None  # last frame's processed maps (V, k, R, R)
+        self.views = None
+        self.timings = {"rasterize": 0.0, "resolve": 0.0, "total": 0.0}
+
+    def reset(self) -> None:
+        """Forget the history (a new sequence or camera jump)."""
+        self._history.zero_()
+        self._frame = 0
+
+    def resolve(self, vertices: torch.Tensor, user_view: UserCamera | None = None, profile: bool = False) -> torch.Tensor:
+        """Visible triangles (Ft,) bool for this frame's ``vertices`` (Vt, 3) (scene order).
+
+        ``profile=True`` synchronizes the device between stages and fills :attr:`timings` (ms).
+        """
+        if self.method == "naive":
+            self._visible.fill_(True)
+            return self._visible
+        if user_view is None:
+            raise SplatwearError(f"layers: method {self.method!r} needs the user's camera")
+        if vertices.ndim != 2 or vertices.shape[1] != 3 or vertices.shape[0] < self._vertices_needed:
+            raise SplatwearError(f"layers: vertices must be (≥{self._vertices_needed}, 3) for these triangles, got {tuple(vertices.shape)}")
+        wp = self._wp
+        start = time.perf_counter()
+        verts = vertices.to(self.device, torch.float32).contiguous()
+        lo, hi = torch.aminmax(verts, dim=0)
+        views = self.rig.views((lo + hi) * 0.5, torch.linalg.vector_norm(hi - lo) * 0.5, user_view)
+        keys = self.rasterizer.rasterize(verts, self.triangles, views)
+        if profile:
+            synchronize(self.device)
+        mid = time.perf_counter()
+        keys_wp = self.rasterizer.keys_warp
+        if self.method != "single_view_visible":
+            self._run_algorithm1(verts, views, keys_wp)
+        self._now.zero_()
+        res = views.resolution
+        wp.launch(
+            self._kern.mark_visible_kernel,
+            dim=(res, res),
+            inputs=[keys_wp, views.user_index, wp.from_torch(self._bad_iter), self.config.layers, int(self.config.fall_through_bad), self._now_wp],
+            device=self._wdev,
+        )
+        wp.launch(
+            self._kern.history_kernel,
+            dim=self.num_triangles,
+            inputs=[self._now_wp, self._always_wp, self._frame % self.config.history, self._history_wp, self._visible_wp],
+            device=self._wdev,
+        )
+        self._frame += 1
+        if profile:
+            synchronize(self.device)
+            end = time.perf_counter()
+            self.timings = {"rasterize": 1e3 * (mid - start), "resolve": 1e3 * (end - mid), "total": 1e3 * (end - start)}
+        self.keys = keys
+        self.views = views
+        return self._visible
+
+    def _run_algorithm1(self, verts: torch.Tensor, views, keys_wp) -> None:
+        wp = self._wp
+        k = self.config.layers
+        wp.launch(
+            self._kern.face_normals_kernel,
+            dim=self.num_triangles,
+            inputs=[wp.from_torch(verts, dtype=wp.vec3), wp.from_torch(self.triangles), wp.from_torch(self._normals, dtype=wp.vec3)],
+            device=self._wdev,
+        )
+        self._bad_iter.fill_(k)
+        inputs = [
+            keys_wp,
+            wp.from_torch(views.viewmats, dtype=wp.mat44),
+            wp.from_torch(views.proj, dtype=wp.vec4),
+            wp.from_torch(views.ortho),
+            wp.from_torch(self.tri_layer),
+            wp.from_torch(self._normals, dtype=wp.vec3),
+        ]
+        tail = [wp.int64(self._eps_q), float(self.config.normal_cos), wp.from_torch(self._bad_iter), wp.from_torch(self._count), wp.from_torch(self._pixels)]
+        self._count.zero_()
+        res = views.resolution
+        wp.launch(self._kern.algorithm1_first_kernel, dim=(views.count, res, res), inputs=inputs + tail, device=self._wdev)
+        for inter in range(1, k):  # inter pass of iteration `inter`, intra pass of the next one
+            intra = inter + 1 if inter + 1 < k else 0
+            wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [inter, intra, self._stride], device=self._wdev)
+
+    def maps(self) -> dict[str, torch.Tensor]:
+        """The last frame's maps for inspection: ``id`` (V, k, R, R) int64 (−1 empty), ``depth``
+        (V, k, R, R) float32 m (+inf empty), ``normal`` (V, k, R, R, 3) world face normals (flat,
+        zero where empty; only filled by methods that run Algorithm 1). Slot 0 is the processed
+        top layer. Allocates: not for the frame loop."""
+        if self.keys is None:
+            raise SplatwearError("LayerResolver.maps: call resolve() first")
+        ids, depth = decode_keys(self.keys)
+        normal = self._normals[ids.clamp(min=0)] * (ids >= 0)[..., None]
+        return {"id": ids, "depth": depth, "normal": normal}
+
+    def bad_triangles(self) -> torch.Tensor:
+        """(Ft,) bool: the set ``bad`` of the last :meth:`resolve` (after all iterations)."""
+        return self._bad_iter < self.config.layers
+
+    def gaussian_mask(self, visible: torch.Tensor | None = None) -> torch.Tensor:
+        """(N,) bool: a Gaussian is drawn when its triangle is visible (default: the last mask)."""
+        if self.gaussian_triangle is None:
+            raise SplatwearError("LayerResolver: no gaussian_triangle index was given")
+        torch.index_select(self._visible if visible is None else visible, 0, self.gaussian_triangle, out=self._gauss)
+        return self._gauss
