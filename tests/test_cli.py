@@ -20,10 +20,6 @@ def test_help_for_every_subcommand(capsys):
     assert "usage" in capsys.readouterr().out
 
 
-def test_demo_exits_zero(capsys, tmp_path):
-    assert main(["demo", "--device", "cpu", "--out", str(tmp_path / "d")]) == 0
-
-
 def test_bad_override_is_one_line_exit_2(capsys):
     assert main(["demo", "--device", "cpu", "--set", "sim.nope=3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()

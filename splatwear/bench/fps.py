@@ -7,11 +7,9 @@ Every row restarts the session (cloth at rest, empty layer history), runs ``--wa
 frames, then times ``--frames`` frames; medians per stage (sim, layers, skin, splat, total;
 wall ms between device synchronisations) and fps = 1000 / median total.
 
-Layer order (inner → outer) by looseness: singlet, bad_books, pigeons. The sample wardrobe's
-two tees share one rest mesh (the cloth solver rightly refuses a layer order that repeats a
-mesh), so here "pigeons" is worn over "bad_books" with its rest mesh inflated by
-``INFLATE_LAYERS × sim.layer_thickness`` along the vertex normals (its Gaussians follow: they
-are bound to the mesh) — a second, slightly looser tee.
+Layer order: the paper lists its garments outer → inner ("B, P, S in this order"), so inner →
+outer here is singlet, pigeons, bad_books (the sample "bad_books" tee is cut 4 mm looser than
+"pigeons", so the usual order nests at rest).
 
 SH: the sample assets carry degree-0 colours at CPU scale. "SH on" rows pad every Gaussian's
 SH to degree ``--sh-degree`` (3, the paper's) with zero higher bands: the image is the same,
@@ -27,8 +25,7 @@ import time
 
 DESCRIPTION = "Table 1: fps and stage ms of the try-on session, outfits B, B+P, B+P+S, SH on/off, ours vs naive"
 
-OUTFITS = {"B": ("bad_books",), "B+P": ("bad_books", "pigeons"), "B+P+S": ("singlet", "bad_books", "pigeons")}  # inner → outer
-INFLATE_LAYERS = 2  # pigeons' rest mesh is pushed out by this many sim.layer_thickness
+OUTFITS = {"B": ("bad_books",), "B+P": ("pigeons", "bad_books"), "B+P+S": ("singlet", "pigeons", "bad_books")}  # inner → outer
 # The paper's Table 1 (RTX 4090, paper-scale Gaussians): fps by (outfit, SH, method).
 PAPER_FPS = {
     ("B", True, "ours"): 21, ("B", True, "naive"): 31, ("B", False, "ours"): 24, ("B", False, "naive"): 45,
@@ -61,19 +58,6 @@ def _pad_sh(gaussians, degree: int):
     padded = torch.zeros((sh.shape[0], coeffs, 3), dtype=sh.dtype, device=sh.device)
     padded[:, : sh.shape[1]] = sh
     return GaussianSet(gaussians.means, gaussians.quats, gaussians.log_scales, gaussians.logit_opacities, padded)
-
-
-def _inflated(garment, distance: float):
-    """``garment`` with its rest vertices moved ``distance`` m along the area-weighted vertex normals."""
-    import dataclasses
-
-    import torch
-
-    v, f = garment.vertices.double(), garment.triangles
-    face = torch.linalg.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    normal = torch.zeros_like(v).index_add_(0, f.reshape(-1), face.repeat_interleave(3, 0))
-    normal = normal / normal.norm(dim=1, keepdim=True).clamp(min=1e-12)
-    return dataclasses.replace(garment, vertices=(v + distance * normal).to(garment.vertices.dtype))
 
 
 def _median(values) -> float:
@@ -113,7 +97,6 @@ def run(args, config) -> dict:
     for name in ("bad_books", "pigeons", "singlet"):
         g = load_garment(wardrobe[name], config.garment)
         garments[name] = dataclasses.replace(g, gaussians=_pad_sh(g.gaussians, args.sh_degree))
-    garments["pigeons"] = _inflated(garments["pigeons"], INFLATE_LAYERS * config.sim.layer_thickness)
     clip = session_clip(config.motion.clip, body, config.motion, config.session.transition_seconds)
     camera = OrbitCamera.from_config(config.session, config.render, width, height)
     session = Session(body, [], clip, config, device, camera=camera, body_gaussians=(_pad_sh(sets, args.sh_degree), binding))
@@ -159,8 +142,7 @@ def run(args, config) -> dict:
         "frames": args.frames,
         "warmup": args.warmup,
         "motion": clip.name,
-        "layer_order": "singlet < bad_books < pigeons",
-        "pigeons_inflated_mm": round(1e3 * INFLATE_LAYERS * config.sim.layer_thickness, 2),
+        "layer_order": "singlet < pigeons < bad_books",
         "rows": rows,
     }
 
@@ -183,7 +165,7 @@ def to_markdown(result: dict) -> str:
         "",
         f"Session per row (`splatwear.tryon.Session`): motion `{result['motion']}`, orbit camera, {w}×{h} output, "
         f"layer rig {result['layer_resolution']}², B = bad_books, P = pigeons, S = singlet, layered inner → outer "
-        f"{result['layer_order']} (pigeons' rest mesh inflated {result['pigeons_inflated_mm']:g} mm: the sample wardrobe's two tees share one mesh). Medians of {result['frames']} frames after {result['warmup']} warm-up frames; fps = 1000 / median total. "
+        f"{result['layer_order']} (the paper's B, P, S read outer → inner). Medians of {result['frames']} frames after {result['warmup']} warm-up frames; fps = 1000 / median total. "
         f"'SH on' = degree {result['sh_degree_on']} (the CPU-scale assets' colours are degree 0; their SH is zero-padded, so the cost is "
         "the paper's and the image unchanged). The paper's numbers are an RTX 4090 at paper scale (1.2M body + 250k–500k per "
         "garment); compare ratios, not absolute fps.",

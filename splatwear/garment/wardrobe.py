@@ -23,13 +23,15 @@ __all__ = ["WardrobeItem", "WARDROBE", "SCALES", "sample_wardrobe", "wardrobe_di
 log = logging.getLogger(__name__)
 
 SCALES = ("cpu", "paper")
-GENERATOR_VERSION = 4  # bump when the procedural generator changes what it builds
+GENERATOR_VERSION = 5  # bump when the procedural generator changes what it builds
 
 
 @dataclass(frozen=True)
 class WardrobeItem:
-    """One sample garment: its kind, texture, fur flag, simulation-mesh size (vertices) and
-    Gaussian count at paper scale (Table 2 of the paper)."""
+    """One sample garment: its kind, texture, fur flag, simulation-mesh size (vertices),
+    Gaussian count at paper scale (Table 2 of the paper) and extra looseness (m) over its
+    kind's default — a looser cut, so that two garments of one kind are distinct meshes that
+    can be worn together."""
 
     name: str
     kind: str
@@ -38,6 +40,7 @@ class WardrobeItem:
     paper_gaussians: int
     fur: bool = False
     seed: int = 0
+    extra_looseness: float = 0.0
 
 
 WARDROBE: tuple[WardrobeItem, ...] = (
@@ -49,7 +52,7 @@ WARDROBE: tuple[WardrobeItem, ...] = (
     WardrobeItem(
         "bad_books", "tee",
         Pattern("print", ((0.14, 0.14, 0.16), (0.98, 0.78, 0.15)), noise=0.05, motif="text", text="BAD BOOKS"),
-        vertices=2000, paper_gaussians=250_000, seed=2,
+        vertices=2000, paper_gaussians=250_000, seed=2, extra_looseness=0.004,
     ),
     WardrobeItem(
         "pigeons", "tee",
@@ -132,7 +135,7 @@ def sample_wardrobe(
             return paths
     from splatwear.body import Body
     from splatwear.garment.asset import save_garment
-    from splatwear.garment.procedural import BodySurface, make_garment
+    from splatwear.garment.procedural import BodySurface, looseness_for, make_garment
 
     directory.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -145,6 +148,7 @@ def sample_wardrobe(
             body,
             item.kind,
             item.pattern,
+            looseness=looseness_for(item.kind, config) + item.extra_looseness,
             n_gaussians=garment_count(item, scale, config),
             name=item.name,
             fur=item.fur,
