@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "splatwear.motion.commands",  # motion list|show
     "splatwear.garment.commands",  # garment list|build-samples|make|show, export
     "splatwear.bench.commands",  # bench body|sim|render|layers|fps
+    "splatwear.app.commands",  # view
 )
 
 

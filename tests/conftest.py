@@ -27,3 +27,27 @@ def anny_model():
     from splatwear.body.anny_model import load_anny_model
 
     return load_anny_model()
+
+
+TINY_GAUSSIANS = 3000
+TINY_BODY_GAUSSIANS = 6000
+
+
+@pytest.fixture(scope="session")
+def tiny_scene():
+    """The anny body in two small procedural garments (TINY_GAUSSIANS each) with TINY_BODY_GAUSSIANS
+    body Gaussians, so a session frame costs tens of milliseconds on the CPU:
+    (body, {name: Garment} singlet and bad_books, (body GaussianSet, Binding))."""
+    from splatwear.body import Body
+    from splatwear.garment import WARDROBE, make_body_gaussians, make_garment
+    from splatwear.garment.procedural import BodySurface
+
+    body = Body()
+    surface = BodySurface(body)
+    items = {item.name: item for item in WARDROBE}
+    garments = {}
+    for name in ("singlet", "bad_books"):
+        item = items[name]
+        garments[name] = make_garment(body, item.kind, item.pattern, n_gaussians=TINY_GAUSSIANS, name=name, fur=item.fur,
+                                      target_vertices=item.vertices, seed=item.seed, surface=surface)  # fmt: skip
+    return body, garments, make_body_gaussians(body, TINY_BODY_GAUSSIANS, surface=surface)

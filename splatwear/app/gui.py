@@ -1,0 +1,161 @@
+"""The viewer's panels (viser GUI handles) and their callbacks into :class:`~splatwear.app.Viewer`.
+
+Panels, top to bottom: an error box (hidden unless a frame or an action failed), Wardrobe
+(the layer order as simulated, **inner → outer, the first line next to the skin**; select a
+worn garment to move it inward/outward or remove it; add any other wardrobe garment on top),
+Motion (clip, play/pause, frame slider, speed), Layers (method, SH, history length, virtual
+view layout), Output (snapshot PNG, record MP4) and Stats.
+
+Every callback goes through one Viewer method (which takes the session lock), so setting a
+handle's ``value`` from Python drives the app exactly as a click in the page does. Values the
+app itself writes back (frame slider, option lists) are written with :attr:`ViewerGui.updating`
+set, and callbacks ignore those.
+"""
+
+from __future__ import annotations
+
+__all__ = ["ViewerGui", "NONE"]
+
+NONE = "—"  # dropdown entry when a list is empty
+
+
+class ViewerGui:
+    """Builds the panels on ``viewer.server`` and keeps them in step with ``viewer``."""
+
+    def __init__(self, viewer) -> None:
+        from splatwear.layers import METHODS
+        from splatwear.layers.rig import LAYOUTS
+
+        self.viewer = viewer
+        self.updating = False
+        gui = viewer.server.gui
+        session = viewer.session
+        self.error = gui.add_markdown("", visible=False)
+        with gui.add_folder("Wardrobe"):
+            self.layers = gui.add_markdown(self._layer_text())
+            self.worn = gui.add_dropdown("Worn", self._worn_options())
+            self.inward = gui.add_button("Move inward")
+            self.outward = gui.add_button("Move outward")
+            self.remove = gui.add_button("Remove")
+            self.available = gui.add_dropdown("Wardrobe", self._available_options())
+            self.add = gui.add_button("Add on top")
+        with gui.add_folder("Motion"):
+            self.clip = gui.add_dropdown("Clip", viewer.clips, initial_value=viewer.motion)
+            self.play = gui.add_button(self._play_label())
+            self.frame = gui.add_slider("Frame", min=0, max=max(1, session.clip.num_frames - 1), step=1, initial_value=0)
+            self.speed = gui.add_slider("Speed", min=0.25, max=viewer.settings.max_speed, step=0.25, initial_value=viewer.speed,
+                                        hint="simulation steps (1/40 s) per delivered frame")  # fmt: skip
+        with gui.add_folder("Layers"):
+            self.method = gui.add_dropdown("Method", list(METHODS), initial_value=session.method)
+            self.sh = gui.add_checkbox("SH (view-dependent colour)", initial_value=session.sh)
+            self.history = gui.add_number("History (frames)", initial_value=session.config.layers.history, min=1, max=30, step=1)
+            views = str(session.config.layers.views)
+            self.views = gui.add_dropdown("Virtual views", list(dict.fromkeys([views, *LAYOUTS])), initial_value=views)
+        with gui.add_folder("Output"):
+            self.snapshot = gui.add_button("Snapshot (PNG)")
+            self.record = gui.add_checkbox("Record (MP4)", initial_value=False)
+            self.output = gui.add_markdown(f"Output folder: `{viewer.out_dir}`")
+        with gui.add_folder("Stats"):
+            self.stats = gui.add_markdown("waiting for a browser…")
+        self._wire()
+
+    # ------------------------------------------------------------------ callbacks
+    def _wire(self) -> None:
+        v = self.viewer
+
+        def on(handle, fn, click=False):
+            def callback(_event):
+                if not self.updating:
+                    fn(handle.value)
+
+            (handle.on_click if click else handle.on_update)(callback)
+
+        def picked(handle):
+            return None if handle.value == NONE else handle.value
+
+        on(self.add, lambda _: picked(self.available) and v.add_garment(picked(self.available)), click=True)
+        on(self.remove, lambda _: picked(self.worn) and v.remove_garment(picked(self.worn)), click=True)
+        on(self.inward, lambda _: picked(self.worn) and v.move_garment(picked(self.worn), outward=False), click=True)
+        on(self.outward, lambda _: picked(self.worn) and v.move_garment(picked(self.worn), outward=True), click=True)
+        on(self.clip, v.set_clip)
+        on(self.play, lambda _: v.set_playing(not v.playing), click=True)
+        on(self.frame, lambda value: int(value) != v.clip_frame and v.seek(int(value)))
+        on(self.speed, v.set_speed)
+        on(self.method, v.set_method)
+        on(self.sh, v.set_sh)
+        on(self.history, lambda value: int(value) != v.session.config.layers.history and v.set_history(int(value)))
+        on(self.views, lambda value: value != str(v.session.config.layers.views) and v.set_views(value))
+        on(self.snapshot, lambda _: v.snapshot(), click=True)
+        on(self.record, v.set_recording)
+
+    # ------------------------------------------------------------------ readout
+    def _layer_text(self) -> str:
+        outfit = self.viewer.outfit
+        lines = ["**Layer order, as simulated: inner (next to the skin) → outer**", "", "0. body"]
+        for i, name in enumerate(outfit, start=1):
+            where = " (innermost)" if i == 1 and len(outfit) > 1 else " (outermost)" if i == len(outfit) and len(outfit) > 1 else ""
+            lines.append(f"{i}. {name}{where}")
+        if not outfit:
+            lines.append("*(no garments: the bare avatar)*")
+        return "\n".join(lines)
+
+    def _worn_options(self) -> list[str]:
+        return list(self.viewer.outfit) or [NONE]
+
+    def _available_options(self) -> list[str]:
+        return [n for n in self.viewer.wardrobe if n not in self.viewer.outfit] or [NONE]
+
+    def _play_label(self) -> str:
+        return "Pause" if self.viewer.playing else "Play"
+
+    def show_error(self, text: str | None) -> None:
+        """Show ``text`` in the error box (None hides it)."""
+        if text is None:
+            self.error.visible = False
+        else:
+            self.error.content = f"**Error:** {text}"
+            self.error.visible = True
+
+    def stats_text(self) -> str:
+        st = self.viewer.stats()
+        ms = st["ms"]
+        stage = " · ".join(f"{k} {ms.get(k, 0.0):.1f}" for k in ("sim", "layers", "skin", "splat"))
+        res = "" if st["resolution"] is None else f" · {st['resolution'][0]}×{st['resolution'][1]} px"
+        state = "playing" if self.viewer.playing else "paused"
+        return "\n\n".join([
+            f"**frame {st['frame']} / {st['frames']}** · step {st['step']} · {state}",
+            f"fps {st['fps']:.1f} delivered{res} · {st['delivered']} frames sent",
+            f"ms: {stage}",
+            f"Gaussians drawn {st['drawn']:,} / {st['total']:,} ({st['method']})",
+            f"particles {st['particles']:,} · triangles culled {st['culled']:,} / {st['triangles']:,}",
+        ])  # fmt: skip
+
+    def refresh(self) -> None:
+        """Write the app's state into the panels (callbacks ignore these writes)."""
+        v = self.viewer
+        self.updating = True
+        try:
+            worn = self._worn_options()
+            keep = self.worn.value if self.worn.value in worn else worn[-1]
+            for handle, attr, value in (
+                (self.layers, "content", self._layer_text()),
+                (self.worn, "options", tuple(worn)),
+                (self.worn, "value", keep),
+                (self.available, "options", tuple(self._available_options())),
+                (self.play, "label", self._play_label()),
+                (self.frame, "max", max(1, v.session.clip.num_frames - 1)),
+                (self.frame, "value", v.clip_frame),
+                (self.method, "value", v.session.method),
+                (self.sh, "value", v.session.sh),
+                (self.history, "value", v.session.config.layers.history),
+                (self.views, "value", str(v.session.config.layers.views)),
+                (self.clip, "value", v.motion),
+                (self.record, "value", v.recorder is not None),
+                (self.output, "content", f"Output folder: `{v.out_dir}`" + (f" · last written: `{v.last_output.name}`" if v.last_output else "")),
+                (self.stats, "content", self.stats_text()),
+            ):
+                current = getattr(handle, attr)
+                if (tuple(current) if attr == "options" else current) != value:
+                    setattr(handle, attr, value)
+        finally:
+            self.updating = False
