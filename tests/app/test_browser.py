@@ -83,7 +83,7 @@ def test_viewer_in_headless_chromium(make_viewer):
 
             # A frame arrives: the server sent one and the canvas shows the avatar (dark pixels on white).
             wait_for(lambda: viewer.frames_delivered > 0, "the first frame to be sent")
-            first = wait_for(lambda: (lambda im: im if float((im.min(axis=2) < 100).mean()) > 0.002 else None)(canvas_pixels(page)),
+            wait_for(lambda: (lambda im: im if float((im.min(axis=2) < 100).mean()) > 0.002 else None)(canvas_pixels(page)),
                              "the avatar to appear on the canvas")  # fmt: skip
             wait_for(lambda: viewer.stats()["resolution"] == _full(viewer), "a full-resolution frame")
             before = wait_for(lambda: _settled(page), "a settled picture")

@@ -1,6 +1,5 @@
 import json
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,7 +9,7 @@ from splatwear.errors import InputError, SplatwearError
 from splatwear.garment import Binding, Garment, bind_gaussians, load_garment, save_garment, validate_garment
 from splatwear.splat import GaussianSet
 
-REALDATA = Path(__file__).resolve().parents[3] / "shared" / "realdata"
+from _realdata import REALDATA
 
 
 def _sheet(n=8):

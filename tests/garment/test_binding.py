@@ -1,4 +1,3 @@
-from pathlib import Path
 
 import pytest
 import torch
@@ -9,7 +8,9 @@ from splatwear.skin import GaussianSkinner
 from splatwear.skin.reference import closest_triangles_ref
 from splatwear.splat import GaussianSet
 
-TSHIRT = Path("/work/shared/realdata/garments/diffavatar_tshirt.obj")
+from _realdata import REALDATA
+
+TSHIRT = REALDATA / "garments" / "diffavatar_tshirt.obj"
 
 
 def tshirt():

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,10 +9,9 @@ import pytest
 from motion_testutils import max_step_degrees, max_translation_step, write_amass, write_bvh, write_deepmimic
 from splatwear.motion import builtin_clips, load_clip
 
-CMU_BVH = Path("/work/shared/realdata/bvh/fairmotion_cmu_01_01.bvh")
-_HERE = Path(__file__).resolve()
-if not CMU_BVH.is_file():  # the shared data folder sits beside the checkout
-    CMU_BVH = _HERE.parents[3] / "shared" / "realdata" / "bvh" / "fairmotion_cmu_01_01.bvh"
+from _realdata import REALDATA
+
+CMU_BVH = REALDATA / "bvh" / "fairmotion_cmu_01_01.bvh"
 
 
 def _joints(clip, skeleton):

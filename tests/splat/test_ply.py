@@ -9,7 +9,9 @@ import torch
 from splatwear.errors import InputError, SplatwearError
 from splatwear.splat import GaussianSet, PlyQuaternionWarning, read_ply, write_ply
 
-REAL = Path("/work/shared/realdata/splats")
+from _realdata import REALDATA
+
+REAL = REALDATA / "splats"
 THREE = REAL / "metalsplatter_3-points-from-train.ply"
 TILE = REAL / "gs3d_fork_lod1_tile_0_0.5x.ply"
 STANDARD = (["x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2"] + [f"f_rest_{i}" for i in range(45)]
@@ -75,7 +77,7 @@ def test_round_trip_is_bit_exact(tmp_path, degree):
     assert back.equal(gs) and back.sh_degree == degree
     header = path.read_bytes().split(b"end_header")[0].decode()
     assert "Y up" in header and "comment second line" in header
-    assert f"element vertex 257" in header
+    assert "element vertex 257" in header
     assert header.count("f_rest_") == 3 * ((degree + 1) ** 2 - 1)
     again = write_ply(tmp_path / "b.ply", back, comment="test\nsecond line")
     assert again.read_bytes() == path.read_bytes()
