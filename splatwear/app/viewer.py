@@ -500,9 +500,8 @@ class Viewer:
         session, frame = self.session, self.last_frame
         timings = dict(frame.timings) if frame is not None else {}
         timings["sim"] = self.last_sim_ms
-        resolver = session._resolvers.get(session.method) if session.method != "naive" else None  # noqa: SLF001
-        triangles = int(session._triangles.shape[0])  # noqa: SLF001
-        culled = 0 if resolver is None else int(triangles - int(resolver._visible.sum()))  # noqa: SLF001
+        triangles = session.num_triangles
+        culled = session.triangles_culled()
         return {
             "fps": self.fps,
             "ms": timings,

@@ -238,6 +238,7 @@ class Session:
         self._sh = torch.zeros_like(sh)
         self._drawn_ids = torch.arange(g0, dtype=torch.int64, device=dev)
         self._last_drawn_ids = self._drawn_ids
+        self._last_visible = None
         self._resolvers = {}
         self.restart()
 
@@ -304,6 +305,21 @@ class Session:
         got them: ``Frame.dominant_id`` indexes this (a buffer, overwritten)."""
         return self._last_drawn_ids
 
+    @property
+    def num_triangles(self) -> int:
+        """Scene triangles (body + garments) the layer resolution sees."""
+        return int(self._triangles.shape[0])
+
+    @property
+    def num_virtual_views(self) -> int:
+        """Virtual cameras of the layer rig (``layers.views``), the user view not counted."""
+        return self._resolver("ours").rig.num_virtual
+
+    def triangles_culled(self) -> int:
+        """Scene triangles hidden by the last render's layer resolution (0 for ``naive``).
+        Reads one number back from the device: for stats readouts, not the frame loop."""
+        return 0 if self._last_visible is None else self.num_triangles - int(self._last_visible.sum())
+
     # ------------------------------------------------------------------ the frame
     def step(self, render: bool = True) -> Frame:
         """Advance one simulation frame (``config.sim.dt``, 1/40 s) and, when ``render``, resolve
@@ -356,10 +372,11 @@ class Session:
         t0 = time.perf_counter()
         from splatwear.layers import UserCamera
 
-        resolver = self._resolver(method)
         naive = method == "naive"
+        self._last_visible = None
         if not naive:
-            resolver.resolve(self._scene_vertices, UserCamera(viewmat, cam.width, cam.height, K=K))
+            resolver = self._resolver(method)
+            self._last_visible = resolver.resolve(self._scene_vertices, UserCamera(viewmat, cam.width, cam.height, K=K))
             gmask = resolver.gaussian_mask()
         synchronize(dev)
         t1 = time.perf_counter()

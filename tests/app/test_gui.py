@@ -67,7 +67,7 @@ def test_layer_switches_reach_the_session(make_viewer):
     gui.views.value = "A"
     assert session.config.layers.history == 5 and session.config.layers.views == "A"
     frame = session.render()
-    assert session._resolver("ours").rig.num_virtual == 5  # layout A: five virtual views
+    assert session.num_virtual_views == 5  # layout A: five virtual views
     assert frame.drawn > 0 and viewer.error is None
 
 

@@ -49,11 +49,13 @@ def test_all_methods_and_sh_switch_live(tiny_scene, tiny_config):
 
     session = _session(tiny_scene, tiny_config)
     session.step()
-    drawn = {}
+    drawn, culled = {}, {}
     for method in METHODS:
         session.method = method
         drawn[method] = session.step().drawn
+        culled[method] = session.triangles_culled()
     assert drawn["naive"] == session.num_gaussians
+    assert culled["naive"] == 0 and all(0 < culled[m] < session.num_triangles for m in METHODS if m != "naive")
     assert all(drawn[m] < drawn["naive"] for m in METHODS if m != "naive")
     session.sh = False
     assert session.sh_degree == 0 and session.step().drawn > 0
