@@ -77,6 +77,13 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(levelname)s %(name)s: %(message)s" if args.verbose else "%(message)s",
     )
+    if not args.verbose:
+        logging.getLogger("anny").setLevel(logging.WARNING)  # its cache-loading chatter
+        import warp
+
+        warp.config.quiet = True  # no init banner or per-module load lines unless --verbose
+        if hasattr(warp, "LOG_WARNING"):  # Warp ≥ 1.19 routes those lines through its logger
+            warp.config.log_level = warp.LOG_WARNING
     try:
         from splatwear.config import load_config
         from splatwear.device import resolve_device
