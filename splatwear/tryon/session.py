@@ -367,7 +367,8 @@ class Session:
                 raise SplatwearError(f"render: vertices must be {tuple(self._scene_vertices.shape)} (body + garments), got {tuple(vertices.shape)}")
             self._scene_vertices.copy_(vertices)
         cam = self.camera
-        viewmat, K = cam.viewmat().to(dev), cam.K().to(dev)
+        host_viewmat = cam.viewmat()
+        viewmat, K = host_viewmat.to(dev), cam.K().to(dev)
         synchronize(dev)
         t0 = time.perf_counter()
         from splatwear.layers import UserCamera
@@ -381,6 +382,7 @@ class Session:
         synchronize(dev)
         t1 = time.perf_counter()
         rotations = self.sh_degree > 0
+        centre = camera_centre(host_viewmat).tolist() if rotations else None  # from the host copy: no device read
         offset = 0
         ids_parts = []
         for part, vsl, gsl in zip(self._parts, self._vslices, self._gslices):
@@ -390,7 +392,7 @@ class Session:
             self._means[offset : offset + m] = means
             self._covars[offset : offset + m] = covars
             if rotations:
-                self._view_dirs[offset : offset + m] = part.skinner.rest_view_dirs(camera_centre(viewmat))
+                self._view_dirs[offset : offset + m] = part.skinner.rest_view_dirs(centre)
             if not naive:
                 ids_parts.append(local + gsl.start)
             offset += m
