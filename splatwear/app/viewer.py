@@ -16,7 +16,7 @@ thread pool) and the render thread take it around every use.
 Camera mapping. The scene's up direction is +Y (splatwear's world, docs/design.md), so viser's orbit
 controls turn about the avatar's vertical axis. A browser camera is its eye position p, its
 look-at point t and its vertical field of view (radians) with the canvas aspect w/h; the
-session's :class:`~splatwear.tryon.OrbitCamera` (mode ``fixed``) gets
+session's :class:`~splatwear.tryon.OrbitController` (mode ``fixed``) gets
 
     d = |p − t|,  elevation = asin((p − t)_y / d) (clamped to ±89°),
     azimuth = atan2((p − t)_x, (p − t)_z),  target = t,  fov_y = fov,
@@ -45,29 +45,18 @@ import numpy as np
 
 from splatwear.app.settings import ViewerSettings
 from splatwear.errors import SplatwearError
+from splatwear.tryon.orbit import OrbitController
 
-__all__ = ["Viewer", "camera_from_viser", "ViewCamera"]
+__all__ = ["Viewer", "camera_from_viser"]
 
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
-class ViewCamera:
-    """Session camera parameters from a browser camera: degrees, metres, pixels."""
-
-    azimuth_deg: float
-    elevation_deg: float
-    distance: float
-    target: tuple[float, float, float]
-    fov_y_deg: float
-    width: int
-    height: int
-
-
-def camera_from_viser(position, look_at, fov_rad: float, aspect: float, max_side: int) -> ViewCamera:
+def camera_from_viser(position, look_at, fov_rad: float, aspect: float, max_side: int) -> OrbitController:
     """Map a viser camera (eye ``position`` (3,), ``look_at`` (3,) in world metres, vertical
-    ``fov_rad``, canvas ``aspect`` = w/h) to orbit parameters (see the module docstring) and an
-    image of ``max_side`` pixels on its longer side (≥ 16 px on the shorter)."""
+    ``fov_rad``, canvas ``aspect`` = w/h) to a fixed :class:`~splatwear.tryon.OrbitController`
+    (see the module docstring) with an image of ``max_side`` pixels on its longer side (≥ 16 px
+    on the shorter)."""
     eye, target = np.asarray(position, dtype=np.float64), np.asarray(look_at, dtype=np.float64)
     d = eye - target
     dist = float(np.linalg.norm(d))
@@ -80,7 +69,8 @@ def camera_from_viser(position, look_at, fov_rad: float, aspect: float, max_side
         width, height = max_side, max(16, int(round(max_side / aspect)))
     else:
         width, height = max(16, int(round(max_side * aspect))), max_side
-    return ViewCamera(azimuth, max(-89.0, min(89.0, elevation)), dist, tuple(float(x) for x in target), math.degrees(fov_rad), width, height)
+    return OrbitController(width, height, azimuth, max(-89.0, min(89.0, elevation)), dist, tuple(float(x) for x in target),
+                           math.degrees(fov_rad), mode="fixed")  # fmt: skip
 
 
 @dataclass
@@ -162,7 +152,7 @@ class Viewer:
         self._stats_at = 0.0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        session.camera.mode = "fixed"
+        session.orbit.mode = "fixed"
         # A browser that leaves while its frame is being rendered just misses that frame.
         warnings.filterwarnings("ignore", message="Queued a .* on a closed connection", category=UserWarning)
         self.server = viser.ViserServer(host=host, port=self.port, verbose=False)
@@ -202,7 +192,7 @@ class Viewer:
         self.stop()
 
     def _on_connect(self, client) -> None:
-        cam = self.session.camera
+        cam = self.session.orbit
         with client.atomic():
             client.camera.up_direction = (0.0, 1.0, 0.0)
             client.camera.position = tuple(float(x) for x in cam.eye())
@@ -308,14 +298,7 @@ class Viewer:
 
     def set_clip(self, spec: str) -> None:
         def run():
-            from splatwear.tryon.motion import session_clip
-
-            cfg = self.session.config
-            clip = session_clip(spec, self.session.body, cfg.motion, cfg.session.transition_seconds)
-            if abs(clip.fps * cfg.sim.dt - 1.0) > 1e-6:
-                raise SplatwearError(f"motion {spec!r} runs at {clip.fps} fps, not the simulation's {1.0 / cfg.sim.dt:g}")
-            self.session.clip = clip
-            self.session.restart()
+            self.session.set_clip(spec)
             self.motion = spec
             self._restarted()
 
@@ -375,7 +358,7 @@ class Viewer:
             if client is not None:
                 self._aim(client, side)
             else:  # no browser: the session camera's view and aspect at full resolution
-                cam = self.session.camera
+                cam = self.session.orbit
                 scale = side / max(cam.width, cam.height)
                 cam.width, cam.height = max(16, round(cam.width * scale)), max(16, round(cam.height * scale))
             frame = self.session.render()
@@ -417,10 +400,7 @@ class Viewer:
     def _aim(self, client, max_side: int) -> None:
         """Point the session camera along ``client``'s camera at ``max_side`` px."""
         c = client.camera
-        view = camera_from_viser(c.position, c.look_at, c.fov, c.aspect, max_side)
-        cam = self.session.camera
-        cam.azimuth_deg, cam.elevation_deg, cam.distance = view.azimuth_deg, view.elevation_deg, view.distance
-        cam.target, cam.fov_y_deg, cam.width, cam.height = view.target, view.fov_y_deg, view.width, view.height
+        self.session.orbit = camera_from_viser(c.position, c.look_at, c.fov, c.aspect, max_side)
 
     def _run(self) -> None:
         while not self._stop.is_set():
@@ -465,7 +445,7 @@ class Viewer:
                 side = s.full_resolution if full else max(16, int(round(s.full_resolution * s.moving_scale)))
                 self._aim(client, side)
                 if recording and self._record_size is not None:
-                    self.session.camera.width, self.session.camera.height = self._record_size
+                    self.session.orbit.width, self.session.orbit.height = self._record_size
                 frame = self.session.render()
                 image = frame.image_uint8()
                 client.scene.set_background_image(image, format="jpeg", jpeg_quality=s.jpeg_quality)

@@ -76,7 +76,7 @@ def run(args, config) -> dict:
     from splatwear.body import Body
     from splatwear.errors import SplatwearError
     from splatwear.garment import body_gaussians, load_garment, sample_wardrobe
-    from splatwear.tryon import OrbitCamera, Session
+    from splatwear.tryon import OrbitController, Session
     from splatwear.tryon.commands import parse_resolution, torch_threads
     from splatwear.tryon.motion import session_clip
 
@@ -103,8 +103,8 @@ def run(args, config) -> dict:
         g = load_garment(wardrobe[name], config.garment)
         garments[name] = dataclasses.replace(g, gaussians=_pad_sh(g.gaussians, args.sh_degree))
     clip = session_clip(config.motion.clip, body, config.motion, config.session.transition_seconds)
-    camera = OrbitCamera.from_config(config.session, config.render, width, height)
-    session = Session(body, [], clip, config, device, camera=camera, body_gaussians=(_pad_sh(sets, args.sh_degree), binding))
+    camera = OrbitController.from_config(config.session, config.render, width, height)
+    session = Session(body, [], clip, config, device, orbit=camera, body_gaussians=(_pad_sh(sets, args.sh_degree), binding))
     rows = []
     modes = {"on": (True,), "off": (False,), "both": (True, False)}[args.pipeline]
     with torch_threads(config.session.torch_threads):
@@ -115,7 +115,7 @@ def run(args, config) -> dict:
                     for method in ("ours", "naive"):
                         session.pipelined = pipelined
                         session.restart()
-                        session.camera.azimuth_deg = config.session.camera_azimuth_deg
+                        session.orbit.azimuth_deg = config.session.camera_azimuth_deg
                         session.method, session.sh = method, sh
                         times = {k: [] for k in STAGES}
                         worker = {k: [] for k in WORKER_STAGES}

@@ -143,13 +143,12 @@ def _user_camera(angle_deg: float, size: int, distance: float = CAMERA_DISTANCE)
     ``distance`` m from the torso."""
     import math
 
-    from splatwear.layers import UserCamera
-    from splatwear.splat.camera import intrinsics_from_fov, look_at
+    from splatwear.core import Camera
 
     a, e = math.radians(angle_deg), math.radians(CAMERA_ELEVATION_DEG)
     d, target = distance, CAMERA_TARGET
     eye = (d * math.cos(e) * math.sin(a), target[1] + d * math.sin(e), d * math.cos(e) * math.cos(a))
-    return UserCamera(look_at(eye, target), size, size, K=intrinsics_from_fov(size, size, CAMERA_FOV_DEG))
+    return Camera.look_at(eye, target, size, size, CAMERA_FOV_DEG)
 
 
 class _LabelRender:

@@ -7,11 +7,14 @@ history filter and the ablation methods; see docs/layers.md.
 from splatwear.layers.kbuffer import STRATEGIES, KLayerRasterizer, decode_keys
 from splatwear.layers.levelset import LEVELSET_METHODS, LevelSetProjector, layer_offsets
 from splatwear.layers.resolver import DRAW_ALL_METHODS, METHODS, LayerResolver, edge_neighbours, gaussian_triangle_index, triangle_layers
-from splatwear.layers.rig import LAYOUTS, UserCamera, Views, VirtualCameraRig, rig_rotations
+from splatwear.layers.scene import LayeredScene, ScenePart
+from splatwear.layers.rig import LAYOUTS, Views, VirtualCameraRig, rig_rotations, user_projection
 
 __all__ = [
+    "LayeredScene",
+    "ScenePart",
     "VirtualCameraRig",
-    "UserCamera",
+    "user_projection",
     "Views",
     "rig_rotations",
     "LAYOUTS",

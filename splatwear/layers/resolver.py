@@ -35,11 +35,12 @@ from typing import Sequence
 import torch
 
 from splatwear.config import LayerConfig
+from splatwear.core.camera import Camera
 from splatwear.device import synchronize, warp_device
 from splatwear.errors import SplatwearError
 from splatwear.layers.kbuffer import KLayerRasterizer, decode_keys
 from splatwear.layers.levelset import LEVELSET_METHODS
-from splatwear.layers.rig import UserCamera, VirtualCameraRig
+from splatwear.layers.rig import VirtualCameraRig
 
 __all__ = ["LayerResolver", "METHODS", "DRAW_ALL_METHODS", "triangle_layers", "gaussian_triangle_index", "edge_neighbours"]
 
@@ -194,7 +195,7 @@ class LayerResolver:
         self._hold.zero_()
         self._frame = 0
 
-    def resolve(self, vertices: torch.Tensor, user_view: UserCamera | None = None, profile: bool = False) -> torch.Tensor:
+    def resolve(self, vertices: torch.Tensor, user_view: Camera | None = None, profile: bool = False) -> torch.Tensor:
         """Visible triangles (Ft,) bool for this frame's ``vertices`` (Vt, 3) (scene order).
 
         ``profile=True`` synchronizes the device between stages and fills :attr:`timings` (ms).

@@ -12,7 +12,8 @@ y down, z forward), ``proj = (fx, fy, cx, cy)`` in pixels and an ``ortho`` flag:
 The virtual cameras are orthographic and framed on the avatar's bounding sphere: the
 head-on camera looks along −Z at the avatar (which faces +Z), image right = world +X, image
 down = world −Y; every other camera is the head-on one rotated about the sphere's centre.
-The user's camera is appended last; a non-square user image is squeezed into R × R by scaling
+The user's camera (a :class:`splatwear.core.Camera`, pinhole or orthographic, undistorted) is
+appended last; a non-square user image is squeezed into R × R by scaling
 fx, cx by R / W and fy, cy by R / H (same frustum, non-square pixels), so visibility is
 unchanged.
 """
@@ -25,9 +26,10 @@ from typing import Sequence
 
 import torch
 
+from splatwear.core.camera import Camera
 from splatwear.errors import SplatwearError
 
-__all__ = ["VirtualCameraRig", "UserCamera", "Views", "rig_rotations", "LAYOUTS"]
+__all__ = ["VirtualCameraRig", "Views", "rig_rotations", "user_projection", "LAYOUTS"]
 
 # Fig. 13: angles (radians) of the rotations about Y and X, besides the head-on view.
 _ANGLES_D = (math.pi / 8, math.pi / 4, math.pi / 2, 3 * math.pi / 4)
@@ -98,43 +100,14 @@ def rig_rotations(layout: str = "17") -> torch.Tensor:
     return torch.stack([head_on @ q.T for q in _orbit_rotations(str(layout).strip())])
 
 
-@dataclass
-class UserCamera:
-    """The user's current camera, as the splat rasterizer takes it.
-
-    ``viewmat`` (4, 4) world→camera (OpenCV axes); ``K`` (3, 3) pinhole intrinsics in pixels of
-    a ``width`` × ``height`` image; or ``camera="orthographic"`` with ``ortho_extent =
-    (half_width, half_height)`` in metres (then ``K`` is unused).
-    """
-
-    viewmat: torch.Tensor
-    width: int
-    height: int
-    K: torch.Tensor | None = None
-    camera: str = "perspective"
-    ortho_extent: Sequence[float] | None = None
-
-    def __post_init__(self) -> None:
-        if self.camera not in ("perspective", "orthographic"):
-            raise SplatwearError(f"user camera: camera must be 'perspective' or 'orthographic', got {self.camera!r}")
-        if int(self.width) <= 0 or int(self.height) <= 0:
-            raise SplatwearError(f"user camera: image size must be positive, got {self.width}×{self.height}")
-        if tuple(torch.as_tensor(self.viewmat).shape) != (4, 4):
-            raise SplatwearError(f"user camera: viewmat must be 4×4, got {tuple(torch.as_tensor(self.viewmat).shape)}")
-        if self.camera == "orthographic":
-            if self.ortho_extent is None or len(self.ortho_extent) != 2 or min(float(e) for e in self.ortho_extent) <= 0:
-                raise SplatwearError(f"user camera: orthographic needs ortho_extent=(half_width, half_height) > 0, got {self.ortho_extent!r}")
-        elif self.K is None or tuple(torch.as_tensor(self.K).shape) != (3, 3):
-            raise SplatwearError("user camera: a perspective camera needs K (3×3 intrinsics in pixels)")
-
-    def projection(self, resolution: int) -> tuple[list[float] | torch.Tensor, int]:
-        """``(fx, fy, cx, cy)`` rescaled to a ``resolution``² image, and the ortho flag (0/1)."""
-        sx, sy = resolution / float(self.width), resolution / float(self.height)
-        if self.camera == "orthographic":
-            hw, hh = (float(e) for e in self.ortho_extent)
-            return [resolution / (2.0 * hw), resolution / (2.0 * hh), resolution / 2.0, resolution / 2.0], 1
-        k = torch.as_tensor(self.K, dtype=torch.float32)
-        return torch.stack([k[0, 0] * sx, k[1, 1] * sy, k[0, 2] * sx, k[1, 2] * sy]), 0
+def user_projection(camera: Camera, resolution: int) -> tuple[torch.Tensor, int]:
+    """``(fx, fy, cx, cy)`` (4,) float32 of the user's :class:`~splatwear.core.Camera` rescaled
+    to a ``resolution``² image (fx, cx by R / W, fy, cy by R / H), and its ortho flag (0/1)."""
+    if camera.distortion is not None:
+        raise SplatwearError("layers: the user camera must be undistorted (Camera.undistorted)")
+    sx, sy = resolution / float(camera.width), resolution / float(camera.height)
+    k = camera.K
+    return torch.stack([k[0, 0] * sx, k[1, 1] * sy, k[0, 2] * sx, k[1, 2] * sy]), int(camera.orthographic)
 
 
 @dataclass
@@ -185,7 +158,7 @@ class VirtualCameraRig:
         # Camera positions relative to the centre, in units of the radius: −2·(forward row of R).
         self._back = -2.0 * self.rotations[:, 2, :]
 
-    def views(self, center: torch.Tensor, radius: torch.Tensor, user: UserCamera | None = None) -> Views:
+    def views(self, center: torch.Tensor, radius: torch.Tensor, user: Camera | None = None) -> Views:
         """Views framed on the sphere (``center`` (3,), ``radius`` () in metres), the user's last.
 
         Each virtual camera sits 2·radius·margin from the centre (so every depth lies in
@@ -204,8 +177,8 @@ class VirtualCameraRig:
             self._proj[:n, 2:] = self.resolution / 2.0
         if user is None:
             return Views(self._viewmats[:n], self._proj[:n], self._ortho[:n], self.resolution, -1)
-        self._viewmats[n].copy_(torch.as_tensor(user.viewmat, dtype=torch.float32))
-        proj, ortho = user.projection(self.resolution)
-        self._proj[n].copy_(torch.as_tensor(proj, dtype=torch.float32))
+        self._viewmats[n].copy_(user.viewmat)
+        proj, ortho = user_projection(user, self.resolution)
+        self._proj[n].copy_(proj)
         self._ortho[n] = ortho
         return Views(self._viewmats, self._proj, self._ortho, self.resolution, n)

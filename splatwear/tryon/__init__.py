@@ -1,7 +1,9 @@
-"""splatwear.tryon: the try-on session (per-frame orchestration, stage timings), its camera,
+"""splatwear.tryon: the try-on session (per-frame orchestration, stage timings) on a
+:class:`LayeredScene`, its camera controller,
 motion sequences and video outputs; ``splatwear demo``. See docs/tryon.md."""
 
-from splatwear.tryon.camera import CAMERA_MODES, OrbitCamera
+from splatwear.layers import LayeredScene, ScenePart
+from splatwear.tryon.orbit import CAMERA_MODES, OrbitController
 from splatwear.tryon.motion import join_clips, session_clip
 from splatwear.tryon.session import STAGES, Frame, Session
 from splatwear.tryon.video import VideoWriter, contact_sheet, label_image, side_by_side
@@ -10,7 +12,9 @@ __all__ = [
     "Session",
     "Frame",
     "STAGES",
-    "OrbitCamera",
+    "OrbitController",
+    "LayeredScene",
+    "ScenePart",
     "CAMERA_MODES",
     "session_clip",
     "join_clips",

@@ -81,7 +81,7 @@ def run_demo(config, device: str, out: Path, garments, motion: str, frames: int 
 
     from splatwear.body import Body
     from splatwear.progress import progress
-    from splatwear.tryon.camera import OrbitCamera
+    from splatwear.tryon.orbit import OrbitController
     from splatwear.tryon.motion import session_clip
     from splatwear.tryon.session import STAGES, Session
     from splatwear.tryon.video import VideoWriter, contact_sheet, label_image, side_by_side
@@ -96,8 +96,8 @@ def run_demo(config, device: str, out: Path, garments, motion: str, frames: int 
     start = time.perf_counter()
     body = Body(config.body, device="cpu")
     clip = session_clip(motion, body, config.motion, sc.transition_seconds)
-    camera = OrbitCamera.from_config(sc, config.render, width, height)
-    session = Session(body, garments, clip, config, device, camera=camera)
+    camera = OrbitController.from_config(sc, config.render, width, height)
+    session = Session(body, garments, clip, config, device, orbit=camera)
     steps_per_pass = clip.num_frames
     frames = frames or max(1, -(-steps_per_pass // sc.render_every))
     setup_s = time.perf_counter() - start

@@ -5,6 +5,8 @@
     session.method = "naive"        # live switch: any of splatwear.layers.METHODS
     session.sh = False              # degree-0 colours only
     session.set_garments(["bad_books", "singlet"])   # new outfit / order, restarts the motion
+    session.set_clip("arm_raise")   # new motion (a clip spec or a MotionClip), restarts it
+    session.orbit.azimuth_deg = 90  # the camera controller; session.camera is its core.Camera
 
 ``garments`` is the layer order **inner → outer** (the first is worn next to the skin), as
 everywhere in splatwear's code (docs/interfaces.md). Items are sample-wardrobe names, paths to
@@ -46,9 +48,10 @@ from pathlib import Path
 import torch
 
 from splatwear.config import Config
+from splatwear.core.camera import Camera
 from splatwear.device import synchronize
 from splatwear.errors import SplatwearError
-from splatwear.layers import DRAW_ALL_METHODS, LEVELSET_METHODS
+from splatwear.layers import DRAW_ALL_METHODS, LEVELSET_METHODS, LayeredScene, ScenePart
 
 __all__ = ["Session", "Frame", "STAGES"]
 
@@ -95,7 +98,7 @@ class _Prefetched:
 
     step: int
     slot: int
-    camera_key: tuple | None  # (viewmat, K, width, height) its layers were resolved from; None: not resolved
+    camera: Camera | None  # the camera its layers were resolved from; None: not resolved
     method: str | None
     sim_ms: float
     layers_ms: float
@@ -103,8 +106,8 @@ class _Prefetched:
     layers_cpu_ms: float = 0.0
 
 
-def _same_camera(a: tuple | None, b: tuple) -> bool:
-    return a is not None and a[2:] == b[2:] and torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
+def _same_camera(a: Camera | None, b: Camera) -> bool:
+    return a is not None and (a.width, a.height, a.model) == (b.width, b.height, b.model) and torch.equal(a.viewmat, b.viewmat) and torch.equal(a.K, b.K)
 
 
 class _Part:
@@ -120,6 +123,7 @@ class _Part:
         self.binding = binding
         self.skinner = GaussianSkinner(self.rest_vertices, self.triangles, binding, gaussians, device)
         self.num_gaussians = len(gaussians)
+        self.scene_part = ScenePart.from_asset(name, self.rest_vertices, self.triangles, binding, gaussians)
 
 
 class Session:
@@ -133,15 +137,16 @@ class Session:
         config: :class:`~splatwear.config.Config` (stages' settings; ``config.session`` for the
             camera and scale).
         device: "cpu" or "cuda".
-        camera: an :class:`~splatwear.tryon.camera.OrbitCamera` (default from the config).
+        orbit: the :class:`~splatwear.tryon.OrbitController` that places the user's camera
+            (default from the config); :attr:`camera` is its current
+            :class:`~splatwear.core.Camera`.
         body_gaussians: ``(GaussianSet, Binding)`` of the avatar's own Gaussians (default:
             :func:`splatwear.garment.body_gaussians` at ``config.session.scale``).
     """
 
-    def __init__(self, body, garments=(), clip=None, config: Config | None = None, device: str = "cpu", camera=None, body_gaussians=None):
+    def __init__(self, body, garments=(), clip=None, config: Config | None = None, device: str = "cpu", orbit=None, body_gaussians=None):
         from splatwear.splat import Rasterizer
-        from splatwear.tryon.camera import OrbitCamera
-        from splatwear.tryon.motion import session_clip
+        from splatwear.tryon.orbit import OrbitController
 
         self.config = config = config or Config()
         self.device = str(device)
@@ -149,16 +154,13 @@ class Session:
         self.scale = config.session.scale
         if self.scale not in ("cpu", "paper"):
             raise SplatwearError(f"session.scale must be 'cpu' or 'paper', got {self.scale!r}")
-        self.clip = clip if clip is not None else session_clip(config.motion.clip, body, config.motion, config.session.transition_seconds)
-        if abs(self.clip.fps * config.sim.dt - 1.0) > 1e-6:
-            raise SplatwearError(f"motion clip {self.clip.name!r} runs at {self.clip.fps} fps but the simulation steps {config.sim.dt} s: resample it to {1.0 / config.sim.dt:g} fps")
-        self.camera = camera or OrbitCamera.from_config(config.session, config.render)
+        self.clip = self._checked_clip(config.motion.clip if clip is None else clip)
+        self.orbit = orbit or OrbitController.from_config(config.session, config.render)
         if body_gaussians is None:
             from splatwear.garment import body_gaussians as make
 
             body_gaussians = make(body, self.scale, config.garment, config.body)
         self._body_part = _Part("body", body.rest_vertices, body.triangles, body_gaussians[1], body_gaussians[0], self.device)
-        self._always_visible = body.always_visible.detach().to(self.device)
         self._loaded: dict[str, tuple[object, _Part]] = {}  # garment key → (Garment, _Part), kept across outfits
         self._resolvers: dict[str, object] = {}
         self._method = config.layers.method
@@ -217,7 +219,6 @@ class Session:
     def set_garments(self, garments) -> None:
         """Dress the avatar in ``garments`` (inner → outer) and restart the motion from its first
         frame. Garments loaded before are reused (no file reads, no new skinners)."""
-        from splatwear.layers import gaussian_triangle_index, triangle_layers
         from splatwear.sim import ClothSolver
 
         if isinstance(garments, (str, Path)):
@@ -241,41 +242,19 @@ class Session:
         self.garments = [g for g, _ in loaded]
         self._parts = parts
         self.solver = solver
-        # Scene index arrays: body first, then garments inner → outer.
-        self._vslices, self._gslices, tris = [], [], []
-        v0 = g0 = 0
-        for part in parts:
-            self._vslices.append(slice(v0, v0 + part.rest_vertices.shape[0]))
-            self._gslices.append(slice(g0, g0 + part.num_gaussians))
-            tris.append(part.triangles + v0)
-            v0 += part.rest_vertices.shape[0]
-            g0 += part.num_gaussians
-        self.num_gaussians = g0
-        self._triangles = torch.cat(tris).to(dev)
-        counts = [int(p.triangles.shape[0]) for p in parts]
-        self._tri_layer = triangle_layers(counts, dev)
-        self._gauss_tri = gaussian_triangle_index([p.skinner.triangle.long().cpu() for p in parts], counts).to(dev)
-        self.gaussian_layer = torch.cat([torch.full((p.num_gaussians,), i, dtype=torch.int64) for i, p in enumerate(parts)]).to(dev)
-        degree = max(p.gaussians.sh_degree for p in parts)
-        coeffs = (degree + 1) ** 2
-        self.sh_degree_asset = degree
-        self._opacity_all = torch.cat([p.gaussians.opacities for p in parts]).to(dev, torch.float32).contiguous()
-        sh = torch.zeros((g0, coeffs, 3), dtype=torch.float32, device=dev)
-        for part, sl in zip(parts, self._gslices):
-            src = part.gaussians.sh.to(dev, torch.float32)
-            sh[sl, : src.shape[1]] = src
-        self._sh_all = sh
+        self.scene = scene = LayeredScene([p.scene_part for p in parts], self.body.always_visible, dev)
+        g0 = self.num_gaussians = scene.num_gaussians
         # Per-frame buffers.
-        self._scene_vertices = torch.zeros((v0, 3), dtype=torch.float32, device=dev)
+        self._scene_vertices = scene.vertices.clone()
         self._means = torch.zeros((g0, 3), dtype=torch.float32, device=dev)
         self._covars = torch.zeros((g0, 3, 3), dtype=torch.float32, device=dev)
         self._view_dirs = torch.zeros((g0, 3), dtype=torch.float32, device=dev)
         self._opacity = torch.zeros(g0, dtype=torch.float32, device=dev)
-        self._sh = torch.zeros_like(sh)
+        self._sh = torch.zeros_like(scene.sh)
         # Pipelined steps: slots (step mod 3) of scene vertices and layer masks: frame n is drawn
         # from its slot while the layer thread fills n+1's masks and the sim thread n+2's vertices.
         self._slot_vertices = [torch.zeros_like(self._scene_vertices) for _ in range(_SLOTS)]
-        self._slot_visible = [torch.zeros(self._triangles.shape[0], dtype=torch.bool, device=dev) for _ in range(_SLOTS)]
+        self._slot_visible = [torch.zeros(scene.num_triangles, dtype=torch.bool, device=dev) for _ in range(_SLOTS)]
         self._slot_gmask = [torch.zeros(g0, dtype=torch.bool, device=dev) for _ in range(_SLOTS)]
         self._drawn_ids = torch.arange(g0, dtype=torch.int64, device=dev)
         self._last_drawn_ids = self._drawn_ids
@@ -294,9 +273,30 @@ class Session:
             resolver.reset()
         self._step = -1
         self._joints = self.body.rest_joints.detach().to(self.device)
-        self._scene_vertices[self._vslices[0]] = self.body.rest_vertices.to(self.device)
-        for part, sl in zip(self._parts[1:], self._vslices[1:]):
-            self._scene_vertices[sl] = part.rest_vertices.to(self.device)
+        self._scene_vertices.copy_(self.scene.vertices)
+
+    # ------------------------------------------------------------------ motion
+    def _checked_clip(self, clip):
+        """``clip`` (a MotionClip, or a spec for :func:`~splatwear.tryon.motion.session_clip`),
+        checked to run at the simulation rate."""
+        if isinstance(clip, str):
+            from splatwear.tryon.motion import session_clip
+
+            cfg = self.config
+            clip = session_clip(clip, self.body, cfg.motion, cfg.session.transition_seconds)
+        dt = self.config.sim.dt
+        if abs(clip.fps * dt - 1.0) > 1e-6:
+            raise SplatwearError(f"motion clip {clip.name!r} runs at {clip.fps} fps but the simulation steps {dt} s: resample it to {1.0 / dt:g} fps")
+        return clip
+
+    def set_clip(self, clip) -> None:
+        """Play ``clip`` (a MotionClip at the simulation rate, or a clip spec such as
+        ``"walk+arm_raise"``) from its first frame: the session restarts (cloth at rest). A bad
+        clip raises before anything changes."""
+        clip = self._checked_clip(clip)
+        self.wait()  # the other threads may be simulating frames of the old clip
+        self.clip = clip
+        self.restart()
 
     # ------------------------------------------------------------------ live settings
     @property
@@ -320,7 +320,8 @@ class Session:
         resolver = self._resolvers.get(method)
         if resolver is None:
             resolver = self._resolvers[method] = LayerResolver(
-                self._triangles, self._tri_layer, self._always_visible, self._gauss_tri, self.config.layers, self.device, method=method
+                self.scene.triangles, self.scene.triangle_layer, self.scene.always_visible, self.scene.gaussian_triangle,
+                self.config.layers, self.device, method=method,
             )
         return resolver
 
@@ -329,11 +330,16 @@ class Session:
 
         projector = self._projectors.get(method)
         if projector is None:
-            counts = [sl.stop - sl.start for sl in self._vslices]
+            counts = self.scene.vertex_counts
             mode, cfg = LEVELSET_METHODS[method], self.config.layers
             offsets = cfg.levelset_offsets_exact if mode == "exact" else cfg.levelset_offsets
             projector = self._projectors[method] = LevelSetProjector(self.body.triangles, counts, offsets, mode, self.device)
         return projector
+
+    @property
+    def camera(self) -> Camera:
+        """The user's camera now (host tensors): :attr:`orbit`'s current view."""
+        return self.orbit.camera()
 
     @property
     def layer_resolution(self) -> int:
@@ -343,7 +349,7 @@ class Session:
     @property
     def sh_degree(self) -> int:
         """SH degree drawn now: the assets' degree with ``sh`` on, 0 with it off."""
-        return self.sh_degree_asset if self.sh else 0
+        return self.scene.sh_degree if self.sh else 0
 
     @property
     def scene_vertices(self) -> torch.Tensor:
@@ -353,7 +359,7 @@ class Session:
     @property
     def vertex_slices(self) -> list[slice]:
         """Rows of :attr:`scene_vertices` per part: [body, innermost garment, …]."""
-        return list(self._vslices)
+        return list(self.scene.vertex_slices)
 
     @property
     def drawn_ids(self) -> torch.Tensor:
@@ -364,7 +370,7 @@ class Session:
     @property
     def num_triangles(self) -> int:
         """Scene triangles (body + garments) the layer resolution sees."""
-        return int(self._triangles.shape[0])
+        return self.scene.num_triangles
 
     @property
     def num_virtual_views(self) -> int:
@@ -401,7 +407,7 @@ class Session:
             self._scene_vertices.copy_(self._slot_vertices[job.slot])
         else:
             self._simulate(self._step, self._scene_vertices, pose)
-        self.camera.advance(self.config.sim.dt)
+        self.orbit.advance(self.config.sim.dt)
         synchronize(dev)
         t_sim = time.perf_counter()
         if not render:
@@ -419,9 +425,9 @@ class Session:
         rotations, translation = pose if pose is not None else (self.clip.rotations[k], self.clip.root_translation[k])
         pose = self.body.pose(rotations, translation)
         joints = pose.joints[0].to(self.device)
-        vertices[self._vslices[0]] = pose.vertices[0]
+        vertices[self.scene.vertex_slices[0]] = pose.vertices[0]
         if self.solver is not None:
-            vertices[self._vslices[1].start :] = self.solver.step(self._joints, joints)
+            vertices[self.scene.vertex_slices[1].start :] = self.solver.step(self._joints, joints)
         self._joints = joints
 
     # ------------------------------------------------------------------ pipelined frames
@@ -485,22 +491,15 @@ class Session:
         job = sim.result()
         torch.set_num_threads(torch_threads)
         t0, c0 = time.perf_counter(), time.thread_time()
-        key = self._camera_key(camera)
-        self._resolve_into(resolver, self._slot_vertices[job.slot], key, job.slot)
+        self._resolve_into(resolver, self._slot_vertices[job.slot], camera, job.slot)
         wall, cpu = 1e3 * (time.perf_counter() - t0), 1e3 * (time.thread_time() - c0)
-        return dataclasses.replace(job, camera_key=key, method=resolver.method, layers_ms=wall, layers_cpu_ms=cpu)
+        return dataclasses.replace(job, camera=camera, method=resolver.method, layers_ms=wall, layers_cpu_ms=cpu)
 
-    def _camera_key(self, camera) -> tuple:
-        return camera.viewmat(), camera.K(), camera.width, camera.height
-
-    def _resolve_into(self, resolver, vertices: torch.Tensor, camera_key: tuple, slot: int) -> None:
-        """Resolve ``vertices`` from the camera ``(viewmat, K, width, height)`` (host tensors);
-        the visible triangles and Gaussians are copied into slot ``slot`` (the resolver's own
-        buffers are overwritten by its next call, which may run on another thread)."""
-        from splatwear.layers import UserCamera
-
-        viewmat, K, width, height = camera_key
-        visible = resolver.resolve(vertices, UserCamera(viewmat.to(self.device), width, height, K=K.to(self.device)))
+    def _resolve_into(self, resolver, vertices: torch.Tensor, camera: Camera, slot: int) -> None:
+        """Resolve ``vertices`` from ``camera`` (host tensors); the visible triangles and
+        Gaussians are copied into slot ``slot`` (the resolver's own buffers are overwritten by
+        its next call, which may run on another thread)."""
+        visible = resolver.resolve(vertices, camera)
         self._slot_visible[slot].copy_(visible)
         self._slot_gmask[slot].copy_(resolver.gaussian_mask())
 
@@ -515,14 +514,14 @@ class Session:
         else:
             slot = job.slot
         self._scene_vertices.copy_(self._slot_vertices[slot])
-        self.camera.advance(self.config.sim.dt)
+        self.orbit.advance(self.config.sim.dt)
         t_sim = time.perf_counter()
         method = self._method
-        key = self._camera_key(self.camera)
+        camera = self.camera
         gmask = None
         if render and method not in DRAW_ALL_METHODS:
-            if job is None or job.method != method or not _same_camera(job.camera_key, key):
-                self._resolve_into(self._resolver(method), self._slot_vertices[slot], key, slot)  # not prepared (or stale)
+            if job is None or job.method != method or not _same_camera(job.camera, camera):
+                self._resolve_into(self._resolver(method), self._slot_vertices[slot], camera, slot)  # not prepared (or stale)
             self._last_visible = self._slot_visible[slot]
             gmask = self._slot_gmask[slot]
         elif render:
@@ -535,17 +534,16 @@ class Session:
         for ahead in range(last + 1, step + _SLOTS):
             self._sims.append((ahead, self._thread("sim").submit(self._sim_job, ahead, ahead % _SLOTS, threads)))
         if render and method not in DRAW_ALL_METHODS:
-            camera = copy.copy(self.camera)
-            camera.advance(self.config.sim.dt)
-            self._layers = (step + 1, self._thread("layers").submit(self._layers_job, self._sims[0][1], self._resolver(method), camera, threads))
+            orbit = copy.copy(self.orbit)
+            orbit.advance(self.config.sim.dt)
+            self._layers = (step + 1, self._thread("layers").submit(self._layers_job, self._sims[0][1], self._resolver(method), orbit.camera(), threads))
         worker = None if job is None else {"sim": job.sim_ms, "layers": job.layers_ms, "sim_cpu": job.sim_cpu_ms, "layers_cpu": job.layers_cpu_ms}
         # Layers resolved ahead but not drawn by this step: the next render() of this frame uses them.
         self._unused_layers = job if not render and job is not None and job.method is not None else None
         if not render:
             ms = 1e3 * (t_sim - t0)
             return Frame(None, None, None, {"sim": ms, "layers": 0.0, "skin": 0.0, "splat": 0.0, "total": ms}, 0, self.num_gaussians, step, method, worker)
-        host_viewmat, K = key[0], key[1]
-        frame = self._draw(method, gmask, host_viewmat, host_viewmat.to(self.device), K.to(self.device), t_sim, t_layers)
+        frame = self._draw(method, gmask, camera, t_sim, t_layers)
         frame.timings["sim"] = 1e3 * (t_sim - t0)
         frame.timings["total"] += frame.timings["sim"]
         frame.worker_timings = worker
@@ -578,45 +576,40 @@ class Session:
             self._scene_vertices.copy_(vertices)
         self._settle_resolver(method)
         cam = self.camera
-        host_viewmat = cam.viewmat()
-        viewmat, K = host_viewmat.to(dev), cam.K().to(dev)
         synchronize(dev)
         t0 = time.perf_counter()
-        from splatwear.layers import UserCamera
-
         naive = method in DRAW_ALL_METHODS
         self._last_visible = None
         gmask = None
         ahead = self._unused_layers
-        if not naive and vertices is None and ahead is not None and ahead.method == method and _same_camera(ahead.camera_key, self._camera_key(cam)):
+        if not naive and vertices is None and ahead is not None and ahead.method == method and _same_camera(ahead.camera, cam):
             self._unused_layers = None
             self._last_visible, gmask = self._slot_visible[ahead.slot], self._slot_gmask[ahead.slot]  # resolved on the second thread
         elif not naive:
             resolver = self._resolver(method)
-            self._last_visible = resolver.resolve(self._scene_vertices, UserCamera(viewmat, cam.width, cam.height, K=K))
+            self._last_visible = resolver.resolve(self._scene_vertices, cam)
             gmask = resolver.gaussian_mask()
         synchronize(dev)
-        return self._draw(method, gmask, host_viewmat, viewmat, K, t0, time.perf_counter())
+        return self._draw(method, gmask, cam, t0, time.perf_counter())
 
     def _settle_resolver(self, method: str) -> None:
         """A resolver the second thread may be running (pipelined sessions) is waited for first."""
         if self._layers is not None and method not in DRAW_ALL_METHODS:
             self._layers[1].result()
 
-    def _draw(self, method: str, gmask: torch.Tensor | None, host_viewmat, viewmat, K, t0: float, t1: float) -> Frame:
-        """Skin the Gaussians of ``gmask`` (None: all) and splat them; ``t0``–``t1`` was the layer stage."""
-        from splatwear.splat.camera import camera_centre
-
+    def _draw(self, method: str, gmask: torch.Tensor | None, cam: Camera, t0: float, t1: float) -> Frame:
+        """Skin the Gaussians of ``gmask`` (None: all) and splat them from ``cam`` (host
+        tensors); ``t0``–``t1`` was the layer stage."""
         dev = self.device
-        cam = self.camera
         naive = gmask is None
         rotations = self.sh_degree > 0
         # level-set baselines (paper Fig. 8) draw every Gaussian, skinned on projected vertices
         skin_vertices = self._projector(method).project(self._scene_vertices) if method in LEVELSET_METHODS else self._scene_vertices
-        centre = camera_centre(host_viewmat).tolist() if rotations else None  # from the host copy: no device read
+        centre = cam.centre.tolist() if rotations else None  # from the host copy: no device read
         offset = 0
         ids_parts = []
-        for part, vsl, gsl in zip(self._parts, self._vslices, self._gslices):
+        scene = self.scene
+        for part, vsl, gsl in zip(self._parts, scene.vertex_slices, scene.gaussian_slices):
             means, covars, _ = part.skinner.deform(skin_vertices[vsl], mask=None if naive else gmask[gsl], rotations=rotations)
             m = means.shape[0]
             self._means[offset : offset + m] = means
@@ -628,17 +621,17 @@ class Session:
             offset += m
         if naive:
             drawn_ids = self._drawn_ids  # all, in order
-            opacity, sh = self._opacity_all, self._sh_all
+            opacity, sh = scene.opacities, scene.sh
         else:
             drawn_ids = torch.cat(ids_parts) if ids_parts else self._drawn_ids[:0]
             opacity, sh = self._opacity[:offset], self._sh[:offset]
-            torch.index_select(self._opacity_all, 0, drawn_ids, out=opacity)
-            torch.index_select(self._sh_all, 0, drawn_ids, out=sh)
+            torch.index_select(scene.opacities, 0, drawn_ids, out=opacity)
+            torch.index_select(scene.sh, 0, drawn_ids, out=sh)
         self._last_drawn_ids = drawn_ids
         synchronize(dev)
         t2 = time.perf_counter()
         out = self.rasterizer.render(
-            self._means[:offset], None, None, opacity, sh, viewmat, K, cam.width, cam.height,
+            self._means[:offset], None, None, opacity, sh, cam.viewmat.to(dev), cam.K.to(dev), cam.width, cam.height,
             sh_degree=self.sh_degree, background=self.config.render.background,
             view_dirs=self._view_dirs[:offset] if rotations else None, covars=self._covars[:offset],
         )  # fmt: skip
@@ -653,4 +646,4 @@ class Session:
         dom = frame.dominant_id
         ok = (dom >= 0) & (frame.alpha >= alpha_min)
         scene_id = self.drawn_ids[dom.clamp(min=0)]
-        return torch.where(ok, self.gaussian_layer[scene_id], torch.full_like(dom, -1))
+        return torch.where(ok, self.scene.gaussian_layer[scene_id], torch.full_like(dom, -1))

@@ -187,7 +187,7 @@ class WebcamTryOn:
 
     def __init__(self, body, garments, config: Config, device: str, size: tuple[int, int]):
         from splatwear.motion.clip import MotionClip
-        from splatwear.tryon import OrbitCamera, Session
+        from splatwear.tryon import OrbitController, Session
 
         wc = config.webcam
         cfg = copy.deepcopy(config)
@@ -206,10 +206,10 @@ class WebcamTryOn:
             raise SplatwearError(f"webcam.render_scale must lie in [0.05, 1], got {wc.render_scale}")
         self.size = (width, height)
         rw, rh = max(16, round(width * wc.render_scale)), max(16, round(height * wc.render_scale))
-        self.camera = OrbitCamera(width=rw, height=rh, azimuth_deg=0.0, elevation_deg=0.0, distance=1.0,
+        self.orbit = OrbitController(width=rw, height=rh, azimuth_deg=0.0, elevation_deg=0.0, distance=1.0,
                                   target=(0.0, 0.0, -1.0), fov_y_deg=wc.fov_y_deg, mode="fixed")  # fmt: skip
         rest = MotionClip("rest", 1.0 / cfg.sim.dt, body.identity_rotations(1).cpu(), torch.zeros(1, 3), loop=True)
-        self.session = Session(body, garments, rest, cfg, device, camera=self.camera, body_gaussians=occluder_gaussians(body, cfg))
+        self.session = Session(body, garments, rest, cfg, device, orbit=self.orbit, body_gaussians=occluder_gaussians(body, cfg))
         self.restart()
 
     def restart(self) -> None:
@@ -229,7 +229,7 @@ class WebcamTryOn:
         if self._origin is None:
             self._origin = fitted.root_translation.copy()
             eye = -self._origin  # the camera centre in the session world
-            self.camera.target = tuple(float(v) for v in eye + np.array([0.0, 0.0, -1.0]))
+            self.orbit.target = tuple(float(v) for v in eye + np.array([0.0, 0.0, -1.0]))
         rotations, translation = fitted.rotations, self._root_filter(fitted.root_translation - self._origin, now)
         if self._last is not None:  # the cloth cannot follow a root that jumps (a depth glitch of the fit)
             step = translation - self._last[1]

@@ -60,17 +60,17 @@ def render_avatar_video(body, clip, frame_indices, width: int = 320, height: int
 
     from splatwear.body.parts import PART_NAMES
     from splatwear.garment import body_gaussians
-    from splatwear.tryon import OrbitCamera, Session
+    from splatwear.tryon import OrbitController, Session
 
     config = copy.deepcopy(config or Config())
     config.render.background = (0.0, 0.0, 0.0)
     indices = np.asarray(list(frame_indices), dtype=np.int64)
     if len(indices) == 0 or indices.min() < 0 or indices.max() >= clip.num_frames:
         raise SplatwearError(f"render_avatar_video: frame indices must lie in 0…{clip.num_frames - 1}")
-    camera = OrbitCamera(width=width, height=height, azimuth_deg=0.0, elevation_deg=0.0, distance=distance,
+    camera = OrbitController(width=width, height=height, azimuth_deg=0.0, elevation_deg=0.0, distance=distance,
                          target=(0.0, eye_height, 0.0), fov_y_deg=fov_y_deg, mode="fixed")  # fmt: skip
     gaussians, binding = body_gaussians(body, config.session.scale, config.garment, config.body)
-    session = Session(body, [], clip, config, "cpu", camera=camera, body_gaussians=(gaussians, binding))
+    session = Session(body, [], clip, config, "cpu", orbit=camera, body_gaussians=(gaussians, binding))
     torso_gaussian = (body.triangle_part.cpu()[binding.triangle.long()] == PART_NAMES.index("torso"))
     back = torch.from_numpy(backdrop(width, height, seed))
     eye = np.array([0.0, eye_height, distance])

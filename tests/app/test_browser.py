@@ -91,13 +91,13 @@ def test_viewer_in_headless_chromium(make_viewer):
             # Orbit: drag across the canvas.
             box = page.locator("canvas").first.bounding_box()
             cx, cy = box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.5
-            key = viewer.session.camera.azimuth_deg
+            key = viewer.session.orbit.azimuth_deg
             page.mouse.move(cx, cy)
             page.mouse.down()
             for i in range(1, 11):
                 page.mouse.move(cx + 20 * i, cy + 2 * i)
             page.mouse.up()
-            wait_for(lambda: abs(viewer.session.camera.azimuth_deg - key) > 5.0, "the session camera to follow the drag")
+            wait_for(lambda: abs(viewer.session.orbit.azimuth_deg - key) > 5.0, "the session camera to follow the drag")
             wait_for(lambda: changed(before, canvas_pixels(page)), "the picture to change after the orbit drag")
 
             # Add a garment: the layer list and the picture change.

@@ -11,10 +11,10 @@ import pytest
 
 def test_camera_from_viser_inverts_the_orbit_camera():
     from splatwear.app import camera_from_viser
-    from splatwear.tryon import OrbitCamera
+    from splatwear.tryon import OrbitController
 
     for az, el, dist in ((0.0, 5.0, 3.0), (135.0, -30.0, 1.5), (270.0, 60.0, 4.0)):
-        cam = OrbitCamera(azimuth_deg=az, elevation_deg=el, distance=dist, target=(0.1, 0.9, -0.2))
+        cam = OrbitController(azimuth_deg=az, elevation_deg=el, distance=dist, target=(0.1, 0.9, -0.2))
         view = camera_from_viser(cam.eye().numpy(), cam.target, math.radians(40.0), 16 / 9, 320)
         assert view.azimuth_deg == pytest.approx(az, abs=1e-3)
         assert view.elevation_deg == pytest.approx(el, abs=1e-3)

@@ -6,17 +6,17 @@ import pytest
 import torch
 
 from splatwear.config import LayerConfig
-from splatwear.layers import LayerResolver, UserCamera, edge_neighbours, triangle_layers
+from splatwear.core import Camera
+from splatwear.layers import LayerResolver, edge_neighbours, triangle_layers
 from splatwear.layers.reference import grow_reference
 from splatwear.layers.synthetic import concat_meshes, grid_sheet, tube
-from splatwear.splat.camera import intrinsics_from_fov, look_at
 
 RES = 64
 OFF = {"fall_through_bad": False, "history_drops_bad": False, "bad_hold": 0, "grow_visible": 0}
 
 
 def _user(eye=(0.0, 0.0, 1.5)):
-    return UserCamera(look_at(eye, (0.0, 0.0, 0.0)), RES, RES, K=intrinsics_from_fov(RES, RES, 30.0))
+    return Camera.look_at(eye, (0.0, 0.0, 0.0), RES, RES, 30.0)
 
 
 def _resolver(tris, layer, method="ours", device="cpu", **cfg):
@@ -43,7 +43,7 @@ def test_grow_kernel_matches_reference(device, rings):
     verts = torch.from_numpy(verts_np).to(device)
     layer = triangle_layers(counts)
     tris = torch.from_numpy(tris_np)
-    user = UserCamera(look_at((0.4, 0.4, 1.2), (0.0, 0.2, 0.0)), 24, 24, K=intrinsics_from_fov(24, 24, 35.0))  # coarse: gaps
+    user = Camera.look_at((0.4, 0.4, 1.2), (0.0, 0.2, 0.0), 24, 24, 35.0)  # coarse: gaps
     plain = _resolver(tris, layer, device=device, views="A", fall_through_bad=True)
     grown = _resolver(tris, layer, device=device, views="A", fall_through_bad=True, grow_visible=rings)
     base = plain.resolve(verts, user).cpu().numpy()

@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 import torch
 
-from splatwear.layers import KLayerRasterizer, UserCamera, VirtualCameraRig, decode_keys
+from splatwear.core import Camera
+from splatwear.layers import KLayerRasterizer, VirtualCameraRig, decode_keys
 from splatwear.layers.reference import project_reference, rasterize_reference
 from splatwear.layers.synthetic import grid_sheet
-from splatwear.splat.camera import intrinsics_from_fov, look_at
 
 
 def _random_scene(seed: int, n_tris: int = 60):
@@ -18,7 +18,7 @@ def _random_scene(seed: int, n_tris: int = 60):
 
 def _views(device, res):
     rig = VirtualCameraRig("A", resolution=res, device=device)
-    user = UserCamera(look_at((0.6, 0.3, 1.2), (0.0, 0.0, 0.0)), 40, 30, K=intrinsics_from_fov(40, 30, 50.0))
+    user = Camera.look_at((0.6, 0.3, 1.2), (0.0, 0.0, 0.0), 40, 30, 50.0)
     return rig.views(torch.zeros(3, device=device), torch.tensor(0.55, device=device), user)
 
 
@@ -56,7 +56,9 @@ def test_watertight_sheet_covers_every_pixel_once(device):
     lo = -1.0 + 1 / 16 - 0.25  # a pixel centre; the spacing 0.25 m is 2 px, so every vertex is one
     verts, tris = grid_sheet(12, 12, (lo, lo + 3.0), (lo, lo + 3.0), z=0.0)
     verts[:, 2] += 0.25 * verts[:, 0] + 0.1 * verts[:, 1]  # a tilted plane: depth varies
-    user = UserCamera(torch.tensor([[1.0, 0, 0, 0], [0, -1.0, 0, 0], [0, 0, -1.0, 2.0], [0, 0, 0, 1.0]]), res, res, camera="orthographic", ortho_extent=(half, half))
+    f = res / (2.0 * half)  # pixels per metre
+    K = torch.tensor([[f, 0.0, res / 2.0], [0.0, f, res / 2.0], [0.0, 0.0, 1.0]])
+    user = Camera(torch.tensor([[1.0, 0, 0, 0], [0, -1.0, 0, 0], [0, 0, -1.0, 2.0], [0, 0, 0, 1.0]]), K, res, res, "orthographic")
     views = VirtualCameraRig(None, res, device=device).views(torch.zeros(3, device=device), torch.tensor(1.0, device=device), user)
     keys = KLayerRasterizer(2, device=device).rasterize(torch.from_numpy(verts).to(device), torch.from_numpy(tris).to(device, torch.int32), views)
     ids, depth = decode_keys(keys.cpu())

@@ -8,16 +8,16 @@ import torch
 
 from splatwear.config import LayerConfig
 from splatwear.errors import SplatwearError
-from splatwear.layers import KLayerRasterizer, LayerResolver, UserCamera, decode_keys, gaussian_triangle_index, triangle_layers
+from splatwear.core import Camera
+from splatwear.layers import KLayerRasterizer, LayerResolver, decode_keys, gaussian_triangle_index, triangle_layers
 from splatwear.layers.reference import algorithm1_reference, face_normals_reference, visible_reference
 from splatwear.layers.synthetic import box, concat_meshes, grid_sheet, nested_scene, tube
-from splatwear.splat.camera import intrinsics_from_fov, look_at
 
 RES = 64
 
 
 def _camera(eye, target=(0.0, 0.0, 0.0), size=RES):
-    return UserCamera(look_at(eye, target), size, size, K=intrinsics_from_fov(size, size, 30.0))
+    return Camera.look_at(eye, target, size, size, 30.0)
 
 
 HEAD_ON = (0.0, 0.0, 1.5)
@@ -197,7 +197,7 @@ def test_resolver_kernels_match_reference(device, method, fall_through):
     cfg = LayerConfig(history=1, views="A", **{**EXTENSIONS_OFF, "fall_through_bad": fall_through})
     r = LayerResolver(torch.from_numpy(tris_np), layer, config=cfg, device=device, method=method, resolution=48)
     eye = (-1.04, 0.4, 0.6) if fall_through else (0.4, 0.4, 1.2)  # the first sees bumps at its silhouette
-    user = UserCamera(look_at(eye, (0.0, 0.2, 0.0)), 64, 48, K=intrinsics_from_fov(64, 48, 35.0))
+    user = Camera.look_at(eye, (0.0, 0.2, 0.0), 64, 48, 35.0)
     visible = r.resolve(verts, user).cpu().numpy()
     views = r.views
     raw = KLayerRasterizer(cfg.layers, device=device).rasterize(verts, torch.from_numpy(tris_np).to(device, torch.int32), views).cpu().numpy()

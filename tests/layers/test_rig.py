@@ -5,8 +5,8 @@ import pytest
 import torch
 
 from splatwear.errors import SplatwearError
-from splatwear.layers import UserCamera, VirtualCameraRig, rig_rotations
-from splatwear.splat.camera import intrinsics_from_fov, look_at
+from splatwear.core import Camera
+from splatwear.layers import VirtualCameraRig, rig_rotations
 
 
 @pytest.mark.parametrize("layout, count", [("17", 17), ("D", 17), ("A", 5), ("B", 9), ("C", 9), ("E", 33), ("7", 7), ("1", 1)])
@@ -41,10 +41,9 @@ def test_paper_rig_angles():
 def test_unknown_layout_and_bad_user_camera():
     with pytest.raises(SplatwearError, match="unknown layout"):
         rig_rotations("Q")
-    with pytest.raises(SplatwearError, match="K"):
-        UserCamera(torch.eye(4), 64, 64)
-    with pytest.raises(SplatwearError, match="ortho_extent"):
-        UserCamera(torch.eye(4), 64, 64, camera="orthographic")
+    distorted = Camera(torch.eye(4), torch.tensor([[50.0, 0, 32], [0, 50.0, 32], [0, 0, 1]]), 64, 64, distortion=(0.1, 0.0, 0.0, 0.0))
+    with pytest.raises(SplatwearError, match="undistorted"):
+        VirtualCameraRig("A", resolution=32).views(torch.zeros(3), torch.tensor(1.0), distorted)
 
 
 def test_framing_keeps_the_sphere_in_view(device):
@@ -66,10 +65,10 @@ def test_framing_keeps_the_sphere_in_view(device):
 
 
 def test_user_view_is_squeezed_into_the_square():
-    K = intrinsics_from_fov(320, 240, 40.0)
-    view = look_at((0.3, 1.2, 2.0), (0.0, 1.0, 0.0))
+    user = Camera.look_at((0.3, 1.2, 2.0), (0.0, 1.0, 0.0), 320, 240, 40.0)
+    K, view = user.K, user.viewmat
     rig = VirtualCameraRig("A", resolution=100)
-    views = rig.views(torch.zeros(3), torch.tensor(1.0), UserCamera(view, 320, 240, K=K))
+    views = rig.views(torch.zeros(3), torch.tensor(1.0), user)
     assert views.count == 6 and views.user_index == 5 and int(views.ortho[5]) == 0
     p = torch.tensor([0.2, 1.1, 0.1])
     cam = view[:3, :3] @ p + view[:3, 3]

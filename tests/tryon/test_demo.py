@@ -61,20 +61,23 @@ def test_demo_rejects_bad_options(tmp_path):
     assert main(["demo", "--frames", "1", "--out", str(tmp_path / "file")]) == 2
 
 
-def test_orbit_camera_geometry():
-    from splatwear.tryon import OrbitCamera
+def test_orbit_controller_geometry():
+    from splatwear.tryon import OrbitController
 
-    cam = OrbitCamera(azimuth_deg=0.0, elevation_deg=0.0, distance=2.0, target=(0.0, 1.0, 0.0), mode="orbit", degrees_per_second=90.0)
+    cam = OrbitController(azimuth_deg=0.0, elevation_deg=0.0, distance=2.0, target=(0.0, 1.0, 0.0), mode="orbit", degrees_per_second=90.0)
     assert torch.allclose(cam.eye(), torch.tensor([0.0, 1.0, 2.0]))  # in front of the avatar (+Z)
-    target_cam = cam.viewmat() @ torch.tensor([0.0, 1.0, 0.0, 1.0])
+    camera = cam.camera()
+    target_cam = camera.viewmat @ torch.tensor([0.0, 1.0, 0.0, 1.0])
     assert torch.allclose(target_cam[:3], torch.tensor([0.0, 0.0, 2.0]), atol=1e-6)  # straight ahead, 2 m
+    assert (camera.width, camera.height, camera.model) == (cam.width, cam.height, "pinhole")
+    assert camera.fov_y_deg == pytest.approx(cam.fov_y_deg)
     cam.advance(1.0)
     assert torch.allclose(cam.eye(), torch.tensor([2.0, 1.0, 0.0]), atol=1e-6)  # a quarter turn to the avatar's left
-    fixed = OrbitCamera(mode="fixed")
+    fixed = OrbitController(mode="fixed")
     fixed.advance(5.0)
     assert fixed.azimuth_deg == 0.0
     with pytest.raises(SplatwearError, match="camera mode"):
-        OrbitCamera(mode="dolly")
+        OrbitController(mode="dolly")
 
 
 def test_joined_clips_play_in_order_and_loop_smoothly(tiny_scene):

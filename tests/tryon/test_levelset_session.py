@@ -6,12 +6,12 @@ import torch
 
 
 def test_level_set_methods_move_vertices_for_rendering_only(tiny_scene, tiny_config):
-    from splatwear.tryon import OrbitCamera, Session
+    from splatwear.tryon import OrbitController, Session
 
     body, garments, body_gs = tiny_scene
-    camera = OrbitCamera(width=128, height=128, mode="fixed")
+    camera = OrbitController(width=128, height=128, mode="fixed")
     camera.elevation_deg = 0.0
-    session = Session(body, [garments["singlet"], garments["bad_books"]], None, tiny_config, "cpu", camera=camera, body_gaussians=body_gs)
+    session = Session(body, [garments["singlet"], garments["bad_books"]], None, tiny_config, "cpu", orbit=camera, body_gaussians=body_gs)
     # One level set per layer for both rules (the tuned defaults differ: A's tee level is 12 mm,
     # within which this tiny singlet pokes out in places), so that A and B differ only in which
     # vertices they move.

@@ -8,14 +8,14 @@ import torch
 
 
 def _pair(tiny_scene, config, size=80):
-    from splatwear.tryon import OrbitCamera, Session
+    from splatwear.tryon import OrbitController, Session
 
     body, garments, body_gs = tiny_scene
     sessions = []
     for pipelined in (False, True):
         cfg = dataclasses.replace(config, session=dataclasses.replace(config.session, pipeline=pipelined))
-        camera = OrbitCamera(width=size, height=size, degrees_per_second=30.0)
-        sessions.append(Session(body, [garments["singlet"], garments["bad_books"]], None, cfg, "cpu", camera=camera, body_gaussians=body_gs))
+        camera = OrbitController(width=size, height=size, degrees_per_second=30.0)
+        sessions.append(Session(body, [garments["singlet"], garments["bad_books"]], None, cfg, "cpu", orbit=camera, body_gaussians=body_gs))
     return sessions
 
 
@@ -70,7 +70,7 @@ def test_pipelined_camera_change_is_followed(tiny_scene, tiny_config):
     serial, piped = _pair(tiny_scene, tiny_config)
     for s in (serial, piped):
         s.step()
-        s.camera.azimuth_deg += 90.0
+        s.orbit.azimuth_deg += 90.0
     a, b = serial.step(), piped.step()
     assert a.step == b.step == 1 and a.drawn <= b.drawn
     assert torch.isin(serial.drawn_ids, piped.drawn_ids).all()

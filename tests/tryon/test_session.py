@@ -12,11 +12,11 @@ from splatwear.errors import SplatwearError
 
 
 def _session(tiny_scene, config, names=("singlet", "bad_books"), device="cpu", size=96, mode="orbit"):
-    from splatwear.tryon import OrbitCamera, Session
+    from splatwear.tryon import OrbitController, Session
 
     body, garments, body_gs = tiny_scene
-    camera = OrbitCamera(width=size, height=size, mode=mode, degrees_per_second=30.0)
-    return Session(body, [garments[n] for n in names], None, config, device, camera=camera, body_gaussians=body_gs)
+    camera = OrbitController(width=size, height=size, mode=mode, degrees_per_second=30.0)
+    return Session(body, [garments[n] for n in names], None, config, device, orbit=camera, body_gaussians=body_gs)
 
 
 def test_session_runs_frames_with_two_garments(tiny_scene, tiny_config, device):
@@ -24,11 +24,11 @@ def test_session_runs_frames_with_two_garments(tiny_scene, tiny_config, device):
 
     session = _session(tiny_scene, tiny_config, device=device)
     assert session.garment_names == ["singlet", "bad_books"]
-    azimuth = session.camera.azimuth_deg
+    azimuth = session.orbit.azimuth_deg
     for _ in range(3):
         frame = session.step()
     assert frame.step == 2
-    assert session.camera.azimuth_deg == pytest.approx(azimuth + 3 * 30.0 * tiny_config.sim.dt)
+    assert session.orbit.azimuth_deg == pytest.approx(azimuth + 3 * 30.0 * tiny_config.sim.dt)
     image = frame.image_uint8()
     assert image.shape == (96, 96, 3) and image.dtype == np.uint8
     covered = float((frame.alpha >= 0.5).float().mean())
@@ -88,7 +88,7 @@ def test_ours_leaks_less_than_naive_on_a_controlled_penetration(tiny_scene, tiny
     """The singlet pushed 4 cm out through the tee in six chest bumps, seen head-on: the share
     of the tee's correct pixels that show the singlet or the body instead."""
     session = _session(tiny_scene, tiny_config, size=128, mode="fixed")
-    session.camera.elevation_deg = 0.0
+    session.orbit.elevation_deg = 0.0
     correct_frame = session.render(method="naive")  # at rest the tee covers the singlet
     correct = session.dominant_layer(correct_frame).clone()
     tee = correct == 2
@@ -106,7 +106,7 @@ def test_ours_leaks_less_than_naive_on_a_controlled_penetration(tiny_scene, tiny
 
 def test_reordering_garments_is_quick_and_changes_the_layers(tiny_scene, tiny_config):
     session = _session(tiny_scene, tiny_config, size=96, mode="fixed")
-    session.camera.elevation_deg = 0.0
+    session.orbit.elevation_deg = 0.0
     session.step()
     body, garments, _ = tiny_scene
     start = time.perf_counter()
@@ -121,7 +121,7 @@ def test_reordering_garments_is_quick_and_changes_the_layers(tiny_scene, tiny_co
     ids = session.drawn_ids[frame.dominant_id.clamp(min=0)]
     chest = layer[30:50, 40:56]
     assert float((chest == 2).float().mean()) > 0.5
-    assert int(session.gaussian_layer[ids[40, 48]]) == int(layer[40, 48])
+    assert int(session.scene.gaussian_layer[ids[40, 48]]) == int(layer[40, 48])
     session.set_garments([])  # the bare avatar
     assert session.solver is None and session.step().drawn > 0
 

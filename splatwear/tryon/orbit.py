@@ -1,4 +1,5 @@
-"""The user's camera of a try-on session: an orbit camera around a target, or a fixed one.
+"""The controller of a try-on session's camera: it orbits a target (or stays put) and produces
+the :class:`splatwear.core.Camera` each frame is drawn from.
 
 World axes (docs/design.md): Y up, the avatar faces +Z. The eye of an orbit camera at azimuth a,
 elevation e and distance d from the target t is
@@ -6,8 +7,8 @@ elevation e and distance d from the target t is
     eye = t + d · (cos e · sin a, sin e, cos e · cos a)
 
 so azimuth 0 looks at the avatar's front (the eye on +Z) and positive azimuths move towards
-its left (+X). The camera looks at t with world +Y up on screen (OpenCV axes, as the splat
-rasterizer takes them) through a pinhole of vertical field of view ``fov_y_deg``.
+its left (+X). :meth:`OrbitController.camera` is ``Camera.look_at(eye, t)`` with world +Y up
+on screen (OpenCV axes) through a pinhole of vertical field of view ``fov_y_deg``.
 """
 
 from __future__ import annotations
@@ -18,9 +19,10 @@ from dataclasses import dataclass
 import torch
 
 from splatwear.config import RenderConfig, SessionConfig
+from splatwear.core.camera import Camera
 from splatwear.errors import SplatwearError
 
-__all__ = ["OrbitCamera", "CAMERA_MODES"]
+__all__ = ["OrbitController", "CAMERA_MODES"]
 
 _SESSION, _RENDER = SessionConfig(), RenderConfig()  # defaults (config.py holds the values)
 
@@ -28,8 +30,8 @@ CAMERA_MODES = ("orbit", "fixed")
 
 
 @dataclass
-class OrbitCamera:
-    """Orbit/fixed camera. Angles in degrees, distances in metres, image size in pixels;
+class OrbitController:
+    """Orbit/fixed camera controller. Angles in degrees, distances in metres, image size in pixels;
     defaults from :class:`~splatwear.config.SessionConfig` and :class:`~splatwear.config.RenderConfig`.
 
     ``mode = "orbit"``: :meth:`advance` turns the azimuth by ``degrees_per_second · dt``;
@@ -60,7 +62,7 @@ class OrbitCamera:
         self.width, self.height = int(self.width), int(self.height)
 
     @classmethod
-    def from_config(cls, session_config, render_config, width: int | None = None, height: int | None = None) -> "OrbitCamera":
+    def from_config(cls, session_config, render_config, width: int | None = None, height: int | None = None) -> "OrbitController":
         """The camera a :class:`~splatwear.config.SessionConfig` describes, at ``width`` × ``height``
         (default: the render config's size)."""
         return cls(
@@ -81,17 +83,10 @@ class OrbitCamera:
         t = torch.as_tensor(self.target, dtype=torch.float32)
         return t + self.distance * torch.tensor([math.cos(e) * math.sin(a), math.sin(e), math.cos(e) * math.cos(a)])
 
-    def viewmat(self) -> torch.Tensor:
-        """World→camera (4, 4) float32, OpenCV axes."""
-        from splatwear.splat import look_at
-
-        return look_at(self.eye(), self.target)
-
-    def K(self) -> torch.Tensor:
-        """Pinhole intrinsics (3, 3) float32 in pixels."""
-        from splatwear.splat import intrinsics_from_fov
-
-        return intrinsics_from_fov(self.width, self.height, self.fov_y_deg)
+    def camera(self) -> Camera:
+        """The current :class:`~splatwear.core.Camera` (host tensors): at :meth:`eye`, looking at
+        the target, ``width`` × ``height`` pixels, vertical field of view ``fov_y_deg``."""
+        return Camera.look_at(self.eye(), self.target, self.width, self.height, self.fov_y_deg)
 
     def advance(self, dt: float) -> None:
         """Move on by ``dt`` seconds (orbit mode turns the azimuth; fixed mode stays)."""
