@@ -4,7 +4,9 @@ A benchmark is a module ``splatwear.bench.<name>`` with
 
 - ``DESCRIPTION``: one line for ``--help``;
 - ``add_arguments(parser)``: its own options (optional);
-- ``run(args, config) -> dict``: measures and returns a JSON-serialisable result;
+- ``options_from_args(args)``: the parsed options as the benchmark's typed options dataclass
+  (optional; without it ``run`` gets the argparse namespace);
+- ``run(options, config) -> dict``: measures and returns a JSON-serialisable result;
 - ``to_markdown(result) -> str``: the table committed as ``benchmarks/<name>.md``.
 
 Every benchmark takes ``--json PATH`` and ``--md PATH``; both are written only when given.
@@ -54,7 +56,8 @@ def machine_summary(device: str) -> str:
 
 def _runner(module):
     def handler(args, config) -> int:
-        result = module.run(args, config)
+        options = module.options_from_args(args) if hasattr(module, "options_from_args") else args
+        result = module.run(options, config)
         if args.json:
             path = Path(args.json)
             path.parent.mkdir(parents=True, exist_ok=True)

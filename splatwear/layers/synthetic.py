@@ -1,8 +1,8 @@
-"""Synthetic layered meshes for tests and the cost benchmark (no body model needed).
+"""Synthetic layered meshes for tests and the layer benchmark (no body model needed).
 
-Grids, tubes and a stand-in "avatar": nested tubes (body, shirt, jacket) whose triangles are
-concatenated in scene order (body first, garments inner → outer), with outward normals
-(counter-clockwise seen from outside).
+Grids, tubes and a stand-in "avatar": nested tubes (body, shirt, jacket) assembled into a
+:class:`~splatwear.layers.LayeredScene` in scene order (body first, garments inner → outer),
+with outward normals (counter-clockwise seen from outside).
 """
 
 from __future__ import annotations
@@ -11,8 +11,11 @@ import math
 from typing import Callable
 
 import numpy as np
+import torch
 
-__all__ = ["grid_sheet", "box", "tube", "concat_meshes", "nested_scene"]
+from splatwear.layers.scene import LayeredScene, ScenePart
+
+__all__ = ["grid_sheet", "box", "tube", "concat_meshes", "nested_scene", "nested_layered_scene"]
 
 
 def grid_sheet(nx: int, ny: int, x_range=(-0.2, 0.2), y_range=(-0.2, 0.2), z: float | Callable = 0.0, flip: bool = False):
@@ -76,23 +79,35 @@ def tube(radius: float | Callable, y_range=(0.0, 1.0), n_around: int = 64, n_up:
 
 
 def concat_meshes(parts):
-    """[(vertices, triangles), …] → (vertices, triangles, per-part triangle counts)."""
-    verts, tris, counts, base = [], [], [], 0
-    for v, t in parts:
-        verts.append(np.asarray(v, dtype=np.float32))
-        tris.append(np.asarray(t, dtype=np.int64) + base)
-        counts.append(len(t))
-        base += len(v)
-    return np.concatenate(verts), np.concatenate(tris), counts
+    """[(vertices, triangles), …] → (vertices float32, triangles int64, per-part triangle counts),
+    concatenated as a :class:`~splatwear.layers.LayeredScene` (one layer per part)."""
+    scene = _scene([(f"part{i}", v, t) for i, (v, t) in enumerate(parts)])
+    return scene.vertices.numpy(), scene.triangles.numpy(), scene.triangle_counts
+
+
+def _scene(parts, always_visible=None, device: str = "cpu") -> LayeredScene:
+    """A geometry-only scene from [(name, vertices, triangles), …] (numpy)."""
+    meshes = [ScenePart(n, torch.from_numpy(np.asarray(v, dtype=np.float32)), torch.from_numpy(np.asarray(t, dtype=np.int64))) for n, v, t in parts]
+    return LayeredScene(meshes, always_visible, device)
 
 
 def nested_scene(target_triangles: int = 35_000, seed: int = 0, bumps: int = 6, spikes: int = 3, protrusion=(0.01, 0.04)):
+    """:func:`nested_layered_scene` as numpy arrays: (vertices (V, 3) float32, triangles (F, 3)
+    int64, per-layer triangle counts [body, shirt, jacket])."""
+    scene = nested_layered_scene(target_triangles, seed, bumps, spikes, protrusion)
+    return scene.vertices.numpy(), scene.triangles.numpy(), scene.triangle_counts
+
+
+def nested_layered_scene(target_triangles: int = 35_000, seed: int = 0, bumps: int = 6, spikes: int = 3, protrusion=(0.01, 0.04),
+                         device: str = "cpu") -> LayeredScene:  # fmt: skip
     """A stand-in avatar: a capped body tube (radius 0.15 m, 1.7 m tall) with two arm tubes
     (layer 0, ~60 % of the triangles), a shirt (layer 1, 0.17 m, y 0.9–1.5 m) and a jacket
     (layer 2, 0.19 m, y 0.85–1.55 m), the shirt pushed out through the jacket by ``bumps``
     smooth bumps and ``spikes`` narrow sideways protrusions, each poking out of the jacket by
     U(``protrusion``) metres (``protrusion=None``: the correct, penetration-free state; the
-    topology is the same for any seed). Returns (vertices, triangles, per-layer counts)."""
+    topology is the same for any seed). The body outside the jacket (y < 0.85 m or > 1.55 m:
+    legs, head) is always visible, as the paper's head, hands and legs. Geometry only (no
+    Gaussians); layers "body", "shirt", "jacket"."""
     rng = np.random.default_rng(seed)
     gap = 0.19 - 0.17
 
@@ -118,5 +133,7 @@ def nested_scene(target_triangles: int = 35_000, seed: int = 0, bumps: int = 6, 
     arms = [tube(0.045, (0.85, 1.45), *sizes(0.025), center=(side * 0.24, 0.0), caps=True) for side in (-1.0, 1.0)]
     shirt = tube(shirt_radius, (0.9, 1.5), *sizes(0.2))
     jacket = tube(0.19, (0.85, 1.55), *sizes(0.2))
-    verts, tris, counts = concat_meshes([body, *arms, shirt, jacket])
-    return verts, tris, [counts[0] + counts[1] + counts[2], counts[3], counts[4]]
+    body_verts, body_tris, _ = concat_meshes([body, *arms])
+    height = body_verts[body_tris][:, :, 1].mean(1)
+    always_visible = torch.from_numpy((height < 0.85) | (height > 1.55))
+    return _scene([("body", body_verts, body_tris), ("shirt", *shirt), ("jacket", *jacket)], always_visible, device)

@@ -1,7 +1,5 @@
 """`splatwear bench layers` end to end on a tiny scene (the real numbers come from the command)."""
 
-import argparse
-
 import pytest
 
 from splatwear.bench import layers as bench
@@ -9,12 +7,12 @@ from splatwear.config import Config
 
 
 def test_bench_layers_runs_and_reports(tmp_path):
-    args = argparse.Namespace(
-        device="cpu", part="all", seeds=1, cameras=2, triangles=3000, frames=1, resolutions="32", strategies="kbuffer,peel",
+    options = bench.LayersBenchOptions(
+        device="cpu", part="all", seeds=1, cameras=2, triangles=3000, frames=1, resolutions=(32,), strategies=("kbuffer", "peel"),
         threads=None, layer_resolution=48, eval_resolution=64, gaussians=8000, scene="synthetic", png=str(tmp_path / "png"),
         sequence_frames=2, sequence_warmup=0,
     )
-    result = bench.run(args, Config())
+    result = bench.run(options, Config())
     assert set(result["methods"]) == set(bench.REPORTED)
     assert set(result["candidates"]) == set(bench.CANDIDATES)
     assert set(result["layouts"]) == {"A", "B", "C", "D", "E", "17"}
@@ -58,3 +56,17 @@ def test_flicker_on_a_hand_made_sequence():
     meter.cut()
     meter.add(one)  # no pair across the cut
     assert meter.pairs == 1 and meter.rate == pytest.approx(0.15)
+
+
+def test_bench_layers_options_from_the_command_line():
+    import argparse
+
+    from splatwear.errors import SplatwearError
+
+    parser = argparse.ArgumentParser()
+    bench.add_arguments(parser)
+    options = bench.options_from_args(parser.parse_args(["--resolutions", "64,128", "--strategies", "peel", "--scene", "synthetic"]))
+    assert options.resolutions == (64, 128) and options.strategies == ("peel",) and options.scene == "synthetic"
+    assert bench.options_from_args(parser.parse_args([])) == bench.LayersBenchOptions()  # one set of defaults
+    with pytest.raises(SplatwearError, match="--resolutions"):
+        bench.options_from_args(parser.parse_args(["--resolutions", "64,x"]))
