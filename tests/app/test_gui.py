@@ -134,7 +134,7 @@ def test_a_failing_frame_is_shown_and_the_loop_goes_on(make_viewer, monkeypatch)
     deadline = time.time() + 20
     while viewer.sim_step < 2 and time.time() < deadline:
         time.sleep(0.02)
-    assert viewer.sim_step >= 2 and viewer._thread.is_alive()
+    assert viewer.sim_step >= 2 and viewer.loop.thread.is_alive()
 
 
 def test_bad_actions_show_errors(make_viewer):
