@@ -20,8 +20,10 @@ degree-3 SH evaluation per drawn Gaussian). "SH off" draws degree 0.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import statistics
 import time
+from dataclasses import dataclass
 
 DESCRIPTION = "Table 1: fps and stage ms of the try-on session, outfits B, B+P, B+P+S, SH on/off, ours vs naive"
 
@@ -38,17 +40,42 @@ RATIO_TARGET = 1.0  # issue 17: ours fps ≥ naive fps on every row (the culling
 FPS_TARGET_CPU = 12.0  # issue 17: B+P+S with SH at 512², CPU scale
 
 
+@dataclass
+class FpsBenchOptions:
+    """What ``splatwear bench fps`` runs (the command-line options; see ``--help``)."""
+
+    device: str | None = None  # None: cuda when available
+    scale: str = "cpu"  # Gaussian counts: cpu | paper
+    frames: int = 50  # timed frames per row
+    warmup: int = 10  # untimed frames per row first
+    resolution: tuple[int, int] = (512, 512)  # output width, height, px
+    sh_degree: int = 3  # SH degree of the 'SH on' rows (zero-padded)
+    outfits: tuple[str, ...] = tuple(OUTFITS)
+    pipeline: str = "both"  # on | off | both
+
+
 def add_arguments(parser) -> None:
-    parser.add_argument("--scale", choices=["cpu", "paper"], default="cpu", help="Gaussian counts (paper: Table 2's, and the 512² layer rig)")
-    parser.add_argument("--frames", type=int, default=50, help="timed frames per row (default 50)")
-    parser.add_argument("--warmup", type=int, default=10, help="untimed frames per row first (default 10)")
-    parser.add_argument("--resolution", default="512x512", metavar="WxH", help="output size (default 512x512)")
-    parser.add_argument("--sh-degree", type=int, default=3, help="SH degree of the 'SH on' rows (default 3, zero-padded)")
+    d = FpsBenchOptions()
+    parser.add_argument("--scale", choices=["cpu", "paper"], default=d.scale, help="Gaussian counts (paper: Table 2's, and the 512² layer rig)")
+    parser.add_argument("--frames", type=int, default=d.frames, help="timed frames per row (default 50)")
+    parser.add_argument("--warmup", type=int, default=d.warmup, help="untimed frames per row first (default 10)")
+    parser.add_argument("--resolution", default="x".join(map(str, d.resolution)), metavar="WxH", help="output size (default 512x512)")
+    parser.add_argument("--sh-degree", type=int, default=d.sh_degree, help="SH degree of the 'SH on' rows (default 3, zero-padded)")
     parser.add_argument("--outfits", default=None, help="outfits to run, e.g. 'B,B+P+S' (default: all three)")
     parser.add_argument(
-        "--pipeline", choices=["on", "off", "both"], default="both",
+        "--pipeline", choices=["on", "off", "both"], default=d.pipeline,
         help="pipelined session steps (next frame simulated and resolved on a second thread), serial ones, or both (default)",
     )  # fmt: skip
+
+
+def options_from_args(args) -> FpsBenchOptions:
+    """The parsed command line as :class:`FpsBenchOptions` (``--resolution`` WxH, ``--outfits``
+    split at commas)."""
+    from splatwear.tryon.commands import parse_resolution
+
+    outfits = tuple(o.strip() for o in args.outfits.split(",")) if args.outfits else tuple(OUTFITS)
+    return FpsBenchOptions(getattr(args, "device", None), args.scale, args.frames, args.warmup, parse_resolution(args.resolution),
+                           args.sh_degree, outfits, args.pipeline)  # fmt: skip
 
 
 def _pad_sh(gaussians, degree: int):
@@ -69,111 +96,116 @@ def _median(values) -> float:
     return float(statistics.median(values))
 
 
-def run(args, config) -> dict:
-    import dataclasses
-
+def run(options: FpsBenchOptions, config) -> dict:
+    """Measure every row ``options`` asks for; a JSON-ready dict (:func:`to_markdown` renders it)."""
     from splatwear.bench.commands import machine_summary
     from splatwear.body import Body
+    from splatwear.device import resolve_device
     from splatwear.errors import SplatwearError
     from splatwear.garment import body_gaussians, load_garment, sample_wardrobe
     from splatwear.tryon import OrbitController, Session
-    from splatwear.tryon.commands import parse_resolution, torch_threads
+    from splatwear.tryon.commands import torch_threads
     from splatwear.tryon.motion import session_clip
 
-    if args.frames < 1 or args.warmup < 0:
+    if options.frames < 1 or options.warmup < 0:
         raise SplatwearError("--frames must be ≥ 1 and --warmup ≥ 0")
-    if not 0 <= args.sh_degree <= 3:
-        raise SplatwearError(f"--sh-degree must be 0…3, got {args.sh_degree}")
-    width, height = parse_resolution(args.resolution)
-    wanted = [o.strip() for o in args.outfits.split(",")] if args.outfits else list(OUTFITS)
-    outfits = OUTFITS
-    unknown = [o for o in wanted if o not in outfits]
+    if not 0 <= options.sh_degree <= 3:
+        raise SplatwearError(f"--sh-degree must be 0…3, got {options.sh_degree}")
+    width, height = options.resolution
+    wanted = list(options.outfits)
+    unknown = [o for o in wanted if o not in OUTFITS]
     if unknown:
-        raise SplatwearError(f"--outfits: unknown {unknown} (known: {', '.join(outfits)})")
+        raise SplatwearError(f"--outfits: unknown {unknown} (known: {', '.join(OUTFITS)})")
     config = copy.deepcopy(config)
-    config.session.scale = args.scale
-    if args.scale == "paper":
+    config.session.scale = options.scale
+    if options.scale == "paper":
         config.layers.resolution_cpu = config.layers.resolution_paper
-    device = args.device
+    device = resolve_device(options.device)
     body = Body(config.body)
-    wardrobe = sample_wardrobe(args.scale, config.garment, config.body)
-    sets, binding = body_gaussians(body, args.scale, config.garment, config.body)
+    wardrobe = sample_wardrobe(options.scale, config.garment, config.body)
+    sets, binding = body_gaussians(body, options.scale, config.garment, config.body)
     garments = {}
     for name in ("bad_books", "pigeons", "singlet"):
         g = load_garment(wardrobe[name], config.garment)
-        garments[name] = dataclasses.replace(g, gaussians=_pad_sh(g.gaussians, args.sh_degree))
+        garments[name] = dataclasses.replace(g, gaussians=_pad_sh(g.gaussians, options.sh_degree))
     clip = session_clip(config.motion.clip, body, config.motion, config.session.transition_seconds)
-    camera = OrbitController.from_config(config.session, config.render, width, height)
-    session = Session(body, [], clip, config, device, orbit=camera, body_gaussians=(_pad_sh(sets, args.sh_degree), binding))
+    orbit = OrbitController.from_config(config.session, config.render, width, height)
+    session = Session(body, [], clip, config, device, orbit=orbit, body_gaussians=(_pad_sh(sets, options.sh_degree), binding))
     rows = []
-    modes = {"on": (True,), "off": (False,), "both": (True, False)}[args.pipeline]
+    modes = {"on": (True,), "off": (False,), "both": (True, False)}[options.pipeline]
     with torch_threads(config.session.torch_threads):
         for label in wanted:
-            session.set_garments([garments[n] for n in outfits[label]])
+            session.set_garments([garments[n] for n in OUTFITS[label]])
             for sh in (True, False):
                 for pipelined in modes:
                     for method in ("ours", "naive"):
-                        session.pipelined = pipelined
-                        session.restart()
-                        session.orbit.azimuth_deg = config.session.camera_azimuth_deg
-                        session.method, session.sh = method, sh
-                        times = {k: [] for k in STAGES}
-                        worker = {k: [] for k in WORKER_STAGES}
-                        drawn, main_cpu = [], []
-                        start = time.perf_counter()
-                        cpu_start = 0.0
-                        for k in range(args.warmup + args.frames):
-                            if k == args.warmup:
-                                cpu_start = time.process_time()  # every thread of this process
-                            main_start = time.thread_time()
-                            frame = session.step()
-                            if k >= args.warmup:
-                                main_cpu.append(1e3 * (time.thread_time() - main_start))
-                                for key in STAGES:
-                                    times[key].append(frame.timings[key])
-                                for key in WORKER_STAGES:
-                                    worker[key].append((frame.worker_timings or {}).get(key, 0.0))
-                                drawn.append(frame.drawn)
-                        cpu_ms = 1e3 * (time.process_time() - cpu_start) / args.frames
-                        ms = {key: round(_median(v), 2) for key, v in times.items()}
-                        threads_cpu = [_median(main_cpu)] + [_median(worker[k]) for k in ("sim_cpu", "layers_cpu")]
-                        idle_ms = max(*threads_cpu, cpu_ms / 2.0)  # the busiest thread, or the work shared by 2 cores
-                        row = {
-                            "garments": list(outfits[label]),
-                            "outfit": label,
-                            "sh": sh,
-                            "method": method,
-                            "pipelined": pipelined,
-                            "fps": round(1e3 / ms["total"], 2),
-                            "ms": ms,
-                            "worker_ms": {key: round(_median(v), 2) for key, v in worker.items()},
-                            "cpu_ms_per_frame": round(cpu_ms, 2),
-                            "main_cpu_ms": round(threads_cpu[0], 2),
-                            "fps_idle_estimate": round(1e3 / idle_ms, 2),
-                            "gaussians_drawn": int(_median(drawn)),
-                            "gaussians_total": session.num_gaussians,
-                            "paper_fps": PAPER_FPS[(label, sh, method)],
-                        }
-                        rows.append(row)
-                        print(
-                            f"{label:6} SH {'on ' if sh else 'off'} {method:5} {'pipelined' if pipelined else 'serial   '}: {row['fps']:6.2f} fps  {ms}"
-                            f"  other threads {row['worker_ms']}  CPU {cpu_ms:.0f} ms/frame, est. {row['fps_idle_estimate']:.2f} fps on 2 idle cores"
-                            f"  ({time.perf_counter() - start:.0f} s)"
-                        )
+                        rows.append(_measure_row(session, options, config, label, sh, pipelined, method))
     session.close()
     return {
         "device": device,
         "machine": machine_summary(device),
-        "scale": args.scale,
+        "scale": options.scale,
         "resolution": [width, height],
         "layer_resolution": session.layer_resolution,
-        "sh_degree_on": args.sh_degree,
-        "frames": args.frames,
-        "warmup": args.warmup,
+        "sh_degree_on": options.sh_degree,
+        "frames": options.frames,
+        "warmup": options.warmup,
         "motion": clip.name,
         "layer_order": "singlet < pigeons < bad_books",
         "rows": rows,
     }
+
+
+def _measure_row(session, options, config, label: str, sh: bool, pipelined: bool, method: str) -> dict:
+    """One row: restart ``session`` (dressed in outfit ``label``), ``options.warmup`` untimed then
+    ``options.frames`` timed steps; medians per stage, CPU times, fps."""
+    session.pipelined = pipelined
+    session.restart()
+    session.orbit.azimuth_deg = config.session.camera_azimuth_deg
+    session.method, session.sh = method, sh
+    times = {k: [] for k in STAGES}
+    worker = {k: [] for k in WORKER_STAGES}
+    drawn, main_cpu = [], []
+    start = time.perf_counter()
+    cpu_start = 0.0
+    for k in range(options.warmup + options.frames):
+        if k == options.warmup:
+            cpu_start = time.process_time()  # every thread of this process
+        main_start = time.thread_time()
+        frame = session.step()
+        if k >= options.warmup:
+            main_cpu.append(1e3 * (time.thread_time() - main_start))
+            for key in STAGES:
+                times[key].append(frame.timings[key])
+            for key in WORKER_STAGES:
+                worker[key].append((frame.worker_timings or {}).get(key, 0.0))
+            drawn.append(frame.drawn)
+    cpu_ms = 1e3 * (time.process_time() - cpu_start) / options.frames
+    ms = {key: round(_median(v), 2) for key, v in times.items()}
+    threads_cpu = [_median(main_cpu)] + [_median(worker[k]) for k in ("sim_cpu", "layers_cpu")]
+    idle_ms = max(*threads_cpu, cpu_ms / 2.0)  # the busiest thread, or the work shared by 2 cores
+    row = {
+        "garments": list(OUTFITS[label]),
+        "outfit": label,
+        "sh": sh,
+        "method": method,
+        "pipelined": pipelined,
+        "fps": round(1e3 / ms["total"], 2),
+        "ms": ms,
+        "worker_ms": {key: round(_median(v), 2) for key, v in worker.items()},
+        "cpu_ms_per_frame": round(cpu_ms, 2),
+        "main_cpu_ms": round(threads_cpu[0], 2),
+        "fps_idle_estimate": round(1e3 / idle_ms, 2),
+        "gaussians_drawn": int(_median(drawn)),
+        "gaussians_total": session.num_gaussians,
+        "paper_fps": PAPER_FPS[(label, sh, method)],
+    }
+    print(
+        f"{label:6} SH {'on ' if sh else 'off'} {method:5} {'pipelined' if pipelined else 'serial   '}: {row['fps']:6.2f} fps  {ms}"
+        f"  other threads {row['worker_ms']}  CPU {cpu_ms:.0f} ms/frame, est. {row['fps_idle_estimate']:.2f} fps on 2 idle cores"
+        f"  ({time.perf_counter() - start:.0f} s)"
+    )
+    return row
 
 
 def _key(row) -> tuple:
@@ -196,6 +228,11 @@ def _label(key) -> str:
 
 
 def to_markdown(result: dict) -> str:
+    """The page of a result of :func:`run`: the table, the targets, where the time goes."""
+    return "\n".join(_table_lines(result) + _target_lines(result) + _time_lines(result)) + "\n"
+
+
+def _table_lines(result: dict) -> list[str]:
     w, h = result["resolution"]
     lines = [
         "# Try-on fps (the paper's Table 1)",
@@ -240,7 +277,13 @@ def to_markdown(result: dict) -> str:
             f"| {ms['splat']:.1f} | {ms['total']:.1f} | {second} | {cpu} | {est} | {est_ratio} "
             f"| {r['gaussians_drawn']:,} / {r['gaussians_total']:,} |"
         )
-    lines += ["", "## Targets", ""]
+    return lines
+
+
+def _target_lines(result: dict) -> list[str]:
+    w, h = result["resolution"]
+    ratios, estimates = _ratios(result), _ratios(result, "fps_idle_estimate")
+    lines = ["", "## Targets", ""]
     for piped in sorted({k[2] for k in ratios}, reverse=True):
         subset = {k: v for k, v in ratios.items() if k[2] == piped}
         worst = min(subset.values())
@@ -267,6 +310,12 @@ def to_markdown(result: dict) -> str:
                 f"**{'met' if r['fps'] >= FPS_TARGET_CPU else 'missed'}** — {r['fps']:.2f} fps measured (largest stage: {limit}, "
                 f"{ms[limit]:.1f} of {ms['total']:.1f} ms){estimate}."
             )
+    return lines
+
+
+def _time_lines(result: dict) -> list[str]:
+    ratios = _ratios(result)
+    lines = []
     by = {(*_key(r), r["method"]): r for r in result["rows"]}
     work = [
         f"{_label(k)} {by[(*k, 'naive')]['cpu_ms_per_frame'] / by[(*k, 'ours')]['cpu_ms_per_frame']:.2f}"
@@ -294,4 +343,4 @@ def to_markdown(result: dict) -> str:
         "Wall times on a shared machine: single runs vary by up to ~20–30 % with the load of other jobs (compare rows of one "
         "run, not across runs). Both cores are only a gain when the machine has a core to spare.",
     ]
-    return "\n".join(lines) + "\n"
+    return lines
