@@ -86,6 +86,19 @@ def gaussian_triangle_index(bindings: Sequence[torch.Tensor], counts: Sequence[i
     return torch.cat([b.to(torch.int64) + off for b, off in zip(bindings, offsets)]) if bindings else torch.zeros(0, dtype=torch.int64)
 
 
+def _check_config(cfg: LayerConfig, method: str) -> None:
+    if method not in METHODS:
+        raise SplatwearError(f"layers.method must be one of {', '.join(METHODS)}, got {method!r}")
+    if cfg.layers < 2:
+        raise SplatwearError(f"layers.layers must be ≥ 2 for Algorithm 1, got {cfg.layers}")
+    if cfg.history < 1:
+        raise SplatwearError(f"layers.history must be ≥ 1 frame, got {cfg.history}")
+    if not cfg.depth_tolerance > 0.0 or not 0.0 <= cfg.normal_angle_deg <= 180.0:
+        raise SplatwearError(f"layers: depth_tolerance must be > 0 m and normal_angle_deg in [0, 180], got {cfg.depth_tolerance}, {cfg.normal_angle_deg}")
+    if cfg.bad_hold < 0 or cfg.grow_visible < 0:
+        raise SplatwearError(f"layers.bad_hold and layers.grow_visible must be ≥ 0, got {cfg.bad_hold}, {cfg.grow_visible}")
+
+
 class LayerResolver:
     """Visible-triangle and Gaussian masks for one scene (fixed triangles and layers).
 
@@ -115,18 +128,31 @@ class LayerResolver:
         self.config = config or LayerConfig()
         cfg = self.config
         self.method = method or cfg.method
-        if self.method not in METHODS:
-            raise SplatwearError(f"layers.method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        if cfg.layers < 2:
-            raise SplatwearError(f"layers.layers must be ≥ 2 for Algorithm 1, got {cfg.layers}")
-        if cfg.history < 1:
-            raise SplatwearError(f"layers.history must be ≥ 1 frame, got {cfg.history}")
-        if not cfg.depth_tolerance > 0.0 or not 0.0 <= cfg.normal_angle_deg <= 180.0:
-            raise SplatwearError(f"layers: depth_tolerance must be > 0 m and normal_angle_deg in [0, 180], got {cfg.depth_tolerance}, {cfg.normal_angle_deg}")
+        _check_config(cfg, self.method)
         self.device = device
         self._wp = wp
         self._kern = resolver_kernels
         self._wdev = warp_device(device)
+        tris = self._set_scene(triangles, tri_layer, always_visible, gaussian_triangle)
+        self.resolution = int(resolution or (cfg.resolution_cpu if device == "cpu" else cfg.resolution_paper))
+        rig_layout = (layout or cfg.views) if self.method in RIG_METHODS else None
+        extended = self.method == "ours"
+        self.fall_through = extended and cfg.fall_through_bad
+        self.history_drops_bad = extended and cfg.history_drops_bad
+        self.bad_hold = int(cfg.bad_hold) if extended else 0
+        self.grow_rings = int(cfg.grow_visible) if extended else 0
+        self.rig = VirtualCameraRig(rig_layout, self.resolution, cfg.frame_margin, device)
+        self.rasterizer = KLayerRasterizer(cfg.layers, cfg.raster_strategy, cfg.near, cfg.cpu_threads, device)
+        self._eps_q = int(round(cfg.depth_tolerance * float(1 << 20)))
+        self._allocate(tris)
+        self._frame = 0
+        self.keys: torch.Tensor | None = None  # last frame's processed maps (V, k, R, R)
+        self.views = None
+        self.timings = {"rasterize": 0.0, "resolve": 0.0, "total": 0.0}
+
+    def _set_scene(self, triangles, tri_layer, always_visible, gaussian_triangle) -> torch.Tensor:
+        """Check the scene arrays and keep them on the device; returns the triangles as given."""
+        device = self.device
         tris = torch.as_tensor(triangles)
         if tris.ndim != 2 or tris.shape[1] != 3:
             raise SplatwearError(f"LayerResolver: triangles must be (F, 3), got {tuple(tris.shape)}")
@@ -153,18 +179,11 @@ class LayerResolver:
             if gt.numel() and (int(gt.min()) < 0 or int(gt.max()) >= self.num_triangles):
                 raise SplatwearError(f"LayerResolver: gaussian_triangle indices must lie in [0, {self.num_triangles})")
             self.gaussian_triangle = gt
-        self.resolution = int(resolution or (cfg.resolution_cpu if device == "cpu" else cfg.resolution_paper))
-        rig_layout = (layout or cfg.views) if self.method in RIG_METHODS else None
-        extended = self.method == "ours"
-        self.fall_through = extended and cfg.fall_through_bad
-        self.history_drops_bad = extended and cfg.history_drops_bad
-        self.bad_hold = int(cfg.bad_hold) if extended else 0
-        self.grow_rings = int(cfg.grow_visible) if extended else 0
-        if cfg.bad_hold < 0 or cfg.grow_visible < 0:
-            raise SplatwearError(f"layers.bad_hold and layers.grow_visible must be ≥ 0, got {cfg.bad_hold}, {cfg.grow_visible}")
-        self.rig = VirtualCameraRig(rig_layout, self.resolution, cfg.frame_margin, device)
-        self.rasterizer = KLayerRasterizer(cfg.layers, cfg.raster_strategy, cfg.near, cfg.cpu_threads, device)
-        self._eps_q = int(round(cfg.depth_tolerance * float(1 << 20)))
+        return tris
+
+    def _allocate(self, tris: torch.Tensor) -> None:
+        """The per-frame buffers (device tensors and their Warp views), allocated once."""
+        wp, cfg, device = self._wp, self.config, self.device
         self._normals = torch.zeros((self.num_triangles, 3), dtype=torch.float32, device=device)
         self._bad_iter = torch.full((self.num_triangles,), cfg.layers, dtype=torch.int32, device=device)
         self._now = torch.zeros(self.num_triangles, dtype=torch.uint8, device=device)
@@ -179,15 +198,11 @@ class LayerResolver:
         self._history_wp = wp.from_torch(self._history)
         self._visible_wp = wp.from_torch(self._visible.view(torch.uint8))
         self._gauss = None if self.gaussian_triangle is None else torch.ones(self.gaussian_triangle.shape[0], dtype=torch.bool, device=device)
-        self._frame = 0
         n_views = self.rig.num_virtual + 1
         self._count = torch.zeros(1, dtype=torch.int32, device=device)
         self._pixels = torch.empty(n_views * self.resolution * self.resolution, dtype=torch.int32, device=device)
         # Threads of the grid-stride launches: the CPU runs a launch serially anyway.
         self._stride = 1 if device == "cpu" else 1 << 16
-        self.keys: torch.Tensor | None = None  # last frame's processed maps (V, k, R, R)
-        self.views = None
-        self.timings = {"rasterize": 0.0, "resolve": 0.0, "total": 0.0}
 
     def reset(self) -> None:
         """Forget the history (a new sequence or camera jump)."""

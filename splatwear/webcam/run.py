@@ -78,15 +78,7 @@ def run_webcam(tryon, source, config, out=None, debug_out=None, viewer=None, pro
                 if start is None:
                     start = item.frame.time
                 result = tryon.process(item, frame_time=timeline(item.frame) if timeline else None)
-                stats["frames"] += 1
-                if result.fitted is not None:
-                    stats["tracked"] += 1
-                    for key in LIVE_STAGES:
-                        stats[key].append(result.timings[key])
-                    stats["latency"].append(result.latency_ms)
-                    stats["sim_steps"].append(result.sim_steps)
-                    stats["cpu_main"].append(result.cpu_ms)
-                    stats["cpu_tracking"].append(item.cpu_ms)
+                _count(stats, result, item)
                 if first_done is None:
                     first_done = time.perf_counter()
                 if video is not None:
@@ -114,6 +106,24 @@ def run_webcam(tryon, source, config, out=None, debug_out=None, viewer=None, pro
         raise
     if stats["frames"] == 0:
         raise SplatwearError("no frames were read from the input")
+    return _summary(stats, source, tracker, videos, start, first_done, end, cpu_total)
+
+
+def _count(stats: dict, result, item) -> None:
+    """Add one composited frame (its tracked stage timings, if any) to ``stats``."""
+    stats["frames"] += 1
+    if result.fitted is not None:
+        stats["tracked"] += 1
+        for key in LIVE_STAGES:
+            stats[key].append(result.timings[key])
+        stats["latency"].append(result.latency_ms)
+        stats["sim_steps"].append(result.sim_steps)
+        stats["cpu_main"].append(result.cpu_ms)
+        stats["cpu_tracking"].append(item.cpu_ms)
+
+
+def _summary(stats: dict, source, tracker, videos, start, first_done, end: float, cpu_total: float) -> dict:
+    """:func:`run_webcam`'s result from the collected ``stats`` and the run's clock readings."""
     # Throughput over the steady part: from the first composite to the last (the first frame pays warm-up).
     span = end - first_done if first_done is not None else 0.0
     fps = (stats["frames"] - 1) / span if stats["frames"] > 1 and span > 0 else 0.0
