@@ -11,19 +11,40 @@ from __future__ import annotations
 import os
 import statistics
 import time
+from dataclasses import dataclass
 
-__all__ = ["DESCRIPTION", "add_arguments", "run", "to_markdown"]
+__all__ = ["DESCRIPTION", "add_arguments", "run", "to_markdown", "BodyBenchOptions", "options_from_args"]
 
 DESCRIPTION = "posing cost of the body (ms per frame, single and batched) and capsule fit"
 
 
+@dataclass
+class BodyBenchOptions:
+    """What ``splatwear bench body`` times (the command-line options; see ``--help``)."""
+
+    device: str = "cpu"
+    frames: int = 64  # frames per batched call
+    repeats: int = 20  # timed repeats; the median is reported
+    warmup: int = 3  # untimed calls first
+    threads: int = 1  # torch CPU threads while timing
+
+
 def add_arguments(parser) -> None:
-    parser.add_argument("--frames", type=int, default=64, help="frames per batched call (default 64)")
-    parser.add_argument("--repeats", type=int, default=20, help="timed repeats; the median is reported (default 20)")
-    parser.add_argument("--warmup", type=int, default=3, help="untimed calls first (default 3)")
+    d = BodyBenchOptions()
+    parser.add_argument("--frames", type=int, default=d.frames, help="frames per batched call (default 64)")
+    parser.add_argument("--repeats", type=int, default=d.repeats, help="timed repeats; the median is reported (default 20)")
+    parser.add_argument("--warmup", type=int, default=d.warmup, help="untimed calls first (default 3)")
     parser.add_argument(
-        "--threads", type=int, default=1, help="torch CPU threads while timing (default 1: steady on a shared machine)"
+        "--threads", type=int, default=d.threads, help="torch CPU threads while timing (default 1: steady on a shared machine)"
     )
+
+
+def options_from_args(args) -> BodyBenchOptions:
+    """The parsed command line as :class:`BodyBenchOptions`."""
+    from splatwear.bench.commands import fill_options
+
+    return fill_options(BodyBenchOptions, args)
+
 
 
 def _median_ms(fn, repeats: int, warmup: int, device: str) -> float:
@@ -54,7 +75,7 @@ def _random_rotations(frames: int, bones: int, seed: int = 0):
     return torch.tensor(matrices, dtype=torch.float32)
 
 
-def run(args, config) -> dict:
+def run(options: BodyBenchOptions, config) -> dict:
     import torch
 
     from splatwear.bench.commands import machine_summary
@@ -63,10 +84,10 @@ def run(args, config) -> dict:
     from splatwear.body.capsules import fit_capsules
     from splatwear.errors import SplatwearError
 
-    if args.frames < 1 or args.repeats < 1 or args.warmup < 0 or args.threads < 1:
+    if options.frames < 1 or options.repeats < 1 or options.warmup < 0 or options.threads < 1:
         raise SplatwearError("bench body: --frames, --repeats and --threads must be ≥ 1, --warmup ≥ 0")
-    torch.set_num_threads(args.threads)
-    device = args.device
+    torch.set_num_threads(options.threads)
+    device = options.device
     load_before = os.getloadavg()[0]
     load_anny_model()
     start = time.perf_counter()
@@ -83,25 +104,25 @@ def run(args, config) -> dict:
     )
     fit_s = time.perf_counter() - start
 
-    rotations = _random_rotations(args.frames, body.num_bones).to(device)
-    translation = torch.zeros((args.frames, 3), device=device)
+    rotations = _random_rotations(options.frames, body.num_bones).to(device)
+    translation = torch.zeros((options.frames, 3), device=device)
     single = rotations[0]
     with torch.no_grad():
-        ours_single = _median_ms(lambda: body.pose(single), args.repeats, args.warmup, device)
-        ours_batch = _median_ms(lambda: body.pose(rotations, translation), args.repeats, args.warmup, device)
-        joints_single = _median_ms(lambda: body.pose_joints(single), args.repeats, args.warmup, device)
-        normals_single = _median_ms(lambda: body.pose(single).triangle_normals, args.repeats, args.warmup, device)
+        ours_single = _median_ms(lambda: body.pose(single), options.repeats, options.warmup, device)
+        ours_batch = _median_ms(lambda: body.pose(rotations, translation), options.repeats, options.warmup, device)
+        joints_single = _median_ms(lambda: body.pose_joints(single), options.repeats, options.warmup, device)
+        normals_single = _median_ms(lambda: body.pose(single).triangle_normals, options.repeats, options.warmup, device)
         normals_batch = _median_ms(
-            lambda: body.pose(rotations, translation).triangle_normals, args.repeats, args.warmup, device
+            lambda: body.pose(rotations, translation).triangle_normals, options.repeats, options.warmup, device
         )
 
         # anny's own forward pass (rest shape recomputed from the phenotype each call, its skinning).
         model = load_anny_model()
         C = torch.tensor(ANNY_TO_WORLD, dtype=model.dtype)
-        deltas = torch.eye(4, dtype=model.dtype).repeat(args.frames, body.num_bones, 1, 1)
+        deltas = torch.eye(4, dtype=model.dtype).repeat(options.frames, body.num_bones, 1, 1)
         deltas[..., :3, :3] = C.T @ rotations.cpu().to(model.dtype) @ C
-        anny_single = _median_ms(lambda: model(pose_parameters=deltas[:1]), args.repeats, args.warmup, "cpu")
-        anny_batch = _median_ms(lambda: model(pose_parameters=deltas), args.repeats, args.warmup, "cpu")
+        anny_single = _median_ms(lambda: model(pose_parameters=deltas[:1]), options.repeats, options.warmup, "cpu")
+        anny_batch = _median_ms(lambda: model(pose_parameters=deltas), options.repeats, options.warmup, "cpu")
 
     fit = body.capsule_fit()
     return {
@@ -113,18 +134,18 @@ def run(args, config) -> dict:
         "triangles": body.num_triangles,
         "bones": body.num_bones,
         "capsules": len(body.capsules),
-        "frames": args.frames,
-        "repeats": args.repeats,
+        "frames": options.frames,
+        "repeats": options.repeats,
         "build_s": build_s,
         "capsule_fit_s": fit_s,
         "pose_single_ms": ours_single,
         "pose_batch_ms": ours_batch,
-        "pose_batch_ms_per_frame": ours_batch / args.frames,
+        "pose_batch_ms_per_frame": ours_batch / options.frames,
         "pose_joints_single_ms": joints_single,
         "pose_normals_single_ms": normals_single,
         "pose_normals_batch_ms": normals_batch,
         "anny_single_ms": anny_single,
-        "anny_batch_ms_per_frame": anny_batch / args.frames,
+        "anny_batch_ms_per_frame": anny_batch / options.frames,
         "anny_dtype": str(model.dtype).replace("torch.", ""),
         "capsule_tolerance_m": config.body.capsule_cover_tolerance,
         "capsule_fit": fit,

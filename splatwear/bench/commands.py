@@ -14,6 +14,7 @@ Every benchmark takes ``--json PATH`` and ``--md PATH``; both are written only w
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import importlib.util
 import json
@@ -21,7 +22,7 @@ import platform
 from datetime import date
 from pathlib import Path
 
-__all__ = ["register", "BENCHMARKS", "machine_summary"]
+__all__ = ["register", "BENCHMARKS", "machine_summary", "fill_options"]
 
 BENCHMARKS = ("body", "sim", "render", "layers", "fps", "garment_import", "fit", "webcam")
 
@@ -52,6 +53,12 @@ def machine_summary(device: str) -> str:
 
         line += f" ({torch.cuda.get_device_name(0)})"
     return f"{line} · {date.today().isoformat()}"
+
+
+def fill_options(options_type, args):
+    """``options_type`` (a benchmark's options dataclass) from the parsed ``args``: each field
+    takes the value of the command-line option of the same name (defaults where absent)."""
+    return options_type(**{f.name: getattr(args, f.name) for f in dataclasses.fields(options_type) if hasattr(args, f.name)})
 
 
 def _runner(module):

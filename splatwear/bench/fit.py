@@ -13,22 +13,45 @@ from __future__ import annotations
 import statistics
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 
 DESCRIPTION = "differentiable rasterizer fwd/bwd ms and a fit on a synthetic capture"
 
-__all__ = ["DESCRIPTION", "add_arguments", "run", "to_markdown", "time_case"]
+__all__ = ["DESCRIPTION", "add_arguments", "run", "to_markdown", "time_case", "FitBenchOptions", "options_from_args"]
+
+
+@dataclass
+class FitBenchOptions:
+    """What ``splatwear bench fit`` times and fits (the command-line options; see ``--help``)."""
+
+    device: str = "cpu"
+    cases: str = "256x256x30000,512x512x100000"  # WxHxN,... rasterizer cases
+    repeats: int = 7
+    dataset: str | None = None  # capture to fit (None: synthesise the sample tee 'pigeons')
+    garment: str = "pigeons"  # garment of the synthesised capture
+    minutes: float = 10.0  # wall-time budget of the fit
+    skip_fit: bool = False  # time the rasterizer only
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--cases", default="256x256x30000,512x512x100000", help="WxHxN,... rasterizer cases")
-    parser.add_argument("--repeats", type=int, default=7)
-    parser.add_argument("--dataset", default=None, help="capture to fit (default: synthesise the sample tee 'pigeons')")
-    parser.add_argument("--garment", default="pigeons", help="garment of the synthesised capture")
-    parser.add_argument("--minutes", type=float, default=10.0, help="wall-time budget of the fit")
+    d = FitBenchOptions()
+    parser.add_argument("--cases", default=d.cases, help="WxHxN,... rasterizer cases")
+    parser.add_argument("--repeats", type=int, default=d.repeats)
+    parser.add_argument("--dataset", default=d.dataset, help="capture to fit (default: synthesise the sample tee 'pigeons')")
+    parser.add_argument("--garment", default=d.garment, help="garment of the synthesised capture")
+    parser.add_argument("--minutes", type=float, default=d.minutes, help="wall-time budget of the fit")
     parser.add_argument("--skip-fit", action="store_true", help="time the rasterizer only")
+
+
+def options_from_args(args) -> FitBenchOptions:
+    """The parsed command line as :class:`FitBenchOptions`."""
+    from splatwear.bench.commands import fill_options
+
+    return fill_options(FitBenchOptions, args)
+
 
 
 def _wardrobe_gaussians(n: int):
@@ -95,33 +118,33 @@ def _sync(device: str) -> None:
         torch.cuda.synchronize()
 
 
-def run(args, config) -> dict:
+def run(options: FitBenchOptions, config) -> dict:
     from splatwear.bench.commands import machine_summary
 
     cases = []
-    for spec in args.cases.split(","):
+    for spec in options.cases.split(","):
         w, h, n = (int(v) for v in spec.lower().split("x"))
-        cases.append(time_case(w, h, n, args.repeats, args.device))
-    result = {"device": machine_summary(args.device), "cases": cases}
-    if not args.skip_fit:
-        result["fit"] = _run_fit(args, config)
+        cases.append(time_case(w, h, n, options.repeats, options.device))
+    result = {"device": machine_summary(options.device), "cases": cases}
+    if not options.skip_fit:
+        result["fit"] = _run_fit(options, config)
     return result
 
 
-def _run_fit(args, config) -> dict:
+def _run_fit(options, config) -> dict:
     from splatwear.capture.synth import synth_capture
     from splatwear.capture.trainer import fit
 
     work = Path(tempfile.mkdtemp(prefix="splatwear-bench-fit-"))
-    dataset, label = args.dataset, str(args.dataset)
+    dataset, label = options.dataset, str(options.dataset)
     if dataset is None:
-        label = f"a synthetic capture of {args.garment} (capture synth defaults)"
+        label = f"a synthetic capture of {options.garment} (capture synth defaults)"
         start = time.perf_counter()
-        dataset = synth_capture(args.garment, work / "capture", config.synth)
+        dataset = synth_capture(options.garment, work / "capture", config.synth)
         print(f"synthesised {dataset} in {time.perf_counter() - start:.0f} s")
     fit_config = config.fit
-    fit_config.max_minutes = args.minutes
-    summary = fit(dataset, work / "fit", fit_config, config.capture, device=args.device)
+    fit_config.max_minutes = options.minutes
+    summary = fit(dataset, work / "fit", fit_config, config.capture, device=options.device)
     reached = next((c for c in summary["curve"] if c["psnr_heldout"] >= 30.0), None)
     return {"dataset": label, "dataset_path": str(dataset), "iterations": summary["iterations"], "minutes": summary["minutes"],
             "cpu_minutes": summary["cpu_minutes"],

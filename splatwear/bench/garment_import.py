@@ -14,6 +14,7 @@ With ``--md PATH`` a turntable of the imported garment on the avatar is written 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,11 +22,32 @@ import numpy as np
 DESCRIPTION = "garment import: a real CLO T-shirt onto the avatar (detection, fit, relaxation, mesh quality), then 10 s of walking alone and layered"
 
 
+@dataclass
+class GarmentImportBenchOptions:
+    """What ``splatwear bench garment_import`` imports and simulates (the command-line options)."""
+
+    device: str = "cpu"
+    mesh: str = "tests/data/garments/diffavatar_tshirt.obj"  # garment mesh to import
+    gaussians: int = 30_000  # Gaussians of the imported garment
+    seconds: float = 10.0  # seconds of the walk
+    between: str = "singlet,fur_vest"  # sample garments worn inside and outside it
+    md: str | None = None  # where the markdown goes (the turntable PNG lies beside it)
+
+
 def add_arguments(parser) -> None:
-    parser.add_argument("--mesh", default="tests/data/garments/diffavatar_tshirt.obj", help="garment mesh to import (default: the DiffAvatar T-shirt)")
-    parser.add_argument("--gaussians", type=int, default=30_000, help="Gaussians of the imported garment (default 30000)")
-    parser.add_argument("--seconds", type=float, default=10.0, help="seconds of the walk (default 10)")
-    parser.add_argument("--between", default="singlet,fur_vest", help="sample garments worn inside and outside it (default singlet,fur_vest)")
+    d = GarmentImportBenchOptions()
+    parser.add_argument("--mesh", default=d.mesh, help="garment mesh to import (default: the DiffAvatar T-shirt)")
+    parser.add_argument("--gaussians", type=int, default=d.gaussians, help="Gaussians of the imported garment (default 30000)")
+    parser.add_argument("--seconds", type=float, default=d.seconds, help="seconds of the walk (default 10)")
+    parser.add_argument("--between", default=d.between, help="sample garments worn inside and outside it (default singlet,fur_vest)")
+
+
+def options_from_args(args) -> GarmentImportBenchOptions:
+    """The parsed command line as :class:`GarmentImportBenchOptions`."""
+    from splatwear.bench.commands import fill_options
+
+    return fill_options(GarmentImportBenchOptions, args)
+
 
 
 def _walk(solver, joints, body, sample_every: int = 40) -> dict:
@@ -50,7 +72,7 @@ def _walk(solver, joints, body, sample_every: int = 40) -> dict:
     }
 
 
-def run(args, config) -> dict:
+def run(options: GarmentImportBenchOptions, config) -> dict:
     import warnings
 
     from splatwear.bench.commands import machine_summary
@@ -65,12 +87,12 @@ def run(args, config) -> dict:
     body = Body(config.body)
     surface = BodySurface(body)
     t0 = time.perf_counter()
-    garment, report = import_garment(args.mesh, body, n_gaussians=args.gaussians, config=config, device=args.device, surface=surface)
+    garment, report = import_garment(options.mesh, body, n_gaussians=options.gaussians, config=config, device=options.device, surface=surface)
     import_s = time.perf_counter() - t0
     skin, _, _, _ = surface.signed_distance(garment.vertices.double().numpy())
-    frames = int(round(args.seconds / config.sim.dt))
+    frames = int(round(options.seconds / config.sim.dt))
     joints = _walk_joints(body, frames, config)
-    inner_name, outer_name = [n.strip() for n in args.between.split(",")]
+    inner_name, outer_name = [n.strip() for n in options.between.split(",")]
     wardrobe = sample_wardrobe("cpu", config.garment, config.body)
     inner, outer = load_garment(wardrobe[inner_name]), load_garment(wardrobe[outer_name])
     bv, bf = body.rest_vertices.numpy(), body.triangles.numpy()
@@ -80,22 +102,22 @@ def run(args, config) -> dict:
     }
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SimulationWarning)  # counted as rollbacks
-        alone = _walk(ClothSolver([garment], body.capsules, config.sim, args.device, rest_joints=body.rest_joints), joints, body)
-        layered = _walk(ClothSolver([inner, garment, outer], body.capsules, config.sim, args.device, rest_joints=body.rest_joints), joints, body)
+        alone = _walk(ClothSolver([garment], body.capsules, config.sim, options.device, rest_joints=body.rest_joints), joints, body)
+        layered = _walk(ClothSolver([inner, garment, outer], body.capsules, config.sim, options.device, rest_joints=body.rest_joints), joints, body)
     preview = None
-    if getattr(args, "md", None):  # the turntable beside the table
+    if getattr(options, "md", None):  # the turntable beside the table
         from PIL import Image
 
         from splatwear.garment.body_gaussians import body_gaussians
         from splatwear.garment.preview import preview_strip
 
-        preview = Path(args.md).with_suffix(".png")
+        preview = Path(options.md).with_suffix(".png")
         preview.parent.mkdir(parents=True, exist_ok=True)
         Image.fromarray(preview_strip([garment.gaussians], body_gaussians(body, "cpu", config.garment, config.body)[0], (0, 60, 120, 180, 240, 300), 240)).save(preview)
     return {
-        "machine": machine_summary(args.device),
+        "machine": machine_summary(options.device),
         "preview": preview.name if preview else None,
-        "mesh": Path(args.mesh).name,
+        "mesh": Path(options.mesh).name,
         "import_seconds": round(import_s, 1),
         "report": report.lines(),
         "kind": garment.kind,
@@ -107,7 +129,7 @@ def run(args, config) -> dict:
         "min_angle_deg": round(report.quality["min_angle_deg"], 2),
         "min_skin_distance_m": round(float(skin.min()), 5),
         "penetrating_vertices": int((skin < 0).sum()),
-        "seconds": args.seconds,
+        "seconds": options.seconds,
         "walk_alone": alone,
         "walk_layered": {"garments": [inner_name, garment.name, outer_name], **layered},
         "nesting_at_rest": nesting,

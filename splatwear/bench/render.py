@@ -9,9 +9,11 @@ per-stage profile (see :data:`splatwear.splat.rasterize.STAGES`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import statistics
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -31,16 +33,41 @@ _SURFACES = (
 _LAYERS = ((0.0, (0.85, 0.65, 0.55)), (0.015, (0.15, 0.35, 0.75)), (0.03, (0.75, 0.25, 0.15)))
 
 
+@dataclass
+class RenderBenchOptions:
+    """What ``splatwear bench render`` times and writes (the command-line options; see ``--help``)."""
+
+    device: str = "cpu"
+    sizes: tuple[int, ...] = SIZES  # Gaussian counts
+    resolutions: tuple[int, ...] = RESOLUTIONS  # square image sizes, px
+    repeats: int = 5  # timed frames per case (fewer for ≥1M Gaussians × ≥1024²)
+    png: str | None = None  # sample render PNG (None: beside json, else none)
+    skip_skinning: bool = False  # leave out the 1M-Gaussian skinning timing
+    garment: str | None = None  # also write front/back renders of this garment
+    json: str | None = None  # where the result JSON goes (the default PNG lies beside it)
+    md: str | None = None  # where the markdown goes (its image links are relative to it)
+
+
 def add_arguments(parser) -> None:
-    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="Gaussian counts")
-    parser.add_argument("--resolutions", type=int, nargs="+", default=list(RESOLUTIONS), help="square image sizes")
-    parser.add_argument("--repeats", type=int, default=5, help="timed frames per case (fewer for ≥1M Gaussians × ≥1024²)")
-    parser.add_argument("--png", default=None, help="sample render PNG (default: beside --json, else none)")
+    d = RenderBenchOptions()
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(d.sizes), help="Gaussian counts")
+    parser.add_argument("--resolutions", type=int, nargs="+", default=list(d.resolutions), help="square image sizes")
+    parser.add_argument("--repeats", type=int, default=d.repeats, help="timed frames per case (fewer for ≥1M Gaussians × ≥1024²)")
+    parser.add_argument("--png", default=d.png, help="sample render PNG (default: beside --json, else none)")
     parser.add_argument("--skip-skinning", action="store_true", help="leave out the 1M-Gaussian skinning timing")
     parser.add_argument(
-        "--garment", default=None, metavar="NAME_OR_PATH",
+        "--garment", default=d.garment, metavar="NAME_OR_PATH",
         help="also write front/back renders of this garment (sample name or .garment) beside the PNG",
     )  # fmt: skip
+
+
+def options_from_args(args) -> RenderBenchOptions:
+    """The parsed command line as :class:`RenderBenchOptions`."""
+    from splatwear.bench.commands import fill_options
+
+    options = fill_options(RenderBenchOptions, args)
+    return dataclasses.replace(options, sizes=tuple(options.sizes), resolutions=tuple(options.resolutions))
+
 
 
 def garment_scene(n: int, seed: int = 0, device: str = "cpu") -> dict[str, torch.Tensor]:
@@ -115,7 +142,7 @@ def _time_case(rasterizers: dict, scene, size: int, repeats: int, device: str) -
     return result
 
 
-def run(args, config) -> dict:
+def run(options: RenderBenchOptions, config) -> dict:
     import dataclasses
     import os
 
@@ -124,7 +151,7 @@ def run(args, config) -> dict:
 
     from splatwear.splat.gsplat_backend import gsplat_available
 
-    device = args.device
+    device = options.device
     cores = os.cpu_count() or 1
     if device == "cpu":
         one = dataclasses.replace(config.render, cpu_threads=1)
@@ -137,10 +164,10 @@ def run(args, config) -> dict:
             rasterizers["gsplat"] = Rasterizer(device, dataclasses.replace(config.render, backend="gsplat"))
     load_before = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     cases = []
-    for n in args.sizes:
+    for n in options.sizes:
         scene = garment_scene(n, device=device)
-        for size in args.resolutions:
-            repeats = args.repeats if n * size < 1_000_000 * 1024 else max(1, min(args.repeats, 3))
+        for size in options.resolutions:
+            repeats = options.repeats if n * size < 1_000_000 * 1024 else max(1, min(options.repeats, 3))
             case = {"gaussians": n, "resolution": size, **_time_case(rasterizers, scene, size, repeats, device)}
             print(f"{n:>9} Gaussians {size}²: {case}", flush=True)
             cases.append(case)
@@ -153,15 +180,15 @@ def run(args, config) -> dict:
         "cases": cases,
         "load_average": [load_before, os.getloadavg()[0] if load_before is not None else None],
     }
-    if not args.skip_skinning:
+    if not options.skip_skinning:
         result["skinning"] = _skinning(device)
-    png = args.png or (str(Path(args.json).with_name("render_sample.png")) if args.json else None)
+    png = options.png or (str(Path(options.json).with_name("render_sample.png")) if options.json else None)
     if png:
         result["png"] = _write_sample(next(iter(rasterizers.values())), png, device)
-        if args.garment:
-            result["garment_png"] = _write_garment(args.garment, str(Path(png).with_name("render_garment.png")), device)
-        if args.md:  # image links in the markdown, relative to it
-            md_dir = Path(args.md).resolve().parent
+        if options.garment:
+            result["garment_png"] = _write_garment(options.garment, str(Path(png).with_name("render_garment.png")), device)
+        if options.md:  # image links in the markdown, relative to it
+            md_dir = Path(options.md).resolve().parent
             result["images_relative_to_md"] = [
                 os.path.relpath(Path(result[key]).resolve(), md_dir) for key in ("png", "garment_png") if key in result
             ]

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -25,16 +26,37 @@ TARGET_MS = 10.0  # issue 17 (was 15, issue 4): two garments of ~2000 particles,
 OUTFITS = (("bad_books",), ("bad_books", "longsleeve"), ("bad_books", "hoodie"), ("singlet", "bad_books", "hoodie"))
 
 
+@dataclass
+class SimBenchOptions:
+    """What ``splatwear bench sim`` times (the command-line options; see ``--help``)."""
+
+    device: str = "cpu"
+    frames: int = 120  # frames timed per case after warm-up (3 s)
+    warmup: int = 5  # untimed frames first (graph capture, caches)
+    sample_every: int = 10  # quality metrics every N frames
+    repeats: int = 2  # timed replays per case; the lowest median is reported
+    outfits: str | None = None  # ';'-separated outfits of ','-separated sample garments (None: OUTFITS)
+
+
 def add_arguments(parser) -> None:
-    parser.add_argument("--frames", type=int, default=120, help="frames to time per case after warm-up (default 120 = 3 s)")
-    parser.add_argument("--warmup", type=int, default=5, help="untimed frames first (graph capture, caches)")
-    parser.add_argument("--sample-every", type=int, default=10, help="quality metrics every N frames")
-    parser.add_argument("--repeats", type=int, default=2, help="timed replays per case; the lowest median is reported (default 2)")
+    d = SimBenchOptions()
+    parser.add_argument("--frames", type=int, default=d.frames, help="frames to time per case after warm-up (default 120 = 3 s)")
+    parser.add_argument("--warmup", type=int, default=d.warmup, help="untimed frames first (graph capture, caches)")
+    parser.add_argument("--sample-every", type=int, default=d.sample_every, help="quality metrics every N frames")
+    parser.add_argument("--repeats", type=int, default=d.repeats, help="timed replays per case; the lowest median is reported (default 2)")
     parser.add_argument(
-        "--outfits", default=None,
+        "--outfits", default=d.outfits,
         help="';'-separated outfits of ','-separated sample garments, inner first (default: "
         + "; ".join(",".join(o) for o in OUTFITS) + ")",
     )
+
+
+def options_from_args(args) -> SimBenchOptions:
+    """The parsed command line as :class:`SimBenchOptions`."""
+    from splatwear.bench.commands import fill_options
+
+    return fill_options(SimBenchOptions, args)
+
 
 
 def _wardrobe(config):
@@ -90,7 +112,7 @@ def _walk_joints(body, frames: int, config):
     return torch.cat(joints)
 
 
-def _replay(body, garments, joints, sim_config, device, args, measure: bool):
+def _replay(body, garments, joints, sim_config, device, options, measure: bool):
     """One replay of the clip: (solver, wall times, thread CPU times, metric samples)."""
     from splatwear.device import synchronize
     from splatwear.sim import ClothSolver
@@ -103,23 +125,23 @@ def _replay(body, garments, joints, sim_config, device, args, measure: bool):
         t0, c0 = time.perf_counter(), time.thread_time()
         solver.step(previous, joints[k])
         synchronize(device)
-        if k >= args.warmup:
+        if k >= options.warmup:
             times.append(time.perf_counter() - t0)
             cpu_times.append(time.thread_time() - c0)
-            if measure and (k - args.warmup) % args.sample_every == 0:
+            if measure and (k - options.warmup) % options.sample_every == 0:
                 samples.append((solver.stretch(), solver.tunnel_fraction(joints[k]), solver.layer_penetration_fraction()))
         previous = joints[k]
     return solver, times, cpu_times, samples
 
 
-def _run_case(body, garments, joints, sim_config, device, args):
+def _run_case(body, garments, joints, sim_config, device, options):
     """Quality metrics from the first replay; times: the lowest per-replay median of ``--repeats`` replays."""
-    solver, times, cpu_times, samples = _replay(body, garments, joints, sim_config, device, args, measure=True)
+    solver, times, cpu_times, samples = _replay(body, garments, joints, sim_config, device, options, measure=True)
     medians = [np.median(times)]
     cpu_medians = [np.median(cpu_times)]
     p90 = [np.percentile(times, 90)]
-    for _ in range(args.repeats - 1):
-        _, t, c, _ = _replay(body, garments, joints, sim_config, device, args, measure=False)
+    for _ in range(options.repeats - 1):
+        _, t, c, _ = _replay(body, garments, joints, sim_config, device, options, measure=False)
         medians.append(np.median(t))
         cpu_medians.append(np.median(c))
         p90.append(np.percentile(t, 90))
@@ -142,13 +164,13 @@ def _run_case(body, garments, joints, sim_config, device, args):
     }
 
 
-def run(args, config) -> dict:
+def run(options: SimBenchOptions, config) -> dict:
     from splatwear.bench.commands import machine_summary
     from splatwear.body import Body
 
-    outfits = OUTFITS if not args.outfits else tuple(tuple(k.strip() for k in o.split(",")) for o in args.outfits.split(";"))
-    body = Body(config.body, device=args.device)
-    frames = args.warmup + args.frames
+    outfits = OUTFITS if not options.outfits else tuple(tuple(k.strip() for k in o.split(",")) for o in options.outfits.split(";"))
+    body = Body(config.body, device=options.device)
+    frames = options.warmup + options.frames
     joints = _walk_joints(body, frames, config)
     wardrobe, failure = _wardrobe(config)
     source = "sample wardrobe (cpu scale)" if wardrobe is not None else f"procedural meshes of the sample-wardrobe items (wardrobe build failed: {failure})"
@@ -157,7 +179,7 @@ def run(args, config) -> dict:
         garments = _garments(names, wardrobe, config, body)
         for springs in (True, False):
             sim_config = dataclasses.replace(config.sim, layer_springs=springs)
-            case = _run_case(body, garments, joints, sim_config, args.device, args)
+            case = _run_case(body, garments, joints, sim_config, options.device, options)
             print(f"{'+'.join(case['garments'])} springs {'on' if springs else 'off'}: {case['particles']} particles, "
                   f"{case['ms_per_frame_median']:.1f} ms/frame ({case['thread_cpu_ms_per_frame_median']:.1f} ms CPU), "
                   f"tunnel {case['tunnel_fraction']:.2%}, layer penetration {case['layer_penetration_fraction']:.2%}, rollbacks {case['rollbacks']}")
@@ -165,13 +187,13 @@ def run(args, config) -> dict:
     import os
 
     return {
-        "device": args.device,
-        "machine": machine_summary(args.device),
+        "device": options.device,
+        "machine": machine_summary(options.device),
         "load_average_1min_after": round(os.getloadavg()[0], 2),
         "substeps": config.sim.substeps,
         "dt": config.sim.dt,
-        "frames": args.frames,
-        "repeats": args.repeats,
+        "frames": options.frames,
+        "repeats": options.repeats,
         "motion": f"procedural walk after a {config.motion.blend_in_seconds:g} s blend-in from rest",
         "garment_source": source,
         "cases": cases,

@@ -13,16 +13,37 @@ from __future__ import annotations
 
 import copy
 import os
+from dataclasses import dataclass
 
 DESCRIPTION = "live webcam try-on on a video file: fps, latency (capture → composite), per-stage ms"
 FPS_TARGET_CPU = 12.0
 
 
+@dataclass
+class WebcamBenchOptions:
+    """What ``splatwear bench webcam`` runs (the command-line options; see ``--help``)."""
+
+    device: str = "cpu"
+    video: str | None = None  # input video (None: a synthetic 640×480 avatar clip, built once)
+    garments: str = "bad_books"  # comma-separated garments, inner → outer
+    offline: bool = False  # every frame as fast as possible instead of real-time playback
+    fov: float = 55.0  # camera vertical field of view, degrees (the synthetic clip's)
+
+
 def add_arguments(parser) -> None:
-    parser.add_argument("--video", default=None, metavar="FILE", help="input video (default: a synthetic 640×480 avatar clip, built once)")
-    parser.add_argument("--garments", default="bad_books", help="comma-separated garments, inner → outer (default: bad_books)")
+    d = WebcamBenchOptions()
+    parser.add_argument("--video", default=d.video, metavar="FILE", help="input video (default: a synthetic 640×480 avatar clip, built once)")
+    parser.add_argument("--garments", default=d.garments, help="comma-separated garments, inner → outer (default: bad_books)")
     parser.add_argument("--offline", action="store_true", help="process every frame as fast as possible instead of real-time playback")
-    parser.add_argument("--fov", type=float, default=55.0, help="camera vertical field of view, degrees (the synthetic clip's is 55)")
+    parser.add_argument("--fov", type=float, default=d.fov, help="camera vertical field of view, degrees (the synthetic clip's is 55)")
+
+
+def options_from_args(args) -> WebcamBenchOptions:
+    """The parsed command line as :class:`WebcamBenchOptions`."""
+    from splatwear.bench.commands import fill_options
+
+    return fill_options(WebcamBenchOptions, args)
+
 
 
 def bench_video(config) -> str:
@@ -48,7 +69,7 @@ def bench_video(config) -> str:
     return str(path)
 
 
-def run(args, config) -> dict:
+def run(options: WebcamBenchOptions, config) -> dict:
     from splatwear.bench.commands import machine_summary
     from splatwear.body import Body
     from splatwear.tryon.commands import parse_garments, torch_threads
@@ -59,24 +80,24 @@ def run(args, config) -> dict:
 
     require_webcam_extra()
     config = copy.deepcopy(config)
-    config.webcam.fov_y_deg = args.fov
-    video = args.video or bench_video(config)
-    source = FrameSource(video=video, realtime=not args.offline)
+    config.webcam.fov_y_deg = options.fov
+    video = options.video or bench_video(config)
+    source = FrameSource(video=video, realtime=not options.offline)
     body = Body(config.body)
-    garments = parse_garments(args.garments)
-    tryon = WebcamTryOn(body, garments, config, args.device, (source.width, source.height))
+    garments = parse_garments(options.garments)
+    tryon = WebcamTryOn(body, garments, config, options.device, (source.width, source.height))
     with torch_threads(config.session.torch_threads):
         stats = run_webcam(tryon, source, tryon.config, progress_bar=False)
     wc = tryon.config.webcam
     ms = stats["ms"]
     main_thread = sum(ms[k] for k in ("sim", "layers", "skin", "splat", "composite"))
     return {
-        "device": args.device,
-        "machine": machine_summary(args.device),
-        "video": video if args.video else "synthetic avatar arm raise (640×480, 30 fps, 15 s)",
+        "device": options.device,
+        "machine": machine_summary(options.device),
+        "video": video if options.video else "synthetic avatar arm raise (640×480, 30 fps, 15 s)",
         "input": [source.width, source.height],
         "input_fps": source.fps,
-        "mode": "offline" if args.offline else "real time",
+        "mode": "offline" if options.offline else "real time",
         "garments": tryon.session.garment_names,
         "render": [tryon.camera.width, tryon.camera.height],
         "layer_rig": f"{tryon.session.num_virtual_views} views × {tryon.session.layer_resolution}²",
