@@ -19,7 +19,7 @@ import torch
 
 from splatwear.errors import SplatwearError
 
-__all__ = ["Camera", "CAMERA_MODELS", "OPENGL_TO_OPENCV", "look_at_viewmat"]
+__all__ = ["Camera", "CAMERA_MODELS", "OPENGL_TO_OPENCV", "look_at_viewmat", "fov_intrinsics", "camera_centre"]
 
 CAMERA_MODELS = ("pinhole", "orthographic")
 
@@ -59,6 +59,21 @@ def look_at_viewmat(eye, target, up=(0.0, 1.0, 0.0), roll_deg: float = 0.0) -> t
     view[:3, :3] = torch.stack([x, y, z])
     view[:3, 3] = -view[:3, :3] @ eye_t
     return view
+
+
+def fov_intrinsics(width: int, height: int, fov_y_deg: float) -> torch.Tensor:
+    """3×3 pinhole K (float64, pixels) with square pixels, vertical field of view ``fov_y_deg``
+    and the principal point at the image centre (W/2, H/2)."""
+    if not 0.0 < fov_y_deg < 180.0:
+        raise SplatwearError(f"fov_y_deg must be in (0, 180), got {fov_y_deg}")
+    f = 0.5 * height / math.tan(math.radians(fov_y_deg) / 2.0)
+    return _pinhole_k(f, f, width / 2.0, height / 2.0)
+
+
+def camera_centre(viewmat: torch.Tensor) -> torch.Tensor:
+    """World position (3,) of the camera of a world→camera ``viewmat`` (4, 4): c = −Rᵀt, on the
+    same device and dtype."""
+    return -(viewmat[:3, :3].transpose(0, 1) @ viewmat[:3, 3])
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,10 +144,7 @@ class Camera:
                 raise SplatwearError(f"ortho_half_height must be > 0 m, got {ortho_half_height}")
             f = 0.5 * height / ortho_half_height
             return cls(view, _pinhole_k(f, f, width / 2.0, height / 2.0), width, height, "orthographic")
-        if not 0.0 < fov_y_deg < 180.0:
-            raise SplatwearError(f"fov_y_deg must be in (0, 180), got {fov_y_deg}")
-        f = 0.5 * height / math.tan(math.radians(fov_y_deg) / 2.0)
-        return cls(view, _pinhole_k(f, f, width / 2.0, height / 2.0), width, height)
+        return cls(view, fov_intrinsics(width, height, fov_y_deg), width, height)
 
     @classmethod
     def from_colmap(
@@ -213,7 +225,7 @@ class Camera:
     @property
     def centre(self) -> torch.Tensor:
         """(3,) camera position in the world, m: −Rᵀt."""
-        return -(self.viewmat[:3, :3].T @ self.viewmat[:3, 3])
+        return camera_centre(self.viewmat)
 
     @property
     def camera_to_world(self) -> torch.Tensor:

@@ -118,13 +118,5 @@ class LayeredScene:
         self.sh = sh
 
     @property
-    def num_vertices(self) -> int:
-        return int(self.vertices.shape[0])
-
-    @property
     def num_triangles(self) -> int:
         return int(self.triangles.shape[0])
-
-    @property
-    def num_layers(self) -> int:
-        return len(self.parts)

@@ -1,5 +1,10 @@
 """Camera helpers for the rasterizer: OpenCV axes (x right, y down, z forward), as gsplat.
 
+The camera type is :class:`splatwear.core.Camera` (``Camera.rasterizer_args()`` is what
+:func:`splatwear.splat.rasterize` takes); these are its float32 functional forms for callers
+that hold a bare ``viewmat`` / ``K``, and :class:`CameraModel`, the rasterizer's host-float
+kernel arguments (not a camera to construct). ``camera_centre`` is re-exported from core.
+
 A camera is a 4×4 world→camera ``viewmat`` plus either pinhole intrinsics ``K`` (pixels) or,
 for an orthographic view, an extent: ``ortho_extent = (half_width, half_height)`` in metres
 of the view at the camera plane. Pixel (u, v) is centred at (u + 0.5, v + 0.5).
@@ -7,13 +12,12 @@ of the view at the camera plane. Pixel (u, v) is centred at (u + 0.5, v + 0.5).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Sequence
 
 import torch
 
-from splatwear.core.camera import look_at_viewmat
+from splatwear.core.camera import camera_centre, fov_intrinsics, look_at_viewmat
 from splatwear.errors import SplatwearError
 
 __all__ = ["look_at", "intrinsics_from_fov", "camera_centre", "CameraModel", "resolve_camera"]
@@ -33,17 +37,7 @@ def look_at(
 def intrinsics_from_fov(width: int, height: int, fov_y_deg: float) -> torch.Tensor:
     """3×3 pinhole K (float32, pixels) with square pixels, vertical field of view ``fov_y_deg``
     and the principal point at the image centre (W/2, H/2)."""
-    if not 0.0 < fov_y_deg < 180.0:
-        raise SplatwearError(f"fov_y_deg must be in (0, 180), got {fov_y_deg}")
-    f = 0.5 * height / math.tan(math.radians(fov_y_deg) / 2.0)
-    return torch.tensor([[f, 0.0, width / 2.0], [0.0, f, height / 2.0], [0.0, 0.0, 1.0]], dtype=torch.float32)
-
-
-def camera_centre(viewmat: torch.Tensor) -> torch.Tensor:
-    """World position (3,) of the camera of a world→camera ``viewmat`` (4, 4): c = −Rᵀt, on the
-    same device and dtype. The SH direction of a Gaussian at μ is μ − c (for ``view_dirs``,
-    skinning rotates it into the rest frame: Rᵀ_polar (μ − c))."""
-    return -(viewmat[:3, :3].transpose(0, 1) @ viewmat[:3, 3])
+    return fov_intrinsics(width, height, fov_y_deg).float()
 
 
 @dataclass(frozen=True)
