@@ -139,3 +139,20 @@ def test_bad_outfits_give_clear_errors(tiny_scene, tiny_config):
         session.set_garments([3])
     assert session.garment_names == ["singlet", "bad_books"]  # a failed change keeps the outfit
     assert session.step().drawn > 0
+
+
+def test_set_clip_restarts_on_the_new_motion(tiny_scene, tiny_config):
+    from splatwear.tryon import session_clip
+
+    session = _session(tiny_scene, tiny_config, names=("singlet",))
+    for _ in range(3):
+        session.step(render=False)
+    session.set_clip("arm_raise")
+    clip = session_clip("arm_raise", session.body, tiny_config.motion, tiny_config.session.transition_seconds)
+    assert session.clip.name == clip.name and session.clip.num_frames == clip.num_frames
+    assert session.step(render=False).step == 0  # restarted
+    body = session.body.pose(clip.rotations[0], clip.root_translation[0]).vertices[0]
+    assert torch.allclose(session.scene_vertices[session.vertex_slices[0]], body.to(session.scene_vertices))  # the new clip's first frame
+    with pytest.raises(SplatwearError, match="resample"):
+        session.set_clip(clip.resample(fps=30.0))
+    assert session.clip.name == clip.name  # a refused clip changes nothing
