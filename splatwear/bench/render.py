@@ -103,10 +103,11 @@ def garment_scene(n: int, seed: int = 0, device: str = "cpu") -> dict[str, torch
 
 
 def scene_camera(size: int):
-    """A front camera (on +Z, looking at the torso), 40° vertical field of view."""
-    from splatwear.splat.camera import intrinsics_from_fov, look_at
+    """(viewmat, K) of a size² front camera (on +Z, looking at the torso), 40° vertical field of view."""
+    from splatwear.core import Camera
 
-    return look_at((0.35, 1.35, 1.45), (0.0, 1.17, 0.0)), intrinsics_from_fov(size, size, 40.0)
+    camera = Camera.look_at((0.35, 1.35, 1.45), (0.0, 1.17, 0.0), size, size, 40.0)
+    return camera.viewmat, camera.K
 
 
 def _time_case(rasterizers: dict, scene, size: int, repeats: int, device: str) -> dict:
@@ -224,8 +225,8 @@ def _write_garment(name_or_path: str, path: str, device: str, size: int = 384) -
     """Front and back views (side by side, white background) of a garment's rest Gaussians."""
     import imageio.v3 as iio
 
+    from splatwear.core import Camera
     from splatwear.garment import load_garment, resolve_garment
-    from splatwear.splat.camera import intrinsics_from_fov, look_at
     from splatwear.splat.rasterize import rasterize
 
     garment = load_garment(resolve_garment(name_or_path))
@@ -235,11 +236,8 @@ def _write_garment(name_or_path: str, path: str, device: str, size: int = 384) -
     dist = 1.15 * extent / (2 * math.tan(math.radians(20.0)))
     views = []
     for sign in (1.0, -1.0):  # the avatar faces +Z: front, then back
-        viewmat = look_at((centre + torch.tensor([0.0, 0.0, sign * dist])).tolist(), centre.tolist())
-        out = rasterize(
-            gs.means, gs.quats, gs.scales, gs.opacities, gs.sh, viewmat, intrinsics_from_fov(size, size, 40.0),
-            size, size, background=(1.0, 1.0, 1.0),
-        )  # fmt: skip
+        camera = Camera.look_at((centre + torch.tensor([0.0, 0.0, sign * dist])).tolist(), centre.tolist(), size, size, 40.0)
+        out = rasterize(gs.means, gs.quats, gs.scales, gs.opacities, gs.sh, **camera.rasterizer_args(), background=(1.0, 1.0, 1.0))
         views.append((out["rgb"].clamp(0, 1) * 255).round().to(torch.uint8).cpu())
     iio.imwrite(path, torch.cat(views, dim=1).numpy())
     print(f"wrote {path}")

@@ -99,7 +99,7 @@ def run(options: WebcamBenchOptions, config) -> dict:
         "input_fps": source.fps,
         "mode": "offline" if options.offline else "real time",
         "garments": tryon.session.garment_names,
-        "render": [tryon.camera.width, tryon.camera.height],
+        "render": [tryon.orbit.width, tryon.orbit.height],
         "layer_rig": f"{tryon.session.num_virtual_views} views × {tryon.session.layer_resolution}²",
         "gaussians": tryon.session.num_gaussians,
         "sim_steps_max": wc.max_sim_steps,
