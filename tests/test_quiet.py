@@ -41,8 +41,8 @@ def test_layer_kernels_compile_without_warnings(tmp_path):
     done = _run(
         "from splatwear.device import init_warp\n"
         "wp = init_warp()\n"
-        "from splatwear.layers import kbuffer_kernels, resolver_kernels\n"
-        "for m in (kbuffer_kernels, resolver_kernels):\n"
+        "from splatwear.layers import kernels\n"
+        "for m in (kernels,):\n"
         "    wp.load_module(m, device='cpu')\n",
         WARP_CACHE_PATH=str(tmp_path / "warp"),
     )

@@ -30,9 +30,10 @@ import torch
 from splatwear.body.capsules import Capsules, cached_fit_capsules, capsule_fit
 from splatwear.body.parts import MASK_PARTS, PART_NAMES, SKIN_EXCLUDED_LABELS, label_parts
 from splatwear.config import BodyConfig
+from splatwear.core import triangle_normals
 from splatwear.errors import SplatwearError
 
-__all__ = ["Body", "BodyPose", "ANNY_TO_WORLD", "triangle_normals"]
+__all__ = ["Body", "BodyPose", "ANNY_TO_WORLD"]
 
 ANNY_TO_WORLD = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
@@ -287,20 +288,6 @@ class Body:
     def __repr__(self) -> str:
         height = float(self.rest_vertices[:, 1].max())
         return f"Body({self.num_vertices} vertices, {self.num_triangles} triangles, {self.num_bones} bones, height {height:.3f} m, device {self.device})"
-
-
-def triangle_normals(vertices: torch.Tensor, triangles: torch.Tensor, vertex_dim: int = -2) -> torch.Tensor:
-    """Unit normals of triangles (F,3): n = unit((b − a) × (c − a)) (right-handed winding).
-
-    ``vertices`` has its vertex axis at ``vertex_dim`` and xyz last, e.g. (…,V,3) → (…,F,3);
-    with ``vertex_dim=0``, (V,…,3) → (F,…,3), the fast layout (whole rows are gathered).
-    """
-    corners = vertices.index_select(vertex_dim, triangles.reshape(-1))
-    corners = corners.unflatten(vertex_dim, (-1, 3))  # the corner axis right after the triangle axis
-    dim = vertex_dim + 1 if vertex_dim >= 0 else vertex_dim
-    a, b, c = corners.unbind(dim)
-    normal = torch.linalg.cross(b - a, c - a, dim=-1)
-    return normal / normal.norm(dim=-1, keepdim=True).clamp_min(1e-20)
 
 
 def _as_tensor(value, name: str, device) -> torch.Tensor:

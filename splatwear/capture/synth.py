@@ -27,7 +27,7 @@ from splatwear.config import SynthCaptureConfig
 from splatwear.core import Camera
 from splatwear.errors import SplatwearError
 from splatwear.garment import Pattern, load_garment, resolve_garment
-from splatwear.garment.geometry import vertex_normals
+from splatwear.core import vertex_normals
 from splatwear.garment.textures import texture, value_noise
 from splatwear.progress import progress
 

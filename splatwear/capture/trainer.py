@@ -25,7 +25,8 @@ from splatwear.capture.images import publish, write_image
 from splatwear.capture.metrics import psnr, ssim
 from splatwear.config import CaptureConfig, FitConfig, RenderConfig
 from splatwear.errors import InputError, SplatwearError
-from splatwear.splat.gaussians import GaussianSet, quat_to_rotmat
+from splatwear.core import quat_to_matrix as quat_to_rotmat
+from splatwear.splat.gaussians import GaussianSet
 from splatwear.splat.rasterize import Rasterizer, ScreenStats
 from splatwear.splat.sh import num_sh_coeffs, rgb_to_sh0
 

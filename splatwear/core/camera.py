@@ -153,7 +153,7 @@ class Camera:
         q = torch.as_tensor(qvec, dtype=torch.float64)
         if q.shape != (4,) or float(q.norm()) == 0.0:
             raise SplatwearError(f"COLMAP qvec must be 4 non-zero values (w, x, y, z), got {list(q.tolist())}")
-        from splatwear.splat.gaussians import quat_to_rotmat
+        from splatwear.core import quat_to_matrix as quat_to_rotmat
 
         view = torch.eye(4, dtype=torch.float64)
         view[:3, :3] = quat_to_rotmat(q)

@@ -1,7 +1,10 @@
-"""Exact point–triangle geometry, one implementation for every stage (torch, vectorised).
+"""Triangle-mesh geometry, one implementation for every stage: face normals, areas, vertex
+normals and the exact closest point on a triangle.
 
-numpy callers pass arrays through :func:`closest_points_on_triangles` too: it accepts and
-returns numpy arrays (float64) as well as tensors.
+Each function takes numpy arrays or torch tensors and returns the same kind (numpy in float64
+for :func:`closest_points_on_triangles`, otherwise in the input's dtype). Triangles are (F, 3)
+integer vertex indices with outward (counter-clockwise seen from outside) winding; normals are
+(b − a) × (c − a). The Warp twins that kernels call are in :mod:`splatwear.core.kernels`.
 """
 
 from __future__ import annotations
@@ -9,7 +12,47 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-__all__ = ["closest_points_on_triangles"]
+__all__ = ["triangle_normals", "triangle_areas", "vertex_normals", "closest_points_on_triangles"]
+
+
+def triangle_normals(vertices, triangles, normalize: bool = True, vertex_dim: int = -2):
+    """(F, 3) normals (b − a) × (c − a), unit length when ``normalize`` (zero for degenerate).
+
+    numpy: ``vertices`` (V, 3), ``triangles`` (F, 3). torch: ``vertices`` has its vertex axis at
+    ``vertex_dim`` and xyz last, e.g. (…, V, 3) → (…, F, 3); with ``vertex_dim=0``, (V, …, 3) →
+    (F, …, 3), the fast layout (whole rows are gathered).
+    """
+    if isinstance(vertices, torch.Tensor):
+        corners = vertices.index_select(vertex_dim, triangles.reshape(-1))
+        corners = corners.unflatten(vertex_dim, (-1, 3))  # the corner axis right after the triangle axis
+        dim = vertex_dim + 1 if vertex_dim >= 0 else vertex_dim
+        a, b, c = corners.unbind(dim)
+        normal = torch.linalg.cross(b - a, c - a, dim=-1)
+        return normal / normal.norm(dim=-1, keepdim=True).clamp_min(1e-20) if normalize else normal
+    a, b, c = (vertices[triangles[:, i]] for i in range(3))
+    n = np.cross(b - a, c - a)
+    if normalize:
+        length = np.linalg.norm(n, axis=1, keepdims=True)
+        n = np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+    return n
+
+
+def triangle_areas(vertices, triangles):
+    """(F,) triangle areas in m² (numpy (V, 3) or torch (…, V, 3) vertices)."""
+    n = triangle_normals(vertices, triangles, normalize=False)
+    if isinstance(n, torch.Tensor):
+        return 0.5 * n.norm(dim=-1)
+    return 0.5 * np.linalg.norm(n, axis=1)
+
+
+def vertex_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(V, 3) unit area-weighted vertex normals (zero for isolated vertices), numpy."""
+    fn = triangle_normals(vertices, triangles, normalize=False)
+    n = np.zeros_like(vertices, dtype=np.float64)
+    for i in range(3):
+        np.add.at(n, triangles[:, i], fn)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
 
 
 def closest_points_on_triangles(p, a, b, c):

@@ -247,7 +247,8 @@ def validate_garment(garment: Garment, config: GarmentConfig | None = None, sour
     repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
     if repeated.any():
         fail(f"mesh has {int(repeated.sum())} triangles that repeat a vertex (first: triangle {int(np.flatnonzero(repeated)[0])})")
-    from splatwear.garment.geometry import triangle_angles, triangle_areas, unique_edges
+    from splatwear.core import triangle_areas
+    from splatwear.garment.geometry import triangle_angles, unique_edges
 
     angles = triangle_angles(v, f).min(axis=1)
     areas = triangle_areas(v, f)

@@ -1,4 +1,5 @@
-"""Triangle-mesh helpers shared by the garment generator, the sampler and the validator.
+"""Triangle-mesh helpers shared by the garment generator, the sampler and the validator (normals
+and areas: :mod:`splatwear.core.geometry`).
 
 All arrays are numpy, float64 positions (V, 3) in metres and int64 triangles (F, 3) with
 outward (counter-clockwise seen from outside) winding.
@@ -9,12 +10,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from splatwear.core import closest_points_on_triangles
+from splatwear.core.geometry import closest_points_on_triangles, triangle_areas, triangle_normals
 
 __all__ = [
-    "triangle_normals",
-    "triangle_areas",
-    "vertex_normals",
     "unique_edges",
     "boundary_edges",
     "triangle_angles",
@@ -25,31 +23,6 @@ __all__ = [
     "connected_components",
     "compact",
 ]
-
-
-def triangle_normals(vertices: np.ndarray, triangles: np.ndarray, normalize: bool = True) -> np.ndarray:
-    """(F, 3) normals (b − a) × (c − a); unit length when ``normalize`` (zero for degenerate)."""
-    a, b, c = (vertices[triangles[:, i]] for i in range(3))
-    n = np.cross(b - a, c - a)
-    if normalize:
-        length = np.linalg.norm(n, axis=1, keepdims=True)
-        n = np.divide(n, length, out=np.zeros_like(n), where=length > 0)
-    return n
-
-
-def triangle_areas(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """(F,) areas in m²."""
-    return 0.5 * np.linalg.norm(triangle_normals(vertices, triangles, normalize=False), axis=1)
-
-
-def vertex_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """(V, 3) unit area-weighted vertex normals (zero for isolated vertices)."""
-    fn = triangle_normals(vertices, triangles, normalize=False)
-    n = np.zeros_like(vertices, dtype=np.float64)
-    for i in range(3):
-        np.add.at(n, triangles[:, i], fn)
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
 
 
 def unique_edges(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -48,7 +48,8 @@ import torch
 
 from splatwear.config import Config, ImportConfig
 from splatwear.errors import SplatwearError
-from splatwear.garment.geometry import SurfaceProjector, boundary_edges, mesh_quality, triangle_areas, triangle_normals, unique_edges
+from splatwear.core import triangle_areas, triangle_normals
+from splatwear.garment.geometry import SurfaceProjector, boundary_edges, mesh_quality, unique_edges
 
 __all__ = ["UNIT_SCALES", "IMPORT_KINDS", "ImportReport", "Placement", "import_garment", "place_on_avatar", "detect_units", "detect_up", "boundary_loops", "kind_material"]
 
@@ -396,7 +397,7 @@ def _kind(v: np.ndarray, openings: _Openings, surface, girth: dict, config: Impo
 def _arm_rotations(v: np.ndarray, openings: _Openings, surface, sleeves: dict, config: ImportConfig) -> dict:
     """{side: (3, 3) delta rotation at the upper-arm bone} turning the avatar's arm onto the
     sleeve's direction (shoulder joint → sleeve opening), for sleeves only."""
-    from splatwear.motion.rotations import axis_angle, rotation_between
+    from splatwear.core import axis_angle, rotation_between
 
     out = {}
     for side, loop in openings.arms.items():
@@ -419,7 +420,7 @@ def _relax(v, f, material, looseness, arm_rotations, body, config: Config, devic
     (vertices (V, 3), rollbacks, frames)."""
     import dataclasses
 
-    from splatwear.motion.rotations import slerp
+    from splatwear.core import slerp
     from splatwear.sim import ClothSolver, SimulationWarning
 
     ic = config.importer
@@ -500,7 +501,7 @@ def _carry_gaussians(gaussians, rest_v, rest_f, final_v):
     """Move Gaussians bound to the rest mesh with its deformation to ``final_v``: means by the
     triangle skinning, frames by the polar rotation of each triangle's deformation gradient."""
     from splatwear.garment.binding import bind_gaussians
-    from splatwear.motion.rotations import matrix_to_quat, quat_to_matrix
+    from splatwear.core import matrix_to_quat, quat_to_matrix
     from splatwear.skin import GaussianSkinner
     from splatwear.splat import GaussianSet
 

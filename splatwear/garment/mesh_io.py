@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from splatwear.errors import InputError
-from splatwear.garment.geometry import connected_components, triangle_areas, unique_edges
+from splatwear.core import triangle_areas
+from splatwear.garment.geometry import connected_components, unique_edges
 
 __all__ = ["SourceMesh", "read_garment_mesh", "read_texture", "MESH_SUFFIXES"]
 

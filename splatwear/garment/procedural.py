@@ -34,15 +34,14 @@ import numpy as np
 import torch
 
 from splatwear.config import GarmentConfig
+from splatwear.core import triangle_areas, vertex_normals
 from splatwear.errors import SplatwearError
 from splatwear.garment.geometry import (
     SurfaceProjector,
     compact,
     connected_components,
     mesh_quality,
-    triangle_areas,
     unique_edges,
-    vertex_normals,
 )
 from splatwear.garment.remesh import isotropic_remesh, target_edge_length
 from splatwear.garment.asset import Garment

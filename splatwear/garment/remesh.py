@@ -30,6 +30,7 @@ from typing import Callable
 import numpy as np
 from scipy.spatial import cKDTree
 
+from splatwear.core import vertex_normals
 from splatwear.garment.geometry import (
     SurfaceProjector,
     boundary_edges,
@@ -37,7 +38,6 @@ from splatwear.garment.geometry import (
     compact,
     triangle_angles,
     unique_edges,
-    vertex_normals,
 )
 
 __all__ = ["isotropic_remesh", "improve_slivers", "tangential_relax", "surface_projection", "target_edge_length", "boundary_vertex_mask"]

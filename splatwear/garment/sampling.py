@@ -22,7 +22,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from splatwear.errors import SplatwearError
-from splatwear.garment.geometry import SurfaceProjector, tangent_frames, triangle_areas, triangle_normals
+from splatwear.core import triangle_areas, triangle_normals
+from splatwear.garment.geometry import SurfaceProjector, tangent_frames
 
 __all__ = ["PoissonSamples", "poisson_disc_radius", "poisson_disc_sample", "uniform_surface_sample"]
 

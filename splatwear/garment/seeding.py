@@ -23,9 +23,9 @@ import numpy as np
 import torch
 
 from splatwear.config import GarmentConfig
-from splatwear.garment.geometry import tangent_frames, triangle_areas
+from splatwear.garment.geometry import tangent_frames
 from splatwear.garment.sampling import PoissonSamples, poisson_disc_sample, uniform_surface_sample
-from splatwear.motion.rotations import matrix_to_quat
+from splatwear.core import matrix_to_quat, triangle_areas, triangle_normals
 from splatwear.splat import GaussianSet, num_sh_coeffs, rgb_to_sh0
 
 __all__ = ["surface_gaussians", "coverage_transmittance", "mean_spacing"]
@@ -96,8 +96,6 @@ def coverage_transmittance(gaussians: GaussianSet, vertices: np.ndarray, triangl
     """Transmittance (probes,) through the Gaussians at random surface points, looking along
     the surface normal (see the module docstring); 0 = fully covered, 1 = see-through."""
     from scipy.spatial import cKDTree
-
-    from splatwear.garment.geometry import triangle_normals
 
     rng = np.random.default_rng(seed)
     points, tri = uniform_surface_sample(vertices, triangles, probes, rng)

@@ -5,7 +5,7 @@ holding uint64 bit patterns ``(q << 32) | triangle`` sorted front to back per pi
 (q = round(depth · 2²⁰), depth = camera z in metres); an empty slot is −1 (all bits set).
 :func:`decode_keys` turns it into triangle ids (−1 empty) and depths (+inf empty). A pixel's
 normal is its triangle's face normal (flat shading), gathered by id where needed, so no normal
-map is stored. Coverage and depth are defined exactly in :mod:`splatwear.layers.kbuffer_kernels`.
+map is stored. Coverage and depth are defined exactly in :mod:`splatwear.layers.kernels`.
 
 Two strategies fill the slots (``LayerConfig.raster_strategy``):
 
@@ -36,7 +36,7 @@ STRATEGIES = ("kbuffer", "peel")
 def decode_keys(keys: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """``keys`` (…) int64 → (triangle ids (…) int64, −1 where empty; depths (…) float32 in
     metres, +inf where empty)."""
-    from splatwear.layers.kbuffer_kernels import DEPTH_SCALE, ID_MASK
+    from splatwear.layers.kernels import DEPTH_SCALE, ID_MASK
 
     empty = keys == -1
     ids = torch.where(empty, torch.full_like(keys, -1), keys & ID_MASK)
@@ -61,12 +61,12 @@ class KLayerRasterizer:
             raise SplatwearError(f"layers.near must be > 0 m, got {near}")
         if int(threads) < 1:
             raise SplatwearError(f"layers.cpu_threads must be ≥ 1, got {threads}")
-        from splatwear.layers import kbuffer_kernels
+        from splatwear.layers import kernels
 
         wp = init_warp()
 
         self._wp = wp
-        self._kernels = kbuffer_kernels
+        self._kernels = kernels
         self.layers = int(layers)
         self.strategy = strategy
         self.near = float(near)

@@ -56,7 +56,7 @@ class LevelSetProjector:
         import warp as wp
 
         wp.init()
-        from splatwear.layers import levelset_kernels
+        from splatwear.layers import kernels
 
         if mode not in ("inside", "exact"):
             raise SplatwearError(f"level-set mode must be 'inside' or 'exact', got {mode!r}")
@@ -66,7 +66,7 @@ class LevelSetProjector:
         tris = torch.as_tensor(body_triangles)
         if tris.ndim != 2 or tris.shape[1] != 3 or tris.shape[0] == 0 or int(tris.min()) < 0 or int(tris.max()) >= counts[0]:
             raise SplatwearError(f"LevelSetProjector: body_triangles must be (F, 3) indices into the {counts[0]} body vertices")
-        self._wp, self._kern, self._wdev = wp, levelset_kernels, warp_device(device)
+        self._wp, self._kern, self._wdev = wp, kernels, warp_device(device)
         self.device = device
         self.mode = mode
         self.exact = int(mode == "exact")

@@ -1,13 +1,13 @@
-"""Slow, plain numpy references of the layer-resolution kernels (for tests on small inputs).
+"""Slow, plain numpy references of the layer-resolution kernels (for tests on small inputs);
+each has the name of the kernel in :mod:`splatwear.layers.kernels` it checks, less ``_kernel``.
 
-- :func:`rasterize_reference`: brute force per view and triangle, every pixel tested, all
+- :func:`rasterize`: brute force per view and triangle, every pixel tested, all
   fragments of a pixel collected and sorted; the first k keys kept. Same exact coverage and
-  depth definition as :mod:`splatwear.layers.kbuffer_kernels`.
-- :func:`face_normals_reference`: unit face normals.
-- :func:`algorithm1_reference`: Algorithm 1 as docs/design.md reads it, with an explicit Python
+  depth definition as :mod:`splatwear.layers.kernels`.
+- :func:`algorithm1`: Algorithm 1 as docs/design.md reads it, with an explicit Python
   set ``bad`` and one step per line of the paper's pseudo-code.
-- :func:`grow_reference`: rings of same-layer, non-bad edge neighbours of visible triangles.
-- :func:`levelset_reference`: the level-set projection with brute-force closest points and
+- :func:`grow`: rings of same-layer, non-bad edge neighbours of visible triangles.
+- :func:`levelset_project`: the level-set projection with brute-force closest points and
   the sign from the generalized winding number (exact for a closed mesh).
 """
 
@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["project_reference", "rasterize_reference", "face_normals_reference", "algorithm1_reference", "visible_reference", "winding_number_reference", "levelset_reference", "grow_reference"]
+from splatwear.core import closest_points_on_triangles, triangle_normals
+
+__all__ = ["project_vertices", "rasterize", "algorithm1", "mark_visible", "winding_number", "levelset_project", "grow"]
 
 _SUB = 256
 _DEPTH_SCALE = float(1 << 20)
@@ -23,7 +25,7 @@ _MAX_DEPTH = 4096.0
 _LIMIT = float(1 << 19)
 
 
-def project_reference(vertices, viewmat, proj, ortho: bool, near: float):
+def project_vertices(vertices, viewmat, proj, ortho: bool, near: float):
     """One view: fixed-point screen positions (N,) int64 ×2 and depths (N,) float64 (−1 invalid)."""
     v = np.asarray(vertices, dtype=np.float32).astype(np.float64)
     m = np.asarray(viewmat, dtype=np.float32).astype(np.float64)
@@ -47,7 +49,7 @@ def _owns(ax, ay, bx, by) -> int:
     return 0 if (dy > 0 or (dy == 0 and dx < 0)) else 1
 
 
-def rasterize_reference(vertices, triangles, viewmats, proj, ortho, resolution: int, layers: int, near: float = 0.01) -> np.ndarray:
+def rasterize(vertices, triangles, viewmats, proj, ortho, resolution: int, layers: int, near: float = 0.01) -> np.ndarray:
     """Keys (V, k, R, R) int64 (uint64 bit patterns, −1 empty): for every view and pixel all
     triangles are tested, the covered ones' keys sorted ascending, the first ``layers`` kept."""
     tris = np.asarray(triangles, dtype=np.int64)
@@ -56,7 +58,7 @@ def rasterize_reference(vertices, triangles, viewmats, proj, ortho, resolution: 
     centres = np.arange(resolution, dtype=np.int64) * _SUB + _SUB // 2
     py, px = np.meshgrid(centres, centres, indexing="ij")
     for view in range(n_views):
-        sx, sy, sz = project_reference(vertices, viewmats[view], proj[view], bool(ortho[view]), near)
+        sx, sy, sz = project_vertices(vertices, viewmats[view], proj[view], bool(ortho[view]), near)
         fragments: list[list[list[int]]] = [[[] for _ in range(resolution)] for _ in range(resolution)]
         for t, (a, b, c) in enumerate(tris):
             if sz[a] <= 0 or sz[b] <= 0 or sz[c] <= 0:
@@ -88,15 +90,6 @@ def rasterize_reference(vertices, triangles, viewmats, proj, ortho, resolution: 
     return out
 
 
-def face_normals_reference(vertices, triangles) -> np.ndarray:
-    """Unit face normals (F, 3) float64 of (b − a) × (c − a); zero for degenerate triangles."""
-    v = np.asarray(vertices, dtype=np.float64)
-    t = np.asarray(triangles, dtype=np.int64)
-    n = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    return np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)
-
-
 def _to_camera_dirs(viewmat, proj, ortho: bool, resolution: int) -> np.ndarray:
     """(R, R, 3) unit world directions from each pixel's surface point towards the camera."""
     m = np.asarray(viewmat, dtype=np.float64)
@@ -111,7 +104,7 @@ def _to_camera_dirs(viewmat, proj, ortho: bool, resolution: int) -> np.ndarray:
     return -(ray @ m[:3, :3])  # camera → world is Rᵀ: row-vector form ray·R
 
 
-def algorithm1_reference(keys, vertices, triangles, tri_layer, viewmats, proj, ortho, depth_tolerance: float, normal_cos: float):
+def algorithm1(keys, vertices, triangles, tri_layer, viewmats, proj, ortho, depth_tolerance: float, normal_cos: float):
     """Algorithm 1 (docs/design.md's reading) on the rasterizer's keys (V, k, R, R); returns (processed top ids (V, R, R)
     int64, bad set as a Python set of triangle ids).
 
@@ -127,7 +120,7 @@ def algorithm1_reference(keys, vertices, triangles, tri_layer, viewmats, proj, o
     q = np.where(empty, -1, keys >> 32)  # integer depth units (2⁻²⁰ m)
     eps_q = int(np.floor(depth_tolerance * _DEPTH_SCALE + 0.5))
     layer = np.asarray(tri_layer, dtype=np.int64)
-    normals = face_normals_reference(np.asarray(vertices, dtype=np.float32), triangles)
+    normals = triangle_normals(np.asarray(vertices, dtype=np.float32).astype(np.float64), np.asarray(triangles, dtype=np.int64))
     facing = np.stack([
         np.sum(normals[np.maximum(ids[v], 0)] * _to_camera_dirs(viewmats[v], proj[v], bool(ortho[v]), res)[:, :, None, :], axis=-1)
         for v in range(n_views)
@@ -150,7 +143,7 @@ def algorithm1_reference(keys, vertices, triangles, tri_layer, viewmats, proj, o
     return id0, bad
 
 
-def visible_reference(top_ids, num_triangles: int, keys=None, bad=None) -> np.ndarray:
+def mark_visible(top_ids, num_triangles: int, keys=None, bad=None) -> np.ndarray:
     """(F,) bool: triangles appearing in a top-id map (R, R) (−1 = empty ignored). With the raw
     keys (k, R, R) of that view and the set ``bad`` (fall-through): where the top triangle is in
     ``bad``, the first triangle behind it (raw layers, in depth order) that is not in ``bad``."""
@@ -177,7 +170,7 @@ def visible_reference(top_ids, num_triangles: int, keys=None, bad=None) -> np.nd
     return out
 
 
-def winding_number_reference(vertices, triangles, points) -> np.ndarray:
+def winding_number(vertices, triangles, points) -> np.ndarray:
     """(N,) generalized winding number of a triangle mesh at each point (1 inside a closed,
     outward-oriented mesh, 0 outside): Σ solid angles / 4π (Van Oosterom and Strackee)."""
     v = np.asarray(vertices, dtype=np.float64)[np.asarray(triangles, dtype=np.int64)]  # (F, 3, 3)
@@ -189,12 +182,10 @@ def winding_number_reference(vertices, triangles, points) -> np.ndarray:
     return 2.0 * np.arctan2(det, dots).sum(axis=1) / (4.0 * np.pi)
 
 
-def levelset_reference(body_vertices, body_triangles, points, level, exact: bool) -> np.ndarray:
+def levelset_project(body_vertices, body_triangles, points, level, exact: bool) -> np.ndarray:
     """(N, 3) float64: each point moved onto the level set φ = ``level[n]`` of the signed
     distance to a closed body mesh (all points with ``exact``, else only those with φ < level):
     x' = p + level · sign · (x − p)/|x − p|, p the closest point (brute force over triangles)."""
-    from splatwear.core import closest_points_on_triangles
-
     x = np.asarray(points, dtype=np.float64)
     tri = np.asarray(body_vertices, dtype=np.float64)[np.asarray(body_triangles, dtype=np.int64)]
     closest, _ = closest_points_on_triangles(x[:, None, :], tri[None, :, 0], tri[None, :, 1], tri[None, :, 2])
@@ -202,14 +193,14 @@ def levelset_reference(body_vertices, body_triangles, points, level, exact: bool
     nearest = dist.argmin(axis=1)
     p = closest[np.arange(len(x)), nearest]
     d = dist[np.arange(len(x)), nearest]
-    sign = np.where(winding_number_reference(body_vertices, body_triangles, x) > 0.5, -1.0, 1.0)
+    sign = np.where(winding_number(body_vertices, body_triangles, x) > 0.5, -1.0, 1.0)
     target = np.asarray(level, dtype=np.float64)
     moved = p + (target * sign / np.maximum(d, 1e-300))[:, None] * (x - p)
     move = np.ones(len(x), dtype=bool) if exact else sign * d < target
     return np.where(move[:, None], moved, x)
 
 
-def grow_reference(visible, triangles, tri_layer, bad, rings: int) -> np.ndarray:
+def grow(visible, triangles, tri_layer, bad, rings: int) -> np.ndarray:
     """(F,) bool: ``rings`` times, a triangle not in ``bad`` (a set) becomes visible when a
     triangle of the same layer sharing an edge with it was visible (edges from a dict of all
     triangles' vertex pairs)."""

@@ -107,7 +107,7 @@ class LayerResolver:
         layout: str | None = None,
     ):
         from splatwear.device import init_warp
-        from splatwear.layers import resolver_kernels
+        from splatwear.layers import kernels as resolver_kernels
 
         wp = init_warp()
 

@@ -22,7 +22,7 @@ import numpy as np
 from splatwear.errors import InputError
 from splatwear.motion.clip import MAX_ROOT_TRANSLATION, MotionClip
 from splatwear.motion.retarget import BoneMap, retarget
-from splatwear.motion.rotations import rotvec_to_matrix
+from splatwear.core import rotvec_to_matrix
 from splatwear.motion.skeleton import Skeleton
 
 __all__ = ["load_amass", "SMPL_PARENTS", "SMPL_JOINTS"]

@@ -28,7 +28,7 @@ from splatwear.errors import InputError
 from splatwear.motion.clip import MotionClip
 from splatwear.motion.joint_roles import REQUIRED_ROLES, SIDES, find_roles, read_joint_map
 from splatwear.motion.retarget import BoneMap, retarget
-from splatwear.motion.rotations import angle_between_rotations, axis_angle
+from splatwear.core import angle_between_rotations, axis_angle
 from splatwear.motion.skeleton import Skeleton
 
 __all__ = ["BvhJoint", "BvhMotion", "parse_bvh", "load_bvh", "detect_units", "LIMB_BONES"]

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from splatwear.errors import SplatwearError
-from splatwear.motion.rotations import slerp
+from splatwear.core import slerp
 
 __all__ = ["MotionClip", "MAX_ROOT_TRANSLATION"]
 

@@ -21,7 +21,7 @@ import numpy as np
 from splatwear.errors import InputError
 from splatwear.motion.clip import MAX_ROOT_TRANSLATION, MotionClip
 from splatwear.motion.retarget import BoneMap, retarget
-from splatwear.motion.rotations import axis_angle, quat_to_matrix
+from splatwear.core import axis_angle, quat_to_matrix
 from splatwear.motion.skeleton import Skeleton
 
 __all__ = ["load_deepmimic", "DEEPMIMIC_JOINTS", "FRAME_SIZE"]

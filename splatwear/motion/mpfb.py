@@ -29,7 +29,7 @@ from scipy.spatial.transform import Rotation
 from splatwear.errors import InputError
 from splatwear.motion.clip import MotionClip
 from splatwear.motion.posing import Poser
-from splatwear.motion.rotations import rotation_between
+from splatwear.core import rotation_between
 from splatwear.motion.skeleton import ANNY_TO_WORLD, Skeleton
 
 __all__ = ["load_mpfb_walk", "walkcycle_path", "BLENDER_FPS"]

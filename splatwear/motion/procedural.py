@@ -16,7 +16,7 @@ import numpy as np
 
 from splatwear.motion.clip import MotionClip
 from splatwear.motion.posing import Poser
-from splatwear.motion.rotations import axis_angle, rot_x, rot_y, rot_z, rotation_between
+from splatwear.core import axis_angle, rot_x, rot_y, rot_z, rotation_between
 from splatwear.motion.skeleton import Skeleton
 
 __all__ = ["PROCEDURAL_CLIPS", "walk", "run", "arm_raise", "wave", "torso_twist", "squat", "bend", "idle"]

@@ -21,7 +21,7 @@ import numpy as np
 
 from splatwear.motion.clip import MotionClip
 from splatwear.motion.posing import Poser
-from splatwear.motion.rotations import rot_y, rotation_between
+from splatwear.core import rot_y, rotation_between
 from splatwear.motion.skeleton import Skeleton
 
 __all__ = ["BoneMap", "retarget", "GROUND_WINDOW_SECONDS"]

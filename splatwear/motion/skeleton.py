@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from splatwear.errors import SplatwearError
-from splatwear.motion.rotations import axis_angle, rotation_between
+from splatwear.core import axis_angle, rotation_between
 
 __all__ = ["Skeleton", "ANNY_TO_WORLD", "skeleton_for"]
 

@@ -1,6 +1,6 @@
 """splatwear.sim: XPBD cloth of layered garments colliding with body capsules (paper §3.4).
 
-Design notes: docs/cloth.md. Kernels: :mod:`splatwear.sim.sim_kernels`; numpy twins:
+Design notes: docs/cloth.md. Kernels: :mod:`splatwear.sim.kernels`; numpy twins:
 :mod:`splatwear.sim.reference`.
 """
 

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from splatwear.config import SimConfig
+from splatwear.core import triangle_areas, triangle_normals
 from splatwear.errors import SplatwearError
 
 __all__ = [
@@ -116,8 +117,7 @@ def validate_mesh(vertices: np.ndarray, triangles: np.ndarray, name: str, min_ar
         raise SplatwearError(f"{name}: vertices contain NaN or infinite values")
     if triangles.min() < 0 or triangles.max() >= len(vertices):
         raise SplatwearError(f"{name}: triangle indices must lie in [0, {len(vertices) - 1}], found {triangles.min()}..{triangles.max()}")
-    a, b, c = (vertices[triangles[:, k]] for k in range(3))
-    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    area = triangle_areas(vertices, triangles)
     bad = np.flatnonzero(area <= min_area)
     if len(bad):
         raise SplatwearError(
@@ -179,8 +179,7 @@ def locality_order(num_vertices: int, triangles: np.ndarray) -> np.ndarray:
 
 def vertex_masses(vertices: np.ndarray, triangles: np.ndarray, mass_per_area: float) -> np.ndarray:
     """Lumped masses (V,) kg: each triangle gives a third of its mass (area · mass_per_area) to each vertex."""
-    a, b, c = (vertices[triangles[:, k]] for k in range(3))
-    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    area = triangle_areas(vertices, triangles)
     mass = np.zeros(len(vertices))
     np.add.at(mass, triangles.ravel(), np.repeat(area * mass_per_area / 3.0, 3))
     return mass
@@ -230,8 +229,8 @@ def check_fit(vertices: np.ndarray, triangles: np.ndarray, capsule_ends: tuple, 
             f"from the skin (at most {config.fit_far_fraction:.0%} allowed): the garment does not fit this body "
             f"(median distance {np.median(d) * 100:.1f} cm)"
         )
+    normals = triangle_normals(vertices, triangles, normalize=False)  # length = 2 · area
     a, b, c = (vertices[triangles[:, k]] for k in range(3))
-    normals = np.cross(b - a, c - a)  # length = 2 · area
     centroids = (a + b + c) / 3.0
     _, axis_points = nearest_capsule(centroids, *capsule_ends)
     facing = np.einsum("fj,fj->f", normals, centroids - axis_points)
@@ -258,11 +257,11 @@ def check_distinct(meshes: list[tuple[np.ndarray, np.ndarray]], names: list[str]
 
 
 def pack_distance_constraints(pairs, rest, alpha_tilde, inv_mass, device):
-    """(M,) Warp array of :class:`~splatwear.sim.sim_kernels.DistanceConstraint` for ``pairs``
+    """(M,) Warp array of :class:`~splatwear.sim.kernels.DistanceConstraint` for ``pairs``
     (M,2) particle indices, rest lengths (M,) m, α̃ (M,) and particle inverse masses (P,)."""
     import warp as wp
 
-    from splatwear.sim.sim_kernels import DistanceConstraint
+    from splatwear.sim.kernels import DistanceConstraint
 
     pairs = np.asarray(pairs, dtype=np.int64)
     inv_mass = np.asarray(inv_mass, dtype=np.float64)

@@ -1,7 +1,8 @@
-"""Plain numpy twins of the kernels in :mod:`splatwear.sim.sim_kernels` (slow; tests only).
+"""Plain numpy twins of the kernels in :mod:`splatwear.sim.kernels` (slow; tests only).
 
 Each function takes and returns numpy arrays (float64 is fine) with the kernel's argument
-names and processes elements one after the other in index order, so a kernel launched per
+names, has the name of the kernel it checks (:func:`apply_health` covers ``close_health``
+too) and processes elements one after the other in index order, so a kernel launched per
 colour (or over all colours on the CPU) must match it up to float32 rounding.
 """
 
@@ -9,28 +10,34 @@ from __future__ import annotations
 
 import numpy as np
 
+from splatwear.core import closest_points_on_triangles
+
 __all__ = [
+    "segment_param",
+    "capsule_surface_distance",
+    "friction",
     "predict",
     "solve_distance",
-    "health",
+    "apply_health",
     "solve_layer",
     "collide_capsules",
     "interpolate_capsule_ends",
     "find_capsule_candidates",
-    "closest_point_on_triangle",
-    "nearest_triangles",
+    "query_layer_triangles",
     "gather_positions",
 ]
 
 
-def _segment_param(p, a, b) -> float:
+def segment_param(p, a, b) -> float:
+    """t ∈ [0, 1] of the point of segment ab closest to p."""
     ab = b - a
     den = ab @ ab
     return float(np.clip((p - a) @ ab / den, 0.0, 1.0)) if den > 1e-12 else 0.0
 
 
-def _surface_distance(p, a, b, ra, rb) -> float:
-    t = _segment_param(p, a, b)
+def capsule_surface_distance(p, a, b, ra, rb) -> float:
+    """Signed distance of p to the tapered capsule (a, ra)–(b, rb)."""
+    t = segment_param(p, a, b)
     return float(np.linalg.norm(p - (a + (b - a) * t)) - (ra + (rb - ra) * t))
 
 
@@ -63,14 +70,14 @@ def solve_distance(x, inv_mass, pairs, rest, alpha_tilde, lam, first_iteration):
     return x, lam
 
 
-def _friction(p, pp, n, push, surface_motion, mu_s, mu_k):
-    rel = (p - pp) - surface_motion
+def friction(p, rel, n, push, mu_static, mu_kinetic):
+    """Coulomb friction of a contact that moved p by ``push`` along n (see the kernel)."""
     tang = rel - n * (rel @ n)
     tl = np.linalg.norm(tang)
-    if tl < mu_s * push:
+    if tl < mu_static * push:
         return p - tang
     if tl > 0:
-        return p - tang * min(mu_k * push / tl, 1.0)
+        return p - tang * min(mu_kinetic * push / tl, 1.0)
     return p
 
 
@@ -102,7 +109,7 @@ def solve_layer(x, x_prev, inv_mass, particles, tri, bary, contact, mu_static, m
             continue
         push = w * dlam
         p = x[i] + n * push
-        x[i] = _friction(p, x_prev[i], n, push, q - q_prev, mu_static[i], mu_kinetic[i])
+        x[i] = friction(p, (p - x_prev[i]) - (q - q_prev), n, push, mu_static[i], mu_kinetic[i])
     return x, lam
 
 
@@ -125,7 +132,7 @@ def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, r
                 a1, b1 = ends_now[c]
                 a0, b0 = ends_prev[c]
                 ra, rb = radius_a[c], radius_b[c]
-                t = _segment_param(p, a1, b1)
+                t = segment_param(p, a1, b1)
                 q = a1 + (b1 - a1) * t
                 d = np.linalg.norm(p - q)
                 reach = ra + (rb - ra) * t + thickness
@@ -139,7 +146,7 @@ def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, r
                     if np.linalg.norm(n) < 1e-9 * np.linalg.norm(axis) + 1e-12:
                         n = np.cross(axis, [0.0, 0.0, 1.0])
                     n = n / np.linalg.norm(n)
-                t0 = _segment_param(pp, a0, b0)
+                t0 = segment_param(pp, a0, b0)
                 start_side = pp - (a0 + (b0 - a0) * t0)
                 pen_prev = max(thickness + ra + (rb - ra) * t0 - np.linalg.norm(start_side), 0.0)
                 residual = max(pen_prev - max_depenetration, 0.0)
@@ -154,7 +161,7 @@ def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, r
                     continue
                 contact[i] = 1
                 p = p + n * push
-                p = _friction(p, pp, n, push, q - (a0 + (b0 - a0) * t), mu_static[i], mu_kinetic[i])
+                p = friction(p, (p - pp) - (q - (a0 + (b0 - a0) * t)), n, push, mu_static[i], mu_kinetic[i])
         vel = (p - pp) / h
         v[i] = vel
         if not predict_next and not np.isfinite(p).all():  # checked at the frame's last substep
@@ -185,7 +192,7 @@ def find_capsule_candidates(x, ends0, ends1, radius_a, radius_b, margin, kmax):
     for p in x:
         found = []
         for c in range(len(radius_a)):
-            d = _surface_distance(p, mid[c, 0], mid[c, 1], radius_a[c], radius_b[c])
+            d = capsule_surface_distance(p, mid[c, 0], mid[c, 1], radius_a[c], radius_b[c])
             if d < margin + slack[c]:
                 found.append((d, c))
         found.sort(key=lambda item: item[0])  # stable: ties keep capsule order
@@ -193,52 +200,17 @@ def find_capsule_candidates(x, ends0, ends1, radius_a, radius_b, margin, kmax):
     return out
 
 
-def closest_point_on_triangle(p, a, b, c):
-    """Barycentrics (u, v, w) of the point of triangle abc closest to p: q = u a + v b + w c.
-
-    Ericson, Real-Time Collision Detection §5.1.5 (Voronoi regions of vertices, edges, face).
-    """
-    ab, ac, ap = b - a, c - a, p - a
-    d1, d2 = ab @ ap, ac @ ap
-    if d1 <= 0 and d2 <= 0:
-        return 1.0, 0.0, 0.0
-    bp = p - b
-    d3, d4 = ab @ bp, ac @ bp
-    if d3 >= 0 and d4 <= d3:
-        return 0.0, 1.0, 0.0
-    vc = d1 * d4 - d3 * d2
-    if vc <= 0 and d1 >= 0 and d3 <= 0:
-        v = d1 / (d1 - d3)
-        return 1 - v, v, 0.0
-    cp = p - c
-    d5, d6 = ab @ cp, ac @ cp
-    if d6 >= 0 and d5 <= d6:
-        return 0.0, 0.0, 1.0
-    vb = d5 * d2 - d1 * d6
-    if vb <= 0 and d2 >= 0 and d6 <= 0:
-        w = d2 / (d2 - d6)
-        return 1 - w, 0.0, w
-    va = d3 * d6 - d5 * d4
-    if va <= 0 and (d4 - d3) >= 0 and (d5 - d6) >= 0:
-        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        return 0.0, 1 - w, w
-    denom = 1.0 / (va + vb + vc)
-    v, w = vb * denom, vc * denom
-    return 1 - v - w, v, w
-
-
-def nearest_triangles(points, vertices, triangles, max_distance):
+def query_layer_triangles(points, vertices, triangles, max_distance):
     """Brute-force nearest triangle of each point: (distance (N,), closest point (N,3)); inf where none within max_distance."""
-    dist = np.full(len(points), np.inf)
-    closest = np.zeros((len(points), 3))
-    for k, p in enumerate(points):
-        for a, b, c in triangles:
-            u, v, w = closest_point_on_triangle(p, vertices[a], vertices[b], vertices[c])
-            q = u * vertices[a] + v * vertices[b] + w * vertices[c]
-            d = np.linalg.norm(p - q)
-            if d < dist[k] and d < max_distance:
-                dist[k], closest[k] = d, q
-    return dist, closest
+    tri = np.asarray(vertices, dtype=np.float64)[np.asarray(triangles, dtype=np.int64)]
+    p = np.asarray(points, dtype=np.float64)
+    q, _ = closest_points_on_triangles(p[:, None, :], tri[None, :, 0], tri[None, :, 1], tri[None, :, 2])
+    d = np.linalg.norm(q - p[:, None, :], axis=-1)
+    best = d.argmin(axis=1)
+    rows = np.arange(len(p))
+    dist, closest = d[rows, best], q[rows, best]
+    far = dist >= max_distance
+    return np.where(far, np.inf, dist), np.where(far[:, None], 0.0, closest)
 
 
 def gather_positions(x, to_internal):
@@ -246,8 +218,8 @@ def gather_positions(x, to_internal):
     return x[to_internal]
 
 
-def health(flag, rolled_back, x, x_good, v):
-    """End-of-frame health rule (sim_kernels.apply_health + close_health). Returns
+def apply_health(flag, rolled_back, x, x_good, v):
+    """End-of-frame health rule (kernels.apply_health + close_health). Returns
     (x, x_good, v, (flag, restored), rolled_back)."""
     x, x_good, v = x.copy(), x_good.copy(), v.copy()
     if flag == 0:

@@ -302,7 +302,7 @@ class ClothSolver:
         """Refresh :attr:`positions` from the internal state."""
         import warp as wp
 
-        from splatwear.sim import sim_kernels as K
+        from splatwear.sim import kernels as K
 
         wp.launch(K.gather_positions, dim=self.num_particles, inputs=[self._x, self._to_internal], outputs=[self._out], device=self._wp_device)
 
@@ -310,7 +310,7 @@ class ClothSolver:
     def _frame_setup(self) -> None:
         import warp as wp
 
-        from splatwear.sim import sim_kernels as K
+        from splatwear.sim import kernels as K
 
         cfg = self.config
         wp.launch(K.interpolate_capsule_ends, dim=self._ends_sub.shape, inputs=[self._ends0, self._ends1], outputs=[self._ends_sub], device=self._wp_device)
@@ -329,7 +329,7 @@ class ClothSolver:
     def _query_layers(self) -> None:
         import warp as wp
 
-        from splatwear.sim import sim_kernels as K
+        from splatwear.sim import kernels as K
 
         for mesh in self._meshes:
             mesh.refit()
@@ -346,7 +346,7 @@ class ClothSolver:
         or one over all colours), layer springs, and capsules fused with the next prediction."""
         import warp as wp
 
-        from splatwear.sim import sim_kernels as K
+        from splatwear.sim import kernels as K
 
         cfg, dev, h = self.config, self._wp_device, self._h
         gravity = wp.vec3(0.0, cfg.gravity, 0.0)
@@ -395,7 +395,7 @@ class ClothSolver:
         """
         import warp as wp
 
-        from splatwear.sim import sim_kernels as K
+        from splatwear.sim import kernels as K
 
         dev = self._wp_device
         wp.launch(K.apply_health, dim=self.num_particles, inputs=[self._bad, self._rolled_back_flag, self._x, self._x_good, self._v], device=dev)
@@ -444,7 +444,7 @@ class ClothSolver:
         """Signed distance (P,) m of each particle to the nearest capsule surface at ``joints`` (B,3); < 0 inside."""
         import warp as wp
 
-        from splatwear.sim import sim_kernels as K
+        from splatwear.sim import kernels as K
 
         ends = self._capsule_ends(joints).detach().cpu().numpy().reshape(-1, 3)
         e = wp.array(ends.astype(np.float32), dtype=wp.vec3, device=self._wp_device)
@@ -469,7 +469,7 @@ class ClothSolver:
         """
         import warp as wp
 
-        from splatwear.sim import sim_kernels as K
+        from splatwear.sim import kernels as K
 
         if len(self._meshes) == 0:
             return np.zeros(0)

@@ -1,7 +1,7 @@
 """Gaussian skinning to a deforming triangle mesh (paper §3.3), torch tensors in and out.
 
 For each triangle, F = D · D_rest⁻¹ from its implicit tetrahedron (see
-:mod:`splatwear.skin.skin_kernels` for the maths) and R, the polar rotation of F. A Gaussian
+:mod:`splatwear.skin.kernels` for the maths) and R, the polar rotation of F. A Gaussian
 bound to triangle t with anchor vertex a and rest offset r (:class:`splatwear.garment.Binding`)
 moves to mean x_a + F_t r with covariance F_t Σ F_tᵀ; its SH colour is looked up along
 d_rest = R_tᵀ d, d the world view direction. Everything runs in Warp kernels on the device of
@@ -14,7 +14,8 @@ from __future__ import annotations
 import torch
 
 from splatwear.errors import SplatwearError
-from splatwear.splat.gaussians import GaussianSet, quat_to_rotmat
+from splatwear.core import quat_to_matrix
+from splatwear.splat import GaussianSet
 
 __all__ = ["TriangleGradients", "GaussianSkinner", "deformation_gradients", "skin_gaussians", "closest_triangles"]
 
@@ -103,7 +104,7 @@ class TriangleGradients:
         ``rotations=False`` the SVDs are skipped and R keeps stale values."""
         wp = _warp()
 
-        from splatwear.skin.skin_kernels import triangle_gradients_kernel
+        from splatwear.skin.kernels import triangle_gradients_kernel
 
         _check_vertices("vertices", vertices, self.num_vertices)
         vertices = vertices.detach().to(device=self.device, dtype=torch.float32).contiguous()
@@ -152,7 +153,7 @@ class GaussianSkinner:
         self.offset = binding.offset.to(torch.float32).contiguous()
         gaussians = gaussians.to(self.device)
         # M = R(q) S, so Σ = M Mᵀ and the deformed covariance (F M)(F M)ᵀ is symmetric PSD by construction
-        self.rest_sqrt_cov = (quat_to_rotmat(gaussians.quats) * gaussians.scales[:, None, :]).contiguous()
+        self.rest_sqrt_cov = (quat_to_matrix(gaussians.quats) * gaussians.scales[:, None, :]).contiguous()
         self.all_ids = torch.arange(n, dtype=torch.int64, device=self.device)
         self.means = torch.zeros(n, 3, device=self.device)
         self.covars = torch.zeros(n, 3, 3, device=self.device)
@@ -209,7 +210,7 @@ class GaussianSkinner:
         """
         wp = _warp()
 
-        from splatwear.skin.skin_kernels import mark_triangles_kernel, skin_gaussians_kernel
+        from splatwear.skin.kernels import mark_triangles_kernel, skin_gaussians_kernel
 
         ids = self.selected = self.select(mask)
         m = ids.shape[0]
@@ -247,7 +248,7 @@ class GaussianSkinner:
         :meth:`deform` (which must have computed rotations): the rasterizer's ``view_dirs``."""
         wp = _warp()
 
-        from splatwear.skin.skin_kernels import rest_view_dirs_kernel
+        from splatwear.skin.kernels import rest_view_dirs_kernel
 
         if self._count < 0:
             raise SplatwearError("rest_view_dirs needs the rotations: call deform(..., rotations=True) first")
@@ -278,7 +279,7 @@ def closest_triangles(vertices: torch.Tensor, triangles: torch.Tensor, points: t
     Warp BVH query (``wp.mesh_query_point_no_sign``). Degenerate triangles are never returned."""
     wp = _warp()
 
-    from splatwear.skin.skin_kernels import closest_triangle_kernel
+    from splatwear.skin.kernels import closest_triangle_kernel
 
     _check_vertices("vertices", vertices)
     _check_vertices("points", points)

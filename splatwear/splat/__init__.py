@@ -1,6 +1,6 @@
 """splatwear.splat: Gaussian sets, 3DGS PLY I/O and spherical harmonics."""
 
-from splatwear.splat.gaussians import GaussianSet, covariances_from, quat_to_rotmat
+from splatwear.splat.gaussians import GaussianSet, covariances_from
 from splatwear.splat.ply import PlyOpacityWarning, PlyQuaternionWarning, read_ply, write_ply
 from splatwear.splat.camera import intrinsics_from_fov, look_at
 from splatwear.splat.rasterize import Rasterizer, ScreenStats, rasterize
@@ -8,7 +8,6 @@ from splatwear.splat.sh import eval_sh, num_sh_coeffs, rgb_to_sh0, sh0_to_rgb, s
 
 __all__ = [
     "GaussianSet",
-    "quat_to_rotmat",
     "covariances_from",
     "read_ply",
     "write_ply",

@@ -18,10 +18,11 @@ from typing import Sequence
 import numpy as np
 import torch
 
+from splatwear.core.rotations import quat_to_matrix
 from splatwear.errors import SplatwearError
 from splatwear.splat.sh import num_sh_coeffs, sh_degree_of
 
-__all__ = ["GaussianSet", "quat_to_rotmat", "covariances_from"]
+__all__ = ["GaussianSet", "covariances_from"]
 
 _FIELDS = ("means", "quats", "log_scales", "logit_opacities", "sh")
 
@@ -94,7 +95,7 @@ class GaussianSet:
 
     def rotations(self) -> torch.Tensor:
         """Rotation matrices (N, 3, 3) of the normalised quaternions."""
-        return quat_to_rotmat(self.quats)
+        return quat_to_matrix(self.quats)
 
     def covariances(self) -> torch.Tensor:
         """World covariances Σ = R S Sᵀ Rᵀ, (N, 3, 3) in m²."""
@@ -168,19 +169,7 @@ class GaussianSet:
         )
 
 
-def quat_to_rotmat(quats: torch.Tensor) -> torch.Tensor:
-    """Rotation matrices (…, 3, 3) of quaternions (…, 4) in (w, x, y, z) order, normalised first."""
-    q = torch.nn.functional.normalize(quats, dim=-1)
-    w, x, y, z = q.unbind(-1)
-    rows = (
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-    )  # fmt: skip
-    return torch.stack(rows, dim=-1).reshape(*q.shape[:-1], 3, 3)
-
-
 def covariances_from(quats: torch.Tensor, log_scales: torch.Tensor) -> torch.Tensor:
     """Σ = R S Sᵀ Rᵀ (…, 3, 3) from quaternions (…, 4) wxyz and log standard deviations (…, 3)."""
-    m = quat_to_rotmat(quats) * torch.exp(log_scales).unsqueeze(-2)  # R S: column j scaled by s_j
+    m = quat_to_matrix(quats) * torch.exp(log_scales).unsqueeze(-2)  # R S: column j scaled by s_j
     return m @ m.transpose(-1, -2)

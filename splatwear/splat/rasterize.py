@@ -3,7 +3,7 @@
 :func:`rasterize` is the function API; :class:`Rasterizer` is the object behind it, which keeps
 its buffers between frames (regrown only when a frame needs more) and can time its stages.
 The maths of each stage is in ``docs/rasterizer.md``; the kernels in
-:mod:`splatwear.splat.rasterize_kernels`; a dense torch reference in
+:mod:`splatwear.splat.kernels`; a dense torch reference in
 :mod:`splatwear.splat.reference`.
 
 Output of one frame (H, W = height, width):
@@ -197,7 +197,7 @@ class Rasterizer:
     def _ensure_gaussians(self, n: int) -> None:
         if n <= self._n_cap:
             return
-        from splatwear.splat.rasterize_kernels import Splat
+        from splatwear.splat.kernels import Splat
 
         wp, dev = self._wp, self._wp_device
         cap = self._grow(n)
@@ -243,7 +243,7 @@ class Rasterizer:
             "last_id": torch.empty(height, width, dtype=torch.int64, **kw),
         }
         self._last_slot_t = torch.empty(height, width, dtype=torch.int32, **kw)
-        from splatwear.splat.rasterize_kernels import PixelState
+        from splatwear.splat.kernels import PixelState
 
         self._state = wp.empty((height, width), dtype=PixelState, device=self._wp_device)
         tiles_x = (width + self.config.tile_size - 1) // self.config.tile_size
@@ -339,7 +339,7 @@ class Rasterizer:
 
     def _render_warp(self, inputs: dict, cam: CameraModel, bg: tuple[float, float, float]) -> dict:
         wp, dev, cfg = self._wp, self._wp_device, self.config
-        import splatwear.splat.rasterize_kernels as kern
+        import splatwear.splat.kernels as kern
 
         n = inputs["means"].shape[0]
         h, w = cam.height, cam.width
@@ -494,10 +494,10 @@ class Rasterizer:
         """Carry per-Gaussian gradients of the projected centre, conic and colour (``grads`` as
         :meth:`composite_backward` returns) back to the inputs (``inputs`` as
         :func:`prepare_inputs` returns) of the drawn Gaussians: Warp's adjoint of
-        :func:`~splatwear.splat.rasterize_kernels.project_drawn`. Returns float32 gradients
+        :func:`~splatwear.splat.kernels.project_drawn`. Returns float32 gradients
         ``means``, ``quats``, ``scales``, ``covars``, ``sh``, ``view_dirs`` (zeros where absent
         or not drawn) and the drawn Gaussians' ``conic`` (N, 3)."""
-        import splatwear.splat.rasterize_kernels as kern
+        import splatwear.splat.kernels as kern
 
         wp, dev, cfg, cam = self._wp, self._wp_device, self.config, record.cam
         ids = record.visible.nonzero().squeeze(1).to(torch.int32)
@@ -566,7 +566,7 @@ class Rasterizer:
         """Gradients of a loss w.r.t. each Gaussian's projected quantities, given its gradients
         w.r.t. the ``rgb`` (H, W, 3) and ``alpha`` (H, W) outputs of the frame ``record``:
         ``xy`` (N, 2) px, ``conic`` (N, 3), ``opacity`` (N,), ``colour`` (N, 3), float32."""
-        import splatwear.splat.rasterize_kernels as kern
+        import splatwear.splat.kernels as kern
 
         wp, dev, cfg = self._wp, self._wp_device, self.config
         cam, n = record.cam, record.num_gaussians
@@ -672,7 +672,7 @@ class RasterizeFunction(torch.autograd.Function):
     give per-Gaussian gradients of the projected centre, conic, opacity and colour
     (:meth:`Rasterizer.composite_backward`); the background's gradient is Σ_pixels ∂L/∂rgb ·
     T_final; the rest is torch autograd through the projection
-    (:func:`splatwear.splat.reference.project_reference`) of the Gaussians that were drawn."""
+    (:func:`splatwear.splat.reference.project_gaussians`) of the Gaussians that were drawn."""
 
     @staticmethod
     def forward(ctx, rasterizer, frame, stats, means, quats, scales, opacities, sh, view_dirs, covars, background):

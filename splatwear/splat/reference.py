@@ -6,8 +6,8 @@ the depth-sorted Gaussians: small scenes only (tests). No tiles are involved, so
 with the tiled kernels also checks the binning.
 
 Everything here is differentiable with torch autograd and keeps the inputs' dtype (float64
-for ``gradcheck``): :func:`composite_reference` is the reference of the compositing backward
-kernels, and :func:`project_reference` is also the projection's backward pass of
+for ``gradcheck``): :func:`composite_pixels` is the reference of the compositing backward
+kernels, and :func:`project_gaussians` is also the projection's backward pass of
 :func:`splatwear.splat.rasterize.rasterize` (autograd through it, see ``docs/rasterizer.md``).
 """
 
@@ -19,14 +19,14 @@ import torch
 
 from splatwear.config import RenderConfig
 from splatwear.splat.camera import resolve_camera
-from splatwear.splat.gaussians import quat_to_rotmat
+from splatwear.core import quat_to_matrix
 from splatwear.splat.rasterize import _background, prepare_inputs
 from splatwear.splat.sh import eval_sh
 
-__all__ = ["project_reference", "composite_reference", "rasterize_reference"]
+__all__ = ["project_gaussians", "composite_pixels", "rasterize"]
 
 
-def project_reference(inputs: dict, cam, config: RenderConfig) -> dict:
+def project_gaussians(inputs: dict, cam, config: RenderConfig) -> dict:
     """Per-Gaussian projection (torch, the dtype of ``inputs["means"]``): pixel centre ``xy`` (N, 2), ``conic`` (N, 3) =
     (a, b, c) of Σ₂⁻¹ = [[a, b], [b, c]], camera ``depth`` (N,), ``colour`` (N, 3), and ``valid``
     (N,) = in front of the near plane, opacity ≥ alpha_min and a positive-definite Σ₂."""
@@ -39,7 +39,7 @@ def project_reference(inputs: dict, cam, config: RenderConfig) -> dict:
     if inputs["covars"] is not None:
         sigma = inputs["covars"]
     else:
-        m = quat_to_rotmat(inputs["quats"]) * inputs["scales"].unsqueeze(-2)
+        m = quat_to_matrix(inputs["quats"]) * inputs["scales"].unsqueeze(-2)
         sigma = m @ m.transpose(-1, -2)
     sigma_cam = rot @ sigma @ rot.T
     zeros = torch.zeros_like(z)
@@ -78,7 +78,7 @@ def project_reference(inputs: dict, cam, config: RenderConfig) -> dict:
     }
 
 
-def rasterize_reference(
+def rasterize(
     means: torch.Tensor,
     quats: torch.Tensor | None,
     scales: torch.Tensor | None,
@@ -106,14 +106,14 @@ def rasterize_reference(
     if means.shape[0] == 0:
         proj = {"xy": means[:, :2], "conic": means, "depth": means[:, 0], "colour": means, "valid": means[:, 0] > 0}
     else:
-        proj = project_reference(inputs, cam, config)
-    return composite_reference(proj, inputs["opacities"], background, int(width), int(height), config)
+        proj = project_gaussians(inputs, cam, config)
+    return composite_pixels(proj, inputs["opacities"], background, int(width), int(height), config)
 
 
-def composite_reference(
+def composite_pixels(
     proj: dict, opacities: torch.Tensor, background: torch.Tensor, width: int, height: int, config: RenderConfig
 ) -> dict[str, torch.Tensor]:
-    """Front-to-back compositing of projected Gaussians (``proj`` as :func:`project_reference`
+    """Front-to-back compositing of projected Gaussians (``proj`` as :func:`project_gaussians`
     returns, opacities (N,), background (3,)) into the outputs of
     :func:`~splatwear.splat.rasterize.rasterize`; differentiable in xy, conic, colour, depth,
     opacities and background."""

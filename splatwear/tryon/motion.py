@@ -43,7 +43,7 @@ def _segment(clip) -> tuple[np.ndarray, np.ndarray]:
 
 def _transition(rot_a, trans_a, rot_b, trans_b, frames: int) -> tuple[np.ndarray, np.ndarray]:
     """``frames`` in-between poses from pose a (B,3,3) to pose b, smoothstep-eased, ends excluded."""
-    from splatwear.motion.rotations import slerp
+    from splatwear.core import slerp
 
     s = np.arange(1, frames + 1) / (frames + 1)
     w = s * s * (3.0 - 2.0 * s)

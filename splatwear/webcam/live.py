@@ -224,7 +224,7 @@ class WebcamTryOn:
         self._sim_time = 0.0
 
     def _target(self, fitted: FittedPose, now: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
-        from splatwear.motion.rotations import angle_between_rotations, slerp
+        from splatwear.core import angle_between_rotations, slerp
 
         if self._origin is None:
             self._origin = fitted.root_translation.copy()
@@ -253,7 +253,7 @@ class WebcamTryOn:
         """Fit, simulate, render and composite one tracked frame; ``frame_time`` (s) is the
         frame's place on the timeline the cloth follows (default its capture time)."""
         from splatwear.device import synchronize
-        from splatwear.motion.rotations import slerp
+        from splatwear.core import slerp
 
         t0, c0 = time.perf_counter(), time.thread_time()
         frame = tracked.frame

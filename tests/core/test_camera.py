@@ -10,7 +10,7 @@ import torch
 from splatwear.core import Camera
 from splatwear.errors import SplatwearError
 from splatwear.splat.camera import intrinsics_from_fov, look_at
-from splatwear.splat.gaussians import quat_to_rotmat
+from splatwear.core import quat_to_matrix as quat_to_rotmat
 
 
 def rotmat_to_quat(r: torch.Tensor) -> torch.Tensor:

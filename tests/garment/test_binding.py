@@ -5,7 +5,7 @@ import torch
 from splatwear.errors import SplatwearError
 from splatwear.garment import Binding, bind_gaussians
 from splatwear.skin import GaussianSkinner
-from splatwear.skin.reference import closest_triangles_ref
+from splatwear.skin import reference
 from splatwear.splat import GaussianSet
 
 from _realdata import DATA
@@ -40,7 +40,7 @@ def test_nearest_triangle_agrees_with_brute_force(device):
     binding = bind_gaussians(vertices.to(device), triangles.to(device), gaussians.to(device))
     assert binding.device.type == device
     binding = binding.to("cpu")
-    distance, best = closest_triangles_ref(vertices, triangles, gaussians.means)
+    distance, best = reference.closest_triangle(vertices, triangles, gaussians.means)
     nearest = distance.min(dim=1).values
     assert torch.allclose(distance.gather(1, binding.triangle[:, None])[:, 0], nearest, atol=1e-6)
     ordered = distance.topk(2, dim=1, largest=False).values

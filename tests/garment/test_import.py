@@ -133,7 +133,7 @@ def _raise_sleeves(surface, v, degrees: float):
     """The tee as draped on an avatar with its arms raised ``degrees`` further (towards a T-pose):
     the sleeve vertices turned about the shoulder joints."""
     from splatwear.body import PART_NAMES
-    from splatwear.motion.rotations import axis_angle
+    from splatwear.core import axis_angle
 
     _, _, _, part = surface.signed_distance(v)
     out = v.copy()

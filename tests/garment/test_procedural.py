@@ -64,7 +64,7 @@ def _boundary_loops(f):
 
 
 def _max_dihedral_deg(v, f):
-    from splatwear.garment.geometry import triangle_normals
+    from splatwear.core import triangle_normals
 
     n = triangle_normals(v, f)
     _, face_edge, count = unique_edges(f)

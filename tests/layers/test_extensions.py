@@ -7,7 +7,7 @@ import torch
 
 from splatwear.config import LayerConfig
 from splatwear.layers import LayerResolver, UserCamera, edge_neighbours, triangle_layers
-from splatwear.layers.reference import grow_reference
+from splatwear.layers import reference
 from splatwear.layers.synthetic import concat_meshes, grid_sheet, tube
 from splatwear.splat.camera import intrinsics_from_fov, look_at
 
@@ -50,7 +50,7 @@ def test_grow_kernel_matches_reference(device, rings):
     out = grown.resolve(verts, user).cpu().numpy()
     bad = set(np.nonzero(grown.bad_triangles().cpu().numpy())[0].tolist())
     assert bad and bad == set(np.nonzero(plain.bad_triangles().cpu().numpy())[0].tolist())
-    np.testing.assert_array_equal(out, grow_reference(base, tris_np, layer.numpy(), bad, rings))
+    np.testing.assert_array_equal(out, reference.grow(base, tris_np, layer.numpy(), bad, rings))
     assert out.sum() > base.sum()
     assert not out[sorted(bad)].any()
 

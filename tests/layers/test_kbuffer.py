@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from splatwear.layers import KLayerRasterizer, UserCamera, VirtualCameraRig, decode_keys
-from splatwear.layers.reference import project_reference, rasterize_reference
+from splatwear.layers import reference
 from splatwear.layers.synthetic import grid_sheet
 from splatwear.splat.camera import intrinsics_from_fov, look_at
 
@@ -30,7 +30,7 @@ def test_rasterizer_matches_brute_force(device, strategy):
     keys = KLayerRasterizer(k, strategy, device=device).rasterize(
         torch.from_numpy(verts).to(device), torch.from_numpy(tris).to(device, torch.int32), views
     )
-    ref = rasterize_reference(verts, tris, views.viewmats.cpu().numpy(), views.proj.cpu().numpy(), views.ortho.cpu().numpy(), res, k)
+    ref = reference.rasterize(verts, tris, views.viewmats.cpu().numpy(), views.proj.cpu().numpy(), views.ortho.cpu().numpy(), res, k)
     assert (ref != -1).sum() > 500  # plenty of fragments, several layers deep
     assert (ref[:, k - 1] != -1).sum() > 10
     np.testing.assert_array_equal(keys.cpu().numpy(), ref)
@@ -42,7 +42,7 @@ def test_projection_kernel_matches_reference(device):
     r = KLayerRasterizer(2, device=device)
     sx, sy, sz = (t.cpu().numpy() for t in r.project(torch.from_numpy(verts).to(device), views))
     for v in range(views.count):
-        rx, ry, rz = project_reference(verts, views.viewmats[v].cpu().numpy(), views.proj[v].cpu().numpy(), bool(views.ortho[v]), 0.01)
+        rx, ry, rz = reference.project_vertices(verts, views.viewmats[v].cpu().numpy(), views.proj[v].cpu().numpy(), bool(views.ortho[v]), 0.01)
         np.testing.assert_array_equal(sx[v], rx)
         np.testing.assert_array_equal(sy[v], ry)
         np.testing.assert_array_equal(sz[v], rz)
@@ -93,7 +93,7 @@ def test_key_constants_are_the_intended_unsigned_sentinels():
     int32 constant in Warp, where 2⁶⁴−1 and 2³²−1 both become −1)."""
     import warp as wp
 
-    from splatwear.layers.kbuffer_kernels import EMPTY_KEY, EMPTY_KEY_U64, ID_MASK, ID_MASK_U64
+    from splatwear.layers.kernels import EMPTY_KEY, EMPTY_KEY_U64, ID_MASK, ID_MASK_U64
 
     assert type(EMPTY_KEY_U64) is wp.uint64 and int(EMPTY_KEY_U64) == EMPTY_KEY == 2**64 - 1
     assert type(ID_MASK_U64) is wp.uint64 and int(ID_MASK_U64) == ID_MASK == 2**32 - 1

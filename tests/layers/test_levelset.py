@@ -6,7 +6,7 @@ import torch
 
 from splatwear.errors import SplatwearError
 from splatwear.layers import LevelSetProjector, layer_offsets
-from splatwear.layers.reference import levelset_reference, winding_number_reference
+from splatwear.layers import reference
 from splatwear.layers.synthetic import tube
 
 
@@ -17,7 +17,7 @@ def _body():
 
 def test_winding_number_reference_is_inside_outside():
     verts, tris = _body()
-    w = winding_number_reference(verts, tris, np.array([[0.0, 0.3, 0.0], [0.0, 0.3, 0.5], [0.0, 1.0, 0.0]]))
+    w = reference.winding_number(verts, tris, np.array([[0.0, 0.3, 0.0], [0.0, 0.3, 0.5], [0.0, 1.0, 0.0]]))
     np.testing.assert_allclose(w, [1.0, 0.0, 0.0], atol=1e-9)
 
 
@@ -37,7 +37,7 @@ def test_projection_matches_reference(device, mode):
     out = proj.project(scene).cpu().numpy()
     np.testing.assert_array_equal(out[: len(verts)], verts)  # the body is untouched
     level = np.repeat(offsets, 60)
-    expected = levelset_reference(verts, tris, points, level, exact=mode == "exact")
+    expected = reference.levelset_project(verts, tris, points, level, exact=mode == "exact")
     np.testing.assert_allclose(out[len(verts) :], expected, atol=2e-5)
     moved = np.linalg.norm(out[len(verts) :] - points, axis=1) > 1e-6
     if mode == "inside":  # some were inside their level set and moved, some were outside and stayed

@@ -148,7 +148,7 @@ def write_deepmimic(path, loop="wrap", frames=None):
 def max_step_degrees(clip, skeleton) -> float:
     """Largest change of any bone's world rotation between consecutive playback frames, in degrees,
     including the wrap from the last frame back to ``loop_start`` for loops."""
-    from splatwear.motion.rotations import angle_between_rotations
+    from splatwear.core import angle_between_rotations
 
     world, _ = skeleton.forward(clip.rotations.double().numpy(), clip.root_translation.double().numpy())
     steps = [angle_between_rotations(world[1:], world[:-1])]

@@ -8,7 +8,7 @@ import torch
 
 from splatwear.errors import SplatwearError
 from splatwear.motion import MotionClip
-from splatwear.motion.rotations import angle_between_rotations, rot_y, rot_z, slerp
+from splatwear.core import angle_between_rotations, rot_y, rot_z, slerp
 
 
 def _spin_clip(frames=8, bones=3, fps=10.0, loop=True):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from splatwear.motion.posing import Poser
-from splatwear.motion.rotations import rotvec_to_matrix
+from splatwear.core import rotvec_to_matrix
 
 
 def test_forward_kinematics_matches_body_pose(body, skeleton):

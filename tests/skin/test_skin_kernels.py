@@ -5,8 +5,8 @@ import warp as wp
 
 from splatwear.garment import Binding
 from splatwear.skin import GaussianSkinner, TriangleGradients, closest_triangles
-from splatwear.skin.reference import closest_triangles_ref, deformation_gradients_ref, skin_gaussians_ref
-from splatwear.skin.skin_kernels import polar_rotation
+from splatwear.skin import reference
+from splatwear.skin.kernels import polar_rotation
 from splatwear.splat import GaussianSet
 
 
@@ -46,7 +46,7 @@ def test_triangle_gradients_match_reference(device):
     rest, tris = bumpy_sphere()
     deformed = random_deformation(rest)
     f, r = TriangleGradients(rest, tris, device).compute(deformed.to(device))
-    f_ref, r_ref = deformation_gradients_ref(rest, tris, deformed)
+    f_ref, r_ref = reference.triangle_gradients(rest, tris, deformed)
     assert torch.allclose(f.cpu().double(), f_ref, atol=2e-5)
     assert torch.allclose(r.cpu().double(), r_ref, atol=1e-4)
     assert torch.allclose(torch.linalg.det(r.cpu().double()), torch.ones(len(tris), dtype=torch.float64), atol=1e-5)
@@ -57,7 +57,7 @@ def test_skin_kernel_matches_reference(device):
     gaussians, binding = random_gaussians_on(rest, tris, 500)
     deformed = random_deformation(rest)
     means, covars, rots = GaussianSkinner(rest, tris, binding, gaussians, device).deform(deformed.to(device))
-    m_ref, c_ref, r_ref = skin_gaussians_ref(rest, tris, deformed, binding.triangle, binding.anchor, binding.offset,
+    m_ref, c_ref, r_ref = reference.skin_gaussians(rest, tris, deformed, binding.triangle, binding.anchor, binding.offset,
                                              gaussians.quats, gaussians.log_scales)  # fmt: skip
     assert torch.allclose(means.cpu().double(), m_ref, atol=2e-6)
     scale = c_ref.abs().amax(dim=(1, 2), keepdim=True)
@@ -100,7 +100,7 @@ def test_closest_triangles_match_brute_force(device):
     g = torch.Generator().manual_seed(4)
     points = 0.35 * torch.randn(400, 3, generator=g)
     face, closest = closest_triangles(rest.to(device), tris.to(device), points.to(device))
-    distance, best = closest_triangles_ref(rest, tris, points)
+    distance, best = reference.closest_triangle(rest, tris, points)
     mine = distance.gather(1, face.cpu()[:, None])[:, 0]
     assert torch.allclose(mine, distance.min(dim=1).values, atol=1e-6)
     assert torch.allclose(torch.linalg.norm(closest.cpu().double() - points.double(), dim=1), mine, atol=1e-6)
@@ -112,7 +112,7 @@ def test_closest_triangles_match_brute_force(device):
 
 def test_skin_kernels_compile_for_cuda(tmp_path):
     """The CUDA build of the same kernels (sm_90, ahead of time; no GPU needed)."""
-    import splatwear.skin.skin_kernels as kernels
+    import splatwear.skin.kernels as kernels
 
     artifacts = wp.compile_aot_module(kernels, arch=90, module_dir=tmp_path)
     assert artifacts and all(p.exists() and p.stat().st_size > 0 for p in artifacts)

@@ -5,7 +5,8 @@ import pytest
 import torch
 
 from splatwear.errors import SplatwearError
-from splatwear.splat import GaussianSet, covariances_from, quat_to_rotmat
+from splatwear.core import quat_to_matrix
+from splatwear.splat import GaussianSet, covariances_from
 
 
 def random_set(n: int, degree: int = 3, seed: int = 0, device="cpu") -> GaussianSet:
@@ -97,7 +98,7 @@ def test_to_device_and_clone(device):
 def test_rotations_match_axis_angle_and_covariance():
     # 90° about +Y: (w, x, y, z) = (cos 45°, 0, sin 45°, 0) maps +X to −Z.
     q = torch.tensor([[math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0]]) * 3.0  # unnormalised on purpose
-    r = quat_to_rotmat(q)[0]
+    r = quat_to_matrix(q)[0]
     assert torch.allclose(r @ torch.tensor([1.0, 0.0, 0.0]), torch.tensor([0.0, 0.0, -1.0]), atol=1e-6)
     cov = covariances_from(q, torch.log(torch.tensor([[0.1, 0.2, 0.3]])))[0]
     # the X axis (σ 0.1) now lies along Z, Y stays, Z (σ 0.3) along X

@@ -12,7 +12,7 @@ from splatwear.errors import SplatwearError
 from splatwear.splat.camera import intrinsics_from_fov, look_at, resolve_camera
 from splatwear.splat.gaussians import covariances_from
 from splatwear.splat.rasterize import Rasterizer, prepare_inputs, rasterize
-from splatwear.splat.reference import project_reference, rasterize_reference
+from splatwear.splat import reference
 from splatwear.splat.sh import eval_sh
 
 W, H = 40, 34  # not tile multiples: edge tiles are partial
@@ -46,7 +46,7 @@ def camera_args(kind: str) -> dict:
 def render_both(scene, cam, config=None, device="cpu", **kw):
     rast = Rasterizer(device, config or RenderConfig())
     ours = {k: v.clone() for k, v in rast.render(**scene, **cam, width=W, height=H, **kw).items()}
-    ref = rasterize_reference(**scene, **cam, width=W, height=H, **kw)
+    ref = reference.rasterize(**scene, **cam, width=W, height=H, **kw)
     return ours, ref
 
 
@@ -111,7 +111,7 @@ def test_projection_kernel_matches_reference(device):
     rast = Rasterizer(device)
     rast.render(**scene, **cam, width=W, height=H)
     inputs = prepare_inputs(scene["means"], scene["quats"], scene["scales"], scene["opacities"], scene["sh"])
-    proj = project_reference(inputs, resolve_camera(cam["viewmat"], cam["K"], W, H), RenderConfig())
+    proj = reference.project_gaussians(inputs, resolve_camera(cam["viewmat"], cam["K"], W, H), RenderConfig())
     n = scene["means"].shape[0]
     drawn = torch.from_numpy(rast._touched.numpy()[:n]).to(device) > 0
     assert drawn.sum() > n // 2 and bool((proj["valid"] | ~drawn).all())
@@ -250,12 +250,12 @@ def test_rigid_motion_of_scene_and_camera_leaves_the_image(device):
     """Rotate + translate the world (means, covariances F Σ Fᵀ with F = Q) and the camera with
     it; SH directions rotated back into the rest frame (what skinning supplies) → same image."""
     from splatwear.splat.camera import camera_centre
-    from splatwear.splat.gaussians import quat_to_rotmat
+    from splatwear.core import quat_to_matrix
 
     scene = random_scene(seed=14, n=50, degree=3, device=device)
     cam = camera_args("perspective")
     before = rasterize(**scene, **cam, width=W, height=H)
-    q = quat_to_rotmat(torch.tensor([0.8, 0.3, -0.4, 0.2])).to(device)
+    q = quat_to_matrix(torch.tensor([0.8, 0.3, -0.4, 0.2])).to(device)
     shift = torch.tensor([0.3, -1.0, 2.0], device=device)
     motion = torch.eye(4, device=device)
     motion[:3, :3], motion[:3, 3] = q, shift
@@ -333,7 +333,7 @@ def test_kernels_compile_for_cuda(tmp_path):
     so machines without a GPU still check it."""
     import warp as wp
 
-    import splatwear.splat.rasterize_kernels as kernels
+    import splatwear.splat.kernels as kernels
 
     artifacts = wp.compile_aot_module(kernels, arch=90, module_dir=tmp_path, use_ptx=True)
     assert artifacts and all(p.is_file() and p.stat().st_size > 0 for p in artifacts)

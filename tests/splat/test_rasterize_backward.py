@@ -10,7 +10,7 @@ from splatwear.config import RenderConfig
 from splatwear.splat.camera import resolve_camera
 from splatwear.splat.gaussians import covariances_from
 from splatwear.splat.rasterize import Rasterizer, ScreenStats, prepare_inputs, rasterize
-from splatwear.splat.reference import composite_reference, project_reference, rasterize_reference
+from splatwear.splat import reference
 
 from test_rasterize import H, W, camera_args, random_scene
 
@@ -45,7 +45,7 @@ def test_kernel_gradients_match_the_float64_reference(device, order, kind, degre
     cam = camera_args(kind)
     rast = Rasterizer(device, RenderConfig(composite=order, cpu_threads=2))
     ours = gradients(rast.rasterize, scene, cam, torch.float32)
-    ref = gradients(rasterize_reference, {k: v.cpu() for k, v in scene.items()}, cam, torch.float64)
+    ref = gradients(reference.rasterize, {k: v.cpu() for k, v in scene.items()}, cam, torch.float64)
     assert_close({k: v.cpu() for k, v in ours.items()}, ref)
 
 
@@ -55,7 +55,7 @@ def test_gradients_through_covariances_and_view_directions(device):
     scene["quats"] = scene["scales"] = None
     scene["view_dirs"] = torch.randn(60, 3, generator=torch.Generator().manual_seed(1)).to(device)
     ours = gradients(rasterize, scene, camera_args("perspective"), torch.float32)
-    ref = gradients(rasterize_reference, {k: None if v is None else v.cpu() for k, v in scene.items()},
+    ref = gradients(reference.rasterize, {k: None if v is None else v.cpu() for k, v in scene.items()},
                     camera_args("perspective"), torch.float64)  # fmt: skip
     assert set(ours) == {"means", "opacities", "sh", "covars", "view_dirs", "background"}
     assert_close({k: v.cpu() for k, v in ours.items()}, ref)
@@ -73,10 +73,10 @@ def test_composite_backward_kernel_matches_autograd_of_the_composite_reference()
     wr, wa = loss_weights(H, W)
     ((out["rgb"] * wr).sum() + (out["alpha"] * wa).sum()).backward()
     cam = resolve_camera(cam_args["viewmat"], cam_args["K"], W, H)
-    proj = project_reference(prepare_inputs(**{k: v.double() for k, v in scene.items()}, keep_graph=True), cam, config)
+    proj = reference.project_gaussians(prepare_inputs(**{k: v.double() for k, v in scene.items()}, keep_graph=True), cam, config)
     proj = {k: v.detach().requires_grad_(v.is_floating_point()) for k, v in proj.items()}
     opac = scene["opacities"].double().requires_grad_(True)
-    ref = composite_reference(proj, opac, torch.zeros(3, dtype=torch.float64), W, H, config)
+    ref = reference.composite_pixels(proj, opac, torch.zeros(3, dtype=torch.float64), W, H, config)
     ((ref["rgb"] * wr.double()).sum() + (ref["alpha"] * wa.double()).sum()).backward()
     drawn = stats.visible
     assert drawn.sum() >= 20 and not drawn[:3].any()  # culled: behind, off-screen, in front of near
@@ -104,7 +104,7 @@ def test_reference_gradcheck_float64():
     probes = torch.randn(3, 8, 10, 4, generator=torch.Generator().manual_seed(9), dtype=torch.float64)
 
     def fn(*args):  # three random linear functionals of (rgb, alpha): few backward passes
-        out = rasterize_reference(**dict(zip(names, args[:-1])), **cam, width=10, height=8, background=args[-1])
+        out = reference.rasterize(**dict(zip(names, args[:-1])), **cam, width=10, height=8, background=args[-1])
         image = torch.cat([out["rgb"], out["alpha"][..., None]], -1)
         return (probes * image).sum((1, 2, 3))
 

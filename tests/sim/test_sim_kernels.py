@@ -11,7 +11,7 @@ from splatwear.sim.prepare import capsule_distances, mesh_constraints, pack_dist
 from splatwear.sim.synthetic import cloth_square, cylinder
 
 wp = pytest.importorskip("warp")
-from splatwear.sim import sim_kernels as K  # noqa: E402
+from splatwear.sim import kernels as K  # noqa: E402
 
 ATOL = 2e-5
 
@@ -204,7 +204,7 @@ def test_layer_query_matches_brute_force(device):
     )
     t, b = tri.numpy().copy(), bary.numpy().copy()
     q = b[:, :1] * x[t[:, 0]] + b[:, 1:] * x[t[:, 1]] + (1 - b.sum(1, keepdims=True)) * x[t[:, 2]]
-    dist_ref, _ = ref.nearest_triangles(x[outer], x[:n_inner], fi, 0.05)
+    dist_ref, _ = ref.query_layer_triangles(x[outer], x[:n_inner], fi, 0.05)
     np.testing.assert_allclose(np.linalg.norm(x[outer] - q, axis=1), dist_ref, atol=ATOL)
     # Next frame: the answer above bounds the search; moved particles get the same triangles as
     # a fresh unbounded search.
@@ -264,7 +264,7 @@ def test_layer_signed_distance_matches_brute_force(device):
                 _arr(np.array([mesh.id], dtype=np.uint64), wp.uint64, device), 0.05],
         outputs=[out], device=device,
     )
-    dist_ref, _ = ref.nearest_triangles(points, vi, fi, 0.05)
+    dist_ref, _ = ref.query_layer_triangles(points, vi, fi, 0.05)
     expected = np.where(radius < 0.1, -1.0, 1.0) * dist_ref
     np.testing.assert_allclose(out.numpy(), expected, atol=ATOL)
 
@@ -328,7 +328,7 @@ def test_health_matches_reference(device, flag, rolled_back):
     xw, gw, vw = _v3(x, device), _v3(x_good, device), _v3(v, device)
     wp.launch(K.apply_health, dim=7, inputs=[bad, rb, xw, gw, vw], device=device)
     wp.launch(K.close_health, dim=1, inputs=[bad, rb, report], device=device)
-    x_ref, good_ref, v_ref, report_ref, rb_ref = ref.health(flag, rolled_back, x, x_good, v)
+    x_ref, good_ref, v_ref, report_ref, rb_ref = ref.apply_health(flag, rolled_back, x, x_good, v)
     for got, want in ((xw, x_ref), (gw, good_ref), (vw, v_ref)):
         np.testing.assert_allclose(got.numpy(), want, atol=ATOL)
     assert tuple(report.numpy()) == report_ref and int(rb.numpy()[0]) == rb_ref and int(bad.numpy()[0]) == 0

@@ -30,16 +30,17 @@ spans, each CPU thread adding into its own gradient row) — giving per-Gaussian
 the pixel centre, conic, opacity and colour; then Warp's automatic adjoint of :func:`project_drawn` (the projection of the drawn
 Gaussians, the same functions as :func:`project_gaussians`) carries them back to the inputs.
 
-Slow counterparts used by the tests: :func:`splatwear.splat.reference.project_reference`
+Slow counterparts used by the tests: :func:`splatwear.splat.reference.project_gaussians`
 (stage 1), a Python tile-list construction (stages 2–6, ``tests/splat/test_rasterize.py``)
-and :func:`splatwear.splat.reference.rasterize_reference` (the whole image); autograd through
-:func:`splatwear.splat.reference.composite_reference` for the backward kernels.
+and :func:`splatwear.splat.reference.rasterize` (the whole image); autograd through
+:func:`splatwear.splat.reference.composite_pixels` for the backward kernels.
 """
 
 from __future__ import annotations
 
 import warp as wp
 
+from splatwear.core.kernels import quat_to_matrix
 from splatwear.splat.sh import SH_C0, SH_C1, SH_C2, SH_C3
 
 __all__ = [
@@ -129,17 +130,7 @@ def sh_colour(sh: wp.array2d(dtype=wp.vec3), i: int, degree: int, d: wp.vec3) ->
 @wp.func
 def covariance_from_quat_scale(q: wp.vec4, s: wp.vec3) -> wp.mat33:
     """Σ = R S Sᵀ Rᵀ with R from the (w, x, y, z) quaternion ``q`` (normalised here), S = diag(s)."""
-    qn = wp.normalize(q)
-    w = qn[0]
-    x = qn[1]
-    y = qn[2]
-    z = qn[3]
-    r = wp.mat33(
-        1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y),
-        2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x),
-        2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y),
-    )  # fmt: skip
-    m = r * wp.diag(s)
+    m = quat_to_matrix(q) * wp.diag(s)
     return m * wp.transpose(m)
 
 

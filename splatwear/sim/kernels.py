@@ -1,7 +1,7 @@
 """Warp kernels of the XPBD cloth solver (:class:`splatwear.sim.ClothSolver` launches them).
 
 Every kernel has a plain numpy twin in :mod:`splatwear.sim.reference`, compared in
-``tests/sim/test_kernels.py``. Units: metres, seconds, kilograms; ``h`` is the substep length.
+``tests/sim/test_sim_kernels.py``. Units: metres, seconds, kilograms; ``h`` is the substep length.
 
 One substep is three launches (``predict`` runs once per frame; later substeps' predictions
 are fused into the previous substep's ``collide_capsules``)::
@@ -50,6 +50,18 @@ def segment_param(p: wp.vec3, a: wp.vec3, b: wp.vec3) -> float:
     return t
 
 
+@wp.func
+def friction(p: wp.vec3, rel: wp.vec3, n: wp.vec3, push: float, mu_static: float, mu_kinetic: float) -> wp.vec3:
+    """Coulomb friction of a contact that moved p by ``push`` (m) along the normal n: the
+    tangential part of ``rel`` (p's motion over the substep relative to the surface) is
+    cancelled when shorter than μ_s·push, else shortened by μ_k·push. Returns the new p."""
+    tang = rel - n * wp.dot(rel, n)
+    tl = wp.length(tang)
+    if tl < mu_static * push:
+        return p - tang
+    if tl > 0.0:
+        return p - tang * wp.min(mu_kinetic * push / tl, 1.0)
+    return p
 
 
 @wp.func
@@ -159,8 +171,8 @@ def solve_layer(
     projections ratcheting the cloth sideways.
     Only the outer particle moves (the inner garment acts as kinematic here), so particles are
     independent and the launch order does not matter. λ is clamped to pushes (λ ≥ 0).
-    Friction: the tangential motion of x relative to q over the substep is cancelled when below
-    μ_s·Δn and otherwise reduced by μ_k·Δn, where Δn is the normal correction.
+    Friction (:func:`friction`): the tangential motion of x relative to q over the substep is
+    cancelled when below μ_s·Δn and otherwise reduced by μ_k·Δn, Δn the normal correction.
     """
     k = wp.tid()
     t = tri[k]
@@ -206,14 +218,7 @@ def solve_layer(
         return
     push = w * dlam
     p = p + n * push
-    rel = (p - x_prev[i]) - (q - q_prev)
-    tang = rel - n * wp.dot(rel, n)
-    tl = wp.length(tang)
-    if tl < mu_static[i] * push:
-        p = p - tang
-    elif tl > 0.0:
-        p = p - tang * wp.min(mu_kinetic[i] * push / tl, 1.0)
-    x[i] = p
+    x[i] = friction(p, (p - x_prev[i]) - (q - q_prev), n, push, mu_static[i], mu_kinetic[i])
 
 
 @wp.kernel
@@ -314,13 +319,7 @@ def collide_capsules(
                     touched = 1
                     p = p + n * push
                     surface_motion = q - (a0 + (b0 - a0) * t)
-                    rel = (p - pp) - surface_motion
-                    tang = rel - n * wp.dot(rel, n)
-                    tl = wp.length(tang)
-                    if tl < mu_static[i] * push:
-                        p = p - tang
-                    elif tl > 0.0:
-                        p = p - tang * wp.min(mu_kinetic[i] * push / tl, 1.0)
+                    p = friction(p, (p - pp) - surface_motion, n, push, mu_static[i], mu_kinetic[i])
     contact[i] = touched
     vel = (p - pp) * (1.0 / h)
     v[i] = vel

@@ -1,12 +1,15 @@
-"""Small rotation helpers (numpy, float64) shared by the motion sources.
+"""Rotations, one module for every stage: axis-angle, quaternions, slerp (numpy, float64) and
+the quaternion → matrix map of Gaussians (torch, differentiable).
 
 All rotations are 3×3 matrices acting on column vectors; quaternions are (w, x, y, z).
-Conversions go through :mod:`scipy.spatial.transform` (whose quaternions are x, y, z, w).
+numpy conversions go through :mod:`scipy.spatial.transform` (whose quaternions are x, y, z, w);
+the Warp twin of :func:`quat_to_matrix` is :func:`splatwear.core.kernels.quat_to_matrix`.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import torch
 from scipy.spatial.transform import Rotation
 
 __all__ = [
@@ -59,8 +62,21 @@ def matrix_to_quat(matrices) -> np.ndarray:
     return wxyz.reshape(matrices.shape[:-2] + (4,))
 
 
-def quat_to_matrix(quats) -> np.ndarray:
-    """Quaternions (…,4) as (w, x, y, z), any norm > 0 → rotation matrices (…,3,3)."""
+def quat_to_matrix(quats):
+    """Quaternions (…,4) as (w, x, y, z), any norm > 0 → rotation matrices (…,3,3).
+
+    A torch tensor gives a tensor of its dtype (normalised, then the closed form; autograd
+    flows through it); anything else a float64 numpy array.
+    """
+    if isinstance(quats, torch.Tensor):
+        q = torch.nn.functional.normalize(quats, dim=-1)
+        w, x, y, z = q.unbind(-1)
+        rows = (
+            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+        )  # fmt: skip
+        return torch.stack(rows, dim=-1).reshape(*q.shape[:-1], 3, 3)
     quats = np.asarray(quats, dtype=np.float64)
     flat = quats.reshape(-1, 4)
     xyzw = np.concatenate([flat[:, 1:], flat[:, :1]], axis=1)
