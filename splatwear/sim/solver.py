@@ -8,31 +8,24 @@ material)`` tuples or objects with ``vertices``, ``triangles``, ``material`` (an
 e.g. :class:`splatwear.garment.Garment`. ``capsules`` has ``radius_a``, ``radius_b`` (C,) metres
 and ``endpoints(joints (B,3)) -> (C,2,3)`` (:attr:`splatwear.body.Body.capsules`); a frame's
 capsule ends are computed from its start and end joints and interpolated across the substeps.
+
+The host-side part (checks, topology, constraints and their colouring) is
+:class:`splatwear.sim.model.ClothModel` (:attr:`ClothSolver.model`); this module is the
+device side: the Warp state and the stepping.
 """
 
 from __future__ import annotations
 
 import logging
 import warnings
-from typing import Any
 
 import numpy as np
 
 from splatwear.config import SimConfig
 from splatwear.device import init_warp, warp_device
 from splatwear.errors import SplatwearError
-from splatwear.sim.coloring import color_pairs
-from splatwear.sim.prepare import (
-    as_numpy,
-    check_distinct,
-    check_fit,
-    locality_order,
-    mesh_constraints,
-    pack_distance_constraints,
-    resolve_material,
-    validate_mesh,
-    vertex_masses,
-)
+from splatwear.sim.model import ClothModel
+from splatwear.sim.prepare import check_fit, pack_distance_constraints
 
 __all__ = ["ClothSolver", "SimulationWarning"]
 
@@ -41,18 +34,6 @@ log = logging.getLogger(__name__)
 
 class SimulationWarning(RuntimeWarning):
     """A frame produced NaN or runaway velocities and was rolled back."""
-
-
-def _garment_parts(garment: Any, index: int) -> tuple[Any, Any, Any, str]:
-    if isinstance(garment, (tuple, list)):
-        if len(garment) != 3:
-            raise SplatwearError(f"garment {index}: expected (vertices, triangles, material), got {len(garment)} items")
-        vertices, triangles, material = garment
-        return vertices, triangles, material, f"garment {index}"
-    if hasattr(garment, "vertices") and hasattr(garment, "triangles"):
-        name = str(getattr(garment, "name", f"garment {index}"))
-        return garment.vertices, garment.triangles, getattr(garment, "material", None), name
-    raise SplatwearError(f"garment {index}: expected (vertices, triangles, material) or a Garment, got {type(garment).__name__}")
 
 
 class ClothSolver:
@@ -73,155 +54,116 @@ class ClothSolver:
 
         wp = init_warp()
         self.config = config = config or SimConfig()
-        if config.substeps < 1 or config.iterations < 1 or config.dt <= 0.0:
-            raise SplatwearError(f"sim: need substeps ≥ 1, iterations ≥ 1 and dt > 0 (got {config.substeps}, {config.iterations}, {config.dt})")
-        if config.color_launches not in ("auto", "per_color", "fused"):
-            raise SplatwearError(f"sim.color_launches must be auto, per_color or fused, got {config.color_launches!r}")
-        if not garments:
-            raise SplatwearError("ClothSolver needs at least one garment")
+        self.model = model = ClothModel.build(garments, capsules, config)
         self.device = device
         self._wp_device = wp.get_device(warp_device(device))
         self._torch_device = torch.device(device)
-
-        # ---- garments: checks, materials, topology (host, once) ----
-        parts = [_garment_parts(g, k) for k, g in enumerate(garments)]
-        self.names = [p[3] for p in parts]
-        meshes = [(as_numpy(v, np.float64), as_numpy(f, np.int64)) for v, f, _, _ in parts]
-        for (verts, tris), name in zip(meshes, self.names):
-            validate_mesh(verts, tris, name, config.min_triangle_area)
-        check_distinct(meshes, self.names)
-        self.materials = [resolve_material(p[2], config, n) for p, n in zip(parts, self.names)]
-
-        if not hasattr(capsules, "endpoints"):
-            raise SplatwearError(f"capsules must provide radius_a, radius_b and endpoints(joints), got {type(capsules).__name__}")
         self._capsules = capsules
-        self._capsule_radii = (as_numpy(capsules.radius_a, np.float64), as_numpy(capsules.radius_b, np.float64))
-        num_capsules = len(self._capsule_radii[0])
-        if num_capsules == 0 or len(self._capsule_radii[1]) != num_capsules:
-            raise SplatwearError("capsules: radius_a and radius_b must be non-empty and of equal length")
-        if not all(np.isfinite(r).all() and (r >= 0).all() for r in self._capsule_radii):
-            raise SplatwearError("capsules: radii must be finite and ≥ 0")
-        self._rest_meshes = meshes
         self._fit_checked = False
         self._num_joints = None if rest_joints is None else int(rest_joints.shape[0])
         if rest_joints is not None:
             self._check_fit(rest_joints)
-
-        h = config.dt / config.substeps
-        self._h = h
-        offsets = np.cumsum([0] + [len(v) for v, _ in meshes])
-        # internal (locality) order: internal particle offsets[g] + k is vertex order[k] of garment g
-        to_internal = []
-        for g, (verts, tris) in enumerate(meshes):
-            order = locality_order(len(verts), tris)
-            inverse = np.empty_like(order)
-            inverse[order] = np.arange(len(order))
-            meshes[g] = (verts[order], inverse[tris])
-            to_internal.append(inverse + offsets[g])
-        self._to_internal_np = np.concatenate(to_internal)
-        self.garment_slices = [slice(int(offsets[g]), int(offsets[g + 1])) for g in range(len(meshes))]
-        self.num_particles = P = int(offsets[-1])
-        rest = np.concatenate([v for v, _ in meshes]).astype(np.float32)
-        mass = np.concatenate([vertex_masses(v, f, m.mass_per_area) for (v, f), m in zip(meshes, self.materials)])
-        per_particle = lambda values: np.concatenate([np.full(len(v), val) for (v, _), val in zip(meshes, values)])  # noqa: E731
-        damp = per_particle([(1.0 - m.damping) ** (1.0 / config.substeps) for m in self.materials])
-        mu_s = per_particle([m.friction for m in self.materials])
-        mu_k = per_particle([m.kinetic_friction for m in self.materials])
-
-        pairs, rest_len, alpha = [], [], []
-        self._stretch_pairs, self._stretch_rest = [], []  # per garment, for the stretch diagnostic
-        for g, ((verts, tris), mat) in enumerate(zip(meshes, self.materials)):
-            edges, bend = mesh_constraints(verts, tris)
-            for kind, comp in ((edges, mat.stretch_compliance), (bend, mat.bend_compliance)):
-                pairs.append(kind + offsets[g])
-                rest_len.append(np.linalg.norm(verts[kind[:, 0]] - verts[kind[:, 1]], axis=1))
-                alpha.append(np.full(len(kind), comp / (h * h)))
-            self._stretch_pairs.append(pairs[-2])
-            self._stretch_rest.append(rest_len[-2])
-        pairs_all = np.concatenate(pairs)
-        colors = color_pairs(pairs_all, P)
-        order = np.argsort(colors, kind="stable")
-        pairs_all, colors = pairs_all[order], colors[order]
-        rest_all = np.concatenate(rest_len)[order]
-        alpha_all = np.concatenate(alpha)[order]
-        bounds = np.searchsorted(colors, np.arange(colors.max() + 2))
-        self.color_ranges = [(int(bounds[c]), int(bounds[c + 1])) for c in range(len(bounds) - 1)]
-        self.num_constraints = len(pairs_all)
-
-        dev = self._wp_device
-        f32 = lambda a: wp.array(np.asarray(a, dtype=np.float32), dtype=float, device=dev)  # noqa: E731
-        self._rest_positions = wp.array(rest, dtype=wp.vec3, device=dev)
-        self._x = wp.array(rest, dtype=wp.vec3, device=dev)
-        self._x_prev = wp.zeros_like(self._x)
-        self._v = wp.zeros_like(self._x)
-        self._x_good = wp.array(rest, dtype=wp.vec3, device=dev)
-        self._out = wp.zeros_like(self._x)
-        self._to_internal = wp.array(self._to_internal_np.astype(np.int32), dtype=int, device=dev)
-        self._inv_mass = f32(1.0 / mass)
-        self._damp = f32(damp)
-        self._mu_s = f32(mu_s)
-        self._mu_k = f32(mu_k)
-        self._constraints = pack_distance_constraints(pairs_all, rest_all, alpha_all, (1.0 / mass).astype(np.float32), dev)
-        self._lam = wp.zeros(self.num_constraints, dtype=float, device=dev)
-
-        self._ends0 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)  # capsule c: ends[2c], ends[2c+1]
-        self._ends1 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)
-        self._ends0_t, self._ends1_t = wp.to_torch(self._ends0), wp.to_torch(self._ends1)
-        self._ends_sub = wp.zeros((config.substeps + 1, 2 * num_capsules), dtype=wp.vec3, device=dev)  # per substep boundary
-        self._bounds = wp.zeros(num_capsules, dtype=wp.vec4, device=dev)
-        self._ends_mid = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)
-        self._slack = wp.zeros(num_capsules, dtype=float, device=dev)
-        self._rad_a = f32(self._capsule_radii[0])
-        self._rad_b = f32(self._capsule_radii[1])
-        kmax = max(1, min(config.capsule_candidates, num_capsules))
-        self._cand = wp.zeros((P, kmax), dtype=int, device=dev)
-        self._cand_dist = wp.zeros((P, kmax), dtype=float, device=dev)
-        self._cand_count = wp.zeros(P, dtype=int, device=dev)
-
-        # ---- layer springs: every particle of garment g ≥ 1 against garment g − 1 ----
-        self._layer_enabled = config.layer_springs and len(meshes) > 1
-        self._meshes = []
-        if len(meshes) > 1:
-            inner_tris, tri_offset = [], []
-            for g in range(len(meshes) - 1):
-                tris = meshes[g][1]
-                tri_offset.append(sum(len(t) for t in inner_tris))
-                inner_tris.append(tris + offsets[g])
-                self._meshes.append(
-                    wp.Mesh(points=self._x[self.garment_slices[g].start : self.garment_slices[g].stop],
-                            indices=wp.array(tris.astype(np.int32).ravel(), dtype=int, device=dev))
-                )
-            outer = np.arange(offsets[1], P)
-            slot = np.concatenate([np.full(len(meshes[g][0]), g - 1) for g in range(1, len(meshes))])
-            self._layer_particles = wp.array(outer.astype(np.int32), dtype=int, device=dev)
-            self._layer_slot = wp.array(slot.astype(np.int32), dtype=int, device=dev)
-            self._mesh_ids = wp.array(np.array([m.id for m in self._meshes], dtype=np.uint64), dtype=wp.uint64, device=dev)
-            self._inner_tris = wp.array(np.concatenate(inner_tris).astype(np.int32), dtype=wp.vec3i, device=dev)
-            self._inner_tri_offset = wp.array(np.array(tri_offset, dtype=np.int32), dtype=int, device=dev)
-            self._layer_tri = wp.full(len(outer), wp.vec3i(-1, -1, -1), dtype=wp.vec3i, device=dev)
-            self._layer_bary = wp.zeros(len(outer), dtype=wp.vec2, device=dev)
-            self._layer_lam = wp.zeros(len(outer), dtype=float, device=dev)
-            self._layer_dist = wp.zeros(len(outer), dtype=float, device=dev)
-        self._depth = wp.zeros(P, dtype=float, device=dev)
-        self._contact = wp.zeros(P, dtype=int, device=dev)  # pushed by a capsule in the last substep
-
-        self._bad = wp.zeros(1, dtype=int, device=dev)
-        self._rolled_back_flag = wp.zeros(1, dtype=int, device=dev)  # the last frame was rolled back
-        self._report = wp.zeros(2, dtype=int, device=dev)  # (flag, restored) of the last frame
-        # CUDA: reports go to a ring of pinned host slots and are read once their copy is done
-        self._report_host = wp.zeros((4, 2), dtype=int, device="cpu", pinned=dev.is_cuda)
-        self._pending_reports: list = []  # (frame, ring slot, wp.Event), oldest first
-        self._report_slot = 0
+        self.names, self.materials = model.names, model.materials
+        self.garment_slices, self.color_ranges = model.garment_slices, model.colour_ranges
+        self.num_particles, self.num_constraints = model.num_particles, model.num_constraints
+        self._h = model.substep
+        self._to_internal_np = model.to_internal
+        self._upload_particles()
+        self._upload_capsules()
+        self._upload_layers()
+        self._upload_health()
         if config.color_launches == "auto":
-            self._fused_colors = not dev.is_cuda
+            self._fused_colours = not self._wp_device.is_cuda
         else:
-            self._fused_colors = config.color_launches == "fused"
+            self._fused_colours = config.color_launches == "fused"
         self._graph = None
         self._last_joints = None  # joints_end of the last step (its capsule ends are in _ends1)
         self._rollbacks = 0
         self.frame = 0
         self.positions = wp.to_torch(self._out)  # (P,3) float32 view, garments' vertex order
         self._publish()
+
+    # ------------------------------------------------------------------ device buffers
+    def _f32(self, values):
+        import warp as wp
+
+        return wp.array(np.asarray(values, dtype=np.float32), dtype=float, device=self._wp_device)
+
+    def _upload_particles(self) -> None:
+        """Particle state (positions, velocities, the last good frame) and the colour-sorted constraints."""
+        import warp as wp
+
+        m, dev = self.model, self._wp_device
+        self._rest_positions = wp.array(m.rest, dtype=wp.vec3, device=dev)
+        self._x = wp.array(m.rest, dtype=wp.vec3, device=dev)
+        self._x_prev = wp.zeros_like(self._x)
+        self._v = wp.zeros_like(self._x)
+        self._x_good = wp.array(m.rest, dtype=wp.vec3, device=dev)
+        self._out = wp.zeros_like(self._x)
+        self._to_internal = wp.array(m.to_internal.astype(np.int32), dtype=int, device=dev)
+        self._inv_mass = self._f32(1.0 / m.mass)
+        self._damp = self._f32(m.damp)
+        self._mu_s = self._f32(m.mu_static)
+        self._mu_k = self._f32(m.mu_kinetic)
+        self._constraints = pack_distance_constraints(m.pairs, m.rest_length, m.alpha_tilde, (1.0 / m.mass).astype(np.float32), dev)
+        self._lam = wp.zeros(m.num_constraints, dtype=float, device=dev)
+        self._depth = wp.zeros(m.num_particles, dtype=float, device=dev)
+        self._contact = wp.zeros(m.num_particles, dtype=int, device=dev)  # pushed by a capsule in the last substep
+
+    def _upload_capsules(self) -> None:
+        """Capsule ends at the frame's start/end and every substep boundary, bounds, per-particle candidates."""
+        import warp as wp
+
+        dev, num_capsules, P = self._wp_device, len(self.model.capsule_radii[0]), self.model.num_particles
+        self._ends0 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)  # capsule c: ends[2c], ends[2c+1]
+        self._ends1 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)
+        self._ends0_t, self._ends1_t = wp.to_torch(self._ends0), wp.to_torch(self._ends1)
+        self._ends_sub = wp.zeros((self.config.substeps + 1, 2 * num_capsules), dtype=wp.vec3, device=dev)  # per substep boundary
+        self._bounds = wp.zeros(num_capsules, dtype=wp.vec4, device=dev)
+        self._ends_mid = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)
+        self._slack = wp.zeros(num_capsules, dtype=float, device=dev)
+        self._rad_a = self._f32(self.model.capsule_radii[0])
+        self._rad_b = self._f32(self.model.capsule_radii[1])
+        kmax = max(1, min(self.config.capsule_candidates, num_capsules))
+        self._cand = wp.zeros((P, kmax), dtype=int, device=dev)
+        self._cand_dist = wp.zeros((P, kmax), dtype=float, device=dev)
+        self._cand_count = wp.zeros(P, dtype=int, device=dev)
+
+    def _upload_layers(self) -> None:
+        """Layer springs: a Warp BVH per inner garment over its slice of the positions, and the spring state."""
+        import warp as wp
+
+        dev, layers = self._wp_device, self.model.layer_topology()
+        self._layer_enabled = self.config.layer_springs and layers is not None
+        self._meshes = []
+        if layers is None:
+            return
+        for g in range(len(self.model.meshes) - 1):
+            part = self.garment_slices[g]
+            indices = wp.array(self.model.meshes[g][1].astype(np.int32).ravel(), dtype=int, device=dev)
+            self._meshes.append(wp.Mesh(points=self._x[part.start : part.stop], indices=indices))
+        n = len(layers["particles"])
+        self._layer_particles = wp.array(layers["particles"].astype(np.int32), dtype=int, device=dev)
+        self._layer_slot = wp.array(layers["slot"].astype(np.int32), dtype=int, device=dev)
+        self._mesh_ids = wp.array(np.array([m.id for m in self._meshes], dtype=np.uint64), dtype=wp.uint64, device=dev)
+        self._inner_tris = wp.array(layers["inner_triangles"].astype(np.int32), dtype=wp.vec3i, device=dev)
+        self._inner_tri_offset = wp.array(layers["triangle_offset"].astype(np.int32), dtype=int, device=dev)
+        self._layer_tri = wp.full(n, wp.vec3i(-1, -1, -1), dtype=wp.vec3i, device=dev)
+        self._layer_bary = wp.zeros(n, dtype=wp.vec2, device=dev)
+        self._layer_lam = wp.zeros(n, dtype=float, device=dev)
+        self._layer_dist = wp.zeros(n, dtype=float, device=dev)
+
+    def _upload_health(self) -> None:
+        """The frame health flags and, on CUDA, the ring of pinned host slots its reports are read from."""
+        import warp as wp
+
+        dev = self._wp_device
+        self._bad = wp.zeros(1, dtype=int, device=dev)
+        self._rolled_back_flag = wp.zeros(1, dtype=int, device=dev)  # the last frame was rolled back
+        self._report = wp.zeros(2, dtype=int, device=dev)  # (flag, restored) of the last frame
+        self._report_host = wp.zeros((4, 2), dtype=int, device="cpu", pinned=dev.is_cuda)
+        self._pending_reports: list = []  # (frame, ring slot, wp.Event), oldest first
+        self._report_slot = 0
 
     # ------------------------------------------------------------------ set-up helpers
     def _capsule_ends(self, joints):
@@ -240,8 +182,8 @@ class ClothSolver:
 
     def _check_fit(self, joints) -> None:
         ends = self._capsule_ends(joints).detach().cpu().numpy().astype(np.float64)
-        capsule_ends = (ends[:, 0], ends[:, 1], self._capsule_radii[0], self._capsule_radii[1])
-        for (verts, tris), name in zip(self._rest_meshes, self.names):
+        capsule_ends = (ends[:, 0], ends[:, 1], *self.model.capsule_radii)
+        for (verts, tris), name in zip(self.model.rest_meshes, self.model.names):
             check_fit(verts, tris, capsule_ends, name, self.config)
         self._fit_checked = True
 
@@ -351,7 +293,7 @@ class ClothSolver:
         cfg, dev, h = self.config, self._wp_device, self._h
         gravity = wp.vec3(0.0, cfg.gravity, 0.0)
         layer_alpha = cfg.layer_compliance / (h * h)
-        ranges = [(0, self.num_constraints)] if self._fused_colors else self.color_ranges
+        ranges = [(0, self.num_constraints)] if self._fused_colours else self.color_ranges
         store_lambda = 1 if cfg.iterations > 1 else 0  # one sweep never reads λ back
         wp.launch(K.predict, dim=self.num_particles, inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, gravity, h], device=dev)
         for s in range(cfg.substeps):
@@ -437,7 +379,7 @@ class ClothSolver:
     def stretch(self) -> float:
         """Mean edge strain |L/L₀ − 1| over every garment's stretch edges, at the current positions."""
         x = self._x.numpy().astype(np.float64)
-        strains = [np.abs(np.linalg.norm(x[e[:, 0]] - x[e[:, 1]], axis=1) / r - 1.0) for e, r in zip(self._stretch_pairs, self._stretch_rest)]
+        strains = [np.abs(np.linalg.norm(x[e[:, 0]] - x[e[:, 1]], axis=1) / r - 1.0) for e, r in zip(self.model.stretch_pairs, self.model.stretch_rest)]
         return float(np.concatenate(strains).mean())
 
     def capsule_depths(self, joints) -> np.ndarray:

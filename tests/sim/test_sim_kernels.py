@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from splatwear.sim import reference as ref
-from splatwear.sim.coloring import color_pairs
+from splatwear.sim.colouring import colour_pairs
 from splatwear.sim.prepare import capsule_distances, mesh_constraints, pack_distance_constraints
 from splatwear.sim.synthetic import cloth_square, cylinder
 
@@ -45,12 +45,12 @@ def _ends(e, device):
     return _v3(e.reshape(-1, 3), device)
 
 
-def test_coloring_is_proper_and_deterministic():
+def test_colouring_is_proper_and_deterministic():
     v, f = cloth_square(7, 0.3)
     edges, bend = mesh_constraints(v, f)
     pairs = np.concatenate([edges, bend])
-    colors = color_pairs(pairs, len(v))
-    assert np.array_equal(colors, color_pairs(pairs, len(v)))
+    colors = colour_pairs(pairs, len(v))
+    assert np.array_equal(colors, colour_pairs(pairs, len(v)))
     for c in np.unique(colors):
         members = pairs[colors == c].ravel()
         assert len(members) == len(np.unique(members)), f"colour {c} has two constraints on one particle"
@@ -86,7 +86,7 @@ def test_distance_matches_reference(device, per_color):
     edges, bend = mesh_constraints(v, f)
     pairs = np.concatenate([edges, bend])
     rest = np.linalg.norm(v[pairs[:, 0]] - v[pairs[:, 1]], axis=1)
-    colors = color_pairs(pairs, len(v))
+    colors = colour_pairs(pairs, len(v))
     order = np.argsort(colors, kind="stable")
     pairs, rest, colors = pairs[order], rest[order], colors[order]
     alpha = rng.uniform(0.0, 0.5, len(pairs))

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["color_pairs"]
+__all__ = ["colour_pairs"]
 
 
-def color_pairs(pairs: np.ndarray, num_particles: int) -> np.ndarray:
+def colour_pairs(pairs: np.ndarray, num_particles: int) -> np.ndarray:
     """Colour of each constraint (E,) int64, such that no two constraints of a colour share a particle.
 
     ``pairs`` (E,2) int particle indices. Greedy in input order: each constraint takes the
@@ -20,12 +20,12 @@ def color_pairs(pairs: np.ndarray, num_particles: int) -> np.ndarray:
     """
     pairs = np.asarray(pairs, dtype=np.int64)
     used = [0] * num_particles  # bitmask of colours touching each particle
-    colors = np.empty(len(pairs), dtype=np.int64)
+    colours = np.empty(len(pairs), dtype=np.int64)
     for k, (i, j) in enumerate(pairs.tolist()):
         taken = used[i] | used[j]
-        color = (~taken & (taken + 1)).bit_length() - 1  # lowest zero bit
-        colors[k] = color
-        bit = 1 << color
+        colour = (~taken & (taken + 1)).bit_length() - 1  # lowest zero bit
+        colours[k] = colour
+        bit = 1 << colour
         used[i] |= bit
         used[j] |= bit
-    return colors
+    return colours
