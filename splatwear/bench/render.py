@@ -169,8 +169,8 @@ def run(args, config) -> dict:
 
 
 def _skinning(device: str) -> dict:
-    """Skinning of 1M Gaussians on 30k triangles, timed by :func:`splatwear.skin.time_skinning`."""
-    from splatwear.skin import time_skinning
+    """Skinning of 1M Gaussians on 30k triangles, timed by :func:`splatwear.bench.skinning.time_skinning`."""
+    from splatwear.bench.skinning import time_skinning
 
     result = time_skinning(1_000_000, 30_000, device=device, repeats=5)
     print(f"skinning: {result}", flush=True)
@@ -262,7 +262,7 @@ def to_markdown(result: dict) -> str:
         lines += [
             "",
             f"Skinning: {skin['gaussians']:,} Gaussians on {skin['triangles']:,} triangles "
-            f"(`splatwear.skin.time_skinning`, median of {skin['repeats']}; wall ms, CPU ms of the calling thread):",
+            f"(`splatwear.bench.skinning.time_skinning`, median of {skin['repeats']}; wall ms, CPU ms of the calling thread):",
             "",
             "| | all | all, no rotations | triangles only | subset ({:.0%} of triangles, {:,} Gaussians) |".format(
                 skin["subset_fraction"], skin["subset_gaussians"]

@@ -14,7 +14,7 @@ def load_anny_model():
     The first call on a machine builds anny's cache under ``$ANNY_CACHE_DIR`` (~1 min, ~0.8 GB).
     """
     import splatwear  # noqa: F401 - sets ANNY_CACHE_DIR before anny is imported
-    from splatwear.device import init_warp
+    from splatwear.core import init_warp
 
     init_warp()  # quiet, before anny's Warp skinning module loads
     import anny

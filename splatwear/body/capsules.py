@@ -230,75 +230,86 @@ def fit_capsules(
     """
     index = {name: i for i, name in enumerate(bone_names)}
     joints_t = torch.tensor(rest_joints, dtype=torch.float64)
-    skin_points = rest_vertices[skin]
-
-    jobs = []  # per fitted (left or central) capsule: its search data and current result
-    for name, bone_a, bone_b, lat_from, lat_to, part_name, kind in specs:
-        part = part_index(part_name)
-        bones = tuple(index[b] for b in (bone_a, bone_b, lat_from, lat_to))
-        _, d0 = _segment_params(rest_vertices, rest_joints[bones[0]], rest_joints[bones[1]])
-        region = skin & (d0 < _REGION)
-        member = skin & (vertex_part == part)  # the part's skin vertices
-        jobs.append(
-            dict(
-                name=name, kind=kind, part=part, part_name=part_name,
-                bones=bones, mirror_bones=tuple(index[_mirror_name(b)] for b in (bone_a, bone_b, lat_from, lat_to)),
-                idx=tuple(torch.tensor([i]) for i in bones),
-                points=rest_vertices[region], own=vertex_part[region] == part,
-                own_in_member=region[member],  # which of the part's skin vertices the region holds
-                member_points=rest_vertices[member],
-                params=np.zeros(4 if kind == "side" else 2), radii=None, sd=None,
-            )
-        )
-
-    def covered_by_others(job) -> np.ndarray:
-        """Over ``job``'s part's skin vertices: covered by another already-fitted capsule of the part."""
-        others = [o["sd"] for o in jobs if o is not job and o["part"] == job["part"] and o["sd"] is not None]
-        if not others:
-            return np.zeros(len(job["member_points"]), dtype=bool)
-        return np.min(others, axis=0) <= tolerance
-
-    def ends_of(job, params) -> np.ndarray:
-        return _endpoints(joints_t, *job["idx"], torch.tensor(_offsets(job["kind"], params)[None])).numpy()[0]
-
+    jobs = [_fit_job(spec, index, rest_vertices, rest_joints, vertex_part, skin) for spec in specs]
     for _ in range(max(1, passes)):
         for job in jobs:
-            covered_before = covered_by_others(job)[job["own_in_member"]]
+            _refit(job, jobs, joints_t, tolerance)
+    return _assemble(jobs, joints_t, rest_vertices[skin])
 
-            def evaluate(params: np.ndarray):
-                ends = ends_of(job, params)
-                t, d = _segment_params(job["points"], ends[0], ends[1])
-                return _best_radii(t, d, job["own"], covered_before, tolerance, equal=job["kind"] == "across")
 
-            params = job["params"]
-            best = evaluate(params)
-            for step in _OFFSET_STEPS:
-                improved = True
-                while improved:
-                    improved = False
-                    for k in range(len(params)):
-                        for sign in (1.0, -1.0):
-                            trial = params.copy()
-                            trial[k] += sign * step
-                            result = evaluate(trial)
-                            if result[0] > best[0]:
-                                params, best, improved = trial, result, True
-            job["params"], job["radii"] = params, best[1:]
-            job["sd"] = sd = _member_sd(job, ends_of(job, params), *best[1:])
-            if job["kind"] == "side" and part_index(_mirror_name(job["part_name"])) == job["part"]:
-                # A central part (torso, neck): the mirrored right capsule covers it too.
-                mirror = _endpoints(
-                    joints_t, *(torch.tensor([i]) for i in job["mirror_bones"]),
-                    torch.tensor((_offsets("side", params) * np.array([1.0, -1.0]))[None]),
-                ).numpy()[0]
-                job["sd"] = np.minimum(sd, _member_sd(job, mirror, *best[1:]))
+def _fit_job(spec, index: dict, rest_vertices, rest_joints, vertex_part, skin) -> dict:
+    """One fitted (left or central) capsule's search data and current result."""
+    name, bone_a, bone_b, lat_from, lat_to, part_name, kind = spec
+    part = part_index(part_name)
+    bones = tuple(index[b] for b in (bone_a, bone_b, lat_from, lat_to))
+    _, d0 = _segment_params(rest_vertices, rest_joints[bones[0]], rest_joints[bones[1]])
+    region = skin & (d0 < _REGION)
+    member = skin & (vertex_part == part)  # the part's skin vertices
+    return dict(
+        name=name, kind=kind, part=part, part_name=part_name,
+        bones=bones, mirror_bones=tuple(index[_mirror_name(b)] for b in (bone_a, bone_b, lat_from, lat_to)),
+        idx=tuple(torch.tensor([i]) for i in bones),
+        points=rest_vertices[region], own=vertex_part[region] == part,
+        own_in_member=region[member],  # which of the part's skin vertices the region holds
+        member_points=rest_vertices[member],
+        params=np.zeros(4 if kind == "side" else 2), radii=None, sd=None,
+    )  # fmt: skip
 
+
+def _covered_by_others(job: dict, jobs: list[dict], tolerance: float) -> np.ndarray:
+    """Over ``job``'s part's skin vertices: covered by another already-fitted capsule of the part."""
+    others = [o["sd"] for o in jobs if o is not job and o["part"] == job["part"] and o["sd"] is not None]
+    if not others:
+        return np.zeros(len(job["member_points"]), dtype=bool)
+    return np.min(others, axis=0) <= tolerance
+
+
+def _ends_of(job: dict, joints_t: torch.Tensor, params: np.ndarray) -> np.ndarray:
+    return _endpoints(joints_t, *job["idx"], torch.tensor(_offsets(job["kind"], params)[None])).numpy()[0]
+
+
+def _refit(job: dict, jobs: list[dict], joints_t: torch.Tensor, tolerance: float) -> None:
+    """Coordinate search of ``job``'s offsets (coarse to fine steps) for the best radii, given the
+    coverage of the other capsules of its part; updates the job in place."""
+    covered_before = _covered_by_others(job, jobs, tolerance)[job["own_in_member"]]
+
+    def evaluate(params: np.ndarray):
+        ends = _ends_of(job, joints_t, params)
+        t, d = _segment_params(job["points"], ends[0], ends[1])
+        return _best_radii(t, d, job["own"], covered_before, tolerance, equal=job["kind"] == "across")
+
+    params = job["params"]
+    best = evaluate(params)
+    for step in _OFFSET_STEPS:
+        improved = True
+        while improved:
+            improved = False
+            for k in range(len(params)):
+                for sign in (1.0, -1.0):
+                    trial = params.copy()
+                    trial[k] += sign * step
+                    result = evaluate(trial)
+                    if result[0] > best[0]:
+                        params, best, improved = trial, result, True
+    job["params"], job["radii"] = params, best[1:]
+    job["sd"] = sd = _member_sd(job, _ends_of(job, joints_t, params), *best[1:])
+    if job["kind"] == "side" and part_index(_mirror_name(job["part_name"])) == job["part"]:
+        # A central part (torso, neck): the mirrored right capsule covers it too.
+        mirror = _endpoints(
+            joints_t, *(torch.tensor([i]) for i in job["mirror_bones"]),
+            torch.tensor((_offsets("side", params) * np.array([1.0, -1.0]))[None]),
+        ).numpy()[0]  # fmt: skip
+        job["sd"] = np.minimum(sd, _member_sd(job, mirror, *best[1:]))
+
+
+def _assemble(jobs: list[dict], joints_t: torch.Tensor, skin_points: np.ndarray) -> Capsules:
+    """The fitted capsules, each side capsule with its mirrored right copy, radii less the safety margin."""
     rows: dict[str, list] = {name: [] for name in _TENSOR_FIELDS}
     names = []
     for job in jobs:
         offset = _offsets(job["kind"], job["params"])
         r_a, r_b = (max(r - _SAFETY, 0.0) for r in job["radii"])
-        ends = ends_of(job, job["params"])
+        ends = _ends_of(job, joints_t, job["params"])
         t, d = _segment_params(skin_points, ends[0], ends[1])
         if ((1.0 - t) * r_a + t * r_b > d + 1e-9).any():  # a vertex outside the search region binds
             raise RuntimeError(f"capsule {job['name']}: fitted radii reach past the {_REGION} m search region")

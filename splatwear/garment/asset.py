@@ -29,8 +29,10 @@ import numpy as np
 import torch
 
 from splatwear.config import GarmentConfig
+from splatwear.core import triangle_areas
 from splatwear.errors import InputError, SplatwearError
 from splatwear.garment.binding import Binding
+from splatwear.garment.geometry import triangle_angles, unique_edges
 from splatwear.splat import GaussianSet, read_ply, write_ply
 
 __all__ = ["Garment", "load_garment", "save_garment", "validate_garment", "FORMAT_VERSION", "LAYER_HINTS", "MATERIAL_FIELDS"]
@@ -225,6 +227,15 @@ def validate_garment(garment: Garment, config: GarmentConfig | None = None, sour
     def fail(problem: str):
         raise InputError(where, problem)
 
+    _check_metadata(garment, fail)
+    v = garment.vertices.detach().cpu().double().numpy()
+    f = garment.triangles.detach().cpu().numpy()
+    _check_mesh(v, f, config, fail)
+    _check_binding(garment, len(v), config, fail)
+
+
+def _check_metadata(garment: Garment, fail) -> None:
+    """layer_hint, source and material values (``fail(problem)`` raises)."""
     if garment.layer_hint not in LAYER_HINTS:
         fail(f"layer_hint {garment.layer_hint!r} is not one of {', '.join(LAYER_HINTS)}")
     if garment.source not in SOURCES:
@@ -234,8 +245,9 @@ def validate_garment(garment: Garment, config: GarmentConfig | None = None, sour
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0 or (key == "mass_per_area" and value == 0):
             fail(f"material.{key} must be a non-negative number (mass_per_area > 0), got {value!r}")
 
-    v = garment.vertices.detach().cpu().double().numpy()
-    f = garment.triangles.detach().cpu().numpy()
+
+def _check_mesh(v: np.ndarray, f: np.ndarray, config: GarmentConfig, fail) -> None:
+    """Shapes, finite values, index range, degenerate triangles, isolated vertices, manifold edges, winding."""
     if v.ndim != 2 or v.shape[1] != 3 or len(v) == 0:
         fail(f"mesh vertices must be (V, 3), got {v.shape}")
     if f.ndim != 2 or f.shape[1] != 3 or len(f) == 0:
@@ -247,9 +259,6 @@ def validate_garment(garment: Garment, config: GarmentConfig | None = None, sour
     repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
     if repeated.any():
         fail(f"mesh has {int(repeated.sum())} triangles that repeat a vertex (first: triangle {int(np.flatnonzero(repeated)[0])})")
-    from splatwear.core import triangle_areas
-    from splatwear.garment.geometry import triangle_angles, unique_edges
-
     angles = triangle_angles(v, f).min(axis=1)
     areas = triangle_areas(v, f)
     degenerate = (angles < config.min_triangle_angle_deg) | (areas <= 0)
@@ -269,6 +278,9 @@ def validate_garment(garment: Garment, config: GarmentConfig | None = None, sour
     if (directed_count > 1).any():
         fail(f"mesh winding is inconsistent: {int((directed_count > 1).sum())} edges are traversed the same way by two triangles")
 
+
+def _check_binding(garment: Garment, num_vertices: int, config: GarmentConfig, fail) -> None:
+    """The binding covers every Gaussian, reproduces the means and keeps them near their triangles."""
     b = garment.binding.to("cpu")
     n = len(garment.gaussians)
     if len(b) != n:
@@ -276,7 +288,7 @@ def validate_garment(garment: Garment, config: GarmentConfig | None = None, sour
     if n == 0:
         fail("the garment has no Gaussians")
     try:
-        b.check(len(v), garment.triangles.cpu())
+        b.check(num_vertices, garment.triangles.cpu())
     except SplatwearError as exc:
         fail(str(exc))
     means = garment.gaussians.means.detach().cpu()

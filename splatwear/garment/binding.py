@@ -15,7 +15,8 @@ import torch
 
 from splatwear.core import closest_points_on_triangles
 from splatwear.errors import SplatwearError
-from splatwear.splat.gaussians import GaussianSet
+from splatwear.skin import closest_triangles
+from splatwear.splat import GaussianSet
 
 __all__ = ["Binding", "bind_gaussians"]
 
@@ -107,7 +108,6 @@ def bind_gaussians(vertices: torch.Tensor, triangles: torch.Tensor, gaussians: G
     """Bind each Gaussian (a :class:`GaussianSet` or means (N,3)) to its nearest triangle of the
     rest mesh ``vertices`` (V,3), ``triangles`` (F,3), by a Warp BVH query (O(N log F)).
     Returns a :class:`Binding` on the device of ``vertices``."""
-    from splatwear.skin.skinning import closest_triangles
 
     means = gaussians.means if isinstance(gaussians, GaussianSet) else torch.as_tensor(gaussians)
     vertices = torch.as_tensor(vertices).float()

@@ -19,9 +19,11 @@ import torch
 from splatwear.config import BodyConfig, GarmentConfig
 from splatwear.errors import SplatwearError
 from splatwear.garment.binding import Binding, bind_gaussians
+from splatwear.garment.procedural import BodySurface
 from splatwear.garment.seeding import surface_gaussians
 from splatwear.garment.textures import value_noise
-from splatwear.splat import GaussianSet
+from splatwear.paths import assets_dir
+from splatwear.splat import GaussianSet, read_ply, write_ply
 
 __all__ = ["make_body_gaussians", "body_gaussians", "SKIN_TONE", "HAIR_COLOUR"]
 
@@ -52,7 +54,6 @@ def _body_colour(surface, points: np.ndarray, normals: np.ndarray) -> np.ndarray
 def make_body_gaussians(body, count: int, config: GarmentConfig | None = None, seed: int = 0, surface=None) -> tuple[GaussianSet, Binding]:
     """``count`` Gaussians on ``body``'s rest skin (the eye/mouth cavities left out) and their
     binding to ``body.triangles``."""
-    from splatwear.garment.procedural import BodySurface
 
     config = config or GarmentConfig()
     if count < 1:
@@ -68,8 +69,6 @@ def make_body_gaussians(body, count: int, config: GarmentConfig | None = None, s
 def body_gaussians(body, scale: str = "cpu", config: GarmentConfig | None = None, body_config: BodyConfig | None = None) -> tuple[GaussianSet, Binding]:
     """The avatar's Gaussians at ``scale`` ("cpu": ``body_gaussians_cpu``, "paper":
     ``body_gaussians_paper`` = 1.2M), from the cache or built (and cached) now."""
-    from splatwear.paths import assets_dir
-    from splatwear.splat import read_ply, write_ply
 
     config = config or GarmentConfig()
     body_config = body_config or getattr(body, "config", None) or BodyConfig()

@@ -39,6 +39,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,10 +47,21 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from splatwear.body import PART_NAMES
 from splatwear.config import Config, ImportConfig
+from splatwear.core import axis_angle, matrix_to_quat, quat_to_matrix, rotation_between, slerp, triangle_areas, triangle_normals
 from splatwear.errors import SplatwearError
-from splatwear.core import triangle_areas, triangle_normals
+from splatwear.garment.asset import Garment
+from splatwear.garment.binding import bind_gaussians
 from splatwear.garment.geometry import SurfaceProjector, boundary_edges, mesh_quality, unique_edges
+from splatwear.garment.mesh_io import read_garment_mesh
+from splatwear.garment.procedural import KIND_SHAPES, BodySurface, looseness_for
+from splatwear.garment.remesh import isotropic_remesh, target_edge_length
+from splatwear.garment.seeding import surface_gaussians
+from splatwear.garment.textures import Pattern, texture
+from splatwear.sim import ClothSolver, SimulationWarning
+from splatwear.skin import GaussianSkinner
+from splatwear.splat import GaussianSet
 
 __all__ = ["UNIT_SCALES", "IMPORT_KINDS", "ImportReport", "Placement", "import_garment", "place_on_avatar", "detect_units", "detect_up", "boundary_loops", "kind_material"]
 
@@ -68,7 +80,6 @@ def kind_material(kind: str, config: Config) -> tuple[str, dict, float]:
     """(layer hint, solver material, looseness m) of a garment ``kind`` (:data:`IMPORT_KINDS`):
     the procedural kinds' own (:data:`~splatwear.garment.procedural.KIND_SHAPES`,
     ``garment.looseness_<kind>``), dress and coat from this module (``importer.looseness_<kind>``)."""
-    from splatwear.garment.procedural import KIND_SHAPES, looseness_for
 
     if kind in KIND_SHAPES:
         shape = KIND_SHAPES[kind]
@@ -291,7 +302,6 @@ def _girth(v: np.ndarray, f: np.ndarray, y: float, centre: np.ndarray) -> tuple[
 # --------------------------------------------------------------------------- placement
 def _torso_axis(surface, y: float) -> np.ndarray:
     """(x, z) of the avatar's torso centre at height ``y``."""
-    from splatwear.body import PART_NAMES
 
     sel = surface.vertex_part == PART_NAMES.index("torso")
     p = surface.vertices[sel]
@@ -302,7 +312,6 @@ def _torso_axis(surface, y: float) -> np.ndarray:
 
 def _place(v: np.ndarray, f: np.ndarray, openings: _Openings, surface, config: ImportConfig) -> np.ndarray:
     """The translation (3,) that puts the (oriented, metric) garment on the rest torso."""
-    from splatwear.body import PART_NAMES
 
     t = np.zeros(3)
     if len(openings.arms) == 2:
@@ -397,7 +406,6 @@ def _kind(v: np.ndarray, openings: _Openings, surface, girth: dict, config: Impo
 def _arm_rotations(v: np.ndarray, openings: _Openings, surface, sleeves: dict, config: ImportConfig) -> dict:
     """{side: (3, 3) delta rotation at the upper-arm bone} turning the avatar's arm onto the
     sleeve's direction (shoulder joint → sleeve opening), for sleeves only."""
-    from splatwear.core import axis_angle, rotation_between
 
     out = {}
     for side, loop in openings.arms.items():
@@ -418,10 +426,7 @@ def _arm_rotations(v: np.ndarray, openings: _Openings, surface, sleeves: dict, c
 def _relax(v, f, material, looseness, arm_rotations, body, config: Config, device: str):
     """Cloth frames from the garment's arm pose to the rest pose, then at rest; returns
     (vertices (V, 3), rollbacks, frames)."""
-    import dataclasses
 
-    from splatwear.core import slerp
-    from splatwear.sim import ClothSolver, SimulationWarning
 
     ic = config.importer
     sim = dataclasses.replace(config.sim, collision_thickness=max(config.sim.collision_thickness, looseness))
@@ -476,7 +481,6 @@ def _bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
 
 def _colour_function(source, v_world: np.ndarray, pattern, seed: int):
     """colour(points, normals) → (N, 3) for points on the placed source surface."""
-    from splatwear.garment.textures import texture
 
     if source.texture is not None and source.corner_uv is not None:
         projector = SurfaceProjector(v_world, source.triangles)
@@ -500,10 +504,6 @@ def _colour_function(source, v_world: np.ndarray, pattern, seed: int):
 def _carry_gaussians(gaussians, rest_v, rest_f, final_v):
     """Move Gaussians bound to the rest mesh with its deformation to ``final_v``: means by the
     triangle skinning, frames by the polar rotation of each triangle's deformation gradient."""
-    from splatwear.garment.binding import bind_gaussians
-    from splatwear.core import matrix_to_quat, quat_to_matrix
-    from splatwear.skin import GaussianSkinner
-    from splatwear.splat import GaussianSet
 
     rv = torch.from_numpy(rest_v).float()
     rf = torch.from_numpy(rest_f)
@@ -625,13 +625,6 @@ def import_garment(
     :data:`IMPORT_KINDS`; ``n_gaussians`` defaults to ``garment.gaussians_per_garment_cpu``,
     ``target_vertices`` to ``garment.target_vertices``; ``color`` is the default pattern's
     colour for meshes without texture or vertex colours."""
-    from splatwear.garment.asset import Garment
-    from splatwear.garment.binding import bind_gaussians
-    from splatwear.garment.mesh_io import read_garment_mesh
-    from splatwear.garment.procedural import BodySurface
-    from splatwear.garment.remesh import isotropic_remesh, target_edge_length
-    from splatwear.garment.seeding import surface_gaussians
-    from splatwear.garment.textures import Pattern
 
     config = config or Config()
     ic, gc = config.importer, config.garment

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from splatwear.body import PART_NAMES
 from splatwear.config import GarmentConfig
 from splatwear.core import triangle_areas, vertex_normals
 from splatwear.errors import SplatwearError
@@ -43,7 +44,7 @@ from splatwear.garment.geometry import (
     mesh_quality,
     unique_edges,
 )
-from splatwear.garment.remesh import isotropic_remesh, target_edge_length
+from splatwear.garment.remesh import boundary_vertex_mask, isotropic_remesh, target_edge_length
 from splatwear.garment.asset import Garment
 from splatwear.garment.binding import bind_gaussians
 from splatwear.garment.sampling import uniform_surface_sample
@@ -104,7 +105,6 @@ class BodySurface:
     """The body's rest surface as numpy arrays, with the landmarks the cuts use."""
 
     def __init__(self, body):
-        from splatwear.body import PART_NAMES
 
         self.vertices = body.rest_vertices.detach().cpu().numpy().astype(np.float64)
         self.triangles = body.triangles.detach().cpu().numpy().astype(np.int64)
@@ -404,7 +404,6 @@ def _bridge_creases(v: np.ndarray, f: np.ndarray, project: _OffsetProjection, st
     into them: Laplacian smoothing steps of the interior vertices, each followed by putting the
     vertices it moved inside the garment surface back onto it. Smoothing moves crease vertices
     outward (kept) and convex ones inward (put back), so mainly the creases change."""
-    from splatwear.garment.remesh import boundary_vertex_mask
 
     edges, _, _ = unique_edges(f)
     interior = ~boundary_vertex_mask(len(v), f)

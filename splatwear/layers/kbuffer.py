@@ -24,7 +24,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import torch
 
-from splatwear.device import init_warp, warp_device
+from splatwear.core import init_warp, warp_device
 from splatwear.errors import SplatwearError
 from splatwear.layers.rig import Views
 

@@ -1,5 +1,6 @@
 """Warp kernels of the layer stage; numpy twins of the same names (less ``_kernel``) in
-:mod:`splatwear.layers.reference`, compared in ``tests/layers/test_layers_kernels.py``.
+:mod:`splatwear.layers.reference`, compared in ``tests/layers/test_layers_kernels.py`` (Algorithm 1 and growth through
+:class:`~splatwear.layers.LayerResolver` in ``test_resolver.py`` and ``test_extensions.py``).
 
 **k-layer triangle rasterizer** (launched by :mod:`splatwear.layers.kbuffer`).
 

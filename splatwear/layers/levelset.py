@@ -20,7 +20,7 @@ from typing import Sequence
 
 import torch
 
-from splatwear.device import warp_device
+from splatwear.core import warp_device
 from splatwear.errors import SplatwearError
 
 __all__ = ["LevelSetProjector", "LEVELSET_METHODS", "layer_offsets"]

@@ -126,93 +126,102 @@ def parse_bvh(path) -> BvhMotion:
         lines = path.read_text(errors="strict").splitlines()
     except (UnicodeDecodeError, OSError) as exc:
         raise InputError(path, f"cannot read as text ({exc})") from None
-    tokens = [(n + 1, tok) for n, line in enumerate(lines) for tok in line.split()]
-    pos = 0
+    reader = _BvhReader(path, [(n + 1, tok) for n, line in enumerate(lines) for tok in line.split()])
+    reader.expect("HIERARCHY")
+    reader.expect("ROOT")
+    reader.joint(reader.take("joint name")[1], -1)
+    frame_time, values = reader.motion()
+    return BvhMotion(reader.joints, frame_time, values, reader.end_sites)
 
-    def take(what: str):
-        nonlocal pos
-        if pos >= len(tokens):
-            raise InputError(path, f"unexpected end of file, expected {what}")
-        pos += 1
-        return tokens[pos - 1]
 
-    def number(what: str) -> float:
-        line, tok = take(what)
+class _BvhReader:
+    """A cursor over a BVH file's (line number, token) pairs; each read names what it expected."""
+
+    def __init__(self, path: Path, tokens: list[tuple[int, str]]):
+        self.path, self.tokens, self.pos = path, tokens, 0
+        self.joints: list[BvhJoint] = []
+        self.end_sites: list[tuple[int, np.ndarray]] = []
+        self.channel_count = 0
+
+    def take(self, what: str) -> tuple[int, str]:
+        if self.pos >= len(self.tokens):
+            raise InputError(self.path, f"unexpected end of file, expected {what}")
+        self.pos += 1
+        return self.tokens[self.pos - 1]
+
+    def number(self, what: str) -> float:
+        line, tok = self.take(what)
         try:
             value = float(tok)
         except ValueError:
-            raise InputError(path, f"line {line}: expected {what}, got {tok!r}") from None
+            raise InputError(self.path, f"line {line}: expected {what}, got {tok!r}") from None
         if not np.isfinite(value):
-            raise InputError(path, f"line {line}: {what} is not finite ({tok})")
+            raise InputError(self.path, f"line {line}: {what} is not finite ({tok})")
         return value
 
-    def expect(word: str) -> None:
-        line, tok = take(word)
+    def expect(self, word: str) -> None:
+        line, tok = self.take(word)
         if tok.upper() != word.upper():
-            raise InputError(path, f"line {line}: expected {word!r}, got {tok!r}")
+            raise InputError(self.path, f"line {line}: expected {word!r}, got {tok!r}")
 
-    expect("HIERARCHY")
-    joints: list[BvhJoint] = []
-    end_sites: list[tuple[int, np.ndarray]] = []
-    channel_count = 0
-
-    def joint(name: str, parent: int) -> None:
-        nonlocal channel_count
-        expect("{")
-        expect("OFFSET")
-        offset = np.array([number("OFFSET x"), number("OFFSET y"), number("OFFSET z")])
-        expect("CHANNELS")
-        line, tok = take("channel count")
+    def joint(self, name: str, parent: int) -> None:
+        """A joint's block (offset, channels, children, end sites), recursively."""
+        self.expect("{")
+        self.expect("OFFSET")
+        offset = np.array([self.number("OFFSET x"), self.number("OFFSET y"), self.number("OFFSET z")])
+        self.expect("CHANNELS")
+        line, tok = self.take("channel count")
         if not tok.isdigit():
-            raise InputError(path, f"line {line}: expected a channel count, got {tok!r}")
-        channels = [take("channel name")[1] for _ in range(int(tok))]
+            raise InputError(self.path, f"line {line}: expected a channel count, got {tok!r}")
+        channels = [self.take("channel name")[1] for _ in range(int(tok))]
         for ch in channels:
             if ch.lower() not in _CHANNELS:
-                raise InputError(path, f"line {line}: unknown channel {ch!r} of joint {name!r}")
-        joints.append(BvhJoint(name, parent, offset, channels, channel_count))
-        channel_count += len(channels)
-        me = len(joints) - 1
+                raise InputError(self.path, f"line {line}: unknown channel {ch!r} of joint {name!r}")
+        self.joints.append(BvhJoint(name, parent, offset, channels, self.channel_count))
+        self.channel_count += len(channels)
+        me = len(self.joints) - 1
         while True:
-            line, tok = take("JOINT, End Site or }")
+            line, tok = self.take("JOINT, End Site or }")
             if tok == "}":
                 return
             if tok == "JOINT":
-                joint(take("joint name")[1], me)
+                self.joint(self.take("joint name")[1], me)
             elif tok == "End":
-                expect("Site")
-                expect("{")
-                expect("OFFSET")
-                end_sites.append((me, np.array([number(f"End Site OFFSET {axis}") for axis in "xyz"])))
-                expect("}")
+                self.expect("Site")
+                self.expect("{")
+                self.expect("OFFSET")
+                self.end_sites.append((me, np.array([self.number(f"End Site OFFSET {axis}") for axis in "xyz"])))
+                self.expect("}")
             else:
-                raise InputError(path, f"line {line}: unexpected {tok!r} in joint {name!r}")
+                raise InputError(self.path, f"line {line}: unexpected {tok!r} in joint {name!r}")
 
-    expect("ROOT")
-    joint(take("joint name")[1], -1)
-    expect("MOTION")
-    expect("Frames:")
-    frames = number("the frame count")
-    expect("Frame")
-    expect("Time:")
-    frame_time = number("the frame time")
-    if frames < 1 or frames != int(frames):
-        raise InputError(path, f"'Frames: {frames:g}' must be a positive integer")
-    if not frame_time > 0:
-        raise InputError(path, f"'Frame Time: {frame_time:g}' must be positive")
-    rest = tokens[pos:]
-    needed = int(frames) * channel_count
-    if len(rest) != needed:
-        raise InputError(
-            path, f"MOTION holds {len(rest)} values, expected {int(frames)} frames × {channel_count} channels = {needed}"
-        )
-    try:
-        values = np.array([float(t) for _, t in rest], dtype=np.float64).reshape(int(frames), channel_count)
-    except ValueError:
-        bad = next((line, t) for line, t in rest if not _is_float(t))
-        raise InputError(path, f"line {bad[0]}: {bad[1]!r} is not a number") from None
-    if not np.all(np.isfinite(values)):
-        raise InputError(path, "MOTION contains NaN or infinite values")
-    return BvhMotion(joints, frame_time, values, end_sites)
+    def motion(self) -> tuple[float, np.ndarray]:
+        """The MOTION section: (frame time s, values (frames, channels) float64)."""
+        path = self.path
+        self.expect("MOTION")
+        self.expect("Frames:")
+        frames = self.number("the frame count")
+        self.expect("Frame")
+        self.expect("Time:")
+        frame_time = self.number("the frame time")
+        if frames < 1 or frames != int(frames):
+            raise InputError(path, f"'Frames: {frames:g}' must be a positive integer")
+        if not frame_time > 0:
+            raise InputError(path, f"'Frame Time: {frame_time:g}' must be positive")
+        rest = self.tokens[self.pos :]
+        needed = int(frames) * self.channel_count
+        if len(rest) != needed:
+            raise InputError(
+                path, f"MOTION holds {len(rest)} values, expected {int(frames)} frames × {self.channel_count} channels = {needed}"
+            )
+        try:
+            values = np.array([float(t) for _, t in rest], dtype=np.float64).reshape(int(frames), self.channel_count)
+        except ValueError:
+            bad = next((line, t) for line, t in rest if not _is_float(t))
+            raise InputError(path, f"line {bad[0]}: {bad[1]!r} is not a number") from None
+        if not np.all(np.isfinite(values)):
+            raise InputError(path, "MOTION contains NaN or infinite values")
+        return frame_time, values
 
 
 def _is_float(token: str) -> bool:

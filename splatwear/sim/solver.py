@@ -22,7 +22,7 @@ import warnings
 import numpy as np
 
 from splatwear.config import SimConfig
-from splatwear.device import init_warp, warp_device
+from splatwear.core import init_warp, warp_device
 from splatwear.errors import SplatwearError
 from splatwear.sim.model import ClothModel
 from splatwear.sim.prepare import check_fit, pack_distance_constraints

@@ -1,6 +1,5 @@
 """splatwear.skin: per-triangle deformation gradients, polar rotations and Gaussian skinning."""
 
-from splatwear.skin.benchmark import time_skinning
 from splatwear.skin.skinning import GaussianSkinner, TriangleGradients, closest_triangles, deformation_gradients, skin_gaussians
 
 __all__ = [
@@ -9,5 +8,4 @@ __all__ = [
     "deformation_gradients",
     "skin_gaussians",
     "closest_triangles",
-    "time_skinning",
 ]

@@ -14,32 +14,12 @@ from __future__ import annotations
 import torch
 
 from splatwear.errors import SplatwearError
-from splatwear.core import quat_to_matrix
+from splatwear.core import init_warp, quat_to_matrix, torch_stream, warp_device
 from splatwear.splat import GaussianSet
 
 __all__ = ["TriangleGradients", "GaussianSkinner", "deformation_gradients", "skin_gaussians", "closest_triangles"]
 
 _MIN_REST_AREA = 1e-10  # m²: rest triangles smaller than this have no deformation gradient
-
-
-def _warp():
-    """The warp module, initialised (``wp.from_torch`` needs the runtime)."""
-    from splatwear.device import init_warp
-
-    return init_warp()
-
-
-def _warp_device(device: torch.device) -> str:
-    return "cpu" if device.type == "cpu" else f"cuda:{device.index or 0}"
-
-
-def _launch_stream(device: torch.device):
-    """The Warp stream of torch's current CUDA stream (so both see each other's writes), or None."""
-    if device.type != "cuda":
-        return None
-    import warp as wp
-
-    return wp.stream_from_torch(torch.cuda.current_stream(device))
 
 
 def _check_vertices(name: str, vertices: torch.Tensor, count: int | None = None) -> None:
@@ -68,7 +48,7 @@ class TriangleGradients:
     """
 
     def __init__(self, rest_vertices: torch.Tensor, triangles: torch.Tensor, device: str | torch.device | None = None):
-        wp = _warp()
+        wp = init_warp()
 
         _check_vertices("rest_vertices", rest_vertices)
         self.device = torch.device(device) if device is not None else rest_vertices.device
@@ -102,7 +82,7 @@ class TriangleGradients:
         """F and R for the deformed ``vertices`` (V,3): for every triangle when ``current`` < 0,
         else only where :attr:`stamp` equals ``current`` (other rows keep stale values). With
         ``rotations=False`` the SVDs are skipped and R keeps stale values."""
-        wp = _warp()
+        wp = init_warp()
 
         from splatwear.skin.kernels import triangle_gradients_kernel
 
@@ -115,8 +95,8 @@ class TriangleGradients:
                 dim=self.num_triangles,
                 inputs=[wp.from_torch(vertices, dtype=wp.vec3), w["triangles"], w["rest_inverse"], w["stamp"], int(current), int(rotations)],
                 outputs=[w["f"], w["r"]],
-                device=_warp_device(self.device),
-                stream=_launch_stream(self.device),
+                device=warp_device(self.device),
+                stream=torch_stream(self.device),
             )
         return self.f, self.r
 
@@ -131,7 +111,7 @@ class GaussianSkinner:
     """
 
     def __init__(self, rest_vertices, triangles, binding, gaussians: GaussianSet, device: str | torch.device | None = None):
-        wp = _warp()
+        wp = init_warp()
 
         self.device = torch.device(device) if device is not None else gaussians.device
         self.gradients = TriangleGradients(rest_vertices, triangles, self.device)
@@ -208,13 +188,13 @@ class GaussianSkinner:
         triangles those Gaussians sit on; ``rotations=False`` also skips the SVDs (degree-0 SH
         needs no view rotation).
         """
-        wp = _warp()
+        wp = init_warp()
 
         from splatwear.skin.kernels import mark_triangles_kernel, skin_gaussians_kernel
 
         ids = self.selected = self.select(mask)
         m = ids.shape[0]
-        wdevice, stream = _warp_device(self.device), _launch_stream(self.device)
+        wdevice, stream = warp_device(self.device), torch_stream(self.device)
         vertices = vertices.detach().to(device=self.device, dtype=torch.float32).contiguous()
         grads = self.gradients
         if mask is None:
@@ -246,7 +226,7 @@ class GaussianSkinner:
     def rest_view_dirs(self, camera_center) -> torch.Tensor:
         """d_rest = Rᵀ (mean − camera centre) (M,3), not unit, for the Gaussians of the last
         :meth:`deform` (which must have computed rotations): the rasterizer's ``view_dirs``."""
-        wp = _warp()
+        wp = init_warp()
 
         from splatwear.skin.kernels import rest_view_dirs_kernel
 
@@ -256,7 +236,7 @@ class GaussianSkinner:
         if self._count:
             w = self._wp
             wp.launch(rest_view_dirs_kernel, dim=self._count, inputs=[w["means"], w["rotations"], wp.vec3(*center)],
-                      outputs=[w["view_dirs"]], device=_warp_device(self.device), stream=_launch_stream(self.device))  # fmt: skip
+                      outputs=[w["view_dirs"]], device=warp_device(self.device), stream=torch_stream(self.device))  # fmt: skip
         return self.view_dirs[: self._count]
 
 
@@ -277,7 +257,7 @@ def skin_gaussians(garment, vertices, mask=None):
 def closest_triangles(vertices: torch.Tensor, triangles: torch.Tensor, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Nearest triangle (N,) int64 of each point (N,3) and the closest point on it (N,3), by a
     Warp BVH query (``wp.mesh_query_point_no_sign``). Degenerate triangles are never returned."""
-    wp = _warp()
+    wp = init_warp()
 
     from splatwear.skin.kernels import closest_triangle_kernel
 
@@ -289,14 +269,14 @@ def closest_triangles(vertices: torch.Tensor, triangles: torch.Tensor, points: t
     face = torch.full((n,), -1, dtype=torch.int32, device=device)
     closest = torch.zeros(n, 3, device=device)
     if n and triangles.shape[0]:
-        wdevice = _warp_device(device)
+        wdevice = warp_device(device)
         verts = wp.from_torch(vertices.detach().float().contiguous(), dtype=wp.vec3)
         indices = wp.from_torch(triangles.to(device=device, dtype=torch.int32).reshape(-1).contiguous())
         mesh = wp.Mesh(points=verts, indices=indices)
         pts = points.detach().to(device=device, dtype=torch.float32).contiguous()
         wp.launch(closest_triangle_kernel, dim=n, inputs=[mesh.id, wp.from_torch(pts, dtype=wp.vec3), 1.0e10],
                   outputs=[wp.from_torch(face), wp.from_torch(closest, dtype=wp.vec3)], device=wdevice,
-                  stream=_launch_stream(device))  # fmt: skip
+                  stream=torch_stream(device))  # fmt: skip
         wp.synchronize_device(wdevice)
     if n and bool((face < 0).any()):
         raise SplatwearError(f"{int((face < 0).sum())} points found no triangle (the mesh has no non-degenerate triangle)")

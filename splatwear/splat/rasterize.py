@@ -34,6 +34,7 @@ from typing import Sequence
 import torch
 
 from splatwear.config import RenderConfig
+from splatwear.core import init_warp, on_torch_stream, warp_device
 from splatwear.errors import SplatwearError
 from splatwear.splat.camera import CameraModel, resolve_camera
 from splatwear.splat.sh import sh_degree_of
@@ -153,8 +154,6 @@ class Rasterizer:
     """
 
     def __init__(self, device: str = "cpu", config: RenderConfig | None = None, profile: bool = False):
-        from splatwear.device import init_warp, warp_device
-
         wp = init_warp()
         self.config = config or RenderConfig()
         if self.config.backend not in ("warp", "gsplat"):
@@ -171,7 +170,9 @@ class Rasterizer:
         self.cpu_timings: dict[str, float] = {}
         self.num_intersections = 0
         self._num_tiles = 0
-        self._wp = wp
+        from splatwear.splat import kernels  # imports Warp: only once a Rasterizer exists
+
+        self._wp, self._kern = wp, kernels
         self._wp_device = warp_device(self.device)
         order = self.config.composite
         self._tile_major = order == "tile" or (order == "auto" and not self.device.startswith("cuda"))
@@ -332,18 +333,13 @@ class Rasterizer:
             from splatwear.splat.gsplat_backend import render_gsplat
 
             return render_gsplat(inputs, cam, bg, self.config)
-        if mine.type == "cuda":  # run on torch's current stream: ordered with the torch ops around
-            with self._wp.ScopedStream(self._wp.stream_from_torch(means.device)):
-                return self._render_warp(inputs, cam, bg)
-        return self._render_warp(inputs, cam, bg)
+        with on_torch_stream(means.device):  # ordered with the torch ops around (docs: splatwear.core.warp)
+            return self._render_warp(inputs, cam, bg)
 
     def _render_warp(self, inputs: dict, cam: CameraModel, bg: tuple[float, float, float]) -> dict:
-        wp, dev, cfg = self._wp, self._wp_device, self.config
-        import splatwear.splat.kernels as kern
-
+        """One frame on the Warp path: project and depth-sort, bin into tiles, composite."""
         n = inputs["means"].shape[0]
-        h, w = cam.height, cam.width
-        ts = cfg.tile_size
+        h, w, ts = cam.height, cam.width, self.config.tile_size
         tiles_x = (w + ts - 1) // ts
         num_tiles = tiles_x * ((h + ts - 1) // ts)
         rank_bits = max(1, (n - 1).bit_length())
@@ -352,52 +348,66 @@ class Rasterizer:
         self._ensure_tiles(num_tiles)
         self.timings, self.cpu_timings = {}, {}
         t0 = (time.perf_counter(), time.thread_time())
+        m, t0 = self._project(inputs, cam, n, t0) if n > 0 else (0, t0)
+        t0 = self._bin(n, m, tiles_x, num_tiles, rank_bits, t0)
+        self._composite(bg, w, h, tiles_x, num_tiles, t0)
+        self.num_intersections = m
+        self._num_tiles = num_tiles
+        self._last_frame = (cam, bg, inputs["sh_degree"], n)
+        return pixels
 
-        if n > 0:
-            use_cov = inputs["covars"] is not None
-            use_dirs = inputs["view_dirs"] is not None
-            wp.launch(
-                kern.project_gaussians,
-                dim=n,
-                inputs=[
-                    wp.from_torch(inputs["means"], dtype=wp.vec3),
-                    self._dummy["vec4"] if use_cov else wp.from_torch(inputs["quats"], dtype=wp.vec4),
-                    self._dummy["vec3"] if use_cov else wp.from_torch(inputs["scales"], dtype=wp.vec3),
-                    wp.from_torch(inputs["covars"], dtype=wp.mat33) if use_cov else self._dummy["mat33"],
-                    int(use_cov),
-                    wp.from_torch(inputs["opacities"]),
-                    wp.from_torch(inputs["sh"], dtype=wp.vec3),
-                    inputs["sh_degree"],
-                    wp.from_torch(inputs["view_dirs"], dtype=wp.vec3) if use_dirs else self._dummy["vec3"],
-                    int(use_dirs),
-                    wp.mat33(*[v for row in cam.rotation for v in row]),
-                    wp.vec3(*cam.translation),
-                    wp.vec3(*cam.centre),
-                    wp.vec3(*cam.forward),
-                    int(cam.orthographic),
-                    cam.fx,
-                    cam.fy,
-                    cam.cx,
-                    cam.cy,
-                    w,
-                    h,
-                    ts,
-                    cfg.near_plane,
-                    cfg.eps2d,
-                    cfg.extent_sigma,
-                    cfg.alpha_min,
-                ],
-                outputs=[self._splats, self._touched, self._depth_keys, self._order],
-                device=dev,
-            )
-            t0 = self._tick("project", t0)
-            wp.utils.radix_sort_pairs(self._depth_keys, self._order, n)
-            t0 = self._tick("sort_depth", t0)
-            wp.launch(kern.invert_order, dim=n, inputs=[self._order], outputs=[self._rank], device=dev)
-            wp.utils.array_scan(self._touched[:n], self._ends[:n], inclusive=True, temp_storage=self._scan_temp)
-            m = self._read_count(n)
-        else:
-            m = 0
+    def _project(self, inputs: dict, cam: CameraModel, n: int, t0: tuple[float, float]) -> tuple[int, tuple[float, float]]:
+        """Project the n > 0 Gaussians, sort them by depth, scan their tile counts; returns
+        (intersection count m, timer)."""
+        wp, dev, cfg, kern = self._wp, self._wp_device, self.config, self._kern
+        h, w, ts = cam.height, cam.width, cfg.tile_size
+        use_cov = inputs["covars"] is not None
+        use_dirs = inputs["view_dirs"] is not None
+        wp.launch(
+            kern.project_gaussians,
+            dim=n,
+            inputs=[
+                wp.from_torch(inputs["means"], dtype=wp.vec3),
+                self._dummy["vec4"] if use_cov else wp.from_torch(inputs["quats"], dtype=wp.vec4),
+                self._dummy["vec3"] if use_cov else wp.from_torch(inputs["scales"], dtype=wp.vec3),
+                wp.from_torch(inputs["covars"], dtype=wp.mat33) if use_cov else self._dummy["mat33"],
+                int(use_cov),
+                wp.from_torch(inputs["opacities"]),
+                wp.from_torch(inputs["sh"], dtype=wp.vec3),
+                inputs["sh_degree"],
+                wp.from_torch(inputs["view_dirs"], dtype=wp.vec3) if use_dirs else self._dummy["vec3"],
+                int(use_dirs),
+                wp.mat33(*[v for row in cam.rotation for v in row]),
+                wp.vec3(*cam.translation),
+                wp.vec3(*cam.centre),
+                wp.vec3(*cam.forward),
+                int(cam.orthographic),
+                cam.fx,
+                cam.fy,
+                cam.cx,
+                cam.cy,
+                w,
+                h,
+                ts,
+                cfg.near_plane,
+                cfg.eps2d,
+                cfg.extent_sigma,
+                cfg.alpha_min,
+            ],
+            outputs=[self._splats, self._touched, self._depth_keys, self._order],
+            device=dev,
+        )
+        t0 = self._tick("project", t0)
+        wp.utils.radix_sort_pairs(self._depth_keys, self._order, n)
+        t0 = self._tick("sort_depth", t0)
+        wp.launch(kern.invert_order, dim=n, inputs=[self._order], outputs=[self._rank], device=dev)
+        wp.utils.array_scan(self._touched[:n], self._ends[:n], inclusive=True, temp_storage=self._scan_temp)
+        m = self._read_count(n)
+        return m, t0
+
+    def _bin(self, n: int, m: int, tiles_x: int, num_tiles: int, rank_bits: int, t0: tuple[float, float]) -> tuple[float, float]:
+        """Emit the m (tile, depth rank) keys, sort them and find each tile's range."""
+        wp, dev, ts, kern = self._wp, self._wp_device, self.config.tile_size, self._kern
         self._ensure_intersections(max(m, 1))
         if m > 0:
             wp.launch(
@@ -422,6 +432,11 @@ class Rasterizer:
                 device=dev,
             )
         t0 = self._tick("ranges", t0)
+        return t0
+
+    def _composite(self, bg: tuple[float, float, float], w: int, h: int, tiles_x: int, num_tiles: int, t0: tuple[float, float]) -> None:
+        """Blend each pixel's tile list front to back into the image buffers."""
+        wp, dev, cfg, kern, ts = self._wp, self._wp_device, self.config, self._kern, self.config.tile_size
         gaussians = [self._tile_start, self._tile_end, self._tile_values, self._splats]
         rules = [wp.vec3(*bg), cfg.extent_sigma, cfg.alpha_min, cfg.alpha_max, cfg.transmittance_min]
         if self._tile_major:
@@ -449,10 +464,6 @@ class Rasterizer:
                 device=dev,
             )
         self._tick("composite", t0)
-        self.num_intersections = m
-        self._num_tiles = num_tiles
-        self._last_frame = (cam, bg, inputs["sh_degree"], n)
-        return pixels
 
     def rasterize(
         self,
@@ -497,7 +508,7 @@ class Rasterizer:
         :func:`~splatwear.splat.kernels.project_drawn`. Returns float32 gradients
         ``means``, ``quats``, ``scales``, ``covars``, ``sh``, ``view_dirs`` (zeros where absent
         or not drawn) and the drawn Gaussians' ``conic`` (N, 3)."""
-        import splatwear.splat.kernels as kern
+        kern = self._kern
 
         wp, dev, cfg, cam = self._wp, self._wp_device, self.config, record.cam
         ids = record.visible.nonzero().squeeze(1).to(torch.int32)
@@ -538,10 +549,7 @@ class Rasterizer:
             wp.launch(kern.project_drawn, dim=ids.numel(), inputs=args, outputs=outs, adj_inputs=adj_args,
                       adj_outputs=adj_outs, adjoint=True, device=dev)  # fmt: skip
 
-        if self.device.startswith("cuda"):
-            with wp.ScopedStream(wp.stream_from_torch(torch.device(self.device))):
-                run()
-        else:
+        with on_torch_stream(self.device):
             run()
         return zeros
 
@@ -566,7 +574,7 @@ class Rasterizer:
         """Gradients of a loss w.r.t. each Gaussian's projected quantities, given its gradients
         w.r.t. the ``rgb`` (H, W, 3) and ``alpha`` (H, W) outputs of the frame ``record``:
         ``xy`` (N, 2) px, ``conic`` (N, 3), ``opacity`` (N,), ``colour`` (N, 3), float32."""
-        import splatwear.splat.kernels as kern
+        kern = self._kern
 
         wp, dev, cfg = self._wp, self._wp_device, self.config
         cam, n = record.cam, record.num_gaussians
@@ -607,10 +615,7 @@ class Rasterizer:
             else:
                 launch(0)
 
-        if self.device.startswith("cuda"):
-            with wp.ScopedStream(wp.stream_from_torch(torch.device(self.device))):
-                run()
-        else:
+        with on_torch_stream(self.device):
             run()
         return {k: v.sum(0) for k, v in out.items()}
 

@@ -9,9 +9,8 @@ import torch
 from splatwear.config import LayerConfig
 from splatwear.errors import SplatwearError
 from splatwear.layers import KLayerRasterizer, LayerResolver, UserCamera, decode_keys, gaussian_triangle_index, triangle_layers
-from splatwear.core import triangle_normals
 from splatwear.layers import reference
-from splatwear.layers.synthetic import box, concat_meshes, grid_sheet, nested_scene, tube
+from splatwear.layers.synthetic import box, concat_meshes, grid_sheet, tube
 from splatwear.splat.camera import intrinsics_from_fov, look_at
 
 RES = 64
@@ -216,22 +215,6 @@ def test_resolver_kernels_match_reference(device, method, fall_through):
     np.testing.assert_array_equal(visible, expected)
     if fall_through:  # the fall-through changed something on this scene
         assert not np.array_equal(expected, reference.mark_visible(top[u], len(tris_np)))
-
-
-def test_face_normals_kernel_matches_reference(device):
-    import warp as wp
-
-    from splatwear.layers import kernels
-
-    verts, tris, _ = nested_scene(800, seed=1)
-    out = torch.zeros((len(tris), 3), dtype=torch.float32, device=device)
-    wp.launch(
-        kernels.face_normals_kernel,
-        dim=len(tris),
-        inputs=[wp.from_torch(torch.from_numpy(verts).to(device), dtype=wp.vec3), wp.from_torch(torch.from_numpy(tris).to(device, torch.int32)), wp.from_torch(out, dtype=wp.vec3)],
-        device="cuda:0" if device == "cuda" else "cpu",
-    )
-    np.testing.assert_allclose(out.cpu().numpy(), triangle_normals(verts.astype(np.float64), tris.astype(np.int64)), atol=2e-5)
 
 
 def test_maps_expose_id_depth_normal():

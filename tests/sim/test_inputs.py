@@ -9,7 +9,7 @@ import torch
 from splatwear.config import SimConfig
 from splatwear.errors import SplatwearError
 from splatwear.sim import ClothSolver
-from splatwear.sim.synthetic import cloth_square, sleeve_scene, square_on_capsule_scene
+from cloth_scenes import cloth_square, sleeve_scene, square_on_capsule_scene
 
 
 def _solver(garments, capsules, joints, **kw):
@@ -75,7 +75,7 @@ def test_garment_far_from_body():
 
 def test_garment_inside_body():
     _, capsules, joints = square_on_capsule_scene(n=6)
-    v, f = cloth_square(6, 0.1, center=(0.0, 1.0, 0.0))
+    v, f = cloth_square(6, 0.1, centre=(0.0, 1.0, 0.0))
     with pytest.raises(SplatwearError, match="inside the body"):
         _solver([(v, f, {})], capsules, joints)
 

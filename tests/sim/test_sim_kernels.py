@@ -8,7 +8,7 @@ import pytest
 from splatwear.sim import reference as ref
 from splatwear.sim.colouring import colour_pairs
 from splatwear.sim.prepare import capsule_distances, mesh_constraints, pack_distance_constraints
-from splatwear.sim.synthetic import cloth_square, cylinder
+from cloth_scenes import cloth_square, cylinder
 
 wp = pytest.importorskip("warp")
 from splatwear.sim import kernels as K  # noqa: E402

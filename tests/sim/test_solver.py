@@ -8,7 +8,7 @@ import torch
 
 from splatwear.config import SimConfig
 from splatwear.sim import ClothSolver, SimulationWarning
-from splatwear.sim.synthetic import sleeve_scene, square_on_capsule_scene
+from cloth_scenes import sleeve_scene, square_on_capsule_scene
 
 wp = pytest.importorskip("warp")
 

@@ -7,7 +7,8 @@ import torch
 
 from splatwear.errors import SplatwearError
 from splatwear.garment import Binding, bind_gaussians
-from splatwear.skin import GaussianSkinner, deformation_gradients, skin_gaussians, time_skinning
+from splatwear.bench.skinning import time_skinning
+from splatwear.skin import GaussianSkinner, deformation_gradients, skin_gaussians
 from splatwear.splat import GaussianSet, eval_sh
 
 

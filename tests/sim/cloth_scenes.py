@@ -1,6 +1,6 @@
 """Synthetic cloth scenes that need no body: a square over a capsule, sleeves around capsules.
 
-Used by the tests and by ``splatwear bench sim`` when no body/wardrobe is available.
+Test fixtures (imported by the sim tests as ``cloth_scenes``).
 Meshes are numpy (float64 vertices, int64 triangles) with outward winding.
 """
 
@@ -44,11 +44,11 @@ class CapsuleSet:
         )
 
 
-def cloth_square(n: int, size: float, center=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+def cloth_square(n: int, size: float, centre=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
     """Horizontal (XZ-plane) square of n×n vertices, side ``size`` m, normals +Y; (n²,3), (2(n−1)²,3)."""
     u = np.linspace(-size / 2, size / 2, n)
     gx, gz = np.meshgrid(u, u, indexing="ij")
-    vertices = np.stack([gx.ravel(), np.zeros(n * n), gz.ravel()], axis=1) + np.asarray(center, dtype=np.float64)
+    vertices = np.stack([gx.ravel(), np.zeros(n * n), gz.ravel()], axis=1) + np.asarray(centre, dtype=np.float64)
     idx = np.arange(n * n).reshape(n, n)
     a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
     # (x,z) grid: a=(i,j) b=(i+1,j) c=(i+1,j+1) d=(i,j+1); (d−a)×(b−a) points +Y
@@ -56,15 +56,15 @@ def cloth_square(n: int, size: float, center=(0.0, 0.0, 0.0)) -> tuple[np.ndarra
     return vertices, triangles.astype(np.int64)
 
 
-def cylinder(radius: float, height: float, around: int, rows: int, center=(0.0, 0.0, 0.0), twist: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Open tube along Y (bottom at center.y − height/2), ``around`` × ``rows`` vertices, outward normals.
+def cylinder(radius: float, height: float, around: int, rows: int, centre=(0.0, 0.0, 0.0), twist: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Open tube along Y (bottom at centre.y − height/2), ``around`` × ``rows`` vertices, outward normals.
 
     ``twist`` rotates the ring pattern (radians) so two nested tubes do not share vertex angles.
     """
     ang = np.linspace(0.0, 2 * np.pi, around, endpoint=False) + twist
     ys = np.linspace(-height / 2, height / 2, rows)
     ring = np.stack([radius * np.cos(ang), np.zeros(around), radius * np.sin(ang)], axis=1)
-    vertices = np.concatenate([ring + [0.0, y, 0.0] for y in ys]) + np.asarray(center, dtype=np.float64)
+    vertices = np.concatenate([ring + [0.0, y, 0.0] for y in ys]) + np.asarray(centre, dtype=np.float64)
     idx = np.arange(around * rows).reshape(rows, around)
     a = idx[:-1, :].ravel()
     b = idx[:-1, np.r_[1:around, 0]].ravel()
@@ -82,7 +82,7 @@ def square_on_capsule_scene(n: int = 16, size: float = 0.36, drop: float = 0.05)
     """
     joints = torch.tensor([[-0.4, 1.0, 0.0], [0.4, 1.0, 0.0]], dtype=torch.float32)
     capsules = CapsuleSet.of([(0, 1)], [(0.08, 0.08)])
-    vertices, triangles = cloth_square(n, size, center=(0.0, 1.0 + 0.08 + drop, 0.0))
+    vertices, triangles = cloth_square(n, size, centre=(0.0, 1.0 + 0.08 + drop, 0.0))
     return [(vertices, triangles, {"friction": 0.4})], capsules, joints
 
 

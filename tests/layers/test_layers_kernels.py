@@ -1,10 +1,16 @@
+"""The layer stage's Warp kernels against splatwear.layers.reference: the k-layer rasterizer and
+vertex projection, face normals, the level-set projection. (Algorithm 1 and the visibility
+growth are compared with their references through LayerResolver in test_resolver.py and
+test_extensions.py.)"""
+
 import numpy as np
 import pytest
 import torch
 
-from splatwear.layers import KLayerRasterizer, UserCamera, VirtualCameraRig, decode_keys
+from splatwear.core import triangle_normals
+from splatwear.layers import KLayerRasterizer, LevelSetProjector, UserCamera, VirtualCameraRig, decode_keys
 from splatwear.layers import reference
-from splatwear.layers.synthetic import grid_sheet
+from splatwear.layers.synthetic import grid_sheet, nested_scene, tube
 from splatwear.splat.camera import intrinsics_from_fov, look_at
 
 
@@ -97,3 +103,55 @@ def test_key_constants_are_the_intended_unsigned_sentinels():
 
     assert type(EMPTY_KEY_U64) is wp.uint64 and int(EMPTY_KEY_U64) == EMPTY_KEY == 2**64 - 1
     assert type(ID_MASK_U64) is wp.uint64 and int(ID_MASK_U64) == ID_MASK == 2**32 - 1
+
+
+def test_face_normals_kernel_matches_reference(device):
+    import warp as wp
+
+    from splatwear.layers import kernels
+
+    verts, tris, _ = nested_scene(800, seed=1)
+    out = torch.zeros((len(tris), 3), dtype=torch.float32, device=device)
+    wp.launch(
+        kernels.face_normals_kernel,
+        dim=len(tris),
+        inputs=[wp.from_torch(torch.from_numpy(verts).to(device), dtype=wp.vec3), wp.from_torch(torch.from_numpy(tris).to(device, torch.int32)), wp.from_torch(out, dtype=wp.vec3)],
+        device="cuda:0" if device == "cuda" else "cpu",
+    )
+    np.testing.assert_allclose(out.cpu().numpy(), triangle_normals(verts.astype(np.float64), tris.astype(np.int64)), atol=2e-5)
+
+
+def _body():
+    """A closed, non-convex body: a capped tube with a wavy radius (0.12–0.18 m)."""
+    return tube(lambda a, y: 0.15 + 0.03 * np.sin(3.0 * a) * np.cos(2.0 * y), (0.0, 0.6), n_around=40, n_up=12, caps=True)
+
+
+def test_winding_number_reference_is_inside_outside():
+    verts, tris = _body()
+    w = reference.winding_number(verts, tris, np.array([[0.0, 0.3, 0.0], [0.0, 0.3, 0.5], [0.0, 1.0, 0.0]]))
+    np.testing.assert_allclose(w, [1.0, 0.0, 0.0], atol=1e-9)
+
+
+@pytest.mark.parametrize("mode", ["inside", "exact"])
+def test_projection_matches_reference(device, mode):
+    verts, tris = _body()
+    rng = np.random.default_rng(3)
+    # Two garments of 60 vertices each around the torso, 3 cm inside to 4 cm outside the body.
+    n = 120
+    angle = rng.uniform(0.0, 2.0 * np.pi, n)
+    y = rng.uniform(0.1, 0.5, n)
+    radius = 0.15 + 0.03 * np.sin(3.0 * angle) * np.cos(2.0 * y) + rng.uniform(-0.03, 0.04, n)
+    points = np.stack([radius * np.sin(angle), y, radius * np.cos(angle)], 1).astype(np.float32)
+    scene = torch.from_numpy(np.concatenate([verts, points])).to(device)
+    offsets = (0.005, 0.02)
+    proj = LevelSetProjector(torch.from_numpy(tris), [len(verts), 60, 60], offsets, mode, device)
+    out = proj.project(scene).cpu().numpy()
+    np.testing.assert_array_equal(out[: len(verts)], verts)  # the body is untouched
+    level = np.repeat(offsets, 60)
+    expected = reference.levelset_project(verts, tris, points, level, exact=mode == "exact")
+    np.testing.assert_allclose(out[len(verts) :], expected, atol=2e-5)
+    moved = np.linalg.norm(out[len(verts) :] - points, axis=1) > 1e-6
+    if mode == "inside":  # some were inside their level set and moved, some were outside and stayed
+        assert 10 < moved.sum() < n - 10
+    else:
+        assert moved.sum() > n - 3

@@ -1,4 +1,4 @@
-"""Skinning timing on a synthetic scene, for ``splatwear bench render`` and the skin tests' scale.
+"""Skinning timing on a synthetic scene, for ``splatwear bench render`` (a helper, not a benchmark command).
 
 A square sheet (1 m, about ``num_triangles`` triangles) carries ``num_gaussians`` Gaussians at
 random points of random triangles; each timed frame bends and rotates the sheet and skins the
@@ -12,6 +12,11 @@ import statistics
 import time
 
 import torch
+
+from splatwear.core import synchronize
+from splatwear.garment import Binding
+from splatwear.skin import GaussianSkinner
+from splatwear.splat import GaussianSet
 
 __all__ = ["sheet_mesh", "time_skinning"]
 
@@ -44,11 +49,6 @@ def time_skinning(
     (``subset_ms``, the layer resolver's visible set). ``*_thread_cpu_ms``: the same as CPU time
     of the calling thread, which is where Warp runs CPU kernels (steadier than wall time on a
     shared machine; meaningless for CUDA)."""
-    from splatwear.device import synchronize
-    from splatwear.garment.binding import Binding
-    from splatwear.skin.skinning import GaussianSkinner
-    from splatwear.splat.gaussians import GaussianSet
-
     g = torch.Generator().manual_seed(seed)
     rest, triangles = sheet_mesh(num_triangles)
     f = triangles.shape[0]
