@@ -156,12 +156,12 @@ def _import(args, config) -> int:
         from splatwear.errors import SplatwearError
 
         raise SplatwearError(f"{out} already exists (pass --overwrite to replace it)")
-    color = _parse_colours([args.color])[0] if args.color else None
+    colour = _parse_colours([args.color])[0] if args.color else None
     count = args.gaussians or (config.garment.gaussians_per_garment_paper if args.scale == "paper" else config.garment.gaussians_per_garment_cpu)
     body = Body(config.body)
     garment, report = import_garment(
         args.mesh, body, kind=args.kind, texture=args.texture, units=args.units, up=args.up, object_name=args.object,
-        fit_scale=args.fit_scale, n_gaussians=count, target_vertices=args.vertices, name=args.name, color=color,
+        fit_scale=args.fit_scale, n_gaussians=count, target_vertices=args.vertices, name=args.name, colour=colour,
         seed=args.seed, config=config, device=args.device,
     )  # fmt: skip
     for line in report.lines():

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from splatwear.core.geometry import closest_points_on_triangles, triangle_areas, triangle_normals
+from splatwear.core import closest_points_on_triangles, triangle_areas, triangle_normals
 
 __all__ = [
     "unique_edges",

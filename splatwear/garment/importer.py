@@ -490,15 +490,15 @@ def _colour_function(source, v_world: np.ndarray, pattern, seed: int):
             return _bilinear(source.texture, np.einsum("ij,ijk->ik", bary, source.corner_uv[tri]))
 
         return from_texture, f"texture ({source.texture_source}, {source.texture.shape[1]}×{source.texture.shape[0]}, UV bilinear)"
-    if source.vertex_colors is not None:
+    if source.vertex_colours is not None:
         projector = SurfaceProjector(v_world, source.triangles)
 
         def from_vertices(points, normals):
             _, tri, bary = projector.project(points)
-            return np.einsum("ij,ijk->ik", bary, source.vertex_colors[source.triangles[tri]])
+            return np.einsum("ij,ijk->ik", bary, source.vertex_colours[source.triangles[tri]])
 
         return from_vertices, "vertex colours"
-    return (lambda points, normals: texture(pattern, points, normals, seed=seed)), f"default pattern ({pattern.kind}, {pattern.colors[0]})"
+    return (lambda points, normals: texture(pattern, points, normals, seed=seed)), f"default pattern ({pattern.kind}, {pattern.colours[0]})"
 
 
 def _carry_gaussians(gaussians, rest_v, rest_f, final_v):
@@ -612,7 +612,7 @@ def import_garment(
     n_gaussians: int | None = None,
     target_vertices: int | None = None,
     name: str | None = None,
-    color: tuple[float, float, float] | None = None,
+    colour: tuple[float, float, float] | None = None,
     seed: int = 0,
     config: Config | None = None,
     device: str = "cpu",
@@ -623,23 +623,12 @@ def import_garment(
 
     ``units`` auto | m | cm | mm | in, ``up`` auto | y | z, ``kind`` auto or one of
     :data:`IMPORT_KINDS`; ``n_gaussians`` defaults to ``garment.gaussians_per_garment_cpu``,
-    ``target_vertices`` to ``garment.target_vertices``; ``color`` is the default pattern's
+    ``target_vertices`` to ``garment.target_vertices``; ``colour`` is the default pattern's
     colour for meshes without texture or vertex colours."""
 
     config = config or Config()
     ic, gc = config.importer, config.garment
-    if units not in ("auto", *UNIT_SCALES):
-        raise SplatwearError(f"--units must be auto, {', '.join(UNIT_SCALES)}; got {units!r}")
-    if up not in ("auto", "y", "z"):
-        raise SplatwearError(f"--up must be auto, y or z; got {up!r}")
-    if kind != "auto" and kind not in IMPORT_KINDS:
-        raise SplatwearError(f"unknown garment kind {kind!r} (known: auto, {', '.join(IMPORT_KINDS)})")
-    target = int(target_vertices or gc.target_vertices)
-    if not ic.min_sim_vertices <= target <= ic.max_sim_vertices:
-        raise SplatwearError(f"simulation-mesh vertices must be in {ic.min_sim_vertices}–{ic.max_sim_vertices}, got {target}")
-    n_gaussians = gc.gaussians_per_garment_cpu if n_gaussians is None else int(n_gaussians)
-    if n_gaussians < 1:
-        raise SplatwearError(f"the number of Gaussians must be ≥ 1, got {n_gaussians}")
+    target, n_gaussians = _check_import_options(kind, units, up, target_vertices, n_gaussians, config)
     path = Path(path)
     source = read_garment_mesh(path, object_name, texture, ic.min_piece_fraction)
     report = ImportReport(notes=list(source.notes))
@@ -651,18 +640,7 @@ def import_garment(
     report.kind, report.kind_reason = (auto_kind, reason) if kind == "auto" else (kind, f"given; the shape says {auto_kind}: {reason}")
     layer_hint, material, looseness = kind_material(report.kind, config)
 
-    # simulation mesh
-    edge = target_edge_length(float(triangle_areas(v, f).sum()), target)
-    sim_v, sim_f = isotropic_remesh(v, f, edge, iterations=gc.remesh_iterations)
-    if not ic.min_sim_vertices <= len(sim_v) <= ic.max_sim_vertices:  # one corrected try, aiming inside the range
-        aim = float(np.clip(target, 1.05 * ic.min_sim_vertices, 0.95 * ic.max_sim_vertices))
-        sim_v, sim_f = isotropic_remesh(v, f, edge * np.sqrt(len(sim_v) / aim), iterations=gc.remesh_iterations)
-        if not ic.min_sim_vertices <= len(sim_v) <= ic.max_sim_vertices:
-            report.notes.append(f"the simulation mesh has {len(sim_v)} vertices, outside {ic.min_sim_vertices}–{ic.max_sim_vertices}")
-    outward = _outward_fraction(sim_v, sim_f, surface)
-    if outward < 0.5:
-        sim_f = sim_f[:, ::-1].copy()
-        report.notes.append("the mesh was wound inward: flipped so its normals face away from the body")
+    sim_v, sim_f = _simulation_mesh(v, f, target, surface, config, report)
 
     # relaxation
     arms = _arm_rotations(v, openings, surface, sleeves, ic)
@@ -678,7 +656,7 @@ def import_garment(
         report.notes.append(f"simulation mesh min angle {report.quality['min_angle_deg']:.1f}° is below the {ic.min_angle_deg}° target")
 
     # Gaussians on the placed source surface, carried to the relaxed simulation mesh
-    pattern = Pattern("solid", (tuple(color) if color is not None else tuple(ic.default_color),), noise=0.08)
+    pattern = Pattern("solid", (tuple(colour) if colour is not None else tuple(ic.default_color),), noise=0.08)
     colour, report.texture = _colour_function(source, v, pattern, seed)
     gaussians, samples = surface_gaussians(v, f, n_gaussians, colour, gc, seed=seed)
     gaussians = _carry_gaussians(gaussians, sim_v, sim_f, relaxed)
@@ -695,6 +673,41 @@ def import_garment(
     }  # fmt: skip
     garment = Garment(name or path.stem, report.kind, layer_hint, vertices, triangles, gaussians, binding, material, "imported", meta)
     return garment, report
+
+
+def _check_import_options(kind: str, units: str, up: str, target_vertices, n_gaussians, config: Config) -> tuple[int, int]:
+    """Check :func:`import_garment`'s options; returns (target simulation vertices, Gaussians)."""
+    ic, gc = config.importer, config.garment
+    if units not in ("auto", *UNIT_SCALES):
+        raise SplatwearError(f"--units must be auto, {', '.join(UNIT_SCALES)}; got {units!r}")
+    if up not in ("auto", "y", "z"):
+        raise SplatwearError(f"--up must be auto, y or z; got {up!r}")
+    if kind != "auto" and kind not in IMPORT_KINDS:
+        raise SplatwearError(f"unknown garment kind {kind!r} (known: auto, {', '.join(IMPORT_KINDS)})")
+    target = int(target_vertices or gc.target_vertices)
+    if not ic.min_sim_vertices <= target <= ic.max_sim_vertices:
+        raise SplatwearError(f"simulation-mesh vertices must be in {ic.min_sim_vertices}–{ic.max_sim_vertices}, got {target}")
+    n_gaussians = gc.gaussians_per_garment_cpu if n_gaussians is None else int(n_gaussians)
+    if n_gaussians < 1:
+        raise SplatwearError(f"the number of Gaussians must be ≥ 1, got {n_gaussians}")
+    return target, n_gaussians
+
+
+def _simulation_mesh(v: np.ndarray, f: np.ndarray, target: int, surface, config: Config, report: "ImportReport") -> tuple[np.ndarray, np.ndarray]:
+    """The placed mesh remeshed to about ``target`` vertices (one corrected try), wound outward."""
+    ic, gc = config.importer, config.garment
+    edge = target_edge_length(float(triangle_areas(v, f).sum()), target)
+    sim_v, sim_f = isotropic_remesh(v, f, edge, iterations=gc.remesh_iterations)
+    if not ic.min_sim_vertices <= len(sim_v) <= ic.max_sim_vertices:  # one corrected try, aiming inside the range
+        aim = float(np.clip(target, 1.05 * ic.min_sim_vertices, 0.95 * ic.max_sim_vertices))
+        sim_v, sim_f = isotropic_remesh(v, f, edge * np.sqrt(len(sim_v) / aim), iterations=gc.remesh_iterations)
+        if not ic.min_sim_vertices <= len(sim_v) <= ic.max_sim_vertices:
+            report.notes.append(f"the simulation mesh has {len(sim_v)} vertices, outside {ic.min_sim_vertices}–{ic.max_sim_vertices}")
+    outward = _outward_fraction(sim_v, sim_f, surface)
+    if outward < 0.5:
+        sim_f = sim_f[:, ::-1].copy()
+        report.notes.append("the mesh was wound inward: flipped so its normals face away from the body")
+    return sim_v, sim_f
 
 
 def _outward_fraction(v: np.ndarray, f: np.ndarray, surface) -> float:

@@ -37,7 +37,7 @@ class SourceMesh:
 
     ``vertices`` (V, 3) float64, ``triangles`` (F, 3) int64 (welded: shared positions are one
     vertex), ``corner_uv`` (F, 3, 2) float64 UV of each triangle corner (v up, as in OBJ/glTF
-    after trimesh) or None, ``vertex_colors`` (V, 3) float64 in [0, 1] or None, ``texture``
+    after trimesh) or None, ``vertex_colours`` (V, 3) float64 in [0, 1] or None, ``texture``
     (H, W, 3) float64 in [0, 1] or None, ``texture_source`` where it came from, ``objects``
     the names of the objects merged, ``notes`` one line per repair or omission."""
 
@@ -45,7 +45,7 @@ class SourceMesh:
     vertices: np.ndarray
     triangles: np.ndarray
     corner_uv: np.ndarray | None = None
-    vertex_colors: np.ndarray | None = None
+    vertex_colours: np.ndarray | None = None
     texture: np.ndarray | None = None
     texture_source: str = ""
     objects: list[str] = field(default_factory=list)
@@ -104,7 +104,7 @@ def _load_scene(path: Path):
 def _visual_arrays(mesh) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
     """(uv (V, 2), texture (H, W, 3), vertex colours (V, 3)) of a trimesh mesh, each or None."""
     visual = mesh.visual
-    uv = texture = colors = None
+    uv = texture = colours = None
     kind = getattr(visual, "kind", None)
     if kind == "texture":
         if getattr(visual, "uv", None) is not None and len(visual.uv) == len(mesh.vertices):
@@ -119,8 +119,8 @@ def _visual_arrays(mesh) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarr
     elif kind == "vertex":  # trimesh reports "vertex" only when the file has per-vertex colours
         c = np.asarray(visual.vertex_colors, dtype=np.float64)[:, :3] / 255.0
         if len(c) == len(mesh.vertices):
-            colors = c
-    return uv, texture, colors
+            colours = c
+    return uv, texture, colours
 
 
 def read_garment_mesh(path: str | Path, object_name: str | None = None, texture: str | Path | None = None, min_piece_fraction: float = 0.01) -> SourceMesh:
@@ -129,8 +129,6 @@ def read_garment_mesh(path: str | Path, object_name: str | None = None, texture:
     ``object_name`` picks one object of a file holding several (else all are merged, noted);
     ``texture`` overrides the texture image (the mesh must have UVs); pieces smaller than
     ``min_piece_fraction`` of the area are dropped."""
-    import trimesh
-
     path = Path(path)
     if not path.exists():
         raise InputError(path, "mesh file does not exist")
@@ -141,6 +139,58 @@ def read_garment_mesh(path: str | Path, object_name: str | None = None, texture:
     is_obj = path.suffix.lower() == ".obj"
     notes, obj_textured = _obj_references(path) if is_obj else ([], False)
     scene = _load_scene(path)
+    meshes = _scene_meshes(path, scene, object_name, notes)
+
+    vertices, triangles, uvs, colours, images = [], [], [], [], []
+    offset = 0
+    for label, _, _, transform, mesh in meshes:
+        v = np.asarray(mesh.vertices, dtype=np.float64) @ transform[:3, :3].T + transform[:3, 3]
+        f = np.asarray(mesh.faces, dtype=np.int64)
+        uv, image, vc = _visual_arrays(mesh)
+        vertices.append(v)
+        triangles.append(f + offset)
+        uvs.append(uv[f] if uv is not None else None)
+        colours.append(vc)
+        images.append(None if is_obj and not obj_textured else image)
+        offset += len(v)
+    v = np.concatenate(vertices)
+    f = np.concatenate(triangles)
+    corner_uv = np.concatenate(uvs) if all(u is not None for u in uvs) else None
+    if corner_uv is None and any(u is not None for u in uvs):
+        notes.append("only some objects have UV coordinates: imported untextured")
+    vertex_colours = np.concatenate(colours) if all(c is not None for c in colours) else None
+    image, texture_source = None, ""
+    found = [i for i in images if i is not None]
+    if found:
+        image, texture_source = found[0], "the file's material"
+        if len(found) > 1:
+            notes.append(f"{len(found)} textures in the file: the first is used for all objects")
+    if texture is not None:
+        image, texture_source = read_texture(texture), str(texture)
+        if corner_uv is None:
+            raise InputError(path, f"has no UV coordinates, so --texture {texture} cannot be mapped onto it")
+    if image is not None and corner_uv is None:
+        notes.append("the texture has no UV coordinates to map it with: imported untextured")
+        image, texture_source = None, ""
+    if not np.isfinite(v).all():
+        raise InputError(path, f"{int((~np.isfinite(v)).any(axis=1).sum())} vertices have NaN/Inf coordinates")
+
+    v, f, corner_uv, vertex_colours = _weld(v, f, corner_uv, vertex_colours)
+    f, corner_uv = _repair(path, v, f, corner_uv, notes, min_piece_fraction)
+    used = np.unique(f)
+    remap = np.full(len(v), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    return SourceMesh(
+        path, v[used], remap[f], corner_uv, None if vertex_colours is None else vertex_colours[used], image, texture_source,
+        [p[0] for p in meshes], notes,
+    )  # fmt: skip
+
+
+def _scene_meshes(path: Path, scene, object_name: str | None, notes: list[str]) -> list[tuple]:
+    """The triangle meshes of a trimesh scene as (label, geometry name, node, transform (4,4),
+    mesh), only ``object_name``'s when given (several merged are noted)."""
+    import trimesh
+
     parts = []
     for node in scene.graph.nodes_geometry:
         transform, name = scene.graph[node]
@@ -160,61 +210,18 @@ def read_garment_mesh(path: str | Path, object_name: str | None = None, texture:
         meshes = chosen[:1]
     elif len(meshes) > 1:
         notes.append(f"{len(meshes)} objects ({', '.join(p[0] for p in meshes)}) merged into one garment; pick one with --object NAME")
-
-    vertices, triangles, uvs, colors, images = [], [], [], [], []
-    offset = 0
-    for label, _, _, transform, mesh in meshes:
-        v = np.asarray(mesh.vertices, dtype=np.float64) @ transform[:3, :3].T + transform[:3, 3]
-        f = np.asarray(mesh.faces, dtype=np.int64)
-        uv, image, vc = _visual_arrays(mesh)
-        vertices.append(v)
-        triangles.append(f + offset)
-        uvs.append(uv[f] if uv is not None else None)
-        colors.append(vc)
-        images.append(None if is_obj and not obj_textured else image)
-        offset += len(v)
-    v = np.concatenate(vertices)
-    f = np.concatenate(triangles)
-    corner_uv = np.concatenate(uvs) if all(u is not None for u in uvs) else None
-    if corner_uv is None and any(u is not None for u in uvs):
-        notes.append("only some objects have UV coordinates: imported untextured")
-    vertex_colors = np.concatenate(colors) if all(c is not None for c in colors) else None
-    image, texture_source = None, ""
-    found = [i for i in images if i is not None]
-    if found:
-        image, texture_source = found[0], "the file's material"
-        if len(found) > 1:
-            notes.append(f"{len(found)} textures in the file: the first is used for all objects")
-    if texture is not None:
-        image, texture_source = read_texture(texture), str(texture)
-        if corner_uv is None:
-            raise InputError(path, f"has no UV coordinates, so --texture {texture} cannot be mapped onto it")
-    if image is not None and corner_uv is None:
-        notes.append("the texture has no UV coordinates to map it with: imported untextured")
-        image, texture_source = None, ""
-    if not np.isfinite(v).all():
-        raise InputError(path, f"{int((~np.isfinite(v)).any(axis=1).sum())} vertices have NaN/Inf coordinates")
-
-    v, f, corner_uv, vertex_colors = _weld(v, f, corner_uv, vertex_colors)
-    f, corner_uv = _repair(path, v, f, corner_uv, notes, min_piece_fraction)
-    used = np.unique(f)
-    remap = np.full(len(v), -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    return SourceMesh(
-        path, v[used], remap[f], corner_uv, None if vertex_colors is None else vertex_colors[used], image, texture_source,
-        [p[0] for p in meshes], notes,
-    )  # fmt: skip
+    return meshes
 
 
-def _weld(v, f, corner_uv, colors):
+def _weld(v, f, corner_uv, colours):
     """Join vertices at the same position (to 1e-7 of the extent): UV seams and per-face-split
     exports become one connected surface. Triangle order and corners are kept."""
     extent = max(float(np.ptp(v, axis=0).max()), 1e-12)
     key = np.round((v - v.min(axis=0)) / (1e-7 * extent)).astype(np.int64)
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     inverse = inverse.ravel()
-    welded_colors = None if colors is None else colors[first]
-    return v[first], inverse[f], corner_uv, welded_colors
+    welded_colours = None if colours is None else colours[first]
+    return v[first], inverse[f], corner_uv, welded_colours
 
 
 def _repair(path, v, f, corner_uv, notes, min_piece_fraction):

@@ -36,7 +36,7 @@ class Pattern:
     ``period`` (m), noise amplitude, and for prints ``motif`` ("text" | "birds") and ``text``."""
 
     kind: str = "solid"
-    colors: tuple[tuple[float, float, float], ...] = ((0.5, 0.5, 0.5),)
+    colours: tuple[tuple[float, float, float], ...] = ((0.5, 0.5, 0.5),)
     period: float = 0.06
     noise: float = 0.06
     motif: str = ""
@@ -47,19 +47,19 @@ class Pattern:
             raise SplatwearError(f"unknown pattern {self.kind!r} (known: {', '.join(PATTERNS)})")
         if self.kind == "print" and self.motif not in ("text", "birds"):
             raise SplatwearError(f"print pattern needs motif 'text' or 'birds', got {self.motif!r}")
-        if not self.colors or any(len(c) != 3 or not all(0.0 <= x <= 1.0 for x in c) for c in self.colors):
-            raise SplatwearError(f"pattern colours must be RGB triples in [0, 1], got {self.colors}")
+        if not self.colours or any(len(c) != 3 or not all(0.0 <= x <= 1.0 for x in c) for c in self.colours):
+            raise SplatwearError(f"pattern colours must be RGB triples in [0, 1], got {self.colours}")
         if self.period <= 0:
             raise SplatwearError(f"pattern period must be > 0 m, got {self.period}")
 
-    def color(self, i: int) -> np.ndarray:
-        return np.asarray(self.colors[min(i, len(self.colors) - 1)], dtype=np.float64)
+    def colour(self, i: int) -> np.ndarray:
+        return np.asarray(self.colours[min(i, len(self.colours) - 1)], dtype=np.float64)
 
     @staticmethod
     def from_dict(values: dict) -> "Pattern":
         return Pattern(
             kind=values.get("kind", "solid"),
-            colors=tuple(tuple(float(x) for x in c) for c in values.get("colors", ((0.5, 0.5, 0.5),))),
+            colours=tuple(tuple(float(x) for x in c) for c in values.get("colors", ((0.5, 0.5, 0.5),))),
             period=float(values.get("period", 0.06)),
             noise=float(values.get("noise", 0.06)),
             motif=values.get("motif", ""),
@@ -67,7 +67,7 @@ class Pattern:
         )
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "colors": [list(c) for c in self.colors], "period": self.period, "noise": self.noise, "motif": self.motif, "text": self.text}
+        return {"kind": self.kind, "colors": [list(c) for c in self.colours], "period": self.period, "noise": self.noise, "motif": self.motif, "text": self.text}
 
 
 def value_noise(points: np.ndarray, frequency: float, seed: int = 0) -> np.ndarray:
@@ -160,20 +160,20 @@ def texture(pattern: Pattern, points: np.ndarray, normals: np.ndarray, chest: np
     ``chest`` (3,) places a text print (its centre; default: the points' upper-front middle)."""
     points = np.asarray(points, dtype=np.float64)
     n = len(points)
-    base = np.broadcast_to(pattern.color(0), (n, 3)).copy()
+    base = np.broadcast_to(pattern.colour(0), (n, 3)).copy()
     y = points[:, 1]
     u = _arc(points)
     if pattern.kind == "stripes":
         stripe = _bands(y, pattern.period, 0.5)
-        base = base * (1 - stripe[:, None]) + pattern.color(1) * stripe[:, None]
+        base = base * (1 - stripe[:, None]) + pattern.colour(1) * stripe[:, None]
     elif pattern.kind == "plaid":
         p = pattern.period
         h1, v1 = _bands(y, p, 0.35), _bands(u, p, 0.35)
         h2, v2 = _bands(y + 0.5 * p, p, 0.08), _bands(u + 0.5 * p, p, 0.08)
         wide = np.clip(h1 + v1, 0, 1) * 0.6 + h1 * v1 * 0.25
-        base = base * (1 - wide[:, None]) + pattern.color(1) * wide[:, None]
+        base = base * (1 - wide[:, None]) + pattern.colour(1) * wide[:, None]
         thin = np.clip(h2 + v2, 0, 1)
-        base = base * (1 - thin[:, None]) + pattern.color(2) * thin[:, None]
+        base = base * (1 - thin[:, None]) + pattern.colour(2) * thin[:, None]
     elif pattern.kind == "print" and pattern.motif == "text":
         mask = _text_mask(pattern.text or "SPLATWEAR")
         if chest is None:
@@ -185,7 +185,7 @@ def texture(pattern: Pattern, points: np.ndarray, normals: np.ndarray, chest: np
         mu = (points[:, 0] - chest[0]) / width + 0.5
         mv = (chest[1] - y) / height + 0.5
         ink = _sample(mask, mu, mv) * front
-        base = base * (1 - ink[:, None]) + pattern.color(1) * ink[:, None]
+        base = base * (1 - ink[:, None]) + pattern.colour(1) * ink[:, None]
     elif pattern.kind == "print" and pattern.motif == "birds":
         body, head = _bird_mask()
         tile = pattern.period
@@ -196,8 +196,8 @@ def texture(pattern: Pattern, points: np.ndarray, normals: np.ndarray, chest: np
         flip = np.mod(np.floor(u / tile + shift) + row, 3) == 0  # some birds face the other way
         tu = np.where(flip, 1.0 - tu, tu)
         b, h = _sample(body, tu, tv), _sample(head, tu, tv)
-        base = base * (1 - b[:, None]) + pattern.color(1) * b[:, None]
-        base = base * (1 - h[:, None]) + pattern.color(2) * h[:, None]
+        base = base * (1 - b[:, None]) + pattern.colour(1) * b[:, None]
+        base = base * (1 - h[:, None]) + pattern.colour(2) * h[:, None]
     if pattern.noise > 0:
         coarse = value_noise(points, 12.0, seed)
         fine = value_noise(points, 90.0 if pattern.kind == "fur" else 60.0, seed + 1)

@@ -284,7 +284,7 @@ def _faces_camera(n_world: wp.vec3, m: wp.mat44, f: wp.vec4, is_ortho: wp.int32,
 
 
 @wp.func
-def _inter(keys: wp.array4d(dtype=wp.uint64), tri_layer: wp.array(dtype=wp.int32), bad_iter: wp.array(dtype=wp.int32), v: int, y: int, x: int, i: int):
+def _inter(keys: wp.array4d(dtype=wp.uint64), triangle_layer: wp.array(dtype=wp.int32), bad_iter: wp.array(dtype=wp.int32), v: int, y: int, x: int, i: int):
     """Inter pass of iteration i at one pixel: id₀ ∈ bad (bad_iter ≤ i) ∧ layer[idᵢ] > layer[id₀]
     → slot 0 ← slot i."""
     top = keys[v, 0, y, x]
@@ -292,7 +292,7 @@ def _inter(keys: wp.array4d(dtype=wp.uint64), tri_layer: wp.array(dtype=wp.int32
     if ki != EMPTY_KEY_U64:
         t0 = wp.int32(top & ID_MASK_U64)
         ti = wp.int32(ki & ID_MASK_U64)
-        if bad_iter[t0] <= i and tri_layer[ti] > tri_layer[t0]:
+        if bad_iter[t0] <= i and triangle_layer[ti] > triangle_layer[t0]:
             keys[v, 0, y, x] = ki
 
 
@@ -302,7 +302,7 @@ def _intra(
     viewmats: wp.array(dtype=wp.mat44),
     proj: wp.array(dtype=wp.vec4),
     ortho: wp.array(dtype=wp.int32),
-    tri_layer: wp.array(dtype=wp.int32),
+    triangle_layer: wp.array(dtype=wp.int32),
     normals: wp.array(dtype=wp.vec3),
     eps_q: wp.int64,
     cos_max: float,
@@ -319,7 +319,7 @@ def _intra(
     if ki != EMPTY_KEY_U64:
         t0 = wp.int32(top & ID_MASK_U64)
         ti = wp.int32(ki & ID_MASK_U64)
-        if tri_layer[t0] < tri_layer[ti]:
+        if triangle_layer[t0] < triangle_layer[ti]:
             gap = wp.int64(ki >> wp.uint64(32)) - wp.int64(top >> wp.uint64(32))
             if gap < eps_q:
                 if _faces_camera(normals[ti], viewmats[v], proj[v], ortho[v], x, y, cos_max):
@@ -332,7 +332,7 @@ def algorithm1_first_kernel(
     viewmats: wp.array(dtype=wp.mat44),
     proj: wp.array(dtype=wp.vec4),
     ortho: wp.array(dtype=wp.int32),
-    tri_layer: wp.array(dtype=wp.int32),
+    triangle_layer: wp.array(dtype=wp.int32),
     normals: wp.array(dtype=wp.vec3),
     eps_q: wp.int64,
     cos_max: float,
@@ -347,21 +347,21 @@ def algorithm1_first_kernel(
     top = keys[v, 0, y, x]
     if top == EMPTY_KEY_U64:
         return
-    l0 = tri_layer[wp.int32(top & ID_MASK_U64)]
+    l0 = triangle_layer[wp.int32(top & ID_MASK_U64)]
     k = keys.shape[1]
     keep = bool(False)
     for i in range(1, k):
         ki = keys[v, i, y, x]
         if ki == EMPTY_KEY_U64:
             break
-        if tri_layer[wp.int32(ki & ID_MASK_U64)] > l0:
+        if triangle_layer[wp.int32(ki & ID_MASK_U64)] > l0:
             keep = True
             break
     if keep:
         res = keys.shape[2]
         slot = wp.atomic_add(count, 0, 1)
         pixels[slot] = (v * res + y) * res + x
-        _intra(keys, viewmats, proj, ortho, tri_layer, normals, eps_q, cos_max, bad_iter, v, y, x, 1)
+        _intra(keys, viewmats, proj, ortho, triangle_layer, normals, eps_q, cos_max, bad_iter, v, y, x, 1)
 
 
 @wp.kernel
@@ -370,7 +370,7 @@ def algorithm1_step_kernel(
     viewmats: wp.array(dtype=wp.mat44),
     proj: wp.array(dtype=wp.vec4),
     ortho: wp.array(dtype=wp.int32),
-    tri_layer: wp.array(dtype=wp.int32),
+    triangle_layer: wp.array(dtype=wp.int32),
     normals: wp.array(dtype=wp.vec3),
     eps_q: wp.int64,
     cos_max: float,
@@ -390,9 +390,9 @@ def algorithm1_step_kernel(
         x = p % res
         y = (p / res) % res
         v = p / (res * res)
-        _inter(keys, tri_layer, bad_iter, v, y, x, inter_layer)
+        _inter(keys, triangle_layer, bad_iter, v, y, x, inter_layer)
         if intra_layer > 0:
-            _intra(keys, viewmats, proj, ortho, tri_layer, normals, eps_q, cos_max, bad_iter, v, y, x, intra_layer)
+            _intra(keys, viewmats, proj, ortho, triangle_layer, normals, eps_q, cos_max, bad_iter, v, y, x, intra_layer)
 
 
 @wp.kernel
@@ -429,7 +429,7 @@ def mark_visible_kernel(
 def grow_kernel(
     visible_in: wp.array(dtype=wp.uint8),
     neighbours: wp.array2d(dtype=wp.int32),
-    tri_layer: wp.array(dtype=wp.int32),
+    triangle_layer: wp.array(dtype=wp.int32),
     bad_iter: wp.array(dtype=wp.int32),
     never: int,
     visible_out: wp.array(dtype=wp.uint8),
@@ -442,7 +442,7 @@ def grow_kernel(
         for j in range(3):
             n = neighbours[t, j]
             if n >= 0:
-                if visible_in[n] != wp.uint8(0) and tri_layer[n] == tri_layer[t]:
+                if visible_in[n] != wp.uint8(0) and triangle_layer[n] == triangle_layer[t]:
                     seen = wp.uint8(1)
     visible_out[t] = seen
 

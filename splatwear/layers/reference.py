@@ -104,7 +104,7 @@ def _to_camera_dirs(viewmat, proj, ortho: bool, resolution: int) -> np.ndarray:
     return -(ray @ m[:3, :3])  # camera → world is Rᵀ: row-vector form ray·R
 
 
-def algorithm1(keys, vertices, triangles, tri_layer, viewmats, proj, ortho, depth_tolerance: float, normal_cos: float):
+def algorithm1(keys, vertices, triangles, triangle_layer, viewmats, proj, ortho, depth_tolerance: float, normal_cos: float):
     """Algorithm 1 (docs/design.md's reading) on the rasterizer's keys (V, k, R, R); returns (processed top ids (V, R, R)
     int64, bad set as a Python set of triangle ids).
 
@@ -119,7 +119,7 @@ def algorithm1(keys, vertices, triangles, tri_layer, viewmats, proj, ortho, dept
     ids = np.where(empty, -1, keys & 0xFFFFFFFF)
     q = np.where(empty, -1, keys >> 32)  # integer depth units (2⁻²⁰ m)
     eps_q = int(np.floor(depth_tolerance * _DEPTH_SCALE + 0.5))
-    layer = np.asarray(tri_layer, dtype=np.int64)
+    layer = np.asarray(triangle_layer, dtype=np.int64)
     normals = triangle_normals(np.asarray(vertices, dtype=np.float32).astype(np.float64), np.asarray(triangles, dtype=np.int64))
     facing = np.stack([
         np.sum(normals[np.maximum(ids[v], 0)] * _to_camera_dirs(viewmats[v], proj[v], bool(ortho[v]), res)[:, :, None, :], axis=-1)
@@ -200,7 +200,7 @@ def levelset_project(body_vertices, body_triangles, points, level, exact: bool) 
     return np.where(move[:, None], moved, x)
 
 
-def grow(visible, triangles, tri_layer, bad, rings: int) -> np.ndarray:
+def grow(visible, triangles, triangle_layer, bad, rings: int) -> np.ndarray:
     """(F,) bool: ``rings`` times, a triangle not in ``bad`` (a set) becomes visible when a
     triangle of the same layer sharing an edge with it was visible (edges from a dict of all
     triangles' vertex pairs)."""
@@ -209,7 +209,7 @@ def grow(visible, triangles, tri_layer, bad, rings: int) -> np.ndarray:
     for t, (a, b, c) in enumerate(tris):
         for edge in ((a, b), (b, c), (c, a)):
             by_edge.setdefault(frozenset(edge), []).append(t)
-    layer = np.asarray(tri_layer)
+    layer = np.asarray(triangle_layer)
     out = np.asarray(visible, dtype=bool).copy()
     for _ in range(rings):
         grown = out.copy()

@@ -202,7 +202,7 @@ def _anny_skeleton() -> Skeleton:
     if not _ANNY_CACHE:
         import torch
 
-        from splatwear.body.anny_model import load_anny_model
+        from splatwear.body import load_anny_model
 
         model = load_anny_model()
         with torch.no_grad():

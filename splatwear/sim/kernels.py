@@ -364,8 +364,8 @@ def capsule_bounds(
     mid[2 * c] = a
     mid[2 * c + 1] = b
     slack[c] = wp.max(wp.length(ends1[2 * c] - a), wp.length(ends1[2 * c + 1] - b))
-    center = (a + b) * 0.5
-    bounds[c] = wp.vec4(center[0], center[1], center[2], wp.length(b - a) * 0.5 + wp.max(radius_a[c], radius_b[c]))
+    centre = (a + b) * 0.5
+    bounds[c] = wp.vec4(centre[0], centre[1], centre[2], wp.length(b - a) * 0.5 + wp.max(radius_a[c], radius_b[c]))
 
 
 @wp.kernel

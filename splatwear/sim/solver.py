@@ -20,6 +20,7 @@ import logging
 import warnings
 
 import numpy as np
+import torch
 
 from splatwear.config import SimConfig
 from splatwear.core import init_warp, warp_device
@@ -50,9 +51,10 @@ class ClothSolver:
     """
 
     def __init__(self, garments, capsules, config: SimConfig | None = None, device: str = "cpu", rest_joints=None):
-        import torch
-
         wp = init_warp()
+        from splatwear.sim import kernels  # imports Warp: only once a solver exists
+
+        self._wp, self._kernels = wp, kernels
         self.config = config = config or SimConfig()
         self.model = model = ClothModel.build(garments, capsules, config)
         self.device = device
@@ -85,14 +87,11 @@ class ClothSolver:
 
     # ------------------------------------------------------------------ device buffers
     def _f32(self, values):
-        import warp as wp
-
-        return wp.array(np.asarray(values, dtype=np.float32), dtype=float, device=self._wp_device)
+        return self._wp.array(np.asarray(values, dtype=np.float32), dtype=float, device=self._wp_device)
 
     def _upload_particles(self) -> None:
         """Particle state (positions, velocities, the last good frame) and the colour-sorted constraints."""
-        import warp as wp
-
+        wp = self._wp
         m, dev = self.model, self._wp_device
         self._rest_positions = wp.array(m.rest, dtype=wp.vec3, device=dev)
         self._x = wp.array(m.rest, dtype=wp.vec3, device=dev)
@@ -112,8 +111,7 @@ class ClothSolver:
 
     def _upload_capsules(self) -> None:
         """Capsule ends at the frame's start/end and every substep boundary, bounds, per-particle candidates."""
-        import warp as wp
-
+        wp = self._wp
         dev, num_capsules, P = self._wp_device, len(self.model.capsule_radii[0]), self.model.num_particles
         self._ends0 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)  # capsule c: ends[2c], ends[2c+1]
         self._ends1 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)
@@ -131,8 +129,7 @@ class ClothSolver:
 
     def _upload_layers(self) -> None:
         """Layer springs: a Warp BVH per inner garment over its slice of the positions, and the spring state."""
-        import warp as wp
-
+        wp = self._wp
         dev, layers = self._wp_device, self.model.layer_topology()
         self._layer_enabled = self.config.layer_springs and layers is not None
         self._meshes = []
@@ -155,8 +152,7 @@ class ClothSolver:
 
     def _upload_health(self) -> None:
         """The frame health flags and, on CUDA, the ring of pinned host slots its reports are read from."""
-        import warp as wp
-
+        wp = self._wp
         dev = self._wp_device
         self._bad = wp.zeros(1, dtype=int, device=dev)
         self._rolled_back_flag = wp.zeros(1, dtype=int, device=dev)  # the last frame was rolled back
@@ -168,8 +164,6 @@ class ClothSolver:
     # ------------------------------------------------------------------ set-up helpers
     def _capsule_ends(self, joints):
         """Capsule end points (C,2,3) torch for joints (B,3) (torch or array-like)."""
-        import torch
-
         if not isinstance(joints, torch.Tensor):
             joints = torch.as_tensor(np.asarray(joints, dtype=np.float32))
         if joints.ndim != 2 or joints.shape[1] != 3 or (self._num_joints is not None and joints.shape[0] != self._num_joints):
@@ -190,8 +184,7 @@ class ClothSolver:
     # ------------------------------------------------------------------ public API
     def reset(self) -> None:
         """Back to the rest garments, at rest (velocities zero)."""
-        import warp as wp
-
+        wp = self._wp
         wp.copy(self._x, self._rest_positions)
         self._v.zero_()
         self._contact.zero_()
@@ -205,9 +198,7 @@ class ClothSolver:
         ``joints_start``, ``joints_end`` (B,3): joint positions at the frame's start and end; the
         capsules follow their linear interpolation across the substeps.
         """
-        import torch
-        import warp as wp
-
+        wp = self._wp
         if not self._fit_checked:
             self._check_fit(joints_start)
         joints_start = torch.as_tensor(joints_start)
@@ -242,18 +233,12 @@ class ClothSolver:
 
     def _publish(self) -> None:
         """Refresh :attr:`positions` from the internal state."""
-        import warp as wp
-
-        from splatwear.sim import kernels as K
-
+        wp, K = self._wp, self._kernels
         wp.launch(K.gather_positions, dim=self.num_particles, inputs=[self._x, self._to_internal], outputs=[self._out], device=self._wp_device)
 
     # ------------------------------------------------------------------ per frame
     def _frame_setup(self) -> None:
-        import warp as wp
-
-        from splatwear.sim import kernels as K
-
+        wp, K = self._wp, self._kernels
         cfg = self.config
         wp.launch(K.interpolate_capsule_ends, dim=self._ends_sub.shape, inputs=[self._ends0, self._ends1], outputs=[self._ends_sub], device=self._wp_device)
         wp.launch(K.capsule_bounds, dim=len(self._rad_a), inputs=[self._ends0, self._ends1, self._rad_a, self._rad_b],
@@ -269,10 +254,7 @@ class ClothSolver:
             self._query_layers()
 
     def _query_layers(self) -> None:
-        import warp as wp
-
-        from splatwear.sim import kernels as K
-
+        wp, K = self._wp, self._kernels
         for mesh in self._meshes:
             mesh.refit()
         wp.launch(
@@ -286,10 +268,7 @@ class ClothSolver:
     def _substeps(self) -> None:
         """The launches of one frame: predict once, then per substep distance (one launch per colour,
         or one over all colours), layer springs, and capsules fused with the next prediction."""
-        import warp as wp
-
-        from splatwear.sim import kernels as K
-
+        wp, K = self._wp, self._kernels
         cfg, dev, h = self.config, self._wp_device, self._h
         gravity = wp.vec3(0.0, cfg.gravity, 0.0)
         layer_alpha = cfg.layer_compliance / (h * h)
@@ -335,10 +314,7 @@ class ClothSolver:
         CUDA from an asynchronous copy read at a later step (no sync in the frame loop), when it
         counts :attr:`rollbacks` and emits a warning.
         """
-        import warp as wp
-
-        from splatwear.sim import kernels as K
-
+        wp, K = self._wp, self._kernels
         dev = self._wp_device
         wp.launch(K.apply_health, dim=self.num_particles, inputs=[self._bad, self._rolled_back_flag, self._x, self._x_good, self._v], device=dev)
         wp.launch(K.close_health, dim=1, inputs=[self._bad, self._rolled_back_flag, self._report], device=dev)
@@ -354,8 +330,7 @@ class ClothSolver:
 
     def _poll_reports(self, wait: bool = False) -> None:
         """CUDA: read the health reports whose copies are done (all of them with ``wait``)."""
-        import warp as wp
-
+        wp = self._wp
         while self._pending_reports:
             frame, slot, event = self._pending_reports[0]
             if not wait and not event.is_complete:
@@ -384,10 +359,7 @@ class ClothSolver:
 
     def capsule_depths(self, joints) -> np.ndarray:
         """Signed distance (P,) m of each particle to the nearest capsule surface at ``joints`` (B,3); < 0 inside."""
-        import warp as wp
-
-        from splatwear.sim import kernels as K
-
+        wp, K = self._wp, self._kernels
         ends = self._capsule_ends(joints).detach().cpu().numpy().reshape(-1, 3)
         e = wp.array(ends.astype(np.float32), dtype=wp.vec3, device=self._wp_device)
         wp.launch(K.capsule_depths, dim=self.num_particles, inputs=[self._x, e, self._rad_a, self._rad_b],
@@ -409,10 +381,7 @@ class ClothSolver:
         Sign from the inner garment's angle-weighted pseudo-normal (< 0: inside it);
         ``layer_search_radius`` + 1 where no inner triangle lies within ``layer_search_radius``.
         """
-        import warp as wp
-
-        from splatwear.sim import kernels as K
-
+        wp, K = self._wp, self._kernels
         if len(self._meshes) == 0:
             return np.zeros(0)
         for mesh in self._meshes:

@@ -124,12 +124,12 @@ def skin_gaussians_kernel(
 def rest_view_dirs_kernel(
     means: wp.array(dtype=wp.vec3),
     rotations: wp.array(dtype=wp.mat33),
-    camera_center: wp.vec3,
+    camera_centre: wp.vec3,
     out_dirs: wp.array(dtype=wp.vec3),
 ):
     """d_rest = Rᵀ (mean − camera centre): the SH lookup direction in the rest frame (not unit)."""
     m = wp.tid()
-    out_dirs[m] = wp.transpose(rotations[m]) * (means[m] - camera_center)
+    out_dirs[m] = wp.transpose(rotations[m]) * (means[m] - camera_centre)
 
 
 @wp.kernel

@@ -9,7 +9,7 @@ from __future__ import annotations
 import torch
 
 from splatwear.core import closest_points_on_triangles
-from splatwear.splat.gaussians import covariances_from
+from splatwear.splat import covariances_from
 
 __all__ = ["tet_frame", "triangle_gradients", "skin_gaussians", "closest_triangle"]
 

@@ -223,7 +223,7 @@ class GaussianSkinner:
         self._count = m if rotations else -1
         return self.means[:m], self.covars[:m], (self.rotations[:m] if rotations else None)
 
-    def rest_view_dirs(self, camera_center) -> torch.Tensor:
+    def rest_view_dirs(self, camera_centre) -> torch.Tensor:
         """d_rest = Rᵀ (mean − camera centre) (M,3), not unit, for the Gaussians of the last
         :meth:`deform` (which must have computed rotations): the rasterizer's ``view_dirs``."""
         wp = init_warp()
@@ -232,10 +232,10 @@ class GaussianSkinner:
 
         if self._count < 0:
             raise SplatwearError("rest_view_dirs needs the rotations: call deform(..., rotations=True) first")
-        center = torch.as_tensor(camera_center, dtype=torch.float32).reshape(3).tolist()
+        centre = torch.as_tensor(camera_centre, dtype=torch.float32).reshape(3).tolist()
         if self._count:
             w = self._wp
-            wp.launch(rest_view_dirs_kernel, dim=self._count, inputs=[w["means"], w["rotations"], wp.vec3(*center)],
+            wp.launch(rest_view_dirs_kernel, dim=self._count, inputs=[w["means"], w["rotations"], wp.vec3(*centre)],
                       outputs=[w["view_dirs"]], device=warp_device(self.device), stream=torch_stream(self.device))  # fmt: skip
         return self.view_dirs[: self._count]
 

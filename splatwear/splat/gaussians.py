@@ -18,7 +18,7 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from splatwear.core.rotations import quat_to_matrix
+from splatwear.core import quat_to_matrix
 from splatwear.errors import SplatwearError
 from splatwear.splat.sh import num_sh_coeffs, sh_degree_of
 

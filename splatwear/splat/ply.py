@@ -14,6 +14,7 @@ space: metres, Y up. Writing then reading is bit-exact.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from pathlib import Path
 
@@ -163,6 +164,43 @@ def _read_ascii(path: Path, body: bytes, elements: list[_Element], index: int) -
     return out
 
 
+def _sh_properties(path: Path, names) -> tuple[list[str], int]:
+    """The required properties are present and the f_rest_* ones numbered 0… for an SH degree
+    0–3: returns (the f_rest names in order, the degree)."""
+    missing = [name for name in _REQUIRED if name not in names]
+    if missing:
+        raise InputError(path, f"missing 3DGS propert{'y' if len(missing) == 1 else 'ies'} {', '.join(missing)}")
+    rest_names = [name for name in names if name.startswith("f_rest_")]
+    expected_rest = [f"f_rest_{i}" for i in range(len(rest_names))]
+    if sorted(rest_names, key=lambda s: (len(s), s)) != expected_rest:
+        absent = sorted(set(expected_rest) - set(rest_names), key=lambda s: (len(s), s))
+        raise InputError(path, f"f_rest properties are not numbered 0..{len(rest_names) - 1} (missing {', '.join(absent)})")
+    if len(rest_names) % 3:
+        raise InputError(path, f"{len(rest_names)} f_rest properties is not a multiple of 3 colour channels")
+    try:
+        degree = sh_degree_of(len(rest_names) // 3 + 1)
+    except ValueError:
+        raise InputError(path, f"{len(rest_names)} f_rest properties do not match SH degree 0..3 (expected 0, 9, 24 or 45)") from None
+    return expected_rest, degree
+
+
+def _columns(path: Path, table: np.ndarray, position: dict, fields: list[str], allow_inf: bool = False) -> np.ndarray:
+    """The (n, len(fields)) float32 columns ``fields`` of ``table``, checked finite (NaN-free with ``allow_inf``)."""
+    where = [position[name] for name in fields]
+    if where and where == list(range(where[0], where[0] + len(where))):
+        out = table[:, where[0] : where[0] + len(where)]  # a view: the usual layout
+    else:
+        out = table[:, where]
+    valid = ~np.isnan(out) if allow_inf else np.isfinite(out)
+    if not valid.all():
+        j = int(np.flatnonzero(~valid.all(axis=0))[0])
+        bad = ~valid[:, j]
+        first = int(np.flatnonzero(bad)[0])
+        what = "NaN" if allow_inf else "NaN/Inf"
+        raise InputError(path, f"property {fields[j]}: {int(bad.sum())} {what} values (first at Gaussian {first})")
+    return out
+
+
 def read_ply(path: str | Path, device: str | torch.device = "cpu") -> GaussianSet:
     """Read a 3DGS PLY into a :class:`GaussianSet` on ``device``.
 
@@ -180,39 +218,13 @@ def read_ply(path: str | Path, device: str | torch.device = "cpu") -> GaussianSe
         raise InputError(path, "file does not exist")
     rows = _read_vertex_rows(path, path.read_bytes())
     names = rows.dtype.names or ()
-    missing = [name for name in _REQUIRED if name not in names]
-    if missing:
-        raise InputError(path, f"missing 3DGS propert{'y' if len(missing) == 1 else 'ies'} {', '.join(missing)}")
-    rest_names = [name for name in names if name.startswith("f_rest_")]
-    expected_rest = [f"f_rest_{i}" for i in range(len(rest_names))]
-    if sorted(rest_names, key=lambda s: (len(s), s)) != expected_rest:
-        absent = sorted(set(expected_rest) - set(rest_names), key=lambda s: (len(s), s))
-        raise InputError(path, f"f_rest properties are not numbered 0..{len(rest_names) - 1} (missing {', '.join(absent)})")
-    if len(rest_names) % 3:
-        raise InputError(path, f"{len(rest_names)} f_rest properties is not a multiple of 3 colour channels")
-    try:
-        degree = sh_degree_of(len(rest_names) // 3 + 1)
-    except ValueError:
-        raise InputError(path, f"{len(rest_names)} f_rest properties do not match SH degree 0..3 (expected 0, 9, 24 or 45)") from None
+    expected_rest, degree = _sh_properties(path, names)
     n = rows.shape[0]
 
     table = structured_to_unstructured(rows, dtype=np.float32)  # (n, properties), one pass
     position = {name: j for j, name in enumerate(names)}
 
-    def columns(fields: list[str], allow_inf: bool = False) -> np.ndarray:
-        where = [position[name] for name in fields]
-        if where and where == list(range(where[0], where[0] + len(where))):
-            out = table[:, where[0] : where[0] + len(where)]  # a view: the usual layout
-        else:
-            out = table[:, where]
-        valid = ~np.isnan(out) if allow_inf else np.isfinite(out)
-        if not valid.all():
-            j = int(np.flatnonzero(~valid.all(axis=0))[0])
-            bad = ~valid[:, j]
-            first = int(np.flatnonzero(bad)[0])
-            what = "NaN" if allow_inf else "NaN/Inf"
-            raise InputError(path, f"property {fields[j]}: {int(bad.sum())} {what} values (first at Gaussian {first})")
-        return out
+    columns = functools.partial(_columns, path, table, position)
 
     means = columns(["x", "y", "z"])
     dc = columns(["f_dc_0", "f_dc_1", "f_dc_2"])

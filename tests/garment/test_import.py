@@ -197,7 +197,7 @@ def test_ply_vertex_colours_and_untextured_obj(tmp_path, avatar, tee):
     _check_sides(garment)
 
     _write_obj(tmp_path / "plain.obj", v, f, uv, mtl="plain.mtl", texture="gone.png")
-    garment, report = import_garment(tmp_path / "plain.obj", body, kind="longsleeve", n_gaussians=FEW, target_vertices=SIM_VERTICES, color=(0.2, 0.6, 0.3), surface=surface)
+    garment, report = import_garment(tmp_path / "plain.obj", body, kind="longsleeve", n_gaussians=FEW, target_vertices=SIM_VERTICES, colour=(0.2, 0.6, 0.3), surface=surface)
     assert any("gone.png" in n and "missing" in n for n in report.notes)
     assert garment.kind == "longsleeve" and "the shape says tee" in report.kind_reason  # --kind overrides, the report tells
     assert garment.material == KIND_SHAPES["longsleeve"].material()

@@ -49,10 +49,10 @@ def test_colouring_is_proper_and_deterministic():
     v, f = cloth_square(7, 0.3)
     edges, bend = mesh_constraints(v, f)
     pairs = np.concatenate([edges, bend])
-    colors = colour_pairs(pairs, len(v))
-    assert np.array_equal(colors, colour_pairs(pairs, len(v)))
-    for c in np.unique(colors):
-        members = pairs[colors == c].ravel()
+    colours = colour_pairs(pairs, len(v))
+    assert np.array_equal(colours, colour_pairs(pairs, len(v)))
+    for c in np.unique(colours):
+        members = pairs[colours == c].ravel()
         assert len(members) == len(np.unique(members)), f"colour {c} has two constraints on one particle"
 
 
@@ -86,16 +86,16 @@ def test_distance_matches_reference(device, per_color):
     edges, bend = mesh_constraints(v, f)
     pairs = np.concatenate([edges, bend])
     rest = np.linalg.norm(v[pairs[:, 0]] - v[pairs[:, 1]], axis=1)
-    colors = colour_pairs(pairs, len(v))
-    order = np.argsort(colors, kind="stable")
-    pairs, rest, colors = pairs[order], rest[order], colors[order]
+    colours = colour_pairs(pairs, len(v))
+    order = np.argsort(colours, kind="stable")
+    pairs, rest, colours = pairs[order], rest[order], colours[order]
     alpha = rng.uniform(0.0, 0.5, len(pairs))
     inv_mass = rng.uniform(0.5, 2.0, len(v))
     inv_mass[0] = 0.0
     x = v + rng.normal(0, 0.01, v.shape)
     xw, lw = _v3(x, device), _f32(np.zeros(len(pairs)), device)
     packed = pack_distance_constraints(pairs, rest, alpha, inv_mass, device)
-    bounds = np.searchsorted(colors, np.arange(colors.max() + 2))
+    bounds = np.searchsorted(colours, np.arange(colours.max() + 2))
     ranges = list(zip(bounds[:-1], bounds[1:])) if per_color else [(0, len(pairs))]
     x_ref, lam_ref = x, np.zeros(len(pairs))
     for first in (1, 0):  # second sweep accumulates λ
