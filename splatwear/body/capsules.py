@@ -37,6 +37,7 @@ import numpy as np
 import torch
 
 from splatwear.body.parts import PART_NAMES, part_index
+from splatwear.paths import cache_dir
 
 __all__ = ["Capsules", "CAPSULE_SPECS", "fit_capsules", "cached_fit_capsules", "capsule_signed_distance", "capsule_fit"]
 
@@ -336,8 +337,6 @@ def cached_fit_capsules(
     """:func:`fit_capsules` for :data:`CAPSULE_SPECS`, memoised on disk under
     ``$SPLATWEAR_CACHE/body/`` (the fit takes seconds). The key hashes every input and this
     module's source, so a different shape, tolerance or fitting code is fitted afresh."""
-    from splatwear.paths import cache_dir
-
     digest = hashlib.sha256(Path(__file__).read_bytes())
     for array in (rest_vertices, rest_joints, vertex_part, skin):
         digest.update(np.ascontiguousarray(array).tobytes())

@@ -21,6 +21,8 @@ import os
 import sys
 import tempfile
 
+import torch
+
 from splatwear.errors import SplatwearError
 
 __all__ = ["resolve_device", "cuda_available", "warp_device", "synchronize", "init_warp", "torch_stream", "on_torch_stream", "warp_view"]
@@ -30,8 +32,6 @@ _warp_ready = False
 
 
 def cuda_available() -> bool:
-    import torch
-
     return torch.cuda.is_available()
 
 
@@ -59,8 +59,6 @@ def warp_device(device) -> str:
 def torch_stream(device):
     """The Warp stream of torch's current CUDA stream on ``device`` (torch device or string), or
     None on the CPU: pass it as ``wp.launch(..., stream=...)`` (see the stream policy above)."""
-    import torch
-
     device = torch.device(device)
     if device.type != "cuda":
         return None
@@ -93,7 +91,6 @@ def warp_view(tensor, dtype=None):
 def synchronize(device: str) -> None:
     """Wait for queued work on ``device`` (torch and Warp), so timings are true."""
     if str(device).startswith("cuda"):
-        import torch
         import warp as wp
 
         wp.synchronize_device(warp_device(device))
