@@ -39,6 +39,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,9 +47,21 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from splatwear.body import PART_NAMES
 from splatwear.config import Config, ImportConfig
+from splatwear.core import axis_angle, matrix_to_quat, quat_to_matrix, rotation_between, slerp, triangle_areas, triangle_normals
 from splatwear.errors import SplatwearError
-from splatwear.garment.geometry import SurfaceProjector, boundary_edges, mesh_quality, triangle_areas, triangle_normals, unique_edges
+from splatwear.garment.asset import Garment
+from splatwear.garment.binding import bind_gaussians
+from splatwear.garment.geometry import SurfaceProjector, boundary_edges, mesh_quality, unique_edges
+from splatwear.garment.mesh_io import read_garment_mesh
+from splatwear.garment.procedural import KIND_SHAPES, BodySurface, looseness_for
+from splatwear.garment.remesh import isotropic_remesh, target_edge_length
+from splatwear.garment.seeding import surface_gaussians
+from splatwear.garment.textures import Pattern, texture
+from splatwear.sim import ClothSolver, SimulationWarning
+from splatwear.skin import GaussianSkinner
+from splatwear.splat import GaussianSet
 
 __all__ = ["UNIT_SCALES", "IMPORT_KINDS", "ImportReport", "Placement", "import_garment", "place_on_avatar", "detect_units", "detect_up", "boundary_loops", "kind_material"]
 
@@ -67,7 +80,6 @@ def kind_material(kind: str, config: Config) -> tuple[str, dict, float]:
     """(layer hint, solver material, looseness m) of a garment ``kind`` (:data:`IMPORT_KINDS`):
     the procedural kinds' own (:data:`~splatwear.garment.procedural.KIND_SHAPES`,
     ``garment.looseness_<kind>``), dress and coat from this module (``importer.looseness_<kind>``)."""
-    from splatwear.garment.procedural import KIND_SHAPES, looseness_for
 
     if kind in KIND_SHAPES:
         shape = KIND_SHAPES[kind]
@@ -290,7 +302,6 @@ def _girth(v: np.ndarray, f: np.ndarray, y: float, centre: np.ndarray) -> tuple[
 # --------------------------------------------------------------------------- placement
 def _torso_axis(surface, y: float) -> np.ndarray:
     """(x, z) of the avatar's torso centre at height ``y``."""
-    from splatwear.body import PART_NAMES
 
     sel = surface.vertex_part == PART_NAMES.index("torso")
     p = surface.vertices[sel]
@@ -301,7 +312,6 @@ def _torso_axis(surface, y: float) -> np.ndarray:
 
 def _place(v: np.ndarray, f: np.ndarray, openings: _Openings, surface, config: ImportConfig) -> np.ndarray:
     """The translation (3,) that puts the (oriented, metric) garment on the rest torso."""
-    from splatwear.body import PART_NAMES
 
     t = np.zeros(3)
     if len(openings.arms) == 2:
@@ -396,7 +406,6 @@ def _kind(v: np.ndarray, openings: _Openings, surface, girth: dict, config: Impo
 def _arm_rotations(v: np.ndarray, openings: _Openings, surface, sleeves: dict, config: ImportConfig) -> dict:
     """{side: (3, 3) delta rotation at the upper-arm bone} turning the avatar's arm onto the
     sleeve's direction (shoulder joint → sleeve opening), for sleeves only."""
-    from splatwear.motion.rotations import axis_angle, rotation_between
 
     out = {}
     for side, loop in openings.arms.items():
@@ -417,10 +426,7 @@ def _arm_rotations(v: np.ndarray, openings: _Openings, surface, sleeves: dict, c
 def _relax(v, f, material, looseness, arm_rotations, body, config: Config, device: str):
     """Cloth frames from the garment's arm pose to the rest pose, then at rest; returns
     (vertices (V, 3), rollbacks, frames)."""
-    import dataclasses
 
-    from splatwear.motion.rotations import slerp
-    from splatwear.sim import ClothSolver, SimulationWarning
 
     ic = config.importer
     sim = dataclasses.replace(config.sim, collision_thickness=max(config.sim.collision_thickness, looseness))
@@ -475,7 +481,6 @@ def _bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
 
 def _colour_function(source, v_world: np.ndarray, pattern, seed: int):
     """colour(points, normals) → (N, 3) for points on the placed source surface."""
-    from splatwear.garment.textures import texture
 
     if source.texture is not None and source.corner_uv is not None:
         projector = SurfaceProjector(v_world, source.triangles)
@@ -485,24 +490,20 @@ def _colour_function(source, v_world: np.ndarray, pattern, seed: int):
             return _bilinear(source.texture, np.einsum("ij,ijk->ik", bary, source.corner_uv[tri]))
 
         return from_texture, f"texture ({source.texture_source}, {source.texture.shape[1]}×{source.texture.shape[0]}, UV bilinear)"
-    if source.vertex_colors is not None:
+    if source.vertex_colours is not None:
         projector = SurfaceProjector(v_world, source.triangles)
 
         def from_vertices(points, normals):
             _, tri, bary = projector.project(points)
-            return np.einsum("ij,ijk->ik", bary, source.vertex_colors[source.triangles[tri]])
+            return np.einsum("ij,ijk->ik", bary, source.vertex_colours[source.triangles[tri]])
 
         return from_vertices, "vertex colours"
-    return (lambda points, normals: texture(pattern, points, normals, seed=seed)), f"default pattern ({pattern.kind}, {pattern.colors[0]})"
+    return (lambda points, normals: texture(pattern, points, normals, seed=seed)), f"default pattern ({pattern.kind}, {pattern.colours[0]})"
 
 
 def _carry_gaussians(gaussians, rest_v, rest_f, final_v):
     """Move Gaussians bound to the rest mesh with its deformation to ``final_v``: means by the
     triangle skinning, frames by the polar rotation of each triangle's deformation gradient."""
-    from splatwear.garment.binding import bind_gaussians
-    from splatwear.motion.rotations import matrix_to_quat, quat_to_matrix
-    from splatwear.skin import GaussianSkinner
-    from splatwear.splat import GaussianSet
 
     rv = torch.from_numpy(rest_v).float()
     rf = torch.from_numpy(rest_f)
@@ -611,7 +612,7 @@ def import_garment(
     n_gaussians: int | None = None,
     target_vertices: int | None = None,
     name: str | None = None,
-    color: tuple[float, float, float] | None = None,
+    colour: tuple[float, float, float] | None = None,
     seed: int = 0,
     config: Config | None = None,
     device: str = "cpu",
@@ -622,30 +623,12 @@ def import_garment(
 
     ``units`` auto | m | cm | mm | in, ``up`` auto | y | z, ``kind`` auto or one of
     :data:`IMPORT_KINDS`; ``n_gaussians`` defaults to ``garment.gaussians_per_garment_cpu``,
-    ``target_vertices`` to ``garment.target_vertices``; ``color`` is the default pattern's
+    ``target_vertices`` to ``garment.target_vertices``; ``colour`` is the default pattern's
     colour for meshes without texture or vertex colours."""
-    from splatwear.garment.asset import Garment
-    from splatwear.garment.binding import bind_gaussians
-    from splatwear.garment.mesh_io import read_garment_mesh
-    from splatwear.garment.procedural import BodySurface
-    from splatwear.garment.remesh import isotropic_remesh, target_edge_length
-    from splatwear.garment.seeding import surface_gaussians
-    from splatwear.garment.textures import Pattern
 
     config = config or Config()
     ic, gc = config.importer, config.garment
-    if units not in ("auto", *UNIT_SCALES):
-        raise SplatwearError(f"--units must be auto, {', '.join(UNIT_SCALES)}; got {units!r}")
-    if up not in ("auto", "y", "z"):
-        raise SplatwearError(f"--up must be auto, y or z; got {up!r}")
-    if kind != "auto" and kind not in IMPORT_KINDS:
-        raise SplatwearError(f"unknown garment kind {kind!r} (known: auto, {', '.join(IMPORT_KINDS)})")
-    target = int(target_vertices or gc.target_vertices)
-    if not ic.min_sim_vertices <= target <= ic.max_sim_vertices:
-        raise SplatwearError(f"simulation-mesh vertices must be in {ic.min_sim_vertices}–{ic.max_sim_vertices}, got {target}")
-    n_gaussians = gc.gaussians_per_garment_cpu if n_gaussians is None else int(n_gaussians)
-    if n_gaussians < 1:
-        raise SplatwearError(f"the number of Gaussians must be ≥ 1, got {n_gaussians}")
+    target, n_gaussians = _check_import_options(kind, units, up, target_vertices, n_gaussians, config)
     path = Path(path)
     source = read_garment_mesh(path, object_name, texture, ic.min_piece_fraction)
     report = ImportReport(notes=list(source.notes))
@@ -657,18 +640,7 @@ def import_garment(
     report.kind, report.kind_reason = (auto_kind, reason) if kind == "auto" else (kind, f"given; the shape says {auto_kind}: {reason}")
     layer_hint, material, looseness = kind_material(report.kind, config)
 
-    # simulation mesh
-    edge = target_edge_length(float(triangle_areas(v, f).sum()), target)
-    sim_v, sim_f = isotropic_remesh(v, f, edge, iterations=gc.remesh_iterations)
-    if not ic.min_sim_vertices <= len(sim_v) <= ic.max_sim_vertices:  # one corrected try, aiming inside the range
-        aim = float(np.clip(target, 1.05 * ic.min_sim_vertices, 0.95 * ic.max_sim_vertices))
-        sim_v, sim_f = isotropic_remesh(v, f, edge * np.sqrt(len(sim_v) / aim), iterations=gc.remesh_iterations)
-        if not ic.min_sim_vertices <= len(sim_v) <= ic.max_sim_vertices:
-            report.notes.append(f"the simulation mesh has {len(sim_v)} vertices, outside {ic.min_sim_vertices}–{ic.max_sim_vertices}")
-    outward = _outward_fraction(sim_v, sim_f, surface)
-    if outward < 0.5:
-        sim_f = sim_f[:, ::-1].copy()
-        report.notes.append("the mesh was wound inward: flipped so its normals face away from the body")
+    sim_v, sim_f = _simulation_mesh(v, f, target, surface, config, report)
 
     # relaxation
     arms = _arm_rotations(v, openings, surface, sleeves, ic)
@@ -684,7 +656,7 @@ def import_garment(
         report.notes.append(f"simulation mesh min angle {report.quality['min_angle_deg']:.1f}° is below the {ic.min_angle_deg}° target")
 
     # Gaussians on the placed source surface, carried to the relaxed simulation mesh
-    pattern = Pattern("solid", (tuple(color) if color is not None else tuple(ic.default_color),), noise=0.08)
+    pattern = Pattern("solid", (tuple(colour) if colour is not None else tuple(ic.default_color),), noise=0.08)
     colour, report.texture = _colour_function(source, v, pattern, seed)
     gaussians, samples = surface_gaussians(v, f, n_gaussians, colour, gc, seed=seed)
     gaussians = _carry_gaussians(gaussians, sim_v, sim_f, relaxed)
@@ -701,6 +673,41 @@ def import_garment(
     }  # fmt: skip
     garment = Garment(name or path.stem, report.kind, layer_hint, vertices, triangles, gaussians, binding, material, "imported", meta)
     return garment, report
+
+
+def _check_import_options(kind: str, units: str, up: str, target_vertices, n_gaussians, config: Config) -> tuple[int, int]:
+    """Check :func:`import_garment`'s options; returns (target simulation vertices, Gaussians)."""
+    ic, gc = config.importer, config.garment
+    if units not in ("auto", *UNIT_SCALES):
+        raise SplatwearError(f"--units must be auto, {', '.join(UNIT_SCALES)}; got {units!r}")
+    if up not in ("auto", "y", "z"):
+        raise SplatwearError(f"--up must be auto, y or z; got {up!r}")
+    if kind != "auto" and kind not in IMPORT_KINDS:
+        raise SplatwearError(f"unknown garment kind {kind!r} (known: auto, {', '.join(IMPORT_KINDS)})")
+    target = int(target_vertices or gc.target_vertices)
+    if not ic.min_sim_vertices <= target <= ic.max_sim_vertices:
+        raise SplatwearError(f"simulation-mesh vertices must be in {ic.min_sim_vertices}–{ic.max_sim_vertices}, got {target}")
+    n_gaussians = gc.gaussians_per_garment_cpu if n_gaussians is None else int(n_gaussians)
+    if n_gaussians < 1:
+        raise SplatwearError(f"the number of Gaussians must be ≥ 1, got {n_gaussians}")
+    return target, n_gaussians
+
+
+def _simulation_mesh(v: np.ndarray, f: np.ndarray, target: int, surface, config: Config, report: "ImportReport") -> tuple[np.ndarray, np.ndarray]:
+    """The placed mesh remeshed to about ``target`` vertices (one corrected try), wound outward."""
+    ic, gc = config.importer, config.garment
+    edge = target_edge_length(float(triangle_areas(v, f).sum()), target)
+    sim_v, sim_f = isotropic_remesh(v, f, edge, iterations=gc.remesh_iterations)
+    if not ic.min_sim_vertices <= len(sim_v) <= ic.max_sim_vertices:  # one corrected try, aiming inside the range
+        aim = float(np.clip(target, 1.05 * ic.min_sim_vertices, 0.95 * ic.max_sim_vertices))
+        sim_v, sim_f = isotropic_remesh(v, f, edge * np.sqrt(len(sim_v) / aim), iterations=gc.remesh_iterations)
+        if not ic.min_sim_vertices <= len(sim_v) <= ic.max_sim_vertices:
+            report.notes.append(f"the simulation mesh has {len(sim_v)} vertices, outside {ic.min_sim_vertices}–{ic.max_sim_vertices}")
+    outward = _outward_fraction(sim_v, sim_f, surface)
+    if outward < 0.5:
+        sim_f = sim_f[:, ::-1].copy()
+        report.notes.append("the mesh was wound inward: flipped so its normals face away from the body")
+    return sim_v, sim_f
 
 
 def _outward_fraction(v: np.ndarray, f: np.ndarray, surface) -> float:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from splatwear.errors import SplatwearError
-from splatwear.motion.rotations import axis_angle, rotation_between
+from splatwear.core import axis_angle, rotation_between
 
 __all__ = ["Skeleton", "ANNY_TO_WORLD", "skeleton_for"]
 
@@ -202,7 +202,7 @@ def _anny_skeleton() -> Skeleton:
     if not _ANNY_CACHE:
         import torch
 
-        from splatwear.body.anny_model import load_anny_model
+        from splatwear.body import load_anny_model
 
         model = load_anny_model()
         with torch.no_grad():

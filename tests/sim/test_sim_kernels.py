@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from splatwear.sim import reference as ref
-from splatwear.sim.coloring import color_pairs
+from splatwear.sim.colouring import colour_pairs
 from splatwear.sim.prepare import capsule_distances, mesh_constraints, pack_distance_constraints
-from splatwear.sim.synthetic import cloth_square, cylinder
+from cloth_scenes import cloth_square, cylinder
 
 wp = pytest.importorskip("warp")
-from splatwear.sim import sim_kernels as K  # noqa: E402
+from splatwear.sim import kernels as K  # noqa: E402
 
 ATOL = 2e-5
 
@@ -45,14 +45,14 @@ def _ends(e, device):
     return _v3(e.reshape(-1, 3), device)
 
 
-def test_coloring_is_proper_and_deterministic():
+def test_colouring_is_proper_and_deterministic():
     v, f = cloth_square(7, 0.3)
     edges, bend = mesh_constraints(v, f)
     pairs = np.concatenate([edges, bend])
-    colors = color_pairs(pairs, len(v))
-    assert np.array_equal(colors, color_pairs(pairs, len(v)))
-    for c in np.unique(colors):
-        members = pairs[colors == c].ravel()
+    colours = colour_pairs(pairs, len(v))
+    assert np.array_equal(colours, colour_pairs(pairs, len(v)))
+    for c in np.unique(colours):
+        members = pairs[colours == c].ravel()
         assert len(members) == len(np.unique(members)), f"colour {c} has two constraints on one particle"
 
 
@@ -86,16 +86,16 @@ def test_distance_matches_reference(device, per_color):
     edges, bend = mesh_constraints(v, f)
     pairs = np.concatenate([edges, bend])
     rest = np.linalg.norm(v[pairs[:, 0]] - v[pairs[:, 1]], axis=1)
-    colors = color_pairs(pairs, len(v))
-    order = np.argsort(colors, kind="stable")
-    pairs, rest, colors = pairs[order], rest[order], colors[order]
+    colours = colour_pairs(pairs, len(v))
+    order = np.argsort(colours, kind="stable")
+    pairs, rest, colours = pairs[order], rest[order], colours[order]
     alpha = rng.uniform(0.0, 0.5, len(pairs))
     inv_mass = rng.uniform(0.5, 2.0, len(v))
     inv_mass[0] = 0.0
     x = v + rng.normal(0, 0.01, v.shape)
     xw, lw = _v3(x, device), _f32(np.zeros(len(pairs)), device)
     packed = pack_distance_constraints(pairs, rest, alpha, inv_mass, device)
-    bounds = np.searchsorted(colors, np.arange(colors.max() + 2))
+    bounds = np.searchsorted(colours, np.arange(colours.max() + 2))
     ranges = list(zip(bounds[:-1], bounds[1:])) if per_color else [(0, len(pairs))]
     x_ref, lam_ref = x, np.zeros(len(pairs))
     for first in (1, 0):  # second sweep accumulates λ
@@ -204,7 +204,7 @@ def test_layer_query_matches_brute_force(device):
     )
     t, b = tri.numpy().copy(), bary.numpy().copy()
     q = b[:, :1] * x[t[:, 0]] + b[:, 1:] * x[t[:, 1]] + (1 - b.sum(1, keepdims=True)) * x[t[:, 2]]
-    dist_ref, _ = ref.nearest_triangles(x[outer], x[:n_inner], fi, 0.05)
+    dist_ref, _ = ref.query_layer_triangles(x[outer], x[:n_inner], fi, 0.05)
     np.testing.assert_allclose(np.linalg.norm(x[outer] - q, axis=1), dist_ref, atol=ATOL)
     # Next frame: the answer above bounds the search; moved particles get the same triangles as
     # a fresh unbounded search.
@@ -264,7 +264,7 @@ def test_layer_signed_distance_matches_brute_force(device):
                 _arr(np.array([mesh.id], dtype=np.uint64), wp.uint64, device), 0.05],
         outputs=[out], device=device,
     )
-    dist_ref, _ = ref.nearest_triangles(points, vi, fi, 0.05)
+    dist_ref, _ = ref.query_layer_triangles(points, vi, fi, 0.05)
     expected = np.where(radius < 0.1, -1.0, 1.0) * dist_ref
     np.testing.assert_allclose(out.numpy(), expected, atol=ATOL)
 
@@ -328,7 +328,7 @@ def test_health_matches_reference(device, flag, rolled_back):
     xw, gw, vw = _v3(x, device), _v3(x_good, device), _v3(v, device)
     wp.launch(K.apply_health, dim=7, inputs=[bad, rb, xw, gw, vw], device=device)
     wp.launch(K.close_health, dim=1, inputs=[bad, rb, report], device=device)
-    x_ref, good_ref, v_ref, report_ref, rb_ref = ref.health(flag, rolled_back, x, x_good, v)
+    x_ref, good_ref, v_ref, report_ref, rb_ref = ref.apply_health(flag, rolled_back, x, x_good, v)
     for got, want in ((xw, x_ref), (gw, good_ref), (vw, v_ref)):
         np.testing.assert_allclose(got.numpy(), want, atol=ATOL)
     assert tuple(report.numpy()) == report_ref and int(rb.numpy()[0]) == rb_ref and int(bad.numpy()[0]) == 0
