@@ -29,6 +29,7 @@ __all__ = [
     "SynthCaptureConfig",
     "FitConfig",
     "WebcamConfig",
+    "PrepareConfig",
     "Config",
     "load_config",
 ]
@@ -254,6 +255,17 @@ class SynthCaptureConfig:
     point_noise: float = 0.003  # m
     video_fps: int = 12
     seed: int = 0
+    # --video with video_frames > 0: orbit.mp4 is a continuous handheld orbit (not the stills)
+    video_frames: int = 0  # frames of the continuous orbit clip (at video_fps); 0: the stills as a clip
+    video_turns: float = 1.1  # turns around the garment over the clip (> 1: the end overlaps the start)
+    video_height_sway: float = 0.12  # m, amplitude of one slow up-and-down over the clip
+    video_wander: float = 0.01  # m, σ of the smooth handheld wander of the camera position
+    video_shake_deg: float = 0.3  # σ of the smooth handheld aim and roll wander
+    video_shutter: float = 0.5  # fraction of the frame interval the shutter is open (motion blur)
+    video_blur_samples: int = 5  # samples along each pixel's motion within the shutter time
+    video_quality: float = 6.0  # H.264 quality, imageio-ffmpeg's 0 (worst) … 10 (best)
+    backdrop: str = "room"  # room (textured plaster box) | plain (a uniform studio backdrop, the keying setup)
+    backdrop_colour: tuple[float, float, float] = (0.32, 0.5, 0.38)  # albedo of the plain backdrop
 
 
 @dataclass
@@ -332,6 +344,35 @@ class WebcamConfig:
 
 
 @dataclass
+class PrepareConfig:
+    """``splatwear capture prepare``: video/photos → posed, masked frames (docs/capture.md)."""
+
+    frames: int = 250  # frames chosen from a video (spread over the clip)
+    long_side: int = 1280  # px: frames are downscaled to this long side (never upscaled)
+    sharpness_window: float = 0.5  # fraction of the slot spacing searched around each even slot for the sharpest frame
+    duplicate_threshold: float = 0.004  # mean abs difference (at 64 px, [0, 1]) below which a frame repeats the last kept one
+    min_frames: int = 20  # fewer usable frames is an error
+    sfm_long_side: int = 1280  # px: SIFT runs on frames at most this size (poses scaled back)
+    max_features: int = 4096  # SIFT features per frame
+    sequential_overlap: int = 8  # video: each frame is matched with this many next ones (and 2^k jumps)
+    loop_every: int = 10  # video: every n-th frame is also matched with all other such frames (loop closure)
+    exhaustive_below: int = 60  # photo folders up to this many images: exhaustive matching, else sequential
+    min_registered: float = 0.5  # fraction of frames SfM must register
+    camera_model: str = "SIMPLE_RADIAL"  # COLMAP camera model (one shared camera for video frames)
+    threads: int = -1  # SfM threads (-1: all cores)
+    key_border: float = 0.04  # fraction of the image size sampled at the border as backdrop
+    key_components: int = 3  # Gaussian mixture components per colour model
+    key_threshold: float = 16.0  # squared Mahalanobis distance (Lab) within which a pixel matches a colour model
+    grabcut_iterations: int = 3
+    grabcut_long_side: int = 640  # px: GrabCut runs at most at this size (the mask is upsampled)
+    carve_min_views: float = 0.9  # a voxel stays when it lies inside this fraction of the silhouettes that see it
+    carve_views: int = 24  # views (spread over the orbit) whose silhouettes carve the visual hull
+    carve_grid: int = 96  # voxels per side of the carving cube
+    mask_threshold: float = 0.5  # soft masks are garment where ≥ this
+    contact_sheet_frames: int = 24
+
+
+@dataclass
 class Config:
     """All stages together; ``Config()`` is the paper's setup at CPU scale."""
 
@@ -347,6 +388,7 @@ class Config:
     synth: SynthCaptureConfig = field(default_factory=SynthCaptureConfig)
     fit: FitConfig = field(default_factory=FitConfig)
     webcam: WebcamConfig = field(default_factory=WebcamConfig)
+    prepare: PrepareConfig = field(default_factory=PrepareConfig)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -1,4 +1,5 @@
-"""splatwear.capture: posed-image datasets (transforms.json, COLMAP, our folder format)."""
+"""splatwear.capture: posed-image datasets (transforms.json, COLMAP, our folder format) and preparing
+them from a phone video or photos (``prepare_capture``)."""
 
 from splatwear.capture.dataset import (
     COLMAP_MODELS,
@@ -13,6 +14,7 @@ from splatwear.capture.dataset import (
     save_dataset,
 )
 from splatwear.capture.images import read_image, resize_image, undistort_image, write_image
+from splatwear.capture.prepare import prepare_capture
 
 __all__ = [
     "View",
@@ -29,4 +31,5 @@ __all__ = [
     "write_image",
     "resize_image",
     "undistort_image",
+    "prepare_capture",
 ]

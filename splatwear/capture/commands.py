@@ -1,5 +1,6 @@
-"""CLI: ``splatwear capture synth`` (synthetic phone captures) and ``splatwear fit`` (train
-Gaussians on a posed-image dataset)."""
+"""CLI: ``splatwear capture synth`` (synthetic phone captures), ``splatwear capture prepare``
+(video/photos → posed, masked frames) and ``splatwear fit`` (train Gaussians on a posed-image
+dataset)."""
 
 from __future__ import annotations
 
@@ -7,14 +8,29 @@ __all__ = ["register"]
 
 
 def register(subparsers, common) -> None:
-    parser = subparsers.add_parser("capture", help="posed-image captures: synthesise one")
+    parser = subparsers.add_parser("capture", help="posed-image captures: synthesise or prepare one")
     inner = parser.add_subparsers(dest="capture_command", metavar="ACTION")
     p = inner.add_parser("synth", parents=[common], help="render a synthetic phone capture of a sample garment on a mannequin")
     p.add_argument("--garment", required=True, help="sample garment name (e.g. pigeons, bad_books) or .garment directory")
     p.add_argument("--out", required=True, help="output dataset folder (must not exist or be empty)")
     p.add_argument("--video", action="store_true", help="also write orbit.mp4")
+    p.add_argument("--video-frames", type=int, default=None,
+                   help="orbit.mp4 is a continuous handheld orbit of this many frames (motion blur, H.264) with true masks")
+    p.add_argument("--backdrop", choices=("room", "plain"), default=None, help="textured room or a plain studio backdrop")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     p.set_defaults(handler=_synth)
+
+    p = inner.add_parser("prepare", parents=[common], help="a phone video or photo folder -> posed, masked frames for fit")
+    p.add_argument("source", help="video file (MP4/MOV), folder of photos, or an existing COLMAP project / transforms.json")
+    p.add_argument("--out", required=True, help="output dataset folder (must not exist or be empty)")
+    p.add_argument("--frames", type=int, default=None, help="frames chosen from a video (default prepare.frames = 250)")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--masks", default=None, metavar="DIR", help="garment masks made with any tool, named like the frames")
+    group.add_argument("--key", default=None, metavar="SPEC",
+                       help="key the garment off a plain backdrop and mannequin: auto or backdrop=#RRGGBB,mannequin=#RRGGBB")
+    p.add_argument("--sam2-checkpoint", default=None, metavar="FILE", help="Segment Anything 2 checkpoint (needs the sam2 package)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
+    p.set_defaults(handler=_prepare)
 
     p = subparsers.add_parser("fit", parents=[common], help="fit 3D Gaussians to a posed-image dataset")
     p.add_argument("data", help="dataset: our folder, transforms.json (or its folder) or a COLMAP project")
@@ -28,8 +44,30 @@ def register(subparsers, common) -> None:
 def _synth(args, config) -> int:
     from splatwear.capture.synth import synth_capture
 
+    if args.video_frames is not None:
+        config.synth.video_frames = args.video_frames
+    if args.backdrop is not None:
+        config.synth.backdrop = args.backdrop
     folder = synth_capture(args.garment, args.out, config.synth, video=args.video, overwrite=args.overwrite)
     print(f"wrote {folder} ({len(config.synth.rings) * config.synth.views_per_ring} views)")
+    return 0
+
+
+def _prepare(args, config) -> int:
+    import json
+
+    from splatwear.capture.prepare import prepare_capture
+
+    folder = prepare_capture(args.source, args.out, config.prepare, masks=args.masks, key=args.key, frames=args.frames,
+                             sam2_checkpoint=args.sam2_checkpoint, overwrite=args.overwrite)  # fmt: skip
+    report = json.loads((folder / "prepare.json").read_text())
+    sfm = report["sfm"]
+    line = f"wrote {folder}: {sfm['registered']} of {sfm['total']} frames posed"
+    if "reprojection_error_px" in sfm:
+        line += f" (reprojection error {sfm['reprojection_error_px']:.2f} px)"
+    if report["masks"]["method"] != "none":
+        line += f", masks by {report['masks']['method']}"
+    print(line + f" in {report['timings']['total']:.0f} s")
     return 0
 
 

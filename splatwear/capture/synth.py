@@ -31,7 +31,8 @@ from splatwear.garment.geometry import vertex_normals
 from splatwear.garment.textures import texture, value_noise
 from splatwear.progress import progress
 
-__all__ = ["SceneMeshes", "build_scene", "orbit_cameras", "render_view", "random_similarity", "synth_capture"]
+__all__ = ["SceneMeshes", "build_scene", "orbit_cameras", "handheld_orbit", "render_view", "render_blurred_view",
+           "random_similarity", "synth_capture"]  # fmt: skip
 
 MANNEQUIN_PARTS = ("torso", "neck", "upperarm_l", "upperarm_r")
 _LIGHT = np.array([0.35, 0.75, 0.55]) / np.linalg.norm([0.35, 0.75, 0.55])
@@ -63,14 +64,19 @@ class SceneMeshes:
         self.chest = np.array([0.0, np.percentile(gv[:, 1].numpy(), 90) - 0.16, 0.0])  # as the Gaussians' texture
         self.garment_vertices, self.garment_triangles = gv.float(), gf
 
-    def albedo(self, points: np.ndarray, normals: np.ndarray, part: np.ndarray, mannequin: tuple[float, float, float]) -> np.ndarray:
+    def albedo(self, points: np.ndarray, normals: np.ndarray, part: np.ndarray, mannequin: tuple[float, float, float],
+               backdrop: tuple[float, float, float] | None = None) -> np.ndarray:  # fmt: skip
+        """Albedo (P, 3) of surface points of the given parts; the room is one plain colour
+        ``backdrop`` when given."""
         out = np.empty((len(points), 3))
         g = part == 0
         if g.any():
             out[g] = texture(self.pattern, points[g], normals[g], chest=self.chest, seed=self.seed)
         out[part == 1] = mannequin
         r = part == 2
-        if r.any():  # a plaster-like room: grey with soft blotches and a darker floor
+        if r.any() and backdrop is not None:
+            out[r] = backdrop
+        elif r.any():  # a plaster-like room: grey with soft blotches and a darker floor
             grey = 0.62 + 0.12 * value_noise(points[r], 3.0, seed=7) + 0.05 * value_noise(points[r], 11.0, seed=8)
             grey = grey - 0.2 * (normals[r, 1] > 0.9)
             out[r] = np.clip(grey, 0, 1)[:, None] * np.array([1.0, 0.97, 0.92])
@@ -95,15 +101,53 @@ def build_scene(garment_name: str) -> SceneMeshes:
     return SceneMeshes(load_garment(resolve_garment(garment_name)), Body())
 
 
-def orbit_cameras(centre: torch.Tensor, config: SynthCaptureConfig, rng: np.random.Generator) -> list[Camera]:
-    """Handheld orbit: per ring (height offset), ``views_per_ring`` positions at ``distance``
-    around the vertical axis through ``centre``, jittered, aimed near the centre, rolled."""
+def _portrait_lens(config: SynthCaptureConfig) -> tuple[int, int, float]:
+    """(width, height, vertical field of view in degrees) of the portrait 9:16 phone camera."""
     h = int(config.long_side)
     w = int(round(h * 9 / 16))
     if h < 16 or config.views_per_ring < 1 or not config.rings:
         raise SplatwearError("synth: long_side ≥ 16, views_per_ring ≥ 1 and at least one ring are required")
     f = config.focal_35mm / math.hypot(36.0, 24.0) * math.hypot(w, h)  # same diagonal field of view
-    fov_y = math.degrees(2 * math.atan(0.5 * h / f))
+    return w, h, math.degrees(2 * math.atan(0.5 * h / f))
+
+
+def _smooth_noise(rng: np.random.Generator, dims: int, sigma: float, components: int = 6):
+    """A smooth random function of time t (s) → (dims,) with standard deviation ``sigma``: a sum
+    of ``components`` sinusoids per dimension at 0.1–1.2 Hz with random phases."""
+    freq = rng.uniform(0.1, 1.2, (components, dims))
+    phase = rng.uniform(0, 2 * math.pi, (components, dims))
+    amp = sigma * math.sqrt(2.0 / components)
+    return lambda t: amp * np.sin(2 * math.pi * freq * t + phase).sum(0)
+
+
+def handheld_orbit(centre: torch.Tensor, config: SynthCaptureConfig, rng: np.random.Generator):
+    """A continuous handheld orbit: a function of time t (s, 0 … video_frames / video_fps) → the
+    camera then. ``video_turns`` turns at ``distance`` around the vertical axis through
+    ``centre``, at the mean ring height with one slow sway of ``video_height_sway``, plus smooth
+    wander of the position (``video_wander``), the aim and the roll (``video_shake_deg``, and
+    ``roll_deg`` slowly)."""
+    w, h, fov_y = _portrait_lens(config)
+    duration = config.video_frames / config.video_fps
+    c = centre.double().numpy()
+    start, sway_phase = rng.uniform(0, 2 * math.pi, 2)
+    wander = _smooth_noise(rng, 3, config.video_wander)
+    aim = _smooth_noise(rng, 3, config.distance * math.radians(config.video_shake_deg))
+    roll = _smooth_noise(rng, 1, config.roll_deg, components=3)
+    height = float(np.mean(config.rings))
+
+    def camera_at(t: float) -> Camera:
+        a = start + 2 * math.pi * config.video_turns * t / duration
+        y = height + config.video_height_sway * math.sin(2 * math.pi * t / duration + sway_phase)
+        eye = c + np.array([config.distance * math.sin(a), y, config.distance * math.cos(a)]) + wander(t)
+        return Camera.look_at(eye, c + aim(t), w, h, fov_y_deg=fov_y, roll_deg=float(roll(t)[0]))
+
+    return camera_at
+
+
+def orbit_cameras(centre: torch.Tensor, config: SynthCaptureConfig, rng: np.random.Generator) -> list[Camera]:
+    """Handheld orbit: per ring (height offset), ``views_per_ring`` positions at ``distance``
+    around the vertical axis through ``centre``, jittered, aimed near the centre, rolled."""
+    w, h, fov_y = _portrait_lens(config)
     cams = []
     c = centre.double().numpy()
     for r, height in enumerate(config.rings):
@@ -116,29 +160,63 @@ def orbit_cameras(centre: torch.Tensor, config: SynthCaptureConfig, rng: np.rand
     return cams
 
 
-def render_view(scene: SceneMeshes, camera: Camera, config: SynthCaptureConfig) -> tuple[torch.Tensor, torch.Tensor]:
-    """Clean shaded image (H, W, 3) and garment mask (H, W) of one view, supersampled."""
-    s = max(1, int(config.supersample))
-    big = camera.scaled(s)
-    ids = rasterize_triangles(scene.vertices, scene.triangles, big)
+def _render_full(scene: SceneMeshes, camera: Camera, config: SynthCaptureConfig) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Shaded image (H, W, 3), garment mask (H, W) and the world point seen at each pixel centre
+    (H, W, 3), float64, of ``camera`` (already at the render size)."""
+    if config.backdrop not in ("room", "plain"):
+        raise SplatwearError(f"synth: backdrop must be room or plain, got {config.backdrop!r}")
+    ids = rasterize_triangles(scene.vertices, scene.triangles, camera)
     hit = ids >= 0
-    x, bary = surface_points(ids, scene.vertices, scene.triangles, big)
+    x, bary = surface_points(ids, scene.vertices, scene.triangles, camera)
     t = ids[hit]
     normals = torch.nn.functional.normalize((bary[:, :, None] * scene.normals[scene.triangles[t]]).sum(1), dim=1)
-    rays = big.pixel_rays()[~hit]
-    dirs = torch.cat([rays, torch.ones(len(rays), 1, dtype=torch.float64)], 1) @ big.viewmat[:3, :3].double()
-    room_x, room_n = _room_hits(big.centre.double(), dirs, scene.room_lo, scene.room_hi)
+    rays = camera.pixel_rays()[~hit]
+    dirs = torch.cat([rays, torch.ones(len(rays), 1, dtype=torch.float64)], 1) @ camera.viewmat[:3, :3].double()
+    room_x, room_n = _room_hits(camera.centre.double(), dirs, scene.room_lo, scene.room_hi)
     pts = torch.cat([x, room_x]).numpy()
     nrm = torch.cat([normals, room_n]).numpy()
     part = np.concatenate([scene.part[t].numpy(), np.full(len(room_x), 2)])
-    albedo = scene.albedo(pts, nrm, part, config.mannequin_colour)
-    colour = lambert(albedo, nrm, pts - big.centre.double().numpy(), _LIGHT, _AMBIENT)
-    image = torch.zeros(big.height, big.width, 3, dtype=torch.float64)
-    mask = torch.zeros(big.height, big.width, dtype=torch.float64)
-    image[hit] = torch.from_numpy(colour[: len(x)])
-    image[~hit] = torch.from_numpy(colour[len(x):])
+    backdrop = tuple(config.backdrop_colour) if config.backdrop == "plain" else None
+    albedo = scene.albedo(pts, nrm, part, config.mannequin_colour, backdrop)
+    colour = lambert(albedo, nrm, pts - camera.centre.double().numpy(), _LIGHT, _AMBIENT)
+    image = torch.zeros(camera.height, camera.width, 3, dtype=torch.float64)
+    mask = torch.zeros(camera.height, camera.width, dtype=torch.float64)
+    world = torch.zeros(camera.height, camera.width, 3, dtype=torch.float64)
+    image[hit], image[~hit] = torch.from_numpy(colour[: len(x)]), torch.from_numpy(colour[len(x):])
+    world[hit], world[~hit] = x, room_x
     mask[hit] = torch.from_numpy((part[: len(x)] == 0).astype(np.float64))
+    return image, mask, world
+
+
+def render_view(scene: SceneMeshes, camera: Camera, config: SynthCaptureConfig) -> tuple[torch.Tensor, torch.Tensor]:
+    """Clean shaded image (H, W, 3) and garment mask (H, W) of one view, supersampled."""
+    s = max(1, int(config.supersample))
+    image, mask, _ = _render_full(scene, camera.scaled(s), config)
     small = resize_image(torch.cat([image, mask[..., None]], 2).float(), camera.width, camera.height)
+    return small[..., :3].contiguous(), small[..., 3].contiguous()
+
+
+def render_blurred_view(scene: SceneMeshes, cameras: list[Camera], config: SynthCaptureConfig) -> tuple[torch.Tensor, torch.Tensor]:
+    """Image (H, W, 3) and soft garment mask (H, W) of a moving camera with the shutter open:
+    rendered once at the middle camera of ``cameras`` (the poses along the exposure, in time
+    order), then each pixel averages the sharp image where its scene point lay at the other
+    times (the scene is static, so the blur is the camera's motion field)."""
+    s = max(1, int(config.supersample))
+    mid = cameras[len(cameras) // 2]
+    big = mid.scaled(s)
+    image, mask, world = _render_full(scene, big, config)
+    stack = torch.cat([image, mask[..., None]], 2).permute(2, 0, 1)[None].float()  # (1, 4, H, W)
+    h, w = big.height, big.width
+    cols, rows = torch.meshgrid(torch.arange(w, dtype=torch.float64) + 0.5, torch.arange(h, dtype=torch.float64) + 0.5, indexing="xy")
+    total = torch.zeros_like(stack)
+    for cam in cameras:
+        uv, _ = cam.scaled(s).project(world.reshape(-1, 3).float())
+        flow = uv.double().reshape(h, w, 2) - torch.stack([cols, rows], -1)  # where each pixel's point is at that time
+        src = torch.stack([cols, rows], -1) - flow  # first order: the point seen at p then is the one at p − flow now
+        grid = torch.stack([2 * src[..., 0] / w - 1, 2 * src[..., 1] / h - 1], -1)[None].float()
+        total += torch.nn.functional.grid_sample(stack, grid, mode="bilinear", padding_mode="border", align_corners=False)
+    out = (total / len(cameras))[0].permute(1, 2, 0)
+    small = resize_image(out.contiguous(), mid.width, mid.height)
     return small[..., :3].contiguous(), small[..., 3].contiguous()
 
 
@@ -198,9 +276,46 @@ def synth_capture(garment: str, out: str | Path, config: SynthCaptureConfig | No
              "true_cameras": [c.to_dict() for c in cams]}  # fmt: skip
     (folder / "truth.json").write_text(json.dumps(truth, indent=1))
     np.savez(folder / "truth_mesh.npz", vertices=scene.garment_vertices.numpy(), triangles=scene.garment_triangles.numpy())
-    if video:
+    if video and config.video_frames > 0:
+        truth["video"] = _write_handheld_video(folder, scene, config, show_progress)
+        (folder / "truth.json").write_text(json.dumps(truth, indent=1))
+    elif video:
         _write_video(folder / "orbit.mp4", [v.image for v in views], config.video_fps)
     return folder
+
+
+def _write_handheld_video(folder: Path, scene: SceneMeshes, config: SynthCaptureConfig,
+                          show_progress: bool | None = None) -> dict:  # fmt: skip
+    """Render the continuous handheld orbit into ``folder/orbit.mp4`` (motion blur, exposure and
+    white-balance drift, noise, H.264 at ``video_quality``) with the true soft garment mask of
+    every frame in ``folder/video_masks/NNNNN.png``; returns the truth record: fps, frame times
+    and the true camera of each frame (at the middle of its exposure, true frame)."""
+    from splatwear.capture.images import write_image
+    from splatwear.tryon import VideoWriter
+
+    if config.video_blur_samples < 1 or not 0 <= config.video_shutter <= 1:
+        raise SplatwearError("synth: video_blur_samples ≥ 1 and 0 ≤ video_shutter ≤ 1 are required")
+    rng = np.random.default_rng([config.seed, 1])  # its own stream: the stills stay as they were
+    camera_at = handheld_orbit(scene.centre, config, rng)
+    n, fps = config.video_frames, config.video_fps
+    phase = rng.uniform(0, 2 * math.pi, 4)
+    offsets = (np.arange(config.video_blur_samples) + 0.5) / config.video_blur_samples - 0.5
+    cameras, times = [], []
+    with VideoWriter(folder / "orbit.mp4", fps, quality=config.video_quality) as video:
+        for i in progress(range(n), "rendering video", total=n, enabled=show_progress):
+            t = i / fps
+            exposure = [camera_at(t + o * config.video_shutter / fps) for o in offsets]
+            image, mask = render_blurred_view(scene, exposure, config)
+            s = t / (n / fps) * 2 * math.pi
+            gain = 1 + config.exposure_drift * math.sin(s + phase[0])
+            balance = torch.tensor([1 + config.white_balance_drift * math.sin(2 * s + phase[k]) for k in (1, 2, 3)])
+            noisy = image * gain * balance + torch.from_numpy(rng.normal(0, config.noise, image.shape)).float()
+            video.write((noisy.clamp(0, 1).numpy() * 255 + 0.5).astype(np.uint8))
+            write_image(folder / "video_masks" / f"{i:05d}.png", mask)
+            cameras.append(camera_at(t).to_dict())
+            times.append(t)
+    return {"file": "orbit.mp4", "fps": fps, "frames": n, "times": times, "masks": "video_masks", "cameras": cameras,
+            "orbit_radius": config.distance, "frame": "true (apply scale, rotation, translation for the dataset frame)"}  # fmt: skip
 
 
 def _sfm_points(scene: SceneMeshes, config: SynthCaptureConfig, rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor]:

@@ -12,19 +12,20 @@ __all__ = ["VideoWriter", "side_by_side", "contact_sheet", "label_image"]
 
 
 class VideoWriter:
-    """Writes (H,W,3) uint8 frames to an H.264 MP4 at ``fps``; use as a context manager.
+    """Writes (H,W,3) uint8 frames to an H.264 MP4 at ``fps`` (``quality`` 0–10, imageio-ffmpeg's
+    scale); use as a context manager.
 
     H.264 wants even sizes: odd widths/heights are padded by one row/column of the edge colour.
     """
 
-    def __init__(self, path, fps: int = 20):
+    def __init__(self, path, fps: int = 20, quality: float = 8.0):
         import imageio.v2 as imageio
 
         self.path = Path(path)
         if fps <= 0:
             raise SplatwearError(f"video fps must be > 0, got {fps}")
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._writer = imageio.get_writer(str(self.path), fps=fps, codec="libx264", quality=8, macro_block_size=1, pixelformat="yuv420p")
+        self._writer = imageio.get_writer(str(self.path), fps=fps, codec="libx264", quality=quality, macro_block_size=1, pixelformat="yuv420p")
         self.frames = 0
 
     def write(self, frame: np.ndarray) -> None:

@@ -1,0 +1,135 @@
+"""``splatwear bench capture-prepare``: ``capture prepare --key auto`` on a synthetic handheld
+phone video (plain backdrop, motion blur, H.264), timed by step and scored against the truth.
+
+The video (``--frames-in`` frames at ``--fps``, portrait ``--long-side``, default 720p) is made
+by ``capture synth --video`` unless ``--video`` names an existing synthetic capture folder;
+then ``--frames`` frames are prepared. Scores: per camera, rotation and camera-centre errors after
+the similarity (Umeyama) that best maps the true centres onto the recovered ones (centre errors
+as a fraction of the orbit radius), and the IoU of each keyed mask with the true garment mask.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+DESCRIPTION = "capture prepare on a synthetic 720p phone video: time per step, pose error, mask IoU"
+
+__all__ = ["DESCRIPTION", "add_arguments", "run", "to_markdown", "score_against_truth"]
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--video", default=None, help="an existing synthetic capture folder with orbit.mp4 (default: render one)")
+    parser.add_argument("--garment", default="pigeons")
+    parser.add_argument("--frames", type=int, default=250, help="frames prepared")
+    parser.add_argument("--frames-in", type=int, default=300, help="frames of the rendered clip")
+    parser.add_argument("--fps", type=int, default=15, help="frame rate of the rendered clip")
+    parser.add_argument("--long-side", type=int, default=1280, help="px, portrait height of the clip (1280: 720p)")
+    parser.add_argument("--keep", default=None, help="keep the prepared dataset here")
+
+
+def score_against_truth(prepared: str | Path, synthetic: str | Path, threshold: float = 0.5) -> dict:
+    """Pose and mask scores of a dataset prepared from ``synthetic``/orbit.mp4 (views named by
+    video frame number) against its truth (``truth.json`` video cameras, ``video_masks/``)."""
+    import torch
+
+    from splatwear.capture import load_dataset
+    from splatwear.capture.images import read_image, resize_image
+    from splatwear.capture.metrics import mask_iou, pose_errors
+    from splatwear.core import Camera
+
+    synthetic = Path(synthetic)
+    truth = json.loads((synthetic / "truth.json").read_text())["video"]
+    data = load_dataset(prepared)
+    frames = [int(v.name) for v in data.views]
+    estimated = [v.camera.viewmat.double().numpy() for v in data.views]
+    true = [Camera.from_dict(truth["cameras"][i]).viewmat.double().numpy() for i in frames]
+    rot_err, centre_err = pose_errors(estimated, true)
+    result = {"views": len(data.views), "orbit_radius_m": truth["orbit_radius"],
+              "rotation_error_deg": {"median": float(np.median(rot_err)), "max": float(rot_err.max())},
+              "centre_error_radius": {"median": float(np.median(centre_err)) / truth["orbit_radius"],
+                                      "max": float(centre_err.max()) / truth["orbit_radius"]}}  # fmt: skip
+    ious = []
+    for v, i in zip(data.views, frames):
+        if v.mask is None:
+            continue
+        m = read_image(synthetic / truth["masks"] / f"{i:05d}.png")[..., :1]
+        ious.append(mask_iou(v.mask, resize_image(m, v.camera.width, v.camera.height)[..., 0], threshold))
+    if ious:
+        result["mask_iou"] = {"mean": float(np.mean(ious)), "min": float(np.min(ious)), "median": float(np.median(ious))}
+    del torch
+    return result
+
+
+def run(args, config) -> dict:
+    from splatwear.bench.commands import machine_summary
+    from splatwear.capture.prepare import prepare_capture
+    from splatwear.capture.synth import synth_capture
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench-capture-prepare-"))
+    render_s = None
+    if args.video is None:
+        synth = config.synth
+        synth.long_side, synth.video_frames, synth.video_fps = args.long_side, args.frames_in, args.fps
+        synth.backdrop, synth.supersample, synth.views_per_ring, synth.rings = "plain", 1, 1, (0.05,)
+        t0 = time.perf_counter()
+        video_dir = synth_capture(args.garment, tmp / "synth", synth, video=True)
+        render_s = time.perf_counter() - t0
+    else:
+        video_dir = Path(args.video)
+    out = Path(args.keep) if args.keep else tmp / "prepared"
+    t0 = time.perf_counter()
+    folder = prepare_capture(video_dir / "orbit.mp4", out, config.prepare, key="auto", frames=args.frames, overwrite=True)
+    wall = time.perf_counter() - t0
+    report = json.loads((folder / "prepare.json").read_text())
+    scores = score_against_truth(folder, video_dir)
+    meta = json.loads((video_dir / "truth.json").read_text())["video"]
+    return {"machine": machine_summary("cpu"), "note": "2 CPU cores shared with other jobs: wall times are upper bounds",
+            "video": {"frames": meta["frames"], "fps": meta["fps"], "render_s": render_s, "size": report["frames"].get("size")},
+            "frames_prepared": report["frames"]["kept"], "registered": report["sfm"]["registered"],
+            "reprojection_error_px": report["sfm"]["reprojection_error_px"], "wall_s": wall,
+            "timings_s": {k: v for k, v in report["timings"].items()}, "sfm_steps_s": report["sfm"]["steps_s"],
+            "scores": scores, "targets": {"rotation_deg": 1.0, "centre_fraction_of_radius": 0.01, "mask_iou": 0.95,
+                                          "wall_min": 10.0}}  # fmt: skip
+
+
+def to_markdown(result: dict) -> str:
+    s = result["scores"]
+    t = result["timings_s"]
+    sfm = result["sfm_steps_s"]
+    lines = [
+        "# capture prepare (`splatwear bench capture-prepare`)",
+        "",
+        f"{result['machine']}. {result['note']}.",
+        "",
+        f"Synthetic handheld orbit: {result['video']['frames']} frames at {result['video']['fps']} fps, "
+        f"{result['video']['size'][0]}×{result['video']['size'][1]} px (width × height), plain backdrop, motion blur, H.264; "
+        f"{result['frames_prepared']} frames prepared with `--key auto`.",
+        "",
+        "| step | wall s |",
+        "|---|---:|",
+        f"| frame choice (decode, sharpness, write) | {t['frames']:.1f} |",
+        f"| SfM: features | {sfm['features']:.1f} |",
+        f"| SfM: matching ({sfm['pairing']}) | {sfm['matching']:.1f} |",
+        f"| SfM: mapping | {sfm['mapping']:.1f} |",
+        f"| SfM total (incl. loading the model) | {t['sfm']:.1f} |",
+        f"| masks (keying, GrabCut, carving) | {t['masks']:.1f} |",
+        f"| writing the dataset and overview | {t['write']:.1f} |",
+        f"| **total** | **{result['wall_s']:.1f}** ({result['wall_s'] / 60:.1f} min; target ≤ 10 min) |",
+        "",
+        "| score | value | target |",
+        "|---|---:|---:|",
+        f"| registered | {result['registered']} / {result['frames_prepared']} | ≥ 50 % |",
+        f"| mean reprojection error | {result['reprojection_error_px']:.2f} px | |",
+        f"| rotation error, median / max | {s['rotation_error_deg']['median']:.3f}° / {s['rotation_error_deg']['max']:.3f}° | ≤ 1° |",
+        f"| camera-centre error / orbit radius, median / max | {100 * s['centre_error_radius']['median']:.3f} % / "
+        f"{100 * s['centre_error_radius']['max']:.3f} % | ≤ 1 % |",
+    ]
+    if "mask_iou" in s:
+        m = s["mask_iou"]
+        lines.append(f"| mask IoU vs true garment masks, mean / min | {m['mean']:.4f} / {m['min']:.4f} | ≥ 0.95 |")
+    return "\n".join(lines) + "\n"

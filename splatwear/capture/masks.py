@@ -1,0 +1,329 @@
+"""Garment masks of posed frames: from a folder of user masks, or by keying a garment on a
+mannequin before a plain backdrop (OpenCV, extra ``capture``).
+
+Keying (``docs/capture.md``, "Masks"):
+
+1. colour models in CIELAB, each a few k-means clusters with their covariances: the backdrop
+   from the image borders (or, with an explicit colour, from the pixels of that chroma), the
+   mannequin from the top of the foreground silhouette, its neck (or the explicit colour), the
+   garment from the rest of the foreground;
+2. per frame, every pixel takes the model with the smallest squared Mahalanobis distance
+   (+ log-determinant); that labelling seeds OpenCV's GrabCut (certain / probable garment and
+   background), which refines the boundary;
+3. across views: a voxel visual hull of the foreground (garment or mannequin, i.e. not
+   backdrop) silhouettes of ``carve_views`` views through the SfM cameras; garment pixels whose
+   ray misses the hull are removed (this catches keying errors a single view cannot).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from splatwear.capture.dataset import View
+from splatwear.capture.images import read_image, resize_image
+from splatwear.config import PrepareConfig
+from splatwear.errors import InputError, SplatwearError
+from splatwear.progress import progress
+
+__all__ = ["KeyColours", "parse_key", "import_cv2", "masks_from_folder", "key_masks", "visual_hull_silhouettes", "check_sam2"]
+
+_HEX = re.compile(r"^#?([0-9a-fA-F]{6})$")
+_CHROMA_MATCH = 12.0  # Lab a/b units: explicit colours pick the pixels within this chroma distance
+
+
+@dataclass
+class KeyColours:
+    """Explicit key colours (RGB in [0, 1]); ``None`` = detect automatically."""
+
+    backdrop: tuple[float, float, float] | None = None
+    mannequin: tuple[float, float, float] | None = None
+
+
+def parse_key(text: str) -> KeyColours:
+    """``auto`` or ``backdrop=#RRGGBB,mannequin=#RRGGBB`` (either part optional)."""
+    text = text.strip()
+    if text.lower() == "auto":
+        return KeyColours()
+    colours = {}
+    for item in text.split(","):
+        name, sep, value = item.partition("=")
+        name, match = name.strip().lower(), _HEX.match(value.strip())
+        if not sep or name not in ("backdrop", "mannequin") or match is None:
+            raise SplatwearError(f"--key {text!r}: expected auto or backdrop=#RRGGBB,mannequin=#RRGGBB")
+        h = match.group(1)
+        colours[name] = tuple(int(h[i : i + 2], 16) / 255.0 for i in (0, 2, 4))
+    return KeyColours(**colours)
+
+
+def import_cv2():
+    """OpenCV, or a one-line error saying how to install it."""
+    try:
+        import cv2
+    except ImportError:
+        raise SplatwearError("automatic garment masks need OpenCV: pip install 'splatwear[capture]'") from None
+    return cv2
+
+
+def check_sam2(checkpoint: str | Path) -> None:
+    """Refuse ``--sam2-checkpoint`` with one line saying what is missing: this release keys masks
+    itself; SAM2 (``sam2`` package + checkpoint) is recognised but not wired in."""
+    path = Path(checkpoint)
+    if importlib.util.find_spec("sam2") is None:
+        raise SplatwearError("SAM2 masks need the sam2 package (pip install sam2) and a checkpoint file; "
+                             "use --key auto or --masks DIR instead")  # fmt: skip
+    if not path.is_file():
+        raise InputError(path, "SAM2 checkpoint file does not exist (e.g. sam2.1_hiera_small.pt from the SAM2 release)")
+    raise SplatwearError("SAM2 masks are not supported yet in this version; use --key auto or --masks DIR")
+
+
+# ---------------------------------------------------------------------- user masks
+def masks_from_folder(names: list[str], sizes: list[tuple[int, int]], folder: str | Path) -> list[torch.Tensor]:
+    """One (H, W) mask in [0, 1] per frame name from ``folder`` (``NAME.png``/``.jpg``/…; first
+    channel, or alpha when present), resized to the frame's (width, height) when the aspect
+    ratio agrees. Errors name the frames without a mask and masks of the wrong shape."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(folder, "mask folder does not exist")
+    files = {p.stem: p for p in sorted(folder.iterdir()) if p.suffix.lower() in (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")}
+    missing = [n for n in names if n not in files]
+    if missing:
+        first = ", ".join(missing[:3]) + (", …" if len(missing) > 3 else "")
+        raise InputError(folder, f"masks do not match the frames: {len(missing)} of {len(names)} frames have no mask "
+                                 f"(first: {first}); name each mask like its frame, e.g. {missing[0]}.png")  # fmt: skip
+    masks = []
+    for name, (w, h) in zip(names, sizes):
+        m = read_image(files[name])
+        m = m[..., 3] if m.shape[2] == 4 else m[..., 0]
+        mh, mw = m.shape
+        if abs(mw / mh - w / h) > 0.01 * (w / h):
+            raise InputError(files[name], f"mask is {mw}×{mh} but its frame is {w}×{h} (another aspect ratio); "
+                                          "make masks of the same frames")  # fmt: skip
+        masks.append(resize_image(m[..., None], w, h)[..., 0].contiguous())
+    return masks
+
+
+# ---------------------------------------------------------------------- colour models
+class _ColourModel:
+    """A few Lab clusters (k-means) with covariances; ``distance`` = min over clusters of the
+    squared Mahalanobis distance, ``score`` adds the log-determinant (a hard-assignment GMM)."""
+
+    def __init__(self, samples: np.ndarray, components: int, cv2):
+        samples = samples.astype(np.float32)
+        k = max(1, min(components, len(samples) // 50))
+        if k > 1:
+            criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.1)
+            cv2.setRNGSeed(0)
+            _, labels, _ = cv2.kmeans(samples, k, None, criteria, 3, cv2.KMEANS_PP_CENTERS)
+            labels = labels[:, 0]
+        else:
+            labels = np.zeros(len(samples), np.int64)
+        self.means, self.inverses, self.logdets = [], [], []
+        for j in range(k):
+            part = samples[labels == j].astype(np.float64)
+            if len(part) < 4:
+                continue
+            cov = np.cov(part.T) + np.eye(3) * 1.0  # floor: 1 Lab unit (noise, compression)
+            self.means.append(part.mean(0))
+            self.inverses.append(np.linalg.inv(cov))
+            self.logdets.append(float(np.linalg.slogdet(cov)[1]))
+
+    def distance(self, lab: np.ndarray) -> np.ndarray:
+        """(N,) smallest squared Mahalanobis distance of the (N, 3) Lab pixels."""
+        return self._per_cluster(lab).min(0)
+
+    def score(self, lab: np.ndarray) -> np.ndarray:
+        """(N,) min over clusters of distance² + log det Σ (lower: more likely)."""
+        return (self._per_cluster(lab) + np.array(self.logdets)[:, None]).min(0)
+
+    def _per_cluster(self, lab: np.ndarray) -> np.ndarray:
+        out = []
+        for mean, inv in zip(self.means, self.inverses):
+            d = lab - mean
+            out.append(np.einsum("ni,ij,nj->n", d, inv, d))
+        return np.stack(out)
+
+
+def _lab(image: np.ndarray, cv2) -> np.ndarray:
+    return cv2.cvtColor(np.ascontiguousarray(image, dtype=np.float32), cv2.COLOR_RGB2Lab)
+
+
+def _chroma_samples(labs: list[np.ndarray], rgb: tuple[float, float, float], cv2) -> np.ndarray:
+    target = _lab(np.array([[rgb]], np.float32), cv2)[0, 0]
+    pixels = np.concatenate([lab.reshape(-1, 3) for lab in labs])
+    return pixels[np.linalg.norm(pixels[:, 1:] - target[1:], axis=1) < _CHROMA_MATCH]
+
+
+def _largest_components(mask: np.ndarray, cv2, keep_fraction: float = 0.05) -> np.ndarray:
+    """Connected components of a boolean mask at least ``keep_fraction`` of the largest."""
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    if count <= 1:
+        return mask
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    keep = np.flatnonzero(areas >= keep_fraction * areas.max()) + 1
+    return np.isin(labels, keep)
+
+
+def _subsample(pixels: np.ndarray, limit: int, rng: np.random.Generator) -> np.ndarray:
+    return pixels if len(pixels) <= limit else pixels[rng.choice(len(pixels), limit, replace=False)]
+
+
+@dataclass
+class _Models:
+    backdrop: _ColourModel
+    mannequin: _ColourModel
+    garment: _ColourModel
+
+
+def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: PrepareConfig, key: KeyColours, cv2) -> _Models:
+    """Backdrop, mannequin and garment colour models from sample frames (Lab, valid pixels)."""
+    rng = np.random.default_rng(0)
+    if key.backdrop is None:
+        border = []
+        for lab, ok in zip(labs, valid):
+            h, w = ok.shape
+            b = max(1, int(round(config.key_border * min(h, w))))
+            band = np.zeros_like(ok)
+            band[:b], band[-b:], band[:, :b], band[:, -b:] = True, True, True, True
+            border.append(lab[band & ok])
+        backdrop_px = np.concatenate(border)
+    else:
+        backdrop_px = _chroma_samples(labs, key.backdrop, cv2)
+    if len(backdrop_px) < 100:
+        raise SplatwearError("keying found almost no backdrop pixels: give --key backdrop=#RRGGBB with the backdrop's colour")
+    backdrop = _ColourModel(_subsample(backdrop_px, 30000, rng), config.key_components, cv2)
+    foregrounds = [_foreground(lab, ok, backdrop, config, cv2) for lab, ok in zip(labs, valid)]
+    if key.mannequin is None:  # the mannequin's neck: the top of the foreground silhouette
+        tops = []
+        for lab, fg in zip(labs, foregrounds):
+            rows = np.flatnonzero(fg.any(1))
+            if len(rows):
+                top, height = rows[0], rows[-1] - rows[0] + 1
+                band = np.zeros_like(fg)
+                band[top : top + max(2, int(0.05 * height))] = True
+                tops.append(lab[band & fg])
+        mannequin_px = np.concatenate(tops) if tops else np.zeros((0, 3), np.float32)
+    else:
+        mannequin_px = _chroma_samples([lab[fg][None] for lab, fg in zip(labs, foregrounds)], key.mannequin, cv2)
+    if len(mannequin_px) < 50:
+        raise SplatwearError("keying found no mannequin: give --key mannequin=#RRGGBB with the mannequin's colour")
+    mannequin = _ColourModel(_subsample(mannequin_px, 20000, rng), 2, cv2)
+    garment_px = np.concatenate([lab[fg] for lab, fg in zip(labs, foregrounds)])
+    garment_px = garment_px[mannequin.distance(garment_px) > config.key_threshold]
+    if len(garment_px) < 100:
+        raise SplatwearError("keying found no garment between backdrop and mannequin: check --key colours")
+    garment = _ColourModel(_subsample(garment_px, 40000, rng), config.key_components + 2, cv2)
+    return _Models(backdrop, mannequin, garment)
+
+
+def _foreground(lab: np.ndarray, valid: np.ndarray, backdrop: _ColourModel, config: PrepareConfig, cv2) -> np.ndarray:
+    far = backdrop.distance(lab.reshape(-1, 3)).reshape(lab.shape[:2]) > config.key_threshold
+    fg = cv2.morphologyEx((far & valid).astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
+    return _largest_components(fg, cv2)
+
+
+def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> tuple[np.ndarray, np.ndarray]:
+    """(garment, foreground) boolean masks (H, W) of one frame (RGB float in [0, 1]): colour
+    classification seeding GrabCut at ``grabcut_long_side``."""
+    h, w = image.shape[:2]
+    scale = min(1.0, config.grabcut_long_side / max(h, w))
+    small = cv2.resize(image, (max(1, round(w * scale)), max(1, round(h * scale))), interpolation=cv2.INTER_AREA) if scale < 1 else image
+    lab = _lab(small, cv2).reshape(-1, 3)
+    valid = (small.sum(2) > 1e-3).reshape(-1)  # undistortion leaves black outside the source image
+    scores = np.stack([models.backdrop.score(lab), models.mannequin.score(lab), models.garment.score(lab)])
+    label = scores.argmin(0)
+    sure_backdrop = (models.backdrop.distance(lab) < 0.5 * config.key_threshold) | ~valid
+    label = label.reshape(small.shape[:2])
+    garment = (label == 2) & ~sure_backdrop.reshape(label.shape)
+    garment = _largest_components(cv2.morphologyEx(garment.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool), cv2)
+    seed = np.full(label.shape, cv2.GC_PR_BGD, np.uint8)
+    seed[sure_backdrop.reshape(label.shape)] = cv2.GC_BGD
+    seed[garment] = cv2.GC_PR_FGD
+    seed[cv2.erode(garment.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)] = cv2.GC_FGD
+    if garment.any() and config.grabcut_iterations > 0:
+        bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
+        image8 = (np.clip(small, 0, 1) * 255 + 0.5).astype(np.uint8)
+        cv2.grabCut(np.ascontiguousarray(image8[..., ::-1]), seed, None, bgd, fgd, config.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
+        garment = (seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD)
+        garment = _largest_components(garment, cv2)
+    foreground = garment | ((label == 1) & ~sure_backdrop.reshape(label.shape))
+    if scale < 1:
+        up = cv2.resize(np.stack([garment, foreground], 2).astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
+        return up[..., 0] >= 0.5, up[..., 1] >= 0.5
+    return garment, foreground
+
+
+def _spread(n: int, k: int) -> list[int]:
+    return sorted(set(np.linspace(0, n - 1, min(n, k)).round().astype(int).tolist()))
+
+
+def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None = None, carve: bool = True,
+              show_progress: bool | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
+    """Keyed garment masks (H, W) float32 in {0, 1} of posed, undistorted views, and a report
+    (colour model sizes, pixels removed by carving). ``carve`` needs at least 3 views."""
+    cv2 = import_cv2()
+    key = key or KeyColours()
+    images = [v.image.numpy() for v in views]
+    sample = _spread(len(views), 12)
+    labs = [_lab(images[i], cv2) for i in sample]
+    models = _fit_models(labs, [images[i].sum(2) > 1e-3 for i in sample], config, key, cv2)
+    garments, foregrounds = [], []
+    for image in progress(images, "keying masks", total=len(images), enabled=show_progress):
+        g, f = _key_one(image, models, config, cv2)
+        garments.append(g)
+        foregrounds.append(f)
+    report = {"backdrop_clusters": len(models.backdrop.means), "mannequin_clusters": len(models.mannequin.means),
+              "garment_clusters": len(models.garment.means), "carved_fraction": 0.0}  # fmt: skip
+    if carve and len(views) >= 3:
+        hulls = visual_hull_silhouettes(views, [torch.from_numpy(f) for f in foregrounds], config, cv2)
+        before = sum(int(g.sum()) for g in garments)
+        garments = [g & h.numpy() for g, h in zip(garments, hulls)]
+        report["carved_fraction"] = 1.0 - sum(int(g.sum()) for g in garments) / max(1, before)
+    return [torch.from_numpy(g.astype(np.float32)) for g in garments], report
+
+
+def visual_hull_silhouettes(views: list[View], silhouettes: list[torch.Tensor], config: PrepareConfig, cv2) -> list[torch.Tensor]:
+    """Per view, the boolean (H, W) silhouette of the voxel visual hull of ``silhouettes``
+    (boolean (H, W) per view): voxels of a cube around the point the cameras look at (side =
+    the mean camera distance to it, ``carve_grid`` per side) are kept when they project inside
+    at least ``carve_min_views`` of the silhouettes of the ``carve_views`` spread views that see
+    them (and at least 3 see them); each view's hull silhouette is its kept voxels' footprints."""
+    from splatwear.capture.trainer import _axes_meeting_point
+
+    centre = _axes_meeting_point(views).double()
+    half = 0.5 * float(torch.stack([(v.camera.centre.double() - centre).norm() for v in views]).mean())
+    n = config.carve_grid
+    axis = (torch.arange(n, dtype=torch.float64) + 0.5) / n * 2 * half - half
+    grid = torch.stack(torch.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3) + centre
+    seen = torch.zeros(len(grid), dtype=torch.int32)
+    inside = torch.zeros(len(grid), dtype=torch.int32)
+    for i in _spread(len(views), config.carve_views):
+        uv, z, ok = _project(views[i], grid)
+        seen += ok.int()
+        cols, rows = uv[ok, 0].long(), uv[ok, 1].long()
+        hit = torch.zeros(len(grid), dtype=torch.bool)
+        hit[ok] = silhouettes[i][rows, cols]
+        inside += hit.int()
+    kept = grid[(seen >= 3) & (inside >= config.carve_min_views * seen)]
+    voxel = 2 * half / n
+    out = []
+    for view in views:
+        h, w = view.camera.height, view.camera.width
+        image = np.zeros((h, w), np.uint8)
+        uv, z, ok = _project(view, kept)
+        image[uv[ok, 1].long().numpy(), uv[ok, 0].long().numpy()] = 1
+        radius = int(np.ceil(float(view.camera.fx) * voxel / max(float(z[ok].min()) if ok.any() else 1.0, 1e-6))) + 1
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+        out.append(torch.from_numpy(cv2.dilate(image, kernel).astype(bool)))
+    return out
+
+
+def _project(view: View, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    uv, z = view.camera.project(points.float())
+    ok = (z > 1e-6) & (uv[:, 0] >= 0) & (uv[:, 0] < view.camera.width) & (uv[:, 1] >= 0) & (uv[:, 1] < view.camera.height)
+    return uv, z, ok

@@ -1,0 +1,128 @@
+"""Camera poses of chosen frames by structure from motion on the CPU (pycolmap, extra
+``capture``).
+
+SIFT features on every frame (one shared camera for video frames, one per photo otherwise),
+matching of image pairs, geometric verification, incremental mapping; the model with the most
+registered frames is kept and written as a COLMAP binary model (``sparse/0``) beside the frames,
+so that :func:`splatwear.capture.dataset.load_colmap` reads it like any COLMAP project.
+
+Pairs: exhaustive for small photo sets; otherwise sequential (each frame with the next
+``sequential_overlap`` and with jumps of 2^k frames) plus loop closure by matching every
+``loop_every``-th frame with all other such frames (pycolmap's own loop detection needs a
+vocabulary-tree file that is not bundled, so this keyframe matching stands in for it).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from splatwear.config import PrepareConfig
+from splatwear.errors import SplatwearError
+
+__all__ = ["SfmResult", "import_pycolmap", "sequential_pairs", "run_sfm"]
+
+
+@dataclass
+class SfmResult:
+    """What SfM recovered: ``model_dir`` (COLMAP binary model), ``registered`` / ``dropped``
+    frame names, the mean reprojection error (px), point count and timings (s)."""
+
+    model_dir: Path
+    registered: list[str]
+    dropped: list[str]
+    reprojection_error: float
+    points: int
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def registered_fraction(self) -> float:
+        return len(self.registered) / max(1, len(self.registered) + len(self.dropped))
+
+
+def import_pycolmap():
+    """pycolmap, or a one-line error saying how to install it."""
+    try:
+        import pycolmap
+    except ImportError:
+        raise SplatwearError("camera poses need pycolmap: pip install 'splatwear[capture]'") from None
+    return pycolmap
+
+
+def sequential_pairs(names: list[str], overlap: int, loop_every: int) -> list[tuple[str, str]]:
+    """Image pairs for a video: each frame with the next ``overlap`` frames and with the frames
+    2^k ahead (k ≥ log2 overlap), plus every ``loop_every``-th frame with every other such frame
+    (loop closure). Each unordered pair once, in a stable order."""
+    n = len(names)
+    pairs: set[tuple[int, int]] = set()
+    for i in range(n):
+        for d in range(1, overlap + 1):
+            if i + d < n:
+                pairs.add((i, i + d))
+        d = max(1, overlap) * 2
+        while i + d < n:
+            pairs.add((i, i + d))
+            d *= 2
+    if loop_every > 0:
+        keys = list(range(0, n, loop_every))
+        pairs.update((a, b) for j, a in enumerate(keys) for b in keys[j + 1 :])
+    return [(names[a], names[b]) for a, b in sorted(pairs)]
+
+
+def run_sfm(image_dir: Path, names: list[str], work: Path, config: PrepareConfig, video: bool) -> SfmResult:
+    """SfM of the images ``names`` (file names in ``image_dir``) into ``work`` (database and
+    ``sparse/0``). ``video``: one shared camera and sequential + loop pairs; otherwise one camera
+    per photo and exhaustive pairs up to ``config.exhaustive_below`` photos."""
+    pycolmap = import_pycolmap()
+    work.mkdir(parents=True, exist_ok=True)
+    database = work / "database.db"
+    database.unlink(missing_ok=True)
+    timings = {}
+    t0 = time.perf_counter()
+    reader = pycolmap.ImageReaderOptions()
+    reader.camera_model = config.camera_model
+    extraction = pycolmap.FeatureExtractionOptions()
+    extraction.num_threads = config.threads
+    extraction.max_image_size = config.sfm_long_side
+    extraction.sift.max_num_features = config.max_features
+    camera_mode = pycolmap.CameraMode.SINGLE if video else pycolmap.CameraMode.PER_IMAGE
+    pycolmap.extract_features(database, image_dir, image_names=names, camera_mode=camera_mode, reader_options=reader,
+                              extraction_options=extraction, device=pycolmap.Device.cpu)  # fmt: skip
+    timings["features"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    matching = pycolmap.FeatureMatchingOptions()
+    matching.num_threads = config.threads
+    if not video and len(names) <= config.exhaustive_below:
+        pycolmap.match_exhaustive(database, matching_options=matching, device=pycolmap.Device.cpu)
+        timings["pairing"] = "exhaustive"
+    else:
+        pairs = sequential_pairs(names, config.sequential_overlap, config.loop_every if video else 0)
+        pair_file = work / "pairs.txt"
+        pair_file.write_text("".join(f"{a} {b}\n" for a, b in pairs))
+        pairing = pycolmap.ImportedPairingOptions()
+        pairing.match_list_path = str(pair_file)
+        pycolmap.match_image_pairs(database, matching_options=matching, pairing_options=pairing, device=pycolmap.Device.cpu)
+        timings["pairing"] = f"sequential + loop, {len(pairs)} pairs"
+    timings["matching"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    options = pycolmap.IncrementalPipelineOptions()
+    options.num_threads = config.threads
+    options.random_seed = 0
+    models = pycolmap.incremental_mapping(database, image_dir, work / "models", options=options)
+    timings["mapping"] = time.perf_counter() - t0
+    if not models:
+        raise SplatwearError(f"SfM registered none of the {len(names)} frames: film the garment with more texture in view, "
+                             "slower, and all around")  # fmt: skip
+    best = max(models.values(), key=lambda rec: rec.num_reg_images())
+    model_dir = work / "sparse" / "0"
+    model_dir.mkdir(parents=True, exist_ok=True)
+    best.write_binary(str(model_dir))
+    registered = sorted(im.name for im in best.images.values() if _is_registered(im))
+    dropped = [n for n in names if n not in set(registered)]
+    return SfmResult(model_dir, registered, dropped, float(best.compute_mean_reprojection_error()), int(best.num_points3D()), timings)
+
+
+def _is_registered(image) -> bool:
+    has_pose = getattr(image, "has_pose", None)
+    return bool(has_pose() if callable(has_pose) else has_pose) if has_pose is not None else True

@@ -1,0 +1,172 @@
+"""capture prepare, the parts: frame choice, video rotation, EXIF, SfM pairs, key parsing,
+user masks, the similarity alignment, one-line errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from splatwear.capture.frames import pick_sharp_slots, read_image_folder, read_video_frames, sharpness
+from splatwear.capture.masks import KeyColours, masks_from_folder, parse_key
+from splatwear.capture.metrics import mask_iou, pose_errors, umeyama
+from splatwear.capture.prepare import prepare_capture
+from splatwear.capture.sfm import sequential_pairs
+from splatwear.config import PrepareConfig
+from splatwear.errors import SplatwearError
+
+
+def _pattern(h, w, seed, blur=0):
+    rng = np.random.default_rng(seed)
+    image = rng.random((h // 8, w // 8, 3))
+    image = np.kron(image, np.ones((8, 8, 1)))
+    if blur:
+        k = np.ones(blur) / blur
+        image = np.apply_along_axis(lambda r: np.convolve(r, k, mode="same"), 1, image)
+    return (image * 255).astype(np.uint8)
+
+
+def _write_video(path, frames, fps=10):
+    from splatwear.tryon import VideoWriter
+
+    with VideoWriter(path, fps, quality=9) as video:
+        for f in frames:
+            video.write(f)
+
+
+def test_sharp_slots_pick_the_sharpest_near_each_slot():
+    scores = np.ones(100)
+    scores[[3, 27, 55, 80]] = 5.0  # sharp frames inside the windows of slots centred at 12.5, 37.5, 62.5, 87.5
+    assert pick_sharp_slots(scores, 4, window=1.0) == [3, 27, 55, 80]
+    assert pick_sharp_slots(scores, 4, window=0.2) == [12, 37, 62, 87]  # too far from the slot: its centre wins
+    assert pick_sharp_slots(scores, 200, window=0.5) == list(range(100))
+
+
+def test_sharpness_prefers_the_sharp_image():
+    assert sharpness(_pattern(96, 64, 0)) > 2 * sharpness(_pattern(96, 64, 0, blur=9))
+
+
+def test_video_frames_spread_sharp_deduplicated_and_rotated(tmp_path):
+    import subprocess
+
+    import imageio_ffmpeg
+
+    still = _pattern(48, 80, 0)  # 20 frames at rest, then 40 moving ones, every other one blurred
+    frames = [still] * 20 + [_pattern(48, 80, 100 + i, blur=1 if i % 2 == 0 else 7) for i in range(40)]
+    _write_video(tmp_path / "clip.mp4", frames)
+    config = PrepareConfig(frames=30, min_frames=5, long_side=64)
+    chosen, info = read_video_frames(tmp_path / "clip.mp4", config)  # 30 slots of 2 frames
+    assert info["source_frames"] == 60 and info["duplicates"] == 9  # the rest gives one frame, not ten
+    assert len(chosen) == 21 and all(f.image.shape == (38, 64, 3) for f in chosen)  # long side 80 → 64
+    assert all(f.index % 2 == 0 for f in chosen[1:])  # each moving slot took its sharp frame
+    assert [f.name for f in chosen] == [f"{f.index:05d}" for f in chosen]
+    rotated = tmp_path / "rotated.mp4"  # a phone's portrait clip: landscape pixels + display rotation
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-display_rotation", "90", "-i",
+                    str(tmp_path / "clip.mp4"), "-c", "copy", str(rotated)], check=True)  # fmt: skip
+    config = PrepareConfig(frames=10, min_frames=5, long_side=80)
+    upright, _ = read_video_frames(rotated, config)
+    plain, _ = read_video_frames(tmp_path / "clip.mp4", config)
+    assert upright[0].image.shape == (80, 48, 3)
+    assert np.abs(upright[0].image.astype(int) - np.rot90(plain[0].image).astype(int)).mean() < 2  # counter-clockwise 90°
+
+
+def test_image_folder_honours_exif_orientation(tmp_path):
+    from PIL import Image
+
+    folder = tmp_path / "photos"
+    folder.mkdir()
+    base = _pattern(40, 64, 1)
+    for i in range(4):
+        exif = Image.Exif()
+        exif[0x0112] = 6 if i == 0 else 1  # 6: the camera was turned, show rotated 90° clockwise
+        Image.fromarray(base if i == 0 else np.rot90(base, -1).copy()).save(folder / f"p{i}.jpg", exif=exif, quality=95)
+    frames = read_image_folder(folder, PrepareConfig(min_frames=4))
+    assert [f.name for f in frames] == ["p0", "p1", "p2", "p3"]
+    assert all(f.image.shape == (64, 40, 3) for f in frames)
+    assert np.abs(frames[0].image.astype(int) - frames[1].image.astype(int)).mean() < 4
+
+
+def test_sequential_pairs_have_overlap_jumps_and_loops():
+    names = [f"{i}" for i in range(40)]
+    pairs = set(sequential_pairs(names, overlap=3, loop_every=10))
+    assert ("0", "3") in pairs and ("0", "4") not in pairs and ("0", "6") in pairs and ("0", "12") in pairs
+    assert ("10", "30") in pairs and ("0", "30") in pairs and ("1", "31") not in pairs
+    assert len(pairs) == len(sequential_pairs(names, 3, 10))  # no repeats
+
+
+def test_parse_key():
+    assert parse_key("auto") == KeyColours()
+    k = parse_key("backdrop=#336699,mannequin=e0d0c0")
+    assert k.backdrop == pytest.approx((0x33 / 255, 0x66 / 255, 0x99 / 255)) and k.mannequin[0] == pytest.approx(0xE0 / 255)
+    assert parse_key("backdrop=#00ff00").mannequin is None
+    for bad in ("green", "backdrop=#12345", "floor=#000000"):
+        with pytest.raises(SplatwearError, match="expected auto or backdrop"):
+            parse_key(bad)
+
+
+def test_masks_from_folder_match_by_name_and_resize(tmp_path):
+    from splatwear.capture.images import write_image
+
+    folder = tmp_path / "masks"
+    m = torch.zeros(40, 20)
+    m[10:30, 5:15] = 1
+    write_image(folder / "00003.png", m)
+    write_image(folder / "00007.png", m)
+    out = masks_from_folder(["00003", "00007"], [(10, 20), (10, 20)], folder)
+    assert out[0].shape == (20, 10) and float(out[0].mean()) == pytest.approx(0.25, abs=0.02)
+    with pytest.raises(SplatwearError, match=r"masks do not match the frames: 1 of 3 frames have no mask \(first: 00009\)"):
+        masks_from_folder(["00003", "00007", "00009"], [(10, 20)] * 3, folder)
+    with pytest.raises(SplatwearError, match="another aspect ratio"):
+        masks_from_folder(["00003"], [(20, 20)], folder)
+
+
+def test_umeyama_and_pose_errors_recover_a_similarity():
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(20, 3))
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    rot = q * np.sign(np.linalg.det(q))
+    s, r, t = umeyama(pts, 2.5 * pts @ rot.T + [1, 2, 3])
+    assert s == pytest.approx(2.5) and np.allclose(r, rot) and np.allclose(t, [1, 2, 3])
+    from splatwear.core import Camera
+
+    truth, moved = [], []
+    for k in range(8):  # an orbit, and the same orbit in a similarity frame with the 3rd camera turned by 2°
+        a = 2 * math.pi * k / 8
+        cam = Camera.look_at((math.sin(a), 0.1 * k, math.cos(a)), (0, 0, 0), 32, 32, fov_y_deg=50.0).viewmat.double().numpy()
+        truth.append(cam)
+        m = cam.copy()
+        m[:3, :3] = cam[:3, :3] @ rot.T
+        m[:3, 3] = 2.5 * cam[:3, 3] - m[:3, :3] @ np.array([1.0, 2, 3])
+        if k == 2:
+            c, sn = math.cos(math.radians(2)), math.sin(math.radians(2))
+            m[:3, :] = np.array([[c, -sn, 0], [sn, c, 0], [0, 0, 1]]) @ m[:3, :]
+        moved.append(m)
+    rot_err, centre_err = pose_errors(moved, truth)
+    assert rot_err[2] == pytest.approx(2.0, abs=0.01) and np.delete(rot_err, 2).max() < 0.01  # the turned centre nudges the fit a little
+    assert centre_err.max() < 1e-6  # turned about its own centre
+    assert mask_iou(torch.tensor([[1.0, 1.0], [0, 0]]), torch.tensor([[1.0, 0.0], [0, 0]])) == 0.5
+
+
+def test_bad_inputs_are_one_line_errors(tmp_path):
+    not_video = tmp_path / "notes.mp4"
+    not_video.write_text("hello")
+    with pytest.raises(SplatwearError, match="not a readable video") as err:
+        prepare_capture(not_video, tmp_path / "out")
+    assert "\n" not in str(err.value)
+    short = tmp_path / "short.mp4"
+    _write_video(short, [_pattern(48, 80, i) for i in range(12)])
+    with pytest.raises(SplatwearError, match=r"only 12 usable frames \(need ≥ 20\)"):
+        prepare_capture(short, tmp_path / "out")
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "x").write_text("")
+    with pytest.raises(SplatwearError, match="not empty"):
+        prepare_capture(short, tmp_path / "full")
+    with pytest.raises(SplatwearError, match="does not exist"):
+        prepare_capture(tmp_path / "missing.mov", tmp_path / "out")
+    with pytest.raises(SplatwearError, match="either --masks DIR or --key"):
+        prepare_capture(short, tmp_path / "out", masks=tmp_path, key="auto")
+    with pytest.raises(SplatwearError, match="sam2"):
+        prepare_capture(short, tmp_path / "out", sam2_checkpoint=tmp_path / "sam2.pt")
+    assert not (tmp_path / "out").exists()
