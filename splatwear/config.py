@@ -261,7 +261,7 @@ class SynthCaptureConfig:
     video_height_sway: float = 0.12  # m, amplitude of one slow up-and-down over the clip
     video_wander: float = 0.01  # m, σ of the smooth handheld wander of the camera position
     video_shake_deg: float = 0.3  # σ of the smooth handheld aim and roll wander
-    video_shutter: float = 0.5  # fraction of the frame interval the shutter is open (motion blur)
+    video_shutter: float = 0.3  # fraction of the frame interval the shutter is open (motion blur)
     video_blur_samples: int = 5  # samples along each pixel's motion within the shutter time
     video_quality: float = 6.0  # H.264 quality, imageio-ffmpeg's 0 (worst) … 10 (best)
     backdrop: str = "room"  # room (textured plaster box) | plain (a uniform studio backdrop, the keying setup)
@@ -358,6 +358,8 @@ class PrepareConfig:
     loop_every: int = 10  # video: every n-th frame is also matched with all other such frames (loop closure)
     exhaustive_below: int = 60  # photo folders up to this many images: exhaustive matching, else sequential
     min_registered: float = 0.5  # fraction of frames SfM must register
+    init_min_inliers: int = 100  # verified matches the initial image pair needs (COLMAP's default)
+    register_min_inliers: int = 30  # 2D–3D inliers a frame needs to register (COLMAP's default)
     camera_model: str = "SIMPLE_RADIAL"  # COLMAP camera model (one shared camera for video frames)
     threads: int = -1  # SfM threads (-1: all cores)
     key_border: float = 0.04  # fraction of the image size sampled at the border as backdrop

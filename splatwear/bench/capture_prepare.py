@@ -1,9 +1,11 @@
 """``splatwear bench capture-prepare``: ``capture prepare --key auto`` on a synthetic handheld
 phone video (plain backdrop, motion blur, H.264), timed by step and scored against the truth.
 
-The video (``--frames-in`` frames at ``--fps``, portrait ``--long-side``, default 720p) is made
-by ``capture synth --video`` unless ``--video`` names an existing synthetic capture folder;
-then ``--frames`` frames are prepared. Scores: per camera, rotation and camera-centre errors after
+The video (``--frames-in`` frames at ``--fps``) is rendered by ``capture synth --video`` at
+``--render-long-side`` (the mesh renderer takes seconds per 720p frame on 2 cores) and, when that
+is smaller than ``--long-side`` (default 1280: 720p portrait), upscaled (Lanczos) and encoded
+again, so every step of ``prepare`` works on 720p frames; ``--video`` names an existing synthetic
+capture folder instead. Then ``--frames`` frames are prepared. Scores: per camera, rotation and camera-centre errors after
 the similarity (Umeyama) that best maps the true centres onto the recovered ones (centre errors
 as a fraction of the orbit radius), and the IoU of each keyed mask with the true garment mask.
 """
@@ -28,7 +30,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--frames", type=int, default=250, help="frames prepared")
     parser.add_argument("--frames-in", type=int, default=300, help="frames of the rendered clip")
     parser.add_argument("--fps", type=int, default=15, help="frame rate of the rendered clip")
-    parser.add_argument("--long-side", type=int, default=1280, help="px, portrait height of the clip (1280: 720p)")
+    parser.add_argument("--render-long-side", type=int, default=640, help="px, portrait height the clip is rendered at")
+    parser.add_argument("--long-side", type=int, default=1280, help="px, portrait height of the clip prepared (1280: 720p)")
     parser.add_argument("--keep", default=None, help="keep the prepared dataset here")
 
 
@@ -65,6 +68,24 @@ def score_against_truth(prepared: str | Path, synthetic: str | Path, threshold: 
     return result
 
 
+def _upscaled(video: Path, long_side: int, out: Path) -> Path:
+    """``video`` itself when its long side is already ``long_side``, else a Lanczos-upscaled
+    H.264 copy at ``out`` (a second compression, as a clip sent through a messenger)."""
+    import subprocess
+
+    import imageio_ffmpeg
+
+    meta = imageio_ffmpeg.read_frames(str(video)).__next__()
+    w, h = meta["size"]
+    if max(w, h) >= long_side:
+        return video
+    scale = long_side / max(w, h)
+    size = f"{round(w * scale / 2) * 2}:{round(h * scale / 2) * 2}"
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-i", str(video), "-vf", f"scale={size}:flags=lanczos",
+                    "-c:v", "libx264", "-crf", "20", "-pix_fmt", "yuv420p", str(out)], check=True)  # fmt: skip
+    return out
+
+
 def run(args, config) -> dict:
     from splatwear.bench.commands import machine_summary
     from splatwear.capture.prepare import prepare_capture
@@ -74,7 +95,7 @@ def run(args, config) -> dict:
     render_s = None
     if args.video is None:
         synth = config.synth
-        synth.long_side, synth.video_frames, synth.video_fps = args.long_side, args.frames_in, args.fps
+        synth.long_side, synth.video_frames, synth.video_fps = args.render_long_side, args.frames_in, args.fps
         synth.backdrop, synth.supersample, synth.views_per_ring, synth.rings = "plain", 1, 1, (0.05,)
         t0 = time.perf_counter()
         video_dir = synth_capture(args.garment, tmp / "synth", synth, video=True)
@@ -82,14 +103,16 @@ def run(args, config) -> dict:
     else:
         video_dir = Path(args.video)
     out = Path(args.keep) if args.keep else tmp / "prepared"
+    video = _upscaled(video_dir / "orbit.mp4", args.long_side, tmp / "orbit_upscaled.mp4")
     t0 = time.perf_counter()
-    folder = prepare_capture(video_dir / "orbit.mp4", out, config.prepare, key="auto", frames=args.frames, overwrite=True)
+    folder = prepare_capture(video, out, config.prepare, key="auto", frames=args.frames, overwrite=True)
     wall = time.perf_counter() - t0
     report = json.loads((folder / "prepare.json").read_text())
     scores = score_against_truth(folder, video_dir)
     meta = json.loads((video_dir / "truth.json").read_text())["video"]
     return {"machine": machine_summary("cpu"), "note": "2 CPU cores shared with other jobs: wall times are upper bounds",
-            "video": {"frames": meta["frames"], "fps": meta["fps"], "render_s": render_s, "size": report["frames"].get("size")},
+            "video": {"frames": meta["frames"], "fps": meta["fps"], "render_s": render_s, "size": report["frames"].get("size"),
+                      "rendered_long_side": json.loads((video_dir / "dataset.json").read_text())["frames"][0]["camera"]["height"]},
             "frames_prepared": report["frames"]["kept"], "registered": report["sfm"]["registered"],
             "reprojection_error_px": report["sfm"]["reprojection_error_px"], "wall_s": wall,
             "timings_s": {k: v for k, v in report["timings"].items()}, "sfm_steps_s": report["sfm"]["steps_s"],
@@ -107,7 +130,8 @@ def to_markdown(result: dict) -> str:
         f"{result['machine']}. {result['note']}.",
         "",
         f"Synthetic handheld orbit: {result['video']['frames']} frames at {result['video']['fps']} fps, "
-        f"{result['video']['size'][0]}×{result['video']['size'][1]} px (width × height), plain backdrop, motion blur, H.264; "
+        f"{result['video']['size'][0]}×{result['video']['size'][1]} px (width × height; rendered at "
+        f"{result['video']['rendered_long_side']} px long side and upscaled), plain backdrop, motion blur, H.264; "
         f"{result['frames_prepared']} frames prepared with `--key auto`.",
         "",
         "| step | wall s |",

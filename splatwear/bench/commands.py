@@ -22,6 +22,7 @@ from pathlib import Path
 __all__ = ["register", "BENCHMARKS", "machine_summary"]
 
 BENCHMARKS = ("body", "sim", "render", "layers", "fps", "garment_import", "fit", "webcam")
+BENCHMARKS += ("capture_prepare",)  # `splatwear bench capture-prepare`
 
 
 def register(subparsers, common) -> None:
@@ -32,7 +33,8 @@ def register(subparsers, common) -> None:
         if importlib.util.find_spec(module_name) is None:
             continue
         module = importlib.import_module(module_name)
-        sub = inner.add_parser(name, parents=[common], help=module.DESCRIPTION, description=module.DESCRIPTION)
+        sub = inner.add_parser(name, parents=[common], help=module.DESCRIPTION, description=module.DESCRIPTION,
+                               aliases=[name.replace("_", "-")] if "_" in name else [])  # fmt: skip
         sub.add_argument("--json", metavar="PATH", default=None, help="write the result as JSON")
         sub.add_argument("--md", metavar="PATH", default=None, help="write the result as a markdown table")
         if hasattr(module, "add_arguments"):

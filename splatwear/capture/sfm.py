@@ -109,6 +109,8 @@ def run_sfm(image_dir: Path, names: list[str], work: Path, config: PrepareConfig
     options = pycolmap.IncrementalPipelineOptions()
     options.num_threads = config.threads
     options.random_seed = 0
+    options.mapper.init_min_num_inliers = config.init_min_inliers
+    options.mapper.abs_pose_min_num_inliers = config.register_min_inliers
     models = pycolmap.incremental_mapping(database, image_dir, work / "models", options=options)
     timings["mapping"] = time.perf_counter() - t0
     if not models:

@@ -1,0 +1,66 @@
+"""capture prepare end to end on a small synthetic handheld video (tests/data/capture/synth_video,
+made by make_synth_video.py beside it): poses against the truth after a similarity alignment,
+keyed masks against the true garment masks, the overview files, user masks through an import.
+Skips without pycolmap / OpenCV."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pycolmap")
+pytest.importorskip("cv2")
+
+from splatwear.bench.capture_prepare import score_against_truth  # noqa: E402
+from splatwear.capture import load_dataset, prepare_capture  # noqa: E402
+from splatwear.config import PrepareConfig  # noqa: E402
+
+VIDEO = Path(__file__).resolve().parents[1] / "data" / "capture" / "synth_video"
+
+
+@pytest.fixture(scope="module")
+def prepared(tmp_path_factory):
+    out = tmp_path_factory.mktemp("prepare") / "data"
+    config = PrepareConfig(frames=32, init_min_inliers=60, register_min_inliers=20)
+    return prepare_capture(VIDEO / "orbit.mp4", out, config, key="auto", show_progress=False)
+
+
+def test_poses_and_keyed_masks_match_the_truth(prepared):
+    report = json.loads((prepared / "prepare.json").read_text())
+    assert report["sfm"]["registered_fraction"] >= 0.9
+    assert report["sfm"]["reprojection_error_px"] < 1.0
+    scores = score_against_truth(prepared, VIDEO)
+    assert scores["rotation_error_deg"]["max"] <= 1.0
+    assert scores["centre_error_radius"]["max"] <= 0.01
+    assert scores["mask_iou"]["mean"] >= 0.95 and scores["mask_iou"]["min"] >= 0.9
+
+
+def test_outputs_are_a_fit_dataset_with_an_overview(prepared):
+    import imageio.v3 as iio
+
+    data = load_dataset(prepared)
+    report = json.loads((prepared / "prepare.json").read_text())
+    assert len(data) == report["sfm"]["registered"] and all(v.mask is not None for v in data.views)
+    assert data.points is not None and len(data.points) > 100
+    assert set(report["masks"]["coverage"]) == {v.name for v in data.views}
+    assert len(list((prepared / "masked").glob("*.png"))) == len(data)
+    masked = iio.imread(prepared / "masked" / "0000.png")
+    mask = iio.imread(prepared / "masks" / "0000.png")
+    assert masked[mask == 0].max() == 0  # garment on black
+    for name in ("contact_sheet.png", "camera_path.png"):
+        image = iio.imread(prepared / name)
+        assert image.ndim == 3 and image.shape[0] > 100 and image.std() > 5
+    assert {"frames", "sfm", "masks", "write", "total"} <= set(report["timings"])
+
+
+def test_user_masks_on_an_imported_dataset(prepared, tmp_path):
+    data = load_dataset(prepared)
+    out = prepare_capture(prepared, tmp_path / "again", masks=VIDEO / "video_masks", show_progress=False)
+    again = load_dataset(out)
+    assert [v.name for v in again.views] == [v.name for v in data.views]
+    assert np.allclose(again.views[0].camera.viewmat.numpy(), data.views[0].camera.viewmat.numpy(), atol=1e-5)
+    scores = score_against_truth(out, VIDEO)
+    assert scores["mask_iou"]["min"] > 0.99  # the true masks themselves (resampled)

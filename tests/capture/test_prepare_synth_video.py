@@ -1,0 +1,83 @@
+"""The synthetic handheld phone video (capture synth --video with video_frames): motion blur
+against the sharp render, continuity of the true cameras, plain backdrop, files. A toy scene
+(a sphere 'garment' on a box 'mannequin') keeps it fast."""
+
+from __future__ import annotations
+
+import json
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+
+from splatwear.body.parts import part_index
+from splatwear.capture import synth
+from splatwear.config import SynthCaptureConfig
+from splatwear.core import Camera
+
+
+def _sphere(radius, centre, rings=10, segments=16):
+    verts = []
+    for i in range(rings + 1):
+        t = math.pi * i / rings
+        for j in range(segments):
+            p = 2 * math.pi * j / segments
+            verts.append([centre[0] + radius * math.sin(t) * math.cos(p), centre[1] + radius * math.cos(t),
+                          centre[2] + radius * math.sin(t) * math.sin(p)])  # fmt: skip
+    tris = []
+    for i in range(rings):
+        for j in range(segments):
+            a, b = i * segments + j, i * segments + (j + 1) % segments
+            tris += [[a, a + segments, b], [b, a + segments, b + segments]]
+    return torch.tensor(verts, dtype=torch.float32), torch.tensor(tris, dtype=torch.int64)
+
+
+@pytest.fixture(scope="module")
+def toy_scene():
+    gv, gf = _sphere(0.15, (0.0, 1.3, 0.0))
+    bv, bf = _sphere(0.08, (0.0, 1.5, 0.0), 6, 8)
+    bv = torch.cat([bv, torch.tensor([[0.0, 0.4, 0.0]])])  # the floor lies below
+    garment = SimpleNamespace(name="ball", vertices=gv, triangles=gf,
+                              meta={"pattern": {"kind": "stripes", "colors": [[0.8, 0.2, 0.1], [0.1, 0.1, 0.7]]}})  # fmt: skip
+    body = SimpleNamespace(rest_vertices=bv, triangles=bf, triangle_part=torch.full((len(bf),), part_index("torso")))
+    return synth.SceneMeshes(garment, body)
+
+
+def test_blur_with_a_still_camera_is_the_sharp_render(toy_scene):
+    config = SynthCaptureConfig(long_side=64, supersample=1, backdrop="plain")
+    cam = Camera.look_at((0.0, 1.35, 0.9), (0.0, 1.3, 0.0), 36, 64, fov_y_deg=50.0)
+    sharp, sharp_mask = synth.render_view(toy_scene, cam, config)
+    still, still_mask = synth.render_blurred_view(toy_scene, [cam, cam, cam], config)
+    assert torch.allclose(still, sharp, atol=1e-5) and torch.allclose(still_mask, sharp_mask, atol=1e-5)
+    moved = [Camera.look_at((x, 1.35, 0.9), (x, 1.3, 0.0), 36, 64, fov_y_deg=50.0) for x in (-0.02, 0.0, 0.02)]
+    blurred, blurred_mask = synth.render_blurred_view(toy_scene, moved, config)
+    # a sideways move smears along x: the mask's horizontal edges soften, the vertical profile hardly changes
+    soft = ((blurred_mask > 0.05) & (blurred_mask < 0.95)).sum()
+    assert soft > 1.5 * ((sharp_mask > 0.05) & (sharp_mask < 0.95)).sum()
+    assert abs(float(blurred_mask.sum() - sharp_mask.sum())) < 0.05 * float(sharp_mask.sum())
+
+
+def test_handheld_video_files_and_truth(toy_scene, tmp_path, monkeypatch):
+    import imageio.v3 as iio
+
+    monkeypatch.setattr(synth, "build_scene", lambda name: toy_scene)
+    config = SynthCaptureConfig(long_side=48, supersample=1, views_per_ring=1, rings=(0.3,), video_frames=6, video_fps=6,
+                                backdrop="plain", seed=1)  # fmt: skip
+    folder = synth.synth_capture("ball", tmp_path / "cap", config, video=True, show_progress=False)
+    video = json.loads((folder / "truth.json").read_text())["video"]
+    assert video["frames"] == 6 and len(video["cameras"]) == 6 and video["orbit_radius"] == 0.9
+    frames = iio.imread(folder / "orbit.mp4")
+    assert frames.shape == (6, 48, 28, 3)
+    centres = np.array([Camera.from_dict(c).centre.numpy() for c in video["cameras"]])
+    step = np.linalg.norm(np.diff(centres, axis=0), axis=1)
+    assert np.allclose(step, 2 * math.pi * 0.9 * 1.1 / 6, rtol=0.25)  # a continuous orbit, 1.1 turns
+    masks = sorted((folder / "video_masks").glob("*.png"))
+    assert [m.name for m in masks] == [f"{i:05d}.png" for i in range(6)]
+    mask = iio.imread(masks[0])
+    assert 0.02 < (mask > 127).mean() < 0.6
+    backdrop = frames[0][:, :27][mask[:, :27] == 0].astype(float)  # plain: one chroma, shading only
+    chroma = backdrop / backdrop.sum(1, keepdims=True).clip(1)
+    assert chroma.std(0).max() < 0.03
+    assert len(list((folder / "images").glob("*.png"))) == 1  # the stills are still written
