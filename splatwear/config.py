@@ -368,8 +368,8 @@ class PrepareConfig:
     grabcut_iterations: int = 3
     grabcut_long_side: int = 640  # px: GrabCut runs at most at this size (the mask is upsampled)
     carve_min_views: float = 0.9  # a voxel stays when it lies inside this fraction of the silhouettes that see it
-    carve_views: int = 24  # views (spread over the orbit) whose silhouettes carve the visual hull
-    carve_grid: int = 96  # voxels per side of the carving cube
+    carve_views: int = 16  # views (spread over the orbit) whose silhouettes carve the visual hull
+    carve_grid: int = 64  # voxels per side of the carving cube
     mask_threshold: float = 0.5  # soft masks are garment where ≥ this
     contact_sheet_frames: int = 24
 

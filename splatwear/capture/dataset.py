@@ -260,11 +260,16 @@ def _colmap_model_dir(path: Path) -> Path | None:
     return None
 
 
-def _import_pycolmap():
+def import_pycolmap():
+    """pycolmap, or a one-line error saying how to install it. Pillow is imported first: the
+    pycolmap 4.2 wheel carries zlib symbols that, loaded before Pillow's, crash its PNG encoder
+    (``free(): invalid pointer`` in ``deflateEnd``)."""
+    import PIL.Image  # noqa: F401  (before pycolmap, see above)
+
     try:
         import pycolmap
     except ImportError:
-        raise SplatwearError("reading COLMAP models needs pycolmap: pip install 'splatwear[capture]'") from None
+        raise SplatwearError("COLMAP models and camera poses need pycolmap: pip install 'splatwear[capture]'") from None
     return pycolmap
 
 
@@ -295,7 +300,7 @@ def load_colmap(path: str | Path, images: str | Path | None = None) -> PosedImag
     model_dir = _colmap_model_dir(path)
     if model_dir is None:
         raise InputError(path, "no COLMAP model here (cameras.bin/.txt in sparse/0, sparse or this folder)")
-    pycolmap = _import_pycolmap()
+    pycolmap = import_pycolmap()
     try:
         rec = pycolmap.Reconstruction(str(model_dir))
     except Exception as exc:

@@ -31,7 +31,8 @@ from splatwear.config import PrepareConfig
 from splatwear.errors import InputError, SplatwearError
 from splatwear.progress import progress
 
-__all__ = ["KeyColours", "parse_key", "import_cv2", "masks_from_folder", "key_masks", "visual_hull_silhouettes", "check_sam2"]
+__all__ = ["KeyColours", "parse_key", "import_cv2", "masks_from_folder", "key_masks", "matte_edges", "visual_hull_silhouettes",
+           "check_sam2"]  # fmt: skip
 
 _HEX = re.compile(r"^#?([0-9a-fA-F]{6})$")
 _CHROMA_MATCH = 12.0  # Lab a/b units: explicit colours pick the pixels within this chroma distance
@@ -123,14 +124,14 @@ class _ColourModel:
             labels = labels[:, 0]
         else:
             labels = np.zeros(len(samples), np.int64)
-        self.means, self.inverses, self.logdets = [], [], []
+        self.means, self.whiteners, self.logdets = [], [], []
         for j in range(k):
             part = samples[labels == j].astype(np.float64)
             if len(part) < 4:
                 continue
             cov = np.cov(part.T) + np.eye(3) * 1.0  # floor: 1 Lab unit (noise, compression)
-            self.means.append(part.mean(0))
-            self.inverses.append(np.linalg.inv(cov))
+            self.means.append(part.mean(0).astype(np.float32))
+            self.whiteners.append(np.linalg.inv(np.linalg.cholesky(cov)).T.astype(np.float32))  # ‖(x − μ) W‖² = Mahalanobis²
             self.logdets.append(float(np.linalg.slogdet(cov)[1]))
 
     def distance(self, lab: np.ndarray) -> np.ndarray:
@@ -142,11 +143,8 @@ class _ColourModel:
         return (self._per_cluster(lab) + np.array(self.logdets)[:, None]).min(0)
 
     def _per_cluster(self, lab: np.ndarray) -> np.ndarray:
-        out = []
-        for mean, inv in zip(self.means, self.inverses):
-            d = lab - mean
-            out.append(np.einsum("ni,ij,nj->n", d, inv, d))
-        return np.stack(out)
+        lab = lab.astype(np.float32, copy=False)
+        return np.stack([np.square((lab - mean) @ whitener).sum(1) for mean, whitener in zip(self.means, self.whiteners)])
 
 
 def _lab(image: np.ndarray, cv2) -> np.ndarray:
@@ -180,8 +178,18 @@ class _Models:
     garment: _ColourModel
 
 
+def _fill_holes(mask: np.ndarray, cv2) -> np.ndarray:
+    """``mask`` with every region not connected to the image border filled."""
+    outside = np.pad(~mask, 1, constant_values=True).astype(np.uint8)
+    cv2.floodFill(outside, None, (0, 0), 2)
+    return mask | (outside[1:-1, 1:-1] != 2)
+
+
 def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: PrepareConfig, key: KeyColours, cv2) -> _Models:
-    """Backdrop, mannequin and garment colour models from sample frames (Lab, valid pixels)."""
+    """Backdrop, mannequin and garment colour models from sample frames (Lab, valid pixels).
+    The foreground (not backdrop, holes filled) is clustered; without an explicit mannequin
+    colour, the mannequin's clusters are those concentrated at the top of the silhouettes (its
+    neck): at least 3× as large a share of their pixels in the top 6 % as the foreground has."""
     rng = np.random.default_rng(0)
     if key.backdrop is None:
         border = []
@@ -197,65 +205,101 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
     if len(backdrop_px) < 100:
         raise SplatwearError("keying found almost no backdrop pixels: give --key backdrop=#RRGGBB with the backdrop's colour")
     backdrop = _ColourModel(_subsample(backdrop_px, 30000, rng), config.key_components, cv2)
-    foregrounds = [_foreground(lab, ok, backdrop, config, cv2) for lab, ok in zip(labs, valid)]
-    if key.mannequin is None:  # the mannequin's neck: the top of the foreground silhouette
-        tops = []
-        for lab, fg in zip(labs, foregrounds):
-            rows = np.flatnonzero(fg.any(1))
-            if len(rows):
-                top, height = rows[0], rows[-1] - rows[0] + 1
-                band = np.zeros_like(fg)
-                band[top : top + max(2, int(0.05 * height))] = True
-                tops.append(lab[band & fg])
-        mannequin_px = np.concatenate(tops) if tops else np.zeros((0, 3), np.float32)
+    pixels, in_top = [], []
+    for lab, ok in zip(labs, valid):
+        fg = _foreground(lab, ok, backdrop, config, cv2)
+        rows = np.flatnonzero(fg.any(1))
+        if not len(rows):
+            continue
+        top = np.zeros_like(fg)
+        top[rows[0] : rows[0] + max(2, int(0.06 * (rows[-1] - rows[0] + 1)))] = True
+        pixels.append(lab[fg])
+        in_top.append(top[fg])
+    if not pixels:
+        raise SplatwearError("keying found nothing before the backdrop: check --key backdrop=#RRGGBB")
+    pixels, in_top = np.concatenate(pixels), np.concatenate(in_top)
+    pick = rng.choice(len(pixels), min(len(pixels), 60000), replace=False)
+    pixels, in_top = pixels[pick], in_top[pick]
+    clusters = _ColourModel(pixels, config.key_components + 4, cv2)
+    nearest = clusters._per_cluster(pixels).argmin(0)
+    if key.mannequin is None:
+        share = np.array([in_top[nearest == j].mean() if (nearest == j).any() else 0.0 for j in range(len(clusters.means))])
+        is_mannequin = share >= 3 * in_top.mean()
     else:
-        mannequin_px = _chroma_samples([lab[fg][None] for lab, fg in zip(labs, foregrounds)], key.mannequin, cv2)
+        target = _lab(np.array([[key.mannequin]], np.float32), cv2)[0, 0]
+        is_mannequin = np.array([np.linalg.norm(m[1:] - target[1:]) < _CHROMA_MATCH for m in clusters.means])
+    mannequin_px, garment_px = pixels[is_mannequin[nearest]], pixels[~is_mannequin[nearest]]
     if len(mannequin_px) < 50:
         raise SplatwearError("keying found no mannequin: give --key mannequin=#RRGGBB with the mannequin's colour")
-    mannequin = _ColourModel(_subsample(mannequin_px, 20000, rng), 2, cv2)
-    garment_px = np.concatenate([lab[fg] for lab, fg in zip(labs, foregrounds)])
-    garment_px = garment_px[mannequin.distance(garment_px) > config.key_threshold]
     if len(garment_px) < 100:
-        raise SplatwearError("keying found no garment between backdrop and mannequin: check --key colours")
-    garment = _ColourModel(_subsample(garment_px, 40000, rng), config.key_components + 2, cv2)
-    return _Models(backdrop, mannequin, garment)
+        raise SplatwearError("keying found no garment between backdrop and mannequin: check the --key colours")
+    return _Models(backdrop, _ColourModel(mannequin_px, 2, cv2), _ColourModel(garment_px, config.key_components + 2, cv2))
 
 
 def _foreground(lab: np.ndarray, valid: np.ndarray, backdrop: _ColourModel, config: PrepareConfig, cv2) -> np.ndarray:
+    """Pixels unlike the backdrop (opened, the large connected parts, holes filled)."""
     far = backdrop.distance(lab.reshape(-1, 3)).reshape(lab.shape[:2]) > config.key_threshold
     fg = cv2.morphologyEx((far & valid).astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
-    return _largest_components(fg, cv2)
+    return _fill_holes(_largest_components(fg, cv2), cv2)
 
 
 def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> tuple[np.ndarray, np.ndarray]:
     """(garment, foreground) boolean masks (H, W) of one frame (RGB float in [0, 1]): colour
-    classification seeding GrabCut at ``grabcut_long_side``."""
+    classification seeding GrabCut at ``grabcut_long_side``. Seeds: certain background = close
+    to the backdrop model and outside the silhouette; probable background = the rest of the
+    backdrop outside it and the mannequin; probable garment = garment, and backdrop-coloured
+    holes inside the silhouette; certain garment = the garment label eroded by 2 px."""
     h, w = image.shape[:2]
     scale = min(1.0, config.grabcut_long_side / max(h, w))
     small = cv2.resize(image, (max(1, round(w * scale)), max(1, round(h * scale))), interpolation=cv2.INTER_AREA) if scale < 1 else image
-    lab = _lab(small, cv2).reshape(-1, 3)
-    valid = (small.sum(2) > 1e-3).reshape(-1)  # undistortion leaves black outside the source image
-    scores = np.stack([models.backdrop.score(lab), models.mannequin.score(lab), models.garment.score(lab)])
-    label = scores.argmin(0)
-    sure_backdrop = (models.backdrop.distance(lab) < 0.5 * config.key_threshold) | ~valid
-    label = label.reshape(small.shape[:2])
-    garment = (label == 2) & ~sure_backdrop.reshape(label.shape)
+    shape = small.shape[:2]
+    lab = _lab(small, cv2)
+    valid = small.sum(2) > 1e-3  # undistortion leaves black outside the source image
+    flat = lab.reshape(-1, 3)
+    label = np.stack([models.backdrop.score(flat), models.mannequin.score(flat), models.garment.score(flat)]).argmin(0).reshape(shape)
+    silhouette = _foreground(lab, valid, models.backdrop, config, cv2)
+    near_backdrop = (models.backdrop.distance(flat) < 0.5 * config.key_threshold).reshape(shape)
+    garment = silhouette & ((label == 2) | (label == 0))
     garment = _largest_components(cv2.morphologyEx(garment.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool), cv2)
-    seed = np.full(label.shape, cv2.GC_PR_BGD, np.uint8)
-    seed[sure_backdrop.reshape(label.shape)] = cv2.GC_BGD
+    seed = np.full(shape, cv2.GC_PR_BGD, np.uint8)
+    seed[(~silhouette & near_backdrop) | ~valid] = cv2.GC_BGD
     seed[garment] = cv2.GC_PR_FGD
-    seed[cv2.erode(garment.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)] = cv2.GC_FGD
+    seed[cv2.erode((garment & (label == 2)).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)] = cv2.GC_FGD
     if garment.any() and config.grabcut_iterations > 0:
         bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
         image8 = (np.clip(small, 0, 1) * 255 + 0.5).astype(np.uint8)
         cv2.grabCut(np.ascontiguousarray(image8[..., ::-1]), seed, None, bgd, fgd, config.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
-        garment = (seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD)
-        garment = _largest_components(garment, cv2)
-    foreground = garment | ((label == 1) & ~sure_backdrop.reshape(label.shape))
+        garment = _largest_components((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD), cv2)
+    foreground = garment | silhouette
     if scale < 1:
         up = cv2.resize(np.stack([garment, foreground], 2).astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
         return up[..., 0] >= 0.5, up[..., 1] >= 0.5
     return garment, foreground
+
+
+def matte_edges(image: np.ndarray, garment: np.ndarray, cv2, band: int = 3, sigma: float = 3.0) -> np.ndarray:
+    """Soft mask (H, W) float32 of a binary garment mask: inside and outside (``band`` px from
+    the edge) stay 1 and 0; an edge pixel x takes α = clip((x − B)·(F − B) / ‖F − B‖², 0, 1),
+    the fraction of the local garment colour F in it against the local background colour B
+    (Gaussian-weighted means, σ = ``sigma`` px, of the pixels well inside / well outside). Blur
+    and compression mix colours across the edge; this puts the edge where the mix is even."""
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * band + 1, 2 * band + 1))
+    g8 = garment.astype(np.uint8)
+    inner = cv2.erode(g8, kernel).astype(np.float32)
+    outer = 1.0 - cv2.dilate(g8, kernel).astype(np.float32)
+    edge = (inner == 0) & (outer == 0)
+
+    def local_mean(weight):
+        num = cv2.GaussianBlur(image * weight[..., None], (0, 0), sigma)
+        den = cv2.GaussianBlur(weight, (0, 0), sigma)[..., None]
+        return num / np.maximum(den, 1e-6), den[..., 0] > 1e-3
+
+    fore, has_fore = local_mean(inner)
+    back, has_back = local_mean(outer)
+    d = fore - back
+    alpha = ((image - back) * d).sum(2) / np.maximum((d * d).sum(2), 1e-6)
+    alpha = np.where(has_fore & has_back & ((d * d).sum(2) > 1e-4), np.clip(alpha, 0, 1), garment.astype(np.float32))
+    return np.where(edge, alpha, inner).astype(np.float32)
 
 
 def _spread(n: int, k: int) -> list[int]:
@@ -264,7 +308,7 @@ def _spread(n: int, k: int) -> list[int]:
 
 def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None = None, carve: bool = True,
               show_progress: bool | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
-    """Keyed garment masks (H, W) float32 in {0, 1} of posed, undistorted views, and a report
+    """Keyed garment masks (H, W) float32 in [0, 1] (soft at the edges) of posed, undistorted views, and a report
     (colour model sizes, pixels removed by carving). ``carve`` needs at least 3 views."""
     cv2 = import_cv2()
     key = key or KeyColours()
@@ -284,7 +328,7 @@ def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None =
         before = sum(int(g.sum()) for g in garments)
         garments = [g & h.numpy() for g, h in zip(garments, hulls)]
         report["carved_fraction"] = 1.0 - sum(int(g.sum()) for g in garments) / max(1, before)
-    return [torch.from_numpy(g.astype(np.float32)) for g in garments], report
+    return [torch.from_numpy(matte_edges(image, g, cv2)) for image, g in zip(images, garments)], report
 
 
 def visual_hull_silhouettes(views: list[View], silhouettes: list[torch.Tensor], config: PrepareConfig, cv2) -> list[torch.Tensor]:
@@ -299,16 +343,13 @@ def visual_hull_silhouettes(views: list[View], silhouettes: list[torch.Tensor], 
     half = 0.5 * float(torch.stack([(v.camera.centre.double() - centre).norm() for v in views]).mean())
     n = config.carve_grid
     axis = (torch.arange(n, dtype=torch.float64) + 0.5) / n * 2 * half - half
-    grid = torch.stack(torch.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3) + centre
-    seen = torch.zeros(len(grid), dtype=torch.int32)
-    inside = torch.zeros(len(grid), dtype=torch.int32)
+    grid = (torch.stack(torch.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3) + centre).float().numpy()
+    seen = np.zeros(len(grid), np.int32)
+    inside = np.zeros(len(grid), np.int32)
     for i in _spread(len(views), config.carve_views):
-        uv, z, ok = _project(views[i], grid)
-        seen += ok.int()
-        cols, rows = uv[ok, 0].long(), uv[ok, 1].long()
-        hit = torch.zeros(len(grid), dtype=torch.bool)
-        hit[ok] = silhouettes[i][rows, cols]
-        inside += hit.int()
+        uv, _, ok = _project(views[i], grid)
+        seen += ok
+        inside += ok & silhouettes[i].numpy()[uv[:, 1], uv[:, 0]]
     kept = grid[(seen >= 3) & (inside >= config.carve_min_views * seen)]
     voxel = 2 * half / n
     out = []
@@ -316,14 +357,22 @@ def visual_hull_silhouettes(views: list[View], silhouettes: list[torch.Tensor], 
         h, w = view.camera.height, view.camera.width
         image = np.zeros((h, w), np.uint8)
         uv, z, ok = _project(view, kept)
-        image[uv[ok, 1].long().numpy(), uv[ok, 0].long().numpy()] = 1
+        image[uv[ok, 1], uv[ok, 0]] = 1
         radius = int(np.ceil(float(view.camera.fx) * voxel / max(float(z[ok].min()) if ok.any() else 1.0, 1e-6))) + 1
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
         out.append(torch.from_numpy(cv2.dilate(image, kernel).astype(bool)))
     return out
 
 
-def _project(view: View, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    uv, z = view.camera.project(points.float())
-    ok = (z > 1e-6) & (uv[:, 0] >= 0) & (uv[:, 0] < view.camera.width) & (uv[:, 1] >= 0) & (uv[:, 1] < view.camera.height)
-    return uv, z, ok
+def _project(view: View, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Integer pixel (column, row) (N, 2), depth (N,) and in-image flags (N,) of world points
+    (N, 3) float32 in an undistorted pinhole view."""
+    cam = view.camera
+    k, m = cam.K.double().numpy(), cam.viewmat.double().numpy()
+    proj = (k @ m[:3]).astype(np.float32)  # 3×4: pixels × depth
+    x = points @ proj[:, :3].T + proj[:, 3]
+    z = x[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = np.floor(x[:, :2] / z[:, None])
+    ok = (z > 1e-6) & (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
+    return np.where(ok[:, None], uv, 0).astype(np.int64), z, ok

@@ -137,7 +137,7 @@ def _frames_to_posed(source: Path, kind: str, work: Path, config: PrepareConfig,
     report["timings"]["frames"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     names = [f"{f.name}.png" for f in chosen]
-    sfm = run_sfm(image_dir, names, work / "sfm", config, video=kind == "video")
+    sfm = run_sfm(image_dir, names, work / "sfm", config, video=kind == "video", show_progress=show_progress)
     report["timings"]["sfm"] = time.perf_counter() - t0
     report["sfm"] = {"registered": len(sfm.registered), "total": len(names), "registered_fraction": round(sfm.registered_fraction, 4),
                      "reprojection_error_px": round(sfm.reprojection_error, 4), "points": sfm.points,
@@ -227,4 +227,4 @@ def camera_path_image(views: list[View], size: int = 640) -> np.ndarray:
         x, y = px(p)
         draw.ellipse((x - 3, y - 3, x + 3, y + 3), fill=colour)
     draw.text((8, 8), f"{n} cameras, top-down (first blue, last red)", fill=(0, 0, 0))
-    return np.asarray(image)
+    return np.array(image)

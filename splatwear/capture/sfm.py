@@ -18,10 +18,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from splatwear.capture.dataset import import_pycolmap
 from splatwear.config import PrepareConfig
 from splatwear.errors import SplatwearError
+from splatwear.progress import progress
 
-__all__ = ["SfmResult", "import_pycolmap", "sequential_pairs", "run_sfm"]
+__all__ = ["SfmResult", "sequential_pairs", "run_sfm"]
 
 
 @dataclass
@@ -39,15 +41,6 @@ class SfmResult:
     @property
     def registered_fraction(self) -> float:
         return len(self.registered) / max(1, len(self.registered) + len(self.dropped))
-
-
-def import_pycolmap():
-    """pycolmap, or a one-line error saying how to install it."""
-    try:
-        import pycolmap
-    except ImportError:
-        raise SplatwearError("camera poses need pycolmap: pip install 'splatwear[capture]'") from None
-    return pycolmap
 
 
 def sequential_pairs(names: list[str], overlap: int, loop_every: int) -> list[tuple[str, str]]:
@@ -70,11 +63,23 @@ def sequential_pairs(names: list[str], overlap: int, loop_every: int) -> list[tu
     return [(names[a], names[b]) for a, b in sorted(pairs)]
 
 
-def run_sfm(image_dir: Path, names: list[str], work: Path, config: PrepareConfig, video: bool) -> SfmResult:
+def run_sfm(image_dir: Path, names: list[str], work: Path, config: PrepareConfig, video: bool,
+            show_progress: bool | None = None) -> SfmResult:  # fmt: skip
     """SfM of the images ``names`` (file names in ``image_dir``) into ``work`` (database and
     ``sparse/0``). ``video``: one shared camera and sequential + loop pairs; otherwise one camera
-    per photo and exhaustive pairs up to ``config.exhaustive_below`` photos."""
+    per photo and exhaustive pairs up to ``config.exhaustive_below`` photos. COLMAP's log is
+    limited to warnings; a bar counts the frames the mapper registers."""
     pycolmap = import_pycolmap()
+    level = pycolmap.logging.minloglevel
+    pycolmap.logging.minloglevel = 1
+    try:
+        return _run_sfm(pycolmap, image_dir, names, work, config, video, show_progress)
+    finally:
+        pycolmap.logging.minloglevel = level
+
+
+def _run_sfm(pycolmap, image_dir: Path, names: list[str], work: Path, config: PrepareConfig, video: bool,
+             show_progress: bool | None) -> SfmResult:  # fmt: skip
     work.mkdir(parents=True, exist_ok=True)
     database = work / "database.db"
     database.unlink(missing_ok=True)
@@ -111,7 +116,9 @@ def run_sfm(image_dir: Path, names: list[str], work: Path, config: PrepareConfig
     options.random_seed = 0
     options.mapper.init_min_num_inliers = config.init_min_inliers
     options.mapper.abs_pose_min_num_inliers = config.register_min_inliers
-    models = pycolmap.incremental_mapping(database, image_dir, work / "models", options=options)
+    with progress(range(len(names)), "SfM: registering frames", total=len(names), enabled=show_progress) as bar:
+        models = pycolmap.incremental_mapping(database, image_dir, work / "models", options=options,
+                                              next_image_callback=lambda: bar.update(1))  # fmt: skip
     timings["mapping"] = time.perf_counter() - t0
     if not models:
         raise SplatwearError(f"SfM registered none of the {len(names)} frames: film the garment with more texture in view, "
