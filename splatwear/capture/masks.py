@@ -323,7 +323,7 @@ def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None =
         foregrounds.append(f)
     report = {"backdrop_clusters": len(models.backdrop.means), "mannequin_clusters": len(models.mannequin.means),
               "garment_clusters": len(models.garment.means), "carved_fraction": 0.0}  # fmt: skip
-    if carve and len(views) >= 3:
+    if carve and len(views) >= 3 and config.carve_views >= 3:
         hulls = visual_hull_silhouettes(views, [torch.from_numpy(f) for f in foregrounds], config, cv2)
         before = sum(int(g.sum()) for g in garments)
         garments = [g & h.numpy() for g, h in zip(garments, hulls)]
