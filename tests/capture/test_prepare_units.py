@@ -170,3 +170,27 @@ def test_bad_inputs_are_one_line_errors(tmp_path):
     with pytest.raises(SplatwearError, match="sam2"):
         prepare_capture(short, tmp_path / "out", sam2_checkpoint=tmp_path / "sam2.pt")
     assert not (tmp_path / "out").exists()
+
+
+def test_sfm_registering_too_few_frames_is_an_error(tmp_path, monkeypatch):
+    from PIL import Image
+
+    from splatwear.capture import prepare
+    from splatwear.capture.sfm import SfmResult
+
+    folder = tmp_path / "photos"
+    folder.mkdir()
+    for i in range(20):
+        Image.fromarray(_pattern(40, 64, i)).save(folder / f"p{i:02d}.png")
+    calls = []
+
+    def fake_sfm(image_dir, names, work, config, video, show_progress=None):
+        calls.append((sorted(p.name for p in image_dir.iterdir()), names, video))
+        return SfmResult(work, names[:8], names[8:], 0.5, 100)
+
+    monkeypatch.setattr(prepare, "run_sfm", fake_sfm)
+    with pytest.raises(SplatwearError, match=r"SfM registered only 8 of 20 frames \(40% < 50%\): film slower"):
+        prepare_capture(folder, tmp_path / "out")
+    files, names, video = calls[0]
+    assert files == names == [f"p{i:02d}.png" for i in range(20)] and video is False  # photos: one camera each
+    assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out-prepare-*"))  # nothing half-written
