@@ -64,7 +64,6 @@ def score_against_truth(prepared: str | Path, synthetic: str | Path, threshold: 
         ious.append(mask_iou(v.mask, resize_image(m, v.camera.width, v.camera.height)[..., 0], threshold))
     if ious:
         result["mask_iou"] = {"mean": float(np.mean(ious)), "min": float(np.min(ious)), "median": float(np.median(ious))}
-    del torch
     return result
 
 
@@ -115,7 +114,7 @@ def run(args, config) -> dict:
                       "rendered_long_side": json.loads((video_dir / "dataset.json").read_text())["frames"][0]["camera"]["height"]},
             "frames_prepared": report["frames"]["kept"], "registered": report["sfm"]["registered"],
             "reprojection_error_px": report["sfm"]["reprojection_error_px"], "wall_s": wall,
-            "timings_s": {k: v for k, v in report["timings"].items()}, "sfm_steps_s": report["sfm"]["steps_s"],
+            "timings_s": dict(report["timings"]), "sfm_steps_s": report["sfm"]["steps_s"],
             "scores": scores, "targets": {"rotation_deg": 1.0, "centre_fraction_of_radius": 0.01, "mask_iou": 0.95,
                                           "wall_min": 10.0}}  # fmt: skip
 
