@@ -38,8 +38,6 @@ def add_arguments(parser) -> None:
 def score_against_truth(prepared: str | Path, synthetic: str | Path, threshold: float = 0.5) -> dict:
     """Pose and mask scores of a dataset prepared from ``synthetic``/orbit.mp4 (views named by
     video frame number) against its truth (``truth.json`` video cameras, ``video_masks/``)."""
-    import torch
-
     from splatwear.capture import load_dataset
     from splatwear.capture.images import read_image, resize_image
     from splatwear.capture.metrics import mask_iou, pose_errors
