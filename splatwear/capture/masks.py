@@ -1,0 +1,378 @@
+"""Garment masks of posed frames: from a folder of user masks, or by keying a garment on a
+mannequin before a plain backdrop (OpenCV, extra ``capture``).
+
+Keying (``docs/capture.md``, "Masks"):
+
+1. colour models in CIELAB, each a few k-means clusters with their covariances: the backdrop
+   from the image borders (or, with an explicit colour, from the pixels of that chroma), the
+   mannequin from the top of the foreground silhouette, its neck (or the explicit colour), the
+   garment from the rest of the foreground;
+2. per frame, every pixel takes the model with the smallest squared Mahalanobis distance
+   (+ log-determinant); that labelling seeds OpenCV's GrabCut (certain / probable garment and
+   background), which refines the boundary;
+3. across views: a voxel visual hull of the foreground (garment or mannequin, i.e. not
+   backdrop) silhouettes of ``carve_views`` views through the SfM cameras; garment pixels whose
+   ray misses the hull are removed (this catches keying errors a single view cannot).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from splatwear.capture.dataset import View
+from splatwear.capture.images import read_image, resize_image
+from splatwear.config import PrepareConfig
+from splatwear.errors import InputError, SplatwearError
+from splatwear.progress import progress
+
+__all__ = ["KeyColours", "parse_key", "import_cv2", "masks_from_folder", "key_masks", "matte_edges", "visual_hull_silhouettes",
+           "check_sam2"]  # fmt: skip
+
+_HEX = re.compile(r"^#?([0-9a-fA-F]{6})$")
+_CHROMA_MATCH = 12.0  # Lab a/b units: explicit colours pick the pixels within this chroma distance
+
+
+@dataclass
+class KeyColours:
+    """Explicit key colours (RGB in [0, 1]); ``None`` = detect automatically."""
+
+    backdrop: tuple[float, float, float] | None = None
+    mannequin: tuple[float, float, float] | None = None
+
+
+def parse_key(text: str) -> KeyColours:
+    """``auto`` or ``backdrop=#RRGGBB,mannequin=#RRGGBB`` (either part optional)."""
+    text = text.strip()
+    if text.lower() == "auto":
+        return KeyColours()
+    colours = {}
+    for item in text.split(","):
+        name, sep, value = item.partition("=")
+        name, match = name.strip().lower(), _HEX.match(value.strip())
+        if not sep or name not in ("backdrop", "mannequin") or match is None:
+            raise SplatwearError(f"--key {text!r}: expected auto or backdrop=#RRGGBB,mannequin=#RRGGBB")
+        h = match.group(1)
+        colours[name] = tuple(int(h[i : i + 2], 16) / 255.0 for i in (0, 2, 4))
+    return KeyColours(**colours)
+
+
+def import_cv2():
+    """OpenCV, or a one-line error saying how to install it."""
+    try:
+        import cv2
+    except ImportError:
+        raise SplatwearError("automatic garment masks need OpenCV: pip install 'splatwear[capture]'") from None
+    return cv2
+
+
+def check_sam2(checkpoint: str | Path) -> None:
+    """Refuse ``--sam2-checkpoint`` with one line saying what is missing: this release keys masks
+    itself; SAM2 (``sam2`` package + checkpoint) is recognised but not wired in."""
+    path = Path(checkpoint)
+    if importlib.util.find_spec("sam2") is None:
+        raise SplatwearError("SAM2 masks need the sam2 package (pip install sam2) and a checkpoint file; "
+                             "use --key auto or --masks DIR instead")  # fmt: skip
+    if not path.is_file():
+        raise InputError(path, "SAM2 checkpoint file does not exist (e.g. sam2.1_hiera_small.pt from the SAM2 release)")
+    raise SplatwearError("SAM2 masks are not supported yet in this version; use --key auto or --masks DIR")
+
+
+# ---------------------------------------------------------------------- user masks
+def masks_from_folder(names: list[str], sizes: list[tuple[int, int]], folder: str | Path) -> list[torch.Tensor]:
+    """One (H, W) mask in [0, 1] per frame name from ``folder`` (``NAME.png``/``.jpg``/…; first
+    channel, or alpha when present), resized to the frame's (width, height) when the aspect
+    ratio agrees. Errors name the frames without a mask and masks of the wrong shape."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(folder, "mask folder does not exist")
+    files = {p.stem: p for p in sorted(folder.iterdir()) if p.suffix.lower() in (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")}
+    missing = [n for n in names if n not in files]
+    if missing:
+        first = ", ".join(missing[:3]) + (", …" if len(missing) > 3 else "")
+        raise InputError(folder, f"masks do not match the frames: {len(missing)} of {len(names)} frames have no mask "
+                                 f"(first: {first}); name each mask like its frame, e.g. {missing[0]}.png")  # fmt: skip
+    masks = []
+    for name, (w, h) in zip(names, sizes):
+        m = read_image(files[name])
+        m = m[..., 3] if m.shape[2] == 4 else m[..., 0]
+        mh, mw = m.shape
+        if abs(mw / mh - w / h) > 0.01 * (w / h):
+            raise InputError(files[name], f"mask is {mw}×{mh} but its frame is {w}×{h} (another aspect ratio); "
+                                          "make masks of the same frames")  # fmt: skip
+        masks.append(resize_image(m[..., None], w, h)[..., 0].contiguous())
+    return masks
+
+
+# ---------------------------------------------------------------------- colour models
+class _ColourModel:
+    """A few Lab clusters (k-means) with covariances; ``distance`` = min over clusters of the
+    squared Mahalanobis distance, ``score`` adds the log-determinant (a hard-assignment GMM)."""
+
+    def __init__(self, samples: np.ndarray, components: int, cv2):
+        samples = samples.astype(np.float32)
+        k = max(1, min(components, len(samples) // 50))
+        if k > 1:
+            criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.1)
+            cv2.setRNGSeed(0)
+            _, labels, _ = cv2.kmeans(samples, k, None, criteria, 3, cv2.KMEANS_PP_CENTERS)
+            labels = labels[:, 0]
+        else:
+            labels = np.zeros(len(samples), np.int64)
+        self.means, self.whiteners, self.logdets = [], [], []
+        for j in range(k):
+            part = samples[labels == j].astype(np.float64)
+            if len(part) < 4:
+                continue
+            cov = np.cov(part.T) + np.eye(3) * 1.0  # floor: 1 Lab unit (noise, compression)
+            self.means.append(part.mean(0).astype(np.float32))
+            self.whiteners.append(np.linalg.inv(np.linalg.cholesky(cov)).T.astype(np.float32))  # ‖(x − μ) W‖² = Mahalanobis²
+            self.logdets.append(float(np.linalg.slogdet(cov)[1]))
+
+    def distance(self, lab: np.ndarray) -> np.ndarray:
+        """(N,) smallest squared Mahalanobis distance of the (N, 3) Lab pixels."""
+        return self._per_cluster(lab).min(0)
+
+    def score(self, lab: np.ndarray) -> np.ndarray:
+        """(N,) min over clusters of distance² + log det Σ (lower: more likely)."""
+        return (self._per_cluster(lab) + np.array(self.logdets)[:, None]).min(0)
+
+    def _per_cluster(self, lab: np.ndarray) -> np.ndarray:
+        lab = lab.astype(np.float32, copy=False)
+        return np.stack([np.square((lab - mean) @ whitener).sum(1) for mean, whitener in zip(self.means, self.whiteners)])
+
+
+def _lab(image: np.ndarray, cv2) -> np.ndarray:
+    return cv2.cvtColor(np.ascontiguousarray(image, dtype=np.float32), cv2.COLOR_RGB2Lab)
+
+
+def _chroma_samples(labs: list[np.ndarray], rgb: tuple[float, float, float], cv2) -> np.ndarray:
+    target = _lab(np.array([[rgb]], np.float32), cv2)[0, 0]
+    pixels = np.concatenate([lab.reshape(-1, 3) for lab in labs])
+    return pixels[np.linalg.norm(pixels[:, 1:] - target[1:], axis=1) < _CHROMA_MATCH]
+
+
+def _largest_components(mask: np.ndarray, cv2, keep_fraction: float = 0.05) -> np.ndarray:
+    """Connected components of a boolean mask at least ``keep_fraction`` of the largest."""
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    if count <= 1:
+        return mask
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    keep = np.flatnonzero(areas >= keep_fraction * areas.max()) + 1
+    return np.isin(labels, keep)
+
+
+def _subsample(pixels: np.ndarray, limit: int, rng: np.random.Generator) -> np.ndarray:
+    return pixels if len(pixels) <= limit else pixels[rng.choice(len(pixels), limit, replace=False)]
+
+
+@dataclass
+class _Models:
+    backdrop: _ColourModel
+    mannequin: _ColourModel
+    garment: _ColourModel
+
+
+def _fill_holes(mask: np.ndarray, cv2) -> np.ndarray:
+    """``mask`` with every region not connected to the image border filled."""
+    outside = np.pad(~mask, 1, constant_values=True).astype(np.uint8)
+    cv2.floodFill(outside, None, (0, 0), 2)
+    return mask | (outside[1:-1, 1:-1] != 2)
+
+
+def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: PrepareConfig, key: KeyColours, cv2) -> _Models:
+    """Backdrop, mannequin and garment colour models from sample frames (Lab, valid pixels).
+    The foreground (not backdrop, holes filled) is clustered; without an explicit mannequin
+    colour, the mannequin's clusters are those concentrated at the top of the silhouettes (its
+    neck): at least 3× as large a share of their pixels in the top 6 % as the foreground has."""
+    rng = np.random.default_rng(0)
+    if key.backdrop is None:
+        border = []
+        for lab, ok in zip(labs, valid):
+            h, w = ok.shape
+            b = max(1, int(round(config.key_border * min(h, w))))
+            band = np.zeros_like(ok)
+            band[:b], band[-b:], band[:, :b], band[:, -b:] = True, True, True, True
+            border.append(lab[band & ok])
+        backdrop_px = np.concatenate(border)
+    else:
+        backdrop_px = _chroma_samples(labs, key.backdrop, cv2)
+    if len(backdrop_px) < 100:
+        raise SplatwearError("keying found almost no backdrop pixels: give --key backdrop=#RRGGBB with the backdrop's colour")
+    backdrop = _ColourModel(_subsample(backdrop_px, 30000, rng), config.key_components, cv2)
+    pixels, in_top = [], []
+    for lab, ok in zip(labs, valid):
+        fg = _foreground(lab, ok, backdrop, config, cv2)
+        rows = np.flatnonzero(fg.any(1))
+        if not len(rows):
+            continue
+        top = np.zeros_like(fg)
+        top[rows[0] : rows[0] + max(2, int(0.06 * (rows[-1] - rows[0] + 1)))] = True
+        pixels.append(lab[fg])
+        in_top.append(top[fg])
+    if not pixels:
+        raise SplatwearError("keying found nothing before the backdrop: check --key backdrop=#RRGGBB")
+    pixels, in_top = np.concatenate(pixels), np.concatenate(in_top)
+    pick = rng.choice(len(pixels), min(len(pixels), 60000), replace=False)
+    pixels, in_top = pixels[pick], in_top[pick]
+    clusters = _ColourModel(pixels, config.key_components + 4, cv2)
+    nearest = clusters._per_cluster(pixels).argmin(0)
+    if key.mannequin is None:
+        share = np.array([in_top[nearest == j].mean() if (nearest == j).any() else 0.0 for j in range(len(clusters.means))])
+        is_mannequin = share >= 3 * in_top.mean()
+    else:
+        target = _lab(np.array([[key.mannequin]], np.float32), cv2)[0, 0]
+        is_mannequin = np.array([np.linalg.norm(m[1:] - target[1:]) < _CHROMA_MATCH for m in clusters.means])
+    mannequin_px, garment_px = pixels[is_mannequin[nearest]], pixels[~is_mannequin[nearest]]
+    if len(mannequin_px) < 50:
+        raise SplatwearError("keying found no mannequin: give --key mannequin=#RRGGBB with the mannequin's colour")
+    if len(garment_px) < 100:
+        raise SplatwearError("keying found no garment between backdrop and mannequin: check the --key colours")
+    return _Models(backdrop, _ColourModel(mannequin_px, 2, cv2), _ColourModel(garment_px, config.key_components + 2, cv2))
+
+
+def _foreground(lab: np.ndarray, valid: np.ndarray, backdrop: _ColourModel, config: PrepareConfig, cv2) -> np.ndarray:
+    """Pixels unlike the backdrop (opened, the large connected parts, holes filled)."""
+    far = backdrop.distance(lab.reshape(-1, 3)).reshape(lab.shape[:2]) > config.key_threshold
+    fg = cv2.morphologyEx((far & valid).astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
+    return _fill_holes(_largest_components(fg, cv2), cv2)
+
+
+def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> tuple[np.ndarray, np.ndarray]:
+    """(garment, foreground) boolean masks (H, W) of one frame (RGB float in [0, 1]): colour
+    classification seeding GrabCut at ``grabcut_long_side``. Seeds: certain background = close
+    to the backdrop model and outside the silhouette; probable background = the rest of the
+    backdrop outside it and the mannequin; probable garment = garment, and backdrop-coloured
+    holes inside the silhouette; certain garment = the garment label eroded by 2 px."""
+    h, w = image.shape[:2]
+    scale = min(1.0, config.grabcut_long_side / max(h, w))
+    small = cv2.resize(image, (max(1, round(w * scale)), max(1, round(h * scale))), interpolation=cv2.INTER_AREA) if scale < 1 else image
+    shape = small.shape[:2]
+    lab = _lab(small, cv2)
+    valid = small.sum(2) > 1e-3  # undistortion leaves black outside the source image
+    flat = lab.reshape(-1, 3)
+    label = np.stack([models.backdrop.score(flat), models.mannequin.score(flat), models.garment.score(flat)]).argmin(0).reshape(shape)
+    silhouette = _foreground(lab, valid, models.backdrop, config, cv2)
+    near_backdrop = (models.backdrop.distance(flat) < 0.5 * config.key_threshold).reshape(shape)
+    garment = silhouette & ((label == 2) | (label == 0))
+    garment = _largest_components(cv2.morphologyEx(garment.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool), cv2)
+    seed = np.full(shape, cv2.GC_PR_BGD, np.uint8)
+    seed[(~silhouette & near_backdrop) | ~valid] = cv2.GC_BGD
+    seed[garment] = cv2.GC_PR_FGD
+    seed[cv2.erode((garment & (label == 2)).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)] = cv2.GC_FGD
+    if garment.any() and config.grabcut_iterations > 0:
+        bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
+        image8 = (np.clip(small, 0, 1) * 255 + 0.5).astype(np.uint8)
+        cv2.grabCut(np.ascontiguousarray(image8[..., ::-1]), seed, None, bgd, fgd, config.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
+        garment = _largest_components((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD), cv2)
+    foreground = garment | silhouette
+    if scale < 1:
+        up = cv2.resize(np.stack([garment, foreground], 2).astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
+        return up[..., 0] >= 0.5, up[..., 1] >= 0.5
+    return garment, foreground
+
+
+def matte_edges(image: np.ndarray, garment: np.ndarray, cv2, band: int = 3, sigma: float = 3.0) -> np.ndarray:
+    """Soft mask (H, W) float32 of a binary garment mask: inside and outside (``band`` px from
+    the edge) stay 1 and 0; an edge pixel x takes α = clip((x − B)·(F − B) / ‖F − B‖², 0, 1),
+    the fraction of the local garment colour F in it against the local background colour B
+    (Gaussian-weighted means, σ = ``sigma`` px, of the pixels well inside / well outside). Blur
+    and compression mix colours across the edge; this puts the edge where the mix is even."""
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * band + 1, 2 * band + 1))
+    g8 = garment.astype(np.uint8)
+    inner = cv2.erode(g8, kernel).astype(np.float32)
+    outer = 1.0 - cv2.dilate(g8, kernel).astype(np.float32)
+    edge = (inner == 0) & (outer == 0)
+
+    def local_mean(weight):
+        num = cv2.GaussianBlur(image * weight[..., None], (0, 0), sigma)
+        den = cv2.GaussianBlur(weight, (0, 0), sigma)[..., None]
+        return num / np.maximum(den, 1e-6), den[..., 0] > 1e-3
+
+    fore, has_fore = local_mean(inner)
+    back, has_back = local_mean(outer)
+    d = fore - back
+    alpha = ((image - back) * d).sum(2) / np.maximum((d * d).sum(2), 1e-6)
+    alpha = np.where(has_fore & has_back & ((d * d).sum(2) > 1e-4), np.clip(alpha, 0, 1), garment.astype(np.float32))
+    return np.where(edge, alpha, inner).astype(np.float32)
+
+
+def _spread(n: int, k: int) -> list[int]:
+    return sorted(set(np.linspace(0, n - 1, min(n, k)).round().astype(int).tolist()))
+
+
+def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None = None, carve: bool = True,
+              show_progress: bool | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
+    """Keyed garment masks (H, W) float32 in [0, 1] (soft at the edges) of posed, undistorted views, and a report
+    (colour model sizes, pixels removed by carving). ``carve`` needs at least 3 views."""
+    cv2 = import_cv2()
+    key = key or KeyColours()
+    images = [v.image.numpy() for v in views]
+    sample = _spread(len(views), 12)
+    labs = [_lab(images[i], cv2) for i in sample]
+    models = _fit_models(labs, [images[i].sum(2) > 1e-3 for i in sample], config, key, cv2)
+    garments, foregrounds = [], []
+    for image in progress(images, "keying masks", total=len(images), enabled=show_progress):
+        g, f = _key_one(image, models, config, cv2)
+        garments.append(g)
+        foregrounds.append(f)
+    report = {"backdrop_clusters": len(models.backdrop.means), "mannequin_clusters": len(models.mannequin.means),
+              "garment_clusters": len(models.garment.means), "carved_fraction": 0.0}  # fmt: skip
+    if carve and len(views) >= 3 and config.carve_views >= 3:
+        hulls = visual_hull_silhouettes(views, [torch.from_numpy(f) for f in foregrounds], config, cv2)
+        before = sum(int(g.sum()) for g in garments)
+        garments = [g & h.numpy() for g, h in zip(garments, hulls)]
+        report["carved_fraction"] = 1.0 - sum(int(g.sum()) for g in garments) / max(1, before)
+    return [torch.from_numpy(matte_edges(image, g, cv2)) for image, g in zip(images, garments)], report
+
+
+def visual_hull_silhouettes(views: list[View], silhouettes: list[torch.Tensor], config: PrepareConfig, cv2) -> list[torch.Tensor]:
+    """Per view, the boolean (H, W) silhouette of the voxel visual hull of ``silhouettes``
+    (boolean (H, W) per view): voxels of a cube around the point the cameras look at (side =
+    the mean camera distance to it, ``carve_grid`` per side) are kept when they project inside
+    at least ``carve_min_views`` of the silhouettes of the ``carve_views`` spread views that see
+    them (and at least 3 see them); each view's hull silhouette is its kept voxels' footprints."""
+    from splatwear.capture.trainer import _axes_meeting_point
+
+    centre = _axes_meeting_point(views).double()
+    half = 0.5 * float(torch.stack([(v.camera.centre.double() - centre).norm() for v in views]).mean())
+    n = config.carve_grid
+    axis = (torch.arange(n, dtype=torch.float64) + 0.5) / n * 2 * half - half
+    grid = (torch.stack(torch.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3) + centre).float().numpy()
+    seen = np.zeros(len(grid), np.int32)
+    inside = np.zeros(len(grid), np.int32)
+    for i in _spread(len(views), config.carve_views):
+        uv, _, ok = _project(views[i], grid)
+        seen += ok
+        inside += ok & silhouettes[i].numpy()[uv[:, 1], uv[:, 0]]
+    kept = grid[(seen >= 3) & (inside >= config.carve_min_views * seen)]
+    voxel = 2 * half / n
+    out = []
+    for view in views:
+        h, w = view.camera.height, view.camera.width
+        image = np.zeros((h, w), np.uint8)
+        uv, z, ok = _project(view, kept)
+        image[uv[ok, 1], uv[ok, 0]] = 1
+        radius = int(np.ceil(float(view.camera.fx) * voxel / max(float(z[ok].min()) if ok.any() else 1.0, 1e-6))) + 1
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+        out.append(torch.from_numpy(cv2.dilate(image, kernel).astype(bool)))
+    return out
+
+
+def _project(view: View, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Integer pixel (column, row) (N, 2), depth (N,) and in-image flags (N,) of world points
+    (N, 3) float32 in an undistorted pinhole view."""
+    cam = view.camera
+    k, m = cam.K.double().numpy(), cam.viewmat.double().numpy()
+    proj = (k @ m[:3]).astype(np.float32)  # 3×4: pixels × depth
+    x = points @ proj[:, :3].T + proj[:, 3]
+    z = x[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = np.floor(x[:, :2] / z[:, None])
+    ok = (z > 1e-6) & (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
+    return np.where(ok[:, None], uv, 0).astype(np.int64), z, ok
