@@ -52,9 +52,9 @@ class BodyConfig:
 
 @dataclass
 class MotionConfig:
-    """Motion playback (splatwear.motion.playback_clip): which clip, its rate, looping, blend from rest."""
+    """Motion playback (splatwear.motion.playback_clip): which clip, looping, blend from rest.
+    Clips are resampled to the simulation rate, 1 / ``SimConfig.dt`` (the one frame rate)."""
 
-    fps: float = 40.0  # simulation frame rate (dt = 1/40 s)
     blend_in_seconds: float = 1.0  # rest pose → first frame
     loop: bool = True
     clip: str = "walk"  # default clip: a built-in name (splatwear motion list) or a motion file
@@ -95,7 +95,7 @@ class GarmentConfig:
 class SimConfig:
     """XPBD cloth (paper §3.4)."""
 
-    dt: float = 1.0 / 40.0  # s per frame
+    dt: float = 1.0 / 40.0  # s per frame: the one frame rate (motion clips are resampled to 1/dt)
     substeps: int = 30
     gravity: float = -9.81  # m/s², along world Y
     stretch_compliance: float = 1e-8  # m/N
@@ -426,8 +426,14 @@ def _sections() -> list[str]:
     return [f.name for f in dataclasses.fields(Config)]
 
 
+# Fields that were removed, with what to write instead.
+_RETIRED = {("motion", "fps"): "the frame rate is now set once, as sim.dt = 1 / fps (e.g. sim.dt = 0.025 for 40 fps)"}
+
+
 def _set_field(stage: Any, section: str, name: str, value: Any, source: str) -> None:
     known = {f.name: f for f in dataclasses.fields(stage)}
+    if (section, name) in _RETIRED:
+        raise SplatwearError(f"{source}: {section}.{name} was removed: {_RETIRED[section, name]}")
     if name not in known:
         raise SplatwearError(f"{source}: unknown field {section}.{name} (known: {', '.join(known)})")
     current = getattr(stage, name)

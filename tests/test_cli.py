@@ -52,7 +52,9 @@ def test_config_from_toml_json_and_set(tmp_path):
 
 @pytest.mark.parametrize(
     "text, message",
-    [("[nosuch]\na = 1\n", "unknown section"), ("[sim]\nsubsteps = 'many'\n", "expects int"), ("[sim\n", "cannot parse")],
+    [("[nosuch]\na = 1\n", "unknown section"), ("[sim]\nsubsteps = 'many'\n", "expects int"), ("[sim\n", "cannot parse"),
+     # the frame rate lives in one place (sim.dt); an old config's motion.fps says so
+     ("[motion]\nfps = 30\n", r"motion.fps was removed: .*sim.dt = 1 / fps")],
 )
 def test_config_errors(tmp_path, text, message):
     path = tmp_path / "bad.toml"

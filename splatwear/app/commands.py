@@ -78,7 +78,7 @@ def build_viewer(args, config):
             names.append(key)
     motion = args.motion or sc.demo_motion
     body = Body(config.body, device="cpu")
-    clip = session_clip(motion, body, config.motion, sc.transition_seconds)
+    clip = session_clip(motion, body, config.motion, 1.0 / config.sim.dt, sc.transition_seconds)
     session = Session(body, [wardrobe[n] for n in names], clip, config, args.device)
     return Viewer(session, wardrobe, motion, outfit=names, out_dir=Path(args.out), settings=settings, host=args.host, port=args.port, playing=not args.paused)
 

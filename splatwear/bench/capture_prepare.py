@@ -15,24 +15,48 @@ from __future__ import annotations
 import json
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 DESCRIPTION = "capture prepare on a synthetic 720p phone video: time per step, pose error, mask IoU"
 
-__all__ = ["DESCRIPTION", "add_arguments", "run", "to_markdown", "score_against_truth"]
+__all__ = ["DESCRIPTION", "CapturePrepareBenchOptions", "add_arguments", "options_from_args", "run", "to_markdown", "score_against_truth"]
+
+
+@dataclass
+class CapturePrepareBenchOptions:
+    """What ``splatwear bench capture-prepare`` renders and prepares (the command-line options)."""
+
+    device: str = "cpu"
+    video: str | None = None  # an existing synthetic capture folder with orbit.mp4 (None: render one)
+    garment: str = "pigeons"  # sample garment of the rendered clip
+    frames: int = 250  # frames prepared
+    frames_in: int = 300  # frames of the rendered clip
+    fps: int = 15  # frame rate of the rendered clip
+    render_long_side: int = 640  # px, portrait height the clip is rendered at
+    long_side: int = 1280  # px, portrait height of the clip prepared (1280: 720p)
+    keep: str | None = None  # keep the prepared dataset here
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--video", default=None, help="an existing synthetic capture folder with orbit.mp4 (default: render one)")
-    parser.add_argument("--garment", default="pigeons")
-    parser.add_argument("--frames", type=int, default=250, help="frames prepared")
-    parser.add_argument("--frames-in", type=int, default=300, help="frames of the rendered clip")
-    parser.add_argument("--fps", type=int, default=15, help="frame rate of the rendered clip")
-    parser.add_argument("--render-long-side", type=int, default=640, help="px, portrait height the clip is rendered at")
-    parser.add_argument("--long-side", type=int, default=1280, help="px, portrait height of the clip prepared (1280: 720p)")
-    parser.add_argument("--keep", default=None, help="keep the prepared dataset here")
+    d = CapturePrepareBenchOptions()
+    parser.add_argument("--video", default=d.video, help="an existing synthetic capture folder with orbit.mp4 (default: render one)")
+    parser.add_argument("--garment", default=d.garment, help=f"sample garment of the rendered clip (default {d.garment})")
+    parser.add_argument("--frames", type=int, default=d.frames, help=f"frames prepared (default {d.frames})")
+    parser.add_argument("--frames-in", type=int, default=d.frames_in, help=f"frames of the rendered clip (default {d.frames_in})")
+    parser.add_argument("--fps", type=int, default=d.fps, help=f"frame rate of the rendered clip (default {d.fps})")
+    parser.add_argument("--render-long-side", type=int, default=d.render_long_side, help="px, portrait height the clip is rendered at")
+    parser.add_argument("--long-side", type=int, default=d.long_side, help="px, portrait height of the clip prepared (1280: 720p)")
+    parser.add_argument("--keep", default=d.keep, help="keep the prepared dataset here")
+
+
+def options_from_args(args) -> CapturePrepareBenchOptions:
+    """The typed options of a parsed command line."""
+    from splatwear.bench.commands import fill_options
+
+    return fill_options(CapturePrepareBenchOptions, args)
 
 
 def score_against_truth(prepared: str | Path, synthetic: str | Path, threshold: float = 0.5) -> dict:
@@ -83,26 +107,26 @@ def _upscaled(video: Path, long_side: int, out: Path) -> Path:
     return out
 
 
-def run(args, config) -> dict:
+def run(options: CapturePrepareBenchOptions, config) -> dict:
     from splatwear.bench.commands import machine_summary
     from splatwear.capture.prepare import prepare_capture
     from splatwear.capture.synth import synth_capture
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-capture-prepare-"))
     render_s = None
-    if args.video is None:
+    if options.video is None:
         synth = config.synth
-        synth.long_side, synth.video_frames, synth.video_fps = args.render_long_side, args.frames_in, args.fps
+        synth.long_side, synth.video_frames, synth.video_fps = options.render_long_side, options.frames_in, options.fps
         synth.backdrop, synth.supersample, synth.views_per_ring, synth.rings = "plain", 1, 1, (0.05,)
         t0 = time.perf_counter()
-        video_dir = synth_capture(args.garment, tmp / "synth", synth, video=True)
+        video_dir = synth_capture(options.garment, tmp / "synth", synth, video=True)
         render_s = time.perf_counter() - t0
     else:
-        video_dir = Path(args.video)
-    out = Path(args.keep) if args.keep else tmp / "prepared"
-    video = _upscaled(video_dir / "orbit.mp4", args.long_side, tmp / "orbit_upscaled.mp4")
+        video_dir = Path(options.video)
+    out = Path(options.keep) if options.keep else tmp / "prepared"
+    video = _upscaled(video_dir / "orbit.mp4", options.long_side, tmp / "orbit_upscaled.mp4")
     t0 = time.perf_counter()
-    folder = prepare_capture(video, out, config.prepare, key="auto", frames=args.frames, overwrite=True)
+    folder = prepare_capture(video, out, config.prepare, key="auto", frames=options.frames, overwrite=True)
     wall = time.perf_counter() - t0
     report = json.loads((folder / "prepare.json").read_text())
     scores = score_against_truth(folder, video_dir)

@@ -128,7 +128,7 @@ def run(options: FpsBenchOptions, config) -> dict:
     for name in ("bad_books", "pigeons", "singlet"):
         g = load_garment(wardrobe[name], config.garment)
         garments[name] = dataclasses.replace(g, gaussians=_pad_sh(g.gaussians, options.sh_degree))
-    clip = session_clip(config.motion.clip, body, config.motion, config.session.transition_seconds)
+    clip = session_clip(config.motion.clip, body, config.motion, 1.0 / config.sim.dt, config.session.transition_seconds)
     orbit = OrbitController.from_config(config.session, config.render, width, height)
     session = Session(body, [], clip, config, device, orbit=orbit, body_gaussians=(_pad_sh(sets, options.sh_degree), binding))
     rows = []

@@ -152,7 +152,7 @@ def _run_case(body, garments, joints, sim_config, device, options):
         "layer_springs": sim_config.layer_springs,
         "particles": solver.num_particles,
         "constraints": solver.num_constraints,
-        "colors": len(solver.color_ranges),
+        "colours": len(solver.colour_ranges),
         "ms_per_frame_median": round(1e3 * float(medians[best]), 3),
         "ms_per_frame_p90": round(1e3 * float(p90[best]), 3),
         "thread_cpu_ms_per_frame_median": round(1e3 * float(cpu_medians[best]), 3),

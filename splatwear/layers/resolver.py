@@ -102,7 +102,7 @@ def _check_config(cfg: LayerConfig, method: str) -> None:
 class LayerResolver:
     """Visible-triangle and Gaussian masks for one scene (fixed triangles and layers).
 
-    ``triangles`` (Ft, 3) int, ``tri_layer`` (Ft,) int (0 body, 1 innermost garment, …),
+    ``triangles`` (Ft, 3) int, ``triangle_layer`` (Ft,) int (0 body, 1 innermost garment, …),
     ``always_visible`` (Ft,) bool, or a shorter prefix mask (the body's) padded with False;
     ``gaussian_triangle`` (N,) int64 scene triangle per Gaussian (:func:`gaussian_triangle_index`).
     Returned masks are internal buffers, overwritten by the next call.
@@ -111,7 +111,7 @@ class LayerResolver:
     def __init__(
         self,
         triangles: torch.Tensor,
-        tri_layer: torch.Tensor,
+        triangle_layer: torch.Tensor,
         always_visible: torch.Tensor | None = None,
         gaussian_triangle: torch.Tensor | None = None,
         config: LayerConfig | None = None,
@@ -133,7 +133,7 @@ class LayerResolver:
         self._wp = wp
         self._kern = resolver_kernels
         self._wdev = warp_device(device)
-        tris = self._set_scene(triangles, tri_layer, always_visible, gaussian_triangle)
+        tris = self._set_scene(triangles, triangle_layer, always_visible, gaussian_triangle)
         self.resolution = int(resolution or (cfg.resolution_cpu if device == "cpu" else cfg.resolution_paper))
         rig_layout = (layout or cfg.views) if self.method in RIG_METHODS else None
         extended = self.method == "ours"
@@ -150,23 +150,23 @@ class LayerResolver:
         self.views = None
         self.timings = {"rasterize": 0.0, "resolve": 0.0, "total": 0.0}
 
-    def _set_scene(self, triangles, tri_layer, always_visible, gaussian_triangle) -> torch.Tensor:
+    def _set_scene(self, triangles, triangle_layer, always_visible, gaussian_triangle) -> torch.Tensor:
         """Check the scene arrays and keep them on the device; returns the triangles as given."""
         device = self.device
         tris = torch.as_tensor(triangles)
         if tris.ndim != 2 or tris.shape[1] != 3:
             raise SplatwearError(f"LayerResolver: triangles must be (F, 3), got {tuple(tris.shape)}")
         self.num_triangles = int(tris.shape[0])
-        layer = torch.as_tensor(tri_layer)
+        layer = torch.as_tensor(triangle_layer)
         if tuple(layer.shape) != (self.num_triangles,):
-            raise SplatwearError(f"LayerResolver: tri_layer must be ({self.num_triangles},), got {tuple(layer.shape)}")
+            raise SplatwearError(f"LayerResolver: triangle_layer must be ({self.num_triangles},), got {tuple(layer.shape)}")
         if self.num_triangles and int(layer.min()) < 0:
-            raise SplatwearError("LayerResolver: tri_layer must be ≥ 0 (0 = body, 1 = innermost garment, …)")
+            raise SplatwearError("LayerResolver: triangle_layer must be ≥ 0 (0 = body, 1 = innermost garment, …)")
         if self.num_triangles and int(tris.min()) < 0:
             raise SplatwearError("LayerResolver: triangles has negative vertex indices")
         self._vertices_needed = int(tris.max()) + 1 if self.num_triangles else 0
         self.triangles = tris.to(device=device, dtype=torch.int32).contiguous()
-        self.tri_layer = layer.to(device=device, dtype=torch.int32).contiguous()
+        self.triangle_layer = layer.to(device=device, dtype=torch.int32).contiguous()
         self.always_visible = torch.zeros(self.num_triangles, dtype=torch.bool, device=device)
         if always_visible is not None:
             av = torch.as_tensor(always_visible).to(device=device, dtype=torch.bool)
@@ -253,7 +253,7 @@ class LayerResolver:
         now_wp = self._now_wp
         if self.grow_rings:
             buffers = [self._now_wp, wp.from_torch(self._grown)]
-            nb_wp, layer_wp = wp.from_torch(self._neighbours), wp.from_torch(self.tri_layer)
+            nb_wp, layer_wp = wp.from_torch(self._neighbours), wp.from_torch(self.triangle_layer)
             for ring in range(self.grow_rings):
                 src, dst = buffers[ring % 2], buffers[(ring + 1) % 2]
                 wp.launch(self._kern.grow_kernel, dim=self.num_triangles, inputs=[src, nb_wp, layer_wp, bad_wp, k, dst], device=self._wdev)
@@ -288,7 +288,7 @@ class LayerResolver:
             wp.from_torch(views.viewmats, dtype=wp.mat44),
             wp.from_torch(views.proj, dtype=wp.vec4),
             wp.from_torch(views.ortho),
-            wp.from_torch(self.tri_layer),
+            wp.from_torch(self.triangle_layer),
             wp.from_torch(self._normals, dtype=wp.vec3),
         ]
         tail = [wp.int64(self._eps_q), float(self.config.normal_cos), wp.from_torch(self._bad_iter), wp.from_torch(self._count), wp.from_torch(self._pixels)]

@@ -51,7 +51,7 @@ def _show(args, config) -> int:
     if count < 1:
         raise SplatwearError(f"--frames must be at least 1, got {count}")
     body = Body(config.body, device=args.device)
-    clip = load_clip(args.clip, body, fps=config.motion.fps, joint_map=args.joint_map or config.motion.joint_map).resample(config.motion.fps)
+    clip = load_clip(args.clip, body, fps=1.0 / config.sim.dt, joint_map=args.joint_map or config.motion.joint_map).resample(1.0 / config.sim.dt)
     span = clip.num_frames if clip.loop else max(clip.num_frames - 1, 1)
     index = np.unique(np.linspace(0, span, count, endpoint=clip.loop is False).round().astype(int).clip(0, clip.num_frames - 1))
     rotations, translation = clip.tensors(body.device)

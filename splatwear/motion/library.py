@@ -111,12 +111,12 @@ def load_clip(name_or_path, body=None, fps: float = 40.0, joint_map=None) -> Mot
     return load_deepmimic(path, skeleton)
 
 
-def playback_clip(config, body=None, name_or_path=None) -> MotionClip:
+def playback_clip(config, fps: float, body=None, name_or_path=None) -> MotionClip:
     """The clip a session plays, per :class:`splatwear.config.MotionConfig`: ``name_or_path`` (or
-    ``config.clip``) resampled to ``config.fps``, looping only if ``config.loop``, with a
-    ``config.blend_in_seconds`` blend from the rest pose prepended."""
-    clip = load_clip(name_or_path if name_or_path is not None else config.clip, body, fps=config.fps, joint_map=config.joint_map)
-    clip = clip.resample(config.fps)
+    ``config.clip``) resampled to ``fps`` (Hz; the simulation rate, 1 / ``SimConfig.dt``), looping
+    only if ``config.loop``, with a ``config.blend_in_seconds`` blend from the rest pose prepended."""
+    clip = load_clip(name_or_path if name_or_path is not None else config.clip, body, fps=fps, joint_map=config.joint_map)
+    clip = clip.resample(fps)
     if clip.loop and not config.loop:
         clip = dataclasses.replace(clip, loop=False)
     return clip.with_blend_in(config.blend_in_seconds)

@@ -66,7 +66,7 @@ class ClothSolver:
         if rest_joints is not None:
             self._check_fit(rest_joints)
         self.names, self.materials = model.names, model.materials
-        self.garment_slices, self.color_ranges = model.garment_slices, model.colour_ranges
+        self.garment_slices, self.colour_ranges = model.garment_slices, model.colour_ranges
         self.num_particles, self.num_constraints = model.num_particles, model.num_constraints
         self._h = model.substep
         self._to_internal_np = model.to_internal
@@ -272,7 +272,7 @@ class ClothSolver:
         cfg, dev, h = self.config, self._wp_device, self._h
         gravity = wp.vec3(0.0, cfg.gravity, 0.0)
         layer_alpha = cfg.layer_compliance / (h * h)
-        ranges = [(0, self.num_constraints)] if self._fused_colours else self.color_ranges
+        ranges = [(0, self.num_constraints)] if self._fused_colours else self.colour_ranges
         store_lambda = 1 if cfg.iterations > 1 else 0  # one sweep never reads λ back
         wp.launch(K.predict, dim=self.num_particles, inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, gravity, h], device=dev)
         for s in range(cfg.substeps):

@@ -95,7 +95,7 @@ def run_demo(config, device: str, out: Path, garments, motion: str, frames: int 
         raise SplatwearError(f"--out {out}: exists and is not a folder")
     start = time.perf_counter()
     body = Body(config.body, device="cpu")
-    clip = session_clip(motion, body, config.motion, sc.transition_seconds)
+    clip = session_clip(motion, body, config.motion, 1.0 / config.sim.dt, sc.transition_seconds)
     camera = OrbitController.from_config(sc, config.render, width, height)
     session = Session(body, garments, clip, config, device, orbit=camera)
     steps_per_pass = clip.num_frames

@@ -13,8 +13,9 @@ __all__ = ["session_clip", "join_clips"]
 _MIN_SEGMENT_SECONDS = 2.0  # a looping clip in a sequence repeats until it lasts at least this long
 
 
-def session_clip(spec: str, body, motion_config, transition_seconds: float = 0.5):
-    """The clip for ``spec``: a built-in name or motion file, or several joined with ``+``.
+def session_clip(spec: str, body, motion_config, fps: float, transition_seconds: float = 0.5):
+    """The clip for ``spec`` at ``fps`` Hz (the simulation rate, 1 / ``SimConfig.dt``): a built-in
+    name or motion file, or several joined with ``+``.
 
     The first clip gets :func:`splatwear.motion.playback_clip`'s blend-in from the rest pose;
     a sequence is joined by :func:`join_clips` and loops over all its parts.
@@ -24,11 +25,11 @@ def session_clip(spec: str, body, motion_config, transition_seconds: float = 0.5
     parts = [p.strip() for p in str(spec).split("+")]
     if not parts or any(not p for p in parts):
         raise SplatwearError(f"motion {spec!r}: expected a clip name or file, or names joined with '+' (e.g. walk+arm_raise)")
-    first = playback_clip(motion_config, body, parts[0])
+    first = playback_clip(motion_config, fps, body, parts[0])
     if len(parts) == 1:
         return first
-    rest = [load_clip(p, body, fps=motion_config.fps, joint_map=motion_config.joint_map).resample(motion_config.fps) for p in parts[1:]]
-    return join_clips([first, *rest], int(round(transition_seconds * motion_config.fps)), name=str(spec))
+    rest = [load_clip(p, body, fps=fps, joint_map=motion_config.joint_map).resample(fps) for p in parts[1:]]
+    return join_clips([first, *rest], int(round(transition_seconds * fps)), name=str(spec))
 
 
 def _segment(clip) -> tuple[np.ndarray, np.ndarray]:

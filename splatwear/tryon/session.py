@@ -283,7 +283,7 @@ class Session:
             from splatwear.tryon.motion import session_clip
 
             cfg = self.config
-            clip = session_clip(clip, self.body, cfg.motion, cfg.session.transition_seconds)
+            clip = session_clip(clip, self.body, cfg.motion, 1.0 / cfg.sim.dt, cfg.session.transition_seconds)
         dt = self.config.sim.dt
         if abs(clip.fps * dt - 1.0) > 1e-6:
             raise SplatwearError(f"motion clip {clip.name!r} runs at {clip.fps} fps but the simulation steps {dt} s: resample it to {1.0 / dt:g} fps")

@@ -28,7 +28,7 @@ def make_viewer(tiny_scene, tmp_path):
         config = Config()
         config.layers.resolution_cpu = 64
         config.motion.blend_in_seconds = 0.1
-        clip = session_clip("walk", body, config.motion)
+        clip = session_clip("walk", body, config.motion, 1.0 / config.sim.dt)
         session = Session(body, [garments[n] for n in outfit], clip, config, "cpu", body_gaussians=body_gaussians)
         viewer = Viewer(session, garments, "walk", out_dir=tmp_path / "out", clips=["walk", "arm_raise"], outfit=list(outfit),
                         settings=ViewerSettings(full_resolution=96, still_after_s=0.2), port=free_port(), playing=playing)  # fmt: skip

@@ -115,10 +115,10 @@ def test_playback_clip_follows_motion_config(body, skeleton):
     from splatwear.config import MotionConfig
     from splatwear.motion import playback_clip
 
-    config = MotionConfig(clip="squat", fps=40.0, blend_in_seconds=0.5, loop=False)
-    clip = playback_clip(config, body)
+    config = MotionConfig(clip="squat", blend_in_seconds=0.5, loop=False)
+    clip = playback_clip(config, 40.0, body)
     assert clip.fps == 40.0 and not clip.loop and clip.loop_start == 20
     assert np.allclose(clip.rotations[0].numpy(), np.eye(3), atol=1e-6)
     assert clip.frame_index(10_000) == clip.num_frames - 1
-    looping = playback_clip(MotionConfig(clip="squat"), body)
+    looping = playback_clip(MotionConfig(clip="squat"), 40.0, body)
     assert looping.loop and looping.frame_index(looping.num_frames) == looping.loop_start

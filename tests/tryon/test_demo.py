@@ -87,7 +87,7 @@ def test_joined_clips_play_in_order_and_loop_smoothly(tiny_scene):
 
     body = tiny_scene[0]
     config = MotionConfig(blend_in_seconds=0.25)
-    clip = session_clip("walk+arm_raise", body, config, transition_seconds=0.5)
+    clip = session_clip("walk+arm_raise", body, config, 40.0, transition_seconds=0.5)
     walk = load_clip("walk", body).resample(40.0)
     raise_ = load_clip("arm_raise", body).resample(40.0)
     blend, trans = 10, 20
@@ -101,4 +101,4 @@ def test_joined_clips_play_in_order_and_loop_smoothly(tiny_scene):
     step = (rot[1:] - rot[:-1]).abs().amax(dim=(1, 2, 3))
     assert float(step.max()) < 0.2, float(step.max())
     with pytest.raises(SplatwearError, match="joined with"):
-        session_clip("walk++arm_raise", body, config)
+        session_clip("walk++arm_raise", body, config, 40.0)

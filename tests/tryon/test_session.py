@@ -148,7 +148,7 @@ def test_set_clip_restarts_on_the_new_motion(tiny_scene, tiny_config):
     for _ in range(3):
         session.step(render=False)
     session.set_clip("arm_raise")
-    clip = session_clip("arm_raise", session.body, tiny_config.motion, tiny_config.session.transition_seconds)
+    clip = session_clip("arm_raise", session.body, tiny_config.motion, 1.0 / tiny_config.sim.dt, tiny_config.session.transition_seconds)
     assert session.clip.name == clip.name and session.clip.num_frames == clip.num_frames
     assert session.step(render=False).step == 0  # restarted
     body = session.body.pose(clip.rotations[0], clip.root_translation[0]).vertices[0]

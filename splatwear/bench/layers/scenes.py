@@ -68,7 +68,7 @@ class SplatRender:
     :func:`splatwear.splat.rasterize`; the label of a pixel is the layer of its dominant Gaussian
     (largest alpha·T) where alpha ≥ 0.5, else −1 (docs/design.md's leak/hole definition)."""
 
-    def __init__(self, vertices, triangles, tri_layer, count: int, resolution: int, device: str, seed: int = 7):
+    def __init__(self, vertices, triangles, triangle_layer, count: int, resolution: int, device: str, seed: int = 7):
         import numpy as np
         import torch
 
@@ -87,7 +87,7 @@ class SplatRender:
         self.triangle = torch.from_numpy(tri).to(device)
         self._corners = torch.from_numpy(t[tri]).to(device)
         self._bary = torch.from_numpy(bary.astype(np.float32)).to(device)
-        self.layer = torch.as_tensor(tri_layer).to(device, torch.int64)[self.triangle]
+        self.layer = torch.as_tensor(triangle_layer).to(device, torch.int64)[self.triangle]
         self._sigma = float(np.sqrt(area.sum() / count))  # the mean spacing
         self._opacity = torch.full((count,), 0.95, device=device)
         colours = torch.tensor(LABEL_COLOURS[1:], device=device)[self.layer.clamp(max=len(LABEL_COLOURS) - 2)]
@@ -122,7 +122,7 @@ class BenchScene:
         return self.layered.triangles
 
     @property
-    def tri_layer(self):
+    def triangle_layer(self):
         return self.layered.triangle_layer
 
     @property
@@ -159,7 +159,7 @@ class SyntheticScene(BenchScene):
         super().__init__(nested_layered_scene(triangles, protrusion=None, device=device), ["shirt", "jacket"])
         self._triangles, self._device = triangles, device
         layered = self.layered
-        self.splat = SplatRender(layered.vertices.cpu().numpy(), layered.triangles.cpu().numpy(), self.tri_layer, gaussians, eval_res, device)
+        self.splat = SplatRender(layered.vertices.cpu().numpy(), layered.triangles.cpu().numpy(), self.triangle_layer, gaussians, eval_res, device)
         self.description = (
             f"Synthetic stand-in avatar ({layered.num_triangles} triangles: body+arms, shirt, jacket = {self.counts}; {gaussians} flat "
             "surface-aligned Gaussians sampled on the triangles and bound to them, each layer alone an opaque cover); the shirt "

@@ -30,13 +30,13 @@ def median(values):
 class LabelRender:
     """Layer label (−1 background) of the front-most drawn triangle per pixel of the user view."""
 
-    def __init__(self, triangles, tri_layer, resolution: int, device: str):
+    def __init__(self, triangles, triangle_layer, resolution: int, device: str):
         import torch
 
         from splatwear.layers import KLayerRasterizer, VirtualCameraRig
 
         self.triangles = torch.as_tensor(triangles).to(device, torch.int32)
-        self.tri_layer = torch.as_tensor(tri_layer).to(device, torch.int64)
+        self.triangle_layer = torch.as_tensor(triangle_layer).to(device, torch.int64)
         self.rig = VirtualCameraRig(None, resolution, device=device)
         self.raster = KLayerRasterizer(1, device=device)
         self.device = device
@@ -47,7 +47,7 @@ class LabelRender:
         from splatwear.layers import decode_keys
 
         tris = self.triangles if drawn is None else self.triangles[drawn]
-        layer = self.tri_layer if drawn is None else self.tri_layer[drawn]
+        layer = self.triangle_layer if drawn is None else self.triangle_layer[drawn]
         views = self.rig.views(torch.zeros(3, device=self.device), torch.ones((), device=self.device), user)
         ids = decode_keys(self.raster.rasterize(vertices, tris.contiguous(), views))[0][0, 0]
         return torch.where(ids >= 0, layer[ids.clamp(min=0)], torch.full_like(ids, -1))
@@ -118,7 +118,7 @@ class Methods:
 
         def resolver(method, layout=None, **extensions):
             c = dataclasses.replace(cfg, method=method, **({**EXTENSION_FIELDS, **extensions} if extensions else {}))
-            return LayerResolver(scene.triangles, scene.tri_layer, scene.always_visible, gaussian_triangle=scene.gaussian_triangle,
+            return LayerResolver(scene.triangles, scene.triangle_layer, scene.always_visible, gaussian_triangle=scene.gaussian_triangle,
                                  config=c, device=device, resolution=res, layout=layout)
 
         self.scene = scene
@@ -308,7 +308,7 @@ def _held_out(held, cfg, device: str, res: int, offsets: dict, names, ours: _Our
     for index, run in enumerate(progress(held, desc="held-out scenes")):
         layouts = QUALITY_LAYOUTS if run.kind != "sequence" else ()
         methods = Methods(run.scene, cfg, device, res, offsets, evaluated, layouts)
-        mesh = LabelRender(run.scene.triangles, run.scene.tri_layer, res, device) if run.kind != "sequence" else None
+        mesh = LabelRender(run.scene.triangles, run.scene.triangle_layer, res, device) if run.kind != "sequence" else None
         strip_frame = len(run.frames) // 2 if index < STRIP_FRAMES else None
         done = evaluate(run, methods, evaluated + [f"layout:{n}" for n in layouts], mesh, strip_frame)
         rows = ours.finish(done["methods"])
@@ -382,7 +382,7 @@ def cost(options, config, device, scene) -> dict:
     rows = []
     for strategy, res, method in [(s, r, "ours") for s in strategies for r in resolutions]:
         layer_cfg = dataclasses.replace(cfg, raster_strategy=strategy, cpu_threads=threads, method=method)
-        resolver = LayerResolver(scene.triangles, scene.tri_layer, scene.always_visible, config=layer_cfg, device=device, resolution=res)
+        resolver = LayerResolver(scene.triangles, scene.triangle_layer, scene.always_visible, config=layer_cfg, device=device, resolution=res)
         wall = {"rasterize": [], "resolve": [], "total": []}
         cpu = []
         for frame in range(options.frames + 2):
@@ -407,7 +407,7 @@ def cost(options, config, device, scene) -> dict:
         print(f"{method:10s} {strategy:8s} {res:4d}² {rows[-1]['ms']} cpu {rows[-1]['cpu_ms']} ms")
     # The extensions' cost: ours vs ours_paper at the default settings, frames interleaved (same load).
     pair_res = 256 if 256 in resolutions else resolutions[0]
-    pair = {m: LayerResolver(scene.triangles, scene.tri_layer, scene.always_visible, device=device, resolution=pair_res,
+    pair = {m: LayerResolver(scene.triangles, scene.triangle_layer, scene.always_visible, device=device, resolution=pair_res,
                              config=dataclasses.replace(cfg, cpu_threads=threads, method=m)) for m in ("ours_paper", "ours")}
     paired = {m: [] for m in pair}
     for frame in range(options.frames + 2):
