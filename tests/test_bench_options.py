@@ -9,7 +9,7 @@ import importlib
 
 import pytest
 
-from splatwear.bench.commands import BENCHMARKS
+from splatwear.bench.registry import BENCHMARKS
 
 
 @pytest.mark.parametrize("name", BENCHMARKS)

@@ -13,6 +13,8 @@ import statistics
 import time
 from dataclasses import dataclass
 
+from splatwear.bench.registry import fill_options, machine_summary
+
 __all__ = ["DESCRIPTION", "add_arguments", "run", "to_markdown", "BodyBenchOptions", "options_from_args"]
 
 DESCRIPTION = "posing cost of the body (ms per frame, single and batched) and capsule fit"
@@ -41,8 +43,6 @@ def add_arguments(parser) -> None:
 
 def options_from_args(args) -> BodyBenchOptions:
     """The parsed command line as :class:`BodyBenchOptions`."""
-    from splatwear.bench.commands import fill_options
-
     return fill_options(BodyBenchOptions, args)
 
 
@@ -78,7 +78,6 @@ def _random_rotations(frames: int, bones: int, seed: int = 0):
 def run(options: BodyBenchOptions, config) -> dict:
     import torch
 
-    from splatwear.bench.commands import machine_summary
     from splatwear.body import ANNY_TO_WORLD, Body
     from splatwear.body.anny_model import load_anny_model
     from splatwear.body.capsules import fit_capsules

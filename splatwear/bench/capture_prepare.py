@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from splatwear.bench.registry import fill_options, machine_summary
+
 DESCRIPTION = "capture prepare on a synthetic 720p phone video: time per step, pose error, mask IoU"
 
 __all__ = ["DESCRIPTION", "CapturePrepareBenchOptions", "add_arguments", "options_from_args", "run", "to_markdown", "score_against_truth"]
@@ -54,8 +56,6 @@ def add_arguments(parser) -> None:
 
 def options_from_args(args) -> CapturePrepareBenchOptions:
     """The typed options of a parsed command line."""
-    from splatwear.bench.commands import fill_options
-
     return fill_options(CapturePrepareBenchOptions, args)
 
 
@@ -108,7 +108,6 @@ def _upscaled(video: Path, long_side: int, out: Path) -> Path:
 
 
 def run(options: CapturePrepareBenchOptions, config) -> dict:
-    from splatwear.bench.commands import machine_summary
     from splatwear.capture.prepare import prepare_capture
     from splatwear.capture.synth import synth_capture
 

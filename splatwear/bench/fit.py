@@ -18,6 +18,8 @@ from pathlib import Path
 
 import torch
 
+from splatwear.bench.registry import fill_options, machine_summary
+
 DESCRIPTION = "differentiable rasterizer fwd/bwd ms and a fit on a synthetic capture"
 
 __all__ = ["DESCRIPTION", "add_arguments", "run", "to_markdown", "time_case", "FitBenchOptions", "options_from_args"]
@@ -48,8 +50,6 @@ def add_arguments(parser) -> None:
 
 def options_from_args(args) -> FitBenchOptions:
     """The parsed command line as :class:`FitBenchOptions`."""
-    from splatwear.bench.commands import fill_options
-
     return fill_options(FitBenchOptions, args)
 
 
@@ -119,8 +119,6 @@ def _sync(device: str) -> None:
 
 
 def run(options: FitBenchOptions, config) -> dict:
-    from splatwear.bench.commands import machine_summary
-
     cases = []
     for spec in options.cases.split(","):
         w, h, n = (int(v) for v in spec.lower().split("x"))

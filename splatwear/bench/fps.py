@@ -25,6 +25,8 @@ import statistics
 import time
 from dataclasses import dataclass
 
+from splatwear.bench.registry import machine_summary
+
 DESCRIPTION = "Table 1: fps and stage ms of the try-on session, outfits B, B+P, B+P+S, SH on/off, ours vs naive"
 
 OUTFITS = {"B": ("bad_books",), "B+P": ("pigeons", "bad_books"), "B+P+S": ("singlet", "pigeons", "bad_books")}  # inner → outer
@@ -71,7 +73,7 @@ def add_arguments(parser) -> None:
 def options_from_args(args) -> FpsBenchOptions:
     """The parsed command line as :class:`FpsBenchOptions` (``--resolution`` WxH, ``--outfits``
     split at commas)."""
-    from splatwear.tryon.commands import parse_resolution
+    from splatwear.cli.options import parse_resolution
 
     outfits = tuple(o.strip() for o in args.outfits.split(",")) if args.outfits else tuple(OUTFITS)
     return FpsBenchOptions(getattr(args, "device", None), args.scale, args.frames, args.warmup, parse_resolution(args.resolution),
@@ -98,13 +100,12 @@ def _median(values) -> float:
 
 def run(options: FpsBenchOptions, config) -> dict:
     """Measure every row ``options`` asks for; a JSON-ready dict (:func:`to_markdown` renders it)."""
-    from splatwear.bench.commands import machine_summary
     from splatwear.body import Body
     from splatwear.device import resolve_device
     from splatwear.errors import SplatwearError
     from splatwear.garment import body_gaussians, load_garment, sample_wardrobe
     from splatwear.tryon import OrbitController, Session
-    from splatwear.tryon.commands import torch_threads
+    from splatwear.core import torch_threads
     from splatwear.tryon.motion import session_clip
 
     if options.frames < 1 or options.warmup < 0:

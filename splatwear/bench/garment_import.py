@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from splatwear.bench.registry import fill_options, machine_summary
+
 DESCRIPTION = "garment import: a real CLO T-shirt onto the avatar (detection, fit, relaxation, mesh quality), then 10 s of walking alone and layered"
 
 
@@ -44,8 +46,6 @@ def add_arguments(parser) -> None:
 
 def options_from_args(args) -> GarmentImportBenchOptions:
     """The parsed command line as :class:`GarmentImportBenchOptions`."""
-    from splatwear.bench.commands import fill_options
-
     return fill_options(GarmentImportBenchOptions, args)
 
 
@@ -75,7 +75,6 @@ def _walk(solver, joints, body, sample_every: int = 40) -> dict:
 def run(options: GarmentImportBenchOptions, config) -> dict:
     import warnings
 
-    from splatwear.bench.commands import machine_summary
     from splatwear.bench.sim import _walk_joints
     from splatwear.body import Body
     from splatwear.garment import load_garment, sample_wardrobe

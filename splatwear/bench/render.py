@@ -18,6 +18,8 @@ from pathlib import Path
 
 import torch
 
+from splatwear.bench.registry import fill_options, machine_summary
+
 DESCRIPTION = "rasterizer ms/frame for 100k/300k/1M Gaussians at 512² and 1024², per-stage profile, skinning"
 
 SIZES = (100_000, 300_000, 1_000_000)
@@ -63,8 +65,6 @@ def add_arguments(parser) -> None:
 
 def options_from_args(args) -> RenderBenchOptions:
     """The parsed command line as :class:`RenderBenchOptions`."""
-    from splatwear.bench.commands import fill_options
-
     options = fill_options(RenderBenchOptions, args)
     return dataclasses.replace(options, sizes=tuple(options.sizes), resolutions=tuple(options.resolutions))
 
@@ -147,7 +147,6 @@ def run(options: RenderBenchOptions, config) -> dict:
     import dataclasses
     import os
 
-    from splatwear.bench.commands import machine_summary
     from splatwear.splat.rasterize import Rasterizer
 
     from splatwear.splat.gsplat_backend import gsplat_available

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from splatwear.bench.registry import fill_options, machine_summary
+
 DESCRIPTION = "cloth simulation: ms per frame, stretch, tunnelling, layer penetration (1-3 garments, springs on/off)"
 
 # inner → outer, sample-wardrobe names; bad_books + longsleeve is the "two garments of ~2000
@@ -53,8 +55,6 @@ def add_arguments(parser) -> None:
 
 def options_from_args(args) -> SimBenchOptions:
     """The parsed command line as :class:`SimBenchOptions`."""
-    from splatwear.bench.commands import fill_options
-
     return fill_options(SimBenchOptions, args)
 
 
@@ -165,7 +165,6 @@ def _run_case(body, garments, joints, sim_config, device, options):
 
 
 def run(options: SimBenchOptions, config) -> dict:
-    from splatwear.bench.commands import machine_summary
     from splatwear.body import Body
 
     outfits = OUTFITS if not options.outfits else tuple(tuple(k.strip() for k in o.split(",")) for o in options.outfits.split(";"))

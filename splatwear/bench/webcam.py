@@ -15,6 +15,8 @@ import copy
 import os
 from dataclasses import dataclass
 
+from splatwear.bench.registry import fill_options, machine_summary
+
 DESCRIPTION = "live webcam try-on on a video file: fps, latency (capture → composite), per-stage ms"
 FPS_TARGET_CPU = 12.0
 
@@ -40,8 +42,6 @@ def add_arguments(parser) -> None:
 
 def options_from_args(args) -> WebcamBenchOptions:
     """The parsed command line as :class:`WebcamBenchOptions`."""
-    from splatwear.bench.commands import fill_options
-
     return fill_options(WebcamBenchOptions, args)
 
 
@@ -70,9 +70,9 @@ def bench_video(config) -> str:
 
 
 def run(options: WebcamBenchOptions, config) -> dict:
-    from splatwear.bench.commands import machine_summary
     from splatwear.body import Body
-    from splatwear.tryon.commands import parse_garments, torch_threads
+    from splatwear.cli.options import parse_garments
+    from splatwear.core import torch_threads
     from splatwear.webcam.capture import FrameSource
     from splatwear.webcam.live import WebcamTryOn
     from splatwear.webcam.run import run_webcam

@@ -25,7 +25,7 @@ import torch
 
 from splatwear.errors import SplatwearError
 
-__all__ = ["resolve_device", "cuda_available", "warp_device", "synchronize", "init_warp", "torch_stream", "on_torch_stream", "warp_view"]
+__all__ = ["resolve_device", "cuda_available", "warp_device", "synchronize", "init_warp", "torch_stream", "on_torch_stream", "warp_view", "torch_threads"]
 
 log = logging.getLogger(__name__)
 _warp_ready = False
@@ -139,3 +139,15 @@ def init_warp():
                 wp.init()
         _warp_ready = True
     return wp
+
+
+@contextlib.contextmanager
+def torch_threads(count: int):
+    """Run the block with ``count`` torch intra-op threads (0: unchanged)."""
+    before = torch.get_num_threads()
+    if count > 0:
+        torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)

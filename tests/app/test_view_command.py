@@ -10,7 +10,7 @@ from splatwear.errors import SplatwearError
 
 
 def test_view_parser_defaults_to_localhost():
-    from splatwear.app.commands import register
+    from splatwear.cli.view import register
 
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers(dest="command"), argparse.ArgumentParser(add_help=False))
@@ -21,7 +21,7 @@ def test_view_parser_defaults_to_localhost():
 
 
 def test_wardrobe_folders_add_their_garments(tmp_path):
-    from splatwear.app.commands import wardrobe_items
+    from splatwear.cli.view import wardrobe_items
     from splatwear.garment import WARDROBE
 
     (tmp_path / "mine").mkdir()

@@ -48,7 +48,7 @@ def test_demo_command_writes_its_three_files(tiny_garment_paths, tmp_path, monke
 
 def test_demo_rejects_bad_options(tmp_path):
     from splatwear.cli import main
-    from splatwear.tryon.commands import parse_garments, parse_resolution
+    from splatwear.cli.options import parse_garments, parse_resolution
 
     assert parse_resolution("320x240") == (320, 240)
     with pytest.raises(SplatwearError, match="expected WxH"):

@@ -45,6 +45,7 @@ from splatwear.bench.layers.report import to_markdown
 from splatwear.bench.layers.scenes import SampleScene, SyntheticScene
 from splatwear.bench.layers.scoring import CANDIDATES, LEVELSETS, REPORTED, ChangeRate, cost, flicker, quality
 from splatwear.errors import SplatwearError
+from splatwear.bench.registry import machine_summary
 
 __all__ = ["DESCRIPTION", "LayersBenchOptions", "add_arguments", "options_from_args", "run", "to_markdown",
            "REPORTED", "CANDIDATES", "LEVELSETS", "ChangeRate", "flicker"]  # fmt: skip
@@ -112,7 +113,6 @@ def options_from_args(args) -> LayersBenchOptions:
 
 def run(options: LayersBenchOptions, config) -> dict:
     """Measure what ``options`` asks for; a JSON-ready dict (:func:`to_markdown` renders it)."""
-    from splatwear.bench.commands import machine_summary
     from splatwear.device import resolve_device
 
     device = resolve_device(options.device)

@@ -1,6 +1,6 @@
 """The ``splatwear`` command.
 
-Each subcommand lives beside the stage it drives, in ``<package>/commands.py``, which
+Each command group is a module of this package (``splatwear/cli/<command>.py``), which
 exposes ``register(subparsers, common)``: it adds its parser(s) with ``common`` as a parent
 and ``set_defaults(handler=fn)``, where ``fn(args, config) -> int``. Heavy imports happen
 inside handlers so that ``--help`` is instant.
@@ -21,14 +21,14 @@ from splatwear.errors import SplatwearError
 __all__ = ["main", "build_parser"]
 
 COMMAND_MODULES = (
-    "splatwear.tryon.commands",  # demo
-    "splatwear.body.commands",  # setup
-    "splatwear.motion.commands",  # motion list|show
-    "splatwear.garment.commands",  # garment list|build-samples|make|show, export
-    "splatwear.bench.commands",  # bench body|sim|render|layers|fps
-    "splatwear.app.commands",  # view
-    "splatwear.capture.commands",  # capture synth, fit
-    "splatwear.webcam.commands",  # webcam
+    "splatwear.cli.demo",  # demo
+    "splatwear.cli.setup",  # setup
+    "splatwear.cli.motion",  # motion list|show
+    "splatwear.cli.garment",  # garment list|build-samples|make|import|show, export
+    "splatwear.cli.bench",  # bench NAME
+    "splatwear.cli.view",  # view
+    "splatwear.cli.capture",  # capture synth|prepare, fit
+    "splatwear.cli.webcam",  # webcam
 )
 
 

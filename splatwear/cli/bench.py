@@ -1,31 +1,16 @@
-"""``splatwear bench NAME``: benchmark commands whose output is committed under ``benchmarks/``.
-
-A benchmark is a module ``splatwear.bench.<name>`` with
-
-- ``DESCRIPTION``: one line for ``--help``;
-- ``add_arguments(parser)``: its own options (optional);
-- ``options_from_args(args)``: the parsed options as the benchmark's typed options dataclass
-  (optional; without it ``run`` gets the argparse namespace);
-- ``run(options, config) -> dict``: measures and returns a JSON-serialisable result;
-- ``to_markdown(result) -> str``: the table committed as ``benchmarks/<name>.md``.
-
-Every benchmark takes ``--json PATH`` and ``--md PATH``; both are written only when given.
-"""
+"""``splatwear bench NAME``: run one benchmark of :data:`splatwear.bench.registry.BENCHMARKS`;
+``--json PATH`` and ``--md PATH`` write its result (only when given)."""
 
 from __future__ import annotations
 
-import dataclasses
 import importlib
 import importlib.util
 import json
-import platform
-from datetime import date
 from pathlib import Path
 
-__all__ = ["register", "BENCHMARKS", "machine_summary", "fill_options"]
+from splatwear.bench.registry import BENCHMARKS
 
-BENCHMARKS = ("body", "sim", "render", "layers", "fps", "garment_import", "fit", "webcam")
-BENCHMARKS += ("capture_prepare",)  # `splatwear bench capture-prepare`
+__all__ = ["register"]
 
 
 def register(subparsers, common) -> None:
@@ -43,24 +28,6 @@ def register(subparsers, common) -> None:
         if hasattr(module, "add_arguments"):
             module.add_arguments(sub)
         sub.set_defaults(handler=_runner(module))
-
-
-def machine_summary(device: str) -> str:
-    """One line naming the machine, device and date, for benchmark reports."""
-    import os
-
-    line = f"{platform.machine()} · {os.cpu_count()} cores · Python {platform.python_version()} · device {device}"
-    if device.startswith("cuda"):
-        import torch
-
-        line += f" ({torch.cuda.get_device_name(0)})"
-    return f"{line} · {date.today().isoformat()}"
-
-
-def fill_options(options_type, args):
-    """``options_type`` (a benchmark's options dataclass) from the parsed ``args``: each field
-    takes the value of the command-line option of the same name (defaults where absent)."""
-    return options_type(**{f.name: getattr(args, f.name) for f in dataclasses.fields(options_type) if hasattr(args, f.name)})
 
 
 def _runner(module):

@@ -55,7 +55,7 @@ def build_viewer(args, config):
     from splatwear.app.settings import ViewerSettings
     from splatwear.app.viewer import Viewer
     from splatwear.body import Body
-    from splatwear.tryon.commands import parse_garments
+    from splatwear.cli.options import parse_garments
     from splatwear.tryon.motion import session_clip
     from splatwear.tryon.session import Session
 

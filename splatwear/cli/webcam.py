@@ -53,7 +53,8 @@ def _webcam(args, config) -> int:
 
     require_webcam_extra()  # first: a missing extra is a one-line error, before anything is built
     from splatwear.body import Body
-    from splatwear.tryon.commands import parse_garments, torch_threads
+    from splatwear.cli.options import parse_garments
+    from splatwear.core import torch_threads
     from splatwear.webcam.capture import FrameSource
     from splatwear.webcam.live import WebcamTryOn
     from splatwear.webcam.run import run_webcam

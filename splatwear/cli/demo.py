@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import contextlib
 import statistics
 import time
 from pathlib import Path
 
+from splatwear.cli.options import parse_garments, parse_resolution
 from splatwear.errors import SplatwearError
 
-__all__ = ["register", "parse_resolution", "parse_garments", "run_demo"]
+__all__ = ["register", "run_demo"]
 
 OUTPUTS = ("demo.mp4", "compare.mp4", "contact.png")
 
@@ -34,42 +34,6 @@ def register(subparsers, common) -> None:
     parser.set_defaults(handler=_demo)
 
 
-def parse_resolution(text: str) -> tuple[int, int]:
-    """``"WxH"`` → (W, H) pixels, each 16…4096."""
-    parts = str(text).lower().replace("×", "x").split("x")
-    try:
-        w, h = (int(p) for p in parts)
-    except ValueError:
-        raise SplatwearError(f"--resolution {text!r}: expected WxH in pixels, e.g. 512x512") from None
-    if not (16 <= w <= 4096 and 16 <= h <= 4096):
-        raise SplatwearError(f"--resolution {text!r}: width and height must lie in 16…4096 pixels")
-    return w, h
-
-
-def parse_garments(text: str) -> list[str]:
-    """``"a,b,c"`` → ["a", "b", "c"] (inner → outer); an empty string is the bare avatar."""
-    names = [n.strip() for n in str(text).split(",")]
-    if names == [""]:
-        return []
-    if any(not n for n in names):
-        raise SplatwearError(f"--garments {text!r}: empty name in the list (expected e.g. singlet,bad_books,fur_vest)")
-    return names
-
-
-@contextlib.contextmanager
-def torch_threads(count: int):
-    """Run the block with ``count`` torch intra-op threads (0: unchanged)."""
-    import torch
-
-    before = torch.get_num_threads()
-    if count > 0:
-        torch.set_num_threads(count)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
-
-
 def _median(values) -> float:
     return float(statistics.median(values)) if values else 0.0
 
@@ -77,6 +41,8 @@ def _median(values) -> float:
 def run_demo(config, device: str, out: Path, garments, motion: str, frames: int | None, width: int, height: int,
              method: str = "ours", progress_bar: bool | None = None) -> dict:  # fmt: skip
     """Run the demo and write :data:`OUTPUTS` into ``out``; returns the summary numbers."""
+    from splatwear.core import torch_threads  # torch: imported when the command runs
+
     import imageio.v2 as imageio
 
     from splatwear.body import Body
