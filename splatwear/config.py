@@ -29,6 +29,7 @@ __all__ = [
     "SynthCaptureConfig",
     "FitConfig",
     "WebcamConfig",
+    "CaptureBuildConfig",
     "Config",
     "load_config",
 ]
@@ -332,6 +333,45 @@ class WebcamConfig:
 
 
 @dataclass
+class CaptureBuildConfig:
+    """``splatwear capture build``: fit #1 → avatar world → template mesh → fit #2 → garment."""
+
+    fit1_iterations: int = 2000  # fit #1 (3DGS with the scale regularisers, masks, black)
+    fit1_max_gaussians: int = 30_000
+    world_trim: float = 0.95  # alignment to the avatar: fraction of points (nearest) each ICP step uses
+    world_iterations: int = 25  # ICP steps per start
+    world_yaw_starts: int = 8  # starting yaws tried (evenly spaced); the best residual wins
+    template_clearance: float = 0.01  # m: the body crop is offset this far from the skin before the fit
+    template_drape: float = 0.0  # how much of the template's torso hangs straight (0: follows the body)
+    template_vertices: int = 1800  # remeshed template size (1000–2500)
+    template_iterations: int = 300  # Adam steps of the template fit
+    template_lr: float = 5e-3  # Adam rate on u = (I + λL) X (m per step, before the smoothing solve)
+    template_smoothing: float = 20.0  # λ of the large-steps parametrisation (0: plain vertex positions)
+    template_min_opacity: float = 0.1  # fit-#1 Gaussians below it are ignored by the Chamfer terms
+    template_samples: int = 4000  # points and mesh samples per step for the two Chamfer directions
+    weight_chamfer: float = 1.0  # mean robust distance √(d² + 1 mm²) in cm, both directions, opacity-weighted
+    weight_area: float = 0.05  # mean (A / median A − 1)²
+    weight_angle: float = 0.05  # mean (cos θ − 0.5)² over triangle angles
+    weight_normal: float = 0.05  # mean 1 − n_a · n_b over interior edges
+    weight_edge: float = 0.05  # mean (ℓ / median ℓ − 1)²
+    weight_outside: float = 10.0  # mean max(0, clearance − signed distance to the body)² in cm²
+    outside_clearance: float = 0.003  # m
+    fit2_spacing: float = 0.006  # m: Poisson-disc spacing of fit #2's seeds (count = area / spacing²)
+    fit2_iterations: int = 1000
+    fit2_conditional: bool = True  # render only Gaussians whose nearest triangle is visible
+    fit2_rebind_every: int = 250  # nearest triangles recomputed every this many iterations
+    weight_surface: float = 1.0  # fit #2: mean (distance to the mesh / spacing)², beyond fit2_surface_margin
+    fit2_surface_margin: float = 0.004  # m (fur may stand this far off the mesh for free)
+    weight_opacity: float = 0.01  # fit #2: mean o·(1 − o) (opacities towards 0 or 1)
+    weight_size: float = 1.0  # fit #2: mean max(0, largest scale / (2·spacing) − 1)²
+    cleanup_background_tolerance: float = 0.04  # drop Gaussians whose colour is this close to the backdrop (all channels)
+    cleanup_max_distance: float = 0.02  # m: floaters farther from the mesh are dropped
+    cleanup_min_opacity: float = 0.03  # near-transparent Gaussians are dropped
+    turntable_size: int = 240  # px per turntable view
+    seed: int = 0
+
+
+@dataclass
 class Config:
     """All stages together; ``Config()`` is the paper's setup at CPU scale."""
 
@@ -347,6 +387,7 @@ class Config:
     synth: SynthCaptureConfig = field(default_factory=SynthCaptureConfig)
     fit: FitConfig = field(default_factory=FitConfig)
     webcam: WebcamConfig = field(default_factory=WebcamConfig)
+    capture_build: CaptureBuildConfig = field(default_factory=CaptureBuildConfig)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 __all__ = ["register", "BENCHMARKS", "machine_summary"]
 
-BENCHMARKS = ("body", "sim", "render", "layers", "fps", "garment_import", "fit", "webcam")
+BENCHMARKS = ("body", "sim", "render", "layers", "fps", "garment_import", "fit", "webcam", "capture")
 
 
 def register(subparsers, common) -> None:

@@ -1,4 +1,5 @@
-"""CLI: ``splatwear capture synth`` (synthetic phone captures) and ``splatwear fit`` (train
+"""CLI: ``splatwear capture synth`` (synthetic phone captures), ``capture build`` (a capture →
+a ``.garment``), ``capture run`` (a video → a ``.garment``) and ``splatwear fit`` (train
 Gaussians on a posed-image dataset)."""
 
 from __future__ import annotations
@@ -7,7 +8,7 @@ __all__ = ["register"]
 
 
 def register(subparsers, common) -> None:
-    parser = subparsers.add_parser("capture", help="posed-image captures: synthesise one")
+    parser = subparsers.add_parser("capture", help="posed-image captures: synthesise one, build a garment from one")
     inner = parser.add_subparsers(dest="capture_command", metavar="ACTION")
     p = inner.add_parser("synth", parents=[common], help="render a synthetic phone capture of a sample garment on a mannequin")
     p.add_argument("--garment", required=True, help="sample garment name (e.g. pigeons, bad_books) or .garment directory")
@@ -15,6 +16,25 @@ def register(subparsers, common) -> None:
     p.add_argument("--video", action="store_true", help="also write orbit.mp4")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     p.set_defaults(handler=_synth)
+
+    for action, source_help, handler in (
+        ("build", "posed, masked dataset (our folder, transforms.json or COLMAP)", _build),
+        ("run", "video of the garment on a mannequin, or an already prepared dataset folder", _run),
+    ):
+        help_text = "a capture of a garment on a mannequin → a wearable .garment (fit, template mesh, conditional fit, cleanup)"
+        if action == "run":
+            help_text = "prepare → fit → build in one go, resuming finished stages"
+        p = inner.add_parser(action, parents=[common], help=help_text)
+        p.add_argument("source", help=source_help)
+        p.add_argument("--kind", required=True, help="tee, longsleeve, singlet, vest or hoodie (the template body crop and material)")
+        p.add_argument("--out", required=True, help="output NAME.garment")
+        p.add_argument("--name", default=None, help="garment name (default: from --out)")
+        p.add_argument("--work", default=None, help="folder for the stages' results (default: NAME.capture beside --out)")
+        p.add_argument("--height", type=float, default=None, help="the mannequin's height span in metres (fixes the scale)")
+        p.add_argument("--transform", default=None, help="4×4 capture→avatar similarity: 16 numbers (row-major) or a .json/.txt file of them")
+        p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+        p.add_argument("--compare-unconditional", action="store_true", help="also train fit #2 without conditional rendering and report both")
+        p.set_defaults(handler=handler)
 
     p = subparsers.add_parser("fit", parents=[common], help="fit 3D Gaussians to a posed-image dataset")
     p.add_argument("data", help="dataset: our folder, transforms.json (or its folder) or a COLMAP project")
@@ -30,6 +50,57 @@ def _synth(args, config) -> int:
 
     folder = synth_capture(args.garment, args.out, config.synth, video=args.video, overwrite=args.overwrite)
     print(f"wrote {folder} ({len(config.synth.rings) * config.synth.views_per_ring} views)")
+    return 0
+
+
+def _transform(text: str | None):
+    """16 numbers from the option's text or from the file it names (JSON or whitespace-separated)."""
+    import json
+    from pathlib import Path
+
+    from splatwear.errors import InputError, SplatwearError
+
+    if text is None:
+        return None
+    raw = text
+    path = Path(text)
+    if path.suffix in (".json", ".txt") or path.is_file():
+        if not path.is_file():
+            raise InputError(path, "transform file does not exist")
+        raw = path.read_text()
+    try:
+        values = json.loads(raw) if raw.strip().startswith("[") else [float(x) for x in raw.replace(",", " ").split()]
+    except ValueError:
+        raise SplatwearError(f"--transform: cannot read 16 numbers from {text!r}") from None
+    flat = [float(x) for row in values for x in (row if isinstance(row, list) else [row])]
+    if len(flat) != 16:
+        raise SplatwearError(f"--transform needs 16 numbers (a 4×4 matrix), got {len(flat)}")
+    return [flat[i : i + 4] for i in range(0, 16, 4)]
+
+
+def _build_options(args) -> dict:
+    return {"name": args.name, "work": args.work, "height": args.height, "transform": _transform(args.transform),
+            "overwrite": args.overwrite, "compare_unconditional": args.compare_unconditional, "device": args.device}  # fmt: skip
+
+
+def _print_build(result: dict) -> None:
+    mesh = result["mesh"]
+    print(f"wrote {result['garment']}: {mesh['vertices']} vertices, {mesh['triangles']} triangles (min angle "
+          f"{mesh['min_angle_deg']:.1f}°), {result['gaussians']} Gaussians, held-out PSNR {result['psnr_heldout']:.2f} dB, "
+          f"{result['minutes']:.1f} min")  # fmt: skip
+
+
+def _build(args, config) -> int:
+    from splatwear.capture.build import build_garment
+
+    _print_build(build_garment(args.source, args.kind, args.out, config, **_build_options(args)))
+    return 0
+
+
+def _run(args, config) -> int:
+    from splatwear.capture.pipeline import run_capture
+
+    _print_build(run_capture(args.source, args.kind, args.out, config, **_build_options(args)))
     return 0
 
 

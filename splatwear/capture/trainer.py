@@ -29,7 +29,7 @@ from splatwear.splat.gaussians import GaussianSet, quat_to_rotmat
 from splatwear.splat.rasterize import Rasterizer, ScreenStats
 from splatwear.splat.sh import num_sh_coeffs, rgb_to_sh0
 
-__all__ = ["GaussianTrainer", "fit", "initial_gaussians", "scene_extent"]
+__all__ = ["GaussianTrainer", "fit", "initial_gaussians", "scene_extent", "inside_masks"]
 
 _PARAMS = ("means", "quats", "log_scales", "logit_opacities", "sh_dc", "sh_rest")
 
@@ -53,7 +53,7 @@ def _axes_meeting_point(views: list[View]) -> torch.Tensor:
     return torch.linalg.solve(a, b).float()
 
 
-def _inside_masks(points: torch.Tensor, views: list[View], fraction: float = 0.8) -> torch.Tensor:
+def inside_masks(points: torch.Tensor, views: list[View], fraction: float = 0.8) -> torch.Tensor:
     """(N,) bool: the point lands inside the mask (> 0.5) of at least ``fraction`` of the views
     that see it (a visual-hull test); all True for views without masks."""
     votes = torch.zeros(len(points))
@@ -86,7 +86,7 @@ def initial_gaussians(data: PosedImages, views: list[View], config: FitConfig, e
     if mode in ("auto", "points") and data.points is not None:
         points, colours = data.points.float(), data.point_colours
         if has_masks:
-            keep = _inside_masks(points, views)
+            keep = inside_masks(points, views)
             points, colours = points[keep], None if colours is None else colours[keep]
     else:
         centre = _axes_meeting_point(views)
@@ -94,7 +94,7 @@ def initial_gaussians(data: PosedImages, views: list[View], config: FitConfig, e
         found = []
         for _ in range(20):  # draw until enough samples fall inside the hull
             cand = centre + (torch.rand(20 * config.init_gaussians, 3, generator=gen) * 2 - 1) * half
-            found.append(cand[_inside_masks(cand, views)] if has_masks else cand)
+            found.append(cand[inside_masks(cand, views)] if has_masks else cand)
             if sum(len(f) for f in found) >= config.init_gaussians:
                 break
         points, colours = torch.cat(found)[: config.init_gaussians], None
@@ -168,11 +168,19 @@ class GaussianTrainer:
         self.max_radii = torch.zeros(n, device=self.device)
 
     # ------------------------------------------------------------------ rendering
+    def opacities(self, view: View) -> torch.Tensor:
+        """Opacities (N,) the render of ``view`` uses (a subclass may hide Gaussians per view)."""
+        return torch.sigmoid(self.params["logit_opacities"])
+
+    def regularisation(self) -> torch.Tensor | float:
+        """Extra loss terms added to every step (none here; a subclass adds its own)."""
+        return 0.0
+
     def render(self, view: View, background=(0.0, 0.0, 0.0), stats: ScreenStats | None = None, sh_degree: int | None = None) -> dict:
         p = self.params
         sh = torch.cat([p["sh_dc"], p["sh_rest"]], 1)
         return self.rasterizer.rasterize(
-            p["means"], p["quats"], torch.exp(p["log_scales"]), torch.sigmoid(p["logit_opacities"]), sh,
+            p["means"], p["quats"], torch.exp(p["log_scales"]), self.opacities(view), sh,
             **view.camera.rasterizer_args(), sh_degree=self.sh_degree() if sh_degree is None else sh_degree,
             background=background, stats=stats,
         )  # fmt: skip
@@ -201,6 +209,7 @@ class GaussianTrainer:
             loss = loss + c.scale_spread_weight * (scales.max(1).values - scales.min(1).values).mean()
         if c.scale_median_weight:
             loss = loss + c.scale_median_weight * (scales - scales.median(1, keepdim=True).values).abs().mean()
+        loss = loss + self.regularisation()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()

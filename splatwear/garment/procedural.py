@@ -376,8 +376,10 @@ def _crop(surface: BodySurface, shape: KindShape) -> tuple[np.ndarray, np.ndarra
     return v, f
 
 
-def garment_mesh(body_surface: BodySurface, kind: str, looseness: float, config: GarmentConfig, target_vertices: int | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
-    """The rest-pose simulation mesh of a ``kind`` (see :data:`KIND_SHAPES`).
+def garment_mesh(body_surface: BodySurface, kind: str, looseness: float, config: GarmentConfig, target_vertices: int | None = None,
+                 drape: float | None = None) -> tuple[np.ndarray, np.ndarray, dict]:  # fmt: skip
+    """The rest-pose simulation mesh of a ``kind`` (see :data:`KIND_SHAPES`); ``drape``
+    overrides the kind's (0: the torso follows the body, e.g. a capture's template).
 
     Returns vertices (V, 3), triangles (F, 3) and the mesh statistics
     (:func:`~splatwear.garment.geometry.mesh_quality`)."""
@@ -388,7 +390,7 @@ def garment_mesh(body_surface: BodySurface, kind: str, looseness: float, config:
     target = target_vertices or config.target_vertices
     edge = target_edge_length(float(triangle_areas(v, f).sum()), target)
     v, f = isotropic_remesh(v, f, edge, iterations=config.remesh_iterations, min_angle_deg=config.remesh_min_angle_deg)
-    project = _OffsetProjection(body_surface, looseness, shape.drape, body_surface.height(shape.hem))
+    project = _OffsetProjection(body_surface, looseness, shape.drape if drape is None else drape, body_surface.height(shape.hem))
     v = project(v)
     # A short remesh on the offset surface evens out what the offset squeezed (armpits) or
     # stretched (the hanging hem), at the edge length that keeps the vertex count.

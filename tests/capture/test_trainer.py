@@ -117,13 +117,13 @@ def test_density_control_clones_splits_prunes_within_budget(tiny_dataset):
 
 
 def test_volume_initialisation_fills_the_visual_hull(tiny_dataset):
-    from splatwear.capture.trainer import _inside_masks
+    from splatwear.capture.trainer import inside_masks
     from splatwear.errors import SplatwearError
 
     views = tiny_dataset.views
     _, extent = scene_extent(views)
     g = initial_gaussians(tiny_dataset, views, small_config(init="volume", init_gaussians=300), extent, True)
-    assert len(g) == 300 and bool(_inside_masks(g.means, views).all())
+    assert len(g) == 300 and bool(inside_masks(g.means, views).all())
     assert float(g.means.norm(dim=1).max()) < 0.8  # around the scene (|means| ~ 0.15 m), not the cameras (1.2 m)
     bare = PosedImages(views)
     with pytest.raises(SplatwearError, match="no points"):

@@ -1,0 +1,139 @@
+"""``splatwear bench capture``: the dual reconstruction on synthetic captures of sample garments.
+
+For each garment: a synthetic capture (``capture synth`` defaults; not timed), then
+``capture build`` with the unconditional fit #2 as well (same seeds and budget; not counted in
+``minutes``), scored against the truth the capture keeps aside:
+
+- ``chamfer_mm``: symmetric surface Chamfer (mean of both directions, 20k samples each) of the
+  fitted mesh and the true mesh, the fitted mesh mapped back into the true frame through the
+  estimated placement and the true similarity (so it scores the shape; ``placement_mm``, the
+  mean distance between where the true mesh's vertices land through both transforms and where
+  they are, scores the placement);
+- ``psnr_heldout``: fit #2 on the held-out views (whole image, black background);
+- ``psnr_visible_conditional`` / ``_unconditional``: held-out pixels where a garment triangle is
+  visible, fit #2 with and without conditional rendering;
+- the mesh: vertices, triangles, min angle, self-intersections, vertices inside the rest body;
+  ``walk``: 10 s of the walk clip with the cloth solver, rollbacks counted;
+- ``minutes``: wall minutes of the build (all stages) on this machine.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+DESCRIPTION = "capture build on synthetic captures: Chamfer to the true mesh, PSNR, conditional vs unconditional, mesh checks, walk"
+
+__all__ = ["DESCRIPTION", "add_arguments", "run", "to_markdown", "score_capture"]
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--garments", default="pigeons,longsleeve,singlet", help="sample garments to capture (comma-separated)")
+    parser.add_argument("--work", default="bench-capture", help="folder for the captures and builds (reused: finished stages are skipped)")
+    parser.add_argument("--seconds", type=float, default=10.0, help="seconds of the walk")
+
+
+def score_capture(capture: Path, report: dict) -> dict:
+    """Chamfer (mm) of the build's mesh and of its template before the fit, and the placement
+    error (mm), against the capture's truth; with the loaded garment."""
+    from splatwear.capture.template import chamfer_mm
+    from splatwear.capture.world import Similarity
+    from splatwear.garment import load_garment
+
+    truth = json.loads((capture / "truth.json").read_text())
+    to_dataset = Similarity(truth["scale"], np.asarray(truth["rotation"]), np.asarray(truth["translation"]))
+    world = Similarity.from_dict(report["stages"]["world"]["similarity"])
+    with np.load(capture / "truth_mesh.npz") as m:
+        tv, tf = m["vertices"].astype(np.float64), m["triangles"]
+    g = load_garment(report["garment"])
+    back = world.inverse().then(to_dataset.inverse())
+    chamfer = chamfer_mm(back.points(g.vertices.double().numpy()), g.triangles.numpy(), tv, tf)
+    with np.load(Path(report["work"]) / "template.npz") as m:
+        before = chamfer_mm(back.points(m["template_vertices"]), m["template_triangles"], tv, tf)
+    placement = 1e3 * np.linalg.norm(to_dataset.then(world).points(tv) - tv, axis=1)
+    return {"chamfer": chamfer, "template_chamfer_mm": before["chamfer_mm"], "placement_mm": float(placement.mean()),
+            "placement_max_mm": float(placement.max()), "garment": g}  # fmt: skip
+
+
+def run(args, config) -> dict:
+    from splatwear.bench.commands import machine_summary
+    from splatwear.bench.garment_import import _walk
+    from splatwear.bench.sim import _walk_joints
+    from splatwear.body import Body
+    from splatwear.capture.build import build_garment
+    from splatwear.capture.synth import synth_capture
+    from splatwear.garment import WARDROBE
+    from splatwear.sim import ClothSolver, SimulationWarning
+
+    work = Path(args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    kinds = {item.name: item.kind for item in WARDROBE}
+    body = Body(config.body)
+    joints = _walk_joints(body, int(round(args.seconds / config.sim.dt)), config)
+    rows = []
+    for name in [n.strip() for n in args.garments.split(",") if n.strip()]:
+        if name not in kinds:
+            raise SystemExit(f"unknown sample garment {name!r}")
+        capture = work / f"{name}-capture"
+        if not (capture / "truth.json").is_file():
+            synth_capture(name, capture, config.synth, overwrite=True)
+        t0 = time.perf_counter()
+        report = build_garment(capture, kinds[name], work / f"{name}.garment", config, compare_unconditional=True, device=args.device)
+        wall = (time.perf_counter() - t0) / 60
+        score = score_capture(capture, report)
+        garment = score.pop("garment")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SimulationWarning)  # counted as rollbacks
+            walk = _walk(ClothSolver([garment], body.capsules, config.sim, args.device, rest_joints=body.rest_joints), joints, body)
+        fit2 = report["stages"]["fit2"]
+        mesh = report["mesh"]
+        template = report["stages"]["template"]
+        rows.append({
+            "name": name, "kind": kinds[name],
+            "chamfer_mm": round(score["chamfer"]["chamfer_mm"], 2),
+            "psnr_heldout": round(fit2["psnr_heldout_conditional"], 2),
+            "psnr_visible_conditional": round(fit2["psnr_visible_conditional"], 2),
+            "psnr_visible_unconditional": round(fit2["psnr_visible_unconditional"], 2),
+            "minutes": round(report["minutes"], 2),
+            "vertices": mesh["vertices"], "triangles": mesh["triangles"], "gaussians": report["gaussians"],
+            "min_angle_deg": round(mesh["min_angle_deg"], 2),
+            "chamfer_p95_mm": round(max(score["chamfer"]["a_to_b_p95_mm"], score["chamfer"]["b_to_a_p95_mm"]), 2),
+            "placement_mm": round(score["placement_mm"], 2),
+            "self_intersections": mesh["self_intersections"],
+            "vertices_inside_body": mesh["vertices_inside_body"],
+            "min_skin_distance_mm": round(1e3 * mesh["min_skin_distance_m"], 2),
+            "walk_rollbacks": walk["rollbacks"], "walk_finite": walk["finite"],
+            "fit1_psnr_heldout": round(report["stages"]["fit1"]["psnr_heldout"], 2),
+            "template_chamfer_mm": round(score["template_chamfer_mm"], 2),
+            "template_fit_chamfer_to_gaussians_mm": round(10 * template["final"]["chamfer_cm"], 2),
+            "minutes_unconditional_baseline": round(fit2.get("minutes_unconditional", float("nan")), 2),
+            "wall_minutes_this_run": round(wall, 2),
+        })  # fmt: skip
+    return {"device": machine_summary(args.device), "garments": rows}
+
+
+def to_markdown(result: dict) -> str:
+    lines = [
+        "# Capture build (`splatwear bench capture`)",
+        "",
+        f"Machine: {result['device']}",
+        "",
+        "| garment | kind | Chamfer mm (p95) | placement mm | held-out PSNR dB | visible PSNR cond. / uncond. dB | V / F | min angle ° | "
+        "self-int. | inside body | walk rollbacks | Gaussians | minutes |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in result["garments"]:
+        lines.append(
+            f"| {r['name']} | {r['kind']} | {r['chamfer_mm']:.2f} ({r['chamfer_p95_mm']:.1f}) | {r['placement_mm']:.1f} | {r['psnr_heldout']:.2f} | "
+            f"{r['psnr_visible_conditional']:.2f} / {r['psnr_visible_unconditional']:.2f} | {r['vertices']} / {r['triangles']} | "
+            f"{r['min_angle_deg']:.1f} | {r['self_intersections']} | {r['vertices_inside_body']} | {r['walk_rollbacks']} | {r['gaussians']} | "
+            f"{r['minutes']:.1f} |"
+        )
+    rows = result["garments"]
+    if rows:
+        lines += ["", f"Mean Chamfer {np.mean([r['chamfer_mm'] for r in rows]):.2f} mm."]
+    return "\n".join(lines) + "\n"

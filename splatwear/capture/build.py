@@ -1,0 +1,316 @@
+"""``splatwear capture build``: a posed, masked capture of a garment on a mannequin → a wearable
+``.garment`` (the paper's dual reconstruction, §3.2, with its manual cleanup automated).
+
+Stages, each writing its result into the work folder (default ``NAME.capture/`` beside the
+output) and a JSON marker last, so a stage whose marker exists is skipped when the build is run
+again (a fit #1 that stopped midway resumes from its checkpoint):
+
+1. ``fit1/``: 3DGS fit (:func:`~splatwear.capture.trainer.fit`) with the scale regularisers, on
+   black, with the masks;
+2. ``world.json``: the similarity into the avatar's world (:mod:`splatwear.capture.world`), or
+   the user's ``height`` / ``transform``;
+3. ``template.npz`` / ``template.json``: the kind's body crop fitted to the opaque fit-#1
+   Gaussians (:mod:`splatwear.capture.template`);
+4. ``fit2.ply`` / ``fit2.json``: fit #2 with conditional rendering (:mod:`splatwear.capture.conditional`);
+5. the ``.garment`` (cleaned, bound, material defaults of the kind) with ``turntable.png`` and
+   ``capture.json`` (every stage's report) inside it.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from splatwear.capture.dataset import PosedImages, View, load_dataset
+from splatwear.capture.images import publish
+from splatwear.config import Config
+from splatwear.errors import InputError, SplatwearError
+
+__all__ = ["build_garment", "STAGES", "work_folder"]
+
+STAGES = ("fit1", "world", "template", "fit2", "garment")
+
+
+def work_folder(out: str | Path) -> Path:
+    """The default work folder of an output ``NAME.garment``: ``NAME.capture`` beside it."""
+    out = Path(out)
+    return out.with_name(out.name.removesuffix(".garment") + ".capture")
+
+
+def _write_json(path: Path, data: dict) -> None:
+    handle, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=path.parent)
+    with os.fdopen(handle, "w") as fh:
+        json.dump(data, fh, indent=1, default=float)
+    publish(tmp, path)
+
+
+def _read_json(path: Path) -> dict:
+    return json.loads(path.read_text())
+
+
+class _Stages:
+    """One progress display over the stages; records each stage's wall minutes."""
+
+    def __init__(self, show_progress: bool | None):
+        import sys
+
+        from tqdm.auto import tqdm
+
+        enabled = sys.stderr.isatty() if show_progress is None else show_progress
+        self.bar = tqdm(total=len(STAGES), desc="capture build", disable=not enabled, dynamic_ncols=True, position=0)
+        self.show = enabled
+
+    def start(self, name: str) -> float:
+        self.bar.set_postfix_str(name)
+        return time.perf_counter()
+
+    def done(self) -> None:
+        self.bar.update(1)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _world_views(views: list[View], sim) -> list[View]:
+    return [View(v.name, v.image, sim.camera(v.camera), v.mask) for v in views]
+
+
+def _occluder(surface) -> tuple[torch.Tensor, torch.Tensor]:
+    from splatwear.capture.world import mannequin_surface
+
+    v, f = mannequin_surface(surface)
+    return torch.from_numpy(v).float(), torch.from_numpy(f).long()
+
+
+def _train(trainer, iterations: int, desc: str, show: bool) -> None:
+    from splatwear.progress import progress
+
+    for _ in progress(range(iterations), desc, total=iterations, enabled=show):
+        trainer.step()
+
+
+def build_garment(data: str | Path, kind: str, out: str | Path, config: Config | None = None, work: str | Path | None = None,
+                  name: str | None = None, height: float | None = None, transform=None, overwrite: bool = False,
+                  compare_unconditional: bool = False, device: str = "cpu", show_progress: bool | None = None) -> dict:  # fmt: skip
+    """Build ``out`` (``NAME.garment``) from the capture ``data`` (see the module docstring)
+    and return its ``capture.json`` content. ``height`` (m) or ``transform`` (4×4) replace the
+    automatic placement; ``compare_unconditional`` also trains fit #2 without conditional
+    rendering (same seeds and budget) for the comparison it reports."""
+    from splatwear.body import Body
+    from splatwear.capture.template import TEMPLATE_KINDS
+    from splatwear.garment.procedural import BodySurface
+
+    config = config or Config()
+    build = config.capture_build
+    if kind not in TEMPLATE_KINDS:
+        raise SplatwearError(f"--kind must be one of {', '.join(TEMPLATE_KINDS)}, got {kind!r}")
+    if height is not None and transform is not None:
+        raise SplatwearError("give --height or --transform, not both")
+    out = Path(out)
+    if out.suffix != ".garment":
+        out = out.with_name(out.name + ".garment")
+    work = Path(work) if work is not None else work_folder(out)
+    if (out / "capture.json").is_file() and not overwrite:
+        return _read_json(out / "capture.json")
+    if out.exists() and not overwrite:
+        raise SplatwearError(f"{out} already exists (pass --overwrite to replace it)")
+    work.mkdir(parents=True, exist_ok=True)
+    stages = _Stages(show_progress)
+    try:
+        dataset = data if isinstance(data, PosedImages) else load_dataset(data, config.capture)
+        if not all(v.mask is not None for v in dataset.views):
+            raise InputError(dataset.source or data, "capture build needs a mask for every view (the garment's pixels)")
+        body = Body(config.body)
+        surface = BodySurface(body)
+        report = {"kind": kind, "dataset": str(dataset.source or data), "work": str(work), "stages": {}}
+        report["stages"]["fit1"] = _stage_fit1(dataset, work, config, device, stages)
+        sim, report["stages"]["world"] = _stage_world(dataset, work, config, surface, height, transform, stages)
+        mesh, report["stages"]["template"] = _stage_template(work, kind, config, surface, sim, stages)
+        gaussians, report["stages"]["fit2"] = _stage_fit2(dataset, work, config, surface, sim, mesh, compare_unconditional, device, stages)
+        report.update(_stage_garment(out, name or out.name.removesuffix(".garment"), kind, config, surface, body, mesh, gaussians,
+                                     report, overwrite, stages))  # fmt: skip
+    finally:
+        stages.close()
+    return report
+
+
+def _stage_fit1(dataset: PosedImages, work: Path, config: Config, device: str, stages: _Stages) -> dict:
+    from splatwear.capture.trainer import fit
+
+    folder = work / "fit1"
+    t0 = stages.start("fit #1")
+    if (folder / "fit.json").is_file():
+        stages.done()
+        summary = _read_json(folder / "fit.json")
+        summary.pop("curve", None)
+        return summary | {"skipped": True, "stage_minutes": summary["minutes"]}
+    fit_config = copy.deepcopy(config.fit)
+    fit_config.iterations = config.capture_build.fit1_iterations
+    fit_config.max_gaussians = config.capture_build.fit1_max_gaussians
+    fit_config.background, fit_config.use_masks = "black", True
+    summary = fit(dataset, folder, fit_config, capture=config.capture, device=device, resume=(folder / "checkpoint.pt").is_file(),
+                  show_progress=stages.show)  # fmt: skip
+    summary.pop("curve", None)
+    stages.done()
+    return summary | {"stage_minutes": (time.perf_counter() - t0) / 60}
+
+
+def _fit1_gaussians(work: Path):
+    from splatwear.splat import read_ply
+
+    return read_ply(work / "fit1" / "gaussians.ply")
+
+
+def _stage_world(dataset, work: Path, config: Config, surface, height, transform, stages: _Stages):
+    from splatwear.capture.trainer import inside_masks
+    from splatwear.capture.world import Similarity, align_to_avatar
+
+    path = work / "world.json"
+    t0 = stages.start("into the avatar's world")
+    if path.is_file():
+        stored = _read_json(path)
+        stages.done()
+        return Similarity.from_dict(stored["similarity"]), stored | {"skipped": True}
+    if transform is not None:
+        sim = Similarity.from_matrix(transform)
+        info = {"source": "transform"}
+    else:
+        cameras = [v.camera for v in dataset.views]
+        if dataset.points is not None and len(dataset.points) >= 50:
+            points = dataset.points.float()
+            on_garment = inside_masks(points, dataset.views, 0.5).numpy()
+            source = "sfm points"
+        else:
+            g = _fit1_gaussians(work)
+            points, on_garment, source = g.means[g.opacities > 0.5], None, "fit-1 gaussians"
+        sim, info = align_to_avatar(points.double().numpy(), cameras, surface, config.capture_build, height=height, on_garment=on_garment)
+        info["source"] = source + (" + height" if height is not None else "")
+    stored = {"similarity": sim.to_dict(), "matrix": sim.matrix().tolist(), **info, "stage_minutes": (time.perf_counter() - t0) / 60}
+    _write_json(path, stored)
+    stages.done()
+    return sim, stored
+
+
+def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages: _Stages):
+    from splatwear.capture.template import fit_template, template_mesh
+
+    t0 = stages.start("template mesh fit")
+    mesh_path, info_path = work / "template.npz", work / "template.json"
+    if mesh_path.is_file() and info_path.is_file():
+        with np.load(mesh_path) as m:
+            mesh = (m["vertices"], m["triangles"])
+        stages.done()
+        return mesh, _read_json(info_path) | {"skipped": True}
+    g = _fit1_gaussians(work)
+    points = sim.points(g.means.double().numpy())
+    tv, tf = template_mesh(surface, kind, config.capture_build, config.garment)
+    a = sim.scale * sim.rotation
+    covariances = np.einsum("ij,njk,lk->nil", a, g.covariances().double().numpy(), a)
+    v, f, info = fit_template(tv, tf, points, g.opacities.double().numpy(), config.capture_build, surface, covariances,
+                              show_progress=stages.show)  # fmt: skip
+    handle, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=work)
+    os.close(handle)
+    np.savez(tmp, vertices=v, triangles=f, template_vertices=tv, template_triangles=tf)
+    publish(tmp, mesh_path)
+    info = {**info, "template_vertices": int(len(tv)), "stage_minutes": (time.perf_counter() - t0) / 60}
+    _write_json(info_path, info)
+    stages.done()
+    return (v, f), info
+
+
+def _stage_fit2(dataset, work: Path, config: Config, surface, sim, mesh, compare_unconditional: bool, device: str, stages: _Stages):
+    from splatwear.capture.conditional import ConditionalTrainer, fit2_config, seed_on_mesh, visible_psnr
+    from splatwear.capture.trainer import scene_extent
+    from splatwear.splat import GaussianSet, read_ply, write_ply
+    from splatwear.splat.sh import num_sh_coeffs
+
+    ply, info_path = work / "fit2.ply", work / "fit2.json"
+    t0 = stages.start("fit #2 (conditional)")
+    if ply.is_file() and info_path.is_file():
+        stages.done()
+        return read_ply(ply), _read_json(info_path) | {"skipped": True}
+    build = config.capture_build
+    fit = fit2_config(config.fit, build)
+    views = [View(v.name, v.image.to(device), v.camera.to(device), v.mask.to(device)) for v in _world_views(dataset.views, sim)]
+    train, test = PosedImages(views).split(config.capture.holdout_every)
+    _, extent = scene_extent(train)
+    g1 = _fit1_gaussians(work)
+    sh = torch.zeros(len(g1), num_sh_coeffs(fit.sh_degree), 3)
+    sh[:, 0] = g1.sh[:, 0]  # band 0 only: higher bands do not follow the frame's rotation
+    source = GaussianSet(sim.points(g1.means.double()).float(), g1.quats, g1.log_scales, g1.logit_opacities, sh)
+    v, f = mesh
+    seeds = seed_on_mesh(v, f, source, build, config.garment)
+    vt, ft = torch.from_numpy(np.asarray(v)).float(), torch.from_numpy(np.asarray(f)).long()
+    occluder = _occluder(surface)
+    render = copy.deepcopy(config.render)
+    render.background = (0.0, 0.0, 0.0)
+    info = {"seeds": len(seeds), "iterations": fit.iterations, "conditional": build.fit2_conditional}
+    runs = [("conditional" if build.fit2_conditional else "unconditional", build.fit2_conditional)]
+    if compare_unconditional and build.fit2_conditional:
+        runs.append(("unconditional", False))
+    result = None
+    for label, conditional in runs:
+        t_run = time.perf_counter()
+        trainer = ConditionalTrainer(seeds, train, fit, extent, vt, ft, occluder, build, conditional, render, device)
+        _train(trainer, fit.iterations, f"fit #2 ({label})", stages.show)
+        held = trainer.evaluate(test)
+        info[f"psnr_heldout_{label}"] = held[0]
+        info[f"ssim_heldout_{label}"] = held[1]
+        info[f"psnr_garment_heldout_{label}"] = held[2]
+        info[f"psnr_visible_{label}"] = visible_psnr(trainer, test, vt, ft, occluder)
+        info[f"minutes_{label}"] = (time.perf_counter() - t_run) / 60
+        if result is None:
+            result = trainer.gaussians().to("cpu")
+            info["psnr_heldout"] = held[0]
+            info["stage_minutes"] = (time.perf_counter() - t0) / 60
+    write_ply(ply, result, comment="splatwear capture fit #2 (avatar world)")
+    _write_json(info_path, info)
+    stages.done()
+    return result, info
+
+
+def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, body, mesh, gaussians, report: dict,
+                   overwrite: bool, stages: _Stages) -> dict:  # fmt: skip
+    from PIL import Image
+
+    from splatwear.capture.cleanup import clean_gaussians, mesh_checks
+    from splatwear.garment.asset import Garment, save_garment
+    from splatwear.garment.binding import bind_gaussians
+    from splatwear.garment.body_gaussians import body_gaussians
+    from splatwear.garment.importer import kind_material
+    from splatwear.garment.preview import preview_strip
+
+    t0 = stages.start("cleanup and garment")
+    v, f = (np.asarray(x) for x in mesh)
+    kept, counts = clean_gaussians(gaussians, v, f, config.capture_build)
+    if len(kept) == 0:
+        raise SplatwearError("cleanup removed every Gaussian: check the masks and the fit")
+    vt, ft = torch.from_numpy(v).float(), torch.from_numpy(f).long()
+    binding = bind_gaussians(vt, ft, kept)
+    hint, material, _ = kind_material(kind, config)
+    checks = mesh_checks(v, f, surface)
+    minutes = sum(float(s.get("stage_minutes", 0.0)) for s in report["stages"].values())
+    meta = {"capture": {"dataset": report["dataset"], "world": report["stages"]["world"].get("matrix"), "cleanup": counts, "mesh": checks}}
+    garment = Garment(name, kind, hint, vt, ft, kept, binding, material, "captured", meta)
+    path = save_garment(garment, out, overwrite=overwrite)
+    strip = preview_strip([kept], body_gaussians(body, "cpu", config.garment, config.body)[0], size=config.capture_build.turntable_size)
+    handle, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".png", dir=path)
+    os.close(handle)
+    Image.fromarray(strip).save(tmp)
+    publish(tmp, path / "turntable.png")
+    minutes += (time.perf_counter() - t0) / 60
+    fit2 = report["stages"]["fit2"]
+    summary = {"garment": str(path), "name": name, "layer_hint": hint, "material": material, "cleanup": counts, "mesh": checks,
+               "gaussians": len(kept), "psnr_heldout": fit2.get("psnr_heldout"), "minutes": minutes,
+               "psnr_visible_conditional": fit2.get("psnr_visible_conditional"),
+               "psnr_visible_unconditional": fit2.get("psnr_visible_unconditional")}  # fmt: skip
+    _write_json(path / "capture.json", {**report, **summary})
+    stages.done()
+    return summary

@@ -1,0 +1,248 @@
+"""The template-mesh fit (paper §3.2): a crop of the avatar's body chosen by the garment kind,
+remeshed, then moved by Adam onto a point cloud (the fit-#1 Gaussians, or any scan).
+
+Template: the kind's cut of the anny rest surface (:func:`~splatwear.garment.procedural.garment_mesh`:
+hem, neckline, sleeve ends or armholes), remeshed to ``template_vertices`` and offset
+``template_clearance`` off the skin (``template_drape`` of the torso hanging straight). Its
+openings (neck, hem, sleeves) are boundary loops, so they stay open through the fit.
+
+Loss per step, on the vertex positions X (metres):
+
+- **Chamfer**, both directions: each point p (opacity o ≥ ``template_min_opacity``) to its
+  closest point on the mesh, opacity-weighted, and ``template_samples`` area-uniform samples of
+  the mesh to their nearest point; each distance through √(d² + ε²) (ε = 1 mm) in cm;
+- **area**: mean (A / median A − 1)² over triangles;
+- **angle**: mean (cos θ − ½)² over the three angles of every triangle (60° is best);
+- **normal consistency**: mean 1 − n_a · n_b over interior edges;
+- **edge length**: mean (ℓ / median ℓ − 1)²;
+- **outside the body**: mean max(0, c − sd)² in cm² with sd the signed distance of a vertex to
+  the rest skin (nearest point and smooth normal held per step) and c = ``outside_clearance``.
+
+Adam with the rate decaying exponentially to a tenth. A final sliver pass
+(:func:`~splatwear.garment.remesh.improve_slivers`) on the fitted surface keeps every angle above
+the remesher's minimum.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+from splatwear.config import CaptureBuildConfig, GarmentConfig
+from splatwear.errors import SplatwearError
+from splatwear.garment.geometry import SurfaceProjector, mesh_quality, unique_edges
+from splatwear.progress import progress
+
+__all__ = ["template_mesh", "fit_template", "mesh_losses", "chamfer_mm", "TEMPLATE_KINDS"]
+
+TEMPLATE_KINDS = ("tee", "longsleeve", "singlet", "vest", "hoodie")
+
+
+def template_mesh(surface, kind: str, config: CaptureBuildConfig, garment: GarmentConfig | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The template of ``kind`` on a :class:`~splatwear.garment.procedural.BodySurface`:
+    vertices (V, 3) m and triangles (F, 3)."""
+    from splatwear.garment.procedural import garment_mesh
+
+    if kind not in TEMPLATE_KINDS:
+        raise SplatwearError(f"unknown garment kind {kind!r} for a capture (known: {', '.join(TEMPLATE_KINDS)})")
+    if not 1000 <= config.template_vertices <= 2500:
+        raise SplatwearError(f"capture_build.template_vertices must be in 1000–2500, got {config.template_vertices}")
+    v, f, _ = garment_mesh(surface, kind, config.template_clearance, garment or GarmentConfig(), config.template_vertices,
+                           drape=config.template_drape)  # fmt: skip
+    return v, f
+
+
+def _interior_edge_pairs(triangles: np.ndarray) -> np.ndarray:
+    """(E, 2) the two triangles of every interior edge."""
+    _, face_edge, count = unique_edges(triangles)
+    flat = face_edge.ravel()
+    order = np.argsort(flat, kind="stable")
+    faces = order // 3
+    keys = flat[order]
+    first = np.r_[True, keys[1:] != keys[:-1]]
+    start = np.flatnonzero(first)
+    pairs = [(faces[s], faces[s + 1]) for s in start if s + 1 < len(keys) and keys[s + 1] == keys[s]]
+    return np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+
+
+def mesh_losses(x: torch.Tensor, triangles: torch.Tensor, edges: torch.Tensor, pairs: torch.Tensor) -> dict[str, torch.Tensor]:
+    """The shape regularisers of the module docstring for vertices ``x`` (V, 3): area, angle,
+    normal consistency and edge length (dimensionless)."""
+    a, b, c = x[triangles[:, 0]], x[triangles[:, 1]], x[triangles[:, 2]]
+    cross = torch.linalg.cross(b - a, c - a)
+    area = 0.5 * cross.norm(dim=1)
+    normals = cross / (2 * area[:, None]).clamp(min=1e-12)
+    cos = []
+    for p, q, r in ((a, b, c), (b, c, a), (c, a, b)):
+        u, w = q - p, r - p
+        cos.append((u * w).sum(1) / (u.norm(dim=1) * w.norm(dim=1)).clamp(min=1e-12))
+    cos = torch.stack(cos, 1)
+    length = (x[edges[:, 0]] - x[edges[:, 1]]).norm(dim=1)
+    return {
+        "area": ((area / area.median().clamp(min=1e-12) - 1) ** 2).mean(),
+        "angle": ((cos - 0.5) ** 2).mean(),
+        "normal": (1 - (normals[pairs[:, 0]] * normals[pairs[:, 1]]).sum(1)).mean() if len(pairs) else x.new_zeros(()),
+        "edge": ((length / length.median().clamp(min=1e-12) - 1) ** 2).mean(),
+    }
+
+
+class _SmoothSolve(torch.autograd.Function):
+    """x = M⁻¹ u for the symmetric positive definite M = I + λ L (its LU factors given); the
+    backward pass is the same solve."""
+
+    @staticmethod
+    def forward(ctx, u, factor):
+        ctx.factor = factor
+        return torch.from_numpy(factor.solve(u.detach().numpy()))
+
+    @staticmethod
+    def backward(ctx, grad):
+        return torch.from_numpy(ctx.factor.solve(grad.contiguous().numpy())), None
+
+
+def _smoothing_factor(num_vertices: int, edges: np.ndarray, strength: float):
+    """LU factors of I + λ L, L the graph Laplacian (degree − adjacency) of the mesh edges."""
+    from scipy.sparse import coo_matrix, diags, identity
+    from scipy.sparse.linalg import splu
+
+    i, j = edges[:, 0], edges[:, 1]
+    adjacency = coo_matrix((np.ones(2 * len(edges)), (np.r_[i, j], np.r_[j, i])), shape=(num_vertices, num_vertices)).tocsr()
+    degree = np.asarray(adjacency.sum(1)).ravel()
+    laplacian = diags(degree) - adjacency
+    return splu((identity(num_vertices) + strength * laplacian).tocsc())
+
+
+def _laplacian(x: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """L x (V, 3) for the graph Laplacian of ``edges``: degree · x_i − Σ neighbours."""
+    out = np.zeros_like(x)
+    np.add.at(out, edges[:, 0], x[edges[:, 0]] - x[edges[:, 1]])
+    np.add.at(out, edges[:, 1], x[edges[:, 1]] - x[edges[:, 0]])
+    return out
+
+
+def _face_normals(x: torch.Tensor, triangles: torch.Tensor) -> torch.Tensor:
+    a, b, c = x[triangles[:, 0]], x[triangles[:, 1]], x[triangles[:, 2]]
+    return torch.nn.functional.normalize(torch.linalg.cross(b - a, c - a), dim=1)
+
+
+def visible_depth(covariances: torch.Tensor, opacities: torch.Tensor, normals: torch.Tensor) -> torch.Tensor:
+    """How far (N,) m in front of its centre a Gaussian's visible edge lies along the unit
+    ``normals`` (N, 3): where its footprint o·exp(−r²/2σ²) falls to ½, r = σ √(2 ln 2o) with
+    σ² = nᵀ Σ n (0 for o ≤ ½). A 3DGS fit puts opaque Gaussians about that far behind the
+    silhouettes it reproduces."""
+    sigma = torch.sqrt(torch.einsum("ni,nij,nj->n", normals, covariances, normals).clamp(min=0))
+    return sigma * torch.sqrt((2 * torch.log(2 * opacities.clamp(min=0.5))).clamp(min=0))
+
+
+def _robust_cm(d2: torch.Tensor) -> torch.Tensor:
+    return 100.0 * torch.sqrt(d2 + 1e-6)
+
+
+def fit_template(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarray, opacities: np.ndarray | None,
+                 config: CaptureBuildConfig, surface=None, covariances: np.ndarray | None = None,
+                 show_progress: bool | None = None) -> tuple[np.ndarray, np.ndarray, dict]:  # fmt: skip
+    """Fit the template (V, 3) / (F, 3) to ``points`` (N, 3) with ``opacities`` (N,) (None: all
+    1) by the losses of the module docstring; ``surface`` (a ``BodySurface``) enables the
+    outside-the-body term. With ``covariances`` (N, 3, 3) the points are Gaussians, whose
+    visible edge lies in front of their centre (:func:`visible_depth`): each is compared with
+    the mesh moved that far inward along its outward normal. Returns the fitted vertices and
+    triangles (a final sliver pass may change the count slightly) and a report (final loss
+    terms, mesh quality)."""
+    from splatwear.garment.remesh import improve_slivers, surface_projection
+
+    points = np.asarray(points, dtype=np.float64)
+    weights = np.ones(len(points)) if opacities is None else np.asarray(opacities, dtype=np.float64)
+    keep = weights >= config.template_min_opacity
+    points, weights = points[keep], weights[keep]
+    cov = None if covariances is None else torch.from_numpy(np.asarray(covariances, dtype=np.float64)[keep])
+    if len(points) < 100:
+        raise SplatwearError(f"only {len(points)} points with opacity ≥ {config.template_min_opacity} to fit the template to")
+    rng = np.random.default_rng(config.seed)
+    f_np = np.asarray(triangles, dtype=np.int64)
+    f = torch.from_numpy(f_np)
+    edges = torch.from_numpy(unique_edges(f_np)[0])
+    pairs = torch.from_numpy(_interior_edge_pairs(f_np))
+    # Adam on u = (I + λL) X, X = (I + λL)⁻¹ u: each step moves smooth patches of the surface, so
+    # noisy points do not crumple it (Nicolet et al. 2021, "Large steps in inverse rendering").
+    factor = _smoothing_factor(len(vertices), edges.numpy(), config.template_smoothing)
+    x0 = np.asarray(vertices, dtype=np.float64)
+    u = torch.tensor(x0 + config.template_smoothing * _laplacian(x0, edges.numpy()), requires_grad=True)
+    optimiser = torch.optim.Adam([u], lr=config.template_lr)
+    tree = cKDTree(points)
+    pts = torch.from_numpy(points)
+    w = torch.from_numpy(weights)
+    n_iter = int(config.template_iterations)
+    batch = min(len(points), config.template_samples)
+    terms: dict[str, float] = {}
+    for it in progress(range(n_iter), "template fit", total=n_iter, enabled=show_progress):
+        for group in optimiser.param_groups:
+            group["lr"] = config.template_lr * 0.1 ** (it / max(1, n_iter - 1))
+        x = _SmoothSolve.apply(u, factor)
+        xv = x.detach().numpy()
+        # points → mesh: closest point on the nearest triangle (held), distance differentiable
+        pick = rng.choice(len(points), size=batch, replace=False) if batch < len(points) else np.arange(len(points))
+        _, tri, bary = SurfaceProjector(xv, f_np, k=8).project(points[pick])
+        bary_t = torch.from_numpy(bary)
+        tri_t = torch.from_numpy(tri)
+        on_mesh = (bary_t[:, :, None] * x[f[tri_t]]).sum(1)
+        normals = _face_normals(x.detach(), f)
+        if cov is not None:
+            on_mesh = on_mesh - visible_depth(cov[pick], w[pick], normals[tri_t])[:, None] * normals[tri_t]
+        d_pm = ((on_mesh - pts[pick]) ** 2).sum(1)
+        # mesh → points: area-uniform samples to their nearest point
+        a, b, c = (xv[f_np[:, i]] for i in range(3))
+        area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+        t = rng.choice(len(f_np), size=config.template_samples, p=area / area.sum())
+        r1, r2 = np.sqrt(rng.random(len(t))), rng.random(len(t))
+        sb = torch.from_numpy(np.stack([1 - r1, r1 * (1 - r2), r1 * r2], 1))
+        samples = (sb[:, :, None] * x[f[torch.from_numpy(t)]]).sum(1)
+        _, nearest = tree.query(samples.detach().numpy())
+        nearest = torch.from_numpy(nearest)
+        if cov is not None:
+            t_t = torch.from_numpy(t)
+            samples = samples - visible_depth(cov[nearest], w[nearest], normals[t_t])[:, None] * normals[t_t]
+        d_mp = ((samples - pts[nearest]) ** 2).sum(1)
+        chamfer = (w[pick] * _robust_cm(d_pm)).sum() / w[pick].sum() + _robust_cm(d_mp).mean()
+        shape = mesh_losses(x, f, edges, pairs)
+        loss = config.weight_chamfer * chamfer + config.weight_area * shape["area"] + config.weight_angle * shape["angle"] \
+            + config.weight_normal * shape["normal"] + config.weight_edge * shape["edge"]  # fmt: skip
+        outside = x.new_zeros(())
+        if surface is not None and config.weight_outside:
+            _, q, n, _ = surface.signed_distance(xv)
+            sd = ((x - torch.from_numpy(q)) * torch.from_numpy(n)).sum(1)
+            outside = (100.0 * torch.relu(config.outside_clearance - sd)).pow(2).mean()
+            loss = loss + config.weight_outside * outside
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        terms = {"loss": float(loss.detach()), "chamfer_cm": float(chamfer.detach()) / 2, "outside": float(outside.detach()),
+                 **{k: float(v.detach()) for k, v in shape.items()}}  # fmt: skip
+    v_out = factor.solve(u.detach().numpy())
+    v_out, f_out = improve_slivers(v_out, f_np, surface_projection(v_out, f_np), GarmentConfig().remesh_min_angle_deg)
+    quality = mesh_quality(v_out, f_out)
+    return v_out, f_out, {"iterations": n_iter, "points": int(len(points)), "final": terms, "quality": quality}
+
+
+def _surface_samples(vertices: np.ndarray, triangles: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    from splatwear.garment.sampling import uniform_surface_sample
+
+    return uniform_surface_sample(vertices, triangles, n, rng)[0]
+
+
+def chamfer_mm(a_vertices: np.ndarray, a_triangles: np.ndarray, b_vertices: np.ndarray, b_triangles: np.ndarray,
+               samples: int = 20_000, seed: int = 0) -> dict:  # fmt: skip
+    """Symmetric surface Chamfer distance between two meshes: the mean distance (mm) of
+    ``samples`` area-uniform points of each to the other surface, both directions and their
+    mean (``chamfer_mm``), and the 95th percentiles."""
+    rng = np.random.default_rng(seed)
+    out = {}
+    for name, (sv, sf), (tv, tf) in (("a_to_b", (a_vertices, a_triangles), (b_vertices, b_triangles)),
+                                     ("b_to_a", (b_vertices, b_triangles), (a_vertices, a_triangles))):  # fmt: skip
+        p = _surface_samples(np.asarray(sv, np.float64), np.asarray(sf, np.int64), samples, rng)
+        q, _, _ = SurfaceProjector(np.asarray(tv, np.float64), np.asarray(tf, np.int64), k=16).project(p)
+        d = 1e3 * np.linalg.norm(p - q, axis=1)
+        out[f"{name}_mm"] = float(d.mean())
+        out[f"{name}_p95_mm"] = float(np.percentile(d, 95))
+    out["chamfer_mm"] = 0.5 * (out["a_to_b_mm"] + out["b_to_a_mm"])
+    return out

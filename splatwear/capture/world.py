@@ -1,0 +1,209 @@
+"""From a capture's frame (wherever SfM put it) into the avatar's world (metres, Y up, the
+avatar on y = 0 facing +Z): a similarity x_world = s R x + t.
+
+1. **Up** from the cameras: a handheld orbit of an upright object keeps the cameras roughly on
+   horizontal circles, so the direction of least spread of the camera centres is vertical; its
+   sign is the one the cameras' own up vectors (−y of OpenCV cameras) agree with.
+2. **Scale, rotation about up, translation**: the capture's points (SfM points of garment and
+   mannequin, else the opaque fit-#1 Gaussians) are aligned to the avatar's mannequin surface
+   (its rest torso, neck and upper arms) by trimmed ICP. Points inside the garment masks in
+   at least half the views that see them are the garment's (which lies a looseness outside
+   the mannequin) and are left out when at least 50 others remain. Start from the scale that
+   matches the points' height span to the mannequin's and the centres matched, try
+   ``world_yaw_starts`` yaws, and at each step solve the closed-form least-squares similarity
+   restricted to a rotation about up over the ``world_trim`` fraction of points nearest the
+   surface. The start with the smallest trimmed RMS residual wins; the report keeps the best
+   residual of a yaw at least 30° away, to show how clear the choice was.
+
+Or from the user: ``--height`` (the mannequin's height span in metres: the scale, with the
+automatic yaw and translation) or a full 4×4 ``--transform``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from splatwear.config import CaptureBuildConfig
+from splatwear.core import Camera
+from splatwear.errors import SplatwearError
+from splatwear.garment.geometry import SurfaceProjector
+
+__all__ = ["Similarity", "up_from_cameras", "rotation_onto_y", "align_to_avatar", "mannequin_surface", "MANNEQUIN_PARTS"]
+
+MANNEQUIN_PARTS = ("torso", "neck", "upperarm_l", "upperarm_r")
+
+
+@dataclass
+class Similarity:
+    """x' = scale · rotation @ x + translation (rotation (3, 3) orthonormal, translation (3,) m)."""
+
+    scale: float
+    rotation: np.ndarray
+    translation: np.ndarray
+
+    @classmethod
+    def identity(cls) -> "Similarity":
+        return cls(1.0, np.eye(3), np.zeros(3))
+
+    @classmethod
+    def from_matrix(cls, matrix) -> "Similarity":
+        """From a 4×4 matrix [s R | t; 0 0 0 1]; refuses shears and reflections."""
+        m = np.asarray(matrix, dtype=np.float64)
+        if m.shape != (4, 4) or not np.allclose(m[3], [0, 0, 0, 1]) or not np.isfinite(m).all():
+            raise SplatwearError("--transform must be a 4×4 similarity matrix [sR | t; 0 0 0 1]")
+        a = m[:3, :3]
+        scale = float(np.cbrt(np.linalg.det(a)))
+        if scale <= 0:
+            raise SplatwearError("--transform has a reflection or zero scale (det ≤ 0)")
+        rot = a / scale
+        if not np.allclose(rot @ rot.T, np.eye(3), atol=1e-4):
+            raise SplatwearError("--transform is not a similarity (its 3×3 part is not a scaled rotation)")
+        return cls(scale, rot, m[:3, 3].copy())
+
+    def matrix(self) -> np.ndarray:
+        m = np.eye(4)
+        m[:3, :3] = self.scale * self.rotation
+        m[:3, 3] = self.translation
+        return m
+
+    def then(self, other: "Similarity") -> "Similarity":
+        """``other`` applied after ``self``."""
+        return Similarity(other.scale * self.scale, other.rotation @ self.rotation,
+                          other.scale * other.rotation @ self.translation + other.translation)  # fmt: skip
+
+    def inverse(self) -> "Similarity":
+        rt = self.rotation.T
+        return Similarity(1.0 / self.scale, rt, -rt @ self.translation / self.scale)
+
+    def points(self, x):
+        """Apply to points (N, 3) (numpy or torch; the type and dtype are kept)."""
+        if isinstance(x, torch.Tensor):
+            a = torch.from_numpy(self.scale * self.rotation).to(x)
+            return x @ a.T + torch.from_numpy(self.translation).to(x)
+        return np.asarray(x) @ (self.scale * self.rotation).T + self.translation
+
+    def camera(self, camera: Camera) -> Camera:
+        """The same camera in the new frame: world→camera becomes diag(s, s, s, 1)·V·T⁻¹, whose
+        camera coordinates are s times the old ones (pixels unchanged), so R stays orthonormal."""
+        view = camera.viewmat.double().cpu().numpy()
+        new = np.diag([self.scale, self.scale, self.scale, 1.0]) @ view @ np.linalg.inv(self.matrix())
+        return Camera(torch.from_numpy(new), camera.K, camera.width, camera.height, camera.model,
+                      camera.distortion).to(camera.device)  # fmt: skip
+
+    def to_dict(self) -> dict:
+        return {"scale": self.scale, "rotation": self.rotation.tolist(), "translation": self.translation.tolist()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Similarity":
+        return cls(float(d["scale"]), np.asarray(d["rotation"], dtype=np.float64), np.asarray(d["translation"], dtype=np.float64))
+
+
+def up_from_cameras(cameras: list[Camera]) -> np.ndarray:
+    """Unit up vector (3,) of the capture frame: the least-spread direction of the camera centres
+    when they spread clearly less along it than across, else the mean camera up; signed by the
+    cameras' up vectors (−y of OpenCV cameras)."""
+    if len(cameras) < 3:
+        raise SplatwearError("at least 3 cameras are needed to find the up direction")
+    centres = np.stack([c.centre.double().cpu().numpy() for c in cameras])
+    ups = np.stack([-c.viewmat[1, :3].double().cpu().numpy() for c in cameras])
+    mean_up = ups.mean(0)
+    values, vectors = np.linalg.eigh(np.cov((centres - centres.mean(0)).T))
+    up = vectors[:, 0] if values[0] < 0.5 * values[1] else mean_up / max(np.linalg.norm(mean_up), 1e-12)
+    return up if up @ mean_up >= 0 else -up
+
+
+def rotation_onto_y(up: np.ndarray) -> np.ndarray:
+    """Rotation (3, 3) taking the unit vector ``up`` onto +Y (the shortest arc)."""
+    u = np.asarray(up, dtype=np.float64) / np.linalg.norm(up)
+    y = np.array([0.0, 1.0, 0.0])
+    axis = np.cross(u, y)
+    s, c = np.linalg.norm(axis), float(u @ y)
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    k = axis / s
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + s * kx + (1 - c) * kx @ kx
+
+
+def _yaw(theta: float) -> np.ndarray:
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _yaw_similarity(p: np.ndarray, q: np.ndarray, fixed_scale: float | None) -> tuple[float, float, np.ndarray]:
+    """Least-squares (scale, yaw, translation) with s R_y(yaw) p + t ≈ q (closed form)."""
+    pc, qc = p - p.mean(0), q - q.mean(0)
+    a = float((qc[:, 0] * pc[:, 0] + qc[:, 2] * pc[:, 2]).sum())
+    b = float((qc[:, 0] * pc[:, 2] - qc[:, 2] * pc[:, 0]).sum())
+    theta = math.atan2(b, a)
+    rp = pc @ _yaw(theta).T
+    scale = fixed_scale if fixed_scale is not None else float((qc * rp).sum() / max((pc * pc).sum(), 1e-30))
+    t = q.mean(0) - scale * p.mean(0) @ _yaw(theta).T
+    return scale, theta, t
+
+
+def mannequin_surface(surface) -> tuple[np.ndarray, np.ndarray]:
+    """The avatar's rest mannequin (torso, neck, upper arms) from a
+    :class:`~splatwear.garment.procedural.BodySurface`: vertices (V, 3), triangles (F, 3)."""
+    from splatwear.body.parts import part_index
+
+    keep = np.isin(surface.outer_triangle_part, [part_index(p) for p in MANNEQUIN_PARTS])
+    return surface.vertices, surface.outer_triangles[keep]
+
+
+def align_to_avatar(points: np.ndarray, cameras: list[Camera], surface, config: CaptureBuildConfig,
+                    height: float | None = None, on_garment: np.ndarray | None = None) -> tuple[Similarity, dict]:  # fmt: skip
+    """The similarity from the capture frame into the avatar's world (see the module
+    docstring) and a report: up vector, starting scale, the chosen yaw, the trimmed RMS
+    residual (m) of the best and second-best distinct yaw, and the scale.
+
+    ``points`` (N, 3) in the capture frame; ``height`` (m): the mannequin's height span, which
+    fixes the scale instead of fitting it; ``on_garment`` (N,) bool marks points on the garment
+    (inside the masks), which the ICP leaves out when at least 50 others remain."""
+    points = np.asarray(points, dtype=np.float64)
+    if on_garment is not None and int((~on_garment).sum()) >= 50:
+        points = points[~on_garment]
+    if len(points) < 50:
+        raise SplatwearError(f"only {len(points)} points to align the capture with the avatar (need ≥ 50)")
+    up = up_from_cameras(cameras)
+    level = rotation_onto_y(up)
+    p = points @ level.T
+    mv, mf = mannequin_surface(surface)
+    used = np.unique(mf)
+    lo, hi = np.percentile(p[:, 1], [1, 99])
+    m_lo, m_hi = np.percentile(mv[used, 1], [1, 99])
+    span = (m_hi - m_lo) if height is None else float(height)
+    if height is not None and not 0.05 < height < 5.0:
+        raise SplatwearError(f"--height must be the mannequin's height in metres (0.05–5), got {height}")
+    scale0 = span / max(hi - lo, 1e-9)
+    projector = SurfaceProjector(mv, mf, k=10)
+    target_centre = np.array([np.median(mv[used, 0]), 0.5 * (m_lo + m_hi), np.median(mv[used, 2])])
+    source_centre = np.array([np.median(p[:, 0]), 0.5 * (lo + hi), np.median(p[:, 2])])
+    keep = max(10, int(config.world_trim * len(p)))
+    results = []
+    for k in range(config.world_yaw_starts):
+        theta = 2 * math.pi * k / config.world_yaw_starts
+        scale = scale0
+        t = target_centre - scale * source_centre @ _yaw(theta).T
+        for _ in range(config.world_iterations):
+            x = scale * p @ _yaw(theta).T + t
+            q, _, _ = projector.project(x)
+            near = np.argsort(np.linalg.norm(x - q, axis=1))[:keep]
+            scale, theta, t = _yaw_similarity(p[near], q[near], None if height is None else scale0)
+        x = scale * p @ _yaw(theta).T + t
+        d = np.linalg.norm(x - projector.project(x)[0], axis=1)
+        rms = float(np.sqrt(np.mean(np.sort(d)[:keep] ** 2)))
+        results.append((rms, theta % (2 * math.pi), scale, t))
+    results.sort(key=lambda r: r[0])
+    best = results[0]
+    other = [r for r in results[1:] if abs((r[1] - best[1] + math.pi) % (2 * math.pi) - math.pi) > math.radians(30)]
+    level_sim = Similarity(1.0, level, np.zeros(3))
+    sim = level_sim.then(Similarity(best[2], _yaw(best[1]), best[3]))
+    report = {"up_in_capture": up.tolist(), "start_scale": scale0, "scale": best[2], "yaw_deg": math.degrees(best[1]),
+              "trimmed_rms_m": best[0], "second_yaw_rms_m": other[0][0] if other else None,
+              "points": int(len(points)), "height_given": height}  # fmt: skip
+    return sim, report
