@@ -31,6 +31,7 @@ def register(subparsers, common) -> None:
     parser.add_argument("--method", default=None, choices=["ours", "ours_paper", "naive", "single_view_visible", "single_view_processed", "levelset_inside", "levelset_exact"], help="layer method of demo.mp4 (default: ours)")
     parser.add_argument("--out", default="splatwear-demo", help="output folder (default: splatwear-demo)")
     parser.add_argument("--scale", default=None, choices=["cpu", "paper"], help="Gaussian counts: cpu (default) or paper (slow to build on a CPU)")
+    parser.add_argument("--wardrobe", action="append", default=[], metavar="DIR", help="also let --garments name every *.garment directory in DIR by its stem (repeatable)")
     parser.set_defaults(handler=_demo)
 
 
@@ -181,6 +182,11 @@ def _demo(args, config) -> int:
     if args.joint_map:
         config.motion.joint_map = args.joint_map
     garments = parse_garments(args.garments if args.garments is not None else sc.demo_garments)
+    if args.wardrobe:
+        from splatwear.app.commands import wardrobe_items
+
+        items = wardrobe_items(sc.scale, args.wardrobe)
+        garments = [items.get(name, name) for name in garments]
     width, height = parse_resolution(args.resolution) if args.resolution else tuple(sc.demo_resolution)
     summary = run_demo(
         config, args.device, Path(args.out), garments, args.motion or sc.demo_motion,

@@ -1,0 +1,53 @@
+"""Conditional rendering: visible triangles from the id map, hidden Gaussians not drawn."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from splatwear.capture.conditional import ConditionalTrainer, fit2_config, seed_on_mesh, visible_triangles
+from splatwear.capture.dataset import View
+from splatwear.config import CaptureBuildConfig, FitConfig
+from splatwear.core import Camera
+
+
+def _two_sheets():
+    """Two squares 1 m wide facing +z, at z = 0.5 (front) and z = 0 (back)."""
+    v = torch.tensor([[-0.5, -0.5, 0.5], [0.5, -0.5, 0.5], [0.5, 0.5, 0.5], [-0.5, 0.5, 0.5],
+                      [-0.5, -0.5, 0.0], [0.5, -0.5, 0.0], [0.5, 0.5, 0.0], [-0.5, 0.5, 0.0]])  # fmt: skip
+    f = torch.tensor([[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]])
+    return v, f
+
+
+def test_visible_triangles_with_and_without_an_occluder():
+    v, f = _two_sheets()
+    front = Camera.look_at((0, 0, 2.5), (0, 0, 0), 32, 32, fov_y_deg=20.0)
+    back = Camera.look_at((0, 0, -2.5), (0, 0, 0), 32, 32, fov_y_deg=20.0)
+    assert visible_triangles(v, f, None, front).tolist() == [True, True, False, False]
+    assert visible_triangles(v, f, None, back).tolist() == [False, False, True, True]
+    wall = (v[:4] + torch.tensor([0, 0, 0.3]), torch.tensor([[0, 1, 2], [0, 2, 3]]))
+    assert not visible_triangles(v, f, wall, front).any()
+
+
+def test_hidden_gaussians_are_not_drawn_and_get_no_gradient():
+    v, f = _two_sheets()
+    cam = Camera.look_at((0, 0, 2.5), (0, 0, 0), 24, 24, fov_y_deg=20.0)
+    build = CaptureBuildConfig(fit2_spacing=0.05, fit2_iterations=2)
+    from splatwear.splat import GaussianSet
+    from splatwear.splat.sh import rgb_to_sh0
+
+    source = GaussianSet(torch.zeros(1, 3), torch.tensor([[1.0, 0, 0, 0]]), torch.full((1, 3), -3.0), torch.zeros(1),
+                         rgb_to_sh0(torch.tensor([[0.8, 0.2, 0.1]]))[:, None, :].repeat(1, 16, 1))  # fmt: skip
+    seeds = seed_on_mesh(v.numpy().astype(np.float64), f.numpy(), source, build)
+    assert 400 <= len(seeds) <= round(2.0 / 0.05**2)  # area / spacing² asked; Poisson-disc packing stops earlier
+    view = View("v0", torch.full((24, 24, 3), 0.5), cam, torch.ones(24, 24))
+    trainer = ConditionalTrainer(seeds, [view], fit2_config(FitConfig(), build), 2.0, v, f, None, build)
+    shown = trainer.opacities(view) > 0
+    on_back = seeds.means[:, 2] < 0.25
+    assert 0 < int(on_back.sum()) < len(seeds)
+    assert bool(shown[~on_back].all()) and not bool(shown[on_back].any())
+    trainer.step()
+    assert float(trainer.params["sh_dc"].grad[on_back].abs().max()) == 0.0
+    assert float(trainer.params["sh_dc"].grad[~on_back].abs().max()) > 0.0
+    plain = ConditionalTrainer(seeds, [view], fit2_config(FitConfig(), build), 2.0, v, f, None, build, conditional=False)
+    assert bool((plain.opacities(view) > 0).all())

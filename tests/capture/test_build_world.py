@@ -1,0 +1,76 @@
+"""Capture frame → avatar world: similarities, up from the cameras, alignment to the mannequin."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from splatwear.capture.world import Similarity, rotation_onto_y, up_from_cameras
+from splatwear.core import Camera
+from splatwear.errors import SplatwearError
+
+
+def _random_similarity(seed: int) -> Similarity:
+    from splatwear.capture.synth import random_similarity
+
+    return Similarity(*random_similarity(np.random.default_rng(seed)))
+
+
+def test_similarity_matrix_inverse_and_composition():
+    a, b = _random_similarity(1), _random_similarity(2)
+    x = np.random.default_rng(0).normal(size=(20, 3))
+    assert np.allclose(Similarity.from_matrix(a.matrix()).points(x), a.points(x))
+    assert np.allclose(a.inverse().points(a.points(x)), x)
+    assert np.allclose(a.then(b).points(x), b.points(a.points(x)))
+    assert np.allclose(Similarity.from_dict(a.to_dict()).matrix(), a.matrix())
+    shear = np.eye(4)
+    shear[0, 1] = 0.5
+    with pytest.raises(SplatwearError):
+        Similarity.from_matrix(shear)
+    with pytest.raises(SplatwearError):
+        Similarity.from_matrix(np.diag([1.0, 1.0, -1.0, 1.0]))
+
+
+def test_cameras_follow_the_similarity():
+    sim = _random_similarity(3)
+    cam = Camera.look_at((0.4, 0.3, 1.5), (0, 0, 0), 40, 30, fov_y_deg=50.0)
+    x = torch.randn(30, 3, dtype=torch.float64) * 0.2
+    uv, z = cam.project(x.float())
+    uv2, z2 = sim.camera(cam).project(torch.from_numpy(sim.points(x.numpy())).float())
+    assert torch.allclose(uv, uv2, atol=1e-3) and torch.allclose(z * sim.scale, z2, rtol=1e-4)
+
+
+def test_up_from_an_orbit_in_any_frame():
+    from splatwear.capture.synth import orbit_cameras
+    from splatwear.config import SynthCaptureConfig
+
+    cams = orbit_cameras(torch.zeros(3), SynthCaptureConfig(views_per_ring=8), np.random.default_rng(0))
+    sim = _random_similarity(4)
+    moved = [sim.camera(c) for c in cams]
+    up = up_from_cameras(moved)
+    assert math.degrees(math.acos(min(1.0, up @ sim.rotation[:, 1]))) < 2.0
+    assert np.allclose(rotation_onto_y(up) @ up, [0, 1, 0])
+
+
+def test_mannequin_points_align_back_onto_the_avatar():
+    from splatwear.body import Body
+    from splatwear.capture.synth import orbit_cameras
+    from splatwear.capture.world import align_to_avatar, mannequin_surface
+    from splatwear.config import CaptureBuildConfig, SynthCaptureConfig
+    from splatwear.garment.procedural import BodySurface
+    from splatwear.garment.sampling import uniform_surface_sample
+
+    surface = BodySurface(Body())
+    mv, mf = mannequin_surface(surface)
+    rng = np.random.default_rng(0)
+    points = uniform_surface_sample(mv, mf, 800, rng)[0] + rng.normal(0, 0.002, (800, 3))
+    true = _random_similarity(5)
+    centre = torch.from_numpy(mv[np.unique(mf)].mean(0)).float()
+    cams = [true.camera(c) for c in orbit_cameras(centre, SynthCaptureConfig(views_per_ring=8), rng)]
+    sim, report = align_to_avatar(true.points(points), cams, surface, CaptureBuildConfig(world_iterations=15, world_yaw_starts=4))
+    err = np.linalg.norm(true.then(sim).points(mv[np.unique(mf)]) - mv[np.unique(mf)], axis=1)
+    assert err.mean() < 0.005, (err.mean(), report)
+    assert abs(report["scale"] * true.scale - 1) < 0.02
