@@ -66,11 +66,11 @@ def test_mannequin_points_align_back_onto_the_avatar():
     surface = BodySurface(Body())
     mv, mf = mannequin_surface(surface)
     rng = np.random.default_rng(0)
-    points = uniform_surface_sample(mv, mf, 800, rng)[0] + rng.normal(0, 0.002, (800, 3))
+    points = uniform_surface_sample(mv, mf, 500, rng)[0] + rng.normal(0, 0.002, (500, 3))
     true = _random_similarity(5)
     centre = torch.from_numpy(mv[np.unique(mf)].mean(0)).float()
     cams = [true.camera(c) for c in orbit_cameras(centre, SynthCaptureConfig(views_per_ring=8), rng)]
-    sim, report = align_to_avatar(true.points(points), cams, surface, CaptureBuildConfig(world_iterations=15, world_yaw_starts=4))
+    sim, report = align_to_avatar(true.points(points), cams, surface, CaptureBuildConfig())
     err = np.linalg.norm(true.then(sim).points(mv[np.unique(mf)]) - mv[np.unique(mf)], axis=1)
     assert err.mean() < 0.005, (err.mean(), report)
     assert abs(report["scale"] * true.scale - 1) < 0.02
