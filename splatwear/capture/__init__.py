@@ -1,4 +1,5 @@
-"""splatwear.capture: posed-image datasets (transforms.json, COLMAP, our folder format)."""
+"""splatwear.capture: posed-image datasets (transforms.json, COLMAP, our folder format) and the
+dual reconstruction of a captured garment (``build_garment``, ``run_capture``)."""
 
 from splatwear.capture.dataset import (
     COLMAP_MODELS,
@@ -12,7 +13,11 @@ from splatwear.capture.dataset import (
     load_transforms_json,
     save_dataset,
 )
+from splatwear.capture.build import build_garment
 from splatwear.capture.images import read_image, resize_image, undistort_image, write_image
+from splatwear.capture.pipeline import run_capture
+from splatwear.capture.template import chamfer_mm, fit_template, template_mesh
+from splatwear.capture.world import Similarity, align_to_avatar
 
 __all__ = [
     "View",
@@ -29,4 +34,11 @@ __all__ = [
     "write_image",
     "resize_image",
     "undistort_image",
+    "build_garment",
+    "run_capture",
+    "fit_template",
+    "template_mesh",
+    "chamfer_mm",
+    "Similarity",
+    "align_to_avatar",
 ]
