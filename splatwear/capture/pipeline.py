@@ -14,7 +14,7 @@ from pathlib import Path
 
 from splatwear.capture.build import build_garment, work_folder
 from splatwear.config import Config
-from splatwear.errors import InputError
+from splatwear.errors import InputError, SplatwearError
 
 __all__ = ["run_capture", "is_dataset"]
 
@@ -43,8 +43,12 @@ def run_capture(source: str | Path, kind: str, out: str | Path, config: Config |
     else:
         dataset = work / "dataset"
         if not (dataset / "dataset.json").is_file():
-            from splatwear.capture.prepare import prepare_capture  # written alongside; imported only for videos
-
-            dataset = Path(prepare_capture(source, dataset, config.prepare))
+            try:
+                from splatwear.capture.prepare import prepare_capture  # imported only for videos
+            except ModuleNotFoundError as exc:
+                if exc.name != "splatwear.capture.prepare":
+                    raise
+                raise SplatwearError(f"{source} is not a dataset and this splatwear cannot prepare videos yet") from None
+            dataset = Path(prepare_capture(source, dataset, getattr(config, "prepare", None)))
     report = build_garment(dataset, kind, out, config, work=work, **build_options)
     return {**report, "dataset_folder": str(dataset)}

@@ -79,3 +79,11 @@ def test_cli_errors_are_one_line(built, capsys):
     assert main(["capture", "build", str(capture), "--kind", "tee", "--out", str(root / "z.garment"), "--transform", "1 2 3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 3 and all("Traceback" not in line for line in err)
+
+
+def test_run_refuses_a_missing_source(tmp_path):
+    from splatwear.capture.pipeline import run_capture
+    from splatwear.errors import SplatwearError
+
+    with pytest.raises(SplatwearError):
+        run_capture(tmp_path / "no-such-video.mp4", "tee", tmp_path / "x.garment")
