@@ -107,6 +107,7 @@ def run(args, config) -> dict:
             "vertices_inside_body": mesh["vertices_inside_body"],
             "min_skin_distance_mm": round(1e3 * mesh["min_skin_distance_m"], 2),
             "walk_rollbacks": walk["rollbacks"], "walk_finite": walk["finite"],
+            "fit1_iterations": report["stages"]["fit1"]["iterations"], "fit2_iterations": fit2["iterations"],
             "fit1_psnr_heldout": round(report["stages"]["fit1"]["psnr_heldout"], 2),
             "template_chamfer_mm": round(score["template_chamfer_mm"], 2),
             "template_fit_chamfer_to_gaussians_mm": round(10 * template["final"]["chamfer_cm"], 2),
@@ -122,16 +123,18 @@ def to_markdown(result: dict) -> str:
         "",
         f"Machine: {result['device']}",
         "",
-        "| garment | kind | Chamfer mm (p95) | placement mm | held-out PSNR dB | visible PSNR cond. / uncond. dB | V / F | min angle ° | "
-        "self-int. | inside body | walk rollbacks | Gaussians | minutes |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| garment | kind | Chamfer mm (p95) | template before fit mm | placement mm | held-out PSNR dB (fit #1) | "
+        "visible PSNR cond. / uncond. dB | V / F | min angle ° | self-int. | inside body | walk rollbacks | Gaussians | "
+        "iterations fit #1 / #2 | minutes |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in result["garments"]:
         lines.append(
-            f"| {r['name']} | {r['kind']} | {r['chamfer_mm']:.2f} ({r['chamfer_p95_mm']:.1f}) | {r['placement_mm']:.1f} | {r['psnr_heldout']:.2f} | "
+            f"| {r['name']} | {r['kind']} | {r['chamfer_mm']:.2f} ({r['chamfer_p95_mm']:.1f}) | {r['template_chamfer_mm']:.1f} | "
+            f"{r['placement_mm']:.1f} | {r['psnr_heldout']:.2f} ({r['fit1_psnr_heldout']:.2f}) | "
             f"{r['psnr_visible_conditional']:.2f} / {r['psnr_visible_unconditional']:.2f} | {r['vertices']} / {r['triangles']} | "
             f"{r['min_angle_deg']:.1f} | {r['self_intersections']} | {r['vertices_inside_body']} | {r['walk_rollbacks']} | {r['gaussians']} | "
-            f"{r['minutes']:.1f} |"
+            f"{r['fit1_iterations']} / {r['fit2_iterations']} | {r['minutes']:.1f} |"
         )
     rows = result["garments"]
     if rows:
