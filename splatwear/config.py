@@ -339,6 +339,7 @@ class CaptureBuildConfig:
     fit1_iterations: int = 2000  # fit #1 (3DGS with the scale regularisers, masks, black)
     fit1_max_gaussians: int = 30_000
     world_trim: float = 0.95  # alignment to the avatar: fraction of points (nearest) each ICP step uses
+    world_garment_trim: float = 0.7  # the same when garment points must be used (a looseness off the mannequin)
     world_iterations: int = 25  # ICP steps per start
     world_yaw_starts: int = 8  # starting yaws tried (evenly spaced); the best residual wins
     template_clearance: float = 0.01  # m: the body crop is offset this far from the skin before the fit

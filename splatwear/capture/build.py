@@ -131,7 +131,7 @@ def build_garment(data: str | Path, kind: str, out: str | Path, config: Config |
         surface = BodySurface(body)
         report = {"kind": kind, "dataset": str(dataset.source or data), "work": str(work), "stages": {}}
         report["stages"]["fit1"] = _stage_fit1(dataset, work, config, device, stages)
-        sim, report["stages"]["world"] = _stage_world(dataset, work, config, surface, height, transform, stages)
+        sim, report["stages"]["world"] = _stage_world(dataset, work, kind, config, surface, height, transform, stages)
         mesh, report["stages"]["template"] = _stage_template(work, kind, config, surface, sim, stages)
         gaussians, report["stages"]["fit2"] = _stage_fit2(dataset, work, config, surface, sim, mesh, compare_unconditional, device, stages)
         report.update(_stage_garment(out, name or out.name.removesuffix(".garment"), kind, config, surface, body, mesh, gaussians,
@@ -168,8 +168,9 @@ def _fit1_gaussians(work: Path):
     return read_ply(work / "fit1" / "gaussians.ply")
 
 
-def _stage_world(dataset, work: Path, config: Config, surface, height, transform, stages: _Stages):
+def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height, transform, stages: _Stages):
     from splatwear.capture.trainer import inside_masks
+    from splatwear.garment.importer import kind_material
     from splatwear.capture.world import Similarity, align_to_avatar
 
     path = work / "world.json"
@@ -190,7 +191,9 @@ def _stage_world(dataset, work: Path, config: Config, surface, height, transform
         else:
             g = _fit1_gaussians(work)
             points, on_garment, source = g.means[g.opacities > 0.5], None, "fit-1 gaussians"
-        sim, info = align_to_avatar(points.double().numpy(), cameras, surface, config.capture_build, height=height, on_garment=on_garment)
+        _, _, looseness = kind_material(kind, config)
+        sim, info = align_to_avatar(points.double().numpy(), cameras, surface, config.capture_build, height=height, on_garment=on_garment,
+                                    garment_gap=looseness)  # fmt: skip
         info["source"] = source + (" + height" if height is not None else "")
     stored = {"similarity": sim.to_dict(), "matrix": sim.matrix().tolist(), **info, "stage_minutes": (time.perf_counter() - t0) / 60}
     _write_json(path, stored)

@@ -8,7 +8,10 @@ avatar on y = 0 facing +Z): a similarity x_world = s R x + t.
    mannequin, else the opaque fit-#1 Gaussians) are aligned to the avatar's mannequin surface
    (its rest torso, neck and upper arms) by trimmed ICP. Points inside the garment masks in
    at least half the views that see them are the garment's (which lies a looseness outside
-   the mannequin) and are left out when at least 50 others remain. Start from the scale that
+   the mannequin) and are left out when at least 50 others remain; when fewer remain (a long
+   sleeve hides the mannequin) every point is used and the garment's are aligned the kind's
+   looseness off the mannequin surface instead (trimmed to ``world_garment_trim``: where the
+   garment hangs free it lies farther out). Start from the scale that
    matches the points' height span to the mannequin's and the centres matched, try
    ``world_yaw_starts`` yaws, and at each step solve the closed-form least-squares similarity
    restricted to a rotation about up over the ``world_trim`` fraction of points nearest the
@@ -146,6 +149,13 @@ def _yaw_similarity(p: np.ndarray, q: np.ndarray, fixed_scale: float | None) -> 
     return scale, theta, t
 
 
+def _targets(projector: SurfaceProjector, x: np.ndarray, gap: np.ndarray) -> np.ndarray:
+    """Where the points x (N, 3) belong: their nearest mannequin point, moved ``gap`` (N,) m
+    out along its outward normal (the garment's clearance; 0 for mannequin points)."""
+    q, tri, _ = projector.project(x)
+    return q + gap[:, None] * projector.normals[tri]
+
+
 def mannequin_surface(surface) -> tuple[np.ndarray, np.ndarray]:
     """The avatar's rest mannequin (torso, neck, upper arms) from a
     :class:`~splatwear.garment.procedural.BodySurface`: vertices (V, 3), triangles (F, 3)."""
@@ -156,17 +166,21 @@ def mannequin_surface(surface) -> tuple[np.ndarray, np.ndarray]:
 
 
 def align_to_avatar(points: np.ndarray, cameras: list[Camera], surface, config: CaptureBuildConfig,
-                    height: float | None = None, on_garment: np.ndarray | None = None) -> tuple[Similarity, dict]:  # fmt: skip
+                    height: float | None = None, on_garment: np.ndarray | None = None,
+                    garment_gap: float = 0.0) -> tuple[Similarity, dict]:  # fmt: skip
     """The similarity from the capture frame into the avatar's world (see the module
     docstring) and a report: up vector, starting scale, the chosen yaw, the trimmed RMS
     residual (m) of the best and second-best distinct yaw, and the scale.
 
     ``points`` (N, 3) in the capture frame; ``height`` (m): the mannequin's height span, which
     fixes the scale instead of fitting it; ``on_garment`` (N,) bool marks points on the garment
-    (inside the masks), which the ICP leaves out when at least 50 others remain."""
+    (inside the masks), which the ICP leaves out when at least 50 others remain; otherwise
+    garment points (all points when ``on_garment`` is None) are aligned ``garment_gap`` m off
+    the mannequin (the kind's looseness)."""
     points = np.asarray(points, dtype=np.float64)
+    gap = np.full(len(points), float(garment_gap)) if on_garment is None else np.where(on_garment, float(garment_gap), 0.0)
     if on_garment is not None and int((~on_garment).sum()) >= 50:
-        points = points[~on_garment]
+        points, gap = points[~on_garment], gap[~on_garment]
     if len(points) < 50:
         raise SplatwearError(f"only {len(points)} points to align the capture with the avatar (need ≥ 50)")
     up = up_from_cameras(cameras)
@@ -183,7 +197,8 @@ def align_to_avatar(points: np.ndarray, cameras: list[Camera], surface, config: 
     projector = SurfaceProjector(mv, mf, k=10)
     target_centre = np.array([np.median(mv[used, 0]), 0.5 * (m_lo + m_hi), np.median(mv[used, 2])])
     source_centre = np.array([np.median(p[:, 0]), 0.5 * (lo + hi), np.median(p[:, 2])])
-    keep = max(10, int(config.world_trim * len(p)))
+    mannequin_only = not bool(gap.any())
+    keep = max(10, int((config.world_trim if mannequin_only else config.world_garment_trim) * len(p)))
     results = []
     for k in range(config.world_yaw_starts):
         theta = 2 * math.pi * k / config.world_yaw_starts
@@ -191,11 +206,11 @@ def align_to_avatar(points: np.ndarray, cameras: list[Camera], surface, config: 
         t = target_centre - scale * source_centre @ _yaw(theta).T
         for _ in range(config.world_iterations):
             x = scale * p @ _yaw(theta).T + t
-            q, _, _ = projector.project(x)
+            q = _targets(projector, x, gap)
             near = np.argsort(np.linalg.norm(x - q, axis=1))[:keep]
             scale, theta, t = _yaw_similarity(p[near], q[near], None if height is None else scale0)
         x = scale * p @ _yaw(theta).T + t
-        d = np.linalg.norm(x - projector.project(x)[0], axis=1)
+        d = np.linalg.norm(x - _targets(projector, x, gap), axis=1)
         rms = float(np.sqrt(np.mean(np.sort(d)[:keep] ** 2)))
         results.append((rms, theta % (2 * math.pi), scale, t))
     results.sort(key=lambda r: r[0])
