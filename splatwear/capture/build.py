@@ -159,7 +159,7 @@ def _stage_fit1(dataset: PosedImages, work: Path, config: Config, device: str, s
                   show_progress=stages.show)  # fmt: skip
     summary.pop("curve", None)
     stages.done()
-    return summary | {"stage_minutes": (time.perf_counter() - t0) / 60}
+    return summary | {"stage_minutes": max(summary["minutes"], (time.perf_counter() - t0) / 60)}  # the fit's wall spans resumes
 
 
 def _fit1_gaussians(work: Path):

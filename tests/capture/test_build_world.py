@@ -55,7 +55,8 @@ def test_up_from_an_orbit_in_any_frame():
     assert np.allclose(rotation_onto_y(up) @ up, [0, 1, 0])
 
 
-def test_mannequin_points_align_back_onto_the_avatar():
+@pytest.mark.parametrize("garment_only", [False, True])
+def test_mannequin_points_align_back_onto_the_avatar(garment_only):
     from splatwear.body import Body
     from splatwear.capture.synth import orbit_cameras
     from splatwear.capture.world import align_to_avatar, mannequin_surface
@@ -66,11 +67,19 @@ def test_mannequin_points_align_back_onto_the_avatar():
     surface = BodySurface(Body())
     mv, mf = mannequin_surface(surface)
     rng = np.random.default_rng(0)
-    points = uniform_surface_sample(mv, mf, 500, rng)[0] + rng.normal(0, 0.002, (500, 3))
+    points, tri = uniform_surface_sample(mv, mf, 500, rng)
+    points = points + rng.normal(0, 0.002, (500, 3))
+    on_garment, gap = None, 0.0
+    if garment_only:  # a garment 1 cm off the whole mannequin hides it
+        from splatwear.garment.geometry import triangle_normals
+
+        gap = 0.01
+        points = points + gap * triangle_normals(mv, mf)[tri]
+        on_garment = np.ones(len(points), dtype=bool)
     true = _random_similarity(5)
     centre = torch.from_numpy(mv[np.unique(mf)].mean(0)).float()
     cams = [true.camera(c) for c in orbit_cameras(centre, SynthCaptureConfig(views_per_ring=8), rng)]
-    sim, report = align_to_avatar(true.points(points), cams, surface, CaptureBuildConfig())
+    sim, report = align_to_avatar(true.points(points), cams, surface, CaptureBuildConfig(), on_garment=on_garment, garment_gap=gap)
     err = np.linalg.norm(true.then(sim).points(mv[np.unique(mf)]) - mv[np.unique(mf)], axis=1)
     assert err.mean() < 0.005, (err.mean(), report)
     assert abs(report["scale"] * true.scale - 1) < 0.02
