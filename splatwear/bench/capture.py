@@ -99,7 +99,7 @@ def run(args, config) -> dict:
             "psnr_visible_conditional": round(fit2["psnr_visible_conditional"], 2),
             "psnr_visible_unconditional": round(fit2["psnr_visible_unconditional"], 2),
             # fit #1's own wall time spans its resumes (capture.json of a resumed build counted only the last part)
-            "minutes": round(report["minutes"] - report["stages"]["fit1"]["stage_minutes"] + report["stages"]["fit1"]["minutes"], 2),
+            "minutes": round(report["minutes"] + max(0.0, report["stages"]["fit1"]["minutes"] - report["stages"]["fit1"]["stage_minutes"]), 2),
             "vertices": mesh["vertices"], "triangles": mesh["triangles"], "gaussians": report["gaussians"],
             "min_angle_deg": round(mesh["min_angle_deg"], 2),
             "chamfer_p95_mm": round(max(score["chamfer"]["a_to_b_p95_mm"], score["chamfer"]["b_to_a_p95_mm"]), 2),
