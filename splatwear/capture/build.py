@@ -108,7 +108,6 @@ def build_garment(data: str | Path, kind: str, out: str | Path, config: Config |
     from splatwear.garment.procedural import BodySurface
 
     config = config or Config()
-    build = config.capture_build
     if kind not in TEMPLATE_KINDS:
         raise SplatwearError(f"--kind must be one of {', '.join(TEMPLATE_KINDS)}, got {kind!r}")
     if height is not None and transform is not None:
