@@ -1,5 +1,6 @@
-"""splatwear.capture: posed-image datasets (transforms.json, COLMAP, our folder format) and preparing
-them from a phone video or photos (``prepare_capture``)."""
+"""splatwear.capture: posed-image datasets (transforms.json, COLMAP, our folder format), preparing
+them from a phone video or photos (``prepare_capture``) and the dual reconstruction of a captured
+garment (``build_garment``, ``run_capture``)."""
 
 from splatwear.capture.dataset import (
     COLMAP_MODELS,
@@ -13,8 +14,12 @@ from splatwear.capture.dataset import (
     load_transforms_json,
     save_dataset,
 )
+from splatwear.capture.build import build_garment
 from splatwear.capture.images import read_image, resize_image, undistort_image, write_image
 from splatwear.capture.prepare import prepare_capture
+from splatwear.capture.pipeline import run_capture
+from splatwear.capture.template import chamfer_mm, fit_template, template_mesh
+from splatwear.capture.world import Similarity, align_to_avatar
 
 __all__ = [
     "View",
@@ -32,4 +37,11 @@ __all__ = [
     "resize_image",
     "undistort_image",
     "prepare_capture",
+    "build_garment",
+    "run_capture",
+    "fit_template",
+    "template_mesh",
+    "chamfer_mm",
+    "Similarity",
+    "align_to_avatar",
 ]
