@@ -2,6 +2,7 @@
 them from a phone video or photos (``prepare_capture``) and the dual reconstruction of a captured
 garment (``build_garment``, ``run_capture``)."""
 
+from splatwear.capture import dataset
 from splatwear.capture.dataset import (
     COLMAP_MODELS,
     DATASET_FORMAT,
@@ -22,16 +23,7 @@ from splatwear.capture.template import chamfer_mm, fit_template, template_mesh
 from splatwear.capture.world import Similarity, align_to_avatar
 
 __all__ = [
-    "View",
-    "PosedImages",
-    "CaptureWarning",
-    "load_dataset",
-    "load_transforms_json",
-    "load_colmap",
-    "load_splatwear_dataset",
-    "save_dataset",
-    "DATASET_FORMAT",
-    "COLMAP_MODELS",
+    *dataset.__all__,
     "read_image",
     "write_image",
     "resize_image",
