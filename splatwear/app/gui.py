@@ -23,8 +23,7 @@ class ViewerGui:
     """Builds the panels on ``viewer.server`` and keeps them in step with ``viewer``."""
 
     def __init__(self, viewer) -> None:
-        from splatwear.layers import METHODS
-        from splatwear.layers.rig import LAYOUTS
+        from splatwear.layers import METHODS, LAYOUTS
 
         self.viewer = viewer
         self.updating = False

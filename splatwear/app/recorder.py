@@ -37,7 +37,7 @@ class Recorder:
     client at that size."""
 
     def __init__(self, folder: Path, fps: int):
-        from splatwear.tryon.video import VideoWriter
+        from splatwear.tryon import VideoWriter
 
         self.path = next_free(folder, "record", ".mp4")
         self._writer = VideoWriter(self.path, fps)

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from splatwear.tryon.orbit import OrbitController
+from splatwear.tryon import OrbitController
 
 __all__ = ["RenderLoop", "camera_from_viser"]
 

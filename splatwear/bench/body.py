@@ -78,8 +78,7 @@ def _random_rotations(frames: int, bones: int, seed: int = 0):
 def run(options: BodyBenchOptions, config) -> dict:
     import torch
 
-    from splatwear.body import ANNY_TO_WORLD, Body
-    from splatwear.body.anny_model import load_anny_model
+    from splatwear.body import ANNY_TO_WORLD, Body, load_anny_model
     from splatwear.body.capsules import fit_capsules
     from splatwear.errors import SplatwearError
 

@@ -61,8 +61,7 @@ def options_from_args(args) -> CaptureBenchOptions:
 def score_capture(capture: Path, report: dict) -> dict:
     """Chamfer (mm) of the build's mesh and of its template before the fit, and the placement
     error (mm), against the capture's truth; with the loaded garment."""
-    from splatwear.capture.template import chamfer_mm
-    from splatwear.capture.world import Similarity
+    from splatwear.capture import chamfer_mm, Similarity
     from splatwear.garment import load_garment
 
     truth = json.loads((capture / "truth.json").read_text())
@@ -84,7 +83,7 @@ def run(options: CaptureBenchOptions, config) -> dict:
     from splatwear.bench.garment_import import _walk
     from splatwear.bench.sim import _walk_joints
     from splatwear.body import Body
-    from splatwear.capture.build import build_garment
+    from splatwear.capture import build_garment
     from splatwear.capture.synth import synth_capture
     from splatwear.garment import WARDROBE
     from splatwear.sim import ClothSolver, SimulationWarning

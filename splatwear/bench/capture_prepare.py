@@ -62,8 +62,7 @@ def options_from_args(args) -> CapturePrepareBenchOptions:
 def score_against_truth(prepared: str | Path, synthetic: str | Path, threshold: float = 0.5) -> dict:
     """Pose and mask scores of a dataset prepared from ``synthetic``/orbit.mp4 (views named by
     video frame number) against its truth (``truth.json`` video cameras, ``video_masks/``)."""
-    from splatwear.capture import load_dataset
-    from splatwear.capture.images import read_image, resize_image
+    from splatwear.capture import load_dataset, read_image, resize_image
     from splatwear.capture.metrics import mask_iou, pose_errors
     from splatwear.core import Camera
 
@@ -108,7 +107,7 @@ def _upscaled(video: Path, long_side: int, out: Path) -> Path:
 
 
 def run(options: CapturePrepareBenchOptions, config) -> dict:
-    from splatwear.capture.prepare import prepare_capture
+    from splatwear.capture import prepare_capture
     from splatwear.capture.synth import synth_capture
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-capture-prepare-"))

@@ -75,7 +75,7 @@ def time_case(width: int, height: int, n: int, repeats: int, device: str = "cpu"
     """Median forward and backward ms (wall and thread CPU) of one view of n wardrobe Gaussians."""
     from splatwear.config import RenderConfig
     from splatwear.core import Camera
-    from splatwear.splat.rasterize import Rasterizer
+    from splatwear.splat import Rasterizer
 
     g = _wardrobe_gaussians(n).to(device)
     lo, hi = g.means.min(0).values, g.means.max(0).values

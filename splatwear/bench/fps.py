@@ -106,7 +106,7 @@ def run(options: FpsBenchOptions, config) -> dict:
     from splatwear.garment import body_gaussians, load_garment, sample_wardrobe
     from splatwear.tryon import OrbitController, Session
     from splatwear.core import torch_threads
-    from splatwear.tryon.motion import session_clip
+    from splatwear.tryon import session_clip
 
     if options.frames < 1 or options.warmup < 0:
         raise SplatwearError("--frames must be ≥ 1 and --warmup ≥ 0")

@@ -77,8 +77,7 @@ def run(options: GarmentImportBenchOptions, config) -> dict:
 
     from splatwear.bench.sim import _walk_joints
     from splatwear.body import Body
-    from splatwear.garment import load_garment, sample_wardrobe
-    from splatwear.garment.importer import import_garment
+    from splatwear.garment import load_garment, sample_wardrobe, import_garment
     from splatwear.garment.layering import nesting_report
     from splatwear.garment.procedural import BodySurface
     from splatwear.sim import ClothSolver, SimulationWarning
@@ -107,7 +106,7 @@ def run(options: GarmentImportBenchOptions, config) -> dict:
     if getattr(options, "md", None):  # the turntable beside the table
         from PIL import Image
 
-        from splatwear.garment.body_gaussians import body_gaussians
+        from splatwear.garment import body_gaussians
         from splatwear.garment.preview import preview_strip
 
         preview = Path(options.md).with_suffix(".png")

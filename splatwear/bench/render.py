@@ -147,7 +147,7 @@ def run(options: RenderBenchOptions, config) -> dict:
     import dataclasses
     import os
 
-    from splatwear.splat.rasterize import Rasterizer
+    from splatwear.splat import Rasterizer
 
     from splatwear.splat.gsplat_backend import gsplat_available
 
@@ -226,7 +226,7 @@ def _write_garment(name_or_path: str, path: str, device: str, size: int = 384) -
 
     from splatwear.core import Camera
     from splatwear.garment import load_garment, resolve_garment
-    from splatwear.splat.rasterize import rasterize
+    from splatwear.splat import rasterize
 
     garment = load_garment(resolve_garment(name_or_path))
     gs = garment.gaussians.to(device)

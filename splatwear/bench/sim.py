@@ -98,7 +98,7 @@ def _garments(names, wardrobe, config, body):
 
 def _walk_joints(body, frames: int, config):
     from splatwear.motion.procedural import walk
-    from splatwear.motion.skeleton import Skeleton
+    from splatwear.motion import Skeleton
 
     sk = Skeleton.from_rest(body.bone_names, body.bone_parents, body.rest_joints.cpu().numpy(), body.rest_vertices.cpu().numpy())
     clip = walk(sk, fps=1.0 / config.sim.dt).with_blend_in(config.motion.blend_in_seconds)

@@ -49,7 +49,7 @@ def options_from_args(args) -> WebcamBenchOptions:
 def bench_video(config) -> str:
     """The default input: the avatar doing an arm raise at 640×480, 30 fps, five times (15 s), cached."""
     from splatwear.body import Body
-    from splatwear.motion.library import load_clip
+    from splatwear.motion import load_clip
     from splatwear.paths import assets_dir
     from splatwear.tryon import VideoWriter
     from splatwear.webcam.synthetic import render_avatar_video
@@ -76,7 +76,7 @@ def run(options: WebcamBenchOptions, config) -> dict:
     from splatwear.webcam.capture import FrameSource
     from splatwear.webcam.live import WebcamTryOn
     from splatwear.webcam.run import run_webcam
-    from splatwear.webcam.tracker import require_webcam_extra
+    from splatwear.webcam import require_webcam_extra
 
     require_webcam_extra()
     config = copy.deepcopy(config)

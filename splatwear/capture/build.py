@@ -230,8 +230,7 @@ def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages:
 def _stage_fit2(dataset, work: Path, config: Config, surface, sim, mesh, compare_unconditional: bool, device: str, stages: _Stages):
     from splatwear.capture.conditional import ConditionalTrainer, fit2_config, seed_on_mesh, visible_psnr
     from splatwear.capture.trainer import scene_extent
-    from splatwear.splat import GaussianSet, read_ply, write_ply
-    from splatwear.splat.sh import num_sh_coeffs
+    from splatwear.splat import GaussianSet, read_ply, write_ply, num_sh_coeffs
 
     ply, info_path = work / "fit2.ply", work / "fit2.json"
     t0 = stages.start("fit #2 (conditional)")
@@ -283,9 +282,7 @@ def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, bod
     from PIL import Image
 
     from splatwear.capture.cleanup import clean_gaussians, mesh_checks
-    from splatwear.garment.asset import Garment, save_garment
-    from splatwear.garment.binding import bind_gaussians
-    from splatwear.garment.body_gaussians import body_gaussians
+    from splatwear.garment import Garment, save_garment, bind_gaussians, body_gaussians
     from splatwear.garment.importer import kind_material
     from splatwear.garment.preview import preview_strip
 

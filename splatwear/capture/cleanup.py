@@ -21,8 +21,7 @@ from scipy.spatial import cKDTree
 
 from splatwear.config import CaptureBuildConfig
 from splatwear.garment.geometry import SurfaceProjector, triangle_angles, unique_edges
-from splatwear.splat.gaussians import GaussianSet
-from splatwear.splat.sh import sh0_to_rgb
+from splatwear.splat import GaussianSet, sh0_to_rgb
 
 __all__ = ["clean_gaussians", "self_intersections", "mesh_checks"]
 

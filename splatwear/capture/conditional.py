@@ -34,9 +34,9 @@ from splatwear.capture.metrics import psnr
 from splatwear.capture.trainer import GaussianTrainer
 from splatwear.config import CaptureBuildConfig, FitConfig, GarmentConfig, RenderConfig
 from splatwear.core import Camera, closest_points_on_triangles
-from splatwear.garment.binding import bind_gaussians
+from splatwear.garment import bind_gaussians
 from splatwear.garment.geometry import triangle_areas
-from splatwear.splat.gaussians import GaussianSet
+from splatwear.splat import GaussianSet
 
 __all__ = ["triangle_ids", "visible_triangles", "seed_on_mesh", "ConditionalTrainer", "fit2_config", "visible_psnr"]
 

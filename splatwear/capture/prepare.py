@@ -167,7 +167,7 @@ def _write_overview(folder: Path, data: PosedImages, config: PrepareConfig) -> N
 def frames_contact_sheet(views: list[View], count: int, height: int = 200) -> np.ndarray:
     """(H, W, 3) uint8 grid of up to ``count`` views spread over the capture, each the frame and
     (when masked) the garment on black beside it, captioned with its name and mask coverage."""
-    from splatwear.tryon.video import contact_sheet, side_by_side
+    from splatwear.tryon import contact_sheet, side_by_side
 
     picks = sorted(set(np.linspace(0, len(views) - 1, min(count, len(views))).round().astype(int).tolist()))
     cells, captions = [], []

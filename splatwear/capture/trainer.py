@@ -26,9 +26,7 @@ from splatwear.capture.metrics import psnr, ssim
 from splatwear.config import CaptureConfig, FitConfig, RenderConfig
 from splatwear.errors import InputError, SplatwearError
 from splatwear.core import quat_to_matrix as quat_to_rotmat
-from splatwear.splat.gaussians import GaussianSet
-from splatwear.splat.rasterize import Rasterizer, ScreenStats
-from splatwear.splat.sh import num_sh_coeffs, rgb_to_sh0
+from splatwear.splat import GaussianSet, Rasterizer, ScreenStats, num_sh_coeffs, rgb_to_sh0
 
 __all__ = ["GaussianTrainer", "fit", "initial_gaussians", "scene_extent", "inside_masks"]
 
@@ -372,7 +370,7 @@ def fit(data: str | Path | PosedImages, out: str | Path, config: FitConfig | Non
     pauses at that iteration (the schedules still follow ``config.iterations``)."""
     from tqdm.auto import tqdm
 
-    from splatwear.splat.ply import write_ply
+    from splatwear.splat import write_ply
 
     config, capture = config or FitConfig(), capture or CaptureConfig()
     render = render or RenderConfig(background=(0.0, 0.0, 0.0))

@@ -74,7 +74,7 @@ def _synth(args, config) -> int:
 def _prepare(args, config) -> int:
     import json
 
-    from splatwear.capture.prepare import prepare_capture
+    from splatwear.capture import prepare_capture
 
     folder = prepare_capture(args.source, args.out, config.prepare, masks=args.masks, key=args.key, frames=args.frames,
                              sam2_checkpoint=args.sam2_checkpoint, overwrite=args.overwrite)  # fmt: skip
@@ -127,14 +127,14 @@ def _print_build(result: dict) -> None:
 
 
 def _build(args, config) -> int:
-    from splatwear.capture.build import build_garment
+    from splatwear.capture import build_garment
 
     _print_build(build_garment(args.source, args.kind, args.out, config, **_build_options(args)))
     return 0
 
 
 def _run(args, config) -> int:
-    from splatwear.capture.pipeline import run_capture
+    from splatwear.capture import run_capture
 
     _print_build(run_capture(args.source, args.kind, args.out, config, **_build_options(args)))
     return 0

@@ -48,10 +48,7 @@ def run_demo(config, device: str, out: Path, garments, motion: str, frames: int 
 
     from splatwear.body import Body
     from splatwear.progress import progress
-    from splatwear.tryon.orbit import OrbitController
-    from splatwear.tryon.motion import session_clip
-    from splatwear.tryon.session import STAGES, Session
-    from splatwear.tryon.video import VideoWriter, contact_sheet, label_image, side_by_side
+    from splatwear.tryon import OrbitController, session_clip, STAGES, Session, VideoWriter, contact_sheet, label_image, side_by_side
 
     sc = config.session
     if frames is not None and frames < 1:

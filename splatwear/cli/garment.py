@@ -125,9 +125,7 @@ def _parse_colours(values: list[str]) -> tuple:
 
 def _make(args, config) -> int:
     from splatwear.body import Body
-    from splatwear.garment.asset import save_garment
-    from splatwear.garment.procedural import make_garment
-    from splatwear.garment.textures import Pattern
+    from splatwear.garment import save_garment, make_garment, Pattern
 
     pattern = Pattern(args.pattern, _parse_colours(args.color), period=args.period, motif=args.motif, text=args.text)
     body = Body(config.body)
@@ -146,8 +144,7 @@ def _import(args, config) -> int:
     from pathlib import Path
 
     from splatwear.body import Body
-    from splatwear.garment.asset import save_garment
-    from splatwear.garment.importer import import_garment
+    from splatwear.garment import save_garment, import_garment
 
     out = Path(args.out)
     if out.suffix != ".garment":
@@ -182,7 +179,7 @@ def _turntable(garments, config, out, size: int, views: int, with_body: bool, bo
     body_set = None
     if with_body:
         from splatwear.body import Body
-        from splatwear.garment.body_gaussians import body_gaussians
+        from splatwear.garment import body_gaussians
 
         body_set, _ = body_gaussians(body or Body(config.body), "cpu", config.garment, config.body)
     angles = [360.0 * i / views for i in range(views)]
@@ -193,8 +190,7 @@ def _turntable(garments, config, out, size: int, views: int, with_body: bool, bo
 
 
 def _garments(names, config):
-    from splatwear.garment.asset import load_garment
-    from splatwear.garment.wardrobe import resolve_garment
+    from splatwear.garment import load_garment, resolve_garment
 
     return [load_garment(resolve_garment(n, config=config.garment), config.garment) for n in names]
 
@@ -215,7 +211,7 @@ def _export(args, config) -> int:
     sets = [g.gaussians for g in garments]
     if args.with_body:
         from splatwear.body import Body
-        from splatwear.garment.body_gaussians import body_gaussians
+        from splatwear.garment import body_gaussians
 
         sets.insert(0, body_gaussians(Body(config.body), "cpu", config.garment, config.body)[0])
     out = Path(args.out)

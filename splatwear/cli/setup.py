@@ -13,7 +13,7 @@ def register(subparsers, common) -> None:
 
 
 def _setup(args, config) -> int:
-    from splatwear.body.anny_model import load_anny_model
+    from splatwear.body import load_anny_model
     from splatwear.paths import cache_dir
 
     start = time.perf_counter()

@@ -52,12 +52,10 @@ def wardrobe_items(scale: str, dirs=()) -> dict[str, str]:
 
 def build_viewer(args, config):
     """The Viewer for parsed ``args`` (not started)."""
-    from splatwear.app.settings import ViewerSettings
-    from splatwear.app.viewer import Viewer
+    from splatwear.app import ViewerSettings, Viewer
     from splatwear.body import Body
     from splatwear.cli.options import parse_garments
-    from splatwear.tryon.motion import session_clip
-    from splatwear.tryon.session import Session
+    from splatwear.tryon import session_clip, Session
 
     if args.scale:
         config.session.scale = args.scale

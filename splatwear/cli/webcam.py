@@ -49,7 +49,7 @@ def _output(path, overwrite: bool) -> Path | None:
 
 
 def _webcam(args, config) -> int:
-    from splatwear.webcam.tracker import require_webcam_extra
+    from splatwear.webcam import require_webcam_extra
 
     require_webcam_extra()  # first: a missing extra is a one-line error, before anything is built
     from splatwear.body import Body

@@ -35,7 +35,7 @@ from typing import Sequence
 import torch
 
 from splatwear.config import LayerConfig
-from splatwear.core.camera import Camera
+from splatwear.core import Camera
 from splatwear.device import synchronize, warp_device
 from splatwear.errors import SplatwearError
 from splatwear.layers.kbuffer import KLayerRasterizer, decode_keys

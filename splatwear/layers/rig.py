@@ -26,7 +26,7 @@ from typing import Sequence
 
 import torch
 
-from splatwear.core.camera import Camera
+from splatwear.core import Camera
 from splatwear.errors import SplatwearError
 
 __all__ = ["VirtualCameraRig", "Views", "rig_rotations", "user_projection", "LAYOUTS"]

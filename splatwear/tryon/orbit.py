@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import torch
 
 from splatwear.config import RenderConfig, SessionConfig
-from splatwear.core.camera import Camera
+from splatwear.core import Camera
 from splatwear.errors import SplatwearError
 
 __all__ = ["OrbitController", "CAMERA_MODES"]

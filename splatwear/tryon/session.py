@@ -48,7 +48,7 @@ from pathlib import Path
 import torch
 
 from splatwear.config import Config
-from splatwear.core.camera import Camera
+from splatwear.core import Camera
 from splatwear.device import synchronize
 from splatwear.errors import SplatwearError
 from splatwear.layers import DRAW_ALL_METHODS, LEVELSET_METHODS, LayeredScene, ScenePart

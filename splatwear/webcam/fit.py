@@ -140,8 +140,8 @@ class LandmarkFitter:
     """Fits :class:`FittedPose` s to :class:`PoseLandmarks` for ``body`` (a :class:`splatwear.body.Body`)."""
 
     def __init__(self, body, config: WebcamConfig | None = None):
-        from splatwear.body.parts import PART_NAMES
-        from splatwear.motion.skeleton import skeleton_for
+        from splatwear.body import PART_NAMES
+        from splatwear.motion import skeleton_for
 
         self.config = config or WebcamConfig()
         self.skeleton = sk = skeleton_for(body)

@@ -109,8 +109,7 @@ def occluder_gaussians(body, config: Config):
     """The avatar's Gaussians for the occluder: ``webcam.body_gaussians`` of them (cached like the
     coloured set), all black (degree-0 SH giving colour 0)."""
     from splatwear.garment import body_gaussians
-    from splatwear.splat import GaussianSet
-    from splatwear.splat.sh import rgb_to_sh0
+    from splatwear.splat import GaussianSet, rgb_to_sh0
 
     garment_config = copy.deepcopy(config.garment)
     garment_config.body_gaussians_cpu = config.webcam.body_gaussians
@@ -186,7 +185,7 @@ class WebcamTryOn:
     """
 
     def __init__(self, body, garments, config: Config, device: str, size: tuple[int, int]):
-        from splatwear.motion.clip import MotionClip
+        from splatwear.motion import MotionClip
         from splatwear.tryon import OrbitController, Session
 
         wc = config.webcam

@@ -58,7 +58,7 @@ def render_avatar_video(body, clip, frame_indices, width: int = 320, height: int
     (0, ``eye_height``, ``distance``) m looking along −Z (level), over :func:`backdrop`."""
     import copy
 
-    from splatwear.body.parts import PART_NAMES
+    from splatwear.body import PART_NAMES
     from splatwear.garment import body_gaussians
     from splatwear.tryon import OrbitController, Session
 

@@ -311,7 +311,7 @@ def posed_bump_frames(scene, names, clip: str, steps, seeds, cameras: int, first
     at ``steps`` the correct ones, each bumped with every seed and seen from every camera."""
     import copy
 
-    from splatwear.tryon.session import Session
+    from splatwear.tryon import Session
 
     cfg = copy.deepcopy(config)
     cfg.motion.clip = clip
@@ -337,7 +337,7 @@ def sequence_frames(names, clip: str, azimuth: float, warmup: int, count: int, c
     import copy
 
     from splatwear.progress import progress
-    from splatwear.tryon.session import Session
+    from splatwear.tryon import Session
 
     def session(springs: bool):
         cfg = copy.deepcopy(config)
