@@ -16,8 +16,8 @@ from splatwear.core.rotations import (
     rotvec_to_matrix,
     slerp,
 )
-from splatwear.core.warp import cuda_available, init_warp, on_torch_stream, resolve_device, synchronize, torch_stream, torch_threads, warp_device, warp_view
+from splatwear.core.warp import cuda_available, init_warp, launches_on_torch_stream, on_torch_stream, resolve_device, synchronize, torch_stream, torch_threads, warp_device, warp_view
 
 __all__ = ["Camera", "CAMERA_MODELS", "OPENGL_TO_OPENCV", "closest_points_on_triangles", "triangle_normals", "triangle_areas", "vertex_normals", "quat_to_matrix",
            "matrix_to_quat", "axis_angle", "rotvec_to_matrix", "slerp", "rotation_between", "angle_between_rotations", "rot_x", "rot_y", "rot_z",
-           "resolve_device", "cuda_available", "warp_device", "synchronize", "init_warp", "torch_stream", "on_torch_stream", "warp_view", "torch_threads"]
+           "resolve_device", "cuda_available", "warp_device", "synchronize", "init_warp", "torch_stream", "on_torch_stream", "launches_on_torch_stream", "warp_view", "torch_threads"]

@@ -9,13 +9,14 @@ Warp stream of **torch's current CUDA stream** (:func:`torch_stream`, or the
 synchronisation (skin, splat). The cloth solver replays a captured graph on its own Warp
 stream and orders it against torch's stream with stream waits on both sides (no host sync).
 Host synchronisation (:func:`synchronize`) is for timings and for reading results on the host
-only. The layer stage launches on Warp's device stream and its callers synchronise between
-stages. On the CPU all of this is a no-op: launches run in order on the calling thread.
+only. The layer stage's public methods launch the same way (:func:`launches_on_torch_stream`).
+On the CPU all of this is a no-op: launches run in order on the calling thread.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import os
 import sys
@@ -25,7 +26,7 @@ import torch
 
 from splatwear.errors import SplatwearError
 
-__all__ = ["resolve_device", "cuda_available", "warp_device", "synchronize", "init_warp", "torch_stream", "on_torch_stream", "warp_view", "torch_threads"]
+__all__ = ["resolve_device", "cuda_available", "warp_device", "synchronize", "init_warp", "torch_stream", "on_torch_stream", "launches_on_torch_stream", "warp_view", "torch_threads"]
 
 log = logging.getLogger(__name__)
 _warp_ready = False
@@ -79,6 +80,18 @@ def on_torch_stream(device):
 
     with wp.ScopedStream(stream):
         yield
+
+
+def launches_on_torch_stream(method):
+    """Decorator for a method of an object with a ``device``: the Warp launches inside it run on
+    torch's current CUDA stream of that device (:func:`on_torch_stream`; no-op on the CPU)."""
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        with on_torch_stream(self.device):
+            return method(self, *args, **kwargs)
+
+    return wrapper
 
 
 def warp_view(tensor, dtype=None):

@@ -24,7 +24,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import torch
 
-from splatwear.core import init_warp, warp_device
+from splatwear.core import init_warp, launches_on_torch_stream, warp_device
 from splatwear.errors import SplatwearError
 from splatwear.layers.rig import Views
 
@@ -98,6 +98,7 @@ class KLayerRasterizer:
         None before the first call)."""
         return self._keys_wp
 
+    @launches_on_torch_stream
     def project(self, vertices: torch.Tensor, views: Views) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Per (view, vertex): fixed-point screen x, y (V, N) int64 (256 per pixel) and camera
         depth (V, N) float64, −1 where the vertex is unusable (see the kernels module)."""
@@ -124,6 +125,7 @@ class KLayerRasterizer:
             device=self._wdev,
         )
 
+    @launches_on_torch_stream
     def rasterize(self, vertices: torch.Tensor, triangles: torch.Tensor, views: Views) -> torch.Tensor:
         """``vertices`` (N, 3) float32, ``triangles`` (F, 3) int32 (contiguous, on the device),
         ``views`` (V views at R²) → ``keys`` (V, k, R, R) int64 as described in the module.

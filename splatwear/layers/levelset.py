@@ -20,7 +20,7 @@ from typing import Sequence
 
 import torch
 
-from splatwear.core import warp_device
+from splatwear.core import launches_on_torch_stream, warp_device
 from splatwear.errors import SplatwearError
 
 __all__ = ["LevelSetProjector", "LEVELSET_METHODS", "layer_offsets"]
@@ -79,6 +79,7 @@ class LevelSetProjector:
         self._mesh = wp.Mesh(points=wp.from_torch(self._body, dtype=wp.vec3), indices=wp.from_torch(self._indices))
         self._out = torch.zeros((sum(counts), 3), dtype=torch.float32, device=device)
 
+    @launches_on_torch_stream
     def project(self, vertices: torch.Tensor) -> torch.Tensor:
         """(Vt, 3) scene vertices with the garments' moved onto / outside their level sets."""
         wp = self._wp

@@ -35,8 +35,7 @@ from typing import Sequence
 import torch
 
 from splatwear.config import LayerConfig
-from splatwear.core import Camera
-from splatwear.device import synchronize, warp_device
+from splatwear.core import Camera, launches_on_torch_stream, synchronize, warp_device
 from splatwear.errors import SplatwearError
 from splatwear.layers.kbuffer import KLayerRasterizer, decode_keys
 from splatwear.layers.levelset import LEVELSET_METHODS
@@ -210,6 +209,7 @@ class LayerResolver:
         self._hold.zero_()
         self._frame = 0
 
+    @launches_on_torch_stream
     def resolve(self, vertices: torch.Tensor, user_view: Camera | None = None, profile: bool = False) -> torch.Tensor:
         """Visible triangles (Ft,) bool for this frame's ``vertices`` (Vt, 3) (scene order).
 
