@@ -13,6 +13,7 @@ as a fraction of the orbit radius), and the IoU of each keyed mask with the true
 from __future__ import annotations
 
 import json
+import os
 import tempfile
 import time
 from dataclasses import dataclass
@@ -129,7 +130,7 @@ def run(options: CapturePrepareBenchOptions, config) -> dict:
     report = json.loads((folder / "prepare.json").read_text())
     scores = score_against_truth(folder, video_dir)
     meta = json.loads((video_dir / "truth.json").read_text())["video"]
-    return {"machine": machine_summary("cpu"), "note": "2 CPU cores shared with other jobs: wall times are upper bounds",
+    return {"machine": machine_summary("cpu"), "note": f"load average over the last 5 min at the end: {os.getloadavg()[1]:.1f} (above the core count, wall times are inflated)",
             "video": {"frames": meta["frames"], "fps": meta["fps"], "render_s": render_s, "size": report["frames"].get("size"),
                       "rendered_long_side": json.loads((video_dir / "dataset.json").read_text())["frames"][0]["camera"]["height"]},
             "frames_prepared": report["frames"]["kept"], "registered": report["sfm"]["registered"],
