@@ -15,6 +15,8 @@ segment–triangle intersection test) and the signed distance of the vertices to
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import torch
 from scipy.spatial import cKDTree
@@ -70,12 +72,10 @@ def self_intersections(vertices: np.ndarray, triangles: np.ndarray) -> int:
     mid = 0.5 * (v[edges[:, 0]] + v[edges[:, 1]])
     half = 0.5 * np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1)
     tree = cKDTree(centroid)
-    pairs_e, pairs_t = [], []
-    for i, near in enumerate(tree.query_ball_point(mid, half + radius)):
-        pairs_e.extend([i] * len(near))
-        pairs_t.extend(near)
-    e = np.asarray(pairs_e, np.int64)
-    t = np.asarray(pairs_t, np.int64)
+    near = tree.query_ball_point(mid, half + radius)  # per edge: a list of candidate triangles
+    counts = np.fromiter(map(len, near), np.int64, len(near))
+    e = np.repeat(np.arange(len(near), dtype=np.int64), counts)
+    t = np.fromiter(itertools.chain.from_iterable(near), np.int64, int(counts.sum()))
     shares = (f[t] == edges[e, 0:1]).any(1) | (f[t] == edges[e, 1:2]).any(1)
     e, t = e[~shares], t[~shares]
     hits = _segment_hits_triangle(v[edges[e, 0]], v[edges[e, 1]], v[f[t, 0]], v[f[t, 1]], v[f[t, 2]])
