@@ -342,6 +342,7 @@ class WebcamConfig:
     max_sim_steps: int = 1  # simulation steps (1/40 s each) per video frame at most; > 1 catches up real time at that many × the sim cost
     garments: str = "bad_books"  # inner → outer
     video_fps: int = 15  # fps of --out when the input's rate is unknown (a webcam)
+    pipeline: bool = True  # CPU: simulate and resolve frame k + 1 on a second thread while frame k is skinned, splatted and composited (one frame more latency)
 
 
 @dataclass

@@ -90,7 +90,10 @@ def run(options: WebcamBenchOptions, config) -> dict:
         stats = run_webcam(tryon, source, tryon.config, progress_bar=False)
     wc = tryon.config.webcam
     ms = stats["ms"]
-    main_thread = sum(ms[k] for k in ("sim", "layers", "skin", "splat", "composite"))
+    pipelined = tryon.session.pipelined
+    # Pipelined: sim + layers on the session's sim thread; the caller skins, splats, composites (and waits for it).
+    worker = ms["sim"] + ms["layers"] if pipelined else 0.0
+    main_thread = sum(ms[k] for k in ("skin", "splat", "composite")) + (0.0 if pipelined else ms["sim"] + ms["layers"])
     return {
         "device": options.device,
         "machine": machine_summary(options.device),
@@ -104,7 +107,9 @@ def run(options: WebcamBenchOptions, config) -> dict:
         "gaussians": tryon.session.num_gaussians,
         "sim_steps_max": wc.max_sim_steps,
         **stats,
+        "pipelined": pipelined,
         "main_thread_ms": round(main_thread, 2),
+        "sim_thread_ms": round(worker, 2),
         "tracking_thread_ms": round(ms["track"] + ms["ik"], 2),
         "target_fps": FPS_TARGET_CPU,
         "load_average_1min": round(os.getloadavg()[0], 2),
@@ -116,7 +121,13 @@ def run(options: WebcamBenchOptions, config) -> dict:
 
 def to_markdown(r: dict) -> str:
     ms = r["ms"]
-    limit = "the caller's thread (sim + layers + skin + splat + composite)" if r["main_thread_ms"] >= r["tracking_thread_ms"] else "the tracking thread (BlazePose + fit)"
+    pipelined = r.get("pipelined", False)
+    caller = "skin + splat + composite" if pipelined else "sim + layers + skin + splat + composite"
+    threads = {f"the caller's thread ({caller})": r["main_thread_ms"], "the tracking thread (BlazePose + fit)": r["tracking_thread_ms"]}
+    if pipelined:
+        threads["the session's sim thread (sim + layers of the next frame)"] = r["sim_thread_ms"]
+    limit = max(threads, key=threads.get)
+    sums = ", ".join(f"{name.split(' (')[0].removeprefix('the ')} {value:.0f} ms" for name, value in threads.items())
     lines = [
         "# Webcam try-on (paper §4.3)",
         "",
@@ -124,18 +135,18 @@ def to_markdown(r: dict) -> str:
         "",
         f"Input: {r['video']}, {r['input'][0]}×{r['input'][1]}, played {r['mode']}; garments {' < '.join(r['garments'])} (inner → outer); "
         f"garments rendered at {r['render'][0]}×{r['render'][1]} and upsampled; layer rig {r['layer_rig']}; {r['gaussians']:,} Gaussians "
-        f"(black occluder body + garments); at most {r['sim_steps_max']} simulation step(s) of 1/40 s per frame.",
+        f"(black occluder body + garments); at most {r['sim_steps_max']} simulation step(s) of 1/40 s per frame; "
+        + ("pipelined (`webcam.pipeline`: frame k + 1 simulated and resolved on a second thread while frame k is drawn)." if pipelined else "serial (`webcam.pipeline` off)."),
         "",
-        "| fps | latency ms | frames composited / read | dropped (capture, tracking) | track | ik | sim | layers | skin | splat | composite |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| fps | latency ms | frames composited / read | dropped (capture, tracking) | track | ik | sim | layers | skin | splat | composite | caller's wait |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
         f"| {r['fps']:.1f} | {r['latency_ms']:.0f} | {r['frames_composited']} / {r['frames_read']} | {r['frames_dropped_capture']}, {r['frames_dropped_tracking']} "
-        f"| {ms['track']:.1f} | {ms['ik']:.1f} | {ms['sim']:.1f} | {ms['layers']:.1f} | {ms['skin']:.1f} | {ms['splat']:.1f} | {ms['composite']:.1f} |",
+        f"| {ms['track']:.1f} | {ms['ik']:.1f} | {ms['sim']:.1f} | {ms['layers']:.1f} | {ms['skin']:.1f} | {ms['splat']:.1f} | {ms['composite']:.1f} | {r.get('wait_ms', 0.0):.1f} |",
         "",
-        f"Per-thread sums of the stage medians: tracking thread {r['tracking_thread_ms']:.0f} ms (track + ik), caller's thread "
-        f"{r['main_thread_ms']:.0f} ms; the slower one bounds the frame rate: {limit}.",
+        f"Per-thread sums of the stage medians (wall ms): {sums}; the slowest bounds the frame rate: {limit}.",
         "",
         f"CPU time per frame: caller's thread {r['cpu_ms_main_thread']:.0f} ms (median, `time.thread_time`); everything else "
-        f"(capture decoding, BlazePose with its worker threads, the fit) {r['cpu_ms_other_per_tracked']:.0f} ms per tracked frame "
+        f"(capture decoding, BlazePose with its worker threads, the fit{', the sim thread' if pipelined else ''}) {r['cpu_ms_other_per_tracked']:.0f} ms per tracked frame "
         f"(process CPU time minus the caller's, over the frames tracked; the tracking thread itself: {r['cpu_ms_tracking_thread']:.0f} ms). "
         f"The machine's 1-minute load average at the end was {r['load_average_1min']:.1f} on {os.cpu_count()} cores: wall times are "
         f"stretched by the other jobs. With both cores to itself the pipeline would be bound by the larger of the two CPU times, or by "

@@ -7,6 +7,8 @@
     session.set_garments(["bad_books", "singlet"])   # new outfit / order, restarts the motion
     session.set_clip("arm_raise")   # new motion (a clip spec or a MotionClip), restarts it
     session.orbit.azimuth_deg = 90  # the camera controller; session.camera is its core.Camera
+    ahead = session.prepare([pose])  # a pose-driven frame (a tracked person), see Session.prepare
+    frame = session.draw(ahead)
 
 ``garments`` is the layer order **inner → outer** (the first is worn next to the skin), as
 everywhere in splatwear's code (docs/interfaces.md). Items are sample-wardrobe names, paths to
@@ -53,7 +55,7 @@ from splatwear.device import synchronize
 from splatwear.errors import SplatwearError
 from splatwear.layers import DRAW_ALL_METHODS, LEVELSET_METHODS, LayeredScene, ScenePart
 
-__all__ = ["Session", "Frame", "STAGES"]
+__all__ = ["Session", "Frame", "PreparedFrame", "STAGES"]
 
 
 STAGES = ("sim", "layers", "skin", "splat", "total")
@@ -104,6 +106,16 @@ class _Prefetched:
     layers_ms: float
     sim_cpu_ms: float = 0.0  # CPU time of the thread that did it
     layers_cpu_ms: float = 0.0
+
+
+@dataclass(eq=False)
+class PreparedFrame:
+    """A pose-driven frame handed to :meth:`Session.prepare`, to be drawn by :meth:`Session.draw`:
+    ``steps`` simulation steps, the last one ``step``."""
+
+    step: int
+    steps: int
+    future: object  # concurrent.futures.Future of the _Prefetched result
 
 
 def _same_camera(a: Camera | None, b: Camera) -> bool:
@@ -171,6 +183,8 @@ class Session:
         self._sims: deque = deque()  # (step, Future) of frames being simulated ahead, in order
         self._layers = None  # (step, Future) of the next frame's layer resolution
         self._unused_layers = None  # a prefetched frame's layers that its step did not draw
+        self._prepared: deque = deque()  # PreparedFrames not drawn yet, in order
+        self._prepare_slot = 0
         self.set_garments(garments)
 
     # ------------------------------------------------------------------ outfit
@@ -395,6 +409,7 @@ class Session:
         ``pose = (rotations (B,3,3), root_translation (3,))`` drives this frame instead of the
         clip (e.g. a tracked person; frames are then not known ahead, so the step is serial); the
         clip's frame counter still advances."""
+        self._check_nothing_prepared("step")
         if self.pipelined and pose is None:
             return self._step_pipelined(render)
         dev = self.device
@@ -449,11 +464,14 @@ class Session:
             future.result()
         if self._layers is not None:
             self._layers[1].result()
+        for prepared in self._prepared:
+            prepared.future.result()
 
     def _drop_prefetched(self) -> None:
         self.wait()
         self._sims.clear()
         self._layers = None
+        self._prepared.clear()
 
     def _next_prefetched(self, step: int) -> "_Prefetched | None":
         """Frame ``step`` as prepared ahead (waiting for it; with its layers when they were
@@ -549,6 +567,89 @@ class Session:
         frame.worker_timings = worker
         return frame
 
+    # ------------------------------------------------------------------ pose-driven frames, prepared ahead
+    def prepare(self, poses) -> PreparedFrame:
+        """Start a pose-driven frame: one simulation step per pose of ``poses`` (a non-empty list
+        of ``(rotations (B,3,3), root_translation (3,))``, as :meth:`step`'s ``pose``), then the
+        layers of the last one resolved from the camera after those steps. Pipelined sessions
+        (CPU, :attr:`pipelined`) run it on the sim thread and return at once, so that the caller
+        draws the previous prepared frame meanwhile (frames are not known ahead, as with a tracked
+        person); other sessions, and the first frame after a restart, run it here. :meth:`draw` draws it; at most two prepared frames
+        may wait to be drawn (the slots of the scene buffers). The images equal those of
+        :meth:`step` with the same poses.
+        """
+        from concurrent.futures import Future
+
+        poses = list(poses)
+        if not poses:
+            raise SplatwearError("prepare: poses must hold at least one (rotations, root_translation) pair")
+        if len(self._prepared) >= _SLOTS - 1:
+            raise RuntimeError(f"prepare: {len(self._prepared)} prepared frames are waiting to be drawn; draw one first")
+        if self._sims or self._layers is not None:
+            self._drop_prefetched()  # clip frames simulated ahead by pipelined step()s: the poses take over
+            self._unused_layers = None
+        first = self._step + 1
+        self._step += len(poses)
+        for _ in poses:
+            self.orbit.advance(self.config.sim.dt)
+        method = self._method
+        resolver = None if method in DRAW_ALL_METHODS else self._resolver(method)
+        self._prepare_slot = (self._prepare_slot + 1) % _SLOTS  # round robin: never the slot of a frame still waiting
+        args = (poses, first, self._prepare_slot, resolver, self.camera, torch.get_num_threads())
+        if self.pipelined and first > 0:  # the first frame after a restart records the solver's graph here (docs/tryon.md)
+            future = self._thread("sim").submit(self._prepare_job, *args)
+        else:
+            future = Future()
+            future.set_result(self._prepare_job(*args))
+        prepared = PreparedFrame(self._step, len(poses), future)
+        self._prepared.append(prepared)
+        return prepared
+
+    def _prepare_job(self, poses, first: int, slot: int, resolver, camera: Camera, torch_threads: int) -> "_Prefetched":
+        """:meth:`prepare`'s work (on the sim thread when pipelined): the steps into slot ``slot``,
+        then the layers of the last one."""
+        torch.set_num_threads(torch_threads)
+        t0, c0 = time.perf_counter(), time.thread_time()
+        for i, pose in enumerate(poses):
+            self._simulate(first + i, self._slot_vertices[slot], pose)
+        synchronize(self.device)
+        t1, c1 = time.perf_counter(), time.thread_time()
+        if resolver is not None:
+            self._resolve_into(resolver, self._slot_vertices[slot], camera, slot)
+            synchronize(self.device)
+        t2, c2 = time.perf_counter(), time.thread_time()
+        method = self._method if resolver is None else resolver.method
+        return _Prefetched(first + len(poses) - 1, slot, camera, method, 1e3 * (t1 - t0), 1e3 * (t2 - t1), 1e3 * (c1 - c0), 1e3 * (c2 - c1))
+
+    def draw(self, prepared: PreparedFrame) -> Frame:
+        """Skin and splat ``prepared`` (the oldest frame :meth:`prepare` started; waits for it).
+        ``timings["sim"]`` and ``["layers"]`` are the wall ms of that work wherever it ran
+        (``total`` their sum with the caller's skinning and splatting); pipelined sessions also
+        give ``worker_timings``: the caller's ``wait`` ms and the sim thread's ``sim_cpu`` and
+        ``layers_cpu`` thread-CPU ms."""
+        if not self._prepared or self._prepared[0] is not prepared:
+            raise RuntimeError("draw: prepared frames are drawn once each, in the order they were prepared")
+        t0 = time.perf_counter()
+        job = prepared.future.result()
+        self._prepared.popleft()
+        t1 = time.perf_counter()
+        self._scene_vertices.copy_(self._slot_vertices[job.slot])
+        gmask = None
+        self._last_visible = None
+        if job.method not in DRAW_ALL_METHODS:
+            self._last_visible, gmask = self._slot_visible[job.slot], self._slot_gmask[job.slot]
+        frame = self._draw(job.method, gmask, job.camera, t1, t1)
+        frame.step = job.step
+        frame.timings["sim"], frame.timings["layers"] = job.sim_ms, job.layers_ms
+        frame.timings["total"] += job.sim_ms + job.layers_ms
+        if self.pipelined:
+            frame.worker_timings = {"wait": 1e3 * (t1 - t0), "sim": job.sim_ms, "layers": job.layers_ms, "sim_cpu": job.sim_cpu_ms, "layers_cpu": job.layers_cpu_ms}
+        return frame
+
+    def _check_nothing_prepared(self, what: str) -> None:
+        if self._prepared:
+            raise RuntimeError(f"{what}: {len(self._prepared)} prepared frames are waiting; draw them first")
+
     def close(self) -> None:
         """Finish the frames prepared ahead and stop the extra threads (pipelined sessions)."""
         self.wait()
@@ -563,6 +664,7 @@ class Session:
         ``vertices`` (Vt,3) replaces the scene vertices (body first, garments inner → outer) for
         this call — e.g. a posed scene built elsewhere; ``method`` overrides :attr:`method` for
         this call (the history of each method's resolver is its own)."""
+        self._check_nothing_prepared("render")
         dev = self.device
         method = method or self._method
         if method != self._method:

@@ -1,10 +1,11 @@
 """The live try-on: tracking thread, landmarks → pose, cloth + layers + splatting, compositing.
 
-Three threads (docs/webcam.md): the capture thread (:class:`~splatwear.webcam.capture.FrameSource`)
-keeps the newest frame; the tracking thread (:class:`TrackingThread`) runs BlazePose and the
-landmark smoother on it; the caller's thread (:class:`WebcamTryOn`) fits the anny pose, steps
-the session (cloth, layer resolution, skinning, splatting) and composites. While the caller
-renders frame k the tracker already works on frame k + 1.
+Four threads (docs/webcam.md): the capture thread (:class:`~splatwear.webcam.capture.FrameSource`)
+keeps the newest frame; the tracking thread (:class:`TrackingThread`) runs BlazePose, the
+landmark smoother and the fit of the anny pose on it; the session's sim thread simulates the
+cloth and resolves the layers of frame k + 1 (:meth:`WebcamTryOn.push`, ``webcam.pipeline``)
+while the caller's thread skins, splats and composites frame k. While the caller renders frame
+k the tracker already works on frame k + 2.
 
 Rendering follows the paper: the garments are drawn from the webcam's camera together with the
 avatar's body drawn **black** (its Gaussians' colour is 0) on a black background, so the body
@@ -160,7 +161,8 @@ class WebcamFrame:
     ``fitted`` pose (None when nobody was tracked), ``garment_mask`` (H,W) float soft mask,
     ``timings`` ms per :data:`LIVE_STAGES`, ``latency_ms`` from capture to composite,
     ``sim_steps`` simulation steps taken for it, ``alpha`` (h,w) the render's coverage (the
-    avatar and garments, render size), ``cpu_ms`` the caller's thread CPU time in process()."""
+    avatar and garments, render size), ``cpu_ms`` the caller's thread CPU time spent on it,
+    ``wait_ms`` (pipelined) how long the caller waited for its simulation and layers."""
 
     image: np.ndarray
     tracked: TrackedFrame
@@ -171,6 +173,17 @@ class WebcamFrame:
     sim_steps: int = 0
     alpha: np.ndarray | None = None
     cpu_ms: float = 0.0  # CPU time of the caller's thread in process()
+    wait_ms: float = 0.0  # pipelined: ms the caller waited for the sim thread's simulation and layers
+
+
+@dataclass
+class _Begun:
+    """A tracked frame whose poses are known (:meth:`WebcamTryOn._begin`)."""
+
+    tracked: TrackedFrame
+    fitted: FittedPose
+    timings: dict[str, float]
+    poses: list
 
 
 class WebcamTryOn:
@@ -195,6 +208,7 @@ class WebcamTryOn:
         cfg.render.background = (0.0, 0.0, 0.0)
         cfg.render.sh = False  # the sample garments' colours are degree 0
         cfg.render.cpu_threads = 1  # splat on the caller's thread: the other core is the tracker's
+        cfg.session.pipeline = wc.pipeline  # push(): simulate and resolve frame k + 1 while frame k is drawn
         self.config = cfg
         self.body = body
         self.fitter = LandmarkFitter(body, wc)
@@ -215,6 +229,8 @@ class WebcamTryOn:
         """Forget the person: the next tracked frame places the camera again and the cloth restarts."""
         self.session.restart()
         from splatwear.webcam.filters import OneEuroFilter
+
+        self._waiting = None  # push(): the frame started but not drawn yet
 
         self._origin = None
         self._last = None  # (rotations, translation, time) of the last simulated target
@@ -251,10 +267,44 @@ class WebcamTryOn:
     def process(self, tracked: TrackedFrame, frame_time: float | None = None) -> WebcamFrame:
         """Fit, simulate, render and composite one tracked frame; ``frame_time`` (s) is the
         frame's place on the timeline the cloth follows (default its capture time)."""
-        from splatwear.device import synchronize
+        if self._waiting is not None:
+            raise RuntimeError("process: a pushed frame is waiting; flush() it first")
+        c0 = time.thread_time()
+        begun = self._begin(tracked, frame_time)
+        if isinstance(begun, WebcamFrame):
+            return begun
+        return self._finish(begun, self.session.prepare(begun.poses), 1e3 * (time.thread_time() - c0))
+
+    def push(self, tracked: TrackedFrame, frame_time: float | None = None) -> list[WebcamFrame]:
+        """:meth:`process` one frame later: this frame's simulation and layers start (on the
+        session's sim thread when ``webcam.pipeline`` is on: :meth:`Session.prepare`) and the
+        frame pushed before is skinned, splatted and composited here meanwhile. Returns the
+        frames finished by this call, in order: none for the first, the previous one after
+        that, and also this one when nobody was tracked in it (nothing to simulate). Each
+        equals what :meth:`process` would have made of it; :meth:`flush` finishes the last."""
+        c0 = time.thread_time()
+        begun = self._begin(tracked, frame_time)
+        if isinstance(begun, WebcamFrame):
+            return self.flush() + [begun]
+        prepared = self.session.prepare(begun.poses)
+        begin_cpu = 1e3 * (time.thread_time() - c0)
+        done = self.flush()
+        self._waiting = (begun, prepared, begin_cpu)
+        return done
+
+    def flush(self) -> list[WebcamFrame]:
+        """The frame :meth:`push` left waiting, finished (an empty list when there is none)."""
+        if self._waiting is None:
+            return []
+        waiting, self._waiting = self._waiting, None
+        return [self._finish(*waiting)]
+
+    def _begin(self, tracked: TrackedFrame, frame_time: float | None) -> "_Begun | WebcamFrame":
+        """The fit and this frame's poses (one per simulation step), or — with nobody tracked —
+        the finished frame (the input unchanged)."""
         from splatwear.core import slerp
 
-        t0, c0 = time.perf_counter(), time.thread_time()
+        t0 = time.perf_counter()
         frame = tracked.frame
         if (frame.rgb.shape[1], frame.rgb.shape[0]) != self.size:
             raise SplatwearError(f"frame {frame.index} is {frame.rgb.shape[1]}×{frame.rgb.shape[0]} px, the session was set up for {self.size[0]}×{self.size[1]}")
@@ -272,28 +322,39 @@ class WebcamTryOn:
         steps = 1 if self._last is None else int(np.clip(round((now - self._last[2]) / dt), 1, max(1, self.config.webcam.max_sim_steps)))
         rotations, translation = self._target(fitted, now, steps)
         previous = self._last or (rotations, translation, now)
-        out = None
+        poses = []
         for i in range(1, steps + 1):
             w = i / steps
             rot = rotations if w >= 1.0 else slerp(previous[0], rotations, w)
             trans = previous[1] + w * (translation - previous[1])
-            out = self.session.step(render=i == steps, pose=(torch.from_numpy(np.asarray(rot, dtype=np.float32)), torch.from_numpy(np.asarray(trans, dtype=np.float32))))
-            timings["sim"] += out.timings["sim"]
+            poses.append((torch.from_numpy(np.asarray(rot, dtype=np.float32)), torch.from_numpy(np.asarray(trans, dtype=np.float32))))
             self._sim_time += dt
-        for key in ("layers", "skin", "splat"):
-            timings[key] = out.timings[key]
         self._last = (rotations, translation, now)
+        return _Begun(tracked, fitted, timings, poses)
+
+    def _finish(self, begun: "_Begun", prepared, cpu_ms: float) -> WebcamFrame:
+        """Draw ``prepared`` (the session's frame of ``begun``) and composite it onto its frame;
+        ``cpu_ms``: the caller's CPU time spent on it before."""
+        from splatwear.device import synchronize
+
+        c0 = time.thread_time()
+        out = self.session.draw(prepared)
+        timings = begun.timings
+        for key in ("sim", "layers", "skin", "splat"):
+            timings[key] = out.timings[key]
         synchronize(self.session.device)
         t_comp = time.perf_counter()
         wc = self.config.webcam
         garment = self.session.dominant_layer(out, wc.garment_alpha_min) >= 1
+        frame = begun.tracked.frame
         picture = torch.from_numpy(frame.rgb).float() / 255.0
         result, mask = composite(picture, out.image.cpu(), out.alpha.cpu(), garment.cpu(), wc.edge_blur_px)
         image = (result.clamp(0.0, 1.0) * 255.0 + 0.5).to(torch.uint8).numpy()
         done = time.perf_counter()
         timings["composite"] = 1e3 * (done - t_comp)
-        cpu = 1e3 * (time.thread_time() - c0)
-        return WebcamFrame(image, tracked, fitted, mask.numpy(), timings, 1e3 * (done - frame.time), steps, out.alpha.cpu().numpy(), cpu)
+        cpu = cpu_ms + 1e3 * (time.thread_time() - c0)
+        wait = out.worker_timings["wait"] if out.worker_timings else 0.0
+        return WebcamFrame(image, begun.tracked, begun.fitted, mask.numpy(), timings, 1e3 * (done - frame.time), len(begun.poses), out.alpha.cpu().numpy(), cpu, wait)
 
     def camera_joints_to_pixels(self, joints: np.ndarray) -> np.ndarray:
         """Project camera-centred joints (…,3) (as :attr:`FittedPose.joints`) to input pixels (…,2)."""

@@ -49,7 +49,6 @@ def run_webcam(tryon, source, config, out=None, debug_out=None, viewer=None, pro
     """
     from splatwear.progress import progress
     from splatwear.webcam.live import TrackingThread
-    from splatwear.webcam.views import debug_view
 
     offline = not source.realtime
     fps_in = source.fps or float(config.webcam.video_fps)
@@ -62,7 +61,7 @@ def run_webcam(tryon, source, config, out=None, debug_out=None, viewer=None, pro
         video = AtomicVideo(out, fps_in if offline else config.webcam.video_fps) if out else None
         debug = AtomicVideo(debug_out, fps_in if offline else config.webcam.video_fps) if debug_out else None
         videos = [v for v in (video, debug) if v is not None]
-        stats = {k: [] for k in LIVE_STAGES} | {"latency": [], "sim_steps": [], "cpu_main": [], "cpu_tracking": [], "tracked": 0, "frames": 0}
+        stats = {k: [] for k in LIVE_STAGES} | {"latency": [], "sim_steps": [], "cpu_main": [], "cpu_tracking": [], "wait": [], "tracked": 0, "frames": 0}
         cpu_start = time.process_time()
         tracker.start()
         source.start()
@@ -77,16 +76,10 @@ def run_webcam(tryon, source, config, out=None, debug_out=None, viewer=None, pro
                     break
                 if start is None:
                     start = item.frame.time
-                result = tryon.process(item, frame_time=timeline(item.frame) if timeline else None)
-                _count(stats, result, item)
-                if first_done is None:
-                    first_done = time.perf_counter()
-                if video is not None:
-                    video.write(result.image)
-                if debug is not None:
-                    debug.write(debug_view(result, tryon))
-                if viewer is not None:
-                    viewer.show(result.image)
+                for result in tryon.push(item, frame_time=timeline(item.frame) if timeline else None):
+                    first_done = _deliver(result, stats, first_done, video, debug, viewer, tryon)
+            for result in tryon.flush():
+                first_done = _deliver(result, stats, first_done, video, debug, viewer, tryon)
             ok = True
         except KeyboardInterrupt:
             ok = source.live  # stopping a webcam with Ctrl-C is the normal way out
@@ -109,8 +102,11 @@ def run_webcam(tryon, source, config, out=None, debug_out=None, viewer=None, pro
     return _summary(stats, source, tracker, videos, start, first_done, end, cpu_total)
 
 
-def _count(stats: dict, result, item) -> None:
-    """Add one composited frame (its tracked stage timings, if any) to ``stats``."""
+def _deliver(result, stats: dict, first_done, video, debug, viewer, tryon):
+    """Count one composited frame in ``stats`` and send it to the outputs; returns the time of
+    the first composite (``first_done``, or now for the first)."""
+    from splatwear.webcam.views import debug_view
+
     stats["frames"] += 1
     if result.fitted is not None:
         stats["tracked"] += 1
@@ -119,7 +115,17 @@ def _count(stats: dict, result, item) -> None:
         stats["latency"].append(result.latency_ms)
         stats["sim_steps"].append(result.sim_steps)
         stats["cpu_main"].append(result.cpu_ms)
-        stats["cpu_tracking"].append(item.cpu_ms)
+        stats["cpu_tracking"].append(result.tracked.cpu_ms)
+        stats["wait"].append(result.wait_ms)
+    if first_done is None:
+        first_done = time.perf_counter()
+    if video is not None:
+        video.write(result.image)
+    if debug is not None:
+        debug.write(debug_view(result, tryon))
+    if viewer is not None:
+        viewer.show(result.image)
+    return first_done
 
 
 def _summary(stats: dict, source, tracker, videos, start, first_done, end: float, cpu_total: float) -> dict:
@@ -137,6 +143,7 @@ def _summary(stats: dict, source, tracker, videos, start, first_done, end: float
         "latency_ms": _median(stats["latency"]),
         "ms": {k: _median(stats[k]) for k in LIVE_STAGES},
         "sim_steps_per_frame": _median(stats["sim_steps"]),
+        "wait_ms": _median(stats["wait"]),  # pipelined: the caller's wait for the sim thread
         "cpu_ms_main_thread": _median(stats["cpu_main"]),
         "cpu_ms_tracking_thread": _median(stats["cpu_tracking"]),
         "cpu_ms_per_composite": round(1e3 * cpu_total / stats["frames"], 1),

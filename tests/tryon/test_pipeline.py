@@ -75,3 +75,68 @@ def test_pipelined_camera_change_is_followed(tiny_scene, tiny_config):
     assert a.step == b.step == 1 and a.drawn <= b.drawn
     assert torch.isin(serial.drawn_ids, piped.drawn_ids).all()
     assert not (serial._last_visible & ~piped._last_visible).any()  # triangles: a superset too
+
+
+def _walk_poses(body, count: int):
+    """``count`` (rotations, translation) poses of the walk clip, every other frame."""
+    from splatwear.motion.library import load_clip
+
+    clip = load_clip("walk", body)
+    return [(clip.rotations[2 * k], clip.root_translation[2 * k] + torch.tensor([0.0, 0.0, 0.01 * k])) for k in range(count)]
+
+
+def test_prepared_pose_frames_equal_serial_pose_steps(tiny_scene, tiny_config):
+    """prepare/draw one frame behind (the webcam's pattern) draws what step(pose=...) draws,
+    also for frames of two simulation steps and across a method switch."""
+    serial, piped = _pair(tiny_scene, tiny_config)
+    poses = _walk_poses(tiny_scene[0], 9)
+    plan = [[poses[0]], [poses[1]], [poses[2], poses[3]], [poses[4]], [poses[5]], [poses[6], poses[7]], [poses[8]]]
+    expected = []
+    for k, frame_poses in enumerate(plan):
+        serial.method = "naive" if k == 4 else "ours"
+        for pose in frame_poses[:-1]:
+            serial.step(render=False, pose=pose)
+        frame = serial.step(pose=frame_poses[-1])
+        expected.append((frame.image.clone(), frame.dominant_id.clone(), frame.step, frame.drawn))
+    waiting = None
+    drawn = []
+    for k, frame_poses in enumerate(plan):
+        piped.method = "naive" if k == 4 else "ours"
+        prepared = piped.prepare(frame_poses)
+        assert prepared.steps == len(frame_poses)
+        if waiting is not None:
+            drawn.append(piped.draw(waiting))
+            assert set(drawn[-1].worker_timings) == {"wait", "sim", "layers", "sim_cpu", "layers_cpu"}
+            image, dominant, step, count = expected[len(drawn) - 1]
+            assert torch.equal(drawn[-1].image, image) and torch.equal(drawn[-1].dominant_id, dominant)
+            assert (drawn[-1].step, drawn[-1].drawn) == (step, count)
+        waiting = prepared
+    last = piped.draw(waiting)
+    assert torch.equal(last.image, expected[-1][0]) and last.step == expected[-1][2]
+    piped.close()
+
+
+def test_prepared_frames_are_drawn_in_order_and_block_other_steps(tiny_scene, tiny_config):
+    import pytest
+
+    from splatwear.errors import SplatwearError
+
+    _, piped = _pair(tiny_scene, tiny_config)
+    poses = _walk_poses(tiny_scene[0], 3)
+    with pytest.raises(SplatwearError, match="at least one"):
+        piped.prepare([])
+    first, second = piped.prepare([poses[0]]), piped.prepare([poses[1]])
+    with pytest.raises(RuntimeError, match="draw one first"):
+        piped.prepare([poses[2]])
+    with pytest.raises(RuntimeError, match="draw them first"):
+        piped.step()
+    with pytest.raises(RuntimeError, match="in the order"):
+        piped.draw(second)
+    piped.draw(first)
+    piped.draw(second)
+    with pytest.raises(RuntimeError, match="in the order"):
+        piped.draw(second)
+    piped.prepare([poses[2]])
+    piped.restart()  # drops what was prepared: stepping works again
+    assert piped.step().step == 0
+    piped.close()
