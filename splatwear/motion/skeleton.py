@@ -42,6 +42,14 @@ class Skeleton:
         self.parents = np.asarray(self.parents, dtype=np.int64)
         self.rest_joints = np.asarray(self.rest_joints, dtype=np.float64)
         self._index = {n: i for i, n in enumerate(self.names)}
+        # FK runs level by level (bones at the same depth below the root at once).
+        depth = np.zeros(len(self.parents), dtype=np.int64)
+        for c in range(1, len(self.parents)):
+            if not 0 <= self.parents[c] < c:
+                raise SplatwearError(f"skeleton: bone {c} ({self.names[c]}) must come after its parent, got parent {self.parents[c]}")
+            depth[c] = depth[self.parents[c]] + 1
+        self._levels = [np.flatnonzero(depth == d) for d in range(1, int(depth.max(initial=0)) + 1)]
+        self._offsets = self.rest_joints - self.rest_joints[np.maximum(self.parents, 0)]  # r_c − r_p (row 0 unused)
 
     @classmethod
     def from_rest(cls, names, parents, rest_joints, rest_vertices) -> "Skeleton":
@@ -89,10 +97,11 @@ class Skeleton:
         J = np.empty(deltas.shape[:2] + (3,))
         G[:, 0] = deltas[:, 0]
         J[:, 0] = self.rest_joints[0] + trans
-        for c in range(1, self.num_bones):
-            p = self.parents[c]
-            G[:, c] = G[:, p] @ deltas[:, c]
-            J[:, c] = J[:, p] + G[:, p] @ (self.rest_joints[c] - self.rest_joints[p])
+        for level in self._levels:  # parents lie on the level above: already final
+            p = self.parents[level]
+            Gp = G[:, p]
+            G[:, level] = Gp @ deltas[:, level]
+            J[:, level] = J[:, p] + (Gp @ self._offsets[level][..., None])[..., 0]
         return G, J
 
     def local_from_global(self, world) -> np.ndarray:
