@@ -12,7 +12,16 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-__all__ = ["triangle_normals", "triangle_areas", "vertex_normals", "closest_points_on_triangles"]
+__all__ = ["cross3", "triangle_normals", "triangle_areas", "vertex_normals", "closest_points_on_triangles"]
+
+
+def cross3(a, b) -> np.ndarray:
+    """a × b of numpy (…,3) vectors (broadcast), float64: ``np.cross``'s values without its
+    axis handling, which dominates for the few small vectors of per-frame Python code (IK)."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def triangle_normals(vertices, triangles, normalize: bool = True, vertex_dim: int = -2):

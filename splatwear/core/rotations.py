@@ -12,6 +12,8 @@ import numpy as np
 import torch
 from scipy.spatial.transform import Rotation
 
+from splatwear.core.geometry import cross3
+
 __all__ = [
     "axis_angle",
     "rotvec_to_matrix",
@@ -35,10 +37,13 @@ def rotvec_to_matrix(rotvec) -> np.ndarray:
 
 def axis_angle(axis, angle) -> np.ndarray:
     """Rotation(s) by ``angle`` (…) radians about the fixed unit ``axis`` (3,) → (…,3,3)."""
-    axis = np.asarray(axis, dtype=np.float64)
-    axis = axis / np.linalg.norm(axis)
+    x, y, z = np.asarray(axis, dtype=np.float64) / np.sqrt(np.dot(axis, axis))
     angle = np.asarray(angle, dtype=np.float64)
-    return rotvec_to_matrix(angle[..., None] * axis)
+    # Rodrigues: R = I + sin θ [n]× + (1 − cos θ) [n]×², [n]×² = n nᵀ − I.
+    cross = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    square = np.outer((x, y, z), (x, y, z)) - np.eye(3)
+    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
+    return np.eye(3) + s * cross + (1.0 - c) * square
 
 
 def rot_x(angle) -> np.ndarray:
@@ -105,16 +110,17 @@ def slerp(a, b, weight) -> np.ndarray:
 
 def rotation_between(a, b) -> np.ndarray:
     """The smallest rotation (3,3) taking direction ``a`` (3,) onto direction ``b`` (3,)."""
-    a = np.asarray(a, dtype=np.float64) / np.linalg.norm(a)
-    b = np.asarray(b, dtype=np.float64) / np.linalg.norm(b)
-    axis = np.cross(a, b)
-    sin = np.linalg.norm(axis)
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    a, b = a / np.sqrt(np.dot(a, a)), b / np.sqrt(np.dot(b, b))
+    axis = cross3(a, b)
+    sin = float(np.sqrt(np.dot(axis, axis)))
     cos = float(np.dot(a, b))
     if sin < 1e-9:
         if cos > 0:
             return np.eye(3)
         # Opposite directions: half a turn about any axis perpendicular to a.
-        perp = np.cross(a, np.eye(3)[np.argmin(np.abs(a))])
+        perp = cross3(a, np.eye(3)[np.argmin(np.abs(a))])
         return axis_angle(perp, np.pi)
     return axis_angle(axis, np.arctan2(sin, cos))
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from splatwear.errors import SplatwearError
-from splatwear.core import axis_angle, rotation_between
+from splatwear.core import axis_angle, cross3, rotation_between
 
 __all__ = ["Skeleton", "ANNY_TO_WORLD", "skeleton_for"]
 
@@ -138,24 +138,24 @@ class Skeleton:
         a = np.einsum("tij,j->ti", Gp, self.rest_joints[il] - self.rest_joints[iu])
         b = np.einsum("tij,j->ti", Gp, self.rest_joints[ie] - self.rest_joints[il])
         h = np.einsum("tij,j->ti", Gp, np.asarray(hinge, dtype=np.float64))
-        h /= np.linalg.norm(h, axis=-1, keepdims=True)
-        la, lb = np.linalg.norm(a, axis=-1), np.linalg.norm(b, axis=-1)
+        h /= np.sqrt(np.sum(h * h, axis=-1, keepdims=True))
+        la, lb = np.sqrt(np.sum(a * a, axis=-1)), np.sqrt(np.sum(b * b, axis=-1))
         to_target = np.asarray(target, dtype=np.float64) - base
-        d = np.linalg.norm(to_target, axis=-1)
-        d = np.clip(d, np.abs(la - lb) + 1e-4, 0.999 * (la + lb))
+        distance = np.sqrt(np.sum(to_target * to_target, axis=-1))
+        d = np.clip(distance, np.abs(la - lb) + 1e-4, 0.999 * (la + lb))
         # Middle-joint angle: |a + K b| = d, K a rotation about h by beta (law of cosines on a·Kb).
         want = (d**2 - la**2 - lb**2) / 2.0
         b_par = np.sum(b * h, axis=-1, keepdims=True) * h
         b_perp = b - b_par
         A = np.sum(a * b_perp, axis=-1)
-        Bc = np.sum(a * np.cross(h, b_perp), axis=-1)
+        Bc = np.sum(a * cross3(h, b_perp), axis=-1)
         Cc = want - np.sum(a * b_par, axis=-1)
         r = np.sqrt(A**2 + Bc**2)
         phase = np.arctan2(Bc, A)
         spread = np.arccos(np.clip(Cc / np.maximum(r, 1e-12), -1.0, 1.0))
         # Of the two solutions keep the one bending the joint forwards about the hinge: the
         # signed bend (rest bend φ0 plus β, wrapped to (−π, π]) is the larger one.
-        rest_bend = np.arctan2(np.sum(np.cross(a, b) * h, axis=-1), np.sum(a * b, axis=-1))
+        rest_bend = np.arctan2(np.sum(cross3(a, b) * h, axis=-1), np.sum(a * b, axis=-1))
         candidates = np.stack([phase + spread, phase - spread])
         bend = np.angle(np.exp(1j * (rest_bend + candidates)))
         beta = np.where(bend[0] >= bend[1], candidates[0], candidates[1])
@@ -164,13 +164,13 @@ class Skeleton:
         # Swing the chain onto the target, then twist it about that line so that the bend plane
         # (normal: the hinge) contains the pole: hinge → pole × line. Well defined even when straight.
         S = np.stack([rotation_between(reach[t], to_target[t]) for t in range(len(beta))])
-        axis = to_target / np.linalg.norm(to_target, axis=-1, keepdims=True)
+        axis = to_target / distance[..., None]
         hinge_now = np.einsum("tij,tj->ti", S, h)
         pole = np.broadcast_to(np.asarray(pole, dtype=np.float64), hinge_now.shape)
-        want = np.cross(pole, axis)
+        want = cross3(pole, axis)
         h_perp = hinge_now - np.sum(hinge_now * axis, -1, keepdims=True) * axis
         w_perp = want - np.sum(want * axis, -1, keepdims=True) * axis
-        twist = np.arctan2(np.sum(np.cross(h_perp, w_perp) * axis, -1), np.sum(h_perp * w_perp, -1))
+        twist = np.arctan2(np.sum(cross3(h_perp, w_perp) * axis, -1), np.sum(h_perp * w_perp, -1))
         Tw = np.stack([axis_angle(axis[t], twist[t]) for t in range(len(beta))])
         Q = Tw @ S
         world[:, iu] = Q @ Gp

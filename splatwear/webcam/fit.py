@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from splatwear.core import cross3
 from splatwear.config import WebcamConfig
 from splatwear.errors import SplatwearError
 from splatwear.motion.posing import Poser
@@ -64,15 +65,15 @@ _LIMBS = {"arm": ("shoulder", "elbow", "wrist"), "leg": ("hip", "knee", "ankle")
 
 def _unit(v) -> np.ndarray:
     v = np.asarray(v, dtype=np.float64)
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))  # np.linalg.norm's value, less overhead
     return v / np.maximum(n, 1e-12)
 
 
 def torso_frame(left, up) -> np.ndarray:
     """Rotation (3,3) whose columns are x = left, y ≈ up, z = x × up (forward), orthonormal."""
     x = _unit(left)
-    z = _unit(np.cross(x, up))
-    return np.stack([x, np.cross(z, x), z], axis=-1)
+    z = _unit(cross3(x, up))
+    return np.stack([x, cross3(z, x), z], axis=-1)
 
 
 def _frame_from_forward(left, forward) -> np.ndarray:
@@ -80,7 +81,7 @@ def _frame_from_forward(left, forward) -> np.ndarray:
     x = _unit(left)
     f = np.asarray(forward, dtype=np.float64)
     z = _unit(f - np.dot(f, x) * x)
-    return np.stack([x, np.cross(z, x), z], axis=-1)
+    return np.stack([x, cross3(z, x), z], axis=-1)
 
 
 def _clamp_rotation(R, max_deg: float) -> np.ndarray:
@@ -110,7 +111,7 @@ def _limit_cone(d, axis, max_deg: float) -> np.ndarray:
         return d
     perp = d - np.dot(d, axis) * axis
     if np.linalg.norm(perp) < 1e-9:  # exactly opposite: any perpendicular will do
-        perp = np.cross(axis, np.eye(3)[np.argmin(np.abs(axis))])
+        perp = cross3(axis, np.eye(3)[np.argmin(np.abs(axis))])
     return np.cos(limit) * axis + np.sin(limit) * _unit(perp)
 
 
@@ -161,7 +162,7 @@ class LandmarkFitter:
         self._lengths = {}
         for side, _, _ in _SIDES:
             arm = _unit(j(f"lowerarm01.{side}") - j(f"upperarm01.{side}"))
-            self._hinge[("arm", side)] = _unit(np.cross(arm, np.array([0.0, 0.0, 1.0])))
+            self._hinge[("arm", side)] = _unit(cross3(arm, np.array([0.0, 0.0, 1.0])))
             self._hinge[("leg", side)] = np.array([1.0, 0.0, 0.0])
             for limb, (a, b, c) in (("arm", ("upperarm01", "lowerarm01", "wrist")), ("leg", ("upperleg01", "lowerleg01", "foot"))):
                 self._lengths[(limb, side)] = (
