@@ -173,6 +173,7 @@ class RenderConfig:
     capacity_growth: float = 1.5  # buffers regrow to this × the needed size
     composite: str = "auto"  # loop order: tile (CPU's best), pixel (GPU's best), auto picks by device
     cpu_threads: int = 0  # CPU compositing threads (disjoint tiles); 0 = all cores
+    cull: str = "auto"  # layer-culled Gaussians: gather (skin and draw only the visible: CPU's best) | opacity (skin all, hidden ones drawn with opacity 0: no host reads, CUDA's best) | auto
 
 
 @dataclass

@@ -78,11 +78,16 @@ class Frame:
     dominant_id: torch.Tensor | None
     alpha: torch.Tensor | None
     timings: dict[str, float]
-    drawn: int
+    drawn_count: int | torch.Tensor  # a 0-dim device tensor when culled by opacity (render.cull): not read back per frame
     total: int
     step: int
     method: str
     worker_timings: dict[str, float] | None = None
+
+    @property
+    def drawn(self) -> int:
+        """Gaussians drawn (culled by opacity, this reads one number back from the device)."""
+        return int(self.drawn_count)
 
     def image_uint8(self):
         """The image as an (H,W,3) uint8 numpy array (a copy)."""
@@ -178,6 +183,9 @@ class Session:
         self._method = config.layers.method
         self.sh = bool(config.render.sh)
         self.rasterizer = Rasterizer(self.device, config.render)
+        if config.render.cull not in ("auto", "gather", "opacity"):
+            raise SplatwearError(f"render.cull must be auto, gather or opacity, got {config.render.cull!r}")
+        self._cull_by_opacity = config.render.cull == "opacity" or (config.render.cull == "auto" and self.device.startswith("cuda"))
         self._pipeline = bool(config.session.pipeline)
         self._threads: dict = {}  # pipelined steps: the "sim" and "layers" threads (created on first use)
         self._sims: deque = deque()  # (step, Future) of frames being simulated ahead, in order
@@ -711,19 +719,26 @@ class Session:
         offset = 0
         ids_parts = []
         scene = self.scene
+        by_opacity = not naive and self._cull_by_opacity
+        gather = not naive and not by_opacity
         for part, vsl, gsl in zip(self._parts, scene.vertex_slices, scene.gaussian_slices):
-            means, covars, _ = part.skinner.deform(skin_vertices[vsl], mask=None if naive else gmask[gsl], rotations=rotations)
+            means, covars, _ = part.skinner.deform(skin_vertices[vsl], mask=gmask[gsl] if gather else None, rotations=rotations)
             m = means.shape[0]
             self._means[offset : offset + m] = means
             self._covars[offset : offset + m] = covars
             if rotations:
                 self._view_dirs[offset : offset + m] = part.skinner.rest_view_dirs(centre)
-            if not naive:
+            if gather:
                 ids_parts.append(part.skinner.selected + gsl.start)
             offset += m
+        drawn = offset
         if naive:
             drawn_ids = self._drawn_ids  # all, in order
             opacity, sh = scene.opacities, scene.sh
+        elif by_opacity:  # all skinned, the hidden ones made transparent: no nonzero, no size read back
+            drawn_ids = self._drawn_ids
+            opacity, sh = torch.mul(scene.opacities, gmask, out=self._opacity), scene.sh
+            drawn = gmask.sum()
         else:
             drawn_ids = torch.cat(ids_parts) if ids_parts else self._drawn_ids[:0]
             opacity, sh = self._opacity[:offset], self._sh[:offset]
@@ -740,7 +755,7 @@ class Session:
         synchronize(dev)
         t3 = time.perf_counter()
         timings = {"sim": 0.0, "layers": 1e3 * (t1 - t0), "skin": 1e3 * (t2 - t1), "splat": 1e3 * (t3 - t2), "total": 1e3 * (t3 - t0)}
-        return Frame(out["rgb"], out["dominant_id"], out["alpha"], timings, offset, self.num_gaussians, max(self._step, 0), method)
+        return Frame(out["rgb"], out["dominant_id"], out["alpha"], timings, drawn, self.num_gaussians, max(self._step, 0), method)
 
     def dominant_layer(self, frame: Frame, alpha_min: float = 0.5) -> torch.Tensor:
         """(H,W) int64 layer of each pixel's dominant Gaussian (0 body, 1 innermost garment, …;

@@ -156,3 +156,29 @@ def test_set_clip_restarts_on_the_new_motion(tiny_scene, tiny_config):
     with pytest.raises(SplatwearError, match="resample"):
         session.set_clip(clip.resample(fps=30.0))
     assert session.clip.name == clip.name  # a refused clip changes nothing
+
+
+def test_culling_by_opacity_draws_what_gathering_draws(tiny_scene, tiny_config, device):
+    """render.cull = opacity (CUDA's default: every Gaussian skinned, the hidden ones made
+    transparent, so no nonzero() and no size read back) gives gather's images and layers."""
+    import dataclasses
+
+    sessions = {}
+    for cull in ("gather", "opacity"):
+        cfg = dataclasses.replace(tiny_config, render=dataclasses.replace(tiny_config.render, cull=cull))
+        sessions[cull] = _session(tiny_scene, cfg, device=device)
+    assert sessions["opacity"]._cull_by_opacity and not sessions["gather"]._cull_by_opacity
+    for k, method in enumerate(["ours", "ours", "single_view_processed", "naive", "ours"]):
+        frames = {}
+        for cull, session in sessions.items():
+            session.method = method
+            session.sh = k != 1
+            frames[cull] = session.step()
+        a, b = frames["gather"], frames["opacity"]
+        torch.testing.assert_close(a.image, b.image, rtol=0.0, atol=1e-6)
+        assert torch.equal(sessions["gather"].dominant_layer(a), sessions["opacity"].dominant_layer(b))
+        assert a.drawn == b.drawn and (method == "naive" or a.drawn < a.total)
+        assert isinstance(b.drawn_count, torch.Tensor) == (method != "naive")
+    cfg = dataclasses.replace(tiny_config, render=dataclasses.replace(tiny_config.render, cull="sometimes"))
+    with pytest.raises(SplatwearError, match="render.cull"):
+        _session(tiny_scene, cfg, device=device)
