@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -104,16 +103,17 @@ def test_ours_leaks_less_than_naive_on_a_controlled_penetration(tiny_scene, tiny
     assert leak["ours"] < 0.25 * leak["naive"], leak
 
 
-def test_reordering_garments_is_quick_and_changes_the_layers(tiny_scene, tiny_config):
+def test_reordering_garments_reuses_what_was_loaded_and_changes_the_layers(tiny_scene, tiny_config):
     session = _session(tiny_scene, tiny_config, size=96, mode="fixed")
     session.orbit.elevation_deg = 0.0
     session.step()
     body, garments, _ = tiny_scene
-    start = time.perf_counter()
+    parts = {p.name: p for p in session._parts[1:]}
+    skinners = {name: p.skinner for name, p in parts.items()}
     session.set_garments([garments["bad_books"], garments["singlet"]])
-    restart_s = time.perf_counter() - start
-    assert restart_s < 1.0, restart_s
     assert session.garment_names == ["bad_books", "singlet"]
+    # A new order is quick because nothing is loaded or built again: the same parts and skinners.
+    assert [p is parts[p.name] and p.skinner is skinners[p.name] for p in session._parts[1:]] == [True, True]
     frame = session.step()
     layer = session.dominant_layer(frame)
     assert frame.step == 0  # the motion restarted
