@@ -111,7 +111,8 @@ def test_viewer_in_headless_chromium(make_viewer):
             # Play: the frame counter in the page advances.
             start = _frame_counter(page)
             page.get_by_role("button", name="Play").click()
-            wait_for(lambda: (_frame_counter(page) or 0) >= (start or 0) + 3, "the frame counter to advance")
+            # A liveness wait, not a speed check: three CPU frames of the viewer took > 30 s on a 2-core machine at load 15.
+            wait_for(lambda: (_frame_counter(page) or 0) >= (start or 0) + 3, "the frame counter to advance", timeout=3 * TIMEOUT_S)
 
             # Record while playing: an MP4 of the delivered frames.
             page.get_by_text("Record (MP4)").click()
