@@ -232,7 +232,8 @@ def collide_capsules(
     ends_now: wp.array(dtype=wp.vec3),
     radius_a: wp.array(dtype=float),
     radius_b: wp.array(dtype=float),
-    candidates: wp.array2d(dtype=int),
+    candidates: wp.array(dtype=int),
+    max_candidates: int,
     candidate_count: wp.array(dtype=int),
     mu_static: wp.array(dtype=float),
     mu_kinetic: wp.array(dtype=float),
@@ -250,7 +251,8 @@ def collide_capsules(
 
     Capsule c runs from ``ends[2c]`` to ``ends[2c + 1]``: ``ends_now`` at the substep's end,
     ``ends_prev`` at its start (rows of :func:`interpolate_capsule_ends`). For each candidate
-    capsule, with axis point q(t) and radius r(t): pen = r + thickness − |x − q|.
+    capsule (``candidates[i K + k]``, k < ``candidate_count[i]``, K = ``max_candidates``:
+    the flat rows of :func:`find_capsule_candidates`), with axis point q(t) and radius r(t): pen = r + thickness − |x − q|.
     If pen > 0 the particle moves out along the shortest way n = (x − q)/|x − q| — unless it
     crossed the capsule's axis during the substep (x − q and x_prev − q_prev point to opposite
     sides), when it leaves on the side it came from (n = that side's direction perpendicular
@@ -275,7 +277,7 @@ def collide_capsules(
     touched = int(0)
     if w > 0.0:
         for k in range(candidate_count[i]):
-            c = candidates[i, k]
+            c = candidates[i * max_candidates + k]
             a1 = ends_now[2 * c]
             b1 = ends_now[2 * c + 1]
             ra = radius_a[c]
@@ -377,19 +379,22 @@ def find_capsule_candidates(
     radius_a: wp.array(dtype=float),
     radius_b: wp.array(dtype=float),
     margin: float,
-    candidates: wp.array2d(dtype=int),
-    candidate_distance: wp.array2d(dtype=float),
+    max_candidates: int,
+    candidates: wp.array(dtype=int),
+    candidate_distance: wp.array(dtype=float),
     candidate_count: wp.array(dtype=int),
 ):
-    """Per frame: the (at most K = candidates.shape[1]) capsules nearest to each particle, by the
+    """Per frame: the (at most K = ``max_candidates``) capsules nearest to each particle i, by the
     signed distance d to the mid-frame capsule (:func:`capsule_bounds`), among those with
-    d < margin + slack (ties keep capsule order). The distance is 1-Lipschitz in the end
+    d < margin + slack (ties keep capsule order), in ``candidates[i K : i K + count]`` (flat
+    (P K,) rows: 1-D arrays let Warp's CPU loop use its contiguous fast path). The distance is 1-Lipschitz in the end
     points, so this keeps every capsule whose surface comes within ``margin`` of the particle
     at any time in the frame. Capsules whose bounding sphere is too far are skipped at once.
     Substeps only test the candidates."""
     i = wp.tid()
     p = x[i]
-    kmax = candidates.shape[1]
+    kmax = max_candidates
+    row = i * kmax
     count = int(0)
     for c in range(radius_a.shape[0]):
         sphere = bounds[c]
@@ -403,17 +408,17 @@ def find_capsule_candidates(
                 slot = count
                 if count < kmax:
                     count += 1
-                elif d >= candidate_distance[i, kmax - 1]:
+                elif d >= candidate_distance[row + kmax - 1]:
                     slot = -1
                 else:
                     slot = kmax - 1
                 if slot >= 0:
-                    while slot > 0 and candidate_distance[i, slot - 1] > d:
-                        candidates[i, slot] = candidates[i, slot - 1]
-                        candidate_distance[i, slot] = candidate_distance[i, slot - 1]
+                    while slot > 0 and candidate_distance[row + slot - 1] > d:
+                        candidates[row + slot] = candidates[row + slot - 1]
+                        candidate_distance[row + slot] = candidate_distance[row + slot - 1]
                         slot -= 1
-                    candidates[i, slot] = c
-                    candidate_distance[i, slot] = d
+                    candidates[row + slot] = c
+                    candidate_distance[row + slot] = d
     candidate_count[i] = count
 
 

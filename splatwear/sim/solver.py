@@ -122,9 +122,9 @@ class ClothSolver:
         self._slack = wp.zeros(num_capsules, dtype=float, device=dev)
         self._rad_a = self._f32(self.model.capsule_radii[0])
         self._rad_b = self._f32(self.model.capsule_radii[1])
-        kmax = max(1, min(self.config.capsule_candidates, num_capsules))
-        self._cand = wp.zeros((P, kmax), dtype=int, device=dev)
-        self._cand_dist = wp.zeros((P, kmax), dtype=float, device=dev)
+        self._kmax = kmax = max(1, min(self.config.capsule_candidates, num_capsules))
+        self._cand = wp.zeros(P * kmax, dtype=int, device=dev)  # particle i: [i kmax, (i + 1) kmax)
+        self._cand_dist = wp.zeros(P * kmax, dtype=float, device=dev)
         self._cand_count = wp.zeros(P, dtype=int, device=dev)
 
     def _upload_layers(self) -> None:
@@ -246,7 +246,7 @@ class ClothSolver:
         wp.launch(
             K.find_capsule_candidates,
             dim=self.num_particles,
-            inputs=[self._x, self._ends_mid, self._slack, self._bounds, self._rad_a, self._rad_b, cfg.capsule_margin + cfg.collision_thickness],
+            inputs=[self._x, self._ends_mid, self._slack, self._bounds, self._rad_a, self._rad_b, cfg.capsule_margin + cfg.collision_thickness, self._kmax],
             outputs=[self._cand, self._cand_dist, self._cand_count],
             device=self._wp_device,
         )
@@ -292,7 +292,7 @@ class ClothSolver:
                 K.collide_capsules,
                 dim=self.num_particles,
                 inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, self._ends_sub[s], self._ends_sub[s + 1], self._rad_a,
-                        self._rad_b, self._cand, self._cand_count, self._mu_s, self._mu_k, cfg.collision_thickness, cfg.max_depenetration,
+                        self._rad_b, self._cand, self._kmax, self._cand_count, self._mu_s, self._mu_k, cfg.collision_thickness, cfg.max_depenetration,
                         h, cfg.max_speed, gravity, 1 if s + 1 < cfg.substeps else 0, self._contact, self._bad],
                 device=dev,
             )

@@ -117,7 +117,7 @@ def test_capsule_candidates_and_depths_match_reference(device):
     rng = np.random.default_rng(2)
     e0, e1, ra, rb, x = _capsule_case(rng)
     n, kmax = len(x), 1
-    cand, cdist, count = wp.zeros((n, kmax), dtype=int, device=device), wp.zeros((n, kmax), dtype=float, device=device), wp.zeros(n, dtype=int, device=device)
+    cand, cdist, count = wp.zeros(n * kmax, dtype=int, device=device), wp.zeros(n * kmax, dtype=float, device=device), wp.zeros(n, dtype=int, device=device)
     radii = [_f32(ra, device), _f32(rb, device)]
     bounds = wp.zeros(len(ra), dtype=wp.vec4, device=device)
     mid, slack = wp.zeros(2 * len(ra), dtype=wp.vec3, device=device), wp.zeros(len(ra), dtype=float, device=device)
@@ -127,10 +127,10 @@ def test_capsule_candidates_and_depths_match_reference(device):
     b = bounds.numpy()
     for c in range(len(ra)):  # each bounding sphere holds its mid-frame capsule
         assert np.linalg.norm(0.5 * (e0[c] + e1[c]) - b[c, :3], axis=1).max() + max(ra[c], rb[c]) <= b[c, 3] + 1e-6
-    wp.launch(K.find_capsule_candidates, dim=n, inputs=[_v3(x, device), mid, slack, bounds, *radii, 0.05],
+    wp.launch(K.find_capsule_candidates, dim=n, inputs=[_v3(x, device), mid, slack, bounds, *radii, 0.05, kmax],
               outputs=[cand, cdist, count], device=device)
     expected = ref.find_capsule_candidates(x, e0, e1, ra, rb, 0.05, kmax)
-    got = [list(row[:c]) for row, c in zip(cand.numpy(), count.numpy())]
+    got = [list(row[:c]) for row, c in zip(cand.numpy().reshape(n, kmax), count.numpy())]
     assert got == expected
     assert any(len(e) == 0 for e in expected) and any(len(e) == 1 for e in expected)
     depth = wp.zeros(n, dtype=float, device=device)
@@ -164,7 +164,7 @@ def test_collide_matches_reference(device, predict_next):
     contact = wp.zeros(n, dtype=int, device=device)
     wp.launch(
         K.collide_capsules, dim=n,
-        inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), _ends(ends_prev, device), _ends(ends_now, device), _f32(ra, device), _f32(rb, device), _arr(cand, int, device), _i32(count, device), _f32(mu_s, device), _f32(mu_k, device),
+        inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), _ends(ends_prev, device), _ends(ends_now, device), _f32(ra, device), _f32(rb, device), _arr(cand.ravel(), int, device), kmax, _i32(count, device), _f32(mu_s, device), _f32(mu_k, device),
                 th, max_dep, h, max_speed, wp.vec3(*g), predict_next, contact, bad],
         device=device,
     )
@@ -303,7 +303,7 @@ def test_collide_flags_non_finite(device, predict_next):
     wp.launch(
         K.collide_capsules, dim=2,
         inputs=[xw, xpw, vw, _f32([1.0, 1.0], device), _f32([1.0, 1.0], device), ends, ends, _f32([0.05], device), _f32([0.05], device),
-                wp.zeros((2, 1), dtype=int, device=device), _i32([0, 0], device), _f32([0.3, 0.3], device), _f32([0.2, 0.2], device),
+                wp.zeros(2, dtype=int, device=device), 1, _i32([0, 0], device), _f32([0.3, 0.3], device), _f32([0.2, 0.2], device),
                 0.005, 0.001, 1 / 1200, 20.0, wp.vec3(0.0, -9.81, 0.0), predict_next, contact, bad],
         device=device,
     )
