@@ -121,6 +121,7 @@ class SimConfig:
     min_triangle_area: float = 1e-10  # m²: smaller triangles are rejected as degenerate
     graph_capture: bool = True  # record the 30 substeps as one Warp graph (CPU and CUDA)
     color_launches: str = "auto"  # auto | per_color | fused (CPU: one serial launch in colour order)
+    capsule_block_size: int = 16  # particles per block of the exact capsule pre-selection (speed only, same candidates)
 
 
 @dataclass

@@ -13,8 +13,9 @@ are fused into the previous substep's ``collide_capsules``)::
                        check, and the next substep's predict
 
 Per frame, ``interpolate_capsule_ends`` places the capsules at every substep boundary,
-``capsule_bounds`` and ``find_capsule_candidates`` pick the few capsules near each particle and
-``query_layer_triangles`` the nearest inner-garment triangle of each outer particle.
+``capsule_bounds``, ``block_capsule_candidates`` and ``find_capsule_candidates`` pick the few
+capsules near each particle and ``query_layer_triangles`` the nearest inner-garment triangle
+of each outer particle.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ __all__ = [
     "collide_capsules",
     "interpolate_capsule_ends",
     "capsule_bounds",
+    "block_capsule_candidates",
     "find_capsule_candidates",
     "query_layer_triangles",
     "capsule_depths",
@@ -371,14 +373,79 @@ def capsule_bounds(
 
 
 @wp.kernel
-def find_capsule_candidates(
+def block_capsule_candidates(
     x: wp.array(dtype=wp.vec3),
+    block_order: wp.array(dtype=int),
+    block_size: int,
     mid: wp.array(dtype=wp.vec3),
     slack: wp.array(dtype=float),
     bounds: wp.array(dtype=wp.vec4),
     radius_a: wp.array(dtype=float),
     radius_b: wp.array(dtype=float),
     margin: float,
+    block_capsules: wp.array(dtype=int),
+    block_count: wp.array(dtype=int),
+):
+    """Per frame, block b of particles ``block_order[b B : min((b + 1) B, P)]`` (B =
+    ``block_size``; a spatial order of the rest garments, :func:`~splatwear.sim.prepare.spatial_order`,
+    keeps a block compact): the capsules, in index order, that can be a candidate of any of
+    them (:func:`find_capsule_candidates`), in ``block_capsules[b C : b C + block_count[b]]``
+    (C capsules). Only speed depends on the blocks being compact; their sphere is measured
+    at the frame's positions.
+
+    The block's sphere has the centre o of its bounding box and radius R (farthest particle).
+    The signed distance d of :func:`capsule_surface_distance` to the mid-frame capsule is
+    Lipschitz with constant L = √(1 + (r_b − r_a)²/|b − a|²) (1 in the end caps), so every
+    particle of the block has d ≥ d(o) − L R; a capsule with d(o) − L R ≥ margin + slack
+    + 10 µm (float rounding) fails every particle's test and is dropped — the particles'
+    candidates are exactly those of a search over all capsules. Capsules whose bounding sphere
+    (``bounds``, radius r_s) is farther than r_s + R + margin + slack from o are dropped first
+    (d ≥ |p − sphere centre| − r_s), without computing d(o)."""
+    b = wp.tid()
+    start = b * block_size
+    stop = wp.min(start + block_size, x.shape[0])
+    lo = x[block_order[start]]
+    hi = lo
+    for t in range(start + 1, stop):
+        lo = wp.min(lo, x[block_order[t]])
+        hi = wp.max(hi, x[block_order[t]])
+    centre = (lo + hi) * 0.5
+    r2 = float(0.0)
+    for t in range(start, stop):
+        off = x[block_order[t]] - centre
+        r2 = wp.max(r2, wp.dot(off, off))
+    radius = wp.sqrt(r2)
+    num_capsules = radius_a.shape[0]
+    count = int(0)
+    for c in range(num_capsules):
+        limit = margin + slack[c] + 1.0e-5
+        sphere = bounds[c]
+        off = centre - wp.vec3(sphere[0], sphere[1], sphere[2])
+        reach = sphere[3] + radius + limit
+        if wp.dot(off, off) < reach * reach:
+            a = mid[2 * c]
+            e = mid[2 * c + 1]
+            ab = e - a
+            dr = radius_b[c] - radius_a[c]
+            lipschitz = wp.sqrt(1.0 + dr * dr / wp.max(wp.dot(ab, ab), 1.0e-12))
+            if capsule_surface_distance(centre, a, e, radius_a[c], radius_b[c]) - lipschitz * radius < limit:
+                block_capsules[b * num_capsules + count] = c
+                count += 1
+    block_count[b] = count
+
+
+@wp.kernel
+def find_capsule_candidates(
+    x: wp.array(dtype=wp.vec3),
+    mid: wp.array(dtype=wp.vec3),
+    slack: wp.array(dtype=float),
+    radius_a: wp.array(dtype=float),
+    radius_b: wp.array(dtype=float),
+    margin: float,
+    block_order: wp.array(dtype=int),
+    block_size: int,
+    block_capsules: wp.array(dtype=int),
+    block_count: wp.array(dtype=int),
     max_candidates: int,
     candidates: wp.array(dtype=int),
     candidate_distance: wp.array(dtype=float),
@@ -387,38 +454,39 @@ def find_capsule_candidates(
     """Per frame: the (at most K = ``max_candidates``) capsules nearest to each particle i, by the
     signed distance d to the mid-frame capsule (:func:`capsule_bounds`), among those with
     d < margin + slack (ties keep capsule order), in ``candidates[i K : i K + count]`` (flat
-    (P K,) rows: 1-D arrays let Warp's CPU loop use its contiguous fast path). The distance is 1-Lipschitz in the end
-    points, so this keeps every capsule whose surface comes within ``margin`` of the particle
-    at any time in the frame. Capsules whose bounding sphere is too far are skipped at once.
-    Substeps only test the candidates."""
-    i = wp.tid()
+    (P K,) rows: 1-D arrays let Warp's CPU loop use its contiguous fast path).
+    The distance is 1-Lipschitz in the end points, so this keeps every capsule whose surface
+    comes within ``margin`` of the particle at any time in the frame. Thread t handles
+    particle i = ``block_order[t]`` of block t / B and tries only that block's capsules
+    (:func:`block_capsule_candidates`). Substeps only test the candidates."""
+    t = wp.tid()
+    i = block_order[t]
     p = x[i]
     kmax = max_candidates
     row = i * kmax
+    b = t / block_size
+    block_row = b * radius_a.shape[0]
     count = int(0)
-    for c in range(radius_a.shape[0]):
-        sphere = bounds[c]
+    for n in range(block_count[b]):
+        c = block_capsules[block_row + n]
         limit = margin + slack[c]
-        reach = sphere[3] + limit
-        off = p - wp.vec3(sphere[0], sphere[1], sphere[2])
-        if wp.dot(off, off) < reach * reach:
-            d = capsule_surface_distance(p, mid[2 * c], mid[2 * c + 1], radius_a[c], radius_b[c])
-            if d < limit:
-                # insertion into the sorted list, dropping the farthest when full
-                slot = count
-                if count < kmax:
-                    count += 1
-                elif d >= candidate_distance[row + kmax - 1]:
-                    slot = -1
-                else:
-                    slot = kmax - 1
-                if slot >= 0:
-                    while slot > 0 and candidate_distance[row + slot - 1] > d:
-                        candidates[row + slot] = candidates[row + slot - 1]
-                        candidate_distance[row + slot] = candidate_distance[row + slot - 1]
-                        slot -= 1
-                    candidates[row + slot] = c
-                    candidate_distance[row + slot] = d
+        d = capsule_surface_distance(p, mid[2 * c], mid[2 * c + 1], radius_a[c], radius_b[c])
+        if d < limit:
+            # insertion into the sorted list, dropping the farthest when full
+            slot = count
+            if count < kmax:
+                count += 1
+            elif d >= candidate_distance[row + kmax - 1]:
+                slot = -1
+            else:
+                slot = kmax - 1
+            if slot >= 0:
+                while slot > 0 and candidate_distance[row + slot - 1] > d:
+                    candidates[row + slot] = candidates[row + slot - 1]
+                    candidate_distance[row + slot] = candidate_distance[row + slot - 1]
+                    slot -= 1
+                candidates[row + slot] = c
+                candidate_distance[row + slot] = d
     candidate_count[i] = count
 
 

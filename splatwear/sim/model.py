@@ -37,6 +37,8 @@ def check_config(config: SimConfig) -> None:
     """The solver's settings must be usable (raises :class:`SplatwearError`)."""
     if config.substeps < 1 or config.iterations < 1 or config.dt <= 0.0:
         raise SplatwearError(f"sim: need substeps ≥ 1, iterations ≥ 1 and dt > 0 (got {config.substeps}, {config.iterations}, {config.dt})")
+    if config.capsule_block_size < 1:
+        raise SplatwearError(f"sim.capsule_block_size must be ≥ 1, got {config.capsule_block_size}")
     if config.color_launches not in ("auto", "per_color", "fused"):
         raise SplatwearError(f"sim.color_launches must be auto, per_color or fused, got {config.color_launches!r}")
 

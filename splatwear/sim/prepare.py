@@ -24,6 +24,7 @@ __all__ = [
     "validate_mesh",
     "mesh_constraints",
     "locality_order",
+    "spatial_order",
     "vertex_masses",
     "nearest_capsule",
     "capsule_distances",
@@ -175,6 +176,20 @@ def locality_order(num_vertices: int, triangles: np.ndarray) -> np.ndarray:
     e = triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(num_vertices, num_vertices)).tocsr()
     return np.asarray(reverse_cuthill_mckee(graph + graph.T, symmetric_mode=True), dtype=np.int64)
+
+
+def spatial_order(points: np.ndarray, bits: int = 10) -> np.ndarray:
+    """A point order (N,) along a Morton (Z-order) curve over the points' bounding box, so that
+    runs of consecutive points are spatially compact (unlike :func:`locality_order`, whose runs
+    are rings around a garment). ``order[k]`` is the index of the k-th point; ties keep index order."""
+    p = np.asarray(points, dtype=np.float64)
+    lo, extent = p.min(axis=0), np.ptp(p, axis=0).max()
+    cells = np.floor((p - lo) / max(extent, 1e-12) * ((1 << bits) - 1)).astype(np.int64)
+    code = np.zeros(len(p), dtype=np.int64)
+    for bit in range(bits):
+        for axis in range(3):
+            code |= ((cells[:, axis] >> bit) & 1) << (3 * bit + axis)
+    return np.argsort(code, kind="stable")
 
 
 def vertex_masses(vertices: np.ndarray, triangles: np.ndarray, mass_per_area: float) -> np.ndarray:

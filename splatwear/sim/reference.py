@@ -22,6 +22,7 @@ __all__ = [
     "solve_layer",
     "collide_capsules",
     "interpolate_capsule_ends",
+    "block_capsule_candidates",
     "find_capsule_candidates",
     "query_layer_triangles",
     "gather_positions",
@@ -197,6 +198,30 @@ def find_capsule_candidates(x, ends0, ends1, radius_a, radius_b, margin, kmax):
                 found.append((d, c))
         found.sort(key=lambda item: item[0])  # stable: ties keep capsule order
         out.append([c for _, c in found[:kmax]])
+    return out
+
+
+def block_capsule_candidates(x, block_order, ends0, ends1, radius_a, radius_b, margin, block_size):
+    """Per block of ``block_size`` particles consecutive in ``block_order``, the capsule indices
+    (ascending) not ruled out for all of them: o the centre of the block's bounding box, R its
+    farthest particle; a capsule stays when its mid-frame bounding sphere (centre s, radius r_s)
+    has |o − s| < r_s + R + limit and d(o) − L R < limit, limit = margin + slack + 1e-5,
+    L = √(1 + (r_b − r_a)²/|b − a|²)."""
+    mid = 0.5 * (ends0 + ends1)
+    slack = np.linalg.norm(ends1 - mid, axis=2).max(axis=1)
+    length2 = np.maximum(((mid[:, 1] - mid[:, 0]) ** 2).sum(axis=1), 1e-12)
+    lipschitz = np.sqrt(1.0 + (radius_b - radius_a) ** 2 / length2)
+    sphere_centre = mid.mean(axis=1)
+    sphere_radius = 0.5 * np.sqrt(length2) + np.maximum(radius_a, radius_b)
+    out = []
+    for start in range(0, len(x), block_size):
+        block = x[block_order[start : start + block_size]]
+        centre = 0.5 * (block.min(axis=0) + block.max(axis=0))
+        radius = np.linalg.norm(block - centre, axis=1).max()
+        limit = margin + slack + 1e-5
+        near = np.linalg.norm(centre - sphere_centre, axis=1) < sphere_radius + radius + limit
+        out.append([c for c in range(len(radius_a)) if near[c] and
+                    capsule_surface_distance(centre, mid[c, 0], mid[c, 1], radius_a[c], radius_b[c]) - lipschitz[c] * radius < limit[c]])
     return out
 
 

@@ -26,7 +26,7 @@ from splatwear.config import SimConfig
 from splatwear.core import init_warp, warp_device
 from splatwear.errors import SplatwearError
 from splatwear.sim.model import ClothModel
-from splatwear.sim.prepare import check_fit, pack_distance_constraints
+from splatwear.sim.prepare import check_fit, pack_distance_constraints, spatial_order
 
 __all__ = ["ClothSolver", "SimulationWarning"]
 
@@ -126,6 +126,11 @@ class ClothSolver:
         self._cand = wp.zeros(P * kmax, dtype=int, device=dev)  # particle i: [i kmax, (i + 1) kmax)
         self._cand_dist = wp.zeros(P * kmax, dtype=float, device=dev)
         self._cand_count = wp.zeros(P, dtype=int, device=dev)
+        self._block_size = self.config.capsule_block_size
+        self._block_order = wp.array(spatial_order(self.model.rest).astype(np.int32), dtype=int, device=dev)
+        num_blocks = -(-P // self._block_size)
+        self._block_capsules = wp.zeros(num_blocks * num_capsules, dtype=int, device=dev)  # block b: [b C, b C + count)
+        self._block_count = wp.zeros(num_blocks, dtype=int, device=dev)
 
     def _upload_layers(self) -> None:
         """Layer springs: a Warp BVH per inner garment over its slice of the positions, and the spring state."""
@@ -243,10 +248,14 @@ class ClothSolver:
         wp.launch(K.interpolate_capsule_ends, dim=self._ends_sub.shape, inputs=[self._ends0, self._ends1], outputs=[self._ends_sub], device=self._wp_device)
         wp.launch(K.capsule_bounds, dim=len(self._rad_a), inputs=[self._ends0, self._ends1, self._rad_a, self._rad_b],
                   outputs=[self._ends_mid, self._slack, self._bounds], device=self._wp_device)
+        margin = cfg.capsule_margin + cfg.collision_thickness
+        wp.launch(K.block_capsule_candidates, dim=len(self._block_count), inputs=[self._x, self._block_order, self._block_size, self._ends_mid, self._slack, self._bounds, self._rad_a, self._rad_b, margin],
+                  outputs=[self._block_capsules, self._block_count], device=self._wp_device)
         wp.launch(
             K.find_capsule_candidates,
             dim=self.num_particles,
-            inputs=[self._x, self._ends_mid, self._slack, self._bounds, self._rad_a, self._rad_b, cfg.capsule_margin + cfg.collision_thickness, self._kmax],
+            inputs=[self._x, self._ends_mid, self._slack, self._rad_a, self._rad_b, margin,
+                    self._block_order, self._block_size, self._block_capsules, self._block_count, self._kmax],
             outputs=[self._cand, self._cand_dist, self._cand_count],
             device=self._wp_device,
         )

@@ -117,3 +117,9 @@ def test_non_finite_joints():
     bad[1, 0] = float("nan")
     with pytest.raises(SplatwearError, match="NaN"):
         solver.step(joints, bad)
+
+
+def test_bad_capsule_block_size():
+    garments, capsules, joints = square_on_capsule_scene(n=6)
+    with pytest.raises(SplatwearError, match="capsule_block_size"):
+        ClothSolver(garments, capsules, SimConfig(capsule_block_size=0), "cpu", rest_joints=joints)

@@ -7,7 +7,7 @@ import pytest
 
 from splatwear.sim import reference as ref
 from splatwear.sim.colouring import colour_pairs
-from splatwear.sim.prepare import capsule_distances, mesh_constraints, pack_distance_constraints
+from splatwear.sim.prepare import capsule_distances, mesh_constraints, pack_distance_constraints, spatial_order
 from cloth_scenes import cloth_square, cylinder
 
 wp = pytest.importorskip("warp")
@@ -113,29 +113,64 @@ def test_distance_matches_reference(device, per_color):
     assert (lw.numpy() == 7.0).all()
 
 
-def test_capsule_candidates_and_depths_match_reference(device):
-    rng = np.random.default_rng(2)
-    e0, e1, ra, rb, x = _capsule_case(rng)
-    n, kmax = len(x), 1
+def _candidates(x, e0, e1, ra, rb, margin, kmax, block_size, device, block_order=None):
+    """capsule_bounds → block_capsule_candidates → find_capsule_candidates: (mid, slack, bounds,
+    block lists, per-particle candidate lists) as numpy / lists."""
+    n, num_blocks = len(x), -(-len(x) // block_size)
+    order = _i32(np.arange(n) if block_order is None else block_order, device)
     cand, cdist, count = wp.zeros(n * kmax, dtype=int, device=device), wp.zeros(n * kmax, dtype=float, device=device), wp.zeros(n, dtype=int, device=device)
     radii = [_f32(ra, device), _f32(rb, device)]
     bounds = wp.zeros(len(ra), dtype=wp.vec4, device=device)
     mid, slack = wp.zeros(2 * len(ra), dtype=wp.vec3, device=device), wp.zeros(len(ra), dtype=float, device=device)
+    block_caps, block_count = wp.zeros(num_blocks * len(ra), dtype=int, device=device), wp.zeros(num_blocks, dtype=int, device=device)
+    xw = _v3(x, device)
     wp.launch(K.capsule_bounds, dim=len(ra), inputs=[_ends(e0, device), _ends(e1, device), *radii], outputs=[mid, slack, bounds], device=device)
-    np.testing.assert_allclose(mid.numpy().reshape(-1, 2, 3), 0.5 * (e0 + e1), atol=ATOL)
-    np.testing.assert_allclose(slack.numpy(), 0.5 * np.linalg.norm(e1 - e0, axis=2).max(axis=1), atol=ATOL)
-    b = bounds.numpy()
+    wp.launch(K.block_capsule_candidates, dim=num_blocks, inputs=[xw, order, block_size, mid, slack, bounds, *radii, margin], outputs=[block_caps, block_count], device=device)
+    wp.launch(K.find_capsule_candidates, dim=n, inputs=[xw, mid, slack, *radii, margin, order, block_size, block_caps, block_count, kmax],
+              outputs=[cand, cdist, count], device=device)
+    blocks = [list(row[:c]) for row, c in zip(block_caps.numpy().reshape(num_blocks, len(ra)), block_count.numpy())]
+    got = [list(row[:c]) for row, c in zip(cand.numpy().reshape(n, kmax), count.numpy())]
+    return mid.numpy(), slack.numpy(), bounds.numpy(), blocks, got
+
+
+def test_capsule_candidates_and_depths_match_reference(device):
+    rng = np.random.default_rng(2)
+    e0, e1, ra, rb, x = _capsule_case(rng)
+    n, kmax = len(x), 1
+    mid, slack, b, blocks, got = _candidates(x, e0, e1, ra, rb, 0.05, kmax, 8, device)
+    np.testing.assert_allclose(mid.reshape(-1, 2, 3), 0.5 * (e0 + e1), atol=ATOL)
+    np.testing.assert_allclose(slack, 0.5 * np.linalg.norm(e1 - e0, axis=2).max(axis=1), atol=ATOL)
     for c in range(len(ra)):  # each bounding sphere holds its mid-frame capsule
         assert np.linalg.norm(0.5 * (e0[c] + e1[c]) - b[c, :3], axis=1).max() + max(ra[c], rb[c]) <= b[c, 3] + 1e-6
-    wp.launch(K.find_capsule_candidates, dim=n, inputs=[_v3(x, device), mid, slack, bounds, *radii, 0.05, kmax],
-              outputs=[cand, cdist, count], device=device)
+    assert blocks == ref.block_capsule_candidates(x, np.arange(n), e0, e1, ra, rb, 0.05, 8)
     expected = ref.find_capsule_candidates(x, e0, e1, ra, rb, 0.05, kmax)
-    got = [list(row[:c]) for row, c in zip(cand.numpy().reshape(n, kmax), count.numpy())]
     assert got == expected
     assert any(len(e) == 0 for e in expected) and any(len(e) == 1 for e in expected)
     depth = wp.zeros(n, dtype=float, device=device)
-    wp.launch(K.capsule_depths, dim=n, inputs=[_v3(x, device), _ends(e0, device), *radii], outputs=[depth], device=device)
+    wp.launch(K.capsule_depths, dim=n, inputs=[_v3(x, device), _ends(e0, device), _f32(ra, device), _f32(rb, device)], outputs=[depth], device=device)
     np.testing.assert_allclose(depth.numpy(), capsule_distances(x, e0[:, 0], e0[:, 1], ra, rb), atol=ATOL)
+
+
+@pytest.mark.parametrize("block_size", [1, 16, 1000])
+def test_block_preselection_keeps_every_candidate(device, block_size):
+    """Along a chain of 12 tapered capsules, blocks of particles in spatial order drop most
+    capsules, and the candidates are exactly those of a search over all capsules."""
+    rng = np.random.default_rng(11)
+    knots = np.stack([np.linspace(0.0, 1.2, 13), 0.05 * np.sin(np.arange(13.0)), np.zeros(13)], axis=1)
+    e0 = np.stack([knots[:-1], knots[1:]], axis=1)
+    e1 = e0 + rng.normal(0, 0.005, e0.shape)
+    ra, rb = rng.uniform(0.03, 0.06, 12), rng.uniform(0.03, 0.06, 12)
+    x = rng.uniform([-0.05, -0.12, -0.12], [1.25, 0.12, 0.12], (400, 3))
+    order = spatial_order(x)
+    assert sorted(order.tolist()) == list(range(len(x)))
+    *_, blocks, got = _candidates(x, e0, e1, ra, rb, 0.02, 4, block_size, device, block_order=order)
+    assert blocks == ref.block_capsule_candidates(x, order, e0, e1, ra, rb, 0.02, block_size)
+    assert got == ref.find_capsule_candidates(x, e0, e1, ra, rb, 0.02, 4)
+    if block_size == 16:
+        assert np.mean([len(b) for b in blocks]) < 5  # most of the 12 capsules ruled out per block
+    for start, members in zip(range(0, len(x), block_size), blocks):  # every particle's candidates are in its block's list
+        assert all(set(got[i]) <= set(members) for i in order[start : start + block_size])
+    assert sum(len(c) for c in got) > len(x) // 4  # many particles have candidates
 
 
 @pytest.mark.parametrize("predict_next", [0, 1])
