@@ -12,7 +12,7 @@ are fused into the previous substep's ``collide_capsules``)::
     collide_capsules   capsule push-out + static/kinetic friction, then v ← (x − x_prev)/h, NaN
                        check, and the next substep's predict
 
-Per frame, ``interpolate_capsule_ends`` places the capsules at every substep boundary,
+Per frame, ``interpolate_capsule_axes`` places the capsules at every substep boundary,
 ``capsule_bounds``, ``block_capsule_candidates`` and ``find_capsule_candidates`` pick the few
 capsules near each particle and ``query_layer_triangles`` the nearest inner-garment triangle
 of each outer particle.
@@ -28,7 +28,8 @@ __all__ = [
     "solve_distance",
     "solve_layer",
     "collide_capsules",
-    "interpolate_capsule_ends",
+    "CapsuleAxis",
+    "interpolate_capsule_axes",
     "capsule_bounds",
     "block_capsule_candidates",
     "find_capsule_candidates",
@@ -49,6 +50,25 @@ def segment_param(p: wp.vec3, a: wp.vec3, b: wp.vec3) -> float:
     t = float(0.0)
     if den > 1.0e-12:
         t = wp.clamp(wp.dot(p - a, ab) / den, 0.0, 1.0)
+    return t
+
+
+@wp.struct
+class CapsuleAxis:
+    """A capsule's axis at one substep boundary: end a (m), ``ab`` = b − a and ``den`` = |ab|²,
+    computed once per frame (:func:`interpolate_capsule_axes`) instead of per particle and substep."""
+
+    a: wp.vec3
+    ab: wp.vec3
+    den: float
+
+
+@wp.func
+def axis_param(p: wp.vec3, axis: CapsuleAxis) -> float:
+    """:func:`segment_param` of p on ``axis`` (the same arithmetic, from the stored ab and |ab|²)."""
+    t = float(0.0)
+    if axis.den > 1.0e-12:
+        t = wp.clamp(wp.dot(p - axis.a, axis.ab) / axis.den, 0.0, 1.0)
     return t
 
 
@@ -230,8 +250,8 @@ def collide_capsules(
     v: wp.array(dtype=wp.vec3),
     inv_mass: wp.array(dtype=float),
     damp: wp.array(dtype=float),
-    ends_prev: wp.array(dtype=wp.vec3),
-    ends_now: wp.array(dtype=wp.vec3),
+    axes_prev: wp.array(dtype=CapsuleAxis),
+    axes_now: wp.array(dtype=CapsuleAxis),
     radius_a: wp.array(dtype=float),
     radius_b: wp.array(dtype=float),
     candidates: wp.array(dtype=int),
@@ -251,8 +271,8 @@ def collide_capsules(
     """Capsule collisions with friction, the velocity update, the health check and (when
     ``predict_next`` = 1) the next substep's :func:`predict`, fused into one pass.
 
-    Capsule c runs from ``ends[2c]`` to ``ends[2c + 1]``: ``ends_now`` at the substep's end,
-    ``ends_prev`` at its start (rows of :func:`interpolate_capsule_ends`). For each candidate
+    Capsule c's axis is ``axes_now[c]`` at the substep's end and ``axes_prev[c]`` at its start
+    (rows of :func:`interpolate_capsule_axes`). For each candidate
     capsule (``candidates[i K + k]``, k < ``candidate_count[i]``, K = ``max_candidates``:
     the flat rows of :func:`find_capsule_candidates`), with axis point q(t) and radius r(t): pen = r + thickness − |x − q|.
     If pen > 0 the particle moves out along the shortest way n = (x − q)/|x − q| — unless it
@@ -280,12 +300,13 @@ def collide_capsules(
     if w > 0.0:
         for k in range(candidate_count[i]):
             c = candidates[i * max_candidates + k]
-            a1 = ends_now[2 * c]
-            b1 = ends_now[2 * c + 1]
+            now = axes_now[c]
+            a1 = now.a
+            ab1 = now.ab
             ra = radius_a[c]
             rb = radius_b[c]
-            t = segment_param(p, a1, b1)
-            q = a1 + (b1 - a1) * t
+            t = axis_param(p, now)
+            q = a1 + ab1 * t
             diff = p - q
             reach = ra + (rb - ra) * t + thickness
             d2 = wp.dot(diff, diff)
@@ -296,25 +317,24 @@ def collide_capsules(
                 if d > 1.0e-9:
                     n = diff / d
                 else:
-                    axis = b1 - a1
-                    n = wp.cross(axis, wp.vec3(1.0, 0.0, 0.0))
-                    if wp.length(n) < 1.0e-9 * wp.length(axis) + 1.0e-12:
-                        n = wp.cross(axis, wp.vec3(0.0, 0.0, 1.0))
+                    n = wp.cross(ab1, wp.vec3(1.0, 0.0, 0.0))
+                    if wp.length(n) < 1.0e-9 * wp.length(ab1) + 1.0e-12:
+                        n = wp.cross(ab1, wp.vec3(0.0, 0.0, 1.0))
                     n = wp.normalize(n)
-                a0 = ends_prev[2 * c]
-                b0 = ends_prev[2 * c + 1]
-                t0 = segment_param(pp, a0, b0)
-                start_side = pp - (a0 + (b0 - a0) * t0)
+                before = axes_prev[c]
+                a0 = before.a
+                ab0 = before.ab
+                t0 = axis_param(pp, before)
+                start_side = pp - (a0 + ab0 * t0)
                 pen_prev = wp.max(thickness + ra + (rb - ra) * t0 - wp.length(start_side), 0.0)
                 residual = wp.max(pen_prev - max_depenetration, 0.0)
                 push = pen - residual
                 if wp.dot(start_side, diff) < 0.0:
                     # crossed the axis during the substep: leave on the side it came from
-                    axis = b1 - a1
-                    al = wp.length(axis)
+                    al = wp.length(ab1)
                     side = start_side
                     if al > 1.0e-9:
-                        side = start_side - axis * (wp.dot(start_side, axis) / (al * al))
+                        side = start_side - ab1 * (wp.dot(start_side, ab1) / (al * al))
                     sl = wp.length(side)
                     if sl > 1.0e-9:
                         n = side / sl
@@ -322,7 +342,7 @@ def collide_capsules(
                 if push > 0.0:
                     touched = 1
                     p = p + n * push
-                    surface_motion = q - (a0 + (b0 - a0) * t)
+                    surface_motion = q - (a0 + ab0 * t)
                     p = friction(p, (p - pp) - surface_motion, n, push, mu_static[i], mu_kinetic[i])
     contact[i] = touched
     vel = (p - pp) * (1.0 / h)
@@ -341,12 +361,20 @@ def collide_capsules(
 
 
 @wp.kernel
-def interpolate_capsule_ends(ends0: wp.array(dtype=wp.vec3), ends1: wp.array(dtype=wp.vec3), out: wp.array2d(dtype=wp.vec3)):
-    """Per frame: ``out[s, e]`` = capsule end e at substep boundary s of S = out.shape[0] − 1,
-    linearly between the frame's start (``ends0``, s = 0) and end (``ends1``, s = S)."""
-    s, e = wp.tid()
+def interpolate_capsule_axes(ends0: wp.array(dtype=wp.vec3), ends1: wp.array(dtype=wp.vec3), out: wp.array2d(dtype=CapsuleAxis)):
+    """Per frame: ``out[s, c]`` = capsule c's axis (:class:`CapsuleAxis`) at substep boundary s
+    of S = out.shape[0] − 1, its ends ``ends[2c]``, ``ends[2c + 1]`` linearly between the
+    frame's start (``ends0``, s = 0) and end (``ends1``, s = S)."""
+    s, c = wp.tid()
     f = float(s) / float(out.shape[0] - 1)
-    out[s, e] = ends0[e] * (1.0 - f) + ends1[e] * f
+    a = ends0[2 * c] * (1.0 - f) + ends1[2 * c] * f
+    b = ends0[2 * c + 1] * (1.0 - f) + ends1[2 * c + 1] * f
+    ab = b - a
+    axis = CapsuleAxis()
+    axis.a = a
+    axis.ab = ab
+    axis.den = wp.dot(ab, ab)
+    out[s, c] = axis
 
 
 @wp.kernel

@@ -21,7 +21,7 @@ __all__ = [
     "apply_health",
     "solve_layer",
     "collide_capsules",
-    "interpolate_capsule_ends",
+    "interpolate_capsule_axes",
     "block_capsule_candidates",
     "find_capsule_candidates",
     "query_layer_triangles",
@@ -178,10 +178,13 @@ def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, r
     return x, x_prev, v, contact, bad
 
 
-def interpolate_capsule_ends(ends0, ends1, substeps):
-    """(substeps + 1, E, 3): the ends at each substep boundary s, ends0 (1 − s/S) + ends1 s/S."""
+def interpolate_capsule_axes(ends0, ends1, substeps):
+    """Capsule axes at each substep boundary s of ``substeps``, the ends (2C,3) interpolated as
+    ends0 (1 − s/S) + ends1 s/S: (a (S+1,C,3), ab = b − a (S+1,C,3), den = |ab|² (S+1,C))."""
     f = np.arange(substeps + 1)[:, None, None] / substeps
-    return ends0[None] * (1 - f) + ends1[None] * f
+    ends = ends0[None] * (1 - f) + ends1[None] * f
+    a, ab = ends[:, 0::2], ends[:, 1::2] - ends[:, 0::2]
+    return a, ab, (ab**2).sum(axis=-1)
 
 
 def find_capsule_candidates(x, ends0, ends1, radius_a, radius_b, margin, kmax):

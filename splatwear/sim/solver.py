@@ -116,7 +116,7 @@ class ClothSolver:
         self._ends0 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)  # capsule c: ends[2c], ends[2c+1]
         self._ends1 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)
         self._ends0_t, self._ends1_t = wp.to_torch(self._ends0), wp.to_torch(self._ends1)
-        self._ends_sub = wp.zeros((self.config.substeps + 1, 2 * num_capsules), dtype=wp.vec3, device=dev)  # per substep boundary
+        self._axes_sub = wp.zeros((self.config.substeps + 1, num_capsules), dtype=self._kernels.CapsuleAxis, device=dev)  # per substep boundary
         self._bounds = wp.zeros(num_capsules, dtype=wp.vec4, device=dev)
         self._ends_mid = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)
         self._slack = wp.zeros(num_capsules, dtype=float, device=dev)
@@ -245,7 +245,7 @@ class ClothSolver:
     def _frame_setup(self) -> None:
         wp, K = self._wp, self._kernels
         cfg = self.config
-        wp.launch(K.interpolate_capsule_ends, dim=self._ends_sub.shape, inputs=[self._ends0, self._ends1], outputs=[self._ends_sub], device=self._wp_device)
+        wp.launch(K.interpolate_capsule_axes, dim=self._axes_sub.shape, inputs=[self._ends0, self._ends1], outputs=[self._axes_sub], device=self._wp_device)
         wp.launch(K.capsule_bounds, dim=len(self._rad_a), inputs=[self._ends0, self._ends1, self._rad_a, self._rad_b],
                   outputs=[self._ends_mid, self._slack, self._bounds], device=self._wp_device)
         margin = cfg.capsule_margin + cfg.collision_thickness
@@ -300,7 +300,7 @@ class ClothSolver:
             wp.launch(
                 K.collide_capsules,
                 dim=self.num_particles,
-                inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, self._ends_sub[s], self._ends_sub[s + 1], self._rad_a,
+                inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, self._axes_sub[s], self._axes_sub[s + 1], self._rad_a,
                         self._rad_b, self._cand, self._kmax, self._cand_count, self._mu_s, self._mu_k, cfg.collision_thickness, cfg.max_depenetration,
                         h, cfg.max_speed, gravity, 1 if s + 1 < cfg.substeps else 0, self._contact, self._bad],
                 device=dev,

@@ -45,6 +45,13 @@ def _ends(e, device):
     return _v3(e.reshape(-1, 3), device)
 
 
+def _axes(e0, e1, substeps, device):
+    """The capsules' axes (substeps + 1, C) at every substep boundary (interpolate_capsule_axes)."""
+    out = wp.zeros((substeps + 1, len(e0)), dtype=K.CapsuleAxis, device=device)
+    wp.launch(K.interpolate_capsule_axes, dim=out.shape, inputs=[_ends(e0, device), _ends(e1, device)], outputs=[out], device=device)
+    return out
+
+
 def test_colouring_is_proper_and_deterministic():
     v, f = cloth_square(7, 0.3)
     edges, bend = mesh_constraints(v, f)
@@ -193,13 +200,14 @@ def test_collide_matches_reference(device, predict_next):
     for i, c in enumerate(cands):
         cand[i, : len(c)] = c
     h, th, max_dep, max_speed, g = 1 / 1200, 0.005, 0.002, 2.0, (0.0, -9.81, 0.0)
-    sub = ref.interpolate_capsule_ends(e0.reshape(-1, 3), e1.reshape(-1, 3), 10)
-    ends_prev, ends_now = sub[4].reshape(-1, 2, 3), sub[5].reshape(-1, 2, 3)  # substep 4 → 5 of 10
+    a, ab, _ = ref.interpolate_capsule_axes(e0.reshape(-1, 3), e1.reshape(-1, 3), 10)
+    ends_prev, ends_now = (np.stack([a[s], a[s] + ab[s]], axis=1) for s in (4, 5))  # substep 4 → 5 of 10
+    axes = _axes(e0, e1, 10, device)
     xw, xpw, vw, bad = _v3(x, device), _v3(x_prev, device), _v3(np.zeros((n, 3)), device), wp.zeros(1, dtype=int, device=device)
     contact = wp.zeros(n, dtype=int, device=device)
     wp.launch(
         K.collide_capsules, dim=n,
-        inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), _ends(ends_prev, device), _ends(ends_now, device), _f32(ra, device), _f32(rb, device), _arr(cand.ravel(), int, device), kmax, _i32(count, device), _f32(mu_s, device), _f32(mu_k, device),
+        inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), axes[4], axes[5], _f32(ra, device), _f32(rb, device), _arr(cand.ravel(), int, device), kmax, _i32(count, device), _f32(mu_s, device), _f32(mu_k, device),
                 th, max_dep, h, max_speed, wp.vec3(*g), predict_next, contact, bad],
         device=device,
     )
@@ -334,10 +342,11 @@ def test_collide_flags_non_finite(device, predict_next):
     x = np.array([[0.0, 2.0, 0.0], [np.nan, 2.0, 0.0]])
     xw, xpw, vw = _v3(x, device), _v3(x, device), _v3(np.zeros((2, 3)), device)
     bad, contact = wp.zeros(1, dtype=int, device=device), wp.zeros(2, dtype=int, device=device)
-    ends = _ends(np.array([[[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]]]), device)
+    ends = np.array([[[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]]])
+    axes = _axes(ends, ends, 1, device)
     wp.launch(
         K.collide_capsules, dim=2,
-        inputs=[xw, xpw, vw, _f32([1.0, 1.0], device), _f32([1.0, 1.0], device), ends, ends, _f32([0.05], device), _f32([0.05], device),
+        inputs=[xw, xpw, vw, _f32([1.0, 1.0], device), _f32([1.0, 1.0], device), axes[0], axes[1], _f32([0.05], device), _f32([0.05], device),
                 wp.zeros(2, dtype=int, device=device), 1, _i32([0, 0], device), _f32([0.3, 0.3], device), _f32([0.2, 0.2], device),
                 0.005, 0.001, 1 / 1200, 20.0, wp.vec3(0.0, -9.81, 0.0), predict_next, contact, bad],
         device=device,
@@ -346,12 +355,14 @@ def test_collide_flags_non_finite(device, predict_next):
     assert np.isnan(xw.numpy()[1]).any() and np.isfinite(xw.numpy()[0]).all()  # the NaN is carried to the check
 
 
-def test_interpolate_capsule_ends_matches_reference(device):
+def test_interpolate_capsule_axes_matches_reference(device):
     rng = np.random.default_rng(9)
-    e0, e1 = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
-    out = wp.zeros((31, 6), dtype=wp.vec3, device=device)
-    wp.launch(K.interpolate_capsule_ends, dim=out.shape, inputs=[_v3(e0, device), _v3(e1, device)], outputs=[out], device=device)
-    np.testing.assert_allclose(out.numpy(), ref.interpolate_capsule_ends(e0, e1, 30), atol=1e-6)
+    e0, e1 = rng.normal(size=(3, 2, 3)), rng.normal(size=(3, 2, 3))
+    got = _axes(e0, e1, 30, device).numpy()
+    a, ab, den = ref.interpolate_capsule_axes(e0.reshape(-1, 3), e1.reshape(-1, 3), 30)
+    np.testing.assert_allclose(got["a"], a, atol=1e-6)
+    np.testing.assert_allclose(got["ab"], ab, atol=1e-6)
+    np.testing.assert_allclose(got["den"], den, atol=1e-5)
 
 
 @pytest.mark.parametrize("flag", [0, 1, 2])
