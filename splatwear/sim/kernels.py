@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # the solver never differentiates: no adjoint code (halves the CPU compile)
+
 __all__ = [
     "predict",
     "DistanceConstraint",
