@@ -288,7 +288,8 @@ def collide_capsules(
     own constraints settles into an equilibrium rather than pumping velocity).
     Friction against the capsule's axis motion as in :func:`solve_layer`.
     ``contact[i]`` = 1 when any capsule pushed the particle in this substep, else 0.
-    Then v = (x − x_prev)/h. At the frame's last substep (``predict_next`` = 0) a non-finite
+    Then v = (x − x_prev)/h, stored in ``v`` only at the frame's last substep (``predict_next``
+    = 0; the earlier substeps' predictions use it directly). There a non-finite
     position sets ``bad[0]`` to 2 (a NaN from any substep is still there: every update of a NaN
     particle, and of its constraint partners, stays NaN) and |v| > max_speed sets it to 1 — a
     constraint snapping back inside the frame is transient, a runaway is still fast at the
@@ -348,8 +349,8 @@ def collide_capsules(
                     p = friction(p, (p - pp) - surface_motion, n, push, mu_static[i], mu_kinetic[i])
     contact[i] = touched
     vel = (p - pp) * (1.0 / h)
-    v[i] = vel
     if predict_next == 0:  # a NaN never heals (every update of a NaN particle stays NaN): the last substep sees it
+        v[i] = vel  # read only by the next frame's predict (earlier substeps predict from vel here)
         if not wp.isfinite(p):
             wp.atomic_max(bad, 0, 2)
         elif wp.dot(vel, vel) > max_speed * max_speed:

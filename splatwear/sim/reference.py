@@ -119,7 +119,8 @@ def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, r
                      max_depenetration, h, max_speed, gravity, predict_next):
     """Capsule push-out, friction, velocity, health flag and optional next prediction (see the kernel).
 
-    ends_prev, ends_now (C,2,3): capsule end points at the substep's start and end. Returns (x, x_prev, v, contact, bad).
+    ends_prev, ends_now (C,2,3): capsule end points at the substep's start and end. Returns
+    (x, x_prev, v, contact, bad); v is zero unless ``predict_next`` = 0.
     """
     x, x_prev = x.copy(), x_prev.copy()
     v = np.zeros_like(x)
@@ -164,7 +165,8 @@ def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, r
                 p = p + n * push
                 p = friction(p, (p - pp) - (q - (a0 + (b0 - a0) * t)), n, push, mu_static[i], mu_kinetic[i])
         vel = (p - pp) / h
-        v[i] = vel
+        if not predict_next:  # stored at the frame's last substep only (zero here otherwise)
+            v[i] = vel
         if not predict_next and not np.isfinite(p).all():  # checked at the frame's last substep
             bad = 2
         elif not predict_next and vel @ vel > max_speed**2:

@@ -203,7 +203,7 @@ def test_collide_matches_reference(device, predict_next):
     a, ab, _ = ref.interpolate_capsule_axes(e0.reshape(-1, 3), e1.reshape(-1, 3), 10)
     ends_prev, ends_now = (np.stack([a[s], a[s] + ab[s]], axis=1) for s in (4, 5))  # substep 4 → 5 of 10
     axes = _axes(e0, e1, 10, device)
-    xw, xpw, vw, bad = _v3(x, device), _v3(x_prev, device), _v3(np.zeros((n, 3)), device), wp.zeros(1, dtype=int, device=device)
+    xw, xpw, vw, bad = _v3(x, device), _v3(x_prev, device), _v3(np.full((n, 3), 7.0), device), wp.zeros(1, dtype=int, device=device)
     contact = wp.zeros(n, dtype=int, device=device)
     wp.launch(
         K.collide_capsules, dim=n,
@@ -215,7 +215,8 @@ def test_collide_matches_reference(device, predict_next):
                                                                       mu_s, mu_k, th, max_dep, h, max_speed, g, predict_next)
     np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
     np.testing.assert_allclose(xpw.numpy(), xp_ref, atol=ATOL)
-    np.testing.assert_allclose(vw.numpy(), v_ref, atol=0.05)  # velocity = Δx / h amplifies float32 rounding by 1200
+    expected_v = v_ref if not predict_next else np.full((n, 3), 7.0)  # v is stored at the frame's last substep only
+    np.testing.assert_allclose(vw.numpy(), expected_v, atol=0.05)  # velocity = Δx / h amplifies float32 rounding by 1200
     assert int(bad.numpy()[0]) == bad_ref == (0 if predict_next else 1)  # speed is checked at the frame's last substep
     assert np.array_equal(contact.numpy(), contact_ref) and 0 < contact_ref.sum() < n
     assert np.abs(x_ref - x).max() > 1e-3  # some particles were pushed out
