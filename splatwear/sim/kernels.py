@@ -28,6 +28,7 @@ __all__ = [
     "predict",
     "DistanceConstraint",
     "solve_distance",
+    "solve_distance_sweep",
     "solve_layer",
     "collide_capsules",
     "CapsuleAxis",
@@ -131,21 +132,28 @@ class DistanceConstraint:
     pad: float
 
 
+@wp.func
+def apply_distance(x: wp.array(dtype=wp.vec3), k: DistanceConstraint, d: wp.vec3, length: float, dlam: float):
+    """Move constraint k's particles by Δλ along d = x_i − x_j: x_i += w_i Δλ d/|d|, x_j −= w_j Δλ d/|d|."""
+    step = dlam / length
+    x[k.i] = x[k.i] + d * (k.wi * step)
+    x[k.j] = x[k.j] - d * (k.wj * step)
+
+
 @wp.kernel
 def solve_distance(
     x: wp.array(dtype=wp.vec3),
     constraints: wp.array(dtype=DistanceConstraint),
     lam: wp.array(dtype=float),
     first_iteration: int,
-    store_lambda: int,
     offset: int,
 ):
-    """XPBD distance constraint C = |x_i − x_j| − L (Macklin et al. 2016).
+    """XPBD distance constraint C = |x_i − x_j| − L (Macklin et al. 2016), with λ (iterations > 1).
 
     Δλ = (−C − α̃ λ) / (w_i + w_j + α̃),  x_i += w_i Δλ n,  x_j −= w_j Δλ n,  α̃ = α / h²
     (n = d/|d|, applied as d·(Δλ/|d|): one division). λ accumulates over the iterations of one
-    substep (``first_iteration`` = 1 starts it at 0); ``store_lambda`` = 0 skips writing it
-    (one iteration per substep never reads it back).
+    substep (``first_iteration`` = 1 starts it at 0). One iteration per substep never reads λ
+    back: :func:`solve_distance_sweep` is that case without λ.
     Constraint ``offset + tid``: launched once per colour (CUDA) or once over all colours in
     colour order (CPU, where a launch is a serial loop) — both give the same result because
     the constraints of one colour share no particle.
@@ -160,11 +168,21 @@ def solve_distance(
     if first_iteration == 0:
         lam0 = lam[c]
     dlam = (-(length - k.rest) - k.alpha_tilde * lam0) * k.inv_wsum
-    if store_lambda != 0:
-        lam[c] = lam0 + dlam
-    step = dlam / length
-    x[k.i] = x[k.i] + d * (k.wi * step)
-    x[k.j] = x[k.j] - d * (k.wj * step)
+    lam[c] = lam0 + dlam
+    apply_distance(x, k, d, length, dlam)
+
+
+@wp.kernel
+def solve_distance_sweep(x: wp.array(dtype=wp.vec3), constraints: wp.array(dtype=DistanceConstraint), offset: int):
+    """:func:`solve_distance` for one iteration per substep (the default): λ starts at 0 and is
+    never read back, so Δλ = −C / (w_i + w_j + α̃) — the same value bit for bit (−C − α̃·0 = −C)
+    without the λ array or its branches (~5 % of a sweep on the CPU)."""
+    k = constraints[wp.tid() + offset]
+    d = x[k.i] - x[k.j]
+    length = wp.length(d)
+    if length < 1.0e-9:
+        return
+    apply_distance(x, k, d, length, -(length - k.rest) * k.inv_wsum)
 
 
 @wp.kernel

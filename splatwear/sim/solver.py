@@ -282,13 +282,15 @@ class ClothSolver:
         gravity = wp.vec3(0.0, cfg.gravity, 0.0)
         layer_alpha = cfg.layer_compliance / (h * h)
         ranges = [(0, self.num_constraints)] if self._fused_colours else self.colour_ranges
-        store_lambda = 1 if cfg.iterations > 1 else 0  # one sweep never reads λ back
         wp.launch(K.predict, dim=self.num_particles, inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, gravity, h], device=dev)
         for s in range(cfg.substeps):
             for it in range(cfg.iterations):
                 first = 1 if it == 0 else 0
                 for start, stop in ranges:
-                    wp.launch(K.solve_distance, dim=stop - start, inputs=[self._x, self._constraints, self._lam, first, store_lambda, start], device=dev)
+                    if cfg.iterations == 1:  # one sweep never reads λ back
+                        wp.launch(K.solve_distance_sweep, dim=stop - start, inputs=[self._x, self._constraints, start], device=dev)
+                    else:
+                        wp.launch(K.solve_distance, dim=stop - start, inputs=[self._x, self._constraints, self._lam, first, start], device=dev)
                 if self._layer_enabled:
                     wp.launch(
                         K.solve_layer,

@@ -107,17 +107,18 @@ def test_distance_matches_reference(device, per_color):
     x_ref, lam_ref = x, np.zeros(len(pairs))
     for first in (1, 0):  # second sweep accumulates λ
         for start, stop in ranges:
-            wp.launch(K.solve_distance, dim=int(stop - start), inputs=[xw, packed, lw, first, 1, int(start)], device=device)
+            wp.launch(K.solve_distance, dim=int(stop - start), inputs=[xw, packed, lw, first, int(start)], device=device)
         x_ref, lam_ref = ref.solve_distance(x_ref, inv_mass, pairs, rest, alpha, lam_ref, first)
     np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
     np.testing.assert_allclose(lw.numpy(), lam_ref, atol=1e-4, rtol=1e-3)
     assert np.abs(x_ref - x).max() > 1e-3  # the projection did something
-    # One sweep without storing λ moves the particles alike and leaves λ alone.
-    xw, lw = _v3(x, device), _f32(np.full(len(pairs), 7.0), device)
+    # One sweep without λ (solve_distance_sweep) moves the particles as the first λ sweep does, bit for bit.
+    xs, xl = _v3(x, device), _v3(x, device)
     for start, stop in ranges:
-        wp.launch(K.solve_distance, dim=int(stop - start), inputs=[xw, packed, lw, 1, 0, int(start)], device=device)
-    np.testing.assert_allclose(xw.numpy(), ref.solve_distance(x, inv_mass, pairs, rest, alpha, np.zeros(len(pairs)), 1)[0], atol=ATOL)
-    assert (lw.numpy() == 7.0).all()
+        wp.launch(K.solve_distance_sweep, dim=int(stop - start), inputs=[xs, packed, int(start)], device=device)
+        wp.launch(K.solve_distance, dim=int(stop - start), inputs=[xl, packed, _f32(np.full(len(pairs), 7.0), device), 1, int(start)], device=device)
+    np.testing.assert_allclose(xs.numpy(), ref.solve_distance(x, inv_mass, pairs, rest, alpha, np.zeros(len(pairs)), 1)[0], atol=ATOL)
+    np.testing.assert_array_equal(xs.numpy(), xl.numpy())
 
 
 def _candidates(x, e0, e1, ra, rb, margin, kmax, block_size, device, block_order=None):

@@ -138,3 +138,16 @@ def test_layer_springs_keep_outer_layer_outside():
     assert off > 0.01, f"scenario too easy: only {off:.3%} penetration without springs"
     assert on * 10 <= off, f"layer springs: {on:.3%} vs {off:.3%} without"
 
+
+
+def test_two_iterations_use_the_lambda_sweeps():
+    """iterations = 2 runs solve_distance (λ accumulated over the sweeps) instead of the λ-free
+    sweep: a draped square still settles on its capsule and ends up at least as stiff."""
+    garments, capsules, joints = square_on_capsule_scene(n=10)
+    stretch = []
+    for iterations in (1, 2):
+        solver = ClothSolver(garments, capsules, SimConfig(iterations=iterations), "cpu", rest_joints=joints)
+        _run(solver, joints, 20)
+        assert solver.rollbacks == 0 and torch.isfinite(solver.positions).all()
+        stretch.append(solver.stretch())
+    assert stretch[1] <= stretch[0] * 1.05
