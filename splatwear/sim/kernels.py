@@ -12,23 +12,29 @@ are fused into the previous substep's ``collide_capsules``)::
     collide_capsules   capsule push-out + static/kinetic friction, then v ← (x − x_prev)/h, NaN
                        check, and the next substep's predict
 
-Per frame, ``interpolate_capsule_ends`` places the capsules at every substep boundary,
-``capsule_bounds`` and ``find_capsule_candidates`` pick the few capsules near each particle and
-``query_layer_triangles`` the nearest inner-garment triangle of each outer particle.
+Per frame, ``interpolate_capsule_axes`` places the capsules at every substep boundary,
+``capsule_bounds``, ``block_capsule_candidates`` and ``find_capsule_candidates`` pick the few
+capsules near each particle and ``query_layer_triangles`` the nearest inner-garment triangle
+of each outer particle.
 """
 
 from __future__ import annotations
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # the solver never differentiates: no adjoint code (halves the CPU compile)
+
 __all__ = [
     "predict",
     "DistanceConstraint",
     "solve_distance",
+    "solve_distance_sweep",
     "solve_layer",
     "collide_capsules",
-    "interpolate_capsule_ends",
+    "CapsuleAxis",
+    "interpolate_capsule_axes",
     "capsule_bounds",
+    "block_capsule_candidates",
     "find_capsule_candidates",
     "query_layer_triangles",
     "capsule_depths",
@@ -47,6 +53,25 @@ def segment_param(p: wp.vec3, a: wp.vec3, b: wp.vec3) -> float:
     t = float(0.0)
     if den > 1.0e-12:
         t = wp.clamp(wp.dot(p - a, ab) / den, 0.0, 1.0)
+    return t
+
+
+@wp.struct
+class CapsuleAxis:
+    """A capsule's axis at one substep boundary: end a (m), ``ab`` = b − a and ``den`` = |ab|²,
+    computed once per frame (:func:`interpolate_capsule_axes`) instead of per particle and substep."""
+
+    a: wp.vec3
+    ab: wp.vec3
+    den: float
+
+
+@wp.func
+def axis_param(p: wp.vec3, axis: CapsuleAxis) -> float:
+    """:func:`segment_param` of p on ``axis`` (the same arithmetic, from the stored ab and |ab|²)."""
+    t = float(0.0)
+    if axis.den > 1.0e-12:
+        t = wp.clamp(wp.dot(p - axis.a, axis.ab) / axis.den, 0.0, 1.0)
     return t
 
 
@@ -107,21 +132,28 @@ class DistanceConstraint:
     pad: float
 
 
+@wp.func
+def apply_distance(x: wp.array(dtype=wp.vec3), k: DistanceConstraint, d: wp.vec3, length: float, dlam: float):
+    """Move constraint k's particles by Δλ along d = x_i − x_j: x_i += w_i Δλ d/|d|, x_j −= w_j Δλ d/|d|."""
+    step = dlam / length
+    x[k.i] = x[k.i] + d * (k.wi * step)
+    x[k.j] = x[k.j] - d * (k.wj * step)
+
+
 @wp.kernel
 def solve_distance(
     x: wp.array(dtype=wp.vec3),
     constraints: wp.array(dtype=DistanceConstraint),
     lam: wp.array(dtype=float),
     first_iteration: int,
-    store_lambda: int,
     offset: int,
 ):
-    """XPBD distance constraint C = |x_i − x_j| − L (Macklin et al. 2016).
+    """XPBD distance constraint C = |x_i − x_j| − L (Macklin et al. 2016), with λ (iterations > 1).
 
     Δλ = (−C − α̃ λ) / (w_i + w_j + α̃),  x_i += w_i Δλ n,  x_j −= w_j Δλ n,  α̃ = α / h²
     (n = d/|d|, applied as d·(Δλ/|d|): one division). λ accumulates over the iterations of one
-    substep (``first_iteration`` = 1 starts it at 0); ``store_lambda`` = 0 skips writing it
-    (one iteration per substep never reads it back).
+    substep (``first_iteration`` = 1 starts it at 0). One iteration per substep never reads λ
+    back: :func:`solve_distance_sweep` is that case without λ.
     Constraint ``offset + tid``: launched once per colour (CUDA) or once over all colours in
     colour order (CPU, where a launch is a serial loop) — both give the same result because
     the constraints of one colour share no particle.
@@ -136,11 +168,21 @@ def solve_distance(
     if first_iteration == 0:
         lam0 = lam[c]
     dlam = (-(length - k.rest) - k.alpha_tilde * lam0) * k.inv_wsum
-    if store_lambda != 0:
-        lam[c] = lam0 + dlam
-    step = dlam / length
-    x[k.i] = x[k.i] + d * (k.wi * step)
-    x[k.j] = x[k.j] - d * (k.wj * step)
+    lam[c] = lam0 + dlam
+    apply_distance(x, k, d, length, dlam)
+
+
+@wp.kernel
+def solve_distance_sweep(x: wp.array(dtype=wp.vec3), constraints: wp.array(dtype=DistanceConstraint), offset: int):
+    """:func:`solve_distance` for one iteration per substep (the default): λ starts at 0 and is
+    never read back, so Δλ = −C / (w_i + w_j + α̃) — the same value bit for bit (−C − α̃·0 = −C)
+    without the λ array or its branches (~5 % of a sweep on the CPU)."""
+    k = constraints[wp.tid() + offset]
+    d = x[k.i] - x[k.j]
+    length = wp.length(d)
+    if length < 1.0e-9:
+        return
+    apply_distance(x, k, d, length, -(length - k.rest) * k.inv_wsum)
 
 
 @wp.kernel
@@ -228,11 +270,12 @@ def collide_capsules(
     v: wp.array(dtype=wp.vec3),
     inv_mass: wp.array(dtype=float),
     damp: wp.array(dtype=float),
-    ends_prev: wp.array(dtype=wp.vec3),
-    ends_now: wp.array(dtype=wp.vec3),
+    axes_prev: wp.array(dtype=CapsuleAxis),
+    axes_now: wp.array(dtype=CapsuleAxis),
     radius_a: wp.array(dtype=float),
     radius_b: wp.array(dtype=float),
-    candidates: wp.array2d(dtype=int),
+    candidates: wp.array(dtype=int),
+    max_candidates: int,
     candidate_count: wp.array(dtype=int),
     mu_static: wp.array(dtype=float),
     mu_kinetic: wp.array(dtype=float),
@@ -248,9 +291,10 @@ def collide_capsules(
     """Capsule collisions with friction, the velocity update, the health check and (when
     ``predict_next`` = 1) the next substep's :func:`predict`, fused into one pass.
 
-    Capsule c runs from ``ends[2c]`` to ``ends[2c + 1]``: ``ends_now`` at the substep's end,
-    ``ends_prev`` at its start (rows of :func:`interpolate_capsule_ends`). For each candidate
-    capsule, with axis point q(t) and radius r(t): pen = r + thickness − |x − q|.
+    Capsule c's axis is ``axes_now[c]`` at the substep's end and ``axes_prev[c]`` at its start
+    (rows of :func:`interpolate_capsule_axes`). For each candidate
+    capsule (``candidates[i K + k]``, k < ``candidate_count[i]``, K = ``max_candidates``:
+    the flat rows of :func:`find_capsule_candidates`), with axis point q(t) and radius r(t): pen = r + thickness − |x − q|.
     If pen > 0 the particle moves out along the shortest way n = (x − q)/|x − q| — unless it
     crossed the capsule's axis during the substep (x − q and x_prev − q_prev point to opposite
     sides), when it leaves on the side it came from (n = that side's direction perpendicular
@@ -262,7 +306,8 @@ def collide_capsules(
     own constraints settles into an equilibrium rather than pumping velocity).
     Friction against the capsule's axis motion as in :func:`solve_layer`.
     ``contact[i]`` = 1 when any capsule pushed the particle in this substep, else 0.
-    Then v = (x − x_prev)/h. At the frame's last substep (``predict_next`` = 0) a non-finite
+    Then v = (x − x_prev)/h, stored in ``v`` only at the frame's last substep (``predict_next``
+    = 0; the earlier substeps' predictions use it directly). There a non-finite
     position sets ``bad[0]`` to 2 (a NaN from any substep is still there: every update of a NaN
     particle, and of its constraint partners, stays NaN) and |v| > max_speed sets it to 1 — a
     constraint snapping back inside the frame is transient, a runaway is still fast at the
@@ -275,13 +320,14 @@ def collide_capsules(
     touched = int(0)
     if w > 0.0:
         for k in range(candidate_count[i]):
-            c = candidates[i, k]
-            a1 = ends_now[2 * c]
-            b1 = ends_now[2 * c + 1]
+            c = candidates[i * max_candidates + k]
+            now = axes_now[c]
+            a1 = now.a
+            ab1 = now.ab
             ra = radius_a[c]
             rb = radius_b[c]
-            t = segment_param(p, a1, b1)
-            q = a1 + (b1 - a1) * t
+            t = axis_param(p, now)
+            q = a1 + ab1 * t
             diff = p - q
             reach = ra + (rb - ra) * t + thickness
             d2 = wp.dot(diff, diff)
@@ -292,25 +338,24 @@ def collide_capsules(
                 if d > 1.0e-9:
                     n = diff / d
                 else:
-                    axis = b1 - a1
-                    n = wp.cross(axis, wp.vec3(1.0, 0.0, 0.0))
-                    if wp.length(n) < 1.0e-9 * wp.length(axis) + 1.0e-12:
-                        n = wp.cross(axis, wp.vec3(0.0, 0.0, 1.0))
+                    n = wp.cross(ab1, wp.vec3(1.0, 0.0, 0.0))
+                    if wp.length(n) < 1.0e-9 * wp.length(ab1) + 1.0e-12:
+                        n = wp.cross(ab1, wp.vec3(0.0, 0.0, 1.0))
                     n = wp.normalize(n)
-                a0 = ends_prev[2 * c]
-                b0 = ends_prev[2 * c + 1]
-                t0 = segment_param(pp, a0, b0)
-                start_side = pp - (a0 + (b0 - a0) * t0)
+                before = axes_prev[c]
+                a0 = before.a
+                ab0 = before.ab
+                t0 = axis_param(pp, before)
+                start_side = pp - (a0 + ab0 * t0)
                 pen_prev = wp.max(thickness + ra + (rb - ra) * t0 - wp.length(start_side), 0.0)
                 residual = wp.max(pen_prev - max_depenetration, 0.0)
                 push = pen - residual
                 if wp.dot(start_side, diff) < 0.0:
                     # crossed the axis during the substep: leave on the side it came from
-                    axis = b1 - a1
-                    al = wp.length(axis)
+                    al = wp.length(ab1)
                     side = start_side
                     if al > 1.0e-9:
-                        side = start_side - axis * (wp.dot(start_side, axis) / (al * al))
+                        side = start_side - ab1 * (wp.dot(start_side, ab1) / (al * al))
                     sl = wp.length(side)
                     if sl > 1.0e-9:
                         n = side / sl
@@ -318,12 +363,12 @@ def collide_capsules(
                 if push > 0.0:
                     touched = 1
                     p = p + n * push
-                    surface_motion = q - (a0 + (b0 - a0) * t)
+                    surface_motion = q - (a0 + ab0 * t)
                     p = friction(p, (p - pp) - surface_motion, n, push, mu_static[i], mu_kinetic[i])
     contact[i] = touched
     vel = (p - pp) * (1.0 / h)
-    v[i] = vel
     if predict_next == 0:  # a NaN never heals (every update of a NaN particle stays NaN): the last substep sees it
+        v[i] = vel  # read only by the next frame's predict (earlier substeps predict from vel here)
         if not wp.isfinite(p):
             wp.atomic_max(bad, 0, 2)
         elif wp.dot(vel, vel) > max_speed * max_speed:
@@ -337,12 +382,20 @@ def collide_capsules(
 
 
 @wp.kernel
-def interpolate_capsule_ends(ends0: wp.array(dtype=wp.vec3), ends1: wp.array(dtype=wp.vec3), out: wp.array2d(dtype=wp.vec3)):
-    """Per frame: ``out[s, e]`` = capsule end e at substep boundary s of S = out.shape[0] − 1,
-    linearly between the frame's start (``ends0``, s = 0) and end (``ends1``, s = S)."""
-    s, e = wp.tid()
+def interpolate_capsule_axes(ends0: wp.array(dtype=wp.vec3), ends1: wp.array(dtype=wp.vec3), out: wp.array2d(dtype=CapsuleAxis)):
+    """Per frame: ``out[s, c]`` = capsule c's axis (:class:`CapsuleAxis`) at substep boundary s
+    of S = out.shape[0] − 1, its ends ``ends[2c]``, ``ends[2c + 1]`` linearly between the
+    frame's start (``ends0``, s = 0) and end (``ends1``, s = S)."""
+    s, c = wp.tid()
     f = float(s) / float(out.shape[0] - 1)
-    out[s, e] = ends0[e] * (1.0 - f) + ends1[e] * f
+    a = ends0[2 * c] * (1.0 - f) + ends1[2 * c] * f
+    b = ends0[2 * c + 1] * (1.0 - f) + ends1[2 * c + 1] * f
+    ab = b - a
+    axis = CapsuleAxis()
+    axis.a = a
+    axis.ab = ab
+    axis.den = wp.dot(ab, ab)
+    out[s, c] = axis
 
 
 @wp.kernel
@@ -369,51 +422,120 @@ def capsule_bounds(
 
 
 @wp.kernel
-def find_capsule_candidates(
+def block_capsule_candidates(
     x: wp.array(dtype=wp.vec3),
+    block_order: wp.array(dtype=int),
+    block_size: int,
     mid: wp.array(dtype=wp.vec3),
     slack: wp.array(dtype=float),
     bounds: wp.array(dtype=wp.vec4),
     radius_a: wp.array(dtype=float),
     radius_b: wp.array(dtype=float),
     margin: float,
-    candidates: wp.array2d(dtype=int),
-    candidate_distance: wp.array2d(dtype=float),
+    block_capsules: wp.array(dtype=int),
+    block_count: wp.array(dtype=int),
+):
+    """Per frame, block b of particles ``block_order[b B : min((b + 1) B, P)]`` (B =
+    ``block_size``; a spatial order of the rest garments, :func:`~splatwear.sim.prepare.spatial_order`,
+    keeps a block compact): the capsules, in index order, that can be a candidate of any of
+    them (:func:`find_capsule_candidates`), in ``block_capsules[b C : b C + block_count[b]]``
+    (C capsules). Only speed depends on the blocks being compact; their sphere is measured
+    at the frame's positions.
+
+    The block's sphere has the centre o of its bounding box and radius R (farthest particle).
+    The signed distance d of :func:`capsule_surface_distance` to the mid-frame capsule is
+    Lipschitz with constant L = √(1 + (r_b − r_a)²/|b − a|²) (1 in the end caps), so every
+    particle of the block has d ≥ d(o) − L R; a capsule with d(o) − L R ≥ margin + slack
+    + 10 µm (float rounding) fails every particle's test and is dropped — the particles'
+    candidates are exactly those of a search over all capsules. Capsules whose bounding sphere
+    (``bounds``, radius r_s) is farther than r_s + R + margin + slack from o are dropped first
+    (d ≥ |p − sphere centre| − r_s), without computing d(o)."""
+    b = wp.tid()
+    start = b * block_size
+    stop = wp.min(start + block_size, x.shape[0])
+    lo = x[block_order[start]]
+    hi = lo
+    for t in range(start + 1, stop):
+        lo = wp.min(lo, x[block_order[t]])
+        hi = wp.max(hi, x[block_order[t]])
+    centre = (lo + hi) * 0.5
+    r2 = float(0.0)
+    for t in range(start, stop):
+        off = x[block_order[t]] - centre
+        r2 = wp.max(r2, wp.dot(off, off))
+    radius = wp.sqrt(r2)
+    num_capsules = radius_a.shape[0]
+    count = int(0)
+    for c in range(num_capsules):
+        limit = margin + slack[c] + 1.0e-5
+        sphere = bounds[c]
+        off = centre - wp.vec3(sphere[0], sphere[1], sphere[2])
+        reach = sphere[3] + radius + limit
+        if wp.dot(off, off) < reach * reach:
+            a = mid[2 * c]
+            e = mid[2 * c + 1]
+            ab = e - a
+            dr = radius_b[c] - radius_a[c]
+            lipschitz = wp.sqrt(1.0 + dr * dr / wp.max(wp.dot(ab, ab), 1.0e-12))
+            if capsule_surface_distance(centre, a, e, radius_a[c], radius_b[c]) - lipschitz * radius < limit:
+                block_capsules[b * num_capsules + count] = c
+                count += 1
+    block_count[b] = count
+
+
+@wp.kernel
+def find_capsule_candidates(
+    x: wp.array(dtype=wp.vec3),
+    mid: wp.array(dtype=wp.vec3),
+    slack: wp.array(dtype=float),
+    radius_a: wp.array(dtype=float),
+    radius_b: wp.array(dtype=float),
+    margin: float,
+    block_order: wp.array(dtype=int),
+    block_size: int,
+    block_capsules: wp.array(dtype=int),
+    block_count: wp.array(dtype=int),
+    max_candidates: int,
+    candidates: wp.array(dtype=int),
+    candidate_distance: wp.array(dtype=float),
     candidate_count: wp.array(dtype=int),
 ):
-    """Per frame: the (at most K = candidates.shape[1]) capsules nearest to each particle, by the
+    """Per frame: the (at most K = ``max_candidates``) capsules nearest to each particle i, by the
     signed distance d to the mid-frame capsule (:func:`capsule_bounds`), among those with
-    d < margin + slack (ties keep capsule order). The distance is 1-Lipschitz in the end
-    points, so this keeps every capsule whose surface comes within ``margin`` of the particle
-    at any time in the frame. Capsules whose bounding sphere is too far are skipped at once.
-    Substeps only test the candidates."""
-    i = wp.tid()
+    d < margin + slack (ties keep capsule order), in ``candidates[i K : i K + count]`` (flat
+    (P K,) rows: 1-D arrays let Warp's CPU loop use its contiguous fast path).
+    The distance is 1-Lipschitz in the end points, so this keeps every capsule whose surface
+    comes within ``margin`` of the particle at any time in the frame. Thread t handles
+    particle i = ``block_order[t]`` of block t / B and tries only that block's capsules
+    (:func:`block_capsule_candidates`). Substeps only test the candidates."""
+    t = wp.tid()
+    i = block_order[t]
     p = x[i]
-    kmax = candidates.shape[1]
+    kmax = max_candidates
+    row = i * kmax
+    b = t / block_size
+    block_row = b * radius_a.shape[0]
     count = int(0)
-    for c in range(radius_a.shape[0]):
-        sphere = bounds[c]
+    for n in range(block_count[b]):
+        c = block_capsules[block_row + n]
         limit = margin + slack[c]
-        reach = sphere[3] + limit
-        off = p - wp.vec3(sphere[0], sphere[1], sphere[2])
-        if wp.dot(off, off) < reach * reach:
-            d = capsule_surface_distance(p, mid[2 * c], mid[2 * c + 1], radius_a[c], radius_b[c])
-            if d < limit:
-                # insertion into the sorted list, dropping the farthest when full
-                slot = count
-                if count < kmax:
-                    count += 1
-                elif d >= candidate_distance[i, kmax - 1]:
-                    slot = -1
-                else:
-                    slot = kmax - 1
-                if slot >= 0:
-                    while slot > 0 and candidate_distance[i, slot - 1] > d:
-                        candidates[i, slot] = candidates[i, slot - 1]
-                        candidate_distance[i, slot] = candidate_distance[i, slot - 1]
-                        slot -= 1
-                    candidates[i, slot] = c
-                    candidate_distance[i, slot] = d
+        d = capsule_surface_distance(p, mid[2 * c], mid[2 * c + 1], radius_a[c], radius_b[c])
+        if d < limit:
+            # insertion into the sorted list, dropping the farthest when full
+            slot = count
+            if count < kmax:
+                count += 1
+            elif d >= candidate_distance[row + kmax - 1]:
+                slot = -1
+            else:
+                slot = kmax - 1
+            if slot >= 0:
+                while slot > 0 and candidate_distance[row + slot - 1] > d:
+                    candidates[row + slot] = candidates[row + slot - 1]
+                    candidate_distance[row + slot] = candidate_distance[row + slot - 1]
+                    slot -= 1
+                candidates[row + slot] = c
+                candidate_distance[row + slot] = d
     candidate_count[i] = count
 
 

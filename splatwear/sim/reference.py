@@ -21,7 +21,8 @@ __all__ = [
     "apply_health",
     "solve_layer",
     "collide_capsules",
-    "interpolate_capsule_ends",
+    "interpolate_capsule_axes",
+    "block_capsule_candidates",
     "find_capsule_candidates",
     "query_layer_triangles",
     "gather_positions",
@@ -118,7 +119,8 @@ def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, r
                      max_depenetration, h, max_speed, gravity, predict_next):
     """Capsule push-out, friction, velocity, health flag and optional next prediction (see the kernel).
 
-    ends_prev, ends_now (C,2,3): capsule end points at the substep's start and end. Returns (x, x_prev, v, contact, bad).
+    ends_prev, ends_now (C,2,3): capsule end points at the substep's start and end. Returns
+    (x, x_prev, v, contact, bad); v is zero unless ``predict_next`` = 0.
     """
     x, x_prev = x.copy(), x_prev.copy()
     v = np.zeros_like(x)
@@ -163,7 +165,8 @@ def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, r
                 p = p + n * push
                 p = friction(p, (p - pp) - (q - (a0 + (b0 - a0) * t)), n, push, mu_static[i], mu_kinetic[i])
         vel = (p - pp) / h
-        v[i] = vel
+        if not predict_next:  # stored at the frame's last substep only (zero here otherwise)
+            v[i] = vel
         if not predict_next and not np.isfinite(p).all():  # checked at the frame's last substep
             bad = 2
         elif not predict_next and vel @ vel > max_speed**2:
@@ -177,10 +180,13 @@ def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, r
     return x, x_prev, v, contact, bad
 
 
-def interpolate_capsule_ends(ends0, ends1, substeps):
-    """(substeps + 1, E, 3): the ends at each substep boundary s, ends0 (1 − s/S) + ends1 s/S."""
+def interpolate_capsule_axes(ends0, ends1, substeps):
+    """Capsule axes at each substep boundary s of ``substeps``, the ends (2C,3) interpolated as
+    ends0 (1 − s/S) + ends1 s/S: (a (S+1,C,3), ab = b − a (S+1,C,3), den = |ab|² (S+1,C))."""
     f = np.arange(substeps + 1)[:, None, None] / substeps
-    return ends0[None] * (1 - f) + ends1[None] * f
+    ends = ends0[None] * (1 - f) + ends1[None] * f
+    a, ab = ends[:, 0::2], ends[:, 1::2] - ends[:, 0::2]
+    return a, ab, (ab**2).sum(axis=-1)
 
 
 def find_capsule_candidates(x, ends0, ends1, radius_a, radius_b, margin, kmax):
@@ -197,6 +203,30 @@ def find_capsule_candidates(x, ends0, ends1, radius_a, radius_b, margin, kmax):
                 found.append((d, c))
         found.sort(key=lambda item: item[0])  # stable: ties keep capsule order
         out.append([c for _, c in found[:kmax]])
+    return out
+
+
+def block_capsule_candidates(x, block_order, ends0, ends1, radius_a, radius_b, margin, block_size):
+    """Per block of ``block_size`` particles consecutive in ``block_order``, the capsule indices
+    (ascending) not ruled out for all of them: o the centre of the block's bounding box, R its
+    farthest particle; a capsule stays when its mid-frame bounding sphere (centre s, radius r_s)
+    has |o − s| < r_s + R + limit and d(o) − L R < limit, limit = margin + slack + 1e-5,
+    L = √(1 + (r_b − r_a)²/|b − a|²)."""
+    mid = 0.5 * (ends0 + ends1)
+    slack = np.linalg.norm(ends1 - mid, axis=2).max(axis=1)
+    length2 = np.maximum(((mid[:, 1] - mid[:, 0]) ** 2).sum(axis=1), 1e-12)
+    lipschitz = np.sqrt(1.0 + (radius_b - radius_a) ** 2 / length2)
+    sphere_centre = mid.mean(axis=1)
+    sphere_radius = 0.5 * np.sqrt(length2) + np.maximum(radius_a, radius_b)
+    out = []
+    for start in range(0, len(x), block_size):
+        block = x[block_order[start : start + block_size]]
+        centre = 0.5 * (block.min(axis=0) + block.max(axis=0))
+        radius = np.linalg.norm(block - centre, axis=1).max()
+        limit = margin + slack + 1e-5
+        near = np.linalg.norm(centre - sphere_centre, axis=1) < sphere_radius + radius + limit
+        out.append([c for c in range(len(radius_a)) if near[c] and
+                    capsule_surface_distance(centre, mid[c, 0], mid[c, 1], radius_a[c], radius_b[c]) - lipschitz[c] * radius < limit[c]])
     return out
 
 

@@ -26,7 +26,7 @@ from splatwear.config import SimConfig
 from splatwear.core import init_warp, warp_device
 from splatwear.errors import SplatwearError
 from splatwear.sim.model import ClothModel
-from splatwear.sim.prepare import check_fit, pack_distance_constraints
+from splatwear.sim.prepare import check_fit, pack_distance_constraints, spatial_order
 
 __all__ = ["ClothSolver", "SimulationWarning"]
 
@@ -116,16 +116,21 @@ class ClothSolver:
         self._ends0 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)  # capsule c: ends[2c], ends[2c+1]
         self._ends1 = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)
         self._ends0_t, self._ends1_t = wp.to_torch(self._ends0), wp.to_torch(self._ends1)
-        self._ends_sub = wp.zeros((self.config.substeps + 1, 2 * num_capsules), dtype=wp.vec3, device=dev)  # per substep boundary
+        self._axes_sub = wp.zeros((self.config.substeps + 1, num_capsules), dtype=self._kernels.CapsuleAxis, device=dev)  # per substep boundary
         self._bounds = wp.zeros(num_capsules, dtype=wp.vec4, device=dev)
         self._ends_mid = wp.zeros(2 * num_capsules, dtype=wp.vec3, device=dev)
         self._slack = wp.zeros(num_capsules, dtype=float, device=dev)
         self._rad_a = self._f32(self.model.capsule_radii[0])
         self._rad_b = self._f32(self.model.capsule_radii[1])
-        kmax = max(1, min(self.config.capsule_candidates, num_capsules))
-        self._cand = wp.zeros((P, kmax), dtype=int, device=dev)
-        self._cand_dist = wp.zeros((P, kmax), dtype=float, device=dev)
+        self._kmax = kmax = max(1, min(self.config.capsule_candidates, num_capsules))
+        self._cand = wp.zeros(P * kmax, dtype=int, device=dev)  # particle i: [i kmax, (i + 1) kmax)
+        self._cand_dist = wp.zeros(P * kmax, dtype=float, device=dev)
         self._cand_count = wp.zeros(P, dtype=int, device=dev)
+        self._block_size = self.config.capsule_block_size
+        self._block_order = wp.array(spatial_order(self.model.rest).astype(np.int32), dtype=int, device=dev)
+        num_blocks = -(-P // self._block_size)
+        self._block_capsules = wp.zeros(num_blocks * num_capsules, dtype=int, device=dev)  # block b: [b C, b C + count)
+        self._block_count = wp.zeros(num_blocks, dtype=int, device=dev)
 
     def _upload_layers(self) -> None:
         """Layer springs: a Warp BVH per inner garment over its slice of the positions, and the spring state."""
@@ -240,13 +245,17 @@ class ClothSolver:
     def _frame_setup(self) -> None:
         wp, K = self._wp, self._kernels
         cfg = self.config
-        wp.launch(K.interpolate_capsule_ends, dim=self._ends_sub.shape, inputs=[self._ends0, self._ends1], outputs=[self._ends_sub], device=self._wp_device)
+        wp.launch(K.interpolate_capsule_axes, dim=self._axes_sub.shape, inputs=[self._ends0, self._ends1], outputs=[self._axes_sub], device=self._wp_device)
         wp.launch(K.capsule_bounds, dim=len(self._rad_a), inputs=[self._ends0, self._ends1, self._rad_a, self._rad_b],
                   outputs=[self._ends_mid, self._slack, self._bounds], device=self._wp_device)
+        margin = cfg.capsule_margin + cfg.collision_thickness
+        wp.launch(K.block_capsule_candidates, dim=len(self._block_count), inputs=[self._x, self._block_order, self._block_size, self._ends_mid, self._slack, self._bounds, self._rad_a, self._rad_b, margin],
+                  outputs=[self._block_capsules, self._block_count], device=self._wp_device)
         wp.launch(
             K.find_capsule_candidates,
             dim=self.num_particles,
-            inputs=[self._x, self._ends_mid, self._slack, self._bounds, self._rad_a, self._rad_b, cfg.capsule_margin + cfg.collision_thickness],
+            inputs=[self._x, self._ends_mid, self._slack, self._rad_a, self._rad_b, margin,
+                    self._block_order, self._block_size, self._block_capsules, self._block_count, self._kmax],
             outputs=[self._cand, self._cand_dist, self._cand_count],
             device=self._wp_device,
         )
@@ -273,13 +282,15 @@ class ClothSolver:
         gravity = wp.vec3(0.0, cfg.gravity, 0.0)
         layer_alpha = cfg.layer_compliance / (h * h)
         ranges = [(0, self.num_constraints)] if self._fused_colours else self.colour_ranges
-        store_lambda = 1 if cfg.iterations > 1 else 0  # one sweep never reads λ back
         wp.launch(K.predict, dim=self.num_particles, inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, gravity, h], device=dev)
         for s in range(cfg.substeps):
             for it in range(cfg.iterations):
                 first = 1 if it == 0 else 0
                 for start, stop in ranges:
-                    wp.launch(K.solve_distance, dim=stop - start, inputs=[self._x, self._constraints, self._lam, first, store_lambda, start], device=dev)
+                    if cfg.iterations == 1:  # one sweep never reads λ back
+                        wp.launch(K.solve_distance_sweep, dim=stop - start, inputs=[self._x, self._constraints, start], device=dev)
+                    else:
+                        wp.launch(K.solve_distance, dim=stop - start, inputs=[self._x, self._constraints, self._lam, first, start], device=dev)
                 if self._layer_enabled:
                     wp.launch(
                         K.solve_layer,
@@ -291,8 +302,8 @@ class ClothSolver:
             wp.launch(
                 K.collide_capsules,
                 dim=self.num_particles,
-                inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, self._ends_sub[s], self._ends_sub[s + 1], self._rad_a,
-                        self._rad_b, self._cand, self._cand_count, self._mu_s, self._mu_k, cfg.collision_thickness, cfg.max_depenetration,
+                inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, self._axes_sub[s], self._axes_sub[s + 1], self._rad_a,
+                        self._rad_b, self._cand, self._kmax, self._cand_count, self._mu_s, self._mu_k, cfg.collision_thickness, cfg.max_depenetration,
                         h, cfg.max_speed, gravity, 1 if s + 1 < cfg.substeps else 0, self._contact, self._bad],
                 device=dev,
             )

@@ -7,7 +7,7 @@ import pytest
 
 from splatwear.sim import reference as ref
 from splatwear.sim.colouring import colour_pairs
-from splatwear.sim.prepare import capsule_distances, mesh_constraints, pack_distance_constraints
+from splatwear.sim.prepare import capsule_distances, mesh_constraints, pack_distance_constraints, spatial_order
 from cloth_scenes import cloth_square, cylinder
 
 wp = pytest.importorskip("warp")
@@ -43,6 +43,13 @@ def _capsule_case(rng):
 
 def _ends(e, device):
     return _v3(e.reshape(-1, 3), device)
+
+
+def _axes(e0, e1, substeps, device):
+    """The capsules' axes (substeps + 1, C) at every substep boundary (interpolate_capsule_axes)."""
+    out = wp.zeros((substeps + 1, len(e0)), dtype=K.CapsuleAxis, device=device)
+    wp.launch(K.interpolate_capsule_axes, dim=out.shape, inputs=[_ends(e0, device), _ends(e1, device)], outputs=[out], device=device)
+    return out
 
 
 def test_colouring_is_proper_and_deterministic():
@@ -100,42 +107,78 @@ def test_distance_matches_reference(device, per_color):
     x_ref, lam_ref = x, np.zeros(len(pairs))
     for first in (1, 0):  # second sweep accumulates λ
         for start, stop in ranges:
-            wp.launch(K.solve_distance, dim=int(stop - start), inputs=[xw, packed, lw, first, 1, int(start)], device=device)
+            wp.launch(K.solve_distance, dim=int(stop - start), inputs=[xw, packed, lw, first, int(start)], device=device)
         x_ref, lam_ref = ref.solve_distance(x_ref, inv_mass, pairs, rest, alpha, lam_ref, first)
     np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
     np.testing.assert_allclose(lw.numpy(), lam_ref, atol=1e-4, rtol=1e-3)
     assert np.abs(x_ref - x).max() > 1e-3  # the projection did something
-    # One sweep without storing λ moves the particles alike and leaves λ alone.
-    xw, lw = _v3(x, device), _f32(np.full(len(pairs), 7.0), device)
+    # One sweep without λ (solve_distance_sweep) moves the particles as the first λ sweep does, bit for bit.
+    xs, xl = _v3(x, device), _v3(x, device)
     for start, stop in ranges:
-        wp.launch(K.solve_distance, dim=int(stop - start), inputs=[xw, packed, lw, 1, 0, int(start)], device=device)
-    np.testing.assert_allclose(xw.numpy(), ref.solve_distance(x, inv_mass, pairs, rest, alpha, np.zeros(len(pairs)), 1)[0], atol=ATOL)
-    assert (lw.numpy() == 7.0).all()
+        wp.launch(K.solve_distance_sweep, dim=int(stop - start), inputs=[xs, packed, int(start)], device=device)
+        wp.launch(K.solve_distance, dim=int(stop - start), inputs=[xl, packed, _f32(np.full(len(pairs), 7.0), device), 1, int(start)], device=device)
+    np.testing.assert_allclose(xs.numpy(), ref.solve_distance(x, inv_mass, pairs, rest, alpha, np.zeros(len(pairs)), 1)[0], atol=ATOL)
+    np.testing.assert_array_equal(xs.numpy(), xl.numpy())
+
+
+def _candidates(x, e0, e1, ra, rb, margin, kmax, block_size, device, block_order=None):
+    """capsule_bounds → block_capsule_candidates → find_capsule_candidates: (mid, slack, bounds,
+    block lists, per-particle candidate lists) as numpy / lists."""
+    n, num_blocks = len(x), -(-len(x) // block_size)
+    order = _i32(np.arange(n) if block_order is None else block_order, device)
+    cand, cdist, count = wp.zeros(n * kmax, dtype=int, device=device), wp.zeros(n * kmax, dtype=float, device=device), wp.zeros(n, dtype=int, device=device)
+    radii = [_f32(ra, device), _f32(rb, device)]
+    bounds = wp.zeros(len(ra), dtype=wp.vec4, device=device)
+    mid, slack = wp.zeros(2 * len(ra), dtype=wp.vec3, device=device), wp.zeros(len(ra), dtype=float, device=device)
+    block_caps, block_count = wp.zeros(num_blocks * len(ra), dtype=int, device=device), wp.zeros(num_blocks, dtype=int, device=device)
+    xw = _v3(x, device)
+    wp.launch(K.capsule_bounds, dim=len(ra), inputs=[_ends(e0, device), _ends(e1, device), *radii], outputs=[mid, slack, bounds], device=device)
+    wp.launch(K.block_capsule_candidates, dim=num_blocks, inputs=[xw, order, block_size, mid, slack, bounds, *radii, margin], outputs=[block_caps, block_count], device=device)
+    wp.launch(K.find_capsule_candidates, dim=n, inputs=[xw, mid, slack, *radii, margin, order, block_size, block_caps, block_count, kmax],
+              outputs=[cand, cdist, count], device=device)
+    blocks = [list(row[:c]) for row, c in zip(block_caps.numpy().reshape(num_blocks, len(ra)), block_count.numpy())]
+    got = [list(row[:c]) for row, c in zip(cand.numpy().reshape(n, kmax), count.numpy())]
+    return mid.numpy(), slack.numpy(), bounds.numpy(), blocks, got
 
 
 def test_capsule_candidates_and_depths_match_reference(device):
     rng = np.random.default_rng(2)
     e0, e1, ra, rb, x = _capsule_case(rng)
     n, kmax = len(x), 1
-    cand, cdist, count = wp.zeros((n, kmax), dtype=int, device=device), wp.zeros((n, kmax), dtype=float, device=device), wp.zeros(n, dtype=int, device=device)
-    radii = [_f32(ra, device), _f32(rb, device)]
-    bounds = wp.zeros(len(ra), dtype=wp.vec4, device=device)
-    mid, slack = wp.zeros(2 * len(ra), dtype=wp.vec3, device=device), wp.zeros(len(ra), dtype=float, device=device)
-    wp.launch(K.capsule_bounds, dim=len(ra), inputs=[_ends(e0, device), _ends(e1, device), *radii], outputs=[mid, slack, bounds], device=device)
-    np.testing.assert_allclose(mid.numpy().reshape(-1, 2, 3), 0.5 * (e0 + e1), atol=ATOL)
-    np.testing.assert_allclose(slack.numpy(), 0.5 * np.linalg.norm(e1 - e0, axis=2).max(axis=1), atol=ATOL)
-    b = bounds.numpy()
+    mid, slack, b, blocks, got = _candidates(x, e0, e1, ra, rb, 0.05, kmax, 8, device)
+    np.testing.assert_allclose(mid.reshape(-1, 2, 3), 0.5 * (e0 + e1), atol=ATOL)
+    np.testing.assert_allclose(slack, 0.5 * np.linalg.norm(e1 - e0, axis=2).max(axis=1), atol=ATOL)
     for c in range(len(ra)):  # each bounding sphere holds its mid-frame capsule
         assert np.linalg.norm(0.5 * (e0[c] + e1[c]) - b[c, :3], axis=1).max() + max(ra[c], rb[c]) <= b[c, 3] + 1e-6
-    wp.launch(K.find_capsule_candidates, dim=n, inputs=[_v3(x, device), mid, slack, bounds, *radii, 0.05],
-              outputs=[cand, cdist, count], device=device)
+    assert blocks == ref.block_capsule_candidates(x, np.arange(n), e0, e1, ra, rb, 0.05, 8)
     expected = ref.find_capsule_candidates(x, e0, e1, ra, rb, 0.05, kmax)
-    got = [list(row[:c]) for row, c in zip(cand.numpy(), count.numpy())]
     assert got == expected
     assert any(len(e) == 0 for e in expected) and any(len(e) == 1 for e in expected)
     depth = wp.zeros(n, dtype=float, device=device)
-    wp.launch(K.capsule_depths, dim=n, inputs=[_v3(x, device), _ends(e0, device), *radii], outputs=[depth], device=device)
+    wp.launch(K.capsule_depths, dim=n, inputs=[_v3(x, device), _ends(e0, device), _f32(ra, device), _f32(rb, device)], outputs=[depth], device=device)
     np.testing.assert_allclose(depth.numpy(), capsule_distances(x, e0[:, 0], e0[:, 1], ra, rb), atol=ATOL)
+
+
+@pytest.mark.parametrize("block_size", [1, 16, 1000])
+def test_block_preselection_keeps_every_candidate(device, block_size):
+    """Along a chain of 12 tapered capsules, blocks of particles in spatial order drop most
+    capsules, and the candidates are exactly those of a search over all capsules."""
+    rng = np.random.default_rng(11)
+    knots = np.stack([np.linspace(0.0, 1.2, 13), 0.05 * np.sin(np.arange(13.0)), np.zeros(13)], axis=1)
+    e0 = np.stack([knots[:-1], knots[1:]], axis=1)
+    e1 = e0 + rng.normal(0, 0.005, e0.shape)
+    ra, rb = rng.uniform(0.03, 0.06, 12), rng.uniform(0.03, 0.06, 12)
+    x = rng.uniform([-0.05, -0.12, -0.12], [1.25, 0.12, 0.12], (400, 3))
+    order = spatial_order(x)
+    assert sorted(order.tolist()) == list(range(len(x)))
+    *_, blocks, got = _candidates(x, e0, e1, ra, rb, 0.02, 4, block_size, device, block_order=order)
+    assert blocks == ref.block_capsule_candidates(x, order, e0, e1, ra, rb, 0.02, block_size)
+    assert got == ref.find_capsule_candidates(x, e0, e1, ra, rb, 0.02, 4)
+    if block_size == 16:
+        assert np.mean([len(b) for b in blocks]) < 5  # most of the 12 capsules ruled out per block
+    for start, members in zip(range(0, len(x), block_size), blocks):  # every particle's candidates are in its block's list
+        assert all(set(got[i]) <= set(members) for i in order[start : start + block_size])
+    assert sum(len(c) for c in got) > len(x) // 4  # many particles have candidates
 
 
 @pytest.mark.parametrize("predict_next", [0, 1])
@@ -158,13 +201,14 @@ def test_collide_matches_reference(device, predict_next):
     for i, c in enumerate(cands):
         cand[i, : len(c)] = c
     h, th, max_dep, max_speed, g = 1 / 1200, 0.005, 0.002, 2.0, (0.0, -9.81, 0.0)
-    sub = ref.interpolate_capsule_ends(e0.reshape(-1, 3), e1.reshape(-1, 3), 10)
-    ends_prev, ends_now = sub[4].reshape(-1, 2, 3), sub[5].reshape(-1, 2, 3)  # substep 4 → 5 of 10
-    xw, xpw, vw, bad = _v3(x, device), _v3(x_prev, device), _v3(np.zeros((n, 3)), device), wp.zeros(1, dtype=int, device=device)
+    a, ab, _ = ref.interpolate_capsule_axes(e0.reshape(-1, 3), e1.reshape(-1, 3), 10)
+    ends_prev, ends_now = (np.stack([a[s], a[s] + ab[s]], axis=1) for s in (4, 5))  # substep 4 → 5 of 10
+    axes = _axes(e0, e1, 10, device)
+    xw, xpw, vw, bad = _v3(x, device), _v3(x_prev, device), _v3(np.full((n, 3), 7.0), device), wp.zeros(1, dtype=int, device=device)
     contact = wp.zeros(n, dtype=int, device=device)
     wp.launch(
         K.collide_capsules, dim=n,
-        inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), _ends(ends_prev, device), _ends(ends_now, device), _f32(ra, device), _f32(rb, device), _arr(cand, int, device), _i32(count, device), _f32(mu_s, device), _f32(mu_k, device),
+        inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), axes[4], axes[5], _f32(ra, device), _f32(rb, device), _arr(cand.ravel(), int, device), kmax, _i32(count, device), _f32(mu_s, device), _f32(mu_k, device),
                 th, max_dep, h, max_speed, wp.vec3(*g), predict_next, contact, bad],
         device=device,
     )
@@ -172,7 +216,8 @@ def test_collide_matches_reference(device, predict_next):
                                                                       mu_s, mu_k, th, max_dep, h, max_speed, g, predict_next)
     np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
     np.testing.assert_allclose(xpw.numpy(), xp_ref, atol=ATOL)
-    np.testing.assert_allclose(vw.numpy(), v_ref, atol=0.05)  # velocity = Δx / h amplifies float32 rounding by 1200
+    expected_v = v_ref if not predict_next else np.full((n, 3), 7.0)  # v is stored at the frame's last substep only
+    np.testing.assert_allclose(vw.numpy(), expected_v, atol=0.05)  # velocity = Δx / h amplifies float32 rounding by 1200
     assert int(bad.numpy()[0]) == bad_ref == (0 if predict_next else 1)  # speed is checked at the frame's last substep
     assert np.array_equal(contact.numpy(), contact_ref) and 0 < contact_ref.sum() < n
     assert np.abs(x_ref - x).max() > 1e-3  # some particles were pushed out
@@ -299,11 +344,12 @@ def test_collide_flags_non_finite(device, predict_next):
     x = np.array([[0.0, 2.0, 0.0], [np.nan, 2.0, 0.0]])
     xw, xpw, vw = _v3(x, device), _v3(x, device), _v3(np.zeros((2, 3)), device)
     bad, contact = wp.zeros(1, dtype=int, device=device), wp.zeros(2, dtype=int, device=device)
-    ends = _ends(np.array([[[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]]]), device)
+    ends = np.array([[[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]]])
+    axes = _axes(ends, ends, 1, device)
     wp.launch(
         K.collide_capsules, dim=2,
-        inputs=[xw, xpw, vw, _f32([1.0, 1.0], device), _f32([1.0, 1.0], device), ends, ends, _f32([0.05], device), _f32([0.05], device),
-                wp.zeros((2, 1), dtype=int, device=device), _i32([0, 0], device), _f32([0.3, 0.3], device), _f32([0.2, 0.2], device),
+        inputs=[xw, xpw, vw, _f32([1.0, 1.0], device), _f32([1.0, 1.0], device), axes[0], axes[1], _f32([0.05], device), _f32([0.05], device),
+                wp.zeros(2, dtype=int, device=device), 1, _i32([0, 0], device), _f32([0.3, 0.3], device), _f32([0.2, 0.2], device),
                 0.005, 0.001, 1 / 1200, 20.0, wp.vec3(0.0, -9.81, 0.0), predict_next, contact, bad],
         device=device,
     )
@@ -311,12 +357,14 @@ def test_collide_flags_non_finite(device, predict_next):
     assert np.isnan(xw.numpy()[1]).any() and np.isfinite(xw.numpy()[0]).all()  # the NaN is carried to the check
 
 
-def test_interpolate_capsule_ends_matches_reference(device):
+def test_interpolate_capsule_axes_matches_reference(device):
     rng = np.random.default_rng(9)
-    e0, e1 = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
-    out = wp.zeros((31, 6), dtype=wp.vec3, device=device)
-    wp.launch(K.interpolate_capsule_ends, dim=out.shape, inputs=[_v3(e0, device), _v3(e1, device)], outputs=[out], device=device)
-    np.testing.assert_allclose(out.numpy(), ref.interpolate_capsule_ends(e0, e1, 30), atol=1e-6)
+    e0, e1 = rng.normal(size=(3, 2, 3)), rng.normal(size=(3, 2, 3))
+    got = _axes(e0, e1, 30, device).numpy()
+    a, ab, den = ref.interpolate_capsule_axes(e0.reshape(-1, 3), e1.reshape(-1, 3), 30)
+    np.testing.assert_allclose(got["a"], a, atol=1e-6)
+    np.testing.assert_allclose(got["ab"], ab, atol=1e-6)
+    np.testing.assert_allclose(got["den"], den, atol=1e-5)
 
 
 @pytest.mark.parametrize("flag", [0, 1, 2])
