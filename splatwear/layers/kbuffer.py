@@ -21,6 +21,7 @@ rasterizes disjoint groups of views from that many Python threads at once.
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
+from typing import Sequence
 
 import torch
 
@@ -77,6 +78,8 @@ class KLayerRasterizer:
         self._keys: torch.Tensor | None = None
         self._keys_wp = None
         self._proj_buffers: tuple | None = None
+        self._empty_mask = None
+        self._id_arrays: dict = {}  # view-index tuple → (tensor, Warp array)
 
     def _buffers(self, views: int, vertices: int, resolution: int):
         shape = (views, self.layers, resolution, resolution)
@@ -106,18 +109,21 @@ class KLayerRasterizer:
         self._project(vertices, views)
         return self._proj_buffers[:3]
 
-    def _project(self, vertices: torch.Tensor, views: Views) -> None:
+    def _project(self, vertices: torch.Tensor, views: Views, view_ids=None) -> None:
+        """Project the vertices into the views ``view_ids`` (a Warp int32 array; default all)."""
         wp = self._wp
+        ids = self._all_views(views.count) if view_ids is None else view_ids
         sx, sy, sz = self._proj_buffers[3:]
         wp.launch(
             self._kernels.project_vertices_kernel,
-            dim=(views.count, int(vertices.shape[0])),
+            dim=(ids.shape[0], int(vertices.shape[0])),
             inputs=[
                 wp.from_torch(vertices.contiguous(), dtype=wp.vec3),
                 wp.from_torch(views.viewmats.contiguous(), dtype=wp.mat44),
                 wp.from_torch(views.proj.contiguous(), dtype=wp.vec4),
                 wp.from_torch(views.ortho),
                 self.near,
+                ids,
                 sx,
                 sy,
                 sz,
@@ -125,40 +131,84 @@ class KLayerRasterizer:
             device=self._wdev,
         )
 
+    def _all_views(self, count: int):
+        """Warp int32 array 0 … count − 1 (cached)."""
+        return self._view_ids(tuple(range(count)))
+
+    def _view_ids(self, ids: tuple[int, ...]):
+        """The view indices ``ids`` as a Warp int32 array on the device (cached per tuple)."""
+        if ids not in self._id_arrays:
+            tensor = torch.tensor(ids, dtype=torch.int32, device=self.device)
+            self._id_arrays[ids] = (tensor, self._wp.from_torch(tensor))
+        return self._id_arrays[ids][1]
+
     @launches_on_torch_stream
-    def rasterize(self, vertices: torch.Tensor, triangles: torch.Tensor, views: Views) -> torch.Tensor:
+    def rasterize(
+        self,
+        vertices: torch.Tensor,
+        triangles: torch.Tensor,
+        views: Views,
+        active: torch.Tensor | None = None,
+        masked_views: int = 0,
+        redraw: Sequence[int] | None = None,
+    ) -> torch.Tensor:
         """``vertices`` (N, 3) float32, ``triangles`` (F, 3) int32 (contiguous, on the device),
         ``views`` (V views at R²) → ``keys`` (V, k, R, R) int64 as described in the module.
-        Triangle indices must lie in [0, N) (not checked here: that would read the device)."""
+        Triangle indices must lie in [0, N) (not checked here: that would read the device).
+
+        ``active`` (F,) bool or uint8: views with index < ``masked_views`` draw only the active
+        triangles. ``redraw``: the indices of the views to clear and draw (default
+        all); the other views' keys stay as the previous call left them (on a change of sizes
+        every view is drawn).
+        """
         wp = self._wp
         kern = self._kernels
         if triangles.dtype != torch.int32 or triangles.ndim != 2 or triangles.shape[1] != 3:
             raise SplatwearError("KLayerRasterizer.rasterize: triangles must be (F, 3) int32 (convert once, outside the frame loop)")
         n_views, res = views.count, views.resolution
+        resized = self._keys is None or tuple(self._keys.shape) != (n_views, self.layers, res, res)
         keys, (sx, sy, sz) = self._buffers(n_views, int(vertices.shape[0]), res)
-        keys.fill_(-1)
+        if redraw is None or resized:
+            keys.fill_(-1)
+            ids = self._all_views(n_views)
+        else:
+            redraw = tuple(int(v) for v in redraw)
+            for v in redraw:
+                keys[v].fill_(-1)
+            ids = self._view_ids(redraw)
         if n_views == 0 or triangles.shape[0] == 0:
             return keys
-        self._project(vertices, views)
+        self._project(vertices, views, ids)
         tris_wp = wp.from_torch(triangles)
         ortho = wp.from_torch(views.ortho)
+        if active is None or masked_views <= 0:
+            active_wp, masked_views = self._no_mask(), 0
+        else:
+            active_wp = wp.from_torch(active.view(torch.uint8) if active.dtype == torch.bool else active, dtype=wp.uint8)
         passes = [-1] if self.strategy == "kbuffer" else list(range(self.layers))
 
-        def launch(first: int, count: int) -> None:
+        def launch(view_ids) -> None:
             for layer in passes:
                 wp.launch(
                     kern.rasterize_kernel,
-                    dim=(count, int(triangles.shape[0])),
-                    inputs=[tris_wp, sx, sy, sz, ortho, first, layer, self._flat_wp, self.layers, res, res],
+                    dim=(view_ids.shape[0], int(triangles.shape[0])),
+                    inputs=[tris_wp, sx, sy, sz, ortho, view_ids, layer, self._flat_wp, self.layers, res, res, active_wp, int(masked_views)],
                     device=self._wdev,
                 )
 
-        if self._pool is None or n_views < 2:
-            launch(0, n_views)
-        else:
-            groups = min(self.threads, n_views)
-            bounds = [round(g * n_views / groups) for g in range(groups + 1)]
-            futures = [self._pool.submit(launch, a, b - a) for a, b in zip(bounds[:-1], bounds[1:])]
+        count = ids.shape[0]
+        if self._pool is None or count < 2:
+            launch(ids)
+        else:  # disjoint groups of the listed views, one Python thread each
+            groups = min(self.threads, count)
+            bounds = [round(g * count / groups) for g in range(groups + 1)]
+            futures = [self._pool.submit(launch, ids[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
             for future in futures:
                 future.result()
         return keys
+
+    def _no_mask(self):
+        if self._empty_mask is None:
+            self._empty_mask = self._wp.zeros(1, dtype=self._wp.uint8, device=self._wdev)
+        return self._empty_mask
+

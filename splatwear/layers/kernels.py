@@ -93,13 +93,16 @@ def project_vertices_kernel(
     proj: wp.array(dtype=wp.vec4),
     ortho: wp.array(dtype=wp.int32),
     near: float,
+    view_ids: wp.array(dtype=wp.int32),
     sx: wp.array2d(dtype=wp.int64),
     sy: wp.array2d(dtype=wp.int64),
     sz: wp.array2d(dtype=wp.float64),
 ):
-    """Per (view, vertex): fixed-point screen position (sx, sy) and camera depth sz (float64);
-    sz = −1 marks a vertex behind the near plane or too far off screen."""
-    v, i = wp.tid()
+    """Per (listed view, vertex): fixed-point screen position (sx, sy) and camera depth sz
+    (float64) in view ``view_ids[j]``; sz = −1 marks a vertex behind the near plane or too far off
+    screen."""
+    j, i = wp.tid()
+    v = view_ids[j]
     p = vertices[i]
     m = viewmats[v]
     px = wp.float64(p[0])
@@ -144,12 +147,14 @@ def rasterize_kernel(
     sy: wp.array2d(dtype=wp.int64),
     sz: wp.array2d(dtype=wp.float64),
     ortho: wp.array(dtype=wp.int32),
-    view_offset: int,
+    view_ids: wp.array(dtype=wp.int32),
     peel_layer: int,
     keys: wp.array(dtype=wp.uint64),
     k: int,
     height: int,
     width: int,
+    active: wp.array(dtype=wp.uint8),
+    masked_views: int,
 ):
     """Per (view, triangle): every covered pixel's fragment key goes into ``keys[view, :, y, x]``.
 
@@ -158,11 +163,15 @@ def rasterize_kernel(
     j-th smallest key of the pixel under any interleaving of threads (each slot is a min-filter
     stage of a pipeline). ``peel_layer = L ≥ 0``: depth-peeling pass L, the smallest key above
     slot L−1's is kept in slot L (slots < L must hold their final values).
-    ``view_offset`` is added to the launch's view index (to launch a subset of views).
+    The launch's first index j is the view ``view_ids[j]`` (to draw a subset of the views).
     ``keys`` is the (V, k, height, width) map flattened (slot j of a pixel is a plane apart).
+    Views with index < ``masked_views`` draw only the triangles with ``active[t]`` ≠ 0.
     """
-    vl, t = wp.tid()
-    v = vl + view_offset
+    j, t = wp.tid()
+    v = view_ids[j]
+    if v < masked_views:
+        if active[t] == wp.uint8(0):
+            return
     i0 = triangles[t, 0]
     i1 = triangles[t, 1]
     i2 = triangles[t, 2]
@@ -339,29 +348,32 @@ def algorithm1_first_kernel(
     bad_iter: wp.array(dtype=wp.int32),
     count: wp.array(dtype=wp.int32),
     pixels: wp.array(dtype=wp.int32),
+    run: int,
 ):
-    """Per (view, y, x): keep the pixel (append its linear index to ``pixels``) when some slot
-    i ≥ 1 holds a triangle of a higher layer than slot 0's (only such pixels can ever penetrate
-    or be replaced: the top's layer only grows), and run the intra pass of iteration 1 there."""
-    v, y, x = wp.tid()
-    top = keys[v, 0, y, x]
-    if top == EMPTY_KEY_U64:
-        return
-    l0 = triangle_layer[wp.int32(top & ID_MASK_U64)]
+    """Per (view, y, run of ``run`` pixels starting at x = ``run`` · c), for each pixel: keep it
+    (append its linear index to ``pixels``) when some slot i ≥ 1 holds a triangle of a higher
+    layer than slot 0's (only such pixels can ever penetrate or be replaced: the top's layer only
+    grows), and run the intra pass of iteration 1 there. The CPU launches one thread per row (the
+    per-thread cost dominated, most pixels are empty), CUDA one per pixel (``run`` = 1)."""
+    v, y, c = wp.tid()
     k = keys.shape[1]
-    keep = bool(False)
-    for i in range(1, k):
-        ki = keys[v, i, y, x]
-        if ki == EMPTY_KEY_U64:
-            break
-        if triangle_layer[wp.int32(ki & ID_MASK_U64)] > l0:
-            keep = True
-            break
-    if keep:
-        res = keys.shape[2]
-        slot = wp.atomic_add(count, 0, 1)
-        pixels[slot] = (v * res + y) * res + x
-        _intra(keys, viewmats, proj, ortho, triangle_layer, normals, eps_q, cos_max, bad_iter, v, y, x, 1)
+    res = keys.shape[2]
+    for x in range(c * run, wp.min(c * run + run, res)):
+        top = keys[v, 0, y, x]
+        if top != EMPTY_KEY_U64:
+            l0 = triangle_layer[wp.int32(top & ID_MASK_U64)]
+            keep = bool(False)
+            for i in range(1, k):
+                ki = keys[v, i, y, x]
+                if ki == EMPTY_KEY_U64:
+                    break
+                if triangle_layer[wp.int32(ki & ID_MASK_U64)] > l0:
+                    keep = True
+                    break
+            if keep:
+                slot = wp.atomic_add(count, 0, 1)
+                pixels[slot] = (v * res + y) * res + x
+                _intra(keys, viewmats, proj, ortho, triangle_layer, normals, eps_q, cos_max, bad_iter, v, y, x, 1)
 
 
 @wp.kernel

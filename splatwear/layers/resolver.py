@@ -47,6 +47,7 @@ METHODS = ("naive", "single_view_visible", "single_view_processed", "ours_paper"
 DRAW_ALL_METHODS = ("naive",) + tuple(LEVELSET_METHODS)
 """Methods that draw every Gaussian (no layer resolution)."""
 RIG_METHODS = ("ours_paper", "ours")
+PROXIMITY_GRID = 64  # cells per axis of the grid of LayerConfig.rig_proximity (64 × 8 cm ≈ 5 m)
 
 
 def edge_neighbours(triangles) -> torch.Tensor:
@@ -96,6 +97,8 @@ def _check_config(cfg: LayerConfig, method: str) -> None:
         raise SplatwearError(f"layers: depth_tolerance must be > 0 m and normal_angle_deg in [0, 180], got {cfg.depth_tolerance}, {cfg.normal_angle_deg}")
     if cfg.bad_hold < 0 or cfg.grow_visible < 0:
         raise SplatwearError(f"layers.bad_hold and layers.grow_visible must be ≥ 0, got {cfg.bad_hold}, {cfg.grow_visible}")
+    if not cfg.rig_proximity >= 0.0 or cfg.rig_refresh < 1:
+        raise SplatwearError(f"layers.rig_proximity must be ≥ 0 m and layers.rig_refresh ≥ 1 frame, got {cfg.rig_proximity}, {cfg.rig_refresh}")
 
 
 class LayerResolver:
@@ -141,6 +144,9 @@ class LayerResolver:
         self.bad_hold = int(cfg.bad_hold) if extended else 0
         self.grow_rings = int(cfg.grow_visible) if extended else 0
         self.rig = VirtualCameraRig(rig_layout, self.resolution, cfg.frame_margin, device)
+        has_rig = extended and self.rig.num_virtual > 0
+        self.rig_cell = float(cfg.rig_proximity) if has_rig else 0.0
+        self.rig_refresh = int(cfg.rig_refresh) if has_rig else 1
         self.rasterizer = KLayerRasterizer(cfg.layers, cfg.raster_strategy, cfg.near, cfg.cpu_threads, device)
         self._eps_q = int(round(cfg.depth_tolerance * float(1 << 20)))
         self._allocate(tris)
@@ -189,6 +195,17 @@ class LayerResolver:
         self._hold = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)  # frames left in `bad`
         self._bad_shown = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)
         self._neighbours = edge_neighbours(tris).to(device) if self.grow_rings else None
+        if self.rig_cell:
+            self._triangles_long = self.triangles.to(torch.int64)
+            self._garment_triangle = self.triangle_layer > 0
+            self._garment_vertices = torch.unique(self._triangles_long[self._garment_triangle])
+            self._grid = torch.zeros((PROXIMITY_GRID,) * 3, dtype=torch.bool, device=device)
+            self._grid_copy = torch.empty_like(self._grid)
+        n_rig = self.rig.num_virtual
+        if self.rig_refresh > 1:  # the virtual views' raw top keys (Algorithm 1 overwrites slot 0)
+            self._raw_top = torch.empty((n_rig, self.resolution, self.resolution), dtype=torch.int64, device=device)
+            self._refresh_groups = [torch.arange(g, n_rig, self.rig_refresh, device=device) for g in range(self.rig_refresh)]
+            self._redraw = [list(range(g, n_rig, self.rig_refresh)) + [n_rig] for g in range(self.rig_refresh)]  # + the user view
         self._grown = torch.zeros_like(self._now) if self.grow_rings else None
         self._history = torch.zeros((cfg.history, self.num_triangles), dtype=torch.uint8, device=device)
         self._visible = torch.ones(self.num_triangles, dtype=torch.bool, device=device)
@@ -227,7 +244,12 @@ class LayerResolver:
         verts = vertices.to(self.device, torch.float32).contiguous()
         lo, hi = torch.aminmax(verts, dim=0)
         views = self.rig.views((lo + hi) * 0.5, torch.linalg.vector_norm(hi - lo) * 0.5, user_view)
-        keys = self.rasterizer.rasterize(verts, self.triangles, views)
+        active = self._near_other_layer(verts, lo) if self.rig_cell else None
+        group = self._frame % self.rig_refresh if self._frame and self.rig_refresh > 1 else None  # None: redraw every view
+        redraw = None if group is None else self._redraw[group]
+        keys = self.rasterizer.rasterize(verts, self.triangles, views, active, self.rig.num_virtual, redraw)
+        if self.rig_refresh > 1:
+            self._keep_raw_tops(keys, group)
         if profile:
             synchronize(self.device)
         mid = time.perf_counter()
@@ -273,6 +295,35 @@ class LayerResolver:
         self.views = views
         return self._visible
 
+    def _near_other_layer(self, verts: torch.Tensor, lo: torch.Tensor) -> torch.Tensor:
+        """(Ft,) bool: the triangles the virtual views draw — every garment triangle, and the body
+        triangles with a vertex in a grid cell (``rig_cell`` m, origin ``lo``) next to or holding
+        a garment vertex: so every body vertex within ``rig_cell`` of a garment vertex (beyond
+        the grid's PROXIMITY_GRID cells per axis cells merge, which only adds triangles)."""
+        g = PROXIMITY_GRID
+        cell = torch.floor((verts - lo) / self.rig_cell).clamp_(0, g - 1).to(torch.int64)
+        flat = (cell[:, 0] * g + cell[:, 1]) * g + cell[:, 2]
+        grid = self._grid
+        grid.zero_()
+        grid.view(-1)[flat[self._garment_vertices]] = True
+        for axis in range(3):  # dilate by one cell along each axis: the 27-neighbourhood
+            self._grid_copy.copy_(grid)
+            grid.narrow(axis, 1, g - 1).logical_or_(self._grid_copy.narrow(axis, 0, g - 1))
+            grid.narrow(axis, 0, g - 1).logical_or_(self._grid_copy.narrow(axis, 1, g - 1))
+        near = grid.view(-1)[flat]
+        return near[self._triangles_long].any(dim=1) | self._garment_triangle
+
+    def _keep_raw_tops(self, keys: torch.Tensor, group: int | None) -> None:
+        """Store the raw top keys of the virtual views just drawn (``group`` None: all) and put the
+        stored ones back into slot 0 of every virtual view (Algorithm 1 replaced them last frame)."""
+        n = self.rig.num_virtual
+        if group is None:
+            self._raw_top.copy_(keys[:n, 0])
+            return
+        index = self._refresh_groups[group]
+        self._raw_top.index_copy_(0, index, keys[:n, 0].index_select(0, index))
+        keys[:n, 0].copy_(self._raw_top)
+
     def _run_algorithm1(self, verts: torch.Tensor, views, keys_wp) -> None:
         wp = self._wp
         k = self.config.layers
@@ -294,7 +345,8 @@ class LayerResolver:
         tail = [wp.int64(self._eps_q), float(self.config.normal_cos), wp.from_torch(self._bad_iter), wp.from_torch(self._count), wp.from_torch(self._pixels)]
         self._count.zero_()
         res = views.resolution
-        wp.launch(self._kern.algorithm1_first_kernel, dim=(views.count, res, res), inputs=inputs + tail, device=self._wdev)
+        run = res if self.device == "cpu" else 1  # pixels per thread
+        wp.launch(self._kern.algorithm1_first_kernel, dim=(views.count, res, res // run), inputs=inputs + tail + [run], device=self._wdev)
         for inter in range(1, k):  # inter pass of iteration `inter`, intra pass of the next one
             intra = inter + 1 if inter + 1 < k else 0
             wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [inter, intra, self._stride], device=self._wdev)
