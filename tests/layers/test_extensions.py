@@ -94,3 +94,77 @@ def test_bad_hold_keeps_a_triangle_bad_for_some_frames(device):
     held.resolve(front, _user())
     held.reset()
     assert held.resolve(behind, _user())[poking].all()  # reset forgets the hold
+
+
+def _nested(device, seed=0):
+    from splatwear.layers.synthetic import nested_layered_scene
+
+    scene = nested_layered_scene(4000, seed=seed, device=device)
+    return scene, scene.vertices.to(device)
+
+
+def test_rig_proximity_marks_the_triangles_near_another_layer():
+    """The virtual views' triangle mask: every garment triangle; a body triangle when one of its
+    vertices lies within one grid cell (rig_proximity) of a garment vertex — never one whose
+    vertices are all farther than the 27-neighbourhood reaches (2√3 cells)."""
+    scene, verts = _nested("cpu")
+    cell = 0.05
+    r = _resolver(scene.triangles, scene.triangle_layer, views="A", rig_proximity=cell)
+    active = r._near_other_layer(verts, verts.min(dim=0).values).numpy()
+    layer = scene.triangle_layer.numpy()
+    tris = scene.triangles.numpy()
+    v = verts.numpy().astype(np.float64)
+    garment_vertices = np.unique(tris[layer > 0])
+    nearest = np.sqrt(((v[:, None, :] - v[None, garment_vertices, :]) ** 2).sum(-1)).min(axis=1)  # (V,) m
+    body = layer == 0
+    near = nearest[tris].min(axis=1)
+    assert active[~body].all()
+    assert active[body & (near < cell)].all()
+    assert not active[body & (near >= 2.0 * np.sqrt(3.0) * cell)].any()
+    assert 0 < active[body].sum() < body.sum()  # the legs and head are left out
+
+
+def test_rig_proximity_keeps_the_penetrations_of_the_nested_scene(device):
+    """Dropping the body triangles far from any garment from the virtual views keeps every
+    triangle of the full rig's bad set on the stand-in avatar, and adds a few that the arms
+    hid from some views (nothing dropped can itself be bad: it has no other layer within ε_d)."""
+    scene, verts = _nested(device)
+    user = Camera.look_at((0.8, 1.3, 2.0), (0.0, 1.2, 0.0), RES, RES, 40.0)
+    full = _resolver(scene.triangles, scene.triangle_layer, device=device, fall_through_bad=True)
+    near = _resolver(scene.triangles, scene.triangle_layer, device=device, fall_through_bad=True, rig_proximity=0.08)
+    a, b = full.resolve(verts, user).clone(), near.resolve(verts, user)
+    bad_full, bad_near = full.bad_triangles(), near.bad_triangles()
+    assert bad_full.sum() > 20
+    assert bad_near[bad_full].all() and bad_near.sum() <= 1.2 * bad_full.sum()
+    assert (a != b).sum() <= 0.01 * a.numel()
+
+
+def test_rig_refresh_redraws_the_views_in_turn(device):
+    """rig_refresh = 3: after reset() every view is drawn; then each frame one third of the
+    virtual views (v ≡ frame mod 3) and the user view, the others keep their raw keys; on a
+    still scene the result is that of drawing every view every frame."""
+    scene, verts = _nested(device)
+    user = Camera.look_at((0.8, 1.3, 2.0), (0.0, 1.2, 0.0), RES, RES, 40.0)
+    every = _resolver(scene.triangles, scene.triangle_layer, device=device, fall_through_bad=True, bad_hold=2, history=3)
+    turns = _resolver(scene.triangles, scene.triangle_layer, device=device, fall_through_bad=True, bad_hold=2, history=3, rig_refresh=3)
+    for _ in range(4):
+        assert torch.equal(every.resolve(verts, user), turns.resolve(verts, user))
+        assert torch.equal(every.bad_triangles(), turns.bad_triangles())
+        assert torch.equal(every.keys[:, 1:], turns.keys[:, 1:])
+    n = turns.rig.num_virtual
+    moved = verts.clone()
+    jacket = scene.vertex_slices[-1]
+    moved[jacket, 0] *= 1.05  # the jacket widens
+    moved[jacket, 2] *= 1.05
+    every.resolve(moved, user)
+    keys_moved = every.keys[:, 1:].clone()
+    every.resolve(verts, user)
+    keys_still = every.keys[:, 1:].clone()
+    turns.reset()
+    turns.resolve(moved, user)  # after reset: every view drawn anew
+    assert torch.equal(turns.keys[:, 1:], keys_moved)
+    turns.resolve(verts, user)  # frame 1: views 1, 4, 7, … and the user view drawn, the others kept
+    kept = [v for v in range(n) if v % 3 != 1]
+    assert sum(not torch.equal(keys_moved[v], keys_still[v]) for v in kept) > len(kept) // 2
+    for v in range(n + 1):
+        assert torch.equal(turns.keys[v, 1:], keys_moved[v] if v in kept else keys_still[v]), v

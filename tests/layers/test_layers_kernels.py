@@ -42,6 +42,45 @@ def test_rasterizer_matches_brute_force(device, strategy):
     np.testing.assert_array_equal(keys.cpu().numpy(), ref)
 
 
+@pytest.mark.parametrize("strategy", ["kbuffer", "peel"])
+def test_masked_rasterizer_matches_brute_force(device, strategy):
+    """Views before ``masked_views`` draw only the active triangles (the rig's proximity mask),
+    the rest every triangle: bit for bit the reference with the same mask."""
+    res, k = 24, 3
+    verts, tris = _random_scene(4)
+    active = np.random.default_rng(4).random(len(tris)) < 0.5
+    views = _views(device, res)
+    masked = views.count - 1  # the virtual views; the user view draws everything
+    keys = KLayerRasterizer(k, strategy, device=device).rasterize(
+        torch.from_numpy(verts).to(device), torch.from_numpy(tris).to(device, torch.int32), views, torch.from_numpy(active).to(device), masked
+    )
+    args = (verts, tris, views.viewmats.cpu().numpy(), views.proj.cpu().numpy(), views.ortho.cpu().numpy(), res, k)
+    ref = reference.rasterize(*args, active=active, masked_views=masked)
+    np.testing.assert_array_equal(keys.cpu().numpy(), ref)
+    full = reference.rasterize(*args)
+    np.testing.assert_array_equal(ref[masked:], full[masked:])
+    assert (ref[:masked] != full[:masked]).any() and (ref[:masked] != -1).sum() > 100
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_redraw_draws_the_listed_views_and_keeps_the_others(threads):
+    """``redraw``: the listed views as a full draw of the new vertices would give them, every
+    other view's keys exactly as the previous call left them."""
+    res, k = 24, 3
+    verts, tris = _random_scene(5)
+    moved = verts + np.float32(0.03)
+    views = _views("cpu", res)
+    tris_t = torch.from_numpy(tris).to(torch.int32)
+    r = KLayerRasterizer(k, threads=threads)
+    before = r.rasterize(torch.from_numpy(verts), tris_t, views).clone()
+    after = r.rasterize(torch.from_numpy(moved), tris_t, views, redraw=[1, 3, views.count - 1])
+    full = KLayerRasterizer(k).rasterize(torch.from_numpy(moved), tris_t, views)
+    for v in range(views.count):
+        expected = full[v] if v in (1, 3, views.count - 1) else before[v]
+        assert torch.equal(after[v], expected), v
+    assert not torch.equal(before[1], full[1])
+
+
 def test_projection_kernel_matches_reference(device):
     verts, _ = _random_scene(1)
     views = _views(device, 32)
