@@ -149,15 +149,15 @@ class KLayerRasterizer:
         triangles: torch.Tensor,
         views: Views,
         active: torch.Tensor | None = None,
-        masked_views: int = 0,
+        split: int = 0,
         redraw: Sequence[int] | None = None,
     ) -> torch.Tensor:
         """``vertices`` (N, 3) float32, ``triangles`` (F, 3) int32 (contiguous, on the device),
         ``views`` (V views at R²) → ``keys`` (V, k, R, R) int64 as described in the module.
         Triangle indices must lie in [0, N) (not checked here: that would read the device).
 
-        ``active`` (F,) bool or uint8: views with index < ``masked_views`` draw only the active
-        triangles. ``redraw``: the indices of the views to clear and draw (default
+        ``active`` (F,) uint8 bit field: views with index < ``split`` draw only the triangles
+        with bit 1 set, the others only those with bit 2 (None: every view draws every triangle). ``redraw``: the indices of the views to clear and draw (default
         all); the other views' keys stay as the previous call left them (on a change of sizes
         every view is drawn).
         """
@@ -181,10 +181,7 @@ class KLayerRasterizer:
         self._project(vertices, views, ids)
         tris_wp = wp.from_torch(triangles)
         ortho = wp.from_torch(views.ortho)
-        if active is None or masked_views <= 0:
-            active_wp, masked_views = self._no_mask(), 0
-        else:
-            active_wp = wp.from_torch(active.view(torch.uint8) if active.dtype == torch.bool else active, dtype=wp.uint8)
+        active_wp = self._no_mask() if active is None else wp.from_torch(active, dtype=wp.uint8)
         passes = [-1] if self.strategy == "kbuffer" else list(range(self.layers))
 
         def launch(view_ids) -> None:
@@ -192,7 +189,7 @@ class KLayerRasterizer:
                 wp.launch(
                     kern.rasterize_kernel,
                     dim=(view_ids.shape[0], int(triangles.shape[0])),
-                    inputs=[tris_wp, sx, sy, sz, ortho, view_ids, layer, self._flat_wp, self.layers, res, res, active_wp, int(masked_views)],
+                    inputs=[tris_wp, sx, sy, sz, ortho, view_ids, layer, self._flat_wp, self.layers, res, res, active_wp, int(split)],
                     device=self._wdev,
                 )
 
@@ -209,6 +206,6 @@ class KLayerRasterizer:
 
     def _no_mask(self):
         if self._empty_mask is None:
-            self._empty_mask = self._wp.zeros(1, dtype=self._wp.uint8, device=self._wdev)
+            self._empty_mask = self._wp.zeros(0, dtype=self._wp.uint8, device=self._wdev)
         return self._empty_mask
 

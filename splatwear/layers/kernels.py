@@ -154,7 +154,7 @@ def rasterize_kernel(
     height: int,
     width: int,
     active: wp.array(dtype=wp.uint8),
-    masked_views: int,
+    split: int,
 ):
     """Per (view, triangle): every covered pixel's fragment key goes into ``keys[view, :, y, x]``.
 
@@ -165,12 +165,16 @@ def rasterize_kernel(
     slot L−1's is kept in slot L (slots < L must hold their final values).
     The launch's first index j is the view ``view_ids[j]`` (to draw a subset of the views).
     ``keys`` is the (V, k, height, width) map flattened (slot j of a pixel is a plane apart).
-    Views with index < ``masked_views`` draw only the triangles with ``active[t]`` ≠ 0.
+    With a non-empty ``active`` (a bit field per triangle), views with index < ``split`` draw only
+    the triangles with bit 1 set, the others only those with bit 2 set.
     """
     j, t = wp.tid()
     v = view_ids[j]
-    if v < masked_views:
-        if active[t] == wp.uint8(0):
+    if active.shape[0] > 0:
+        bit = wp.uint8(1)
+        if v >= split:
+            bit = wp.uint8(2)
+        if (active[t] & bit) == wp.uint8(0):
             return
     i0 = triangles[t, 0]
     i1 = triangles[t, 1]
@@ -347,15 +351,19 @@ def algorithm1_first_kernel(
     cos_max: float,
     bad_iter: wp.array(dtype=wp.int32),
     count: wp.array(dtype=wp.int32),
-    pixels: wp.array(dtype=wp.int32),
+    pixels: wp.array2d(dtype=wp.int32),
+    raw_top: wp.array2d(dtype=wp.uint64),
+    view_ids: wp.array(dtype=wp.int32),
     run: int,
 ):
-    """Per (view, y, run of ``run`` pixels starting at x = ``run`` · c), for each pixel: keep it
-    (append its linear index to ``pixels``) when some slot i ≥ 1 holds a triangle of a higher
-    layer than slot 0's (only such pixels can ever penetrate or be replaced: the top's layer only
-    grows), and run the intra pass of iteration 1 there. The CPU launches one thread per row (the
-    per-thread cost dominated, most pixels are empty), CUDA one per pixel (``run`` = 1)."""
-    v, y, c = wp.tid()
+    """Per (listed view v = ``view_ids[j]``, y, run of ``run`` pixels from x = ``run`` · c): keep a
+    pixel (append y · R + x to ``pixels[v]``, its raw top key to ``raw_top[v]`` when that has
+    room, ``count[v]`` += 1) when some slot i ≥ 1 holds a triangle of a higher layer than slot
+    0's (only such pixels can ever penetrate or be replaced: the top's layer only grows), and run
+    the intra pass of iteration 1 there. The CPU launches one thread per row (the per-thread cost
+    dominated, most pixels are empty), CUDA one per pixel (``run`` = 1)."""
+    j, y, c = wp.tid()
+    v = view_ids[j]
     k = keys.shape[1]
     res = keys.shape[2]
     for x in range(c * run, wp.min(c * run + run, res)):
@@ -371,8 +379,10 @@ def algorithm1_first_kernel(
                     keep = True
                     break
             if keep:
-                slot = wp.atomic_add(count, 0, 1)
-                pixels[slot] = (v * res + y) * res + x
+                slot = wp.atomic_add(count, v, 1)
+                pixels[v, slot] = y * res + x
+                if raw_top.shape[1] > 1:
+                    raw_top[v, slot] = top
                 _intra(keys, viewmats, proj, ortho, triangle_layer, normals, eps_q, cos_max, bad_iter, v, y, x, 1)
 
 
@@ -388,23 +398,31 @@ def algorithm1_step_kernel(
     cos_max: float,
     bad_iter: wp.array(dtype=wp.int32),
     count: wp.array(dtype=wp.int32),
-    pixels: wp.array(dtype=wp.int32),
+    pixels: wp.array2d(dtype=wp.int32),
+    raw_top: wp.array2d(dtype=wp.uint64),
+    view_ids: wp.array(dtype=wp.int32),
     inter_layer: int,
     intra_layer: int,
     stride: int,
 ):
-    """Grid-stride over the kept pixels: the inter pass of iteration ``inter_layer``, then the
-    intra pass of iteration ``intra_layer`` (0 = none). Any launch size covers every pixel."""
+    """Grid-stride over the kept pixels of the views ``view_ids``: the inter pass of iteration
+    ``inter_layer`` (0: instead put the stored raw top key back into slot 0 — a view kept from
+    an earlier frame, whose top Algorithm 1 replaced there), then the intra pass of iteration
+    ``intra_layer`` (0 = none). Any launch size covers every pixel."""
     tid = wp.tid()
     res = keys.shape[2]
-    for n in range(tid, count[0], stride):
-        p = pixels[n]
-        x = p % res
-        y = (p / res) % res
-        v = p / (res * res)
-        _inter(keys, triangle_layer, bad_iter, v, y, x, inter_layer)
-        if intra_layer > 0:
-            _intra(keys, viewmats, proj, ortho, triangle_layer, normals, eps_q, cos_max, bad_iter, v, y, x, intra_layer)
+    for j in range(view_ids.shape[0]):
+        v = view_ids[j]
+        for n in range(tid, count[v], stride):
+            p = pixels[v, n]
+            x = p % res
+            y = p / res
+            if inter_layer == 0:
+                keys[v, 0, y, x] = raw_top[v, n]
+            else:
+                _inter(keys, triangle_layer, bad_iter, v, y, x, inter_layer)
+            if intra_layer > 0:
+                _intra(keys, viewmats, proj, ortho, triangle_layer, normals, eps_q, cos_max, bad_iter, v, y, x, intra_layer)
 
 
 @wp.kernel

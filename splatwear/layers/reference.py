@@ -49,10 +49,11 @@ def _owns(ax, ay, bx, by) -> int:
     return 0 if (dy > 0 or (dy == 0 and dx < 0)) else 1
 
 
-def rasterize(vertices, triangles, viewmats, proj, ortho, resolution: int, layers: int, near: float = 0.01, active=None, masked_views: int = 0) -> np.ndarray:
+def rasterize(vertices, triangles, viewmats, proj, ortho, resolution: int, layers: int, near: float = 0.01, active=None, split: int = 0) -> np.ndarray:
     """Keys (V, k, R, R) int64 (uint64 bit patterns, −1 empty): for every view and pixel all
     triangles are tested, the covered ones' keys sorted ascending, the first ``layers`` kept.
-    With ``active`` (F,) bool, views with index < ``masked_views`` test only the active triangles."""
+    With ``active`` (F,) uint8 bits, views with index < ``split`` test only the triangles with bit 1
+    set, the others only those with bit 2."""
     tris = np.asarray(triangles, dtype=np.int64)
     n_views = len(viewmats)
     out = np.full((n_views, layers, resolution, resolution), -1, dtype=np.int64)
@@ -62,7 +63,7 @@ def rasterize(vertices, triangles, viewmats, proj, ortho, resolution: int, layer
         sx, sy, sz = project_vertices(vertices, viewmats[view], proj[view], bool(ortho[view]), near)
         fragments: list[list[list[int]]] = [[[] for _ in range(resolution)] for _ in range(resolution)]
         for t, (a, b, c) in enumerate(tris):
-            if view < masked_views and not active[t]:
+            if active is not None and not int(active[t]) & (1 if view < split else 2):
                 continue
             if sz[a] <= 0 or sz[b] <= 0 or sz[c] <= 0:
                 continue

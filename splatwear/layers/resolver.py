@@ -195,17 +195,21 @@ class LayerResolver:
         self._hold = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)  # frames left in `bad`
         self._bad_shown = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)
         self._neighbours = edge_neighbours(tris).to(device) if self.grow_rings else None
+        self._active = None  # per triangle: bit 1 drawn in the virtual views, bit 2 in the user view (every triangle)
         if self.rig_cell:
+            self._user_bits = torch.full((self.num_triangles,), 2, dtype=torch.uint8, device=device)
+            self._active = self._user_bits.clone()
             self._triangles_long = self.triangles.to(torch.int64)
             self._garment_triangle = self.triangle_layer > 0
             self._garment_vertices = torch.unique(self._triangles_long[self._garment_triangle])
             self._grid = torch.zeros((PROXIMITY_GRID,) * 3, dtype=torch.bool, device=device)
             self._grid_copy = torch.empty_like(self._grid)
         n_rig = self.rig.num_virtual
-        if self.rig_refresh > 1:  # the virtual views' raw top keys (Algorithm 1 overwrites slot 0)
-            self._raw_top = torch.empty((n_rig, self.resolution, self.resolution), dtype=torch.int64, device=device)
-            self._refresh_groups = [torch.arange(g, n_rig, self.rig_refresh, device=device) for g in range(self.rig_refresh)]
-            self._redraw = [list(range(g, n_rig, self.rig_refresh)) + [n_rig] for g in range(self.rig_refresh)]  # + the user view
+        if self.rig_refresh > 1:  # per group g: the views drawn (virtual v ≡ g mod rig_refresh, and the user view), the views kept
+            self._redraw = [list(range(g, n_rig, self.rig_refresh)) + [n_rig] for g in range(self.rig_refresh)]
+            self._redraw_ids = [torch.tensor(d, dtype=torch.int32, device=device) for d in self._redraw]
+            self._kept_ids = [torch.tensor([v for v in range(n_rig) if v % self.rig_refresh != g], dtype=torch.int32, device=device) for g in range(self.rig_refresh)]
+        self._all_ids = torch.arange(n_rig + 1, dtype=torch.int32, device=device)
         self._grown = torch.zeros_like(self._now) if self.grow_rings else None
         self._history = torch.zeros((cfg.history, self.num_triangles), dtype=torch.uint8, device=device)
         self._visible = torch.ones(self.num_triangles, dtype=torch.bool, device=device)
@@ -215,8 +219,10 @@ class LayerResolver:
         self._visible_wp = wp.from_torch(self._visible.view(torch.uint8))
         self._gauss = None if self.gaussian_triangle is None else torch.ones(self.gaussian_triangle.shape[0], dtype=torch.bool, device=device)
         n_views = self.rig.num_virtual + 1
-        self._count = torch.zeros(1, dtype=torch.int32, device=device)
-        self._pixels = torch.empty(n_views * self.resolution * self.resolution, dtype=torch.int32, device=device)
+        # Algorithm 1's kept pixels per view (y · R + x) and, when views are kept across frames, their raw top keys.
+        self._count = torch.zeros(n_views, dtype=torch.int32, device=device)
+        self._pixels = torch.empty((n_views, self.resolution * self.resolution), dtype=torch.int32, device=device)
+        self._raw_top = torch.empty((n_views, self.resolution * self.resolution) if self.rig_refresh > 1 else (1, 1), dtype=torch.int64, device=device)
         # Threads of the grid-stride launches: the CPU runs a launch serially anyway.
         self._stride = 1 if device == "cpu" else 1 << 16
 
@@ -244,12 +250,12 @@ class LayerResolver:
         verts = vertices.to(self.device, torch.float32).contiguous()
         lo, hi = torch.aminmax(verts, dim=0)
         views = self.rig.views((lo + hi) * 0.5, torch.linalg.vector_norm(hi - lo) * 0.5, user_view)
-        active = self._near_other_layer(verts, lo) if self.rig_cell else None
+        active = self._active
+        if self.rig_cell:  # the virtual views draw the triangles near another layer
+            torch.add(self._user_bits, self._near_other_layer(verts, lo).to(torch.uint8), out=active)
         group = self._frame % self.rig_refresh if self._frame and self.rig_refresh > 1 else None  # None: redraw every view
         redraw = None if group is None else self._redraw[group]
         keys = self.rasterizer.rasterize(verts, self.triangles, views, active, self.rig.num_virtual, redraw)
-        if self.rig_refresh > 1:
-            self._keep_raw_tops(keys, group)
         if profile:
             synchronize(self.device)
         mid = time.perf_counter()
@@ -258,7 +264,7 @@ class LayerResolver:
         if self.method == "single_view_visible":
             self._bad_iter.fill_(k)
         else:
-            self._run_algorithm1(verts, views, keys_wp)
+            self._run_algorithm1(verts, views, keys_wp, group)
         bad_wp = wp.from_torch(self._bad_iter)
         if self.bad_hold:  # the visibility stages treat triangles marked in the last bad_hold frames as bad too
             torch.mul(self._bad_iter, (self._hold == 0).to(torch.int32), out=self._bad_shown)  # held → 0 (in `bad` from the start)
@@ -313,18 +319,10 @@ class LayerResolver:
         near = grid.view(-1)[flat]
         return near[self._triangles_long].any(dim=1) | self._garment_triangle
 
-    def _keep_raw_tops(self, keys: torch.Tensor, group: int | None) -> None:
-        """Store the raw top keys of the virtual views just drawn (``group`` None: all) and put the
-        stored ones back into slot 0 of every virtual view (Algorithm 1 replaced them last frame)."""
-        n = self.rig.num_virtual
-        if group is None:
-            self._raw_top.copy_(keys[:n, 0])
-            return
-        index = self._refresh_groups[group]
-        self._raw_top.index_copy_(0, index, keys[:n, 0].index_select(0, index))
-        keys[:n, 0].copy_(self._raw_top)
-
-    def _run_algorithm1(self, verts: torch.Tensor, views, keys_wp) -> None:
+    def _run_algorithm1(self, verts: torch.Tensor, views, keys_wp, group: int | None) -> None:
+        """Algorithm 1 over every view; ``group``: the refresh group drawn this frame (None: all
+        views were drawn), the other virtual views keep their kept-pixel lists and get their raw
+        tops back first."""
         wp = self._wp
         k = self.config.layers
         wp.launch(
@@ -342,14 +340,22 @@ class LayerResolver:
             wp.from_torch(self.triangle_layer),
             wp.from_torch(self._normals, dtype=wp.vec3),
         ]
-        tail = [wp.int64(self._eps_q), float(self.config.normal_cos), wp.from_torch(self._bad_iter), wp.from_torch(self._count), wp.from_torch(self._pixels)]
-        self._count.zero_()
+        tail = [wp.int64(self._eps_q), float(self.config.normal_cos), wp.from_torch(self._bad_iter), wp.from_torch(self._count),
+                wp.from_torch(self._pixels), wp.from_torch(self._raw_top, dtype=wp.uint64)]  # fmt: skip
+        drawn = self._all_ids if group is None else self._redraw_ids[group]
+        if group is None:
+            self._count.zero_()
+        else:
+            self._count.index_fill_(0, drawn.to(torch.int64), 0)
         res = views.resolution
         run = res if self.device == "cpu" else 1  # pixels per thread
-        wp.launch(self._kern.algorithm1_first_kernel, dim=(views.count, res, res // run), inputs=inputs + tail + [run], device=self._wdev)
+        wp.launch(self._kern.algorithm1_first_kernel, dim=(drawn.shape[0], res, res // run), inputs=inputs + tail + [wp.from_torch(drawn), run], device=self._wdev)
+        if group is not None and self._kept_ids[group].shape[0]:  # kept views: raw tops back, intra pass of iteration 1
+            wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [wp.from_torch(self._kept_ids[group]), 0, 1, self._stride], device=self._wdev)
+        every = wp.from_torch(self._all_ids)
         for inter in range(1, k):  # inter pass of iteration `inter`, intra pass of the next one
             intra = inter + 1 if inter + 1 < k else 0
-            wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [inter, intra, self._stride], device=self._wdev)
+            wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [every, inter, intra, self._stride], device=self._wdev)
 
     def maps(self) -> dict[str, torch.Tensor]:
         """The last frame's maps for inspection: ``id`` (V, k, R, R) int64 (−1 empty), ``depth``

@@ -32,7 +32,8 @@ def test_bench_layers_runs_and_reports(tmp_path):
     text = bench.to_markdown(result)
     assert "| ours |" in text and "| kbuffer | 32² |" in text and "Triangle scoring" in text and "Held-out set" in text
     assert "flicker: not measured" in text
-    assert set(result["mesh_scoring"]["methods"]) == set(result["methods"]) | set(result["candidates"])
+    assert set(result["mesh_scoring"]["methods"]) == set(result["methods"]) | set(result["candidates"]) | set(result["rig_variants"])
+    assert set(result["rig_variants"]) == set(bench.RIG_VARIANTS) and "rig_cost" in result
 
 
 def test_flicker_on_a_hand_made_sequence():

@@ -12,7 +12,7 @@ from splatwear.layers import reference
 from splatwear.layers.synthetic import concat_meshes, grid_sheet, tube
 
 RES = 64
-OFF = {"fall_through_bad": False, "history_drops_bad": False, "bad_hold": 0, "grow_visible": 0}
+OFF = {"fall_through_bad": False, "history_drops_bad": False, "bad_hold": 0, "grow_visible": 0, "rig_proximity": 0.0, "rig_refresh": 1}
 
 
 def _user(eye=(0.0, 0.0, 1.5)):

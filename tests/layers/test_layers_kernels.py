@@ -44,22 +44,25 @@ def test_rasterizer_matches_brute_force(device, strategy):
 
 @pytest.mark.parametrize("strategy", ["kbuffer", "peel"])
 def test_masked_rasterizer_matches_brute_force(device, strategy):
-    """Views before ``masked_views`` draw only the active triangles (the rig's proximity mask),
-    the rest every triangle: bit for bit the reference with the same mask."""
+    """Views before ``split`` draw only the triangles with bit 1 of ``active``, the others those
+    with bit 2 (the rig's and the user view's masks): bit for bit the reference's."""
     res, k = 24, 3
     verts, tris = _random_scene(4)
-    active = np.random.default_rng(4).random(len(tris)) < 0.5
+    active = np.random.default_rng(4).integers(0, 4, len(tris)).astype(np.uint8)
     views = _views(device, res)
-    masked = views.count - 1  # the virtual views; the user view draws everything
+    split = views.count - 1  # the virtual views, then the user view
     keys = KLayerRasterizer(k, strategy, device=device).rasterize(
-        torch.from_numpy(verts).to(device), torch.from_numpy(tris).to(device, torch.int32), views, torch.from_numpy(active).to(device), masked
+        torch.from_numpy(verts).to(device), torch.from_numpy(tris).to(device, torch.int32), views, torch.from_numpy(active).to(device), split
     )
     args = (verts, tris, views.viewmats.cpu().numpy(), views.proj.cpu().numpy(), views.ortho.cpu().numpy(), res, k)
-    ref = reference.rasterize(*args, active=active, masked_views=masked)
+    ref = reference.rasterize(*args, active=active, split=split)
     np.testing.assert_array_equal(keys.cpu().numpy(), ref)
-    full = reference.rasterize(*args)
-    np.testing.assert_array_equal(ref[masked:], full[masked:])
-    assert (ref[:masked] != full[:masked]).any() and (ref[:masked] != -1).sum() > 100
+    rig_only = reference.rasterize(verts, tris[active & 1 > 0], *args[2:])
+    user_only = reference.rasterize(verts, tris[active & 2 > 0], *args[2:])
+    ids = np.where(ref == -1, -1, ref & 0xFFFFFFFF)
+    np.testing.assert_array_equal(ids[:split] == -1, rig_only[:split] == -1)
+    np.testing.assert_array_equal(ids[split:] == -1, user_only[split:] == -1)
+    assert (ref[:split] != -1).sum() > 100 and (ref[split:] != -1).sum() > 20
 
 
 @pytest.mark.parametrize("threads", [1, 2])

@@ -43,12 +43,12 @@ from dataclasses import dataclass
 
 from splatwear.bench.layers.report import to_markdown
 from splatwear.bench.layers.scenes import SampleScene, SyntheticScene
-from splatwear.bench.layers.scoring import CANDIDATES, LEVELSETS, REPORTED, ChangeRate, cost, flicker, quality
+from splatwear.bench.layers.scoring import CANDIDATES, LEVELSETS, REPORTED, RIG_VARIANTS, ChangeRate, cost, flicker, quality
 from splatwear.errors import SplatwearError
 from splatwear.bench.registry import machine_summary
 
 __all__ = ["DESCRIPTION", "LayersBenchOptions", "add_arguments", "options_from_args", "run", "to_markdown",
-           "REPORTED", "CANDIDATES", "LEVELSETS", "ChangeRate", "flicker"]  # fmt: skip
+           "REPORTED", "CANDIDATES", "RIG_VARIANTS", "LEVELSETS", "ChangeRate", "flicker"]  # fmt: skip
 
 DESCRIPTION = "layer resolution: leak/hole/flicker per method (tuning vs held-out scenes), level-set baselines, and cost"
 

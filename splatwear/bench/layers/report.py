@@ -107,13 +107,14 @@ def _quality_lines(result: dict) -> list[str]:
         "",
         *_targets(result),
         "",
+        *_rig_lines(result),
         "Candidate extension sets (`ours` is chosen among them on the tuning set), held-out:",
         "",
         *_method_rows(result["candidates"]),
         "",
         "### Per scene (leak % / hole % / spill % / flicker pp)",
         "",
-        *_scene_table(result["scenes"], list(result["methods"]) + list(result["candidates"])),
+        *_scene_table(result["scenes"], list(result["methods"]) + list(result["candidates"]) + list(result.get("rig_variants", {}))),
         "",
         "## Tuning set",
         "",
@@ -135,6 +136,20 @@ def _quality_lines(result: dict) -> list[str]:
           for g in t["levelset_grid"]],
         "",
     ]
+
+
+def _rig_lines(result: dict) -> list[str]:
+    """ours with the rig savings as configured vs its rig variants (issue 17), held-out."""
+    if not result.get("rig_variants"):
+        return []
+    settings = ", ".join(f"{k} = {v}" for k, v in result["rig_settings"].items())
+    lines = [f"Rig savings (issue 17): `ours` as configured ({settings}) vs its variants, held-out, same scenes and run:", "",
+             *_method_rows({"ours": result["methods"]["ours"], **result["rig_variants"]}), ""]
+    if "rig_cost" in result:
+        c = result["rig_cost"]
+        lines += ["Cost, frames interleaved (cost scene, " + f"{result['extension_cost']['resolution']}²): "
+                  + ", ".join(f"{m} {v['ms']} ms wall / {v['cpu_ms']} ms CPU" for m, v in c.items()) + ".", ""]
+    return lines
 
 
 def _layout_lines(result: dict) -> list[str]:

@@ -17,6 +17,9 @@ CANDIDATES = {  # extension sets on top of ours_paper; the tuning set picks one 
     "ours_paper+fall_through+drop+hold2+grow1": {"fall_through_bad": True, "history_drops_bad": True, "bad_hold": 2, "grow_visible": 1},
 }
 REPORTED = ABLATION + ("ours",) + LEVELSETS
+RIG_VARIANTS = {  # ours with other rig-saving settings (issue 17), scored beside it on the held-out set and timed with it
+    "ours_full_rig": {"rig_proximity": 0.0, "rig_refresh": 1},  # every triangle in every view, every frame (before the savings)
+}
 LEVELSET_GRID = [(first, step) for first in (0.004, 0.010) for step in (0.008, 0.016, 0.024, 0.032)]  # m: offsets first + step·i
 QUALITY_LAYOUTS = ("A", "B", "C", "D", "E", "17")
 STRIP_FRAMES = 5  # pictures: one frame from each of the first held-out scenes (the middle one of each)
@@ -116,8 +119,8 @@ class Methods:
 
         from splatwear.layers import LEVELSET_METHODS, LayerResolver, LevelSetProjector
 
-        def resolver(method, layout=None, **extensions):
-            c = dataclasses.replace(cfg, method=method, **({**EXTENSION_FIELDS, **extensions} if extensions else {}))
+        def resolver(method, layout=None, overrides=None, **extensions):
+            c = dataclasses.replace(cfg, method=method, **({**EXTENSION_FIELDS, **extensions} if extensions else {}), **(overrides or {}))
             return LayerResolver(scene.triangles, scene.triangle_layer, scene.always_visible, gaussian_triangle=scene.gaussian_triangle,
                                  config=c, device=device, resolution=res, layout=layout)
 
@@ -128,6 +131,8 @@ class Methods:
                 self.projectors[name] = LevelSetProjector(scene.body_triangles, scene.vertex_counts, offsets[name], LEVELSET_METHODS[name], device)
             elif name in CANDIDATES:
                 self.resolvers[name] = resolver("ours", **CANDIDATES[name])
+            elif name in RIG_VARIANTS:
+                self.resolvers[name] = resolver("ours", overrides=RIG_VARIANTS[name])
             elif name != "naive":
                 self.resolvers[name] = resolver(name)
         for n in layouts:
@@ -340,7 +345,7 @@ def quality(options, config, device, body, cost_scene, res: int, eval_res: int) 
     ours = _Ours(cfg)
     tune, held = scene_sets(options, config, device, body, cost_scene, res, eval_res)
     tuning = _tune(tune, cfg, device, res, ours)
-    names = list(REPORTED) + list(CANDIDATES)
+    names = list(REPORTED) + list(CANDIDATES) + list(RIG_VARIANTS)
     out = _held_out(held, cfg, device, res, tuning["offsets"], names, ours)
     rows, layout_rows = out["pooled"], out["layout_rows"]
     views = {n: VirtualCameraRig(n, res, cfg.frame_margin, device).num_virtual + 1 for n in QUALITY_LAYOUTS}
@@ -348,6 +353,8 @@ def quality(options, config, device, body, cost_scene, res: int, eval_res: int) 
     return {
         "methods": {n: rows[n] for n in REPORTED},
         "candidates": {n: rows[n] for n in CANDIDATES},
+        "rig_variants": {n: rows[n] for n in RIG_VARIANTS},
+        "rig_settings": {"rig_proximity": cfg.rig_proximity, "rig_refresh": cfg.rig_refresh},
         "scenes": out["scenes"],
         "tuning": {"scenes": tuning["scenes"], "methods": {n: tuning["pooled"][n] for n in tuning_methods},
                    "chosen": tuning["chosen"], "ours_is": ours.alias, "ours_extensions": ours.extensions, "levelset_offsets": tuning["offsets"],
@@ -405,20 +412,27 @@ def cost(options, config, device, scene) -> dict:
             }
         )
         print(f"{method:10s} {strategy:8s} {res:4d}² {rows[-1]['ms']} cpu {rows[-1]['cpu_ms']} ms")
-    # The extensions' cost: ours vs ours_paper at the default settings, frames interleaved (same load).
+    # The extensions' cost: ours vs ours_paper at the default settings, and ours vs its rig variants, frames interleaved (same load).
     pair_res = 256 if 256 in resolutions else resolutions[0]
     pair = {m: LayerResolver(scene.triangles, scene.triangle_layer, scene.always_visible, device=device, resolution=pair_res,
                              config=dataclasses.replace(cfg, cpu_threads=threads, method=m)) for m in ("ours_paper", "ours")}
+    for name, overrides in RIG_VARIANTS.items():
+        pair[name] = LayerResolver(scene.triangles, scene.triangle_layer, scene.always_visible, device=device, resolution=pair_res,
+                                   config=dataclasses.replace(cfg, cpu_threads=threads, method="ours", **overrides))
     paired = {m: [] for m in pair}
+    paired_cpu = {m: [] for m in pair}
     for frame in range(options.frames + 2):
         for m, resolver in pair.items():
+            t0 = time.thread_time()
             resolver.resolve(vertices, user, profile=True)
             if frame >= 2:
                 paired[m].append(resolver.timings["total"])
-    extension_cost = {m: round(median(v), 2) for m, v in paired.items()}
+                paired_cpu[m].append(1e3 * (time.thread_time() - t0))
+    extension_cost = {m: round(median(paired[m]), 2) for m in ("ours_paper", "ours")}
     extension_cost["ratio"] = round(extension_cost["ours"] / max(extension_cost["ours_paper"], 1e-9), 3)
     extension_cost["resolution"] = pair_res
-    print(f"ours vs ours_paper at {pair_res}²: {extension_cost}")
+    rig_cost = {m: {"ms": round(median(paired[m]), 2), "cpu_ms": round(median(paired_cpu[m]), 2)} for m in pair}
+    print(f"ours vs ours_paper at {pair_res}²: {extension_cost}; rig variants (wall / CPU ms): {rig_cost}")
     default = next((r for r in rows if r["strategy"] == cfg.raster_strategy and r["resolution"] == 256 and r["method"] == "ours"), rows[0] if rows else None)
     return {
         "ms": default["ms"] if default else {},
@@ -428,4 +442,5 @@ def cost(options, config, device, scene) -> dict:
         "frames": options.frames,
         "cost": rows,
         "extension_cost": extension_cost,
+        "rig_cost": rig_cost,
     }
