@@ -32,8 +32,9 @@ joined the set ``bad`` (k = never): "t ∈ bad after the intra pass of iteration
 ``bad_iter[t] ≤ i``. That lets one launch do the inter pass of iteration i and the intra pass
 of iteration i + 1 together: marks written during the launch carry i + 1 and cannot change the
 answer of ``≤ i`` (so the result is the same for any thread order). Pixels that can matter
-are compacted into a list by the first launch; the later ones walk that list (grid-stride),
-so their cost follows the garment-overlap area, not the image size.
+are compacted into one list per view by the first launch; the later ones walk those lists
+(grid-stride), so their cost follows the garment-overlap area, not the image size. A view kept
+from an earlier frame (``LayerConfig.rig_refresh``) keeps its list and the raw top keys there.
 
 **Level-set baselines** (launched by :mod:`splatwear.layers.levelset`).
 

@@ -18,7 +18,10 @@ Methods (``LayerConfig.method``, the paper's ablation of Fig. 10):
   outer garment's silhouette — shows the first triangle behind it that is not in ``bad``),
   ``history_drops_bad`` (the history filter does not keep a triangle that is in ``bad`` now),
   ``bad_hold`` (a triangle stays in ``bad`` for that many frames after it was last marked) and
-  ``grow_visible`` (rings of same-layer, non-bad edge neighbours of visible triangles shown too);
+  ``grow_visible`` (rings of same-layer, non-bad edge neighbours of visible triangles shown too),
+  and two savings of the rig's cost: ``rig_proximity`` (the virtual views draw only the garments
+  and the body triangles near them) and ``rig_refresh`` (the virtual views are redrawn in turn,
+  the others keep their last keys; Algorithm 1 still runs over every view each frame);
 - ``levelset_inside`` / ``levelset_exact``: the paper's Fig. 8 baselines; they move vertices
   (:class:`~splatwear.layers.levelset.LevelSetProjector`) and draw everything, so the resolver
   treats them as ``naive``.
