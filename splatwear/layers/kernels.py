@@ -32,8 +32,9 @@ joined the set ``bad`` (k = never): "t ∈ bad after the intra pass of iteration
 ``bad_iter[t] ≤ i``. That lets one launch do the inter pass of iteration i and the intra pass
 of iteration i + 1 together: marks written during the launch carry i + 1 and cannot change the
 answer of ``≤ i`` (so the result is the same for any thread order). Pixels that can matter
-are compacted into a list by the first launch; the later ones walk that list (grid-stride),
-so their cost follows the garment-overlap area, not the image size.
+are compacted into one list per view by the first launch; the later ones walk those lists
+(grid-stride), so their cost follows the garment-overlap area, not the image size. A view kept
+from an earlier frame (``LayerConfig.rig_refresh``) keeps its list and the raw top keys there.
 
 **Level-set baselines** (launched by :mod:`splatwear.layers.levelset`).
 
@@ -93,13 +94,16 @@ def project_vertices_kernel(
     proj: wp.array(dtype=wp.vec4),
     ortho: wp.array(dtype=wp.int32),
     near: float,
+    view_ids: wp.array(dtype=wp.int32),
     sx: wp.array2d(dtype=wp.int64),
     sy: wp.array2d(dtype=wp.int64),
     sz: wp.array2d(dtype=wp.float64),
 ):
-    """Per (view, vertex): fixed-point screen position (sx, sy) and camera depth sz (float64);
-    sz = −1 marks a vertex behind the near plane or too far off screen."""
-    v, i = wp.tid()
+    """Per (listed view, vertex): fixed-point screen position (sx, sy) and camera depth sz
+    (float64) in view ``view_ids[j]``; sz = −1 marks a vertex behind the near plane or too far off
+    screen."""
+    j, i = wp.tid()
+    v = view_ids[j]
     p = vertices[i]
     m = viewmats[v]
     px = wp.float64(p[0])
@@ -144,12 +148,14 @@ def rasterize_kernel(
     sy: wp.array2d(dtype=wp.int64),
     sz: wp.array2d(dtype=wp.float64),
     ortho: wp.array(dtype=wp.int32),
-    view_offset: int,
+    view_ids: wp.array(dtype=wp.int32),
     peel_layer: int,
     keys: wp.array(dtype=wp.uint64),
     k: int,
     height: int,
     width: int,
+    active: wp.array(dtype=wp.uint8),
+    split: int,
 ):
     """Per (view, triangle): every covered pixel's fragment key goes into ``keys[view, :, y, x]``.
 
@@ -158,11 +164,19 @@ def rasterize_kernel(
     j-th smallest key of the pixel under any interleaving of threads (each slot is a min-filter
     stage of a pipeline). ``peel_layer = L ≥ 0``: depth-peeling pass L, the smallest key above
     slot L−1's is kept in slot L (slots < L must hold their final values).
-    ``view_offset`` is added to the launch's view index (to launch a subset of views).
+    The launch's first index j is the view ``view_ids[j]`` (to draw a subset of the views).
     ``keys`` is the (V, k, height, width) map flattened (slot j of a pixel is a plane apart).
+    With a non-empty ``active`` (a bit field per triangle), views with index < ``split`` draw only
+    the triangles with bit 1 set, the others only those with bit 2 set.
     """
-    vl, t = wp.tid()
-    v = vl + view_offset
+    j, t = wp.tid()
+    v = view_ids[j]
+    if active.shape[0] > 0:
+        bit = wp.uint8(1)
+        if v >= split:
+            bit = wp.uint8(2)
+        if (active[t] & bit) == wp.uint8(0):
+            return
     i0 = triangles[t, 0]
     i1 = triangles[t, 1]
     i2 = triangles[t, 2]
@@ -338,30 +352,39 @@ def algorithm1_first_kernel(
     cos_max: float,
     bad_iter: wp.array(dtype=wp.int32),
     count: wp.array(dtype=wp.int32),
-    pixels: wp.array(dtype=wp.int32),
+    pixels: wp.array2d(dtype=wp.int32),
+    raw_top: wp.array2d(dtype=wp.uint64),
+    view_ids: wp.array(dtype=wp.int32),
+    run: int,
 ):
-    """Per (view, y, x): keep the pixel (append its linear index to ``pixels``) when some slot
-    i ≥ 1 holds a triangle of a higher layer than slot 0's (only such pixels can ever penetrate
-    or be replaced: the top's layer only grows), and run the intra pass of iteration 1 there."""
-    v, y, x = wp.tid()
-    top = keys[v, 0, y, x]
-    if top == EMPTY_KEY_U64:
-        return
-    l0 = triangle_layer[wp.int32(top & ID_MASK_U64)]
+    """Per (listed view v = ``view_ids[j]``, y, run of ``run`` pixels from x = ``run`` · c): keep a
+    pixel (append y · R + x to ``pixels[v]``, its raw top key to ``raw_top[v]`` when that has
+    room, ``count[v]`` += 1) when some slot i ≥ 1 holds a triangle of a higher layer than slot
+    0's (only such pixels can ever penetrate or be replaced: the top's layer only grows), and run
+    the intra pass of iteration 1 there. The CPU launches one thread per row (the per-thread cost
+    dominated, most pixels are empty), CUDA one per pixel (``run`` = 1)."""
+    j, y, c = wp.tid()
+    v = view_ids[j]
     k = keys.shape[1]
-    keep = bool(False)
-    for i in range(1, k):
-        ki = keys[v, i, y, x]
-        if ki == EMPTY_KEY_U64:
-            break
-        if triangle_layer[wp.int32(ki & ID_MASK_U64)] > l0:
-            keep = True
-            break
-    if keep:
-        res = keys.shape[2]
-        slot = wp.atomic_add(count, 0, 1)
-        pixels[slot] = (v * res + y) * res + x
-        _intra(keys, viewmats, proj, ortho, triangle_layer, normals, eps_q, cos_max, bad_iter, v, y, x, 1)
+    res = keys.shape[2]
+    for x in range(c * run, wp.min(c * run + run, res)):
+        top = keys[v, 0, y, x]
+        if top != EMPTY_KEY_U64:
+            l0 = triangle_layer[wp.int32(top & ID_MASK_U64)]
+            keep = bool(False)
+            for i in range(1, k):
+                ki = keys[v, i, y, x]
+                if ki == EMPTY_KEY_U64:
+                    break
+                if triangle_layer[wp.int32(ki & ID_MASK_U64)] > l0:
+                    keep = True
+                    break
+            if keep:
+                slot = wp.atomic_add(count, v, 1)
+                pixels[v, slot] = y * res + x
+                if raw_top.shape[1] > 1:
+                    raw_top[v, slot] = top
+                _intra(keys, viewmats, proj, ortho, triangle_layer, normals, eps_q, cos_max, bad_iter, v, y, x, 1)
 
 
 @wp.kernel
@@ -376,23 +399,31 @@ def algorithm1_step_kernel(
     cos_max: float,
     bad_iter: wp.array(dtype=wp.int32),
     count: wp.array(dtype=wp.int32),
-    pixels: wp.array(dtype=wp.int32),
+    pixels: wp.array2d(dtype=wp.int32),
+    raw_top: wp.array2d(dtype=wp.uint64),
+    view_ids: wp.array(dtype=wp.int32),
     inter_layer: int,
     intra_layer: int,
     stride: int,
 ):
-    """Grid-stride over the kept pixels: the inter pass of iteration ``inter_layer``, then the
-    intra pass of iteration ``intra_layer`` (0 = none). Any launch size covers every pixel."""
+    """Grid-stride over the kept pixels of the views ``view_ids``: the inter pass of iteration
+    ``inter_layer`` (0: instead put the stored raw top key back into slot 0 — a view kept from
+    an earlier frame, whose top Algorithm 1 replaced there), then the intra pass of iteration
+    ``intra_layer`` (0 = none). Any launch size covers every pixel."""
     tid = wp.tid()
     res = keys.shape[2]
-    for n in range(tid, count[0], stride):
-        p = pixels[n]
-        x = p % res
-        y = (p / res) % res
-        v = p / (res * res)
-        _inter(keys, triangle_layer, bad_iter, v, y, x, inter_layer)
-        if intra_layer > 0:
-            _intra(keys, viewmats, proj, ortho, triangle_layer, normals, eps_q, cos_max, bad_iter, v, y, x, intra_layer)
+    for j in range(view_ids.shape[0]):
+        v = view_ids[j]
+        for n in range(tid, count[v], stride):
+            p = pixels[v, n]
+            x = p % res
+            y = p / res
+            if inter_layer == 0:
+                keys[v, 0, y, x] = raw_top[v, n]
+            else:
+                _inter(keys, triangle_layer, bad_iter, v, y, x, inter_layer)
+            if intra_layer > 0:
+                _intra(keys, viewmats, proj, ortho, triangle_layer, normals, eps_q, cos_max, bad_iter, v, y, x, intra_layer)
 
 
 @wp.kernel

@@ -18,7 +18,10 @@ Methods (``LayerConfig.method``, the paper's ablation of Fig. 10):
   outer garment's silhouette — shows the first triangle behind it that is not in ``bad``),
   ``history_drops_bad`` (the history filter does not keep a triangle that is in ``bad`` now),
   ``bad_hold`` (a triangle stays in ``bad`` for that many frames after it was last marked) and
-  ``grow_visible`` (rings of same-layer, non-bad edge neighbours of visible triangles shown too);
+  ``grow_visible`` (rings of same-layer, non-bad edge neighbours of visible triangles shown too),
+  and two savings of the rig's cost: ``rig_proximity`` (the virtual views draw only the garments
+  and the body triangles near them) and ``rig_refresh`` (the virtual views are redrawn in turn,
+  the others keep their last keys; Algorithm 1 still runs over every view each frame);
 - ``levelset_inside`` / ``levelset_exact``: the paper's Fig. 8 baselines; they move vertices
   (:class:`~splatwear.layers.levelset.LevelSetProjector`) and draw everything, so the resolver
   treats them as ``naive``.
@@ -47,6 +50,7 @@ METHODS = ("naive", "single_view_visible", "single_view_processed", "ours_paper"
 DRAW_ALL_METHODS = ("naive",) + tuple(LEVELSET_METHODS)
 """Methods that draw every Gaussian (no layer resolution)."""
 RIG_METHODS = ("ours_paper", "ours")
+PROXIMITY_GRID = 64  # cells per axis of the grid of LayerConfig.rig_proximity (64 × 8 cm ≈ 5 m)
 
 
 def edge_neighbours(triangles) -> torch.Tensor:
@@ -96,6 +100,8 @@ def _check_config(cfg: LayerConfig, method: str) -> None:
         raise SplatwearError(f"layers: depth_tolerance must be > 0 m and normal_angle_deg in [0, 180], got {cfg.depth_tolerance}, {cfg.normal_angle_deg}")
     if cfg.bad_hold < 0 or cfg.grow_visible < 0:
         raise SplatwearError(f"layers.bad_hold and layers.grow_visible must be ≥ 0, got {cfg.bad_hold}, {cfg.grow_visible}")
+    if not cfg.rig_proximity >= 0.0 or cfg.rig_refresh < 1:
+        raise SplatwearError(f"layers.rig_proximity must be ≥ 0 m and layers.rig_refresh ≥ 1 frame, got {cfg.rig_proximity}, {cfg.rig_refresh}")
 
 
 class LayerResolver:
@@ -141,6 +147,9 @@ class LayerResolver:
         self.bad_hold = int(cfg.bad_hold) if extended else 0
         self.grow_rings = int(cfg.grow_visible) if extended else 0
         self.rig = VirtualCameraRig(rig_layout, self.resolution, cfg.frame_margin, device)
+        has_rig = extended and self.rig.num_virtual > 0
+        self.rig_cell = float(cfg.rig_proximity) if has_rig else 0.0
+        self.rig_refresh = int(cfg.rig_refresh) if has_rig else 1
         self.rasterizer = KLayerRasterizer(cfg.layers, cfg.raster_strategy, cfg.near, cfg.cpu_threads, device)
         self._eps_q = int(round(cfg.depth_tolerance * float(1 << 20)))
         self._allocate(tris)
@@ -189,6 +198,21 @@ class LayerResolver:
         self._hold = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)  # frames left in `bad`
         self._bad_shown = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)
         self._neighbours = edge_neighbours(tris).to(device) if self.grow_rings else None
+        self._active = None  # per triangle: bit 1 drawn in the virtual views, bit 2 in the user view (every triangle)
+        if self.rig_cell:
+            self._user_bits = torch.full((self.num_triangles,), 2, dtype=torch.uint8, device=device)
+            self._active = self._user_bits.clone()
+            self._triangles_long = self.triangles.to(torch.int64)
+            self._garment_triangle = self.triangle_layer > 0
+            self._garment_vertices = torch.unique(self._triangles_long[self._garment_triangle])
+            self._grid = torch.zeros((PROXIMITY_GRID,) * 3, dtype=torch.bool, device=device)
+            self._grid_copy = torch.empty_like(self._grid)
+        n_rig = self.rig.num_virtual
+        if self.rig_refresh > 1:  # per group g: the views drawn (virtual v ≡ g mod rig_refresh, and the user view), the views kept
+            self._redraw = [list(range(g, n_rig, self.rig_refresh)) + [n_rig] for g in range(self.rig_refresh)]
+            self._redraw_ids = [torch.tensor(d, dtype=torch.int32, device=device) for d in self._redraw]
+            self._kept_ids = [torch.tensor([v for v in range(n_rig) if v % self.rig_refresh != g], dtype=torch.int32, device=device) for g in range(self.rig_refresh)]
+        self._all_ids = torch.arange(n_rig + 1, dtype=torch.int32, device=device)
         self._grown = torch.zeros_like(self._now) if self.grow_rings else None
         self._history = torch.zeros((cfg.history, self.num_triangles), dtype=torch.uint8, device=device)
         self._visible = torch.ones(self.num_triangles, dtype=torch.bool, device=device)
@@ -198,8 +222,10 @@ class LayerResolver:
         self._visible_wp = wp.from_torch(self._visible.view(torch.uint8))
         self._gauss = None if self.gaussian_triangle is None else torch.ones(self.gaussian_triangle.shape[0], dtype=torch.bool, device=device)
         n_views = self.rig.num_virtual + 1
-        self._count = torch.zeros(1, dtype=torch.int32, device=device)
-        self._pixels = torch.empty(n_views * self.resolution * self.resolution, dtype=torch.int32, device=device)
+        # Algorithm 1's kept pixels per view (y · R + x) and, when views are kept across frames, their raw top keys.
+        self._count = torch.zeros(n_views, dtype=torch.int32, device=device)
+        self._pixels = torch.empty((n_views, self.resolution * self.resolution), dtype=torch.int32, device=device)
+        self._raw_top = torch.empty((n_views, self.resolution * self.resolution) if self.rig_refresh > 1 else (1, 1), dtype=torch.int64, device=device)
         # Threads of the grid-stride launches: the CPU runs a launch serially anyway.
         self._stride = 1 if device == "cpu" else 1 << 16
 
@@ -227,7 +253,12 @@ class LayerResolver:
         verts = vertices.to(self.device, torch.float32).contiguous()
         lo, hi = torch.aminmax(verts, dim=0)
         views = self.rig.views((lo + hi) * 0.5, torch.linalg.vector_norm(hi - lo) * 0.5, user_view)
-        keys = self.rasterizer.rasterize(verts, self.triangles, views)
+        active = self._active
+        if self.rig_cell:  # the virtual views draw the triangles near another layer
+            torch.add(self._user_bits, self._near_other_layer(verts, lo).to(torch.uint8), out=active)
+        group = self._frame % self.rig_refresh if self._frame and self.rig_refresh > 1 else None  # None: redraw every view
+        redraw = None if group is None else self._redraw[group]
+        keys = self.rasterizer.rasterize(verts, self.triangles, views, active, self.rig.num_virtual, redraw)
         if profile:
             synchronize(self.device)
         mid = time.perf_counter()
@@ -236,7 +267,7 @@ class LayerResolver:
         if self.method == "single_view_visible":
             self._bad_iter.fill_(k)
         else:
-            self._run_algorithm1(verts, views, keys_wp)
+            self._run_algorithm1(verts, views, keys_wp, group)
         bad_wp = wp.from_torch(self._bad_iter)
         if self.bad_hold:  # the visibility stages treat triangles marked in the last bad_hold frames as bad too
             torch.mul(self._bad_iter, (self._hold == 0).to(torch.int32), out=self._bad_shown)  # held → 0 (in `bad` from the start)
@@ -273,7 +304,28 @@ class LayerResolver:
         self.views = views
         return self._visible
 
-    def _run_algorithm1(self, verts: torch.Tensor, views, keys_wp) -> None:
+    def _near_other_layer(self, verts: torch.Tensor, lo: torch.Tensor) -> torch.Tensor:
+        """(Ft,) bool: the triangles the virtual views draw — every garment triangle, and the body
+        triangles with a vertex in a grid cell (``rig_cell`` m, origin ``lo``) next to or holding
+        a garment vertex: so every body vertex within ``rig_cell`` of a garment vertex (beyond
+        the grid's PROXIMITY_GRID cells per axis cells merge, which only adds triangles)."""
+        g = PROXIMITY_GRID
+        cell = torch.floor((verts - lo) / self.rig_cell).clamp_(0, g - 1).to(torch.int64)
+        flat = (cell[:, 0] * g + cell[:, 1]) * g + cell[:, 2]
+        grid = self._grid
+        grid.zero_()
+        grid.view(-1)[flat[self._garment_vertices]] = True
+        for axis in range(3):  # dilate by one cell along each axis: the 27-neighbourhood
+            self._grid_copy.copy_(grid)
+            grid.narrow(axis, 1, g - 1).logical_or_(self._grid_copy.narrow(axis, 0, g - 1))
+            grid.narrow(axis, 0, g - 1).logical_or_(self._grid_copy.narrow(axis, 1, g - 1))
+        near = grid.view(-1)[flat]
+        return near[self._triangles_long].any(dim=1) | self._garment_triangle
+
+    def _run_algorithm1(self, verts: torch.Tensor, views, keys_wp, group: int | None) -> None:
+        """Algorithm 1 over every view; ``group``: the refresh group drawn this frame (None: all
+        views were drawn), the other virtual views keep their kept-pixel lists and get their raw
+        tops back first."""
         wp = self._wp
         k = self.config.layers
         wp.launch(
@@ -291,13 +343,22 @@ class LayerResolver:
             wp.from_torch(self.triangle_layer),
             wp.from_torch(self._normals, dtype=wp.vec3),
         ]
-        tail = [wp.int64(self._eps_q), float(self.config.normal_cos), wp.from_torch(self._bad_iter), wp.from_torch(self._count), wp.from_torch(self._pixels)]
-        self._count.zero_()
+        tail = [wp.int64(self._eps_q), float(self.config.normal_cos), wp.from_torch(self._bad_iter), wp.from_torch(self._count),
+                wp.from_torch(self._pixels), wp.from_torch(self._raw_top, dtype=wp.uint64)]  # fmt: skip
+        drawn = self._all_ids if group is None else self._redraw_ids[group]
+        if group is None:
+            self._count.zero_()
+        else:
+            self._count.index_fill_(0, drawn.to(torch.int64), 0)
         res = views.resolution
-        wp.launch(self._kern.algorithm1_first_kernel, dim=(views.count, res, res), inputs=inputs + tail, device=self._wdev)
+        run = res if self.device == "cpu" else 1  # pixels per thread
+        wp.launch(self._kern.algorithm1_first_kernel, dim=(drawn.shape[0], res, res // run), inputs=inputs + tail + [wp.from_torch(drawn), run], device=self._wdev)
+        if group is not None and self._kept_ids[group].shape[0]:  # kept views: raw tops back, intra pass of iteration 1
+            wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [wp.from_torch(self._kept_ids[group]), 0, 1, self._stride], device=self._wdev)
+        every = wp.from_torch(self._all_ids)
         for inter in range(1, k):  # inter pass of iteration `inter`, intra pass of the next one
             intra = inter + 1 if inter + 1 < k else 0
-            wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [inter, intra, self._stride], device=self._wdev)
+            wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [every, inter, intra, self._stride], device=self._wdev)
 
     def maps(self) -> dict[str, torch.Tensor]:
         """The last frame's maps for inspection: ``id`` (V, k, R, R) int64 (−1 empty), ``depth``

@@ -42,6 +42,48 @@ def test_rasterizer_matches_brute_force(device, strategy):
     np.testing.assert_array_equal(keys.cpu().numpy(), ref)
 
 
+@pytest.mark.parametrize("strategy", ["kbuffer", "peel"])
+def test_masked_rasterizer_matches_brute_force(device, strategy):
+    """Views before ``split`` draw only the triangles with bit 1 of ``active``, the others those
+    with bit 2 (the rig's and the user view's masks): bit for bit the reference's."""
+    res, k = 24, 3
+    verts, tris = _random_scene(4)
+    active = np.random.default_rng(4).integers(0, 4, len(tris)).astype(np.uint8)
+    views = _views(device, res)
+    split = views.count - 1  # the virtual views, then the user view
+    keys = KLayerRasterizer(k, strategy, device=device).rasterize(
+        torch.from_numpy(verts).to(device), torch.from_numpy(tris).to(device, torch.int32), views, torch.from_numpy(active).to(device), split
+    )
+    args = (verts, tris, views.viewmats.cpu().numpy(), views.proj.cpu().numpy(), views.ortho.cpu().numpy(), res, k)
+    ref = reference.rasterize(*args, active=active, split=split)
+    np.testing.assert_array_equal(keys.cpu().numpy(), ref)
+    rig_only = reference.rasterize(verts, tris[active & 1 > 0], *args[2:])
+    user_only = reference.rasterize(verts, tris[active & 2 > 0], *args[2:])
+    ids = np.where(ref == -1, -1, ref & 0xFFFFFFFF)
+    np.testing.assert_array_equal(ids[:split] == -1, rig_only[:split] == -1)
+    np.testing.assert_array_equal(ids[split:] == -1, user_only[split:] == -1)
+    assert (ref[:split] != -1).sum() > 100 and (ref[split:] != -1).sum() > 20
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_redraw_draws_the_listed_views_and_keeps_the_others(threads):
+    """``redraw``: the listed views as a full draw of the new vertices would give them, every
+    other view's keys exactly as the previous call left them."""
+    res, k = 24, 3
+    verts, tris = _random_scene(5)
+    moved = verts + np.float32(0.03)
+    views = _views("cpu", res)
+    tris_t = torch.from_numpy(tris).to(torch.int32)
+    r = KLayerRasterizer(k, threads=threads)
+    before = r.rasterize(torch.from_numpy(verts), tris_t, views).clone()
+    after = r.rasterize(torch.from_numpy(moved), tris_t, views, redraw=[1, 3, views.count - 1])
+    full = KLayerRasterizer(k).rasterize(torch.from_numpy(moved), tris_t, views)
+    for v in range(views.count):
+        expected = full[v] if v in (1, 3, views.count - 1) else before[v]
+        assert torch.equal(after[v], expected), v
+    assert not torch.equal(before[1], full[1])
+
+
 def test_projection_kernel_matches_reference(device):
     verts, _ = _random_scene(1)
     views = _views(device, 32)
