@@ -165,12 +165,14 @@ def sample_wardrobe(
     return paths
 
 
-def resolve_garment(name_or_path: str | Path, scale: str = "cpu", config: GarmentConfig | None = None) -> Path:
-    """A path to a ``.garment`` directory, or the name of a sample garment (built if needed)."""
+def resolve_garment(name_or_path: str | Path, scale: str = "cpu", config: GarmentConfig | None = None,
+                    body_config: BodyConfig | None = None) -> Path:
+    """A path to a ``.garment`` directory, or the name of a sample garment (built if needed, for
+    ``body_config``'s body)."""
     path = Path(name_or_path)
     if path.exists() or path.suffix == ".garment" or "/" in str(name_or_path):
         return path
     names = [item.name for item in WARDROBE]
     if str(name_or_path) not in names:
         raise SplatwearError(f"{name_or_path!r} is neither a .garment directory nor a sample garment ({', '.join(names)})")
-    return sample_wardrobe(scale, config)[str(name_or_path)]
+    return sample_wardrobe(scale, config, body_config)[str(name_or_path)]

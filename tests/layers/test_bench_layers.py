@@ -70,3 +70,34 @@ def test_bench_layers_options_from_the_command_line():
     assert bench.options_from_args(parser.parse_args([])) == bench.LayersBenchOptions()  # one set of defaults
     with pytest.raises(SplatwearError, match="--resolutions"):
         bench.options_from_args(parser.parse_args(["--resolutions", "64,x"]))
+
+
+def test_bench_layers_sequence_part_takes_garment_files(tmp_path):
+    """``--part sequence`` on an outfit given partly as a ``.garment`` path (as a captured or
+    imported garment is): every ablation method and ours scored, the report names the file."""
+    import argparse
+    import dataclasses
+    import os
+
+    from splatwear.errors import SplatwearError
+    from splatwear.garment import resolve_garment
+
+    config = Config()
+    path = str(resolve_garment("pigeons", "cpu", config.garment, config.body))
+    parser = argparse.ArgumentParser()
+    bench.add_arguments(parser)
+    args = parser.parse_args(["--part", "sequence", "--sequence-garments", f"singlet,{path}", "--sequence-frames", "2", "--sequence-warmup", "0",
+                              "--layer-resolution", "32", "--eval-resolution", "48", "--png", str(tmp_path)])
+    options = bench.options_from_args(args)
+    assert options.sequence_garments == ("singlet", path) and options.part == "sequence"
+    result = bench.run(dataclasses.replace(options, device="cpu"), config)
+    seq = result["sequence"]
+    assert seq["garments"] == ["singlet", path] and seq["frames"] == 2 and len(seq["triangles"]) == 3
+    assert set(seq["methods"]) == {"naive", "single_view_visible", "single_view_processed", "ours_paper", "ours"}
+    for scores in seq["methods"].values():
+        assert 0.0 <= scores["leak"] <= 100.0 and 0.0 <= scores["hole"] <= 100.0 and "flicker" in scores
+    assert len(seq["pngs"]) == 6 and all(os.path.isfile(p) for p in seq["pngs"])
+    text = bench.to_markdown(result)
+    assert "singlet < pigeons.garment" in text and "| ours |" in text
+    with pytest.raises(SplatwearError, match="--sequence-garments"):
+        bench.run(bench.LayersBenchOptions(device="cpu", part="sequence", sequence_garments=("singlet",)), config)

@@ -24,6 +24,11 @@ Scenes (``--scene sample``, the anny body with sample-wardrobe garments):
   only where the correct image shows the outermost garment (leak and hole); flicker = label changes between
   consecutive frames minus the correct sequence's (docs/design.md).
 
+``--part sequence --sequence-garments singlet,PATH.garment,fur_vest``: only one sequence of the
+given outfit (sample names or ``.garment`` paths, e.g. an imported or captured garment; inner →
+outer), every ablation method and ``ours`` scored on it (no tuning: the level-set baselines,
+whose offsets come from the tuning set, are left out).
+
 ``--scene synthetic``: bumps on the stand-in avatar of :mod:`splatwear.layers.synthetic`
 (tuning and held-out sets differ in seeds and cameras).
 
@@ -43,7 +48,7 @@ from dataclasses import dataclass
 
 from splatwear.bench.layers.report import to_markdown
 from splatwear.bench.layers.scenes import SampleScene, SyntheticScene
-from splatwear.bench.layers.scoring import CANDIDATES, LEVELSETS, REPORTED, ChangeRate, cost, flicker, quality
+from splatwear.bench.layers.scoring import CANDIDATES, LEVELSETS, REPORTED, ChangeRate, cost, flicker, quality, sequence_part
 from splatwear.errors import SplatwearError
 from splatwear.bench.registry import machine_summary
 
@@ -58,7 +63,7 @@ class LayersBenchOptions:
     """What ``splatwear bench layers`` measures (the command-line options; see ``--help``)."""
 
     device: str | None = None  # None: cuda when available
-    part: str = "all"  # all | quality | cost
+    part: str = "all"  # all | quality | cost | sequence
     scene: str = "sample"  # sample | synthetic
     resolutions: tuple[int, ...] = (128, 256, 512)  # cost: square layer resolutions
     strategies: tuple[str, ...] = ("kbuffer", "peel")  # cost: rasterizer strategies
@@ -73,6 +78,9 @@ class LayersBenchOptions:
     eval_resolution: int | None = None  # None: 2 × the layer resolution
     gaussians: int = 60_000  # synthetic scene: Gaussians sampled on its triangles
     png: str | None = None  # folder for the per-method strips
+    sequence_garments: tuple[str, ...] = ()  # --part sequence: the outfit, inner → outer (names or .garment paths)
+    sequence_clip: str = "walk"  # --part sequence: the motion clip
+    sequence_azimuth: float = 30.0  # --part sequence: the fixed camera's azimuth, degrees
 
 
 def add_arguments(parser) -> None:
@@ -82,7 +90,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--triangles", type=int, default=d.triangles, help="synthetic scene size (default 35000)")
     parser.add_argument("--frames", type=int, default=d.frames, help="timed frames per setting after 2 warm-up frames")
     parser.add_argument("--threads", type=int, default=d.threads, help="CPU threads for the rasterizer (default: layers.cpu_threads)")
-    parser.add_argument("--part", choices=("all", "quality", "cost"), default=d.part, help="what to measure (default all)")
+    parser.add_argument("--part", choices=("all", "quality", "cost", "sequence"), default=d.part,
+                        help="what to measure (default all; sequence: one simulated sequence of --sequence-garments)")
     parser.add_argument("--sequence-frames", type=int, default=d.sequence_frames, help="scored frames per simulated sequence (default 16; the arm raise 16 more)")
     parser.add_argument("--sequence-warmup", type=int, default=d.sequence_warmup, help="frames simulated before scoring (default 20; the arm raise 10 more)")
     parser.add_argument("--seeds", type=int, default=d.seeds, help="tuning bumps: penetration seeds (default 2; held-out bump scenes use 2 others)")
@@ -93,6 +102,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--scene", choices=("sample", "synthetic"), default=d.scene,
                         help="the anny body with sample-wardrobe garments (default), or the synthetic stand-in")
     parser.add_argument("--png", metavar="DIR", default=d.png, help="write per-method strips (leak red, holes blue) of held-out frames here")
+    parser.add_argument("--sequence-garments", default=",".join(d.sequence_garments), metavar="A,B,...",
+                        help="--part sequence: the outfit inner → outer, sample names or .garment paths (e.g. singlet,mine.garment,fur_vest)")
+    parser.add_argument("--sequence-clip", default=d.sequence_clip, help="--part sequence: motion clip (default walk)")
+    parser.add_argument("--sequence-azimuth", type=float, default=d.sequence_azimuth, help="--part sequence: camera azimuth in degrees (default 30)")
 
 
 def options_from_args(args) -> LayersBenchOptions:
@@ -103,11 +116,13 @@ def options_from_args(args) -> LayersBenchOptions:
     except ValueError:
         raise SplatwearError(f"--resolutions: expected comma-separated integers, got {args.resolutions!r}") from None
     strategies = tuple(s.strip() for s in str(args.strategies).split(",") if s.strip())
+    garments = tuple(g.strip() for g in str(args.sequence_garments).split(",") if g.strip())
     return LayersBenchOptions(
         device=getattr(args, "device", None), part=args.part, scene=args.scene, resolutions=resolutions, strategies=strategies,
         triangles=args.triangles, frames=args.frames, threads=args.threads, sequence_frames=args.sequence_frames,
         sequence_warmup=args.sequence_warmup, seeds=args.seeds, cameras=args.cameras, layer_resolution=args.layer_resolution,
         eval_resolution=args.eval_resolution, gaussians=args.gaussians, png=args.png,
+        sequence_garments=garments, sequence_clip=args.sequence_clip, sequence_azimuth=args.sequence_azimuth,
     )  # fmt: skip
 
 
@@ -120,11 +135,19 @@ def run(options: LayersBenchOptions, config) -> dict:
         raise SplatwearError("--frames, --seeds and --cameras must be ≥ 1")
     if options.sequence_frames < 2 or options.sequence_warmup < 0:
         raise SplatwearError("--sequence-frames must be ≥ 2 and --sequence-warmup ≥ 0")
+    if options.part == "sequence" and (len(options.sequence_garments) < 2 or options.scene != "sample"):
+        raise SplatwearError("--part sequence needs --sequence-garments with at least two garments (inner → outer) on --scene sample")
     start = time.perf_counter()
     result = {"machine": machine_summary(device), "layers": config.layers.layers}
     cfg = config.layers
     res = options.layer_resolution or (cfg.resolution_cpu if device == "cpu" else cfg.resolution_paper)
     eval_res = options.eval_resolution or 2 * res
+    if options.part == "sequence":
+        from splatwear.body import Body
+
+        result.update(sequence_part(options, config, device, Body(config.body), res, eval_res))
+        result["bench_seconds"] = round(time.perf_counter() - start, 1)
+        return result
     if options.scene == "sample":
         from splatwear.body import Body
 

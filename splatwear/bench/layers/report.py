@@ -68,9 +68,31 @@ def to_markdown(result: dict) -> str:
             lines += _layout_lines(result)
         if result.get("pngs"):
             lines += _picture_lines(result)
+    elif result.get("sequence"):
+        lines += _sequence_lines(result["sequence"])
     if "cost" in result:
         lines += _cost_lines(result)
     return "\n".join(lines)
+
+
+def _sequence_lines(seq: dict) -> list[str]:
+    """``--part sequence``: one outfit's simulated sequence per method."""
+    outfit = " < ".join(Path(g).name if g.endswith(".garment") or "/" in g else g for g in seq["garments"])
+    r = seq["resolution"]
+    return [
+        f"## Simulated sequence: {outfit}",
+        "",
+        f"Garments inner → outer ({seq['triangles'][0]} body triangles, then {', '.join(map(str, seq['triangles'][1:]))} per garment) simulated "
+        f"on clip '{seq['clip']}' with the cloth–cloth layer springs on (the correct state) and off; the outermost garment of the "
+        f"springs-on run combined with the inner garments of the springs-off run. {seq['frames']} frames after {seq['warmup']} of warm-up, "
+        f"fixed camera at azimuth {seq['azimuth']}°, layer resolution {seq['layer_resolution']}², {r[0]}×{r[1]} Gaussian renders, history on. "
+        "Leak is scored only where the correct image shows the outermost garment; flicker: label changes between consecutive frames "
+        "minus the correct sequence's, percentage points; spill: pixels drawn where the correct image is empty. Percentages.",
+        "",
+        *_method_rows(seq["methods"]),
+        "",
+        *[f"{Path(p).stem.removeprefix('strip_')} (middle frame; leak red, holes blue):\n\n![{Path(p).stem}]({Path(p).parent.name}/{Path(p).name})\n" for p in seq["pngs"]],
+    ]
 
 
 def _quality_lines(result: dict) -> list[str]:

@@ -204,22 +204,21 @@ class SkinnedSplatRender:
 
 
 class SampleScene(BenchScene):
-    """Set 1 on the real avatar: the anny body at rest with two sample-wardrobe garments (inner
-    → outer), the inner one pushed out through the outer one by smooth random bumps and narrow
-    spikes along its normals, each reaching U(1, 4) cm beyond the outer garment."""
+    """Set 1 on the real avatar: the anny body at rest with sample-wardrobe garments (names) or
+    ``.garment`` paths (inner → outer), the second-outermost pushed out through the outermost by
+    smooth random bumps and narrow spikes along its normals, each reaching U(1, 4) cm beyond it."""
 
     kind = "sample"
 
     def __init__(self, names, eval_res: int, device: str, config, body):
         import numpy as np
 
-        from splatwear.garment import body_gaussians, load_garment, sample_wardrobe
+        from splatwear.garment import body_gaussians, load_garment, resolve_garment
         from splatwear.layers import LayeredScene, ScenePart
         from splatwear.skin import closest_triangles
 
         self._device = device
-        wardrobe = sample_wardrobe("cpu", config.garment, config.body)
-        garments = [load_garment(wardrobe[n], config.garment) for n in names]
+        garments = [load_garment(resolve_garment(n, "cpu", config.garment, config.body), config.garment) for n in names]
         body_set, body_binding = body_gaussians(body, "cpu", config.garment, config.body)
         parts = [ScenePart.from_asset("body", body.rest_vertices.cpu().float(), body.triangles.cpu(), body_binding, body_set)]
         parts += [ScenePart.from_asset(n, g.vertices, g.triangles, g.binding, g.gaussians) for n, g in zip(names, garments)]

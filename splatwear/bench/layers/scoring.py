@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-from splatwear.bench.layers.scenes import ARM_RAISE_EXTRA, HELD_OUT_SEEDS, SceneRun, scene_sets, user_camera
+from splatwear.bench.layers.scenes import ARM_RAISE_EXTRA, HELD_OUT_SEEDS, SampleScene, SceneRun, scene_sets, sequence_frames, user_camera
 
 ABLATION = ("naive", "single_view_visible", "single_view_processed", "ours_paper")
 LEVELSETS = ("levelset_inside", "levelset_exact")
@@ -364,6 +364,28 @@ def quality(options, config, device, body, cost_scene, res: int, eval_res: int) 
         "sequence": next((s for s in out["scenes"] if s["kind"] == "sequence"), None),
         "pngs": write_strips(options.png, out["strips"]) if options.png else [],
     }
+
+
+def sequence_part(options, config, device, body, res: int, eval_res: int) -> dict:
+    """``--part sequence``: the outfit ``options.sequence_garments`` (sample names or ``.garment``
+    paths, inner → outer) simulated on ``options.sequence_clip`` as a held-out sequence scene is
+    (springs on = correct, the inner garments of the springs-off run = penetrated), scored with the
+    ablation methods and ``ours``; the middle frame's tiles as strips under ``options.png``."""
+    names = list(options.sequence_garments)
+    scene = SampleScene(tuple(names), eval_res, device, config, body)
+    frames = sequence_frames(names, options.sequence_clip, options.sequence_azimuth, options.sequence_warmup, options.sequence_frames,
+                             config, device, body, eval_res, res)
+    run = SceneRun("sequence", "sequence", scene, frames, True)
+    methods = list(ABLATION) + ["ours"]
+    done = evaluate(run, Methods(scene, config.layers, device, res, {}, methods), methods, strip_frame=len(frames) // 2 if options.png else None)
+    return {
+        "sequence": {
+            "garments": names, "frames": len(frames), "warmup": options.sequence_warmup, "azimuth": options.sequence_azimuth,
+            "clip": options.sequence_clip, "resolution": [eval_res, eval_res], "layer_resolution": res,
+            "triangles": [int(c) for c in scene.counts], "methods": done["methods"],
+            "pngs": write_strips(options.png, {n: [t] for n, t in done["tiles"].items()}) if options.png else [],
+        }
+    }  # fmt: skip
 
 
 def cost(options, config, device, scene) -> dict:
