@@ -413,6 +413,8 @@ class CaptureBuildConfig:
     cleanup_min_opacity: float = 0.03  # near-transparent Gaussians are dropped
     turntable_size: int = 240  # px per turntable view
     seed: int = 0
+    simready_rounds: int = 40  # sim-ready pass: rounds of (push vertices inside the body out, relax where triangles intersect)
+    simready_smooth_steps: int = 4  # Laplacian steps (half-way to the neighbours' mean) per round on the intersecting region
 
 
 @dataclass

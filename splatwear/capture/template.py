@@ -20,7 +20,9 @@ Loss per step, on the vertex positions X (metres):
 
 Adam with the rate decaying exponentially to a tenth. A final sliver pass
 (:func:`~splatwear.garment.remesh.improve_slivers`) on the fitted surface keeps every angle above
-the remesher's minimum.
+the remesher's minimum; with a body, the sim-ready pass
+(:func:`~splatwear.capture.cleanup.make_sim_ready`) then pushes vertices inside the body out and
+relaxes folds that make the surface cross itself.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
+from splatwear.capture.cleanup import make_sim_ready
 from splatwear.config import CaptureBuildConfig, GarmentConfig
 from splatwear.errors import SplatwearError
 from splatwear.garment.geometry import SurfaceProjector, mesh_quality, unique_edges
@@ -219,9 +222,12 @@ def fit_template(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarray
         terms = {"loss": float(loss.detach()), "chamfer_cm": float(chamfer.detach()) / 2, "outside": float(outside.detach()),
                  **{k: float(v.detach()) for k, v in shape.items()}}  # fmt: skip
     v_out = factor.solve(u.detach().numpy())
-    v_out, f_out = improve_slivers(v_out, f_np, surface_projection(v_out, f_np), GarmentConfig().remesh_min_angle_deg)
-    quality = mesh_quality(v_out, f_out)
-    return v_out, f_out, {"iterations": n_iter, "points": int(len(points)), "final": terms, "quality": quality}
+    min_angle = GarmentConfig().remesh_min_angle_deg
+    v_out, f_out = improve_slivers(v_out, f_np, surface_projection(v_out, f_np), min_angle)
+    report = {"iterations": n_iter, "points": int(len(points)), "final": terms}
+    if surface is not None:  # sim-ready: nothing inside the body, no fold through itself
+        v_out, f_out, report["sim_ready"] = make_sim_ready(v_out, f_out, surface, config, min_angle)
+    return v_out, f_out, {**report, "quality": mesh_quality(v_out, f_out)}
 
 
 def _surface_samples(vertices: np.ndarray, triangles: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:

@@ -455,17 +455,6 @@ def _relax(v, f, material, looseness, arm_rotations, body, config: Config, devic
     return out, solver.rollbacks, len(schedule) - 1
 
 
-def _push_out(v: np.ndarray, surface, clearance: float) -> tuple[np.ndarray, int, float]:
-    """Vertices nearer the skin than ``clearance`` (or inside it) onto nearest point + clearance ·
-    normal. Returns (vertices, how many moved, the smallest signed skin distance after)."""
-    d, q, n, _ = surface.signed_distance(v)
-    near = d < clearance
-    v = v.copy()
-    v[near] = q[near] + clearance * n[near]
-    after, _, _, _ = surface.signed_distance(v)
-    return v, int(near.sum()), float(after.min())
-
-
 # --------------------------------------------------------------------------- colour
 def _bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """Colours (N, 3) of ``image`` (H, W, 3) at UVs (N, 2) (v up, wrapping), bilinear."""
@@ -646,7 +635,7 @@ def import_garment(
     arms = _arm_rotations(v, openings, surface, sleeves, ic)
     report.arm_angles_deg = {side: angle for side, (_, angle) in arms.items()}
     relaxed, rollbacks, frames = _relax(sim_v, sim_f, material, looseness, arms, body, config, device)
-    relaxed, pushed, closest = _push_out(relaxed, surface, looseness)
+    relaxed, pushed, closest = surface.push_out(relaxed, looseness)  # vertices nearer the skin than the looseness
     report.relax = {
         "frames": frames, "rollbacks": int(rollbacks), "pushed_out": pushed, "min_skin_distance_m": closest,
         "mean_move_m": float(np.linalg.norm(relaxed - sim_v, axis=1).mean()),

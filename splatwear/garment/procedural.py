@@ -157,6 +157,16 @@ class BodySurface:
         sign = np.where(np.einsum("ij,ij->i", offset, n) < 0.0, -1.0, 1.0)
         return sign * np.linalg.norm(offset, axis=1), q, n, self.outer_triangle_part[tri]
 
+    def push_out(self, points: np.ndarray, clearance: float, below: float | None = None) -> tuple[np.ndarray, int, float]:
+        """Points (N, 3) whose signed skin distance is below ``below`` (default ``clearance``; m)
+        moved onto nearest point + ``clearance`` · normal. Returns (points, how many moved, the
+        smallest signed skin distance after)."""
+        d, q, n, _ = self.signed_distance(points)
+        near = d < (clearance if below is None else below)
+        out = np.array(points, dtype=np.float64)
+        out[near] = q[near] + clearance * n[near]
+        return out, int(near.sum()), float(self.signed_distance(out)[0].min()) if len(out) else 0.0
+
     def arm_coordinate(self, points: np.ndarray, side: str) -> np.ndarray:
         """0 at the shoulder joint, 1 at the elbow, 2 at the wrist, by projection onto the bone
         chain (beyond the wrist it keeps growing at the forearm's rate)."""
