@@ -10,8 +10,9 @@ For each garment: a synthetic capture (``capture synth`` defaults; not timed), t
   mean distance between where the true mesh's vertices land through both transforms and where
   they are, scores the placement);
 - ``psnr_heldout``: fit #2 on the held-out views (whole image, black background);
-- ``psnr_visible_conditional`` / ``_unconditional``: held-out pixels where a garment triangle is
-  visible, fit #2 with and without conditional rendering;
+- ``psnr_visible_conditional`` / ``_unconditional``: the held-out render restricted to visible
+  triangles (only the Gaussians of the triangles a view sees drawn, as the try-on draws them;
+  scored where a garment triangle is visible), fit #2 with and without conditional rendering;
 - the mesh: vertices, triangles, min angle, self-intersections, vertices inside the rest body;
   ``walk``: 10 s of the walk clip with the cloth solver, rollbacks counted;
 - ``minutes``: wall minutes of the build (all stages) on this machine.
@@ -115,6 +116,7 @@ def run(options: CaptureBenchOptions, config) -> dict:
             "name": name, "kind": kinds[name],
             "chamfer_mm": round(score["chamfer"]["chamfer_mm"], 2),
             "psnr_heldout": round(fit2["psnr_heldout_conditional"], 2),
+            "psnr_heldout_unconditional": round(fit2.get("psnr_heldout_unconditional", float("nan")), 2),
             "psnr_visible_conditional": round(fit2["psnr_visible_conditional"], 2),
             "psnr_visible_unconditional": round(fit2["psnr_visible_unconditional"], 2),
             # fit #1's own wall time spans its resumes (capture.json of a resumed build counted only the last part)

@@ -17,7 +17,9 @@ with the avatar's mannequin as occluder (:func:`~splatwear.capture.mesh_render.r
 an exact z-buffer) gives the garment triangles visible from it; a Gaussian is drawn in that
 view only when its nearest triangle (recomputed every ``fit2_rebind_every`` iterations) is
 visible. So a Gaussian on the back of a tee never learns what the front views see through the
-front layer. Held-out views and the final garment draw every Gaussian. No density control.
+front layer, and the front must cover its triangles by itself — what the try-on needs, whose
+layer resolution draws only the Gaussians of visible triangles (:func:`visible_psnr` scores
+exactly that render). Held-out PSNR and the final garment draw every Gaussian. No density control.
 """
 
 from __future__ import annotations
@@ -58,8 +60,12 @@ def triangle_ids(vertices: torch.Tensor, triangles: torch.Tensor, occluder: tupl
 
 def visible_triangles(vertices: torch.Tensor, triangles: torch.Tensor, occluder, camera: Camera) -> torch.Tensor:
     """(F,) bool: the garment triangle covers at least one pixel of ``camera`` (see :func:`triangle_ids`)."""
-    ids = triangle_ids(vertices, triangles, occluder, camera)
-    seen = torch.zeros(len(triangles), dtype=torch.bool)
+    return _drawn(triangle_ids(vertices, triangles, occluder, camera), len(triangles))
+
+
+def _drawn(ids: torch.Tensor, count: int) -> torch.Tensor:
+    """(count,) bool: the triangles whose id appears in the id map ``ids``."""
+    seen = torch.zeros(count, dtype=torch.bool)
     seen[ids[ids >= 0].unique()] = True
     return seen
 
@@ -135,9 +141,13 @@ class ConditionalTrainer(GaussianTrainer):
 
 
 @torch.no_grad()
-def visible_psnr(trainer: GaussianTrainer, views: list[View], vertices: torch.Tensor, triangles: torch.Tensor, occluder) -> float:
-    """PSNR (dB) over the pixels of ``views`` where a garment triangle is visible (the
-    triangle-id map), render of every Gaussian on black against the masked target."""
+def visible_psnr(trainer: "ConditionalTrainer", views: list[View], vertices: torch.Tensor, triangles: torch.Tensor, occluder) -> float:
+    """PSNR (dB) of the render restricted to visible triangles (the paper's Fig. 11): per view,
+    only the Gaussians whose nearest triangle (bound anew) is visible from it are drawn, as the
+    try-on's layer resolution draws a garment, on black; scored against the masked target over
+    the pixels where a garment triangle is visible (the triangle-id map with the ``occluder``).
+    A fit whose front leans on Gaussians of the back shows the backdrop through the front here."""
+    trainer._rebind()
     bg = torch.zeros(3)
     rendered, target = [], []
     for v in views:
@@ -145,7 +155,8 @@ def visible_psnr(trainer: GaussianTrainer, views: list[View], vertices: torch.Te
         seen = (ids >= 0).to(v.image.device)
         if not bool(seen.any()):
             continue
-        rendered.append(trainer.render(v, bg)["rgb"].clamp(0, 1)[seen])
+        shown = _drawn(ids, len(triangles)).to(trainer.nearest.device)[trainer.nearest]
+        rendered.append(trainer.render(v, bg, shown=shown)["rgb"].clamp(0, 1)[seen])
         target.append(trainer.target(v, bg)[seen])
     if not rendered:
         return float("nan")

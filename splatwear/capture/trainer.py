@@ -175,11 +175,14 @@ class GaussianTrainer:
         """Extra loss terms added to every step (none here; a subclass adds its own)."""
         return 0.0
 
-    def render(self, view: View, background=(0.0, 0.0, 0.0), stats: ScreenStats | None = None, sh_degree: int | None = None) -> dict:
+    def render(self, view: View, background=(0.0, 0.0, 0.0), stats: ScreenStats | None = None, sh_degree: int | None = None,
+               shown: torch.Tensor | None = None) -> dict:  # fmt: skip
+        """Render of ``view``; with ``shown`` ((N,) bool) only those Gaussians are drawn."""
         p = self.params
         sh = torch.cat([p["sh_dc"], p["sh_rest"]], 1)
+        opacity = self.opacities(view) if shown is None else self.opacities(view) * shown.to(self.device, torch.float32)
         return self.rasterizer.rasterize(
-            p["means"], p["quats"], torch.exp(p["log_scales"]), self.opacities(view), sh,
+            p["means"], p["quats"], torch.exp(p["log_scales"]), opacity, sh,
             **view.camera.rasterizer_args(), sh_degree=self.sh_degree() if sh_degree is None else sh_degree,
             background=background, stats=stats,
         )  # fmt: skip

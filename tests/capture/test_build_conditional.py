@@ -51,3 +51,33 @@ def test_hidden_gaussians_are_not_drawn_and_get_no_gradient():
     assert float(trainer.params["sh_dc"].grad[~on_back].abs().max()) > 0.0
     plain = ConditionalTrainer(seeds, [view], fit2_config(FitConfig(), build), 2.0, v, f, None, build, conditional=False)
     assert bool((plain.opacities(view) > 0).all())
+
+
+def test_visible_psnr_draws_only_the_gaussians_of_visible_triangles():
+    """The Fig. 11 failure: a front sheet left transparent while the back sheet's Gaussians paint
+    what the front camera sees looks right when every Gaussian is drawn, and shows the backdrop
+    once only the visible triangles' Gaussians are (as the try-on draws them)."""
+    from splatwear.capture.conditional import visible_psnr
+    from splatwear.splat import GaussianSet
+    from splatwear.splat.sh import rgb_to_sh0
+
+    v, f = _two_sheets()
+    cam = Camera.look_at((0, 0, 2.5), (0, 0, 0), 24, 24, fov_y_deg=20.0)
+    build = CaptureBuildConfig(fit2_spacing=0.08)
+    colour = torch.tensor([0.8, 0.2, 0.1])
+    source = GaussianSet(torch.zeros(1, 3), torch.tensor([[1.0, 0, 0, 0]]), torch.full((1, 3), -3.0), torch.zeros(1),
+                         rgb_to_sh0(colour[None])[:, None, :].repeat(1, 16, 1))  # fmt: skip
+    seeds = seed_on_mesh(v.numpy().astype(np.float64), f.numpy(), source, build)
+    on_back = seeds.means[:, 2] < 0.25
+    view = View("held", colour.expand(24, 24, 3).clone(), cam, torch.ones(24, 24))
+
+    def fitted(front_opacity: float, back_opacity: float) -> ConditionalTrainer:
+        logit = torch.where(on_back, torch.logit(torch.tensor(back_opacity)), torch.logit(torch.tensor(front_opacity)))
+        scaled = GaussianSet(seeds.means, seeds.quats, seeds.log_scales + 1.0, logit, seeds.sh)  # wide: each sheet covers
+        return ConditionalTrainer(scaled, [view], fit2_config(FitConfig(), build), 2.0, v, f, None, build, conditional=False)
+
+    leaning = fitted(1e-4, 0.999)  # the front leans on the back
+    covering = fitted(0.999, 0.999)  # the front covers its triangles
+    assert leaning.evaluate([view])[0] > 25.0 and covering.evaluate([view])[0] > 25.0  # every Gaussian drawn: both look right
+    assert visible_psnr(covering, [view], v, f, None) > 25.0
+    assert visible_psnr(leaning, [view], v, f, None) < 10.0
