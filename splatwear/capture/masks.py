@@ -112,7 +112,10 @@ def masks_from_folder(names: list[str], sizes: list[tuple[int, int]], folder: st
 # ---------------------------------------------------------------------- colour models
 class _ColourModel:
     """A few Lab clusters (k-means) with covariances; ``distance`` = min over clusters of the
-    squared Mahalanobis distance, ``score`` adds the log-determinant (a hard-assignment GMM)."""
+    squared Mahalanobis distance, ``score`` adds the log-determinant (a hard-assignment GMM).
+    Both take :func:`_quadratic_features` of the pixels: each cluster's distance
+    (x − μ)ᵀ Σ⁻¹ (x − μ) is one dot product with its 10 quadratic-form coefficients, so all
+    clusters of a frame are one (K, 10) @ (10, N) product in float64."""
 
     def __init__(self, samples: np.ndarray, components: int, cv2):
         samples = samples.astype(np.float32)
@@ -124,27 +127,46 @@ class _ColourModel:
             labels = labels[:, 0]
         else:
             labels = np.zeros(len(samples), np.int64)
-        self.means, self.whiteners, self.logdets = [], [], []
+        self.means, coefficients, logdets = [], [], []
         for j in range(k):
             part = samples[labels == j].astype(np.float64)
             if len(part) < 4:
                 continue
             cov = np.cov(part.T) + np.eye(3) * 1.0  # floor: 1 Lab unit (noise, compression)
-            self.means.append(part.mean(0).astype(np.float32))
-            self.whiteners.append(np.linalg.inv(np.linalg.cholesky(cov)).T.astype(np.float32))  # ‖(x − μ) W‖² = Mahalanobis²
-            self.logdets.append(float(np.linalg.slogdet(cov)[1]))
+            mean, precision = part.mean(0), np.linalg.inv(cov)
+            self.means.append(mean.astype(np.float32))
+            coefficients.append(_quadratic_coefficients(mean - _LAB_CENTRE, precision))
+            logdets.append(float(np.linalg.slogdet(cov)[1]))
+        self.coefficients = np.stack(coefficients)  # (K, 10)
+        self.logdets = np.array(logdets)[:, None]
 
-    def distance(self, lab: np.ndarray) -> np.ndarray:
-        """(N,) smallest squared Mahalanobis distance of the (N, 3) Lab pixels."""
-        return self._per_cluster(lab).min(0)
+    def distance(self, features: np.ndarray) -> np.ndarray:
+        """(N,) smallest squared Mahalanobis distance of pixels given as (10, N) quadratic features."""
+        return self.per_cluster(features).min(0)
 
-    def score(self, lab: np.ndarray) -> np.ndarray:
+    def score(self, features: np.ndarray) -> np.ndarray:
         """(N,) min over clusters of distance² + log det Σ (lower: more likely)."""
-        return (self._per_cluster(lab) + np.array(self.logdets)[:, None]).min(0)
+        return (self.per_cluster(features) + self.logdets).min(0)
 
-    def _per_cluster(self, lab: np.ndarray) -> np.ndarray:
-        lab = lab.astype(np.float32, copy=False)
-        return np.stack([np.square((lab - mean) @ whitener).sum(1) for mean, whitener in zip(self.means, self.whiteners)])
+    def per_cluster(self, features: np.ndarray) -> np.ndarray:
+        """(K, N) squared Mahalanobis distance of each pixel to each cluster (≥ 0)."""
+        return np.maximum(self.coefficients @ features, 0.0)
+
+
+_LAB_CENTRE = np.array([50.0, 0.0, 0.0])  # pixels and means are taken relative to mid-grey (smaller squares)
+
+
+def _quadratic_features(lab: np.ndarray) -> np.ndarray:
+    """(10, N) float64 rows [x₀², x₁², x₂², x₀x₁, x₀x₂, x₁x₂, x₀, x₁, x₂, 1] of Lab pixels (N, 3)
+    taken relative to :data:`_LAB_CENTRE`."""
+    a, b, c = (lab.astype(np.float64) - _LAB_CENTRE).T
+    return np.stack([a * a, b * b, c * c, a * b, a * c, b * c, a, b, c, np.ones_like(a)])
+
+
+def _quadratic_coefficients(mean: np.ndarray, precision: np.ndarray) -> np.ndarray:
+    """(10,) coefficients with features · coefficients = (x − mean)ᵀ P (x − mean) (P symmetric)."""
+    p, pm = precision, precision @ mean
+    return np.array([p[0, 0], p[1, 1], p[2, 2], 2 * p[0, 1], 2 * p[0, 2], 2 * p[1, 2], -2 * pm[0], -2 * pm[1], -2 * pm[2], mean @ pm])
 
 
 def _lab(image: np.ndarray, cv2) -> np.ndarray:
@@ -221,7 +243,7 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
     pick = rng.choice(len(pixels), min(len(pixels), 60000), replace=False)
     pixels, in_top = pixels[pick], in_top[pick]
     clusters = _ColourModel(pixels, config.key_components + 4, cv2)
-    nearest = clusters._per_cluster(pixels).argmin(0)
+    nearest = clusters.per_cluster(_quadratic_features(pixels)).argmin(0)
     if key.mannequin is None:
         share = np.array([in_top[nearest == j].mean() if (nearest == j).any() else 0.0 for j in range(len(clusters.means))])
         is_mannequin = share >= 3 * in_top.mean()
@@ -238,14 +260,21 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
 
 def _foreground(lab: np.ndarray, valid: np.ndarray, backdrop: _ColourModel, config: PrepareConfig, cv2) -> np.ndarray:
     """Pixels unlike the backdrop (opened, the large connected parts, holes filled)."""
-    far = backdrop.distance(lab.reshape(-1, 3)).reshape(lab.shape[:2]) > config.key_threshold
+    return _foreground_of_distance(backdrop.distance(_quadratic_features(lab.reshape(-1, 3))).reshape(lab.shape[:2]), valid, config, cv2)
+
+
+def _foreground_of_distance(backdrop_distance: np.ndarray, valid: np.ndarray, config: PrepareConfig, cv2) -> np.ndarray:
+    """:func:`_foreground` from the (H, W) squared Mahalanobis distance to the backdrop model."""
+    far = backdrop_distance > config.key_threshold
     fg = cv2.morphologyEx((far & valid).astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
     return _fill_holes(_largest_components(fg, cv2), cv2)
 
 
 def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> tuple[np.ndarray, np.ndarray]:
     """(garment, foreground) boolean masks (H, W) of one frame (RGB float in [0, 1]): colour
-    classification seeding GrabCut at ``grabcut_long_side``. Seeds: certain background = close
+    classification seeding GrabCut at ``grabcut_long_side``, run in the keyed garment's bounding
+    box grown by ``grabcut_margin`` of the long side (outside it the seeds stand, and GrabCut's
+    cost, which grows with the pixels it is given, is not spent). Seeds: certain background = close
     to the backdrop model and outside the silhouette; probable background = the rest of the
     backdrop outside it and the mannequin; probable garment = garment, and backdrop-coloured
     holes inside the silhouette; certain garment = the garment label eroded by 2 px."""
@@ -255,10 +284,13 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> 
     shape = small.shape[:2]
     lab = _lab(small, cv2)
     valid = small.sum(2) > 1e-3  # undistortion leaves black outside the source image
-    flat = lab.reshape(-1, 3)
-    label = np.stack([models.backdrop.score(flat), models.mannequin.score(flat), models.garment.score(flat)]).argmin(0).reshape(shape)
-    silhouette = _foreground(lab, valid, models.backdrop, config, cv2)
-    near_backdrop = (models.backdrop.distance(flat) < 0.5 * config.key_threshold).reshape(shape)
+    features = _quadratic_features(lab.reshape(-1, 3))
+    backdrop = models.backdrop.per_cluster(features)
+    backdrop_score = (backdrop + models.backdrop.logdets).min(0)
+    label = np.stack([backdrop_score, models.mannequin.score(features), models.garment.score(features)]).argmin(0).reshape(shape)
+    backdrop_distance = backdrop.min(0).reshape(shape)
+    silhouette = _foreground_of_distance(backdrop_distance, valid, config, cv2)
+    near_backdrop = backdrop_distance < 0.5 * config.key_threshold
     garment = silhouette & ((label == 2) | (label == 0))
     garment = _largest_components(cv2.morphologyEx(garment.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool), cv2)
     seed = np.full(shape, cv2.GC_PR_BGD, np.uint8)
@@ -266,9 +298,15 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> 
     seed[garment] = cv2.GC_PR_FGD
     seed[cv2.erode((garment & (label == 2)).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)] = cv2.GC_FGD
     if garment.any() and config.grabcut_iterations > 0:
-        bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
-        image8 = (np.clip(small, 0, 1) * 255 + 0.5).astype(np.uint8)
-        cv2.grabCut(np.ascontiguousarray(image8[..., ::-1]), seed, None, bgd, fgd, config.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
+        rows, cols = np.flatnonzero(garment.any(1)), np.flatnonzero(garment.any(0))
+        pad = max(2, round(config.grabcut_margin * max(shape)))
+        crop = np.s_[max(0, rows[0] - pad) : rows[-1] + pad + 1, max(0, cols[0] - pad) : cols[-1] + pad + 1]
+        seed_crop = np.ascontiguousarray(seed[crop])
+        image8 = (np.clip(small[crop], 0, 1) * 255 + 0.5).astype(np.uint8)
+        if (seed_crop == cv2.GC_BGD).any() or (seed_crop == cv2.GC_PR_BGD).any():  # GrabCut needs background samples
+            bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
+            cv2.grabCut(np.ascontiguousarray(image8[..., ::-1]), seed_crop, None, bgd, fgd, config.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
+            seed[crop] = seed_crop
         garment = _largest_components((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD), cv2)
     foreground = garment | silhouette
     if scale < 1:

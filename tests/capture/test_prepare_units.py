@@ -194,3 +194,23 @@ def test_sfm_registering_too_few_frames_is_an_error(tmp_path, monkeypatch):
     files, names, video = calls[0]
     assert files == names == [f"p{i:02d}.png" for i in range(20)] and video is False  # photos: one camera each
     assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out-prepare-*"))  # nothing half-written
+
+
+def test_colour_model_distances_match_plain_mahalanobis():
+    cv2 = pytest.importorskip("cv2")
+    from splatwear.capture.masks import _ColourModel, _quadratic_features
+
+    rng = np.random.default_rng(3)
+    samples = np.concatenate([rng.normal((40, 10, -5), (3, 2, 4), (400, 3)), rng.normal((70, -20, 30), (5, 1, 2), (400, 3))])
+    model = _ColourModel(samples, 2, cv2)
+    pixels = rng.normal((55, 0, 10), (20, 20, 20), (300, 3)).astype(np.float32)
+    plain = []
+    for mean in model.means:  # the clusters' covariances, recomputed from the samples nearest each mean
+        part = samples[np.linalg.norm(samples[:, None] - np.array(model.means)[None], axis=2).argmin(1) == len(plain)]
+        cov = np.cov(part.T) + np.eye(3)
+        diff = pixels - mean
+        plain.append(np.einsum("ni,ij,nj->n", diff, np.linalg.inv(cov), diff))
+    plain = np.array(plain)
+    features = _quadratic_features(pixels)
+    np.testing.assert_allclose(model.per_cluster(features), plain, rtol=1e-4, atol=1e-3)
+    np.testing.assert_allclose(model.distance(features), plain.min(0), rtol=1e-4, atol=1e-3)
