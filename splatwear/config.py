@@ -374,6 +374,8 @@ class PrepareConfig:
     carve_grid: int = 64  # voxels per side of the carving cube
     mask_threshold: float = 0.5  # soft masks are garment where ≥ this
     contact_sheet_frames: int = 24
+    png_compression: int = 1  # zlib level of the PNGs written (1: about 4× faster than the default 6, files a third larger)
+    write_threads: int = 2  # PNGs encoded in parallel
 
 
 @dataclass

@@ -24,7 +24,7 @@ import torch
 from splatwear.config import CaptureConfig
 from splatwear.core import Camera
 from splatwear.errors import InputError, SplatwearError
-from splatwear.capture.images import publish, read_image, resize_image, undistort_image, write_image
+from splatwear.capture.images import publish, read_image, resize_image, undistort_image, write_images
 
 __all__ = [
     "View",
@@ -386,10 +386,13 @@ def load_splatwear_dataset(folder: str | Path) -> PosedImages:
     return PosedImages(views, points, colours, str(folder), dict(data.get("metadata", {}), format=DATASET_FORMAT))
 
 
-def save_dataset(data: PosedImages | Iterable[View], folder: str | Path, metadata: dict | None = None, overwrite: bool = False) -> Path:
+def save_dataset(data: PosedImages | Iterable[View], folder: str | Path, metadata: dict | None = None, overwrite: bool = False,
+                 compress_level: int | None = None, threads: int = 1) -> Path:  # fmt: skip
     """Write views (PNG images and masks, cameras, points) as our folder format. Written into a
     temporary folder beside ``folder`` and renamed into place, so a reader never sees half a
-    dataset; an existing non-empty ``folder`` is an error unless ``overwrite``."""
+    dataset; an existing non-empty ``folder`` is an error unless ``overwrite``.
+    ``compress_level``: PNG zlib level (:func:`write_image`); ``threads``: images encoded in
+    parallel (the encoder releases the GIL)."""
     folder = Path(folder)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())) and not overwrite:
         raise InputError(folder, "output folder exists and is not empty (pass overwrite to replace it)")
@@ -397,14 +400,15 @@ def save_dataset(data: PosedImages | Iterable[View], folder: str | Path, metadat
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=folder.parent))
     try:
-        frames = []
+        frames, writes = [], []
         for i, view in enumerate(dataset.views):
             record = {"name": view.name, "image": f"images/{i:04d}.png", "camera": view.camera.to_dict()}
-            write_image(tmp / record["image"], view.image)
+            writes.append((tmp / record["image"], view.image))
             if view.mask is not None:
                 record["mask"] = f"masks/{i:04d}.png"
-                write_image(tmp / record["mask"], view.mask)
+                writes.append((tmp / record["mask"], view.mask))
             frames.append(record)
+        write_images(writes, compress_level, threads)
         doc = {"format": DATASET_FORMAT, "version": 1, "frames": frames, "metadata": dict(dataset.metadata, **(metadata or {}))}
         doc["metadata"].pop("format", None)
         if dataset.points is not None:

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import os
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 import torch
@@ -12,7 +14,7 @@ import torch
 from splatwear.core import Camera
 from splatwear.errors import InputError
 
-__all__ = ["read_image", "write_image", "resize_image", "undistort_image", "publish"]
+__all__ = ["read_image", "write_image", "write_images", "resize_image", "undistort_image", "publish"]
 
 
 def read_image(path: str | Path) -> torch.Tensor:
@@ -46,24 +48,44 @@ def publish(tmp: str | Path, path: str | Path, directory: bool = False) -> None:
     os.replace(tmp, path)
 
 
-def write_image(path: str | Path, image: torch.Tensor) -> None:
-    """Write an (H, W, C) or (H, W) image in [0, 1] as 8-bit PNG/JPEG, atomically (temp file +
-    rename in the same folder)."""
+def write_image(path: str | Path, image: torch.Tensor | np.ndarray, compress_level: int | None = None) -> None:
+    """Write an (H, W, C) or (H, W) image in [0, 1] (or already uint8) as 8-bit PNG/JPEG,
+    atomically (temp file + rename in the same folder). ``compress_level``: PNG zlib level 0–9
+    (None: the writer's default; 1 writes about 4× faster than the default for a third larger
+    files)."""
     import imageio.v3 as iio
 
     path = Path(path)
-    data = (image.detach().clamp(0, 1).cpu().numpy() * 255.0 + 0.5).astype(np.uint8)
+    if isinstance(image, np.ndarray) and image.dtype == np.uint8:
+        data = image
+    else:
+        data = (torch.as_tensor(image).detach().clamp(0, 1).cpu().numpy() * 255.0 + 0.5).astype(np.uint8)
     if data.ndim == 3 and data.shape[2] == 1:
         data = data[:, :, 0]
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=path.suffix, dir=path.parent)
     os.close(handle)
     try:
-        iio.imwrite(tmp, data, extension=path.suffix)
+        options = {"compress_level": compress_level} if compress_level is not None and path.suffix.lower() == ".png" else {}
+        iio.imwrite(tmp, data, extension=path.suffix, **options)
         publish(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_images(items: Iterable[tuple[str | Path, torch.Tensor | np.ndarray]], compress_level: int | None = None,
+                 threads: int = 1) -> None:  # fmt: skip
+    """:func:`write_image` of each (path, image) of ``items``, ``threads`` at a time (PNG
+    encoding releases the GIL, so 2 threads write about 1.7× as fast on 2 cores)."""
+    items = list(items)
+    if threads <= 1 or len(items) <= 1:
+        for path, image in items:
+            write_image(path, image, compress_level)
+        return
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        for _ in pool.map(lambda item: write_image(item[0], item[1], compress_level), items):
+            pass  # re-raises the first failure
 
 
 def resize_image(image: torch.Tensor, width: int, height: int) -> torch.Tensor:

@@ -22,7 +22,7 @@ import torch
 
 from splatwear.capture.dataset import PosedImages, View, _colmap_model_dir, load_colmap, load_dataset, save_dataset
 from splatwear.capture.frames import IMAGE_SUFFIXES, read_image_folder, read_video_frames
-from splatwear.capture.images import write_image
+from splatwear.capture.images import write_image, write_images
 from splatwear.capture.masks import KeyColours, check_sam2, key_masks, masks_from_folder, parse_key
 from splatwear.capture.sfm import run_sfm
 from splatwear.config import PrepareConfig
@@ -86,7 +86,8 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
         if report["masks"]["method"] != "none":
             report["masks"]["coverage"] = {v.name: round(float(v.mask.mean()), 5) for v in data.views}
         t0 = time.perf_counter()
-        folder = save_dataset(data, out, metadata={"prepared_from": str(source), "kind": kind}, overwrite=overwrite)
+        folder = save_dataset(data, out, metadata={"prepared_from": str(source), "kind": kind}, overwrite=overwrite,
+                              compress_level=config.png_compression, threads=config.write_threads)  # fmt: skip
         _write_overview(folder, data, config)
         report["timings"]["write"] = time.perf_counter() - t0
         report["timings"]["total"] = time.perf_counter() - t_start
@@ -129,37 +130,33 @@ def _frames_to_posed(source: Path, kind: str, work: Path, config: PrepareConfig,
     if masks is not None:  # checked before the slow SfM
         user = masks_from_folder([f.name for f in chosen], [(f.image.shape[1], f.image.shape[0]) for f in chosen], masks)
     image_dir, load_dir = work / "frames", work / "frames_rgba"
-    for i, f in enumerate(chosen):
-        _write_uint8(image_dir / f"{f.name}.png", f.image)
-        if user is not None:  # the mask rides along as alpha, so loading undistorts it with the image
-            alpha = (user[i].numpy() * 255 + 0.5).astype(np.uint8)[..., None]
-            _write_uint8(load_dir / f"{f.name}.png", np.concatenate([f.image, alpha], 2))
+    writes = [(image_dir / f"{f.name}.png", f.image) for f in chosen]
+    if user is not None:  # the mask rides along as alpha, so loading undistorts it with the image
+        writes += [(load_dir / f"{f.name}.png", np.concatenate([f.image, (m.numpy() * 255 + 0.5).astype(np.uint8)[..., None]], 2))
+                   for f, m in zip(chosen, user)]  # fmt: skip
+    write_images(writes, config.png_compression, config.write_threads)
+    del writes
     report["timings"]["frames"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     names = [f"{f.name}.png" for f in chosen]
     sfm = run_sfm(image_dir, names, work / "sfm", config, video=kind == "video", show_progress=show_progress)
-    report["timings"]["sfm"] = time.perf_counter() - t0
     report["sfm"] = {"registered": len(sfm.registered), "total": len(names), "registered_fraction": round(sfm.registered_fraction, 4),
                      "reprojection_error_px": round(sfm.reprojection_error, 4), "points": sfm.points,
                      "dropped": [Path(n).stem for n in sfm.dropped], "steps_s": sfm.timings}  # fmt: skip
     if sfm.registered_fraction < config.min_registered:
         raise SplatwearError(f"SfM registered only {len(sfm.registered)} of {len(names)} frames ({sfm.registered_fraction:.0%} < "
                              f"{config.min_registered:.0%}): film slower with more overlap, keep texture in view, light evenly")  # fmt: skip
-    return load_colmap(work / "sfm", images=load_dir if user is not None else image_dir)
-
-
-def _write_uint8(path: Path, image: np.ndarray) -> None:
-    import imageio.v3 as iio
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    iio.imwrite(path, image)
+    posed = load_colmap(work / "sfm", images=load_dir if user is not None else image_dir)
+    report["timings"]["sfm"] = time.perf_counter() - t0  # with reading the frames back undistorted
+    return posed
 
 
 # ---------------------------------------------------------------------- overview
 def _write_overview(folder: Path, data: PosedImages, config: PrepareConfig) -> None:
     masked = [v for v in data.views if v.mask is not None]
-    for i, v in enumerate(masked if len(masked) == len(data.views) else []):
-        write_image(folder / "masked" / f"{i:04d}.png", v.image * v.mask[..., None])
+    write_images(((folder / "masked" / f"{i:04d}.png", v.image * v.mask[..., None])
+                  for i, v in enumerate(masked if len(masked) == len(data.views) else [])),
+                 config.png_compression, config.write_threads)  # fmt: skip
     write_image(folder / "contact_sheet.png", torch.from_numpy(frames_contact_sheet(data.views, config.contact_sheet_frames)) / 255.0)
     write_image(folder / "camera_path.png", torch.from_numpy(camera_path_image(data.views)) / 255.0)
 

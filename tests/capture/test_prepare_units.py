@@ -214,3 +214,20 @@ def test_colour_model_distances_match_plain_mahalanobis():
     features = _quadratic_features(pixels)
     np.testing.assert_allclose(model.per_cluster(features), plain, rtol=1e-4, atol=1e-3)
     np.testing.assert_allclose(model.distance(features), plain.min(0), rtol=1e-4, atol=1e-3)
+
+
+def test_write_images_in_threads_round_trip_at_any_compression(tmp_path):
+    from splatwear.capture.images import read_image, write_images
+
+    rng = np.random.default_rng(0)
+    ramp = np.add.outer(np.arange(128), np.arange(96))[..., None] + np.array([0, 40, 80])
+    smooth = ((ramp + rng.integers(0, 4, ramp.shape)) % 256).astype(np.uint8)
+    items = [(tmp_path / f"l{level}" / f"{i}.png", smooth) for level in (1, 9) for i in range(3)]
+    write_images(items[:3], compress_level=1, threads=2)
+    write_images(items[3:], compress_level=9, threads=1)
+    for path, image in items:
+        assert np.array_equal((read_image(path).numpy() * 255).round().astype(np.uint8), image)
+    assert (tmp_path / "l1" / "0.png").stat().st_size > (tmp_path / "l9" / "0.png").stat().st_size
+    (tmp_path / "not_a_folder").write_text("")
+    with pytest.raises(OSError):  # a failure in a worker thread reaches the caller
+        write_images([(tmp_path / "not_a_folder" / f"{i}.png", smooth) for i in range(2)], threads=2)
