@@ -17,8 +17,9 @@ Keying (``docs/capture.md``, "Masks"):
 
 from __future__ import annotations
 
-import importlib.util
+import contextlib
 import re
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,7 +33,7 @@ from splatwear.errors import InputError, SplatwearError
 from splatwear.progress import progress
 
 __all__ = ["KeyColours", "parse_key", "import_cv2", "masks_from_folder", "key_masks", "matte_edges", "visual_hull_silhouettes",
-           "check_sam2"]  # fmt: skip
+           "check_sam2", "sam2_config_name", "parse_box", "sam2_masks"]  # fmt: skip
 
 _HEX = re.compile(r"^#?([0-9a-fA-F]{6})$")
 _CHROMA_MATCH = 12.0  # Lab a/b units: explicit colours pick the pixels within this chroma distance
@@ -71,16 +72,44 @@ def import_cv2():
     return cv2
 
 
-def check_sam2(checkpoint: str | Path) -> None:
-    """Refuse ``--sam2-checkpoint`` with one line saying what is missing: this release keys masks
-    itself; SAM2 (``sam2`` package + checkpoint) is recognised but not wired in."""
+def check_sam2(checkpoint: str | Path, model_config: str | None = None):
+    """``sam2.build_sam.build_sam2_video_predictor`` and the model config name for
+    ``checkpoint``, or a one-line error saying what is missing (the ``sam2`` package, the
+    checkpoint file, a config name when the file name does not tell the model)."""
     path = Path(checkpoint)
-    if importlib.util.find_spec("sam2") is None:
-        raise SplatwearError("SAM2 masks need the sam2 package (pip install sam2) and a checkpoint file; "
-                             "use --key auto or --masks DIR instead")  # fmt: skip
+    try:
+        from sam2.build_sam import build_sam2_video_predictor
+    except ImportError:
+        raise SplatwearError("SAM2 masks need the sam2 package (pip install 'git+https://github.com/facebookresearch/sam2') "
+                             "and a checkpoint file; or use --key auto or --masks DIR")  # fmt: skip
     if not path.is_file():
         raise InputError(path, "SAM2 checkpoint file does not exist (e.g. sam2.1_hiera_small.pt from the SAM2 release)")
-    raise SplatwearError("SAM2 masks are not supported yet in this version; use --key auto or --masks DIR")
+    return build_sam2_video_predictor, model_config or sam2_config_name(path)
+
+
+_SAM2_SIZES = {"tiny": "t", "small": "s", "base_plus": "b+", "large": "l"}
+
+
+def sam2_config_name(checkpoint: str | Path) -> str:
+    """SAM2's config name for a release checkpoint file: ``sam2.1_hiera_small.pt`` →
+    ``configs/sam2.1/sam2.1_hiera_s.yaml`` (``sam2_hiera_*`` → ``configs/sam2/…``)."""
+    match = re.match(r"^(sam2(?:\.1)?)_hiera_(tiny|small|base_plus|large)$", Path(checkpoint).stem)
+    if match is None:
+        raise SplatwearError(f"cannot tell the SAM2 model from the file name {Path(checkpoint).name!r}: name it like the release "
+                             "(sam2.1_hiera_small.pt) or give --sam2-config configs/sam2.1/sam2.1_hiera_s.yaml")  # fmt: skip
+    version, size = match.groups()
+    return f"configs/{version}/{version}_hiera_{_SAM2_SIZES[size]}.yaml"
+
+
+def parse_box(text: str) -> tuple[float, float, float, float]:
+    """``x0,y0,x1,y1`` (pixels of the first prepared frame) → a box with x0 < x1, y0 < y1."""
+    try:
+        box = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        box = ()
+    if len(box) != 4 or not (box[0] < box[2] and box[1] < box[3]):
+        raise SplatwearError(f"--sam2-box {text!r}: expected x0,y0,x1,y1 in pixels of the first frame with x0 < x1 and y0 < y1")
+    return box
 
 
 # ---------------------------------------------------------------------- user masks
@@ -344,16 +373,20 @@ def _spread(n: int, k: int) -> list[int]:
     return sorted(set(np.linspace(0, n - 1, min(n, k)).round().astype(int).tolist()))
 
 
+def _key_models(images: list[np.ndarray], config: PrepareConfig, key: KeyColours | None, cv2) -> _Models:
+    """The colour models of the key, fitted on 12 frames spread over ``images`` (RGB float)."""
+    sample = _spread(len(images), 12)
+    labs = [_lab(images[i], cv2) for i in sample]
+    return _fit_models(labs, [images[i].sum(2) > 1e-3 for i in sample], config, key or KeyColours(), cv2)
+
+
 def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None = None, carve: bool = True,
               show_progress: bool | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
     """Keyed garment masks (H, W) float32 in [0, 1] (soft at the edges) of posed, undistorted views, and a report
     (colour model sizes, pixels removed by carving). ``carve`` needs at least 3 views."""
     cv2 = import_cv2()
-    key = key or KeyColours()
     images = [v.image.numpy() for v in views]
-    sample = _spread(len(views), 12)
-    labs = [_lab(images[i], cv2) for i in sample]
-    models = _fit_models(labs, [images[i].sum(2) > 1e-3 for i in sample], config, key, cv2)
+    models = _key_models(images, config, key, cv2)
     garments, foregrounds = [], []
     for image in progress(images, "keying masks", total=len(images), enabled=show_progress):
         g, f = _key_one(image, models, config, cv2)
@@ -414,3 +447,49 @@ def _project(view: View, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
         uv = np.floor(x[:, :2] / z[:, None])
     ok = (z > 1e-6) & (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
     return np.where(ok[:, None], uv, 0).astype(np.int64), z, ok
+
+
+# ---------------------------------------------------------------------- Segment Anything 2
+def sam2_masks(views: list[View], checkpoint: str | Path, config: PrepareConfig, key: KeyColours | None = None,
+               box: tuple[float, float, float, float] | None = None, model_config: str | None = None,
+               show_progress: bool | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
+    """Garment masks (H, W) float32 in [0, 1] of the views (in capture order) by SAM2's video
+    predictor: one box prompt on the first view — ``box`` (x0, y0, x1, y1 px) or the bounding
+    box of the auto key's garment there (colour models from ``key``) — propagated through all
+    views; each binary mask (logit > 0) gets the same soft edge as keyed masks
+    (:func:`matte_edges`). Returns the masks and a report (prompt box, model config, device)."""
+    build, model_config = check_sam2(checkpoint, model_config)
+    cv2 = import_cv2()
+    images = [v.image.numpy() for v in views]
+    h, w = images[0].shape[:2]
+    if box is None:
+        garment, _ = _key_one(images[0], _key_models(images, config, key, cv2), config, cv2)
+        if not garment.any():
+            raise SplatwearError(f"the key found no garment on the first frame ({views[0].name}) to prompt SAM2 with; "
+                                 "give --sam2-box x0,y0,x1,y1")  # fmt: skip
+        rows, cols = np.flatnonzero(garment.any(1)), np.flatnonzero(garment.any(0))
+        box = (float(cols[0]), float(rows[0]), float(cols[-1] + 1), float(rows[-1] + 1))
+    elif not (0 <= box[0] < w and 0 <= box[1] < h and box[2] <= w and box[3] <= h):
+        raise SplatwearError(f"--sam2-box {box} lies outside the first frame ({w}×{h} px)")
+    device = "cuda" if torch.cuda.is_available() else "cpu"
+    binary: list[np.ndarray | None] = [None] * len(views)
+    with tempfile.TemporaryDirectory(prefix="splatwear-sam2-") as folder:
+        for i, image in enumerate(images):  # SAM2 reads a folder of JPEGs named by frame number
+            cv2.imwrite(str(Path(folder) / f"{i:05d}.jpg"), (np.clip(image[..., ::-1], 0, 1) * 255 + 0.5).astype(np.uint8),
+                        [cv2.IMWRITE_JPEG_QUALITY, 95])  # fmt: skip
+        predictor = build(model_config, str(checkpoint), device=device)
+        autocast = torch.autocast("cuda", dtype=torch.bfloat16) if device == "cuda" else contextlib.nullcontext()
+        with torch.inference_mode(), autocast:
+            state = predictor.init_state(video_path=folder)
+            predictor.add_new_points_or_box(inference_state=state, frame_idx=0, obj_id=1, box=np.array(box, np.float32))
+            for index, _, logits in progress(predictor.propagate_in_video(state), "SAM2: propagating masks", total=len(views),
+                                             enabled=show_progress):  # fmt: skip
+                mask = (logits[0, 0] > 0).float().cpu().numpy()
+                if mask.shape != (h, w):
+                    mask = cv2.resize(mask, (w, h), interpolation=cv2.INTER_LINEAR)
+                binary[int(index)] = mask >= 0.5
+    missing = [views[i].name for i, m in enumerate(binary) if m is None]
+    if missing:
+        raise SplatwearError(f"SAM2 returned no mask for {len(missing)} of {len(views)} frames (first: {missing[0]})")
+    masks = [torch.from_numpy(matte_edges(image, m, cv2)) for image, m in zip(images, binary)]
+    return masks, {"box": [round(v, 1) for v in box], "prompt_frame": views[0].name, "model_config": model_config, "device": device}

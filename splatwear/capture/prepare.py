@@ -23,7 +23,7 @@ import torch
 from splatwear.capture.dataset import PosedImages, View, _colmap_model_dir, load_colmap, load_dataset, save_dataset
 from splatwear.capture.frames import IMAGE_SUFFIXES, read_image_folder, read_video_frames
 from splatwear.capture.images import write_image, write_images
-from splatwear.capture.masks import KeyColours, check_sam2, key_masks, masks_from_folder, parse_key
+from splatwear.capture.masks import KeyColours, check_sam2, key_masks, masks_from_folder, parse_box, parse_key, sam2_masks
 from splatwear.capture.sfm import run_sfm
 from splatwear.config import PrepareConfig
 from splatwear.errors import InputError, SplatwearError
@@ -47,12 +47,16 @@ def _source_kind(source: Path) -> str:
 
 
 def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=None, key=None, frames=None,
-                    sam2_checkpoint=None, overwrite=False, show_progress: bool | None = None) -> Path:  # fmt: skip
+                    sam2_checkpoint=None, sam2_box=None, sam2_config=None, overwrite=False,
+                    show_progress: bool | None = None) -> Path:  # fmt: skip
     """Prepare the capture ``source`` (video, photo folder, or an existing COLMAP project /
     transforms.json whose poses are kept) into the dataset folder ``out``. ``masks``: a folder
     of user masks (matched by frame name); ``key``: ``"auto"``, ``"backdrop=#RRGGBB,
     mannequin=#RRGGBB"`` or :class:`KeyColours` for automatic keying; neither: no masks.
-    ``frames`` overrides ``config.frames``. Returns the dataset folder."""
+    ``frames`` overrides ``config.frames``. ``sam2_checkpoint``: masks by Segment Anything 2
+    instead (the ``sam2`` package), prompted with ``sam2_box`` ("x0,y0,x1,y1" or a tuple, px of
+    the first frame) or the box of the key's garment on the first frame; ``sam2_config``: its
+    model config name when the checkpoint's file name does not tell it. Returns the dataset folder."""
     config = config or PrepareConfig()
     source, out = Path(source), Path(out)
     if masks is not None and key is not None:
@@ -60,7 +64,12 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not overwrite:
         raise InputError(out, "output folder exists and is not empty (pass --overwrite to replace it)")
     if sam2_checkpoint is not None:
-        check_sam2(sam2_checkpoint)
+        if masks is not None:
+            raise SplatwearError("give either --masks DIR or --sam2-checkpoint, not both")
+        check_sam2(sam2_checkpoint, sam2_config)  # before the slow steps
+    elif sam2_box is not None:
+        raise SplatwearError("--sam2-box prompts SAM2: give --sam2-checkpoint FILE too")
+    sam2_box = parse_box(sam2_box) if isinstance(sam2_box, str) else sam2_box
     key = parse_key(key) if isinstance(key, str) else key
     kind = _source_kind(source)
     report: dict = {"source": str(source), "kind": kind, "timings": {}}
@@ -73,7 +82,12 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
         else:
             data = _frames_to_posed(source, kind, work, config, masks, frames, report, show_progress)
         t0 = time.perf_counter()
-        if key is not None:
+        if sam2_checkpoint is not None:
+            found, sam2_report = sam2_masks(data.views, sam2_checkpoint, config, key, sam2_box, sam2_config, show_progress)
+            data = PosedImages([View(v.name, v.image, v.camera, m) for v, m in zip(data.views, found)],
+                               data.points, data.point_colours, data.source, data.metadata)  # fmt: skip
+            report["masks"] = {"method": "sam2", "checkpoint": str(sam2_checkpoint), **sam2_report}
+        elif key is not None:
             keyed, key_report = key_masks(data.views, config, key, show_progress=show_progress)
             data = PosedImages([View(v.name, v.image, v.camera, m) for v, m in zip(data.views, keyed)],
                                data.points, data.point_colours, data.source, data.metadata)  # fmt: skip

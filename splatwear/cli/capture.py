@@ -29,6 +29,10 @@ def register(subparsers, common) -> None:
     group.add_argument("--key", default=None, metavar="SPEC",
                        help="key the garment off a plain backdrop and mannequin: auto or backdrop=#RRGGBB,mannequin=#RRGGBB")
     p.add_argument("--sam2-checkpoint", default=None, metavar="FILE", help="Segment Anything 2 checkpoint (needs the sam2 package)")
+    p.add_argument("--sam2-box", default=None, metavar="X0,Y0,X1,Y1",
+                   help="SAM2 box prompt in pixels of the first frame (default: the box of the auto key's garment there)")
+    p.add_argument("--sam2-config", default=None, metavar="NAME",
+                   help="SAM2 model config, e.g. configs/sam2.1/sam2.1_hiera_s.yaml (default: from the checkpoint's file name)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     p.set_defaults(handler=_prepare)
     for action, source_help, handler in (
@@ -77,7 +81,8 @@ def _prepare(args, config) -> int:
     from splatwear.capture import prepare_capture
 
     folder = prepare_capture(args.source, args.out, config.prepare, masks=args.masks, key=args.key, frames=args.frames,
-                             sam2_checkpoint=args.sam2_checkpoint, overwrite=args.overwrite)  # fmt: skip
+                             sam2_checkpoint=args.sam2_checkpoint, sam2_box=args.sam2_box, sam2_config=args.sam2_config,
+                             overwrite=args.overwrite)  # fmt: skip
     report = json.loads((folder / "prepare.json").read_text())
     sfm = report["sfm"]
     line = f"wrote {folder}: {sfm['registered']} of {sfm['total']} frames posed"
