@@ -84,13 +84,11 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
         t0 = time.perf_counter()
         if sam2_checkpoint is not None:
             found, sam2_report = sam2_masks(data.views, sam2_checkpoint, config, key, sam2_box, sam2_config, show_progress)
-            data = PosedImages([View(v.name, v.image, v.camera, m) for v, m in zip(data.views, found)],
-                               data.points, data.point_colours, data.source, data.metadata)  # fmt: skip
+            data = _with_masks(data, found)
             report["masks"] = {"method": "sam2", "checkpoint": str(sam2_checkpoint), **sam2_report}
         elif key is not None:
             keyed, key_report = key_masks(data.views, config, key, show_progress=show_progress)
-            data = PosedImages([View(v.name, v.image, v.camera, m) for v, m in zip(data.views, keyed)],
-                               data.points, data.point_colours, data.source, data.metadata)  # fmt: skip
+            data = _with_masks(data, keyed)
             report["masks"] = {"method": "key", "key": _key_text(key), **key_report}
         elif masks is not None:
             report["masks"] = {"method": "folder", "folder": str(masks)}
@@ -111,6 +109,12 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
     return folder
 
 
+def _with_masks(data: PosedImages, masks: list[torch.Tensor]) -> PosedImages:
+    """``data`` with one (H, W) mask per view."""
+    return PosedImages([View(v.name, v.image, v.camera, m) for v, m in zip(data.views, masks)],
+                       data.points, data.point_colours, data.source, data.metadata)  # fmt: skip
+
+
 def _key_text(key: KeyColours) -> str:
     def hex_colour(rgb):
         return "#" + "".join(f"{round(c * 255):02x}" for c in rgb)
@@ -126,8 +130,7 @@ def _import_dataset(source: Path, masks, report: dict) -> PosedImages:
     report["sfm"] = {"imported": True, "registered": len(data), "total": len(data), "registered_fraction": 1.0}
     if masks is not None:
         user = masks_from_folder([v.name for v in data.views], [(v.camera.width, v.camera.height) for v in data.views], masks)
-        data = PosedImages([View(v.name, v.image, v.camera, m) for v, m in zip(data.views, user)],
-                           data.points, data.point_colours, data.source, data.metadata)  # fmt: skip
+        data = _with_masks(data, user)
     return data
 
 
