@@ -334,7 +334,8 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> 
         image8 = (np.clip(small[crop], 0, 1) * 255 + 0.5).astype(np.uint8)
         if (seed_crop == cv2.GC_BGD).any() or (seed_crop == cv2.GC_PR_BGD).any():  # GrabCut needs background samples
             bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
-            cv2.grabCut(np.ascontiguousarray(image8[..., ::-1]), seed_crop, None, bgd, fgd, config.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
+            bgr = np.ascontiguousarray(image8[..., ::-1])
+            cv2.grabCut(bgr, seed_crop, None, bgd, fgd, config.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
             seed[crop] = seed_crop
         garment = _largest_components((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD), cv2)
     foreground = garment | silhouette

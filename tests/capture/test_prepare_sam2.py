@@ -80,7 +80,8 @@ def views():
     out = []
     for f in frames:
         h, w = f.image.shape[:2]
-        camera = Camera(torch.eye(4, dtype=torch.float64), torch.tensor([[w, 0, w / 2], [0, w, h / 2], [0, 0, 1.0]], dtype=torch.float64), w, h)
+        k = torch.tensor([[w, 0, w / 2], [0, w, h / 2], [0, 0, 1.0]], dtype=torch.float64)
+        camera = Camera(torch.eye(4, dtype=torch.float64), k, w, h)
         out.append(View(f.name, torch.from_numpy(f.image.astype(np.float32) / 255), camera))
     return out
 
