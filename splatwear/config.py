@@ -374,11 +374,14 @@ class PrepareConfig:
     key_threshold: float = 16.0  # squared Mahalanobis distance (Lab) within which a pixel matches a colour model
     grabcut_iterations: int = 3
     grabcut_long_side: int = 640  # px: GrabCut runs at most at this size (the mask is upsampled)
+    grabcut_margin: float = 0.05  # GrabCut runs in the keyed garment's bounding box grown by this fraction of the long side
     carve_min_views: float = 0.9  # a voxel stays when it lies inside this fraction of the silhouettes that see it
     carve_views: int = 16  # views (spread over the orbit) whose silhouettes carve the visual hull
     carve_grid: int = 64  # voxels per side of the carving cube
     mask_threshold: float = 0.5  # soft masks are garment where ≥ this
     contact_sheet_frames: int = 24
+    png_compression: int = 1  # zlib level of the PNGs written (1: about 4× faster than the default 6, files a third larger)
+    write_threads: int = 2  # PNGs encoded in parallel
 
 
 @dataclass

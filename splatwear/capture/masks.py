@@ -17,8 +17,9 @@ Keying (``docs/capture.md``, "Masks"):
 
 from __future__ import annotations
 
-import importlib.util
+import contextlib
 import re
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,7 +33,7 @@ from splatwear.errors import InputError, SplatwearError
 from splatwear.progress import progress
 
 __all__ = ["KeyColours", "parse_key", "import_cv2", "masks_from_folder", "key_masks", "matte_edges", "visual_hull_silhouettes",
-           "check_sam2"]  # fmt: skip
+           "check_sam2", "sam2_config_name", "parse_box", "sam2_masks"]  # fmt: skip
 
 _HEX = re.compile(r"^#?([0-9a-fA-F]{6})$")
 _CHROMA_MATCH = 12.0  # Lab a/b units: explicit colours pick the pixels within this chroma distance
@@ -71,16 +72,44 @@ def import_cv2():
     return cv2
 
 
-def check_sam2(checkpoint: str | Path) -> None:
-    """Refuse ``--sam2-checkpoint`` with one line saying what is missing: this release keys masks
-    itself; SAM2 (``sam2`` package + checkpoint) is recognised but not wired in."""
+def check_sam2(checkpoint: str | Path, model_config: str | None = None):
+    """``sam2.build_sam.build_sam2_video_predictor`` and the model config name for
+    ``checkpoint``, or a one-line error saying what is missing (the ``sam2`` package, the
+    checkpoint file, a config name when the file name does not tell the model)."""
     path = Path(checkpoint)
-    if importlib.util.find_spec("sam2") is None:
-        raise SplatwearError("SAM2 masks need the sam2 package (pip install sam2) and a checkpoint file; "
-                             "use --key auto or --masks DIR instead")  # fmt: skip
+    try:
+        from sam2.build_sam import build_sam2_video_predictor
+    except ImportError:
+        raise SplatwearError("SAM2 masks need the sam2 package (pip install 'git+https://github.com/facebookresearch/sam2') "
+                             "and a checkpoint file; or use --key auto or --masks DIR")  # fmt: skip
     if not path.is_file():
         raise InputError(path, "SAM2 checkpoint file does not exist (e.g. sam2.1_hiera_small.pt from the SAM2 release)")
-    raise SplatwearError("SAM2 masks are not supported yet in this version; use --key auto or --masks DIR")
+    return build_sam2_video_predictor, model_config or sam2_config_name(path)
+
+
+_SAM2_SIZES = {"tiny": "t", "small": "s", "base_plus": "b+", "large": "l"}
+
+
+def sam2_config_name(checkpoint: str | Path) -> str:
+    """SAM2's config name for a release checkpoint file: ``sam2.1_hiera_small.pt`` →
+    ``configs/sam2.1/sam2.1_hiera_s.yaml`` (``sam2_hiera_*`` → ``configs/sam2/…``)."""
+    match = re.match(r"^(sam2(?:\.1)?)_hiera_(tiny|small|base_plus|large)$", Path(checkpoint).stem)
+    if match is None:
+        raise SplatwearError(f"cannot tell the SAM2 model from the file name {Path(checkpoint).name!r}: name it like the release "
+                             "(sam2.1_hiera_small.pt) or give --sam2-config configs/sam2.1/sam2.1_hiera_s.yaml")  # fmt: skip
+    version, size = match.groups()
+    return f"configs/{version}/{version}_hiera_{_SAM2_SIZES[size]}.yaml"
+
+
+def parse_box(text: str) -> tuple[float, float, float, float]:
+    """``x0,y0,x1,y1`` (pixels of the first prepared frame) → a box with x0 < x1, y0 < y1."""
+    try:
+        box = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        box = ()
+    if len(box) != 4 or not (box[0] < box[2] and box[1] < box[3]):
+        raise SplatwearError(f"--sam2-box {text!r}: expected x0,y0,x1,y1 in pixels of the first frame with x0 < x1 and y0 < y1")
+    return box
 
 
 # ---------------------------------------------------------------------- user masks
@@ -112,7 +141,10 @@ def masks_from_folder(names: list[str], sizes: list[tuple[int, int]], folder: st
 # ---------------------------------------------------------------------- colour models
 class _ColourModel:
     """A few Lab clusters (k-means) with covariances; ``distance`` = min over clusters of the
-    squared Mahalanobis distance, ``score`` adds the log-determinant (a hard-assignment GMM)."""
+    squared Mahalanobis distance, ``score`` adds the log-determinant (a hard-assignment GMM).
+    Both take :func:`_quadratic_features` of the pixels: each cluster's distance
+    (x − μ)ᵀ Σ⁻¹ (x − μ) is one dot product with its 10 quadratic-form coefficients, so all
+    clusters of a frame are one (K, 10) @ (10, N) product in float64."""
 
     def __init__(self, samples: np.ndarray, components: int, cv2):
         samples = samples.astype(np.float32)
@@ -124,27 +156,46 @@ class _ColourModel:
             labels = labels[:, 0]
         else:
             labels = np.zeros(len(samples), np.int64)
-        self.means, self.whiteners, self.logdets = [], [], []
+        self.means, coefficients, logdets = [], [], []
         for j in range(k):
             part = samples[labels == j].astype(np.float64)
             if len(part) < 4:
                 continue
             cov = np.cov(part.T) + np.eye(3) * 1.0  # floor: 1 Lab unit (noise, compression)
-            self.means.append(part.mean(0).astype(np.float32))
-            self.whiteners.append(np.linalg.inv(np.linalg.cholesky(cov)).T.astype(np.float32))  # ‖(x − μ) W‖² = Mahalanobis²
-            self.logdets.append(float(np.linalg.slogdet(cov)[1]))
+            mean, precision = part.mean(0), np.linalg.inv(cov)
+            self.means.append(mean.astype(np.float32))
+            coefficients.append(_quadratic_coefficients(mean - _LAB_CENTRE, precision))
+            logdets.append(float(np.linalg.slogdet(cov)[1]))
+        self.coefficients = np.stack(coefficients)  # (K, 10)
+        self.logdets = np.array(logdets)[:, None]
 
-    def distance(self, lab: np.ndarray) -> np.ndarray:
-        """(N,) smallest squared Mahalanobis distance of the (N, 3) Lab pixels."""
-        return self._per_cluster(lab).min(0)
+    def distance(self, features: np.ndarray) -> np.ndarray:
+        """(N,) smallest squared Mahalanobis distance of pixels given as (10, N) quadratic features."""
+        return self.per_cluster(features).min(0)
 
-    def score(self, lab: np.ndarray) -> np.ndarray:
+    def score(self, features: np.ndarray) -> np.ndarray:
         """(N,) min over clusters of distance² + log det Σ (lower: more likely)."""
-        return (self._per_cluster(lab) + np.array(self.logdets)[:, None]).min(0)
+        return (self.per_cluster(features) + self.logdets).min(0)
 
-    def _per_cluster(self, lab: np.ndarray) -> np.ndarray:
-        lab = lab.astype(np.float32, copy=False)
-        return np.stack([np.square((lab - mean) @ whitener).sum(1) for mean, whitener in zip(self.means, self.whiteners)])
+    def per_cluster(self, features: np.ndarray) -> np.ndarray:
+        """(K, N) squared Mahalanobis distance of each pixel to each cluster (≥ 0)."""
+        return np.maximum(self.coefficients @ features, 0.0)
+
+
+_LAB_CENTRE = np.array([50.0, 0.0, 0.0])  # pixels and means are taken relative to mid-grey (smaller squares)
+
+
+def _quadratic_features(lab: np.ndarray) -> np.ndarray:
+    """(10, N) float64 rows [x₀², x₁², x₂², x₀x₁, x₀x₂, x₁x₂, x₀, x₁, x₂, 1] of Lab pixels (N, 3)
+    taken relative to :data:`_LAB_CENTRE`."""
+    a, b, c = (lab.astype(np.float64) - _LAB_CENTRE).T
+    return np.stack([a * a, b * b, c * c, a * b, a * c, b * c, a, b, c, np.ones_like(a)])
+
+
+def _quadratic_coefficients(mean: np.ndarray, precision: np.ndarray) -> np.ndarray:
+    """(10,) coefficients with features · coefficients = (x − mean)ᵀ P (x − mean) (P symmetric)."""
+    p, pm = precision, precision @ mean
+    return np.array([p[0, 0], p[1, 1], p[2, 2], 2 * p[0, 1], 2 * p[0, 2], 2 * p[1, 2], -2 * pm[0], -2 * pm[1], -2 * pm[2], mean @ pm])
 
 
 def _lab(image: np.ndarray, cv2) -> np.ndarray:
@@ -221,7 +272,7 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
     pick = rng.choice(len(pixels), min(len(pixels), 60000), replace=False)
     pixels, in_top = pixels[pick], in_top[pick]
     clusters = _ColourModel(pixels, config.key_components + 4, cv2)
-    nearest = clusters._per_cluster(pixels).argmin(0)
+    nearest = clusters.per_cluster(_quadratic_features(pixels)).argmin(0)
     if key.mannequin is None:
         share = np.array([in_top[nearest == j].mean() if (nearest == j).any() else 0.0 for j in range(len(clusters.means))])
         is_mannequin = share >= 3 * in_top.mean()
@@ -238,14 +289,21 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
 
 def _foreground(lab: np.ndarray, valid: np.ndarray, backdrop: _ColourModel, config: PrepareConfig, cv2) -> np.ndarray:
     """Pixels unlike the backdrop (opened, the large connected parts, holes filled)."""
-    far = backdrop.distance(lab.reshape(-1, 3)).reshape(lab.shape[:2]) > config.key_threshold
+    return _foreground_of_distance(backdrop.distance(_quadratic_features(lab.reshape(-1, 3))).reshape(lab.shape[:2]), valid, config, cv2)
+
+
+def _foreground_of_distance(backdrop_distance: np.ndarray, valid: np.ndarray, config: PrepareConfig, cv2) -> np.ndarray:
+    """:func:`_foreground` from the (H, W) squared Mahalanobis distance to the backdrop model."""
+    far = backdrop_distance > config.key_threshold
     fg = cv2.morphologyEx((far & valid).astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
     return _fill_holes(_largest_components(fg, cv2), cv2)
 
 
 def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> tuple[np.ndarray, np.ndarray]:
     """(garment, foreground) boolean masks (H, W) of one frame (RGB float in [0, 1]): colour
-    classification seeding GrabCut at ``grabcut_long_side``. Seeds: certain background = close
+    classification seeding GrabCut at ``grabcut_long_side``, run in the keyed garment's bounding
+    box grown by ``grabcut_margin`` of the long side (outside it the seeds stand, and GrabCut's
+    cost, which grows with the pixels it is given, is not spent). Seeds: certain background = close
     to the backdrop model and outside the silhouette; probable background = the rest of the
     backdrop outside it and the mannequin; probable garment = garment, and backdrop-coloured
     holes inside the silhouette; certain garment = the garment label eroded by 2 px."""
@@ -255,10 +313,13 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> 
     shape = small.shape[:2]
     lab = _lab(small, cv2)
     valid = small.sum(2) > 1e-3  # undistortion leaves black outside the source image
-    flat = lab.reshape(-1, 3)
-    label = np.stack([models.backdrop.score(flat), models.mannequin.score(flat), models.garment.score(flat)]).argmin(0).reshape(shape)
-    silhouette = _foreground(lab, valid, models.backdrop, config, cv2)
-    near_backdrop = (models.backdrop.distance(flat) < 0.5 * config.key_threshold).reshape(shape)
+    features = _quadratic_features(lab.reshape(-1, 3))
+    backdrop = models.backdrop.per_cluster(features)
+    backdrop_score = (backdrop + models.backdrop.logdets).min(0)
+    label = np.stack([backdrop_score, models.mannequin.score(features), models.garment.score(features)]).argmin(0).reshape(shape)
+    backdrop_distance = backdrop.min(0).reshape(shape)
+    silhouette = _foreground_of_distance(backdrop_distance, valid, config, cv2)
+    near_backdrop = backdrop_distance < 0.5 * config.key_threshold
     garment = silhouette & ((label == 2) | (label == 0))
     garment = _largest_components(cv2.morphologyEx(garment.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool), cv2)
     seed = np.full(shape, cv2.GC_PR_BGD, np.uint8)
@@ -266,9 +327,16 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> 
     seed[garment] = cv2.GC_PR_FGD
     seed[cv2.erode((garment & (label == 2)).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)] = cv2.GC_FGD
     if garment.any() and config.grabcut_iterations > 0:
-        bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
-        image8 = (np.clip(small, 0, 1) * 255 + 0.5).astype(np.uint8)
-        cv2.grabCut(np.ascontiguousarray(image8[..., ::-1]), seed, None, bgd, fgd, config.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
+        rows, cols = np.flatnonzero(garment.any(1)), np.flatnonzero(garment.any(0))
+        pad = max(2, round(config.grabcut_margin * max(shape)))
+        crop = np.s_[max(0, rows[0] - pad) : rows[-1] + pad + 1, max(0, cols[0] - pad) : cols[-1] + pad + 1]
+        seed_crop = np.ascontiguousarray(seed[crop])
+        image8 = (np.clip(small[crop], 0, 1) * 255 + 0.5).astype(np.uint8)
+        if (seed_crop == cv2.GC_BGD).any() or (seed_crop == cv2.GC_PR_BGD).any():  # GrabCut needs background samples
+            bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
+            bgr = np.ascontiguousarray(image8[..., ::-1])
+            cv2.grabCut(bgr, seed_crop, None, bgd, fgd, config.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
+            seed[crop] = seed_crop
         garment = _largest_components((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD), cv2)
     foreground = garment | silhouette
     if scale < 1:
@@ -306,16 +374,20 @@ def _spread(n: int, k: int) -> list[int]:
     return sorted(set(np.linspace(0, n - 1, min(n, k)).round().astype(int).tolist()))
 
 
+def _key_models(images: list[np.ndarray], config: PrepareConfig, key: KeyColours | None, cv2) -> _Models:
+    """The colour models of the key, fitted on 12 frames spread over ``images`` (RGB float)."""
+    sample = _spread(len(images), 12)
+    labs = [_lab(images[i], cv2) for i in sample]
+    return _fit_models(labs, [images[i].sum(2) > 1e-3 for i in sample], config, key or KeyColours(), cv2)
+
+
 def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None = None, carve: bool = True,
               show_progress: bool | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
     """Keyed garment masks (H, W) float32 in [0, 1] (soft at the edges) of posed, undistorted views, and a report
     (colour model sizes, pixels removed by carving). ``carve`` needs at least 3 views."""
     cv2 = import_cv2()
-    key = key or KeyColours()
     images = [v.image.numpy() for v in views]
-    sample = _spread(len(views), 12)
-    labs = [_lab(images[i], cv2) for i in sample]
-    models = _fit_models(labs, [images[i].sum(2) > 1e-3 for i in sample], config, key, cv2)
+    models = _key_models(images, config, key, cv2)
     garments, foregrounds = [], []
     for image in progress(images, "keying masks", total=len(images), enabled=show_progress):
         g, f = _key_one(image, models, config, cv2)
@@ -376,3 +448,49 @@ def _project(view: View, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
         uv = np.floor(x[:, :2] / z[:, None])
     ok = (z > 1e-6) & (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
     return np.where(ok[:, None], uv, 0).astype(np.int64), z, ok
+
+
+# ---------------------------------------------------------------------- Segment Anything 2
+def sam2_masks(views: list[View], checkpoint: str | Path, config: PrepareConfig, key: KeyColours | None = None,
+               box: tuple[float, float, float, float] | None = None, model_config: str | None = None,
+               show_progress: bool | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
+    """Garment masks (H, W) float32 in [0, 1] of the views (in capture order) by SAM2's video
+    predictor: one box prompt on the first view — ``box`` (x0, y0, x1, y1 px) or the bounding
+    box of the auto key's garment there (colour models from ``key``) — propagated through all
+    views; each binary mask (logit > 0) gets the same soft edge as keyed masks
+    (:func:`matte_edges`). Returns the masks and a report (prompt box, model config, device)."""
+    build, model_config = check_sam2(checkpoint, model_config)
+    cv2 = import_cv2()
+    images = [v.image.numpy() for v in views]
+    h, w = images[0].shape[:2]
+    if box is None:
+        garment, _ = _key_one(images[0], _key_models(images, config, key, cv2), config, cv2)
+        if not garment.any():
+            raise SplatwearError(f"the key found no garment on the first frame ({views[0].name}) to prompt SAM2 with; "
+                                 "give --sam2-box x0,y0,x1,y1")  # fmt: skip
+        rows, cols = np.flatnonzero(garment.any(1)), np.flatnonzero(garment.any(0))
+        box = (float(cols[0]), float(rows[0]), float(cols[-1] + 1), float(rows[-1] + 1))
+    elif not (0 <= box[0] < w and 0 <= box[1] < h and box[2] <= w and box[3] <= h):
+        raise SplatwearError(f"--sam2-box {box} lies outside the first frame ({w}×{h} px)")
+    device = "cuda" if torch.cuda.is_available() else "cpu"
+    binary: list[np.ndarray | None] = [None] * len(views)
+    with tempfile.TemporaryDirectory(prefix="splatwear-sam2-") as folder:
+        for i, image in enumerate(images):  # SAM2 reads a folder of JPEGs named by frame number
+            cv2.imwrite(str(Path(folder) / f"{i:05d}.jpg"), (np.clip(image[..., ::-1], 0, 1) * 255 + 0.5).astype(np.uint8),
+                        [cv2.IMWRITE_JPEG_QUALITY, 95])  # fmt: skip
+        predictor = build(model_config, str(checkpoint), device=device)
+        autocast = torch.autocast("cuda", dtype=torch.bfloat16) if device == "cuda" else contextlib.nullcontext()
+        with torch.inference_mode(), autocast:
+            state = predictor.init_state(video_path=folder)
+            predictor.add_new_points_or_box(inference_state=state, frame_idx=0, obj_id=1, box=np.array(box, np.float32))
+            for index, _, logits in progress(predictor.propagate_in_video(state), "SAM2: propagating masks", total=len(views),
+                                             enabled=show_progress):  # fmt: skip
+                mask = (logits[0, 0] > 0).float().cpu().numpy()
+                if mask.shape != (h, w):
+                    mask = cv2.resize(mask, (w, h), interpolation=cv2.INTER_LINEAR)
+                binary[int(index)] = mask >= 0.5
+    missing = [views[i].name for i, m in enumerate(binary) if m is None]
+    if missing:
+        raise SplatwearError(f"SAM2 returned no mask for {len(missing)} of {len(views)} frames (first: {missing[0]})")
+    masks = [torch.from_numpy(matte_edges(image, m, cv2)) for image, m in zip(images, binary)]
+    return masks, {"box": [round(v, 1) for v in box], "prompt_frame": views[0].name, "model_config": model_config, "device": device}

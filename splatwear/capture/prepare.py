@@ -22,8 +22,8 @@ import torch
 
 from splatwear.capture.dataset import PosedImages, View, _colmap_model_dir, load_colmap, load_dataset, save_dataset
 from splatwear.capture.frames import IMAGE_SUFFIXES, read_image_folder, read_video_frames
-from splatwear.capture.images import write_image
-from splatwear.capture.masks import KeyColours, check_sam2, key_masks, masks_from_folder, parse_key
+from splatwear.capture.images import write_image, write_images
+from splatwear.capture.masks import KeyColours, check_sam2, key_masks, masks_from_folder, parse_box, parse_key, sam2_masks
 from splatwear.capture.sfm import run_sfm
 from splatwear.config import PrepareConfig
 from splatwear.errors import InputError, SplatwearError
@@ -47,12 +47,16 @@ def _source_kind(source: Path) -> str:
 
 
 def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=None, key=None, frames=None,
-                    sam2_checkpoint=None, overwrite=False, show_progress: bool | None = None) -> Path:  # fmt: skip
+                    sam2_checkpoint=None, sam2_box=None, sam2_config=None, overwrite=False,
+                    show_progress: bool | None = None) -> Path:  # fmt: skip
     """Prepare the capture ``source`` (video, photo folder, or an existing COLMAP project /
     transforms.json whose poses are kept) into the dataset folder ``out``. ``masks``: a folder
     of user masks (matched by frame name); ``key``: ``"auto"``, ``"backdrop=#RRGGBB,
     mannequin=#RRGGBB"`` or :class:`KeyColours` for automatic keying; neither: no masks.
-    ``frames`` overrides ``config.frames``. Returns the dataset folder."""
+    ``frames`` overrides ``config.frames``. ``sam2_checkpoint``: masks by Segment Anything 2
+    instead (the ``sam2`` package), prompted with ``sam2_box`` ("x0,y0,x1,y1" or a tuple, px of
+    the first frame) or the box of the key's garment on the first frame; ``sam2_config``: its
+    model config name when the checkpoint's file name does not tell it. Returns the dataset folder."""
     config = config or PrepareConfig()
     source, out = Path(source), Path(out)
     if masks is not None and key is not None:
@@ -60,7 +64,12 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not overwrite:
         raise InputError(out, "output folder exists and is not empty (pass --overwrite to replace it)")
     if sam2_checkpoint is not None:
-        check_sam2(sam2_checkpoint)
+        if masks is not None:
+            raise SplatwearError("give either --masks DIR or --sam2-checkpoint, not both")
+        check_sam2(sam2_checkpoint, sam2_config)  # before the slow steps
+    elif sam2_box is not None:
+        raise SplatwearError("--sam2-box prompts SAM2: give --sam2-checkpoint FILE too")
+    sam2_box = parse_box(sam2_box) if isinstance(sam2_box, str) else sam2_box
     key = parse_key(key) if isinstance(key, str) else key
     kind = _source_kind(source)
     report: dict = {"source": str(source), "kind": kind, "timings": {}}
@@ -73,10 +82,13 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
         else:
             data = _frames_to_posed(source, kind, work, config, masks, frames, report, show_progress)
         t0 = time.perf_counter()
-        if key is not None:
+        if sam2_checkpoint is not None:
+            found, sam2_report = sam2_masks(data.views, sam2_checkpoint, config, key, sam2_box, sam2_config, show_progress)
+            data = _with_masks(data, found)
+            report["masks"] = {"method": "sam2", "checkpoint": str(sam2_checkpoint), **sam2_report}
+        elif key is not None:
             keyed, key_report = key_masks(data.views, config, key, show_progress=show_progress)
-            data = PosedImages([View(v.name, v.image, v.camera, m) for v, m in zip(data.views, keyed)],
-                               data.points, data.point_colours, data.source, data.metadata)  # fmt: skip
+            data = _with_masks(data, keyed)
             report["masks"] = {"method": "key", "key": _key_text(key), **key_report}
         elif masks is not None:
             report["masks"] = {"method": "folder", "folder": str(masks)}
@@ -86,7 +98,8 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
         if report["masks"]["method"] != "none":
             report["masks"]["coverage"] = {v.name: round(float(v.mask.mean()), 5) for v in data.views}
         t0 = time.perf_counter()
-        folder = save_dataset(data, out, metadata={"prepared_from": str(source), "kind": kind}, overwrite=overwrite)
+        folder = save_dataset(data, out, metadata={"prepared_from": str(source), "kind": kind}, overwrite=overwrite,
+                              compress_level=config.png_compression, threads=config.write_threads)  # fmt: skip
         _write_overview(folder, data, config)
         report["timings"]["write"] = time.perf_counter() - t0
         report["timings"]["total"] = time.perf_counter() - t_start
@@ -94,6 +107,12 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return folder
+
+
+def _with_masks(data: PosedImages, masks: list[torch.Tensor]) -> PosedImages:
+    """``data`` with one (H, W) mask per view."""
+    return PosedImages([View(v.name, v.image, v.camera, m) for v, m in zip(data.views, masks)],
+                       data.points, data.point_colours, data.source, data.metadata)  # fmt: skip
 
 
 def _key_text(key: KeyColours) -> str:
@@ -111,8 +130,7 @@ def _import_dataset(source: Path, masks, report: dict) -> PosedImages:
     report["sfm"] = {"imported": True, "registered": len(data), "total": len(data), "registered_fraction": 1.0}
     if masks is not None:
         user = masks_from_folder([v.name for v in data.views], [(v.camera.width, v.camera.height) for v in data.views], masks)
-        data = PosedImages([View(v.name, v.image, v.camera, m) for v, m in zip(data.views, user)],
-                           data.points, data.point_colours, data.source, data.metadata)  # fmt: skip
+        data = _with_masks(data, user)
     return data
 
 
@@ -129,37 +147,33 @@ def _frames_to_posed(source: Path, kind: str, work: Path, config: PrepareConfig,
     if masks is not None:  # checked before the slow SfM
         user = masks_from_folder([f.name for f in chosen], [(f.image.shape[1], f.image.shape[0]) for f in chosen], masks)
     image_dir, load_dir = work / "frames", work / "frames_rgba"
-    for i, f in enumerate(chosen):
-        _write_uint8(image_dir / f"{f.name}.png", f.image)
-        if user is not None:  # the mask rides along as alpha, so loading undistorts it with the image
-            alpha = (user[i].numpy() * 255 + 0.5).astype(np.uint8)[..., None]
-            _write_uint8(load_dir / f"{f.name}.png", np.concatenate([f.image, alpha], 2))
+    writes = [(image_dir / f"{f.name}.png", f.image) for f in chosen]
+    if user is not None:  # the mask rides along as alpha, so loading undistorts it with the image
+        writes += [(load_dir / f"{f.name}.png", np.concatenate([f.image, (m.numpy() * 255 + 0.5).astype(np.uint8)[..., None]], 2))
+                   for f, m in zip(chosen, user)]  # fmt: skip
+    write_images(writes, config.png_compression, config.write_threads)
+    del writes
     report["timings"]["frames"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     names = [f"{f.name}.png" for f in chosen]
     sfm = run_sfm(image_dir, names, work / "sfm", config, video=kind == "video", show_progress=show_progress)
-    report["timings"]["sfm"] = time.perf_counter() - t0
     report["sfm"] = {"registered": len(sfm.registered), "total": len(names), "registered_fraction": round(sfm.registered_fraction, 4),
                      "reprojection_error_px": round(sfm.reprojection_error, 4), "points": sfm.points,
                      "dropped": [Path(n).stem for n in sfm.dropped], "steps_s": sfm.timings}  # fmt: skip
     if sfm.registered_fraction < config.min_registered:
         raise SplatwearError(f"SfM registered only {len(sfm.registered)} of {len(names)} frames ({sfm.registered_fraction:.0%} < "
                              f"{config.min_registered:.0%}): film slower with more overlap, keep texture in view, light evenly")  # fmt: skip
-    return load_colmap(work / "sfm", images=load_dir if user is not None else image_dir)
-
-
-def _write_uint8(path: Path, image: np.ndarray) -> None:
-    import imageio.v3 as iio
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    iio.imwrite(path, image)
+    posed = load_colmap(work / "sfm", images=load_dir if user is not None else image_dir)
+    report["timings"]["sfm"] = time.perf_counter() - t0  # with reading the frames back undistorted
+    return posed
 
 
 # ---------------------------------------------------------------------- overview
 def _write_overview(folder: Path, data: PosedImages, config: PrepareConfig) -> None:
     masked = [v for v in data.views if v.mask is not None]
-    for i, v in enumerate(masked if len(masked) == len(data.views) else []):
-        write_image(folder / "masked" / f"{i:04d}.png", v.image * v.mask[..., None])
+    write_images(((folder / "masked" / f"{i:04d}.png", v.image * v.mask[..., None])
+                  for i, v in enumerate(masked if len(masked) == len(data.views) else [])),
+                 config.png_compression, config.write_threads)  # fmt: skip
     write_image(folder / "contact_sheet.png", torch.from_numpy(frames_contact_sheet(data.views, config.contact_sheet_frames)) / 255.0)
     write_image(folder / "camera_path.png", torch.from_numpy(camera_path_image(data.views)) / 255.0)
 

@@ -194,3 +194,40 @@ def test_sfm_registering_too_few_frames_is_an_error(tmp_path, monkeypatch):
     files, names, video = calls[0]
     assert files == names == [f"p{i:02d}.png" for i in range(20)] and video is False  # photos: one camera each
     assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out-prepare-*"))  # nothing half-written
+
+
+def test_colour_model_distances_match_plain_mahalanobis():
+    cv2 = pytest.importorskip("cv2")
+    from splatwear.capture.masks import _ColourModel, _quadratic_features
+
+    rng = np.random.default_rng(3)
+    samples = np.concatenate([rng.normal((40, 10, -5), (3, 2, 4), (400, 3)), rng.normal((70, -20, 30), (5, 1, 2), (400, 3))])
+    model = _ColourModel(samples, 2, cv2)
+    pixels = rng.normal((55, 0, 10), (20, 20, 20), (300, 3)).astype(np.float32)
+    plain = []
+    for mean in model.means:  # the clusters' covariances, recomputed from the samples nearest each mean
+        part = samples[np.linalg.norm(samples[:, None] - np.array(model.means)[None], axis=2).argmin(1) == len(plain)]
+        cov = np.cov(part.T) + np.eye(3)
+        diff = pixels - mean
+        plain.append(np.einsum("ni,ij,nj->n", diff, np.linalg.inv(cov), diff))
+    plain = np.array(plain)
+    features = _quadratic_features(pixels)
+    np.testing.assert_allclose(model.per_cluster(features), plain, rtol=1e-4, atol=1e-3)
+    np.testing.assert_allclose(model.distance(features), plain.min(0), rtol=1e-4, atol=1e-3)
+
+
+def test_write_images_in_threads_round_trip_at_any_compression(tmp_path):
+    from splatwear.capture.images import read_image, write_images
+
+    rng = np.random.default_rng(0)
+    ramp = np.add.outer(np.arange(128), np.arange(96))[..., None] + np.array([0, 40, 80])
+    smooth = ((ramp + rng.integers(0, 4, ramp.shape)) % 256).astype(np.uint8)
+    items = [(tmp_path / f"l{level}" / f"{i}.png", smooth) for level in (1, 9) for i in range(3)]
+    write_images(items[:3], compress_level=1, threads=2)
+    write_images(items[3:], compress_level=9, threads=1)
+    for path, image in items:
+        assert np.array_equal((read_image(path).numpy() * 255).round().astype(np.uint8), image)
+    assert (tmp_path / "l1" / "0.png").stat().st_size > (tmp_path / "l9" / "0.png").stat().st_size
+    (tmp_path / "not_a_folder").write_text("")
+    with pytest.raises(OSError):  # a failure in a worker thread reaches the caller
+        write_images([(tmp_path / "not_a_folder" / f"{i}.png", smooth) for i in range(2)], threads=2)
