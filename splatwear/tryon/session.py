@@ -603,7 +603,7 @@ class Session:
         method = self._method
         resolver = None if method in DRAW_ALL_METHODS else self._resolver(method)
         self._prepare_slot = (self._prepare_slot + 1) % _SLOTS  # round robin: never the slot of a frame still waiting
-        args = (poses, first, self._prepare_slot, resolver, self.camera, torch.get_num_threads())
+        args = (poses, first, self._prepare_slot, method, resolver, self.camera, torch.get_num_threads())
         if self.pipelined and first > 0:  # the first frame after a restart records the solver's graph here (docs/tryon.md)
             future = self._thread("sim").submit(self._prepare_job, *args)
         else:
@@ -613,9 +613,10 @@ class Session:
         self._prepared.append(prepared)
         return prepared
 
-    def _prepare_job(self, poses, first: int, slot: int, resolver, camera: Camera, torch_threads: int) -> "_Prefetched":
+    def _prepare_job(self, poses, first: int, slot: int, method: str, resolver, camera: Camera, torch_threads: int) -> "_Prefetched":
         """:meth:`prepare`'s work (on the sim thread when pipelined): the steps into slot ``slot``,
-        then the layers of the last one."""
+        then the layers of the last one (``method`` and ``resolver`` as at :meth:`prepare`: the
+        caller may switch the method before this runs)."""
         torch.set_num_threads(torch_threads)
         t0, c0 = time.perf_counter(), time.thread_time()
         for i, pose in enumerate(poses):
@@ -626,7 +627,6 @@ class Session:
             self._resolve_into(resolver, self._slot_vertices[slot], camera, slot)
             synchronize(self.device)
         t2, c2 = time.perf_counter(), time.thread_time()
-        method = self._method if resolver is None else resolver.method
         return _Prefetched(first + len(poses) - 1, slot, camera, method, 1e3 * (t1 - t0), 1e3 * (t2 - t1), 1e3 * (c1 - c0), 1e3 * (c2 - c1))
 
     def draw(self, prepared: PreparedFrame) -> Frame:
