@@ -211,6 +211,7 @@ class LayerResolver:
         if self.rig_refresh > 1:  # per group g: the views drawn (virtual v ≡ g mod rig_refresh, and the user view), the views kept
             self._redraw = [list(range(g, n_rig, self.rig_refresh)) + [n_rig] for g in range(self.rig_refresh)]
             self._redraw_ids = [torch.tensor(d, dtype=torch.int32, device=device) for d in self._redraw]
+            self._redraw_index = [ids.to(torch.int64) for ids in self._redraw_ids]  # index_fill_ takes int64: made once, not per frame
             self._kept_ids = [torch.tensor([v for v in range(n_rig) if v % self.rig_refresh != g], dtype=torch.int32, device=device) for g in range(self.rig_refresh)]
         self._all_ids = torch.arange(n_rig + 1, dtype=torch.int32, device=device)
         self._grown = torch.zeros_like(self._now) if self.grow_rings else None
@@ -349,7 +350,7 @@ class LayerResolver:
         if group is None:
             self._count.zero_()
         else:
-            self._count.index_fill_(0, drawn.to(torch.int64), 0)
+            self._count.index_fill_(0, self._redraw_index[group], 0)
         res = views.resolution
         run = res if self.device == "cpu" else 1  # pixels per thread
         wp.launch(self._kern.algorithm1_first_kernel, dim=(drawn.shape[0], res, res // run), inputs=inputs + tail + [wp.from_torch(drawn), run], device=self._wdev)
