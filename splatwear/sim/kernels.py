@@ -46,6 +46,14 @@ __all__ = [
 
 
 @wp.func
+def unwrapped(i: int) -> int:
+    """Index i ≥ 0 as it is, with the sign bit cleared: the CPU compiler then knows i ≥ 0 and
+    drops the negative-index wrap Warp generates for every array access (~10 % of a
+    distance sweep). Only for indices that are never negative (particle and constraint ids)."""
+    return i & 0x7FFFFFFF
+
+
+@wp.func
 def segment_param(p: wp.vec3, a: wp.vec3, b: wp.vec3) -> float:
     """t ∈ [0, 1] of the point of segment ab closest to p."""
     ab = b - a
@@ -136,8 +144,10 @@ class DistanceConstraint:
 def apply_distance(x: wp.array(dtype=wp.vec3), k: DistanceConstraint, d: wp.vec3, length: float, dlam: float):
     """Move constraint k's particles by Δλ along d = x_i − x_j: x_i += w_i Δλ d/|d|, x_j −= w_j Δλ d/|d|."""
     step = dlam / length
-    x[k.i] = x[k.i] + d * (k.wi * step)
-    x[k.j] = x[k.j] - d * (k.wj * step)
+    i = unwrapped(k.i)
+    j = unwrapped(k.j)
+    x[i] = x[i] + d * (k.wi * step)
+    x[j] = x[j] - d * (k.wj * step)
 
 
 @wp.kernel
@@ -158,9 +168,9 @@ def solve_distance(
     colour order (CPU, where a launch is a serial loop) — both give the same result because
     the constraints of one colour share no particle.
     """
-    c = wp.tid() + offset
+    c = unwrapped(wp.tid() + offset)
     k = constraints[c]
-    d = x[k.i] - x[k.j]
+    d = x[unwrapped(k.i)] - x[unwrapped(k.j)]
     length = wp.length(d)
     if length < 1.0e-9:
         return
@@ -177,8 +187,8 @@ def solve_distance_sweep(x: wp.array(dtype=wp.vec3), constraints: wp.array(dtype
     """:func:`solve_distance` for one iteration per substep (the default): λ starts at 0 and is
     never read back, so Δλ = −C / (w_i + w_j + α̃) — the same value bit for bit (−C − α̃·0 = −C)
     without the λ array or its branches (~5 % of a sweep on the CPU)."""
-    k = constraints[wp.tid() + offset]
-    d = x[k.i] - x[k.j]
+    k = constraints[unwrapped(wp.tid() + offset)]
+    d = x[unwrapped(k.i)] - x[unwrapped(k.j)]
     length = wp.length(d)
     if length < 1.0e-9:
         return
@@ -213,6 +223,8 @@ def solve_layer(
     projections ratcheting the cloth sideways.
     Only the outer particle moves (the inner garment acts as kinematic here), so particles are
     independent and the launch order does not matter. λ is clamped to pushes (λ ≥ 0).
+    The residual is ≥ 0, so a particle already ``thickness`` outside (with λ = 0) is done before
+    the substep-start terms are read: the same result, for most particles at less cost.
     Friction (:func:`friction`): the tangential motion of x relative to q over the substep is
     cancelled when below μ_s·Δn and otherwise reduced by μ_k·Δn, Δn the normal correction.
     """
@@ -220,18 +232,21 @@ def solve_layer(
     t = tri[k]
     if t[0] < 0:
         return
-    i = particles[k]
+    i = unwrapped(particles[k])
     if contact[i] != 0:
         return
     w = inv_mass[i]
     if w <= 0.0:
         return
+    ta = unwrapped(t[0])
+    tb = unwrapped(t[1])
+    tc = unwrapped(t[2])
     uv = bary[k]
     u = uv[0]
     vb = uv[1]
-    xa = x[t[0]]
-    xb = x[t[1]]
-    xc = x[t[2]]
+    xa = x[ta]
+    xb = x[tb]
+    xc = x[tc]
     q = xa * u + xb * vb + xc * (1.0 - u - vb)
     nn = wp.cross(xb - xa, xc - xa)
     nl = wp.length(nn)
@@ -239,19 +254,25 @@ def solve_layer(
         return
     n = nn / nl
     p = x[i]
-    pa = x_prev[t[0]]
-    pb = x_prev[t[1]]
-    pc = x_prev[t[2]]
+    gap = wp.dot(p - q, n) - thickness
+    lam0 = float(0.0)
+    if first_iteration == 0:
+        lam0 = lam[k]
+    if gap >= 0.0 and lam0 == 0.0:
+        # C = gap + (a residual ≥ 0) ≥ 0 and no push accumulated: λ stays 0, nothing moves —
+        # the usual case, decided without the substep-start terms below (~40 % of the launch)
+        lam[k] = 0.0
+        return
+    pa = x_prev[ta]
+    pb = x_prev[tb]
+    pc = x_prev[tc]
     q_prev = pa * u + pb * vb + pc * (1.0 - u - vb)
     pen_prev = float(0.0)
     nn_prev = wp.cross(pb - pa, pc - pa)
     npl = wp.length(nn_prev)
     if npl > 1.0e-12:
         pen_prev = wp.max(thickness - wp.dot(x_prev[i] - q_prev, nn_prev / npl), 0.0)
-    c_val = wp.dot(p - q, n) - thickness + wp.max(pen_prev - max_depenetration, 0.0)
-    lam0 = float(0.0)
-    if first_iteration == 0:
-        lam0 = lam[k]
+    c_val = gap + wp.max(pen_prev - max_depenetration, 0.0)
     dlam = (-c_val - alpha_tilde * lam0) / (w + alpha_tilde)
     lam_new = wp.max(lam0 + dlam, 0.0)
     dlam = lam_new - lam0
