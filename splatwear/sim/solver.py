@@ -78,7 +78,7 @@ class ClothSolver:
             self._fused_colours = not self._wp_device.is_cuda
         else:
             self._fused_colours = config.color_launches == "fused"
-        self._graph = None
+        self._graphs = [None, None]  # Warp graphs of the capsule set-up and of the rest of a frame (graph_capture)
         self._last_joints = None  # joints_end of the last step (its capsule ends are in _ends1)
         self._rollbacks = 0
         self.frame = 0
@@ -220,21 +220,38 @@ class ClothSolver:
         if self._last_joints is None:
             self._last_joints = torch.empty((self._num_joints, 3), dtype=torch.float32, device=self._ends1_t.device)
         self._last_joints.copy_(torch.as_tensor(joints_end))
-        self._frame_setup()
-        if self.config.graph_capture:
-            if self._graph is None:
-                with wp.ScopedCapture(device=self._wp_device, force_module_load=True) as capture:
-                    self._substeps()
-                self._graph = capture.graph
-            wp.capture_launch(self._graph)
-        else:
-            self._substeps()
-        self._finish_frame()
-        self._publish()
+        self._replay(0, self._capsule_setup)
+        if self._layer_enabled:
+            for mesh in self._meshes:  # outside the graphs: Mesh.refit is not captured
+                mesh.refit()
+        self._replay(1, self._frame_launches)
+        self._report_health()
         if self._wp_device.is_cuda:  # consumers read positions on torch's stream: it waits for Warp's
             wp.stream_from_torch(self._torch_device).wait_stream(self._wp_device.stream)
         self.frame += 1
         return self.positions
+
+    def _replay(self, slot: int, launches) -> None:
+        """Run ``launches`` (a method that only launches kernels on fixed buffers): recorded once
+        as Warp graph ``slot`` and replayed with ``config.graph_capture``, else launched directly."""
+        wp = self._wp
+        if not self.config.graph_capture:
+            launches()
+            return
+        if self._graphs[slot] is None:
+            with wp.ScopedCapture(device=self._wp_device, force_module_load=True) as capture:
+                launches()
+            self._graphs[slot] = capture.graph
+        wp.capture_launch(self._graphs[slot])
+
+    def _frame_launches(self) -> None:
+        """Everything of a frame after the capsule set-up and the mesh refit: the layer query,
+        the substeps, the health rule and the gather into :attr:`positions`."""
+        if self._layer_enabled:
+            self._query_layers()
+        self._substeps()
+        self._apply_health()
+        self._publish()
 
     def _publish(self) -> None:
         """Refresh :attr:`positions` from the internal state."""
@@ -242,7 +259,8 @@ class ClothSolver:
         wp.launch(K.gather_positions, dim=self.num_particles, inputs=[self._x, self._to_internal], outputs=[self._out], device=self._wp_device)
 
     # ------------------------------------------------------------------ per frame
-    def _frame_setup(self) -> None:
+    def _capsule_setup(self) -> None:
+        """The frame's capsule axes at every substep boundary and each particle's candidate capsules."""
         wp, K = self._wp, self._kernels
         cfg = self.config
         wp.launch(K.interpolate_capsule_axes, dim=self._axes_sub.shape, inputs=[self._ends0, self._ends1], outputs=[self._axes_sub], device=self._wp_device)
@@ -259,13 +277,10 @@ class ClothSolver:
             outputs=[self._cand, self._cand_dist, self._cand_count],
             device=self._wp_device,
         )
-        if self._layer_enabled:
-            self._query_layers()
 
     def _query_layers(self) -> None:
+        """Each outer particle's nearest inner triangle (the inner meshes refit beforehand)."""
         wp, K = self._wp, self._kernels
-        for mesh in self._meshes:
-            mesh.refit()
         wp.launch(
             K.query_layer_triangles,
             dim=len(self._layer_tri),
@@ -314,7 +329,7 @@ class ClothSolver:
         self._poll_reports(wait=True)
         return self._rollbacks
 
-    def _finish_frame(self) -> None:
+    def _apply_health(self) -> None:
         """Health check of the frame just simulated, on the device (:func:`apply_health`).
 
         A non-finite position (flag 2) restores the last good positions. A runaway speed (flag 1)
@@ -329,6 +344,11 @@ class ClothSolver:
         dev = self._wp_device
         wp.launch(K.apply_health, dim=self.num_particles, inputs=[self._bad, self._rolled_back_flag, self._x, self._x_good, self._v], device=dev)
         wp.launch(K.close_health, dim=1, inputs=[self._bad, self._rolled_back_flag, self._report], device=dev)
+
+    def _report_health(self) -> None:
+        """The host's side of :meth:`_apply_health`: read the frame's report (CPU) or queue its copy (CUDA)."""
+        wp = self._wp
+        dev = self._wp_device
         if not dev.is_cuda:
             self._record_report(self.frame, self._report.numpy())
             return
