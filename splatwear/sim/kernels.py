@@ -341,7 +341,7 @@ def collide_capsules(
     touched = int(0)
     if w > 0.0:
         for k in range(candidate_count[i]):
-            c = candidates[i * max_candidates + k]
+            c = unwrapped(candidates[i * max_candidates + k])
             now = axes_now[c]
             a1 = now.a
             ab1 = now.ab
