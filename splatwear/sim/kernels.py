@@ -9,6 +9,7 @@ are fused into the previous substep's ``collide_capsules``)::
     predict            x_prev ← x;  v ← (v + g h)·damp;  x ← x + v h
     solve_distance     XPBD distance constraints (stretch edges and bending pairs), colour order
     solve_layer        one-sided layer springs: outer particle ≥ thickness outside its inner triangle
+                       (solve_layer_sweep: the same without λ, for one iteration per substep)
     collide_capsules   capsule push-out + static/kinetic friction, then v ← (x − x_prev)/h, NaN
                        check, and the next substep's predict
 
@@ -30,6 +31,7 @@ __all__ = [
     "solve_distance",
     "solve_distance_sweep",
     "solve_layer",
+    "solve_layer_sweep",
     "collide_capsules",
     "CapsuleAxis",
     "interpolate_capsule_axes",
@@ -195,6 +197,93 @@ def solve_distance_sweep(x: wp.array(dtype=wp.vec3), constraints: wp.array(dtype
     apply_distance(x, k, d, length, -(length - k.rest) * k.inv_wsum)
 
 
+@wp.func
+def layer_spring(
+    k: int,
+    x: wp.array(dtype=wp.vec3),
+    x_prev: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=float),
+    particles: wp.array(dtype=int),
+    tri: wp.array(dtype=wp.vec3i),
+    bary: wp.array(dtype=wp.vec2),
+    contact: wp.array(dtype=int),
+    mu_static: wp.array(dtype=float),
+    mu_kinetic: wp.array(dtype=float),
+    thickness: float,
+    max_depenetration: float,
+    alpha_tilde: float,
+    lam0: float,
+) -> float:
+    """One-sided layer spring of outer particle k against its inner triangle (a, b, c).
+
+    q = u a + v b + (1 − u − v) c (barycentrics from the frame's nearest-triangle query),
+    n = normalize((b − a) × (c − a)) (outward winding), C = (x − q)·n − thickness ≥ 0.
+    Penetration that existed at the substep's start (the same C at x_prev) is removed at most
+    ``max_depenetration`` per substep, as for capsules: C ≥ −max(pen_prev − max_depenetration, 0).
+    A particle that a capsule pushed in the previous substep (``contact``) gets no layer spring:
+    where layers are pinched between body capsules (an armpit) the body wins, instead of the two
+    projections ratcheting the cloth sideways.
+    Only the outer particle moves (the inner garment acts as kinematic here), so particles are
+    independent and the launch order does not matter. λ is clamped to pushes (λ ≥ 0).
+    The residual is ≥ 0, so a particle already ``thickness`` outside (with λ = 0) is done before
+    the substep-start terms are read: the same result, for most particles at less cost.
+    Friction (:func:`friction`): the tangential motion of x relative to q over the substep is
+    cancelled when below μ_s·Δn and otherwise reduced by μ_k·Δn, Δn the normal correction.
+    Spring k with λ accumulated so far ``lam0``: moves its particle's x and returns the new λ,
+    or −1 when the spring is inactive (no triangle, capsule contact, pinned, degenerate
+    triangle: λ is left as it is).
+    """
+    t = tri[k]
+    if t[0] < 0:
+        return -1.0
+    i = unwrapped(particles[k])
+    if contact[i] != 0:
+        return -1.0
+    w = inv_mass[i]
+    if w <= 0.0:
+        return -1.0
+    ta = unwrapped(t[0])
+    tb = unwrapped(t[1])
+    tc = unwrapped(t[2])
+    uv = bary[k]
+    u = uv[0]
+    vb = uv[1]
+    xa = x[ta]
+    xb = x[tb]
+    xc = x[tc]
+    q = xa * u + xb * vb + xc * (1.0 - u - vb)
+    nn = wp.cross(xb - xa, xc - xa)
+    nl = wp.length(nn)
+    if nl < 1.0e-12:
+        return -1.0
+    n = nn / nl
+    p = x[i]
+    gap = wp.dot(p - q, n) - thickness
+    if gap >= 0.0 and lam0 == 0.0:
+        # C = gap + (a residual ≥ 0) ≥ 0 and no push accumulated: λ stays 0, nothing moves —
+        # the usual case, decided without the substep-start terms below (~40 % of the launch)
+        return 0.0
+    pa = x_prev[ta]
+    pb = x_prev[tb]
+    pc = x_prev[tc]
+    q_prev = pa * u + pb * vb + pc * (1.0 - u - vb)
+    pen_prev = float(0.0)
+    nn_prev = wp.cross(pb - pa, pc - pa)
+    npl = wp.length(nn_prev)
+    if npl > 1.0e-12:
+        pen_prev = wp.max(thickness - wp.dot(x_prev[i] - q_prev, nn_prev / npl), 0.0)
+    c_val = gap + wp.max(pen_prev - max_depenetration, 0.0)
+    dlam = (-c_val - alpha_tilde * lam0) / (w + alpha_tilde)
+    lam_new = wp.max(lam0 + dlam, 0.0)
+    dlam = lam_new - lam0
+    if dlam <= 0.0:
+        return lam_new
+    push = w * dlam
+    p = p + n * push
+    x[i] = friction(p, (p - x_prev[i]) - (q - q_prev), n, push, mu_static[i], mu_kinetic[i])
+    return lam_new
+
+
 @wp.kernel
 def solve_layer(
     x: wp.array(dtype=wp.vec3),
@@ -212,76 +301,35 @@ def solve_layer(
     lam: wp.array(dtype=float),
     first_iteration: int,
 ):
-    """One-sided layer spring of outer particle k against its inner triangle (a, b, c).
-
-    q = u a + v b + (1 − u − v) c (barycentrics from the frame's nearest-triangle query),
-    n = normalize((b − a) × (c − a)) (outward winding), C = (x − q)·n − thickness ≥ 0.
-    Penetration that existed at the substep's start (the same C at x_prev) is removed at most
-    ``max_depenetration`` per substep, as for capsules: C ≥ −max(pen_prev − max_depenetration, 0).
-    A particle that a capsule pushed in the previous substep (``contact``) gets no layer spring:
-    where layers are pinched between body capsules (an armpit) the body wins, instead of the two
-    projections ratcheting the cloth sideways.
-    Only the outer particle moves (the inner garment acts as kinematic here), so particles are
-    independent and the launch order does not matter. λ is clamped to pushes (λ ≥ 0).
-    The residual is ≥ 0, so a particle already ``thickness`` outside (with λ = 0) is done before
-    the substep-start terms are read: the same result, for most particles at less cost.
-    Friction (:func:`friction`): the tangential motion of x relative to q over the substep is
-    cancelled when below μ_s·Δn and otherwise reduced by μ_k·Δn, Δn the normal correction.
-    """
+    """:func:`layer_spring` of every outer particle k, λ accumulated in ``lam`` over the
+    iterations of a substep (``first_iteration`` = 1 starts it at 0)."""
     k = wp.tid()
-    t = tri[k]
-    if t[0] < 0:
-        return
-    i = unwrapped(particles[k])
-    if contact[i] != 0:
-        return
-    w = inv_mass[i]
-    if w <= 0.0:
-        return
-    ta = unwrapped(t[0])
-    tb = unwrapped(t[1])
-    tc = unwrapped(t[2])
-    uv = bary[k]
-    u = uv[0]
-    vb = uv[1]
-    xa = x[ta]
-    xb = x[tb]
-    xc = x[tc]
-    q = xa * u + xb * vb + xc * (1.0 - u - vb)
-    nn = wp.cross(xb - xa, xc - xa)
-    nl = wp.length(nn)
-    if nl < 1.0e-12:
-        return
-    n = nn / nl
-    p = x[i]
-    gap = wp.dot(p - q, n) - thickness
     lam0 = float(0.0)
     if first_iteration == 0:
         lam0 = lam[k]
-    if gap >= 0.0 and lam0 == 0.0:
-        # C = gap + (a residual ≥ 0) ≥ 0 and no push accumulated: λ stays 0, nothing moves —
-        # the usual case, decided without the substep-start terms below (~40 % of the launch)
-        lam[k] = 0.0
-        return
-    pa = x_prev[ta]
-    pb = x_prev[tb]
-    pc = x_prev[tc]
-    q_prev = pa * u + pb * vb + pc * (1.0 - u - vb)
-    pen_prev = float(0.0)
-    nn_prev = wp.cross(pb - pa, pc - pa)
-    npl = wp.length(nn_prev)
-    if npl > 1.0e-12:
-        pen_prev = wp.max(thickness - wp.dot(x_prev[i] - q_prev, nn_prev / npl), 0.0)
-    c_val = gap + wp.max(pen_prev - max_depenetration, 0.0)
-    dlam = (-c_val - alpha_tilde * lam0) / (w + alpha_tilde)
-    lam_new = wp.max(lam0 + dlam, 0.0)
-    dlam = lam_new - lam0
-    lam[k] = lam_new
-    if dlam <= 0.0:
-        return
-    push = w * dlam
-    p = p + n * push
-    x[i] = friction(p, (p - x_prev[i]) - (q - q_prev), n, push, mu_static[i], mu_kinetic[i])
+    lam_new = layer_spring(k, x, x_prev, inv_mass, particles, tri, bary, contact, mu_static, mu_kinetic, thickness, max_depenetration, alpha_tilde, lam0)
+    if lam_new != -1.0:  # −1: inactive, λ left as it is
+        lam[k] = lam_new
+
+
+@wp.kernel
+def solve_layer_sweep(
+    x: wp.array(dtype=wp.vec3),
+    x_prev: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=float),
+    particles: wp.array(dtype=int),
+    tri: wp.array(dtype=wp.vec3i),
+    bary: wp.array(dtype=wp.vec2),
+    contact: wp.array(dtype=int),
+    mu_static: wp.array(dtype=float),
+    mu_kinetic: wp.array(dtype=float),
+    thickness: float,
+    max_depenetration: float,
+    alpha_tilde: float,
+):
+    """:func:`solve_layer` for one iteration per substep (the default): λ starts at 0 and is
+    never read back, so no λ array (the same positions bit for bit)."""
+    layer_spring(wp.tid(), x, x_prev, inv_mass, particles, tri, bary, contact, mu_static, mu_kinetic, thickness, max_depenetration, alpha_tilde, 0.0)
 
 
 @wp.kernel

@@ -78,7 +78,7 @@ class ClothSolver:
             self._fused_colours = not self._wp_device.is_cuda
         else:
             self._fused_colours = config.color_launches == "fused"
-        self._graphs = [None, None]  # Warp graphs of the capsule set-up and of the rest of a frame (graph_capture)
+        self._graph = None  # the Warp graph of a frame's launches (graph_capture)
         self._last_joints = None  # joints_end of the last step (its capsule ends are in _ends1)
         self._rollbacks = 0
         self.frame = 0
@@ -220,33 +220,33 @@ class ClothSolver:
         if self._last_joints is None:
             self._last_joints = torch.empty((self._num_joints, 3), dtype=torch.float32, device=self._ends1_t.device)
         self._last_joints.copy_(torch.as_tensor(joints_end))
-        self._replay(0, self._capsule_setup)
         if self._layer_enabled:
-            for mesh in self._meshes:  # outside the graphs: Mesh.refit is not captured
+            for mesh in self._meshes:  # outside the graph (Mesh.refit is not captured); the frame-start positions
                 mesh.refit()
-        self._replay(1, self._frame_launches)
+        self._replay(self._frame_launches)
         self._report_health()
         if self._wp_device.is_cuda:  # consumers read positions on torch's stream: it waits for Warp's
             wp.stream_from_torch(self._torch_device).wait_stream(self._wp_device.stream)
         self.frame += 1
         return self.positions
 
-    def _replay(self, slot: int, launches) -> None:
+    def _replay(self, launches) -> None:
         """Run ``launches`` (a method that only launches kernels on fixed buffers): recorded once
-        as Warp graph ``slot`` and replayed with ``config.graph_capture``, else launched directly."""
+        as a Warp graph and replayed with ``config.graph_capture``, else launched directly."""
         wp = self._wp
         if not self.config.graph_capture:
             launches()
             return
-        if self._graphs[slot] is None:
+        if self._graph is None:
             with wp.ScopedCapture(device=self._wp_device, force_module_load=True) as capture:
                 launches()
-            self._graphs[slot] = capture.graph
-        wp.capture_launch(self._graphs[slot])
+            self._graph = capture.graph
+        wp.capture_launch(self._graph)
 
     def _frame_launches(self) -> None:
-        """Everything of a frame after the capsule set-up and the mesh refit: the layer query,
-        the substeps, the health rule and the gather into :attr:`positions`."""
+        """Every launch of a frame after the mesh refit: capsule set-up, layer query, the
+        substeps, the health rule and the gather into :attr:`positions`."""
+        self._capsule_setup()
         if self._layer_enabled:
             self._query_layers()
         self._substeps()
@@ -307,13 +307,12 @@ class ClothSolver:
                     else:
                         wp.launch(K.solve_distance, dim=stop - start, inputs=[self._x, self._constraints, self._lam, first, start], device=dev)
                 if self._layer_enabled:
-                    wp.launch(
-                        K.solve_layer,
-                        dim=len(self._layer_tri),
-                        inputs=[self._x, self._x_prev, self._inv_mass, self._layer_particles, self._layer_tri, self._layer_bary,
-                                self._contact, self._mu_s, self._mu_k, cfg.layer_thickness, cfg.max_depenetration, layer_alpha, self._layer_lam, first],
-                        device=dev,
-                    )
+                    springs = [self._x, self._x_prev, self._inv_mass, self._layer_particles, self._layer_tri, self._layer_bary,
+                               self._contact, self._mu_s, self._mu_k, cfg.layer_thickness, cfg.max_depenetration, layer_alpha]
+                    if cfg.iterations == 1:  # λ starts at 0 and is never read back
+                        wp.launch(K.solve_layer_sweep, dim=len(self._layer_tri), inputs=springs, device=dev)
+                    else:
+                        wp.launch(K.solve_layer, dim=len(self._layer_tri), inputs=[*springs, self._layer_lam, first], device=dev)
             wp.launch(
                 K.collide_capsules,
                 dim=self.num_particles,

@@ -291,6 +291,14 @@ def test_layer_projection_matches_reference(device):
     np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
     np.testing.assert_allclose(lw.numpy(), lam_ref, atol=1e-4, rtol=1e-3)
     assert np.abs(x_ref - x).max() > 1e-3
+    # One sweep without λ (solve_layer_sweep) moves the particles as the first λ sweep does, bit for bit.
+    xs, xl = _v3(x, device), _v3(x, device)
+    wp.launch(K.solve_layer_sweep, dim=len(outer), inputs=[xs, *args[:-1]], device=device)
+    wp.launch(K.solve_layer, dim=len(outer), inputs=[xl, *args[:-1], _f32(np.full(len(outer), 7.0), device), 1], device=device)
+    np.testing.assert_array_equal(xs.numpy(), xl.numpy())
+    x_one, _ = ref.solve_layer(x, x_prev, inv_mass, outer, tri, bary, contact, mu_s, mu_k, 0.004, 0.002, 0.3, np.zeros(len(outer)), 1)
+    np.testing.assert_allclose(xs.numpy(), x_one, atol=ATOL)
+    assert (np.abs(x_one - x).max(axis=1) > 0).sum() >= 5  # several springs pushed
 
 
 def test_layer_signed_distance_matches_brute_force(device):
