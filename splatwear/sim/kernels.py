@@ -522,15 +522,15 @@ def block_capsule_candidates(
     b = wp.tid()
     start = b * block_size
     stop = wp.min(start + block_size, x.shape[0])
-    lo = x[block_order[start]]
+    lo = x[unwrapped(block_order[start])]
     hi = lo
     for t in range(start + 1, stop):
-        lo = wp.min(lo, x[block_order[t]])
-        hi = wp.max(hi, x[block_order[t]])
+        lo = wp.min(lo, x[unwrapped(block_order[t])])
+        hi = wp.max(hi, x[unwrapped(block_order[t])])
     centre = (lo + hi) * 0.5
     r2 = float(0.0)
     for t in range(start, stop):
-        off = x[block_order[t]] - centre
+        off = x[unwrapped(block_order[t])] - centre
         r2 = wp.max(r2, wp.dot(off, off))
     radius = wp.sqrt(r2)
     num_capsules = radius_a.shape[0]
@@ -578,7 +578,7 @@ def find_capsule_candidates(
     particle i = ``block_order[t]`` of block t / B and tries only that block's capsules
     (:func:`block_capsule_candidates`). Substeps only test the candidates."""
     t = wp.tid()
-    i = block_order[t]
+    i = unwrapped(block_order[t])
     p = x[i]
     kmax = max_candidates
     row = i * kmax
@@ -586,7 +586,7 @@ def find_capsule_candidates(
     block_row = b * radius_a.shape[0]
     count = int(0)
     for n in range(block_count[b]):
-        c = block_capsules[block_row + n]
+        c = unwrapped(block_capsules[block_row + n])
         limit = margin + slack[c]
         d = capsule_surface_distance(p, mid[2 * c], mid[2 * c + 1], radius_a[c], radius_b[c])
         if d < limit:
