@@ -151,3 +151,22 @@ def test_two_iterations_use_the_lambda_sweeps():
         assert solver.rollbacks == 0 and torch.isfinite(solver.positions).all()
         stretch.append(solver.stretch())
     assert stretch[1] <= stretch[0] * 1.05
+
+
+def test_positions_match_the_recorded_run_bit_for_bit():
+    """The solver's CPU arithmetic is pinned: three sleeves on a bobbing tapered arm (contacts,
+    starting penetration, two layers of springs), 16 frames, give exactly the positions recorded
+    by the solver before the issue-17 speed-ups (``tests/data/sim/make_solver_golden.py``)."""
+    import sys
+    from pathlib import Path
+
+    data = Path(__file__).resolve().parents[1] / "data" / "sim"
+    sys.path.insert(0, str(data))
+    from make_solver_golden import run
+
+    golden = np.load(data / "solver_golden.npz")
+    garments = [(golden[f"vertices{g}"], golden[f"triangles{g}"], {}) for g in range(3)]
+    positions = run(garments, torch.from_numpy(golden["joints"]))
+    rest = np.concatenate([g[0] for g in garments])
+    assert np.abs(golden["positions"] - rest).max() > 0.01  # the run moved the cloth
+    np.testing.assert_array_equal(positions, golden["positions"])
