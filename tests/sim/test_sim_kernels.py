@@ -388,3 +388,10 @@ def test_health_matches_reference(device, flag, rolled_back):
     for got, want in ((xw, x_ref), (gw, good_ref), (vw, v_ref)):
         np.testing.assert_allclose(got.numpy(), want, atol=ATOL)
     assert tuple(report.numpy()) == report_ref and int(rb.numpy()[0]) == rb_ref and int(bad.numpy()[0]) == 0
+
+
+def test_kernels_compile_for_cuda(tmp_path):
+    """The CUDA path of the one kernel source compiles (ahead of time, sm_90 PTX via Warp's NVRTC),
+    so machines without a GPU still check it."""
+    artifacts = wp.compile_aot_module(K, arch=90, module_dir=tmp_path, use_ptx=True)
+    assert artifacts and all(p.is_file() and p.stat().st_size > 0 for p in artifacts)
