@@ -4,9 +4,10 @@ Maths (Sumner & Popović 2004, paper §3.3). For a triangle (x0, x1, x2) with e1
 e2 = x2 − x0 and n = e1 × e2, the implicit tetrahedron's fourth edge is n / √|n|, and the
 frame matrix has the columns D = [e1, e2, n/√|n|]. The deformation gradient is
 F = D · D_rest⁻¹; it maps every triangle edge exactly and scales the normal direction by the
-square root of the area change. R = U Vᵀ from the SVD F = U Σ Vᵀ is the polar rotation
-(Warp's ``svd3`` returns rotations U, V and puts a reflection's sign on the smallest singular
-value, so R is proper; the kernel still flips that axis should det(R) come out negative).
+square root of the area change. R = U Vᵀ from the SVD F = U Σ Vᵀ is the polar rotation; det F > 0
+for every non-degenerate triangle (det D = |n|^{3/2}), where the scaled Newton iteration finds R
+at a fraction of ``svd3``'s cost (see :func:`polar_rotation`; the SVD stays as the fallback, and
+flips the smallest singular value's axis should det(U Vᵀ) come out negative).
 
 Per Gaussian i on triangle t with anchor vertex a and rest offset r:
 mean = x_a + F_t r, covariance = (F_t M_i)(F_t M_i)ᵀ with M_i = R(q_i) S_i its rest
@@ -21,6 +22,7 @@ import warp as wp
 __all__ = [
     "tet_frame",
     "polar_rotation",
+    "polar_rotation_svd",
     "mark_triangles_kernel",
     "triangle_gradients_kernel",
     "skin_gaussians_kernel",
@@ -41,9 +43,13 @@ def tet_frame(x0: wp.vec3, x1: wp.vec3, x2: wp.vec3) -> wp.mat33:
     return wp.matrix_from_cols(e1, e2, n)
 
 
+_POLAR_ITERATIONS = wp.constant(12)  # scaled Newton steps before the SVD fallback (well-shaped F: 3–5)
+_POLAR_TOLERANCE = wp.constant(1.0e-5)  # max |X_{k+1} − X_k| entry at which X_{k+1} is taken (error ≈ its square)
+
+
 @wp.func
-def polar_rotation(f: wp.mat33) -> wp.mat33:
-    """The rotation R = U Vᵀ closest to ``f``, with det R = +1."""
+def polar_rotation_svd(f: wp.mat33) -> wp.mat33:
+    """R = U Vᵀ from ``svd3``, with the smallest singular value's axis flipped where det R < 0."""
     u = wp.mat33()
     sigma = wp.vec3()
     v = wp.mat33()
@@ -54,6 +60,37 @@ def polar_rotation(f: wp.mat33) -> wp.mat33:
         u = wp.matrix_from_cols(u[:, 0], u[:, 1], -u[:, 2])
         r = u * wp.transpose(v)
     return r
+
+
+@wp.func
+def polar_rotation(f: wp.mat33) -> wp.mat33:
+    """The rotation R closest to ``f``, with det R = +1.
+
+    For det f > 0 (every non-degenerate triangle's F) by the scaled Newton iteration
+    X ← ½(γX + γ⁻¹X⁻ᵀ), γ = det(X)^(−1/3), which converges quadratically to the orthogonal polar
+    factor U Vᵀ (proper, since det f > 0); X⁻ᵀ has the columns (x₁×x₂, x₂×x₀, x₀×x₁)/det X.
+    Otherwise, or when it has not converged after ``_POLAR_ITERATIONS`` steps, by the SVD
+    (:func:`polar_rotation_svd`)."""
+    x = f
+    for _ in range(_POLAR_ITERATIONS):
+        x0 = wp.vec3(x[0, 0], x[1, 0], x[2, 0])
+        x1 = wp.vec3(x[0, 1], x[1, 1], x[2, 1])
+        x2 = wp.vec3(x[0, 2], x[1, 2], x[2, 2])
+        c0 = wp.cross(x1, x2)
+        det = wp.dot(x0, c0)
+        if not (det > 0.0):  # also NaN
+            break
+        g = wp.pow(det, -1.0 / 3.0)
+        step = 0.5 * (g * x + wp.matrix_from_cols(c0, wp.cross(x2, x0), wp.cross(x0, x1)) * (1.0 / (g * det)))
+        d = step - x
+        change = float(0.0)
+        for i in range(3):
+            for j in range(3):
+                change = wp.max(change, wp.abs(d[i, j]))
+        x = step
+        if change < _POLAR_TOLERANCE:
+            return x
+    return polar_rotation_svd(f)
 
 
 @wp.kernel

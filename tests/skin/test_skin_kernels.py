@@ -6,7 +6,7 @@ import warp as wp
 from splatwear.garment import Binding
 from splatwear.skin import GaussianSkinner, TriangleGradients, closest_triangles
 from splatwear.skin import reference
-from splatwear.skin.kernels import polar_rotation
+from splatwear.skin.kernels import polar_rotation, polar_rotation_svd
 from splatwear.splat import GaussianSet
 
 
@@ -93,6 +93,38 @@ def test_polar_rotation_is_proper_even_for_reflections(device):
     fix[:, 2] = torch.sign(torch.linalg.det(u @ vh))
     # the pure reflection (row 0) has three equal singular values: its nearest rotation is not unique
     assert torch.allclose(r[1:], (u @ torch.diag_embed(fix) @ vh)[1:], atol=1e-4)
+
+
+@wp.kernel
+def _polar_both_kernel(a: wp.array(dtype=wp.mat33), newton: wp.array(dtype=wp.mat33), svd: wp.array(dtype=wp.mat33)):
+    i = wp.tid()
+    newton[i] = polar_rotation(a[i])
+    svd[i] = polar_rotation_svd(a[i])
+
+
+def test_polar_rotation_newton_matches_svd(device):
+    """det F > 0 takes the Newton path: the same rotation as the SVD (and the float64 reference)
+    for cloth-like F (rotation × mild stretch and shear), random F and badly conditioned F."""
+    g = torch.Generator().manual_seed(5)
+    n = 300
+    rot = torch.linalg.qr(torch.randn(n, 3, 3, generator=g, dtype=torch.float64))[0]
+    rot = rot * torch.sign(torch.linalg.det(rot))[:, None, None]
+    stretch = torch.eye(3, dtype=torch.float64) + 0.2 * torch.randn(n, 3, 3, generator=g, dtype=torch.float64)
+    a = rot @ stretch
+    a[100:200] = torch.randn(100, 3, 3, generator=g, dtype=torch.float64)
+    a[200:] = rot[200:] @ torch.diag_embed(10.0 ** (-3.0 * torch.rand(100, 3, generator=g, dtype=torch.float64)))  # σ from 1e-3 to 1
+    a = a * torch.sign(torch.linalg.det(a))[:, None, None]  # det > 0 (flipping all 9 entries flips the sign)
+    a32 = a.float().to(device).contiguous()
+    newton, svd = torch.zeros_like(a32), torch.zeros_like(a32)
+    wp.launch(_polar_both_kernel, dim=n, inputs=[wp.from_torch(a32, dtype=wp.mat33)],
+              outputs=[wp.from_torch(newton, dtype=wp.mat33), wp.from_torch(svd, dtype=wp.mat33)],
+              device="cpu" if device == "cpu" else "cuda:0")  # fmt: skip
+    wp.synchronize()
+    u, _, vh = torch.linalg.svd(a)
+    exact = u @ vh
+    assert torch.allclose(torch.linalg.det(exact), torch.ones(n, dtype=torch.float64))
+    assert (newton.cpu().double() - exact).abs().max() < 2e-5
+    assert (newton.cpu().double() - svd.cpu().double()).abs().max() < 2e-5
 
 
 def test_closest_triangles_match_brute_force(device):
