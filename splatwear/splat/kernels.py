@@ -471,6 +471,17 @@ def composite_tiles(
     y0 = (tile / tiles_x) * tile_size
     x1 = wp.min(x0 + tile_size, width)
     y1 = wp.min(y0 + tile_size, height)
+    if tile_start[tile] == tile_end[tile]:  # no Gaussian: the background, without the running sums
+        for row in range(y0, y1):
+            for col in range(x0, x1):
+                out_rgb[row, col] = background
+                out_alpha[row, col] = 0.0
+                out_final_t[row, col] = 1.0
+                out_depth[row, col] = 0.0
+                out_last_slot[row, col] = wp.int32(-1)
+                out_dominant[row, col] = wp.int64(-1)
+                out_last_id[row, col] = wp.int64(-1)
+        return
     power_max = 0.5 * extent_sigma * extent_sigma
     fresh = PixelState()
     fresh.rgb = wp.vec3(0.0, 0.0, 0.0)
