@@ -141,20 +141,29 @@ def skin_gaussians_kernel(
     tri_f: wp.array(dtype=wp.mat33),
     tri_r: wp.array(dtype=wp.mat33),
     with_rotations: wp.int32,
+    with_view_dirs: wp.int32,
+    camera_centre: wp.vec3,
     out_means: wp.array(dtype=wp.vec3),
     out_covars: wp.array(dtype=wp.mat33),
     out_rotations: wp.array(dtype=wp.mat33),
+    out_view_dirs: wp.array(dtype=wp.vec3),
 ):
-    """Output slot m holds Gaussian ids[m]: mean x_a + F r, covariance (F M)(F M)ᵀ, rotation R."""
+    """Output slot m holds Gaussian ids[m]: mean x_a + F r, covariance (F M)(F M)ᵀ, rotation R
+    and, when ``with_view_dirs`` (which needs the rotations), the rest-frame view direction
+    Rᵀ (mean − camera centre) as :func:`rest_view_dirs_kernel`."""
     m = wp.tid()
     i = ids[m]
     t = gaussian_triangle[i]
     f = tri_f[t]
-    out_means[m] = vertices[anchor[i]] + f * offset[i]
+    mean = vertices[anchor[i]] + f * offset[i]
+    out_means[m] = mean
     a = f * rest_sqrt_cov[i]
     out_covars[m] = a * wp.transpose(a)
     if with_rotations != 0:
-        out_rotations[m] = tri_r[t]
+        r = tri_r[t]
+        out_rotations[m] = r
+        if with_view_dirs != 0:
+            out_view_dirs[m] = wp.transpose(r) * (mean - camera_centre)
 
 
 @wp.kernel

@@ -179,19 +179,27 @@ class GaussianSkinner:
         """Ids (ascending) of the Gaussians bound to triangles where ``triangle_mask`` (F,) is true."""
         return torch.nonzero(triangle_mask.to(self.device)[self.triangle.long()]).squeeze(1)
 
-    def deform(self, vertices: torch.Tensor, mask=None, rotations: bool = True):
+    def deform(self, vertices: torch.Tensor, mask=None, rotations: bool = True, out=None, view_from=None):
         """Skin the selected Gaussians (see :meth:`select`) to the deformed ``vertices`` (V,3).
 
         Returns ``(means (M,3), covars (M,3,3), rotations (M,3,3) or None)``: row m belongs to
         Gaussian ``select(mask)[m]`` (kept as :attr:`selected` until the next call; a boolean
         mask costs one ``nonzero`` and no range check, an index list is range-checked). With a selection, F and R are computed only for the
-        triangles those Gaussians sit on; ``rotations=False`` also skips the SVDs (degree-0 SH
+        triangles those Gaussians sit on; ``rotations=False`` also skips the polar rotations (degree-0 SH
         needs no view rotation).
+
+        ``view_from`` (3,), a camera centre (needs ``rotations``): the same launch also writes the
+        rest-frame view directions that :meth:`rest_view_dirs` gives. ``out``: optional
+        ``(means, covars, view_dirs)`` float32 tensors of at least M rows on this device (e.g.
+        slices of a scene's buffers) to write instead of this skinner's own buffers; the returned
+        means and covars are then their first M rows.
         """
         wp = init_warp()
 
         from splatwear.skin.kernels import mark_triangles_kernel, skin_gaussians_kernel
 
+        if view_from is not None and not rotations:
+            raise SplatwearError("deform: view_from needs rotations=True (the view directions are rotated into the rest frame)")
         ids = self.selected = self.select(mask)
         m = ids.shape[0]
         wdevice, stream = warp_device(self.device), torch_stream(self.device)
@@ -205,6 +213,11 @@ class GaussianSkinner:
                 grads.stamp.zero_()
             current = self._stamp
         w = self._wp
+        targets = (w["means"], w["covars"], w["view_dirs"])
+        if out is not None:
+            targets = tuple(_out_rows(t, m, shape, self.device) for t, shape in zip(out, ((3,), (3, 3), (3,))))
+            targets = tuple(wp.from_torch(t, dtype=d) for t, d in zip(targets, (wp.vec3, wp.mat33, wp.vec3)))
+        centre = (0.0, 0.0, 0.0) if view_from is None else torch.as_tensor(view_from, dtype=torch.float32).reshape(3).tolist()
         wp_ids = wp.from_torch(ids, dtype=wp.int64)
         if current >= 0 and m:
             wp.launch(mark_triangles_kernel, dim=m, inputs=[wp_ids, w["triangle"], grads._wp["stamp"], current],
@@ -215,13 +228,15 @@ class GaussianSkinner:
                 skin_gaussians_kernel,
                 dim=m,
                 inputs=[wp_ids, w["triangle"], w["anchor"], w["offset"], w["rest_sqrt_cov"],
-                        wp.from_torch(vertices, dtype=wp.vec3), grads._wp["f"], grads._wp["r"], int(rotations)],  # fmt: skip
-                outputs=[w["means"], w["covars"], w["rotations"]],
+                        wp.from_torch(vertices, dtype=wp.vec3), grads._wp["f"], grads._wp["r"], int(rotations),
+                        int(view_from is not None), wp.vec3(*centre)],  # fmt: skip
+                outputs=[targets[0], targets[1], w["rotations"], targets[2]],
                 device=wdevice,
                 stream=stream,
             )
         self._count = m if rotations else -1
-        return self.means[:m], self.covars[:m], (self.rotations[:m] if rotations else None)
+        means, covars = (self.means, self.covars) if out is None else out[:2]
+        return means[:m], covars[:m], (self.rotations[:m] if rotations else None)
 
     def rest_view_dirs(self, camera_centre) -> torch.Tensor:
         """d_rest = Rᵀ (mean − camera centre) (M,3), not unit, for the Gaussians of the last
@@ -238,6 +253,15 @@ class GaussianSkinner:
             wp.launch(rest_view_dirs_kernel, dim=self._count, inputs=[w["means"], w["rotations"], wp.vec3(*centre)],
                       outputs=[w["view_dirs"]], device=warp_device(self.device), stream=torch_stream(self.device))  # fmt: skip
         return self.view_dirs[: self._count]
+
+
+def _out_rows(tensor, rows: int, shape: tuple, device) -> torch.Tensor:
+    """``tensor``[:rows], checked as an ``out`` buffer of :meth:`GaussianSkinner.deform`."""
+    if (not isinstance(tensor, torch.Tensor) or tensor.dtype != torch.float32 or tensor.device.type != device.type or (tensor.device.index or 0) != (device.index or 0)
+            or tuple(tensor.shape[1:]) != shape or tensor.shape[0] < rows or not tensor.is_contiguous()):
+        raise SplatwearError(f"deform: out buffers must be contiguous float32 ({rows}+, {', '.join(map(str, shape))}) tensors on {device}, "
+                             f"got {tuple(getattr(tensor, 'shape', ()))} {getattr(tensor, 'dtype', type(tensor).__name__)}")  # fmt: skip
+    return tensor[:rows]
 
 
 def deformation_gradients(rest_vertices, triangles, vertices) -> tuple[torch.Tensor, torch.Tensor]:

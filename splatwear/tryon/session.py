@@ -722,12 +722,9 @@ class Session:
         by_opacity = not naive and self._cull_by_opacity
         gather = not naive and not by_opacity
         for part, vsl, gsl in zip(self._parts, scene.vertex_slices, scene.gaussian_slices):
-            means, covars, _ = part.skinner.deform(skin_vertices[vsl], mask=gmask[gsl] if gather else None, rotations=rotations)
+            out = (self._means[offset:], self._covars[offset:], self._view_dirs[offset:])  # written in place
+            means, _, _ = part.skinner.deform(skin_vertices[vsl], mask=gmask[gsl] if gather else None, rotations=rotations, out=out, view_from=centre)
             m = means.shape[0]
-            self._means[offset : offset + m] = means
-            self._covars[offset : offset + m] = covars
-            if rotations:
-                self._view_dirs[offset : offset + m] = part.skinner.rest_view_dirs(centre)
             if gather:
                 ids_parts.append(part.skinner.selected + gsl.start)
             offset += m

@@ -192,3 +192,32 @@ def test_time_skinning_reports_medians():
     result = time_skinning(num_gaussians=2000, num_triangles=200, repeats=2)
     assert result["gaussians"] == 2000 and 150 <= result["triangles"] <= 250
     assert result["all_ms"] > 0 and result["subset_ms"] > 0 and result["all_without_rotations_thread_cpu_ms"] > 0 and 0 < result["subset_gaussians"] < 2000
+
+
+def test_deform_into_caller_buffers_with_view_dirs(scene, device):
+    """``out`` rows and ``view_from`` give what the skinner's own buffers and rest_view_dirs give."""
+    import pytest
+
+    from splatwear.errors import SplatwearError
+
+    vertices, triangles, gaussians, binding = scene
+    g = torch.Generator().manual_seed(8)
+    deformed = (vertices + 0.02 * torch.randn(vertices.shape, generator=g)).to(device)
+    mask = (torch.rand(len(gaussians), generator=g) < 0.5).to(device)
+    centre = [0.3, 1.2, 2.5]
+    plain = GaussianSkinner(vertices, triangles, binding, gaussians, device)
+    means_ref, covars_ref, _ = (x.clone() for x in plain.deform(deformed, mask))
+    dirs_ref = plain.rest_view_dirs(centre).clone()
+    m = means_ref.shape[0]
+    big = len(gaussians) + 7
+    out = (torch.full((big, 3), 9.0, device=device), torch.full((big, 3, 3), 9.0, device=device), torch.full((big, 3), 9.0, device=device))
+    skinner = GaussianSkinner(vertices, triangles, binding, gaussians, device)
+    means, covars, rots = skinner.deform(deformed, mask, out=(out[0][5:], out[1][5:], out[2][5:]), view_from=centre)
+    assert means.data_ptr() == out[0][5:].data_ptr() and torch.equal(means, means_ref) and torch.equal(covars, covars_ref)
+    assert torch.allclose(out[2][5 : 5 + m], dirs_ref, atol=1e-6)
+    assert (out[0][:5] == 9.0).all() and (out[0][5 + m :] == 9.0).all()  # rows outside untouched
+    assert (skinner.means == 0).all()  # its own buffers unused
+    with pytest.raises(SplatwearError, match="view_from needs rotations"):
+        skinner.deform(deformed, mask, rotations=False, view_from=centre)
+    with pytest.raises(SplatwearError, match="out buffers"):
+        skinner.deform(deformed, mask, out=(out[0][:2], out[1], out[2]))
