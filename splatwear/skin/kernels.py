@@ -43,7 +43,7 @@ def tet_frame(x0: wp.vec3, x1: wp.vec3, x2: wp.vec3) -> wp.mat33:
     return wp.matrix_from_cols(e1, e2, n)
 
 
-_POLAR_ITERATIONS = wp.constant(12)  # scaled Newton steps before the SVD fallback (well-shaped F: 3–5)
+_POLAR_ITERATIONS = wp.constant(12)  # scaled Newton steps before the SVD fallback (a walk's triangles: 1–4)
 _POLAR_TOLERANCE = wp.constant(1.0e-5)  # max |X_{k+1} − X_k| entry at which X_{k+1} is taken (error ≈ its square)
 
 
