@@ -149,6 +149,7 @@ class LayerConfig:
     rig_proximity: float = 0.08  # m, ours: the rig's virtual views draw only garment triangles and body triangles with a vertex within about
     # this of a garment vertex (cells of this size, 27-neighbourhood; the user view draws everything; 0 = every triangle); docs/layers.md
     rig_refresh: int = 4  # ours: the virtual views are redrawn in turn, 1/this of them per frame (all after reset()); the others keep their last keys
+    skip_always_visible: bool = False  # ours: no view draws the always-visible triangles (shown anyway); they seed the growth ring instead; docs/layers.md
     levelset_offsets: tuple[float, ...] = (0.004, 0.012)  # m per garment layer (inner → outer): levelset_inside (Fig. 8 A)
     levelset_offsets_exact: tuple[float, ...] = (0.004, 0.020)  # m per garment layer: levelset_exact (Fig. 8 B)
 

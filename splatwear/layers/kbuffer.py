@@ -87,6 +87,9 @@ class KLayerRasterizer:
             self._keys = torch.empty(shape, dtype=torch.int64, device=self.device)
             self._keys_wp = self._wp.from_torch(self._keys, dtype=self._wp.uint64)
             self._flat_wp = self._wp.from_torch(self._keys.view(-1), dtype=self._wp.uint64)
+            tiles = -(-resolution // self._kernels.TILE_WIDTH)
+            self._touched = torch.zeros((views, resolution, tiles), dtype=torch.uint8, device=self.device)
+            self._touched_wp = self._wp.from_torch(self._touched)
         if self._proj_buffers is None or self._proj_buffers[0].shape != (views, vertices):
             sx = torch.empty((views, vertices), dtype=torch.int64, device=self.device)
             sy = torch.empty_like(sx)
@@ -100,6 +103,13 @@ class KLayerRasterizer:
         """The last :meth:`rasterize` output as a Warp (V, k, R, R) uint64 array (shared memory;
         None before the first call)."""
         return self._keys_wp
+
+    @property
+    def touched_warp(self):
+        """Warp (V, R, ⌈R / TILE_WIDTH⌉) uint8: 1 for each (view, row, tile of TILE_WIDTH pixels)
+        the drawn triangles covered; every pixel outside these tiles is empty (None before the
+        first call)."""
+        return self._touched_wp if self._keys is not None else None
 
     @launches_on_torch_stream
     def project(self, vertices: torch.Tensor, views: Views) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -170,12 +180,12 @@ class KLayerRasterizer:
         keys, (sx, sy, sz) = self._buffers(n_views, int(vertices.shape[0]), res)
         if redraw is None or resized:
             keys.fill_(-1)
+            self._touched.zero_()
             ids = self._all_views(n_views)
-        else:
-            redraw = tuple(int(v) for v in redraw)
-            for v in redraw:
-                keys[v].fill_(-1)
-            ids = self._view_ids(redraw)
+        else:  # only the touched tiles of the listed views hold keys: clear those
+            ids = self._view_ids(tuple(int(v) for v in redraw))
+            if ids.shape[0]:
+                wp.launch(kern.clear_tiles_kernel, dim=(ids.shape[0], res), inputs=[self._keys_wp, self._touched_wp, ids], device=self._wdev)
         if n_views == 0 or triangles.shape[0] == 0:
             return keys
         self._project(vertices, views, ids)
@@ -189,7 +199,7 @@ class KLayerRasterizer:
                 wp.launch(
                     kern.rasterize_kernel,
                     dim=(view_ids.shape[0], int(triangles.shape[0])),
-                    inputs=[tris_wp, sx, sy, sz, ortho, view_ids, layer, self._flat_wp, self.layers, res, res, active_wp, int(split)],
+                    inputs=[tris_wp, sx, sy, sz, ortho, view_ids, layer, self._flat_wp, self.layers, res, res, active_wp, int(split), self._touched_wp],
                     device=self._wdev,
                 )
 

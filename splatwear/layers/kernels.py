@@ -62,6 +62,7 @@ EMPTY_KEY = 0xFFFFFFFFFFFFFFFF  # an empty slot (all bits set; −1 as int64), f
 ID_MASK = 0xFFFFFFFF  # the triangle id in a key's low 32 bits, for host code
 # The same two as unsigned 64-bit Warp constants for kernels (a plain Python int in a kernel
 # becomes an int32 constant: 2⁶⁴−1 and 2³²−1 would both be −1 there).
+TILE_WIDTH = 16  # px: the rasterizer flags the (view, row, run of this many pixels) it covered
 EMPTY_KEY_U64 = wp.constant(wp.uint64(EMPTY_KEY))
 ID_MASK_U64 = wp.constant(wp.uint64(ID_MASK))
 
@@ -75,6 +76,8 @@ __all__ = [
     "EMPTY_KEY_U64",
     "ID_MASK_U64",
     "MAX_DEPTH",
+    "TILE_WIDTH",
+    "clear_tiles_kernel",
     "SCREEN_LIMIT",
     "algorithm1_first_kernel",
     "algorithm1_step_kernel",
@@ -156,8 +159,11 @@ def rasterize_kernel(
     width: int,
     active: wp.array(dtype=wp.uint8),
     split: int,
+    touched: wp.array3d(dtype=wp.uint8),
 ):
-    """Per (view, triangle): every covered pixel's fragment key goes into ``keys[view, :, y, x]``.
+    """Per (view, triangle): every covered pixel's fragment key goes into ``keys[view, :, y, x]``,
+    and ``touched[view, y, x // TILE_WIDTH]`` is set to 1 (every writer stores the same value), so a
+    pixel outside the touched tiles is empty.
 
     ``peel_layer < 0``: single-pass k-buffer. The key walks down the k slots with 64-bit
     ``atomic_min``; at each slot the larger of (old, key) moves on, so slot j ends with the
@@ -245,8 +251,13 @@ def rasterize_kernel(
         w0 = (cx - x1) * (y2 - y1) - (cy - y1) * (x2 - x1)
         w1 = (cx - x2) * (y0 - y2) - (cy - y2) * (x0 - x2)
         w2 = (cx - x0) * (y1 - y0) - (cy - y0) * (x1 - x0)
+        first = wp.int32(-1)
+        last = wp.int32(-1)
         for px in range(wp.int32(px0), wp.int32(px1) + 1):
             if w0 >= b0 and w1 >= b1 and w2 >= b2:
+                if first < 0:
+                    first = px
+                last = px
                 fw0 = wp.float64(w0)
                 fw1 = wp.float64(w1)
                 fw2 = wp.float64(w2)
@@ -272,6 +283,24 @@ def rasterize_kernel(
             w0 += dx0
             w1 += dx1
             w2 += dx2
+        if first >= 0:  # covered pixels of a row are one run: flag its tiles
+            for tile in range(first / TILE_WIDTH, last / TILE_WIDTH + 1):
+                touched[v, py, tile] = wp.uint8(1)
+
+
+@wp.kernel
+def clear_tiles_kernel(keys: wp.array4d(dtype=wp.uint64), touched: wp.array3d(dtype=wp.uint8), view_ids: wp.array(dtype=wp.int32)):
+    """Per (listed view v = ``view_ids[j]``, row y): every slot of the pixels of each touched tile
+    of the row back to empty, and the tile's flag cleared (the rest of the row is empty already)."""
+    j, y = wp.tid()
+    v = view_ids[j]
+    width = keys.shape[3]
+    for tile in range(touched.shape[2]):
+        if touched[v, y, tile] != wp.uint8(0):
+            touched[v, y, tile] = wp.uint8(0)
+            for slot in range(keys.shape[1]):
+                for x in range(tile * TILE_WIDTH, wp.min(tile * TILE_WIDTH + TILE_WIDTH, width)):
+                    keys[v, slot, y, x] = EMPTY_KEY_U64
 
 
 
@@ -356,20 +385,28 @@ def algorithm1_first_kernel(
     raw_top: wp.array2d(dtype=wp.uint64),
     view_ids: wp.array(dtype=wp.int32),
     run: int,
+    touched: wp.array3d(dtype=wp.uint8),
 ):
     """Per (listed view v = ``view_ids[j]``, y, run of ``run`` pixels from x = ``run`` · c): keep a
     pixel (append y · R + x to ``pixels[v]``, its raw top key to ``raw_top[v]`` when that has
     room, ``count[v]`` += 1) when some slot i ≥ 1 holds a triangle of a higher layer than slot
     0's (only such pixels can ever penetrate or be replaced: the top's layer only grows), and run
     the intra pass of iteration 1 there. The CPU launches one thread per row (the per-thread cost
-    dominated, most pixels are empty), CUDA one per pixel (``run`` = 1)."""
+    dominated, most pixels are empty), CUDA one per pixel (``run`` = 1). Only the rasterizer's
+    touched tiles are read (the other pixels are empty)."""
     j, y, c = wp.tid()
     v = view_ids[j]
     k = keys.shape[1]
     res = keys.shape[2]
-    for x in range(c * run, wp.min(c * run + run, res)):
-        top = keys[v, 0, y, x]
-        if top != EMPTY_KEY_U64:
+    begin = c * run
+    end = wp.min(begin + run, res)
+    for tile in range(begin / TILE_WIDTH, (end - 1) / TILE_WIDTH + 1):
+        if touched[v, y, tile] == wp.uint8(0):
+            continue
+        for x in range(wp.max(begin, tile * TILE_WIDTH), wp.min(end, tile * TILE_WIDTH + TILE_WIDTH)):
+            top = keys[v, 0, y, x]
+            if top == EMPTY_KEY_U64:
+                continue
             l0 = triangle_layer[wp.int32(top & ID_MASK_U64)]
             keep = bool(False)
             for i in range(1, k):
@@ -434,26 +471,35 @@ def mark_visible_kernel(
     never: int,
     fall_through: int,
     visible: wp.array(dtype=wp.uint8),
+    run: int,
+    touched: wp.array3d(dtype=wp.uint8),
 ):
-    """Per (y, x) of one view: its (processed) top triangle is visible (every writer stores the
-    same 1). With ``fall_through`` ≠ 0, a top triangle in ``bad`` (``bad_iter < never``) is
-    skipped and the first triangle behind it that is not in ``bad`` is visible instead."""
-    y, x = wp.tid()
-    top = keys[view, 0, y, x]
-    if top == EMPTY_KEY_U64:
-        return
-    t0 = wp.int32(top & ID_MASK_U64)
-    if fall_through == 0 or bad_iter[t0] >= never:
-        visible[t0] = wp.uint8(1)
-        return
-    for j in range(1, keys.shape[1]):
-        kj = keys[view, j, y, x]
-        if kj == EMPTY_KEY_U64:
-            break
-        tj = wp.int32(kj & ID_MASK_U64)
-        if kj > top and bad_iter[tj] >= never:
-            visible[tj] = wp.uint8(1)
-            break
+    """Per (y, run of ``run`` pixels from x = ``run`` · c) of one view, the pixels of the touched
+    tiles: the (processed) top triangle is visible (every writer stores the same 1). With
+    ``fall_through`` ≠ 0, a top triangle in ``bad`` (``bad_iter < never``) is skipped and the
+    first triangle behind it that is not in ``bad`` is visible instead."""
+    y, c = wp.tid()
+    begin = c * run
+    end = wp.min(begin + run, keys.shape[3])
+    for tile in range(begin / TILE_WIDTH, (end - 1) / TILE_WIDTH + 1):
+        if touched[view, y, tile] == wp.uint8(0):
+            continue
+        for x in range(wp.max(begin, tile * TILE_WIDTH), wp.min(end, tile * TILE_WIDTH + TILE_WIDTH)):
+            top = keys[view, 0, y, x]
+            if top == EMPTY_KEY_U64:
+                continue
+            t0 = wp.int32(top & ID_MASK_U64)
+            if fall_through == 0 or bad_iter[t0] >= never:
+                visible[t0] = wp.uint8(1)
+                continue
+            for j in range(1, keys.shape[1]):
+                kj = keys[view, j, y, x]
+                if kj == EMPTY_KEY_U64:
+                    break
+                tj = wp.int32(kj & ID_MASK_U64)
+                if kj > top and bad_iter[tj] >= never:
+                    visible[tj] = wp.uint8(1)
+                    break
 
 
 @wp.kernel

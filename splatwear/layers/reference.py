@@ -4,6 +4,8 @@ each has the name of the kernel in :mod:`splatwear.layers.kernels` it checks, le
 - :func:`rasterize`: brute force per view and triangle, every pixel tested, all
   fragments of a pixel collected and sorted; the first k keys kept. Same exact coverage and
   depth definition as :mod:`splatwear.layers.kernels`.
+- :func:`touched_tiles` / :func:`clear_tiles`: the rasterizer's per-(view, row, tile) coverage
+  flags, and clearing the keys of the touched tiles of some views.
 - :func:`algorithm1`: Algorithm 1 as docs/design.md reads it, with an explicit Python
   set ``bad`` and one step per line of the paper's pseudo-code.
 - :func:`grow`: rings of same-layer, non-bad edge neighbours of visible triangles.
@@ -17,12 +19,13 @@ import numpy as np
 
 from splatwear.core import closest_points_on_triangles, triangle_normals
 
-__all__ = ["project_vertices", "rasterize", "algorithm1", "mark_visible", "winding_number", "levelset_project", "grow"]
+__all__ = ["project_vertices", "rasterize", "touched_tiles", "clear_tiles", "algorithm1", "mark_visible", "winding_number", "levelset_project", "grow"]
 
 _SUB = 256
 _DEPTH_SCALE = float(1 << 20)
 _MAX_DEPTH = 4096.0
 _LIMIT = float(1 << 19)
+_TILE = 16  # kernels.TILE_WIDTH
 
 
 def project_vertices(vertices, viewmat, proj, ortho: bool, near: float):
@@ -92,6 +95,28 @@ def rasterize(vertices, triangles, viewmats, proj, ortho, resolution: int, layer
                 keys = sorted(fragments[yy][xx])[:layers]
                 out[view, : len(keys), yy, xx] = keys
     return out
+
+
+def touched_tiles(keys) -> np.ndarray:
+    """(V, R, ⌈R / 16⌉) uint8 from keys (V, k, R, R): 1 where a tile of 16 pixels of a row holds
+    a fragment (what ``rasterize_kernel`` flags in ``touched``)."""
+    occupied = np.asarray(keys)[:, 0] != -1  # slot 0 is filled wherever a fragment landed
+    v, r, w = occupied.shape
+    tiles = -(-w // _TILE)
+    padded = np.zeros((v, r, tiles * _TILE), dtype=bool)
+    padded[:, :, :w] = occupied
+    return padded.reshape(v, r, tiles, _TILE).any(axis=-1).astype(np.uint8)
+
+
+def clear_tiles(keys, touched, view_ids) -> tuple[np.ndarray, np.ndarray]:
+    """(keys, touched) after ``clear_tiles_kernel``: in each listed view every slot of the pixels
+    of the touched tiles set to −1 (empty), and their flags to 0; the inputs are not modified."""
+    keys, touched = np.array(keys, copy=True), np.array(touched, copy=True)
+    for v in view_ids:
+        for y, tile in zip(*np.nonzero(touched[v])):
+            keys[v, :, y, tile * _TILE : (tile + 1) * _TILE] = -1
+            touched[v, y, tile] = 0
+    return keys, touched
 
 
 def _to_camera_dirs(viewmat, proj, ortho: bool, resolution: int) -> np.ndarray:

@@ -146,6 +146,7 @@ class LayerResolver:
         self.history_drops_bad = extended and cfg.history_drops_bad
         self.bad_hold = int(cfg.bad_hold) if extended else 0
         self.grow_rings = int(cfg.grow_visible) if extended else 0
+        self.skip_always = extended and cfg.skip_always_visible and bool(self.always_visible.any())
         self.rig = VirtualCameraRig(rig_layout, self.resolution, cfg.frame_margin, device)
         has_rig = extended and self.rig.num_virtual > 0
         self.rig_cell = float(cfg.rig_proximity) if has_rig else 0.0
@@ -198,10 +199,14 @@ class LayerResolver:
         self._hold = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)  # frames left in `bad`
         self._bad_shown = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)
         self._neighbours = edge_neighbours(tris).to(device) if self.grow_rings else None
-        self._active = None  # per triangle: bit 1 drawn in the virtual views, bit 2 in the user view (every triangle)
+        self._active = None  # per triangle: bit 1 drawn in the virtual views, bit 2 in the user view (None: every triangle in every view)
+        drawn = ~self.always_visible if self.skip_always else torch.ones_like(self.always_visible)  # the triangles any view draws
+        if self.skip_always:
+            self._active = drawn.to(torch.uint8) * 3
         if self.rig_cell:
-            self._user_bits = torch.full((self.num_triangles,), 2, dtype=torch.uint8, device=device)
+            self._user_bits = drawn.to(torch.uint8) * 2
             self._active = self._user_bits.clone()
+            self._rig_body = drawn
             self._triangles_long = self.triangles.to(torch.int64)
             self._garment_triangle = self.triangle_layer > 0
             self._garment_vertices = torch.unique(self._triangles_long[self._garment_triangle])
@@ -274,12 +279,16 @@ class LayerResolver:
             torch.mul(self._bad_iter, (self._hold == 0).to(torch.int32), out=self._bad_shown)  # held → 0 (in `bad` from the start)
             self._hold.sub_(1).clamp_(min=0).masked_fill_(self._bad_iter < k, self.bad_hold)
             bad_wp = wp.from_torch(self._bad_shown)
-        self._now.zero_()
+        if self.skip_always:  # not drawn, so never a top: they count as seen (growth starts from them too)
+            self._now.copy_(self.always_visible)
+        else:
+            self._now.zero_()
         res = views.resolution
+        run = res if self.device == "cpu" else 1  # pixels per thread, as Algorithm 1's first pass
         wp.launch(
             self._kern.mark_visible_kernel,
-            dim=(res, res),
-            inputs=[keys_wp, views.user_index, bad_wp, k, int(self.fall_through), self._now_wp],
+            dim=(res, res // run),
+            inputs=[keys_wp, views.user_index, bad_wp, k, int(self.fall_through), self._now_wp, run, self.rasterizer.touched_warp],
             device=self._wdev,
         )
         now_wp = self._now_wp
@@ -321,7 +330,10 @@ class LayerResolver:
             grid.narrow(axis, 1, g - 1).logical_or_(self._grid_copy.narrow(axis, 0, g - 1))
             grid.narrow(axis, 0, g - 1).logical_or_(self._grid_copy.narrow(axis, 1, g - 1))
         near = grid.view(-1)[flat]
-        return near[self._triangles_long].any(dim=1) | self._garment_triangle
+        near_body = near[self._triangles_long].any(dim=1)
+        if self.skip_always:
+            near_body &= self._rig_body
+        return near_body | self._garment_triangle
 
     def _run_algorithm1(self, verts: torch.Tensor, views, keys_wp, group: int | None) -> None:
         """Algorithm 1 over every view; ``group``: the refresh group drawn this frame (None: all
@@ -353,7 +365,8 @@ class LayerResolver:
             self._count.index_fill_(0, self._redraw_index[group], 0)
         res = views.resolution
         run = res if self.device == "cpu" else 1  # pixels per thread
-        wp.launch(self._kern.algorithm1_first_kernel, dim=(drawn.shape[0], res, res // run), inputs=inputs + tail + [wp.from_torch(drawn), run], device=self._wdev)
+        touched = self.rasterizer.touched_warp
+        wp.launch(self._kern.algorithm1_first_kernel, dim=(drawn.shape[0], res, res // run), inputs=inputs + tail + [wp.from_torch(drawn), run, touched], device=self._wdev)
         if group is not None and self._kept_ids[group].shape[0]:  # kept views: raw tops back, intra pass of iteration 1
             wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [wp.from_torch(self._kept_ids[group]), 0, 1, self._stride], device=self._wdev)
         every = wp.from_torch(self._all_ids)

@@ -65,6 +65,32 @@ def test_masked_rasterizer_matches_brute_force(device, strategy):
     assert (ref[:split] != -1).sum() > 100 and (ref[split:] != -1).sum() > 20
 
 
+@pytest.mark.parametrize("strategy", ["kbuffer", "peel"])
+def test_touched_tiles_and_their_clearing_match_reference(device, strategy):
+    """The rasterizer flags exactly the (view, row, 16-pixel tile)s that hold a fragment, and
+    ``clear_tiles_kernel`` empties the touched tiles of the listed views (``reference.clear_tiles``)."""
+    import warp as wp
+
+    from splatwear.layers import kernels
+
+    res, k = 40, 3  # 40 = 2.5 tiles: a partial last tile
+    verts, tris = _random_scene(6)
+    views = _views(device, res)
+    r = KLayerRasterizer(k, strategy, device=device)
+    keys = r.rasterize(torch.from_numpy(verts).to(device), torch.from_numpy(tris).to(device, torch.int32), views).cpu().numpy()
+    touched = wp.to_torch(r.touched_warp).cpu().numpy()
+    np.testing.assert_array_equal(touched, reference.touched_tiles(keys))
+    assert 0 < touched.sum() < touched.size
+    listed = [0, views.count - 1]
+    want_keys, want_touched = reference.clear_tiles(keys, touched, listed)
+    ids = torch.tensor(listed, dtype=torch.int32, device=device)
+    wp.launch(kernels.clear_tiles_kernel, dim=(len(listed), res), inputs=[r.keys_warp, r.touched_warp, wp.from_torch(ids)], device=str(r._wdev))
+    wp.synchronize()
+    np.testing.assert_array_equal(wp.to_torch(r.keys_warp).cpu().numpy().view(np.int64), want_keys)
+    np.testing.assert_array_equal(wp.to_torch(r.touched_warp).cpu().numpy(), want_touched)
+    assert (want_keys[listed] == -1).all() and (want_keys[1] != -1).any()
+
+
 @pytest.mark.parametrize("threads", [1, 2])
 def test_redraw_draws_the_listed_views_and_keeps_the_others(threads):
     """``redraw``: the listed views as a full draw of the new vertices would give them, every
