@@ -79,6 +79,7 @@ class KLayerRasterizer:
         self._keys_wp = None
         self._proj_buffers: tuple | None = None
         self._empty_mask = None
+        self._empty_ids = None
         self._id_arrays: dict = {}  # view-index tuple → (tensor, Warp array)
 
     def _buffers(self, views: int, vertices: int, resolution: int):
@@ -119,14 +120,16 @@ class KLayerRasterizer:
         self._project(vertices, views)
         return self._proj_buffers[:3]
 
-    def _project(self, vertices: torch.Tensor, views: Views, view_ids=None) -> None:
-        """Project the vertices into the views ``view_ids`` (a Warp int32 array; default all)."""
+    def _project(self, vertices: torch.Tensor, views: Views, view_ids=None, vertex_ids: torch.Tensor | None = None) -> None:
+        """Project the vertices ``vertex_ids`` (int32 tensor; default all) into the views
+        ``view_ids`` (a Warp int32 array; default all)."""
         wp = self._wp
         ids = self._all_views(views.count) if view_ids is None else view_ids
         sx, sy, sz = self._proj_buffers[3:]
+        listed = self._no_ids() if vertex_ids is None else wp.from_torch(vertex_ids)
         wp.launch(
             self._kernels.project_vertices_kernel,
-            dim=(ids.shape[0], int(vertices.shape[0])),
+            dim=(ids.shape[0], int(vertices.shape[0]) if vertex_ids is None else int(vertex_ids.shape[0])),
             inputs=[
                 wp.from_torch(vertices.contiguous(), dtype=wp.vec3),
                 wp.from_torch(views.viewmats.contiguous(), dtype=wp.mat44),
@@ -134,6 +137,7 @@ class KLayerRasterizer:
                 wp.from_torch(views.ortho),
                 self.near,
                 ids,
+                listed,
                 sx,
                 sy,
                 sz,
@@ -161,6 +165,8 @@ class KLayerRasterizer:
         active: torch.Tensor | None = None,
         split: int = 0,
         redraw: Sequence[int] | None = None,
+        triangle_ids: torch.Tensor | None = None,
+        vertex_ids: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """``vertices`` (N, 3) float32, ``triangles`` (F, 3) int32 (contiguous, on the device),
         ``views`` (V views at R²) → ``keys`` (V, k, R, R) int64 as described in the module.
@@ -169,7 +175,9 @@ class KLayerRasterizer:
         ``active`` (F,) uint8 bit field: views with index < ``split`` draw only the triangles
         with bit 1 set, the others only those with bit 2 (None: every view draws every triangle). ``redraw``: the indices of the views to clear and draw (default
         all); the other views' keys stay as the previous call left them (on a change of sizes
-        every view is drawn).
+        every view is drawn). ``triangle_ids`` (int32): draw only these triangles, whose vertices
+        are all in ``vertex_ids`` (int32; only those are projected); None: every triangle, every
+        vertex (not checked: that would read the device).
         """
         wp = self._wp
         kern = self._kernels
@@ -186,10 +194,12 @@ class KLayerRasterizer:
             ids = self._view_ids(tuple(int(v) for v in redraw))
             if ids.shape[0]:
                 wp.launch(kern.clear_tiles_kernel, dim=(ids.shape[0], res), inputs=[self._keys_wp, self._touched_wp, ids], device=self._wdev)
-        if n_views == 0 or triangles.shape[0] == 0:
+        if n_views == 0 or triangles.shape[0] == 0 or (triangle_ids is not None and triangle_ids.shape[0] == 0):
             return keys
-        self._project(vertices, views, ids)
+        self._project(vertices, views, ids, vertex_ids)
         tris_wp = wp.from_torch(triangles)
+        listed = self._no_ids() if triangle_ids is None else wp.from_torch(triangle_ids)
+        n_tris = int(triangles.shape[0]) if triangle_ids is None else int(triangle_ids.shape[0])
         ortho = wp.from_torch(views.ortho)
         active_wp = self._no_mask() if active is None else wp.from_torch(active, dtype=wp.uint8)
         passes = [-1] if self.strategy == "kbuffer" else list(range(self.layers))
@@ -198,8 +208,8 @@ class KLayerRasterizer:
             for layer in passes:
                 wp.launch(
                     kern.rasterize_kernel,
-                    dim=(view_ids.shape[0], int(triangles.shape[0])),
-                    inputs=[tris_wp, sx, sy, sz, ortho, view_ids, layer, self._flat_wp, self.layers, res, res, active_wp, int(split), self._touched_wp],
+                    dim=(view_ids.shape[0], n_tris),
+                    inputs=[tris_wp, sx, sy, sz, ortho, view_ids, layer, self._flat_wp, self.layers, res, res, active_wp, int(split), self._touched_wp, listed],
                     device=self._wdev,
                 )
 
@@ -213,6 +223,12 @@ class KLayerRasterizer:
             for future in futures:
                 future.result()
         return keys
+
+    def _no_ids(self):
+        """An empty Warp int32 array: every vertex / triangle."""
+        if self._empty_ids is None:
+            self._empty_ids = self._wp.zeros(0, dtype=self._wp.int32, device=self._wdev)
+        return self._empty_ids
 
     def _no_mask(self):
         if self._empty_mask is None:

@@ -98,15 +98,20 @@ def project_vertices_kernel(
     ortho: wp.array(dtype=wp.int32),
     near: float,
     view_ids: wp.array(dtype=wp.int32),
+    vertex_ids: wp.array(dtype=wp.int32),
     sx: wp.array2d(dtype=wp.int64),
     sy: wp.array2d(dtype=wp.int64),
     sz: wp.array2d(dtype=wp.float64),
 ):
-    """Per (listed view, vertex): fixed-point screen position (sx, sy) and camera depth sz
+    """Per (listed view, listed vertex): fixed-point screen position (sx, sy) and camera depth sz
     (float64) in view ``view_ids[j]``; sz = −1 marks a vertex behind the near plane or too far off
-    screen."""
-    j, i = wp.tid()
+    screen. The vertices are ``vertex_ids[n]`` (an empty list: vertex n); the others are left as
+    they were."""
+    j, n = wp.tid()
     v = view_ids[j]
+    i = n
+    if vertex_ids.shape[0] > 0:
+        i = vertex_ids[n]
     p = vertices[i]
     m = viewmats[v]
     px = wp.float64(p[0])
@@ -160,6 +165,7 @@ def rasterize_kernel(
     active: wp.array(dtype=wp.uint8),
     split: int,
     touched: wp.array3d(dtype=wp.uint8),
+    triangle_ids: wp.array(dtype=wp.int32),
 ):
     """Per (view, triangle): every covered pixel's fragment key goes into ``keys[view, :, y, x]``,
     and ``touched[view, y, x // TILE_WIDTH]`` is set to 1 (every writer stores the same value), so a
@@ -173,10 +179,14 @@ def rasterize_kernel(
     The launch's first index j is the view ``view_ids[j]`` (to draw a subset of the views).
     ``keys`` is the (V, k, height, width) map flattened (slot j of a pixel is a plane apart).
     With a non-empty ``active`` (a bit field per triangle), views with index < ``split`` draw only
-    the triangles with bit 1 set, the others only those with bit 2 set.
+    the triangles with bit 1 set, the others only those with bit 2 set. The launch's second index
+    n is triangle ``triangle_ids[n]`` (an empty list: triangle n), so the others are not drawn.
     """
-    j, t = wp.tid()
+    j, n = wp.tid()
     v = view_ids[j]
+    t = n
+    if triangle_ids.shape[0] > 0:
+        t = triangle_ids[n]
     if active.shape[0] > 0:
         bit = wp.uint8(1)
         if v >= split:
@@ -306,9 +316,12 @@ def clear_tiles_kernel(keys: wp.array4d(dtype=wp.uint64), touched: wp.array3d(dt
 
 
 @wp.kernel
-def face_normals_kernel(vertices: wp.array(dtype=wp.vec3), triangles: wp.array2d(dtype=wp.int32), normals: wp.array(dtype=wp.vec3)):
-    """Unit normal of (b − a) × (c − a) per triangle (zero when degenerate)."""
+def face_normals_kernel(vertices: wp.array(dtype=wp.vec3), triangles: wp.array2d(dtype=wp.int32), triangle_ids: wp.array(dtype=wp.int32), normals: wp.array(dtype=wp.vec3)):
+    """Unit normal of (b − a) × (c − a) per triangle ``triangle_ids[n]`` (an empty list: triangle
+    n; zero when degenerate); the other rows are left as they were."""
     t = wp.tid()
+    if triangle_ids.shape[0] > 0:
+        t = triangle_ids[t]
     normals[t] = triangle_normal(vertices[triangles[t, 0]], vertices[triangles[t, 1]], vertices[triangles[t, 2]])
 
 
@@ -510,10 +523,14 @@ def grow_kernel(
     bad_iter: wp.array(dtype=wp.int32),
     never: int,
     visible_out: wp.array(dtype=wp.uint8),
+    triangle_ids: wp.array(dtype=wp.int32),
 ):
-    """One ring of growth per triangle: visible when it was, or when it is not in ``bad`` and an
-    edge neighbour (``neighbours[t]``, −1 = none) of the same layer was."""
+    """One ring of growth per triangle ``triangle_ids[n]`` (an empty list: triangle n; the others
+    are left as they were): visible when it was, or when it is not in ``bad`` and an edge
+    neighbour (``neighbours[t]``, −1 = none) of the same layer was."""
     t = wp.tid()
+    if triangle_ids.shape[0] > 0:
+        t = triangle_ids[t]
     seen = visible_in[t]
     if seen == wp.uint8(0) and bad_iter[t] >= never:
         for j in range(3):
@@ -534,11 +551,15 @@ def history_kernel(
     drop_bad: int,
     history: wp.array2d(dtype=wp.uint8),
     visible: wp.array(dtype=wp.uint8),
+    triangle_ids: wp.array(dtype=wp.int32),
 ):
-    """Per triangle: store this frame's visibility in ring slot ``slot`` of the last m frames,
-    then visible = seen now, or in any of the m slots (with ``drop_bad`` ≠ 0 only when not in
-    ``bad`` this frame, ``bad_iter < never``), or always visible."""
+    """Per triangle ``triangle_ids[n]`` (an empty list: triangle n; the others are left as they
+    were): store this frame's visibility in ring slot ``slot`` of the last m frames, then visible
+    = seen now, or in any of the m slots (with ``drop_bad`` ≠ 0 only when not in ``bad`` this
+    frame, ``bad_iter < never``), or always visible."""
     t = wp.tid()
+    if triangle_ids.shape[0] > 0:
+        t = triangle_ids[t]
     history[slot, t] = now[t]
     seen = wp.uint8(0)
     for j in range(history.shape[0]):

@@ -200,13 +200,15 @@ class LayerResolver:
         self._bad_shown = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)
         self._neighbours = edge_neighbours(tris).to(device) if self.grow_rings else None
         self._active = None  # per triangle: bit 1 drawn in the virtual views, bit 2 in the user view (None: every triangle in every view)
-        drawn = ~self.always_visible if self.skip_always else torch.ones_like(self.always_visible)  # the triangles any view draws
-        if self.skip_always:
-            self._active = drawn.to(torch.uint8) * 3
+        self._drawn_ids = self._drawn_vertex_ids = None  # None: every triangle and vertex
+        self._drawn_ids_wp = wp.zeros(0, dtype=wp.int32, device=self._wdev)
+        if self.skip_always:  # only these are drawn, need normals, and get visibility from the user view (the others stay visible)
+            self._drawn_ids = torch.nonzero(~self.always_visible)[:, 0].to(torch.int32)
+            self._drawn_vertex_ids = torch.unique(self.triangles[self._drawn_ids.to(torch.int64)]).to(torch.int32)
+            self._drawn_ids_wp = wp.from_torch(self._drawn_ids)
         if self.rig_cell:
-            self._user_bits = drawn.to(torch.uint8) * 2
+            self._user_bits = torch.full((self.num_triangles,), 2, dtype=torch.uint8, device=device)
             self._active = self._user_bits.clone()
-            self._rig_body = drawn
             self._triangles_long = self.triangles.to(torch.int64)
             self._garment_triangle = self.triangle_layer > 0
             self._garment_vertices = torch.unique(self._triangles_long[self._garment_triangle])
@@ -219,7 +221,7 @@ class LayerResolver:
             self._redraw_index = [ids.to(torch.int64) for ids in self._redraw_ids]  # index_fill_ takes int64: made once, not per frame
             self._kept_ids = [torch.tensor([v for v in range(n_rig) if v % self.rig_refresh != g], dtype=torch.int32, device=device) for g in range(self.rig_refresh)]
         self._all_ids = torch.arange(n_rig + 1, dtype=torch.int32, device=device)
-        self._grown = torch.zeros_like(self._now) if self.grow_rings else None
+        self._grown = self.always_visible.to(torch.uint8) if self.grow_rings else None  # (always-visible entries are never written)
         self._history = torch.zeros((cfg.history, self.num_triangles), dtype=torch.uint8, device=device)
         self._visible = torch.ones(self.num_triangles, dtype=torch.bool, device=device)
         self._now_wp = wp.from_torch(self._now)
@@ -234,6 +236,11 @@ class LayerResolver:
         self._raw_top = torch.empty((n_views, self.resolution * self.resolution) if self.rig_refresh > 1 else (1, 1), dtype=torch.int64, device=device)
         # Threads of the grid-stride launches: the CPU runs a launch serially anyway.
         self._stride = 1 if device == "cpu" else 1 << 16
+
+    @property
+    def _listed_triangles(self) -> int:
+        """Threads of the per-triangle launches: the drawn triangles (all unless skip_always_visible)."""
+        return self.num_triangles if self._drawn_ids is None else int(self._drawn_ids.shape[0])
 
     def reset(self) -> None:
         """Forget the history (a new sequence or camera jump)."""
@@ -264,7 +271,7 @@ class LayerResolver:
             torch.add(self._user_bits, self._near_other_layer(verts, lo).to(torch.uint8), out=active)
         group = self._frame % self.rig_refresh if self._frame and self.rig_refresh > 1 else None  # None: redraw every view
         redraw = None if group is None else self._redraw[group]
-        keys = self.rasterizer.rasterize(verts, self.triangles, views, active, self.rig.num_virtual, redraw)
+        keys = self.rasterizer.rasterize(verts, self.triangles, views, active, self.rig.num_virtual, redraw, self._drawn_ids, self._drawn_vertex_ids)
         if profile:
             synchronize(self.device)
         mid = time.perf_counter()
@@ -297,12 +304,13 @@ class LayerResolver:
             nb_wp, layer_wp = wp.from_torch(self._neighbours), wp.from_torch(self.triangle_layer)
             for ring in range(self.grow_rings):
                 src, dst = buffers[ring % 2], buffers[(ring + 1) % 2]
-                wp.launch(self._kern.grow_kernel, dim=self.num_triangles, inputs=[src, nb_wp, layer_wp, bad_wp, k, dst], device=self._wdev)
+                wp.launch(self._kern.grow_kernel, dim=self._listed_triangles, inputs=[src, nb_wp, layer_wp, bad_wp, k, dst, self._drawn_ids_wp], device=self._wdev)
             now_wp = buffers[self.grow_rings % 2]
         wp.launch(
             self._kern.history_kernel,
-            dim=self.num_triangles,
-            inputs=[now_wp, self._always_wp, self._frame % self.config.history, bad_wp, k, int(self.history_drops_bad), self._history_wp, self._visible_wp],
+            dim=self._listed_triangles,
+            inputs=[now_wp, self._always_wp, self._frame % self.config.history, bad_wp, k, int(self.history_drops_bad), self._history_wp, self._visible_wp,
+                    self._drawn_ids_wp],
             device=self._wdev,
         )
         self._frame += 1
@@ -330,10 +338,7 @@ class LayerResolver:
             grid.narrow(axis, 1, g - 1).logical_or_(self._grid_copy.narrow(axis, 0, g - 1))
             grid.narrow(axis, 0, g - 1).logical_or_(self._grid_copy.narrow(axis, 1, g - 1))
         near = grid.view(-1)[flat]
-        near_body = near[self._triangles_long].any(dim=1)
-        if self.skip_always:
-            near_body &= self._rig_body
-        return near_body | self._garment_triangle
+        return near[self._triangles_long].any(dim=1) | self._garment_triangle
 
     def _run_algorithm1(self, verts: torch.Tensor, views, keys_wp, group: int | None) -> None:
         """Algorithm 1 over every view; ``group``: the refresh group drawn this frame (None: all
@@ -343,8 +348,8 @@ class LayerResolver:
         k = self.config.layers
         wp.launch(
             self._kern.face_normals_kernel,
-            dim=self.num_triangles,
-            inputs=[wp.from_torch(verts, dtype=wp.vec3), wp.from_torch(self.triangles), wp.from_torch(self._normals, dtype=wp.vec3)],
+            dim=self._listed_triangles,
+            inputs=[wp.from_torch(verts, dtype=wp.vec3), wp.from_torch(self.triangles), self._drawn_ids_wp, wp.from_torch(self._normals, dtype=wp.vec3)],
             device=self._wdev,
         )
         self._bad_iter.fill_(k)

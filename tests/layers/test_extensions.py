@@ -168,3 +168,38 @@ def test_rig_refresh_redraws_the_views_in_turn(device):
     assert sum(not torch.equal(keys_moved[v], keys_still[v]) for v in kept) > len(kept) // 2
     for v in range(n + 1):
         assert torch.equal(turns.keys[v, 1:], keys_moved[v] if v in kept else keys_still[v]), v
+
+
+def test_skip_always_visible_matches_the_reference_pipeline(device):
+    """``skip_always_visible``: no view draws the always-visible triangles; the visibility is the
+    reference pipeline's on the other triangles (rasterize, Algorithm 1, fall-through), the
+    always-visible ones counting as seen before the growth ring, and shown."""
+    from splatwear.layers import KLayerRasterizer
+
+    def shirt(a, y):
+        return 0.17 + 0.05 * np.exp(-((np.angle(np.exp(1j * (a - 0.3))) / 0.4) ** 2) - ((y - 0.2) / 0.08) ** 2)
+
+    verts_np, tris_np, counts = concat_meshes([tube(0.15, (0.0, 0.4), 40, 12, caps=True), tube(shirt, (0.05, 0.35), 40, 12), tube(0.19, (0.03, 0.37), 40, 12)])
+    verts = torch.from_numpy(verts_np).to(device)
+    layer = triangle_layers(counts)
+    tris = torch.from_numpy(tris_np)
+    always = np.zeros(len(tris_np), dtype=bool)
+    always[: counts[0]] = verts_np[tris_np[: counts[0]]][..., 1].min(axis=1) > 0.3  # the body's top (its head)
+    user = Camera.look_at((0.4, 0.5, 1.2), (0.0, 0.25, 0.0), 48, 48, 35.0)
+    config = LayerConfig(**{**OFF, "history": 1, "views": "A", "fall_through_bad": True, "grow_visible": 1, "skip_always_visible": True})
+    r = LayerResolver(tris, layer, torch.from_numpy(always), config=config, device=device, resolution=48)
+    visible = r.resolve(verts, user).cpu().numpy()
+    ids = np.where(r.keys.cpu().numpy() == -1, -1, r.keys.cpu().numpy() & 0xFFFFFFFF)
+    assert not np.isin(ids, np.nonzero(always)[0]).any()
+    views = r.views
+    drawn = np.where(always, 0, 3).astype(np.uint8)
+    raw = KLayerRasterizer(config.layers, device=device).rasterize(verts, tris.to(device, torch.int32), views, torch.from_numpy(drawn).to(device), views.count)
+    plain = KLayerRasterizer(config.layers, device=device).rasterize(verts, tris.to(device, torch.int32), views).cpu().numpy()
+    assert np.isin(np.where(plain == -1, -1, plain & 0xFFFFFFFF), np.nonzero(always)[0]).any()  # the head is in view
+    raw = raw.cpu().numpy()
+    vm, pj, orth = (t.cpu().numpy() for t in (views.viewmats, views.proj, views.ortho))
+    top, bad = reference.algorithm1(raw, verts_np, tris_np, layer.numpy(), vm, pj, orth, config.depth_tolerance, config.normal_cos)
+    assert bad and set(np.nonzero(r.bad_triangles().cpu().numpy())[0].tolist()) == bad
+    u = views.user_index
+    seen = reference.mark_visible(top[u], len(tris_np), raw[u], bad) | always
+    np.testing.assert_array_equal(visible, reference.grow(seen, tris_np, layer.numpy(), bad, 1) | always)

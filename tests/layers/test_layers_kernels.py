@@ -185,7 +185,8 @@ def test_face_normals_kernel_matches_reference(device):
     wp.launch(
         kernels.face_normals_kernel,
         dim=len(tris),
-        inputs=[wp.from_torch(torch.from_numpy(verts).to(device), dtype=wp.vec3), wp.from_torch(torch.from_numpy(tris).to(device, torch.int32)), wp.from_torch(out, dtype=wp.vec3)],
+        inputs=[wp.from_torch(torch.from_numpy(verts).to(device), dtype=wp.vec3), wp.from_torch(torch.from_numpy(tris).to(device, torch.int32)),
+                wp.zeros(0, dtype=wp.int32, device="cuda:0" if device == "cuda" else "cpu"), wp.from_torch(out, dtype=wp.vec3)],
         device="cuda:0" if device == "cuda" else "cpu",
     )
     np.testing.assert_allclose(out.cpu().numpy(), triangle_normals(verts.astype(np.float64), tris.astype(np.int64)), atol=2e-5)
@@ -225,3 +226,36 @@ def test_projection_matches_reference(device, mode):
         assert 10 < moved.sum() < n - 10
     else:
         assert moved.sum() > n - 3
+
+
+def test_listed_triangles_and_vertices_match_reference(device):
+    """``triangle_ids`` / ``vertex_ids``: only the listed triangles are drawn (the reference with
+    the others masked out) and only the listed vertices projected; face normals of the listed
+    triangles only, the other rows left as they were."""
+    import warp as wp
+
+    from splatwear.layers import kernels
+
+    res, k = 24, 3
+    verts, tris = _random_scene(7)
+    listed = np.sort(np.random.default_rng(7).choice(len(tris), len(tris) // 2, replace=False))
+    vertex_ids = np.unique(tris[listed])
+    views = _views(device, res)
+    r = KLayerRasterizer(k, device=device)
+    keys = r.rasterize(torch.from_numpy(verts).to(device), torch.from_numpy(tris).to(device, torch.int32), views,
+                       triangle_ids=torch.from_numpy(listed).to(device, torch.int32), vertex_ids=torch.from_numpy(vertex_ids).to(device, torch.int32))
+    drawn = np.zeros(len(tris), dtype=np.uint8)
+    drawn[listed] = 3
+    args = (verts, tris, views.viewmats.cpu().numpy(), views.proj.cpu().numpy(), views.ortho.cpu().numpy(), res, k)
+    np.testing.assert_array_equal(keys.cpu().numpy(), reference.rasterize(*args, active=drawn, split=views.count))
+    sx = r._proj_buffers[0].cpu().numpy()
+    rx, _, _ = reference.project_vertices(verts, views.viewmats[0].cpu().numpy(), views.proj[0].cpu().numpy(), bool(views.ortho[0]), 0.01)
+    np.testing.assert_array_equal(sx[0, vertex_ids], rx[vertex_ids])
+    wdev = "cuda:0" if device == "cuda" else "cpu"
+    out = torch.full((len(tris), 3), 7.0, device=device)
+    wp.launch(kernels.face_normals_kernel, dim=len(listed), device=wdev,
+              inputs=[wp.from_torch(torch.from_numpy(verts).to(device), dtype=wp.vec3), wp.from_torch(torch.from_numpy(tris).to(device, torch.int32)),
+                      wp.from_torch(torch.from_numpy(listed).to(device, torch.int32)), wp.from_torch(out, dtype=wp.vec3)])  # fmt: skip
+    want = np.full((len(tris), 3), 7.0)
+    want[listed] = triangle_normals(verts.astype(np.float64), tris.astype(np.int64))[listed]
+    np.testing.assert_allclose(out.cpu().numpy(), want, atol=2e-5)
