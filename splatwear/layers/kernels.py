@@ -78,6 +78,8 @@ __all__ = [
     "MAX_DEPTH",
     "TILE_WIDTH",
     "clear_tiles_kernel",
+    "mark_cells_kernel",
+    "rig_triangles_kernel",
     "SCREEN_LIMIT",
     "algorithm1_first_kernel",
     "algorithm1_step_kernel",
@@ -313,6 +315,54 @@ def clear_tiles_kernel(keys: wp.array4d(dtype=wp.uint64), touched: wp.array3d(dt
                     keys[v, slot, y, x] = EMPTY_KEY_U64
 
 
+
+
+@wp.func
+def _grid_cell(p: wp.vec3, lo: wp.vec3, cell: float, size: int, axis: int) -> int:
+    """Cell index along ``axis`` of point p in a grid of ``size`` cells of ``cell`` m from ``lo``
+    (clamped to [0, size − 1]: farther points share the border cells)."""
+    c = int(wp.floor((p[axis] - lo[axis]) / cell))
+    return wp.clamp(c, 0, size - 1)
+
+
+@wp.kernel
+def mark_cells_kernel(vertices: wp.array(dtype=wp.vec3), vertex_ids: wp.array(dtype=wp.int32), lo: wp.array(dtype=wp.vec3), cell: float,
+                      grid: wp.array3d(dtype=wp.uint8)):  # fmt: skip
+    """Per listed vertex (``vertex_ids``, the garments'): its grid cell (:func:`_grid_cell`, origin
+    ``lo[0]``) and the 26 around it (inside the grid) are marked 1 (every writer stores the same 1)."""
+    p = vertices[vertex_ids[wp.tid()]]
+    size = grid.shape[0]
+    o = lo[0]
+    cx = _grid_cell(p, o, cell, size, 0)
+    cy = _grid_cell(p, o, cell, size, 1)
+    cz = _grid_cell(p, o, cell, size, 2)
+    for x in range(wp.max(cx - 1, 0), wp.min(cx + 2, size)):
+        for y in range(wp.max(cy - 1, 0), wp.min(cy + 2, size)):
+            for z in range(wp.max(cz - 1, 0), wp.min(cz + 2, size)):
+                grid[x, y, z] = wp.uint8(1)
+
+
+@wp.kernel
+def rig_triangles_kernel(vertices: wp.array(dtype=wp.vec3), triangles: wp.array2d(dtype=wp.int32), triangle_layer: wp.array(dtype=wp.int32),
+                         lo: wp.array(dtype=wp.vec3), cell: float, grid: wp.array3d(dtype=wp.uint8), triangle_ids: wp.array(dtype=wp.int32),
+                         active: wp.array(dtype=wp.uint8)):  # fmt: skip
+    """Per triangle ``triangle_ids[n]`` (an empty list: triangle n): ``active`` = 2 (the user view
+    draws it) + 1 when the virtual views draw it too: a garment triangle (layer > 0), or a body
+    triangle with a vertex in a marked cell of ``grid``."""
+    t = wp.tid()
+    if triangle_ids.shape[0] > 0:
+        t = triangle_ids[t]
+    bits = wp.uint8(2)
+    if triangle_layer[t] > 0:
+        bits = wp.uint8(3)
+    else:
+        size = grid.shape[0]
+        o = lo[0]
+        for j in range(3):
+            p = vertices[triangles[t, j]]
+            if grid[_grid_cell(p, o, cell, size, 0), _grid_cell(p, o, cell, size, 1), _grid_cell(p, o, cell, size, 2)] != wp.uint8(0):
+                bits = wp.uint8(3)
+    active[t] = bits
 
 
 @wp.kernel

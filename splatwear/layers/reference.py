@@ -6,6 +6,8 @@ each has the name of the kernel in :mod:`splatwear.layers.kernels` it checks, le
   depth definition as :mod:`splatwear.layers.kernels`.
 - :func:`touched_tiles` / :func:`clear_tiles`: the rasterizer's per-(view, row, tile) coverage
   flags, and clearing the keys of the touched tiles of some views.
+- :func:`mark_cells` / :func:`rig_triangles`: the proximity grid of ``LayerConfig.rig_proximity``
+  (garment vertices' cells and their 26 neighbours) and the triangles the virtual views draw.
 - :func:`algorithm1`: Algorithm 1 as docs/design.md reads it, with an explicit Python
   set ``bad`` and one step per line of the paper's pseudo-code.
 - :func:`grow`: rings of same-layer, non-bad edge neighbours of visible triangles.
@@ -19,7 +21,7 @@ import numpy as np
 
 from splatwear.core import closest_points_on_triangles, triangle_normals
 
-__all__ = ["project_vertices", "rasterize", "touched_tiles", "clear_tiles", "algorithm1", "mark_visible", "winding_number", "levelset_project", "grow"]
+__all__ = ["project_vertices", "rasterize", "touched_tiles", "clear_tiles", "mark_cells", "rig_triangles", "algorithm1", "mark_visible", "winding_number", "levelset_project", "grow"]
 
 _SUB = 256
 _DEPTH_SCALE = float(1 << 20)
@@ -117,6 +119,30 @@ def clear_tiles(keys, touched, view_ids) -> tuple[np.ndarray, np.ndarray]:
             keys[v, :, y, tile * _TILE : (tile + 1) * _TILE] = -1
             touched[v, y, tile] = 0
     return keys, touched
+
+
+def _cells(points, lo, cell: float, size: int) -> np.ndarray:
+    """(N, 3) int64 grid cells of float32 points from ``lo`` in steps of ``cell`` m, clamped to the grid."""
+    p = np.asarray(points, dtype=np.float32)
+    return np.clip(np.floor((p - np.asarray(lo, dtype=np.float32)) / np.float32(cell)), 0, size - 1).astype(np.int64)
+
+
+def mark_cells(vertices, vertex_ids, lo, cell: float, size: int) -> np.ndarray:
+    """(size,)³ uint8: 1 in the cells of the listed vertices and the cells around them (27 each)."""
+    grid = np.zeros((size, size, size), dtype=np.uint8)
+    for c in _cells(np.asarray(vertices)[np.asarray(vertex_ids)], lo, cell, size):
+        lo_c, hi_c = np.maximum(c - 1, 0), np.minimum(c + 2, size)
+        grid[lo_c[0] : hi_c[0], lo_c[1] : hi_c[1], lo_c[2] : hi_c[2]] = 1
+    return grid
+
+
+def rig_triangles(vertices, triangles, triangle_layer, lo, cell: float, grid) -> np.ndarray:
+    """(F,) uint8: 3 (both the virtual views and the user view draw it) for a garment triangle or a
+    body triangle with a vertex in a marked cell of ``grid``, else 2 (the user view only)."""
+    cells = _cells(vertices, lo, cell, len(grid))
+    marked = np.asarray(grid)[cells[:, 0], cells[:, 1], cells[:, 2]] != 0
+    near = marked[np.asarray(triangles, dtype=np.int64)].any(axis=1) | (np.asarray(triangle_layer) > 0)
+    return np.where(near, 3, 2).astype(np.uint8)
 
 
 def _to_camera_dirs(viewmat, proj, ortho: bool, resolution: int) -> np.ndarray:

@@ -207,13 +207,9 @@ class LayerResolver:
             self._drawn_vertex_ids = torch.unique(self.triangles[self._drawn_ids.to(torch.int64)]).to(torch.int32)
             self._drawn_ids_wp = wp.from_torch(self._drawn_ids)
         if self.rig_cell:
-            self._user_bits = torch.full((self.num_triangles,), 2, dtype=torch.uint8, device=device)
-            self._active = self._user_bits.clone()
-            self._triangles_long = self.triangles.to(torch.int64)
-            self._garment_triangle = self.triangle_layer > 0
-            self._garment_vertices = torch.unique(self._triangles_long[self._garment_triangle])
-            self._grid = torch.zeros((PROXIMITY_GRID,) * 3, dtype=torch.bool, device=device)
-            self._grid_copy = torch.empty_like(self._grid)
+            self._active = torch.full((self.num_triangles,), 2, dtype=torch.uint8, device=device)
+            self._garment_vertices = torch.unique(self.triangles[self.triangle_layer > 0]).to(torch.int32)
+            self._grid = torch.zeros((PROXIMITY_GRID,) * 3, dtype=torch.uint8, device=device)
         n_rig = self.rig.num_virtual
         if self.rig_refresh > 1:  # per group g: the views drawn (virtual v ≡ g mod rig_refresh, and the user view), the views kept
             self._redraw = [list(range(g, n_rig, self.rig_refresh)) + [n_rig] for g in range(self.rig_refresh)]
@@ -268,7 +264,7 @@ class LayerResolver:
         views = self.rig.views((lo + hi) * 0.5, torch.linalg.vector_norm(hi - lo) * 0.5, user_view)
         active = self._active
         if self.rig_cell:  # the virtual views draw the triangles near another layer
-            torch.add(self._user_bits, self._near_other_layer(verts, lo).to(torch.uint8), out=active)
+            self._mark_rig_triangles(verts, lo)
         group = self._frame % self.rig_refresh if self._frame and self.rig_refresh > 1 else None  # None: redraw every view
         redraw = None if group is None else self._redraw[group]
         keys = self.rasterizer.rasterize(verts, self.triangles, views, active, self.rig.num_virtual, redraw, self._drawn_ids, self._drawn_vertex_ids)
@@ -322,23 +318,23 @@ class LayerResolver:
         self.views = views
         return self._visible
 
-    def _near_other_layer(self, verts: torch.Tensor, lo: torch.Tensor) -> torch.Tensor:
-        """(Ft,) bool: the triangles the virtual views draw — every garment triangle, and the body
-        triangles with a vertex in a grid cell (``rig_cell`` m, origin ``lo``) next to or holding
-        a garment vertex: so every body vertex within ``rig_cell`` of a garment vertex (beyond
-        the grid's PROXIMITY_GRID cells per axis cells merge, which only adds triangles)."""
-        g = PROXIMITY_GRID
-        cell = torch.floor((verts - lo) / self.rig_cell).clamp_(0, g - 1).to(torch.int64)
-        flat = (cell[:, 0] * g + cell[:, 1]) * g + cell[:, 2]
-        grid = self._grid
-        grid.zero_()
-        grid.view(-1)[flat[self._garment_vertices]] = True
-        for axis in range(3):  # dilate by one cell along each axis: the 27-neighbourhood
-            self._grid_copy.copy_(grid)
-            grid.narrow(axis, 1, g - 1).logical_or_(self._grid_copy.narrow(axis, 0, g - 1))
-            grid.narrow(axis, 0, g - 1).logical_or_(self._grid_copy.narrow(axis, 1, g - 1))
-        near = grid.view(-1)[flat]
-        return near[self._triangles_long].any(dim=1) | self._garment_triangle
+    def _mark_rig_triangles(self, verts: torch.Tensor, lo: torch.Tensor) -> None:
+        """Fill ``_active``: bit 1 (the virtual views draw it) for every garment triangle and the body
+        triangles with a vertex in a grid cell (``rig_cell`` m, origin ``lo``) next to or holding a
+        garment vertex — so every body vertex within ``rig_cell`` of a garment vertex (beyond the
+        grid's PROXIMITY_GRID cells per axis cells merge, which only adds triangles); bit 2 (the
+        user view) for all."""
+        wp = self._wp
+        self._grid.zero_()
+        lo_wp = wp.from_torch(lo.reshape(1, 3).contiguous(), dtype=wp.vec3)
+        verts_wp = wp.from_torch(verts, dtype=wp.vec3)
+        grid_wp = wp.from_torch(self._grid)
+        if self._garment_vertices.shape[0]:
+            wp.launch(self._kern.mark_cells_kernel, dim=self._garment_vertices.shape[0], device=self._wdev,
+                      inputs=[verts_wp, wp.from_torch(self._garment_vertices), lo_wp, self.rig_cell, grid_wp])  # fmt: skip
+        wp.launch(self._kern.rig_triangles_kernel, dim=self._listed_triangles, device=self._wdev,
+                  inputs=[verts_wp, wp.from_torch(self.triangles), wp.from_torch(self.triangle_layer), lo_wp, self.rig_cell, grid_wp,
+                          self._drawn_ids_wp, wp.from_torch(self._active)])  # fmt: skip
 
     def _run_algorithm1(self, verts: torch.Tensor, views, keys_wp, group: int | None) -> None:
         """Algorithm 1 over every view; ``group``: the refresh group drawn this frame (None: all

@@ -110,7 +110,14 @@ def test_rig_proximity_marks_the_triangles_near_another_layer():
     scene, verts = _nested("cpu")
     cell = 0.05
     r = _resolver(scene.triangles, scene.triangle_layer, views="A", rig_proximity=cell)
-    active = r._near_other_layer(verts, verts.min(dim=0).values).numpy()
+    lo = verts.min(dim=0).values
+    r._mark_rig_triangles(verts, lo)
+    bits = r._active.numpy()
+    assert (bits & 2).all()
+    active = (bits & 1) > 0
+    grid = reference.mark_cells(verts.numpy(), np.unique(scene.triangles.numpy()[scene.triangle_layer.numpy() > 0]), lo.numpy(), cell, 64)
+    np.testing.assert_array_equal(r._grid.numpy(), grid)  # the kernels = their references
+    np.testing.assert_array_equal(bits, reference.rig_triangles(verts.numpy(), scene.triangles.numpy(), scene.triangle_layer.numpy(), lo.numpy(), cell, grid))
     layer = scene.triangle_layer.numpy()
     tris = scene.triangles.numpy()
     v = verts.numpy().astype(np.float64)
