@@ -273,6 +273,8 @@ class Session:
         self._view_dirs = torch.zeros((g0, 3), dtype=torch.float32, device=dev)
         self._opacity = torch.zeros(g0, dtype=torch.float32, device=dev)
         self._sh = torch.zeros_like(scene.sh)
+        self._sh_dc = scene.sh[:, :1].contiguous()  # the degree-0 coefficients: all a culled frame gathers with SH off
+        self._sh_dc_drawn = torch.zeros_like(self._sh_dc)
         # Pipelined steps: slots (step mod 3) of scene vertices and layer masks: frame n is drawn
         # from its slot while the layer thread fills n+1's masks and the sim thread n+2's vertices.
         self._slot_vertices = [torch.zeros_like(self._scene_vertices) for _ in range(_SLOTS)]
@@ -741,9 +743,10 @@ class Session:
             drawn = gmask.sum()
         else:
             drawn_ids = torch.cat(ids_parts) if ids_parts else self._drawn_ids[:0]
-            opacity, sh = self._opacity[:offset], self._sh[:offset]
+            sh_all, sh_drawn = (scene.sh, self._sh) if rotations else (self._sh_dc, self._sh_dc_drawn)  # degree 0 reads coefficient 0 only
+            opacity, sh = self._opacity[:offset], sh_drawn[:offset]
             torch.index_select(scene.opacities, 0, drawn_ids, out=opacity)
-            torch.index_select(scene.sh, 0, drawn_ids, out=sh)
+            torch.index_select(sh_all, 0, drawn_ids, out=sh)
         self._last_drawn_ids = drawn_ids
         synchronize(dev)
         t2 = time.perf_counter()
