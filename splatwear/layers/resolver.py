@@ -155,6 +155,8 @@ class LayerResolver:
         self._eps_q = int(round(cfg.depth_tolerance * float(1 << 20)))
         self._allocate(tris)
         self._frame = 0
+        self._launches: dict = {}  # recorded launches (see _launch)
+        self._launches_keys = None
         self.keys: torch.Tensor | None = None  # last frame's processed maps (V, k, R, R)
         self.views = None
         self.timings = {"rasterize": 0.0, "resolve": 0.0, "total": 0.0}
@@ -288,27 +290,19 @@ class LayerResolver:
             self._now.zero_()
         res = views.resolution
         run = res if self.device == "cpu" else 1  # pixels per thread, as Algorithm 1's first pass
-        wp.launch(
-            self._kern.mark_visible_kernel,
-            dim=(res, res // run),
-            inputs=[keys_wp, views.user_index, bad_wp, k, int(self.fall_through), self._now_wp, run, self.rasterizer.touched_warp],
-            device=self._wdev,
-        )
+        self._launch("mark", self._kern.mark_visible_kernel, (res, res // run),
+                     lambda: [keys_wp, views.user_index, bad_wp, k, int(self.fall_through), self._now_wp, run, self.rasterizer.touched_warp])  # fmt: skip
         now_wp = self._now_wp
         if self.grow_rings:
             buffers = [self._now_wp, wp.from_torch(self._grown)]
-            nb_wp, layer_wp = wp.from_torch(self._neighbours), wp.from_torch(self.triangle_layer)
             for ring in range(self.grow_rings):
                 src, dst = buffers[ring % 2], buffers[(ring + 1) % 2]
-                wp.launch(self._kern.grow_kernel, dim=self._listed_triangles, inputs=[src, nb_wp, layer_wp, bad_wp, k, dst, self._drawn_ids_wp], device=self._wdev)
+                self._launch(("grow", ring), self._kern.grow_kernel, self._listed_triangles,
+                             lambda: [src, wp.from_torch(self._neighbours), wp.from_torch(self.triangle_layer), bad_wp, k, dst, self._drawn_ids_wp])  # fmt: skip
             now_wp = buffers[self.grow_rings % 2]
-        wp.launch(
-            self._kern.history_kernel,
-            dim=self._listed_triangles,
-            inputs=[now_wp, self._always_wp, self._frame % self.config.history, bad_wp, k, int(self.history_drops_bad), self._history_wp, self._visible_wp,
-                    self._drawn_ids_wp],
-            device=self._wdev,
-        )
+        slot = self._frame % self.config.history
+        self._launch(("history", slot), self._kern.history_kernel, self._listed_triangles,
+                     lambda: [now_wp, self._always_wp, slot, bad_wp, k, int(self.history_drops_bad), self._history_wp, self._visible_wp, self._drawn_ids_wp])  # fmt: skip
         self._frame += 1
         if profile:
             synchronize(self.device)
@@ -349,16 +343,12 @@ class LayerResolver:
             device=self._wdev,
         )
         self._bad_iter.fill_(k)
-        inputs = [
-            keys_wp,
-            wp.from_torch(views.viewmats, dtype=wp.mat44),
-            wp.from_torch(views.proj, dtype=wp.vec4),
-            wp.from_torch(views.ortho),
-            wp.from_torch(self.triangle_layer),
-            wp.from_torch(self._normals, dtype=wp.vec3),
-        ]
-        tail = [wp.int64(self._eps_q), float(self.config.normal_cos), wp.from_torch(self._bad_iter), wp.from_torch(self._count),
-                wp.from_torch(self._pixels), wp.from_torch(self._raw_top, dtype=wp.uint64)]  # fmt: skip
+
+        def args():  # the same buffers every frame (the launches are recorded once, see _launch)
+            return [keys_wp, wp.from_torch(views.viewmats, dtype=wp.mat44), wp.from_torch(views.proj, dtype=wp.vec4), wp.from_torch(views.ortho),
+                    wp.from_torch(self.triangle_layer), wp.from_torch(self._normals, dtype=wp.vec3), wp.int64(self._eps_q), float(self.config.normal_cos),
+                    wp.from_torch(self._bad_iter), wp.from_torch(self._count), wp.from_torch(self._pixels), wp.from_torch(self._raw_top, dtype=wp.uint64)]  # fmt: skip
+
         drawn = self._all_ids if group is None else self._redraw_ids[group]
         if group is None:
             self._count.zero_()
@@ -367,13 +357,26 @@ class LayerResolver:
         res = views.resolution
         run = res if self.device == "cpu" else 1  # pixels per thread
         touched = self.rasterizer.touched_warp
-        wp.launch(self._kern.algorithm1_first_kernel, dim=(drawn.shape[0], res, res // run), inputs=inputs + tail + [wp.from_torch(drawn), run, touched], device=self._wdev)
+        self._launch(("first", group), self._kern.algorithm1_first_kernel, (drawn.shape[0], res, res // run), lambda: args() + [wp.from_torch(drawn), run, touched])
         if group is not None and self._kept_ids[group].shape[0]:  # kept views: raw tops back, intra pass of iteration 1
-            wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [wp.from_torch(self._kept_ids[group]), 0, 1, self._stride], device=self._wdev)
-        every = wp.from_torch(self._all_ids)
+            kept = self._kept_ids[group]
+            self._launch(("restore", group), self._kern.algorithm1_step_kernel, self._stride, lambda: args() + [wp.from_torch(kept), 0, 1, self._stride])
         for inter in range(1, k):  # inter pass of iteration `inter`, intra pass of the next one
             intra = inter + 1 if inter + 1 < k else 0
-            wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [every, inter, intra, self._stride], device=self._wdev)
+            self._launch(("step", inter), self._kern.algorithm1_step_kernel, self._stride, lambda: args() + [wp.from_torch(self._all_ids), inter, intra, self._stride])
+
+    def _launch(self, key, kernel, dim, inputs) -> None:
+        """``wp.launch`` of ``kernel`` over ``dim`` with the arguments ``inputs()``, recorded the first
+        time under ``key`` and replayed after that (a replay costs a fraction of a launch's Python
+        work on the CPU): the arguments of a key must be the same buffers every frame. The record
+        is dropped when the rasterizer reallocates its keys."""
+        if self._launches_keys is not self.rasterizer.keys_warp:
+            self._launches.clear()
+            self._launches_keys = self.rasterizer.keys_warp
+        cmd = self._launches.get(key)
+        if cmd is None:
+            cmd = self._launches[key] = self._wp.launch(kernel, dim=dim, inputs=inputs(), device=self._wdev, record_cmd=True)
+        cmd.launch()
 
     def maps(self) -> dict[str, torch.Tensor]:
         """The last frame's maps for inspection: ``id`` (V, k, R, R) int64 (−1 empty), ``depth``
