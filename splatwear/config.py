@@ -128,7 +128,7 @@ class SimConfig:
 class LayerConfig:
     """Screen-space layer resolution (paper §3.1, Algorithm 1)."""
 
-    views: str = "17"  # rig layout: "17" (paper D), "A", "B", "C", "E" or an integer count
+    views: str = "B"  # rig layout: "17" (paper D), "A", "B" (9 views: as good as 17 on the held-out scenes, docs/layers.md), "C", "E" or an integer count
     layers: int = 5  # k depth-peeling layers
     resolution_cpu: int = 256  # 128² leaves triangles smaller than a pixel unsampled (holes); see benchmarks/layers.md
     resolution_paper: int = 512
@@ -146,10 +146,10 @@ class LayerConfig:
     history_drops_bad: bool = True  # the m-frame history does not keep a triangle that is in `bad` this frame
     bad_hold: int = 2  # frames a triangle stays in `bad` after it was last marked (triangle-level hysteresis; 0 = off)
     grow_visible: int = 1  # rings of edge neighbours (same layer, not in `bad`) of visible triangles also shown
-    rig_proximity: float = 0.08  # m, ours: the rig's virtual views draw only garment triangles and body triangles with a vertex within about
+    rig_proximity: float = 0.0  # m, ours (0.08 paid before skip_always_visible, no longer; docs/layers.md): the rig's virtual views draw only garment triangles and body triangles with a vertex within about
     # this of a garment vertex (cells of this size, 27-neighbourhood; the user view draws everything; 0 = every triangle); docs/layers.md
     rig_refresh: int = 4  # ours: the virtual views are redrawn in turn, 1/this of them per frame (all after reset()); the others keep their last keys
-    skip_always_visible: bool = False  # ours: no view draws the always-visible triangles (shown anyway); they seed the growth ring instead; docs/layers.md
+    skip_always_visible: bool = True  # ours: no view draws the always-visible triangles (shown anyway); they seed the growth ring instead; docs/layers.md
     levelset_offsets: tuple[float, ...] = (0.004, 0.012)  # m per garment layer (inner → outer): levelset_inside (Fig. 8 A)
     levelset_offsets_exact: tuple[float, ...] = (0.004, 0.020)  # m per garment layer: levelset_exact (Fig. 8 B)
 

@@ -148,6 +148,8 @@ def run(options: FpsBenchOptions, config) -> dict:
         "scale": options.scale,
         "resolution": [width, height],
         "layer_resolution": session.layer_resolution,
+        "layer_views": session.num_virtual_views + 1,  # the rig's virtual views and the user's
+        "layer_k": config.layers.layers,
         "sh_degree_on": options.sh_degree,
         "frames": options.frames,
         "warmup": options.warmup,
@@ -336,8 +338,8 @@ def _time_lines(result: dict) -> list[str]:
         lines += [
             "",
             "Where the time goes (serial rows, ours vs naive, median ms): " + "; ".join(trade) + ". On one thread the layer rig "
-            "(18 views × k = 5 layers) costs about what drawing a third of the Gaussians saves; pipelined, it runs on the layer "
-            "thread beside the previous frame's skinning and splatting.",
+            f"({result.get('layer_views', 18)} views × k = {result.get('layer_k', 5)} layers) runs before skinning and splatting; "
+            "pipelined, it runs on the layer thread beside the previous frame's skinning and splatting.",
         ]
     lines += [
         "",
