@@ -33,16 +33,20 @@ def test_edge_neighbours_match_brute_force():
             assert (nb[t, j] == -1) if not others else (nb[t, j] in others)
 
 
-@pytest.mark.parametrize("rings", [1, 2])
-def test_grow_kernel_matches_reference(device, rings):
-    """A narrow shirt band seen through sparse pixels: grown visibility = the reference rings."""
+def _banded_tubes(device):
+    """Body tube (capped), a shirt tube with one bump pushing a narrow band through the jacket
+    tube: (vertices, triangles, per-layer counts) as numpy, then vertices, layers, triangles as torch."""
     def shirt(a, y):
         return 0.17 + 0.05 * np.exp(-((np.angle(np.exp(1j * (a - 0.3))) / 0.4) ** 2) - ((y - 0.2) / 0.08) ** 2)
 
     verts_np, tris_np, counts = concat_meshes([tube(0.15, (0.0, 0.4), 40, 12, caps=True), tube(shirt, (0.05, 0.35), 40, 12), tube(0.19, (0.03, 0.37), 40, 12)])
-    verts = torch.from_numpy(verts_np).to(device)
-    layer = triangle_layers(counts)
-    tris = torch.from_numpy(tris_np)
+    return verts_np, tris_np, counts, torch.from_numpy(verts_np).to(device), triangle_layers(counts), torch.from_numpy(tris_np)
+
+
+@pytest.mark.parametrize("rings", [1, 2])
+def test_grow_kernel_matches_reference(device, rings):
+    """A narrow shirt band seen through sparse pixels: grown visibility = the reference rings."""
+    verts_np, tris_np, counts, verts, layer, tris = _banded_tubes(device)
     user = Camera.look_at((0.4, 0.4, 1.2), (0.0, 0.2, 0.0), 24, 24, 35.0)  # coarse: gaps
     plain = _resolver(tris, layer, device=device, views="A", fall_through_bad=True)
     grown = _resolver(tris, layer, device=device, views="A", fall_through_bad=True, grow_visible=rings)
@@ -183,13 +187,7 @@ def test_skip_always_visible_matches_the_reference_pipeline(device):
     always-visible ones counting as seen before the growth ring, and shown."""
     from splatwear.layers import KLayerRasterizer
 
-    def shirt(a, y):
-        return 0.17 + 0.05 * np.exp(-((np.angle(np.exp(1j * (a - 0.3))) / 0.4) ** 2) - ((y - 0.2) / 0.08) ** 2)
-
-    verts_np, tris_np, counts = concat_meshes([tube(0.15, (0.0, 0.4), 40, 12, caps=True), tube(shirt, (0.05, 0.35), 40, 12), tube(0.19, (0.03, 0.37), 40, 12)])
-    verts = torch.from_numpy(verts_np).to(device)
-    layer = triangle_layers(counts)
-    tris = torch.from_numpy(tris_np)
+    verts_np, tris_np, counts, verts, layer, tris = _banded_tubes(device)
     always = np.zeros(len(tris_np), dtype=bool)
     always[: counts[0]] = verts_np[tris_np[: counts[0]]][..., 1].min(axis=1) > 0.3  # the body's top (its head)
     user = Camera.look_at((0.4, 0.5, 1.2), (0.0, 0.25, 0.0), 48, 48, 35.0)
