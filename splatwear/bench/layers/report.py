@@ -206,7 +206,7 @@ def _cost_lines(result: dict) -> list[str]:
         "## Cost",
         "",
         f"Scene {result['cost_scene']['scene']} (penetrated state of seed 0), {result['cost_scene']['triangles']} triangles "
-        f"{result['cost_scene']['per_layer']}; {result['cost_views']} views (17 virtual + user), "
+        f"{result['cost_scene']['per_layer']}; {result['cost_views']} views ({result['cost_views'] - 1} virtual + user), "
         f"k = {result['layers']}, rasterizer threads {result['threads']}; medians over {result['frames']} frames. Wall-clock ms "
         "per frame (other load on a shared machine inflates these) and the calling thread's CPU ms; method ours.",
         "",
