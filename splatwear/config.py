@@ -128,7 +128,7 @@ class SimConfig:
 class LayerConfig:
     """Screen-space layer resolution (paper §3.1, Algorithm 1)."""
 
-    views: str = "B"  # rig layout: "17" (paper D), "A", "B" (9 views: as good as 17 on the held-out scenes, docs/layers.md), "C", "E" or an integer count
+    views: str = "17"  # rig layout: "17" (paper D), "A", "B", "C", "E" or an integer count (ours_paper; ours takes views_ours)
     layers: int = 5  # k depth-peeling layers
     resolution_cpu: int = 256  # 128² leaves triangles smaller than a pixel unsampled (holes); see benchmarks/layers.md
     resolution_paper: int = 512
@@ -149,6 +149,7 @@ class LayerConfig:
     rig_proximity: float = 0.0  # m, ours (0.08 paid before skip_always_visible, no longer; docs/layers.md): the rig's virtual views draw only garment triangles and body triangles with a vertex within about
     # this of a garment vertex (cells of this size, 27-neighbourhood; the user view draws everything; 0 = every triangle); docs/layers.md
     rig_refresh: int = 4  # ours: the virtual views are redrawn in turn, 1/this of them per frame (all after reset()); the others keep their last keys
+    views_ours: str = "B"  # ours' rig layout (9 views: as good as the paper's 17 on the held-out scenes, and cheaper; docs/layers.md)
     skip_always_visible: bool = True  # ours: no view draws the always-visible triangles (shown anyway); they seed the growth ring instead; docs/layers.md
     levelset_offsets: tuple[float, ...] = (0.004, 0.012)  # m per garment layer (inner → outer): levelset_inside (Fig. 8 A)
     levelset_offsets_exact: tuple[float, ...] = (0.004, 0.020)  # m per garment layer: levelset_exact (Fig. 8 B)

@@ -136,23 +136,25 @@ class ViewerController:
     def set_sh(self, on: bool) -> None:
         self._action("SH", setattr, self.session, "sh", bool(on))
 
-    def _rebuild_layers(self, field: str, value) -> None:
-        """A new history length / view layout: the resolvers are rebuilt (set_garments does),
-        so the motion restarts."""
+    def _rebuild_layers(self, fields: dict) -> None:
+        """A new history length / view layout (``fields`` of LayerConfig): the resolvers are
+        rebuilt (set_garments does), so the motion restarts."""
         layers = self.session.config.layers
-        before = getattr(layers, field)
-        setattr(layers, field, value)
+        before = {field: getattr(layers, field) for field in fields}
+        for field, value in fields.items():
+            setattr(layers, field, value)
         try:
             self._dress(self.outfit)
         except Exception:
-            setattr(layers, field, before)
+            for field, value in before.items():
+                setattr(layers, field, value)
             raise
 
     def set_history(self, frames: int) -> None:
-        self._action("history", self._rebuild_layers, "history", int(frames))
+        self._action("history", self._rebuild_layers, {"history": int(frames)})
 
     def set_views(self, layout: str) -> None:
-        self._action("virtual views", self._rebuild_layers, "views", str(layout))
+        self._action("virtual views", self._rebuild_layers, {"views": str(layout), "views_ours": str(layout)})  # ours' rig and ours_paper's
 
     # ------------------------------------------------------------------ motion
     def set_clip(self, spec: str) -> None:

@@ -48,7 +48,7 @@ class ViewerGui:
             self.method = gui.add_dropdown("Method", list(METHODS), initial_value=session.method)
             self.sh = gui.add_checkbox("SH (view-dependent colour)", initial_value=session.sh)
             self.history = gui.add_number("History (frames)", initial_value=session.config.layers.history, min=1, max=30, step=1)
-            views = str(session.config.layers.views)
+            views = str(session.config.layers.views_ours)
             self.views = gui.add_dropdown("Virtual views", list(dict.fromkeys([views, *LAYOUTS])), initial_value=views)
         with gui.add_folder("Output"):
             self.snapshot = gui.add_button("Snapshot (PNG)")
@@ -83,7 +83,7 @@ class ViewerGui:
         on(self.method, v.set_method)
         on(self.sh, v.set_sh)
         on(self.history, lambda value: int(value) != v.session.config.layers.history and v.set_history(int(value)))
-        on(self.views, lambda value: value != str(v.session.config.layers.views) and v.set_views(value))
+        on(self.views, lambda value: value != str(v.session.config.layers.views_ours) and v.set_views(value))
         on(self.snapshot, lambda _: v.snapshot(), click=True)
         on(self.record, v.set_recording)
 
@@ -147,7 +147,7 @@ class ViewerGui:
                 (self.method, "value", v.session.method),
                 (self.sh, "value", v.session.sh),
                 (self.history, "value", v.session.config.layers.history),
-                (self.views, "value", str(v.session.config.layers.views)),
+                (self.views, "value", str(v.session.config.layers.views_ours)),
                 (self.clip, "value", v.motion),
                 (self.record, "value", v.recorder is not None),
                 (self.output, "content", f"Output folder: `{v.out_dir}`" + (f" · last written: `{v.last_output.name}`" if v.last_output else "")),

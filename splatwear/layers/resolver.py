@@ -140,7 +140,7 @@ class LayerResolver:
         self._wdev = warp_device(device)
         tris = self._set_scene(triangles, triangle_layer, always_visible, gaussian_triangle)
         self.resolution = int(resolution or (cfg.resolution_cpu if device == "cpu" else cfg.resolution_paper))
-        rig_layout = (layout or cfg.views) if self.method in RIG_METHODS else None
+        rig_layout = (layout or (cfg.views_ours if self.method == "ours" else cfg.views)) if self.method in RIG_METHODS else None
         extended = self.method == "ours"
         self.fall_through = extended and cfg.fall_through_bad
         self.history_drops_bad = extended and cfg.history_drops_bad

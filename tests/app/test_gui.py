@@ -65,7 +65,7 @@ def test_layer_switches_reach_the_session(make_viewer):
     assert session.sh is True
     gui.history.value = 5
     gui.views.value = "A"
-    assert session.config.layers.history == 5 and session.config.layers.views == "A"
+    assert session.config.layers.history == 5 and session.config.layers.views == "A" and session.config.layers.views_ours == "A"
     frame = session.render()
     assert session.num_virtual_views == 5  # layout A: five virtual views
     assert frame.drawn > 0 and viewer.error is None

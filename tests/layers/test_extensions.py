@@ -208,3 +208,11 @@ def test_skip_always_visible_matches_the_reference_pipeline(device):
     u = views.user_index
     seen = reference.mark_visible(top[u], len(tris_np), raw[u], bad) | always
     np.testing.assert_array_equal(visible, reference.grow(seen, tris_np, layer.numpy(), bad, 1) | always)
+
+
+def test_ours_and_ours_paper_rigs_by_default():
+    """ours draws layout views_ours ("B": 9 virtual views), ours_paper the paper's 17 (views)."""
+    _, tris = grid_sheet(3, 3)
+    layer = torch.zeros(len(tris), dtype=torch.int32)
+    assert LayerResolver(torch.from_numpy(tris), layer, config=LayerConfig(), method="ours").rig.num_virtual == 9
+    assert LayerResolver(torch.from_numpy(tris), layer, config=LayerConfig(), method="ours_paper").rig.num_virtual == 17

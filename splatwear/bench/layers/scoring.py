@@ -19,7 +19,7 @@ CANDIDATES = {  # extension sets on top of ours_paper; the tuning set picks one 
 REPORTED = ABLATION + ("ours",) + LEVELSETS
 RIG_VARIANTS = {  # ours with other rig-saving settings (issue 17), scored beside it on the held-out set and timed with it
     # every triangle in every view of the paper's 17, every frame (before the savings)
-    "ours_full_rig": {"rig_proximity": 0.0, "rig_refresh": 1, "skip_always_visible": False, "views": "17"},
+    "ours_full_rig": {"rig_proximity": 0.0, "rig_refresh": 1, "skip_always_visible": False, "views_ours": "17"},
 }
 LEVELSET_GRID = [(first, step) for first in (0.004, 0.010) for step in (0.008, 0.016, 0.024, 0.032)]  # m: offsets first + step·i
 QUALITY_LAYOUTS = ("A", "B", "C", "D", "E", "17")
@@ -355,7 +355,7 @@ def quality(options, config, device, body, cost_scene, res: int, eval_res: int) 
         "methods": {n: rows[n] for n in REPORTED},
         "candidates": {n: rows[n] for n in CANDIDATES},
         "rig_variants": {n: rows[n] for n in RIG_VARIANTS},
-        "rig_settings": {"views": cfg.views, "rig_proximity": cfg.rig_proximity, "rig_refresh": cfg.rig_refresh, "skip_always_visible": cfg.skip_always_visible},
+        "rig_settings": {"views_ours": cfg.views_ours, "rig_proximity": cfg.rig_proximity, "rig_refresh": cfg.rig_refresh, "skip_always_visible": cfg.skip_always_visible},
         "scenes": out["scenes"],
         "tuning": {"scenes": tuning["scenes"], "methods": {n: tuning["pooled"][n] for n in tuning_methods},
                    "chosen": tuning["chosen"], "ours_is": ours.alias, "ours_extensions": ours.extensions, "levelset_offsets": tuning["offsets"],
