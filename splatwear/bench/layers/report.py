@@ -105,7 +105,7 @@ def _quality_lines(result: dict) -> list[str]:
         "(`levelset_inside` = A: garment vertices inside their level set of the body's signed distance projected onto it; "
         "`levelset_exact` = B: all projected onto it; render only, every Gaussian drawn).",
         "",
-        f"Layer resolution {result['resolution']}², {result['views']} views, k = {result['layers']}; Gaussian renders at "
+        f"Layer resolution {result['resolution']}², {result['views']} views ({result.get('views_ours', result['views'])} for ours), k = {result['layers']}; Gaussian renders at "
         f"{q['eval_resolution']}², a pixel's label is the layer of its dominant Gaussian where alpha ≥ 0.5 (docs/design.md's leak / hole). "
         + (f"{q['description']}; tuning seeds 0–{q['seeds'] - 1}, held-out seeds {q['held_out_seeds']}, {q['cameras']} cameras around "
            "the avatar per seed (held-out ones turned by half a step), each frame on its own; spill (not a docs/design.md metric) = pixels "

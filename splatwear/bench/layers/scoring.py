@@ -365,6 +365,7 @@ def quality(options, config, device, body, cost_scene, res: int, eval_res: int) 
                          "layouts": {n: pooled([{"methods": r["mesh"]} for r in layout_rows], [n])[n] for n in QUALITY_LAYOUTS} if layout_rows else {}},
         "resolution": res,
         "views": views["17"],
+        "views_ours": VirtualCameraRig(cfg.views_ours, res, cfg.frame_margin, device).num_virtual + 1,
         "quality_scene": {"scene": cost_scene.kind, "description": cost_scene.description, "seeds": options.seeds, "cameras": options.cameras,
                           "held_out_seeds": list(HELD_OUT_SEEDS) if body is not None else [1000 + s for s in range(options.seeds)], "eval_resolution": eval_res,
                           "sequence_frames": options.sequence_frames, "sequence_warmup": options.sequence_warmup,
