@@ -140,12 +140,13 @@ class LayerResolver:
         self._wdev = warp_device(device)
         tris = self._set_scene(triangles, triangle_layer, always_visible, gaussian_triangle)
         self.resolution = int(resolution or (cfg.resolution_cpu if device == "cpu" else cfg.resolution_paper))
-        rig_layout = (layout or cfg.views) if self.method in RIG_METHODS else None
+        rig_layout = (layout or (cfg.views_ours if self.method == "ours" else cfg.views)) if self.method in RIG_METHODS else None
         extended = self.method == "ours"
         self.fall_through = extended and cfg.fall_through_bad
         self.history_drops_bad = extended and cfg.history_drops_bad
         self.bad_hold = int(cfg.bad_hold) if extended else 0
         self.grow_rings = int(cfg.grow_visible) if extended else 0
+        self.skip_always = extended and cfg.skip_always_visible and bool(self.always_visible.any())
         self.rig = VirtualCameraRig(rig_layout, self.resolution, cfg.frame_margin, device)
         has_rig = extended and self.rig.num_virtual > 0
         self.rig_cell = float(cfg.rig_proximity) if has_rig else 0.0
@@ -154,6 +155,8 @@ class LayerResolver:
         self._eps_q = int(round(cfg.depth_tolerance * float(1 << 20)))
         self._allocate(tris)
         self._frame = 0
+        self._launches: dict = {}  # recorded launches (see _launch)
+        self._launches_keys = None
         self.keys: torch.Tensor | None = None  # last frame's processed maps (V, k, R, R)
         self.views = None
         self.timings = {"rasterize": 0.0, "resolve": 0.0, "total": 0.0}
@@ -198,15 +201,17 @@ class LayerResolver:
         self._hold = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)  # frames left in `bad`
         self._bad_shown = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)
         self._neighbours = edge_neighbours(tris).to(device) if self.grow_rings else None
-        self._active = None  # per triangle: bit 1 drawn in the virtual views, bit 2 in the user view (every triangle)
+        self._active = None  # per triangle: bit 1 drawn in the virtual views, bit 2 in the user view (None: every triangle in every view)
+        self._drawn_ids = self._drawn_vertex_ids = None  # None: every triangle and vertex
+        self._drawn_ids_wp = wp.zeros(0, dtype=wp.int32, device=self._wdev)
+        if self.skip_always:  # only these are drawn, need normals, and get visibility from the user view (the others stay visible)
+            self._drawn_ids = torch.nonzero(~self.always_visible)[:, 0].to(torch.int32)
+            self._drawn_vertex_ids = torch.unique(self.triangles[self._drawn_ids.to(torch.int64)]).to(torch.int32)
+            self._drawn_ids_wp = wp.from_torch(self._drawn_ids)
         if self.rig_cell:
-            self._user_bits = torch.full((self.num_triangles,), 2, dtype=torch.uint8, device=device)
-            self._active = self._user_bits.clone()
-            self._triangles_long = self.triangles.to(torch.int64)
-            self._garment_triangle = self.triangle_layer > 0
-            self._garment_vertices = torch.unique(self._triangles_long[self._garment_triangle])
-            self._grid = torch.zeros((PROXIMITY_GRID,) * 3, dtype=torch.bool, device=device)
-            self._grid_copy = torch.empty_like(self._grid)
+            self._active = torch.full((self.num_triangles,), 2, dtype=torch.uint8, device=device)
+            self._garment_vertices = torch.unique(self.triangles[self.triangle_layer > 0]).to(torch.int32)
+            self._grid = torch.zeros((PROXIMITY_GRID,) * 3, dtype=torch.uint8, device=device)
         n_rig = self.rig.num_virtual
         if self.rig_refresh > 1:  # per group g: the views drawn (virtual v ≡ g mod rig_refresh, and the user view), the views kept
             self._redraw = [list(range(g, n_rig, self.rig_refresh)) + [n_rig] for g in range(self.rig_refresh)]
@@ -214,7 +219,7 @@ class LayerResolver:
             self._redraw_index = [ids.to(torch.int64) for ids in self._redraw_ids]  # index_fill_ takes int64: made once, not per frame
             self._kept_ids = [torch.tensor([v for v in range(n_rig) if v % self.rig_refresh != g], dtype=torch.int32, device=device) for g in range(self.rig_refresh)]
         self._all_ids = torch.arange(n_rig + 1, dtype=torch.int32, device=device)
-        self._grown = torch.zeros_like(self._now) if self.grow_rings else None
+        self._grown = self.always_visible.to(torch.uint8) if self.grow_rings else None  # (always-visible entries are never written)
         self._history = torch.zeros((cfg.history, self.num_triangles), dtype=torch.uint8, device=device)
         self._visible = torch.ones(self.num_triangles, dtype=torch.bool, device=device)
         self._now_wp = wp.from_torch(self._now)
@@ -229,6 +234,11 @@ class LayerResolver:
         self._raw_top = torch.empty((n_views, self.resolution * self.resolution) if self.rig_refresh > 1 else (1, 1), dtype=torch.int64, device=device)
         # Threads of the grid-stride launches: the CPU runs a launch serially anyway.
         self._stride = 1 if device == "cpu" else 1 << 16
+
+    @property
+    def _listed_triangles(self) -> int:
+        """Threads of the per-triangle launches: the drawn triangles (all unless skip_always_visible)."""
+        return self.num_triangles if self._drawn_ids is None else int(self._drawn_ids.shape[0])
 
     def reset(self) -> None:
         """Forget the history (a new sequence or camera jump)."""
@@ -256,10 +266,10 @@ class LayerResolver:
         views = self.rig.views((lo + hi) * 0.5, torch.linalg.vector_norm(hi - lo) * 0.5, user_view)
         active = self._active
         if self.rig_cell:  # the virtual views draw the triangles near another layer
-            torch.add(self._user_bits, self._near_other_layer(verts, lo).to(torch.uint8), out=active)
+            self._mark_rig_triangles(verts, lo)
         group = self._frame % self.rig_refresh if self._frame and self.rig_refresh > 1 else None  # None: redraw every view
         redraw = None if group is None else self._redraw[group]
-        keys = self.rasterizer.rasterize(verts, self.triangles, views, active, self.rig.num_virtual, redraw)
+        keys = self.rasterizer.rasterize(verts, self.triangles, views, active, self.rig.num_virtual, redraw, self._drawn_ids, self._drawn_vertex_ids)
         if profile:
             synchronize(self.device)
         mid = time.perf_counter()
@@ -274,28 +284,25 @@ class LayerResolver:
             torch.mul(self._bad_iter, (self._hold == 0).to(torch.int32), out=self._bad_shown)  # held → 0 (in `bad` from the start)
             self._hold.sub_(1).clamp_(min=0).masked_fill_(self._bad_iter < k, self.bad_hold)
             bad_wp = wp.from_torch(self._bad_shown)
-        self._now.zero_()
+        if self.skip_always:  # not drawn, so never a top: they count as seen (growth starts from them too)
+            self._now.copy_(self.always_visible)
+        else:
+            self._now.zero_()
         res = views.resolution
-        wp.launch(
-            self._kern.mark_visible_kernel,
-            dim=(res, res),
-            inputs=[keys_wp, views.user_index, bad_wp, k, int(self.fall_through), self._now_wp],
-            device=self._wdev,
-        )
+        run = res if self.device == "cpu" else 1  # pixels per thread, as Algorithm 1's first pass
+        self._launch("mark", self._kern.mark_visible_kernel, (res, res // run),
+                     lambda: [keys_wp, views.user_index, bad_wp, k, int(self.fall_through), self._now_wp, run, self.rasterizer.touched_warp])  # fmt: skip
         now_wp = self._now_wp
         if self.grow_rings:
             buffers = [self._now_wp, wp.from_torch(self._grown)]
-            nb_wp, layer_wp = wp.from_torch(self._neighbours), wp.from_torch(self.triangle_layer)
             for ring in range(self.grow_rings):
                 src, dst = buffers[ring % 2], buffers[(ring + 1) % 2]
-                wp.launch(self._kern.grow_kernel, dim=self.num_triangles, inputs=[src, nb_wp, layer_wp, bad_wp, k, dst], device=self._wdev)
+                self._launch(("grow", ring), self._kern.grow_kernel, self._listed_triangles,
+                             lambda: [src, wp.from_torch(self._neighbours), wp.from_torch(self.triangle_layer), bad_wp, k, dst, self._drawn_ids_wp])  # fmt: skip
             now_wp = buffers[self.grow_rings % 2]
-        wp.launch(
-            self._kern.history_kernel,
-            dim=self.num_triangles,
-            inputs=[now_wp, self._always_wp, self._frame % self.config.history, bad_wp, k, int(self.history_drops_bad), self._history_wp, self._visible_wp],
-            device=self._wdev,
-        )
+        slot = self._frame % self.config.history
+        self._launch(("history", slot), self._kern.history_kernel, self._listed_triangles,
+                     lambda: [now_wp, self._always_wp, slot, bad_wp, k, int(self.history_drops_bad), self._history_wp, self._visible_wp, self._drawn_ids_wp])  # fmt: skip
         self._frame += 1
         if profile:
             synchronize(self.device)
@@ -305,23 +312,23 @@ class LayerResolver:
         self.views = views
         return self._visible
 
-    def _near_other_layer(self, verts: torch.Tensor, lo: torch.Tensor) -> torch.Tensor:
-        """(Ft,) bool: the triangles the virtual views draw — every garment triangle, and the body
-        triangles with a vertex in a grid cell (``rig_cell`` m, origin ``lo``) next to or holding
-        a garment vertex: so every body vertex within ``rig_cell`` of a garment vertex (beyond
-        the grid's PROXIMITY_GRID cells per axis cells merge, which only adds triangles)."""
-        g = PROXIMITY_GRID
-        cell = torch.floor((verts - lo) / self.rig_cell).clamp_(0, g - 1).to(torch.int64)
-        flat = (cell[:, 0] * g + cell[:, 1]) * g + cell[:, 2]
-        grid = self._grid
-        grid.zero_()
-        grid.view(-1)[flat[self._garment_vertices]] = True
-        for axis in range(3):  # dilate by one cell along each axis: the 27-neighbourhood
-            self._grid_copy.copy_(grid)
-            grid.narrow(axis, 1, g - 1).logical_or_(self._grid_copy.narrow(axis, 0, g - 1))
-            grid.narrow(axis, 0, g - 1).logical_or_(self._grid_copy.narrow(axis, 1, g - 1))
-        near = grid.view(-1)[flat]
-        return near[self._triangles_long].any(dim=1) | self._garment_triangle
+    def _mark_rig_triangles(self, verts: torch.Tensor, lo: torch.Tensor) -> None:
+        """Fill ``_active``: bit 1 (the virtual views draw it) for every garment triangle and the body
+        triangles with a vertex in a grid cell (``rig_cell`` m, origin ``lo``) next to or holding a
+        garment vertex — so every body vertex within ``rig_cell`` of a garment vertex (beyond the
+        grid's PROXIMITY_GRID cells per axis cells merge, which only adds triangles); bit 2 (the
+        user view) for all."""
+        wp = self._wp
+        self._grid.zero_()
+        lo_wp = wp.from_torch(lo.reshape(1, 3).contiguous(), dtype=wp.vec3)
+        verts_wp = wp.from_torch(verts, dtype=wp.vec3)
+        grid_wp = wp.from_torch(self._grid)
+        if self._garment_vertices.shape[0]:
+            wp.launch(self._kern.mark_cells_kernel, dim=self._garment_vertices.shape[0], device=self._wdev,
+                      inputs=[verts_wp, wp.from_torch(self._garment_vertices), lo_wp, self.rig_cell, grid_wp])  # fmt: skip
+        wp.launch(self._kern.rig_triangles_kernel, dim=self._listed_triangles, device=self._wdev,
+                  inputs=[verts_wp, wp.from_torch(self.triangles), wp.from_torch(self.triangle_layer), lo_wp, self.rig_cell, grid_wp,
+                          self._drawn_ids_wp, wp.from_torch(self._active)])  # fmt: skip
 
     def _run_algorithm1(self, verts: torch.Tensor, views, keys_wp, group: int | None) -> None:
         """Algorithm 1 over every view; ``group``: the refresh group drawn this frame (None: all
@@ -331,21 +338,17 @@ class LayerResolver:
         k = self.config.layers
         wp.launch(
             self._kern.face_normals_kernel,
-            dim=self.num_triangles,
-            inputs=[wp.from_torch(verts, dtype=wp.vec3), wp.from_torch(self.triangles), wp.from_torch(self._normals, dtype=wp.vec3)],
+            dim=self._listed_triangles,
+            inputs=[wp.from_torch(verts, dtype=wp.vec3), wp.from_torch(self.triangles), self._drawn_ids_wp, wp.from_torch(self._normals, dtype=wp.vec3)],
             device=self._wdev,
         )
         self._bad_iter.fill_(k)
-        inputs = [
-            keys_wp,
-            wp.from_torch(views.viewmats, dtype=wp.mat44),
-            wp.from_torch(views.proj, dtype=wp.vec4),
-            wp.from_torch(views.ortho),
-            wp.from_torch(self.triangle_layer),
-            wp.from_torch(self._normals, dtype=wp.vec3),
-        ]
-        tail = [wp.int64(self._eps_q), float(self.config.normal_cos), wp.from_torch(self._bad_iter), wp.from_torch(self._count),
-                wp.from_torch(self._pixels), wp.from_torch(self._raw_top, dtype=wp.uint64)]  # fmt: skip
+
+        def args():  # the same buffers every frame (the launches are recorded once, see _launch)
+            return [keys_wp, wp.from_torch(views.viewmats, dtype=wp.mat44), wp.from_torch(views.proj, dtype=wp.vec4), wp.from_torch(views.ortho),
+                    wp.from_torch(self.triangle_layer), wp.from_torch(self._normals, dtype=wp.vec3), wp.int64(self._eps_q), float(self.config.normal_cos),
+                    wp.from_torch(self._bad_iter), wp.from_torch(self._count), wp.from_torch(self._pixels), wp.from_torch(self._raw_top, dtype=wp.uint64)]  # fmt: skip
+
         drawn = self._all_ids if group is None else self._redraw_ids[group]
         if group is None:
             self._count.zero_()
@@ -353,13 +356,27 @@ class LayerResolver:
             self._count.index_fill_(0, self._redraw_index[group], 0)
         res = views.resolution
         run = res if self.device == "cpu" else 1  # pixels per thread
-        wp.launch(self._kern.algorithm1_first_kernel, dim=(drawn.shape[0], res, res // run), inputs=inputs + tail + [wp.from_torch(drawn), run], device=self._wdev)
+        touched = self.rasterizer.touched_warp
+        self._launch(("first", group), self._kern.algorithm1_first_kernel, (drawn.shape[0], res, res // run), lambda: args() + [wp.from_torch(drawn), run, touched])
         if group is not None and self._kept_ids[group].shape[0]:  # kept views: raw tops back, intra pass of iteration 1
-            wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [wp.from_torch(self._kept_ids[group]), 0, 1, self._stride], device=self._wdev)
-        every = wp.from_torch(self._all_ids)
+            kept = self._kept_ids[group]
+            self._launch(("restore", group), self._kern.algorithm1_step_kernel, self._stride, lambda: args() + [wp.from_torch(kept), 0, 1, self._stride])
         for inter in range(1, k):  # inter pass of iteration `inter`, intra pass of the next one
             intra = inter + 1 if inter + 1 < k else 0
-            wp.launch(self._kern.algorithm1_step_kernel, dim=self._stride, inputs=inputs + tail + [every, inter, intra, self._stride], device=self._wdev)
+            self._launch(("step", inter), self._kern.algorithm1_step_kernel, self._stride, lambda: args() + [wp.from_torch(self._all_ids), inter, intra, self._stride])
+
+    def _launch(self, key, kernel, dim, inputs) -> None:
+        """``wp.launch`` of ``kernel`` over ``dim`` with the arguments ``inputs()``, recorded the first
+        time under ``key`` and replayed after that (a replay costs a fraction of a launch's Python
+        work on the CPU): the arguments of a key must be the same buffers every frame. The record
+        is dropped when the rasterizer reallocates its keys."""
+        if self._launches_keys is not self.rasterizer.keys_warp:
+            self._launches.clear()
+            self._launches_keys = self.rasterizer.keys_warp
+        cmd = self._launches.get(key)
+        if cmd is None:
+            cmd = self._launches[key] = self._wp.launch(kernel, dim=dim, inputs=inputs(), device=self._wdev, record_cmd=True)
+        cmd.launch()
 
     def maps(self) -> dict[str, torch.Tensor]:
         """The last frame's maps for inspection: ``id`` (V, k, R, R) int64 (−1 empty), ``depth``

@@ -33,16 +33,20 @@ def test_edge_neighbours_match_brute_force():
             assert (nb[t, j] == -1) if not others else (nb[t, j] in others)
 
 
-@pytest.mark.parametrize("rings", [1, 2])
-def test_grow_kernel_matches_reference(device, rings):
-    """A narrow shirt band seen through sparse pixels: grown visibility = the reference rings."""
+def _banded_tubes(device):
+    """Body tube (capped), a shirt tube with one bump pushing a narrow band through the jacket
+    tube: (vertices, triangles, per-layer counts) as numpy, then vertices, layers, triangles as torch."""
     def shirt(a, y):
         return 0.17 + 0.05 * np.exp(-((np.angle(np.exp(1j * (a - 0.3))) / 0.4) ** 2) - ((y - 0.2) / 0.08) ** 2)
 
     verts_np, tris_np, counts = concat_meshes([tube(0.15, (0.0, 0.4), 40, 12, caps=True), tube(shirt, (0.05, 0.35), 40, 12), tube(0.19, (0.03, 0.37), 40, 12)])
-    verts = torch.from_numpy(verts_np).to(device)
-    layer = triangle_layers(counts)
-    tris = torch.from_numpy(tris_np)
+    return verts_np, tris_np, counts, torch.from_numpy(verts_np).to(device), triangle_layers(counts), torch.from_numpy(tris_np)
+
+
+@pytest.mark.parametrize("rings", [1, 2])
+def test_grow_kernel_matches_reference(device, rings):
+    """A narrow shirt band seen through sparse pixels: grown visibility = the reference rings."""
+    verts_np, tris_np, counts, verts, layer, tris = _banded_tubes(device)
     user = Camera.look_at((0.4, 0.4, 1.2), (0.0, 0.2, 0.0), 24, 24, 35.0)  # coarse: gaps
     plain = _resolver(tris, layer, device=device, views="A", fall_through_bad=True)
     grown = _resolver(tris, layer, device=device, views="A", fall_through_bad=True, grow_visible=rings)
@@ -110,7 +114,14 @@ def test_rig_proximity_marks_the_triangles_near_another_layer():
     scene, verts = _nested("cpu")
     cell = 0.05
     r = _resolver(scene.triangles, scene.triangle_layer, views="A", rig_proximity=cell)
-    active = r._near_other_layer(verts, verts.min(dim=0).values).numpy()
+    lo = verts.min(dim=0).values
+    r._mark_rig_triangles(verts, lo)
+    bits = r._active.numpy()
+    assert (bits & 2).all()
+    active = (bits & 1) > 0
+    grid = reference.mark_cells(verts.numpy(), np.unique(scene.triangles.numpy()[scene.triangle_layer.numpy() > 0]), lo.numpy(), cell, 64)
+    np.testing.assert_array_equal(r._grid.numpy(), grid)  # the kernels = their references
+    np.testing.assert_array_equal(bits, reference.rig_triangles(verts.numpy(), scene.triangles.numpy(), scene.triangle_layer.numpy(), lo.numpy(), cell, grid))
     layer = scene.triangle_layer.numpy()
     tris = scene.triangles.numpy()
     v = verts.numpy().astype(np.float64)
@@ -168,3 +179,40 @@ def test_rig_refresh_redraws_the_views_in_turn(device):
     assert sum(not torch.equal(keys_moved[v], keys_still[v]) for v in kept) > len(kept) // 2
     for v in range(n + 1):
         assert torch.equal(turns.keys[v, 1:], keys_moved[v] if v in kept else keys_still[v]), v
+
+
+def test_skip_always_visible_matches_the_reference_pipeline(device):
+    """``skip_always_visible``: no view draws the always-visible triangles; the visibility is the
+    reference pipeline's on the other triangles (rasterize, Algorithm 1, fall-through), the
+    always-visible ones counting as seen before the growth ring, and shown."""
+    from splatwear.layers import KLayerRasterizer
+
+    verts_np, tris_np, counts, verts, layer, tris = _banded_tubes(device)
+    always = np.zeros(len(tris_np), dtype=bool)
+    always[: counts[0]] = verts_np[tris_np[: counts[0]]][..., 1].min(axis=1) > 0.3  # the body's top (its head)
+    user = Camera.look_at((0.4, 0.5, 1.2), (0.0, 0.25, 0.0), 48, 48, 35.0)
+    config = LayerConfig(**{**OFF, "history": 1, "views": "A", "fall_through_bad": True, "grow_visible": 1, "skip_always_visible": True})
+    r = LayerResolver(tris, layer, torch.from_numpy(always), config=config, device=device, resolution=48)
+    visible = r.resolve(verts, user).cpu().numpy()
+    ids = np.where(r.keys.cpu().numpy() == -1, -1, r.keys.cpu().numpy() & 0xFFFFFFFF)
+    assert not np.isin(ids, np.nonzero(always)[0]).any()
+    views = r.views
+    drawn = np.where(always, 0, 3).astype(np.uint8)
+    raw = KLayerRasterizer(config.layers, device=device).rasterize(verts, tris.to(device, torch.int32), views, torch.from_numpy(drawn).to(device), views.count)
+    plain = KLayerRasterizer(config.layers, device=device).rasterize(verts, tris.to(device, torch.int32), views).cpu().numpy()
+    assert np.isin(np.where(plain == -1, -1, plain & 0xFFFFFFFF), np.nonzero(always)[0]).any()  # the head is in view
+    raw = raw.cpu().numpy()
+    vm, pj, orth = (t.cpu().numpy() for t in (views.viewmats, views.proj, views.ortho))
+    top, bad = reference.algorithm1(raw, verts_np, tris_np, layer.numpy(), vm, pj, orth, config.depth_tolerance, config.normal_cos)
+    assert bad and set(np.nonzero(r.bad_triangles().cpu().numpy())[0].tolist()) == bad
+    u = views.user_index
+    seen = reference.mark_visible(top[u], len(tris_np), raw[u], bad) | always
+    np.testing.assert_array_equal(visible, reference.grow(seen, tris_np, layer.numpy(), bad, 1) | always)
+
+
+def test_ours_and_ours_paper_rigs_by_default():
+    """ours draws layout views_ours ("B": 9 virtual views), ours_paper the paper's 17 (views)."""
+    _, tris = grid_sheet(3, 3)
+    layer = torch.zeros(len(tris), dtype=torch.int32)
+    assert LayerResolver(torch.from_numpy(tris), layer, config=LayerConfig(), method="ours").rig.num_virtual == 9
+    assert LayerResolver(torch.from_numpy(tris), layer, config=LayerConfig(), method="ours_paper").rig.num_virtual == 17

@@ -18,7 +18,8 @@ CANDIDATES = {  # extension sets on top of ours_paper; the tuning set picks one 
 }
 REPORTED = ABLATION + ("ours",) + LEVELSETS
 RIG_VARIANTS = {  # ours with other rig-saving settings (issue 17), scored beside it on the held-out set and timed with it
-    "ours_full_rig": {"rig_proximity": 0.0, "rig_refresh": 1},  # every triangle in every view, every frame (before the savings)
+    # every triangle in every view of the paper's 17, every frame (before the savings)
+    "ours_full_rig": {"rig_proximity": 0.0, "rig_refresh": 1, "skip_always_visible": False, "views_ours": "17"},
 }
 LEVELSET_GRID = [(first, step) for first in (0.004, 0.010) for step in (0.008, 0.016, 0.024, 0.032)]  # m: offsets first + step·i
 QUALITY_LAYOUTS = ("A", "B", "C", "D", "E", "17")
@@ -354,7 +355,7 @@ def quality(options, config, device, body, cost_scene, res: int, eval_res: int) 
         "methods": {n: rows[n] for n in REPORTED},
         "candidates": {n: rows[n] for n in CANDIDATES},
         "rig_variants": {n: rows[n] for n in RIG_VARIANTS},
-        "rig_settings": {"rig_proximity": cfg.rig_proximity, "rig_refresh": cfg.rig_refresh},
+        "rig_settings": {"views_ours": cfg.views_ours, "rig_proximity": cfg.rig_proximity, "rig_refresh": cfg.rig_refresh, "skip_always_visible": cfg.skip_always_visible},
         "scenes": out["scenes"],
         "tuning": {"scenes": tuning["scenes"], "methods": {n: tuning["pooled"][n] for n in tuning_methods},
                    "chosen": tuning["chosen"], "ours_is": ours.alias, "ours_extensions": ours.extensions, "levelset_offsets": tuning["offsets"],
@@ -364,6 +365,7 @@ def quality(options, config, device, body, cost_scene, res: int, eval_res: int) 
                          "layouts": {n: pooled([{"methods": r["mesh"]} for r in layout_rows], [n])[n] for n in QUALITY_LAYOUTS} if layout_rows else {}},
         "resolution": res,
         "views": views["17"],
+        "views_ours": VirtualCameraRig(cfg.views_ours, res, cfg.frame_margin, device).num_virtual + 1,
         "quality_scene": {"scene": cost_scene.kind, "description": cost_scene.description, "seeds": options.seeds, "cameras": options.cameras,
                           "held_out_seeds": list(HELD_OUT_SEEDS) if body is not None else [1000 + s for s in range(options.seeds)], "eval_resolution": eval_res,
                           "sequence_frames": options.sequence_frames, "sequence_warmup": options.sequence_warmup,
