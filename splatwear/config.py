@@ -297,6 +297,7 @@ class FitConfig:
     init: str = "auto"  # auto (points if the dataset has them) | points | volume
     init_gaussians: int = 5000  # volume initialisation: samples kept inside the visual hull
     init_opacity: float = 0.1
+    init_hull_fraction: float = 0.8  # with masks: initial points kept if inside the mask in this fraction of the views that see them
     densify_from: int = 300
     densify_until_fraction: float = 0.6  # of the iterations
     densify_every: int = 100
@@ -390,6 +391,7 @@ class CaptureBuildConfig:
 
     fit1_iterations: int = 2000  # fit #1 (3DGS with the scale regularisers, masks, black)
     fit1_max_gaussians: int = 30_000
+    fit1_hull_fraction: float = 0.5  # fit #1's visual-hull test of the initial points (the mannequin hides garment points in some views)
     world_trim: float = 0.95  # alignment to the avatar: fraction of points (nearest) each ICP step uses
     world_garment_trim: float = 0.7  # the same when garment points must be used (a looseness off the mannequin)
     world_iterations: int = 25  # ICP steps per start

@@ -153,6 +153,7 @@ def _stage_fit1(dataset: PosedImages, work: Path, config: Config, device: str, s
     fit_config = copy.deepcopy(config.fit)
     fit_config.iterations = config.capture_build.fit1_iterations
     fit_config.max_gaussians = config.capture_build.fit1_max_gaussians
+    fit_config.init_hull_fraction = config.capture_build.fit1_hull_fraction
     fit_config.background, fit_config.use_masks = "black", True
     summary = fit(dataset, folder, fit_config, capture=config.capture, device=device, resume=(folder / "checkpoint.pt").is_file(),
                   show_progress=stages.show)  # fmt: skip

@@ -73,7 +73,8 @@ def inside_masks(points: torch.Tensor, views: list[View], fraction: float = 0.8)
 def initial_gaussians(data: PosedImages, views: list[View], config: FitConfig, extent: float, use_masks: bool) -> GaussianSet:
     """Initial Gaussians: the dataset's SfM points (``init = points``, or ``auto`` when it has
     them), or ``init_gaussians`` uniform samples in a cube around the point the cameras look
-    at (half side ½ the mean camera distance), kept inside the masks' visual hull. Scales = mean
+    at (half side ½ the mean camera distance), kept inside the masks' visual hull (inside the mask
+    in ``init_hull_fraction`` of the views that see them). Scales = mean
     distance to the 3 nearest neighbours, opacity ``init_opacity``, grey or SfM colour."""
     gen = torch.Generator().manual_seed(config.seed)
     mode = config.init
@@ -85,7 +86,7 @@ def initial_gaussians(data: PosedImages, views: list[View], config: FitConfig, e
     if mode in ("auto", "points") and data.points is not None:
         points, colours = data.points.float(), data.point_colours
         if has_masks:
-            keep = inside_masks(points, views)
+            keep = inside_masks(points, views, config.init_hull_fraction)
             points, colours = points[keep], None if colours is None else colours[keep]
     else:
         centre = _axes_meeting_point(views)
@@ -93,7 +94,7 @@ def initial_gaussians(data: PosedImages, views: list[View], config: FitConfig, e
         found = []
         for _ in range(20):  # draw until enough samples fall inside the hull
             cand = centre + (torch.rand(20 * config.init_gaussians, 3, generator=gen) * 2 - 1) * half
-            found.append(cand[inside_masks(cand, views)] if has_masks else cand)
+            found.append(cand[inside_masks(cand, views, config.init_hull_fraction)] if has_masks else cand)
             if sum(len(f) for f in found) >= config.init_gaussians:
                 break
         points, colours = torch.cat(found)[: config.init_gaussians], None
