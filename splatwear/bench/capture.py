@@ -15,7 +15,8 @@ For each garment: a synthetic capture (``capture synth`` defaults; not timed), t
   scored where a garment triangle is visible), fit #2 with and without conditional rendering;
 - the mesh: vertices, triangles, min angle, self-intersections, vertices inside the rest body;
   ``walk``: 10 s of the walk clip with the cloth solver, rollbacks counted;
-- ``minutes``: wall minutes of the build (all stages) on this machine.
+- ``minutes``: wall minutes of the build (all stages) on this machine; ``cpu_minutes`` the
+  build process's CPU minutes (what it costs when other work shares the cores).
 """
 
 from __future__ import annotations
@@ -121,6 +122,7 @@ def run(options: CaptureBenchOptions, config) -> dict:
             "psnr_visible_unconditional": round(fit2["psnr_visible_unconditional"], 2),
             # fit #1's own wall time spans its resumes (capture.json of a resumed build counted only the last part)
             "minutes": round(report["minutes"] + max(0.0, report["stages"]["fit1"]["minutes"] - report["stages"]["fit1"]["stage_minutes"]), 2),
+            "cpu_minutes": round(report["cpu_minutes"], 2),
             "vertices": mesh["vertices"], "triangles": mesh["triangles"], "gaussians": report["gaussians"],
             "min_angle_deg": round(mesh["min_angle_deg"], 2),
             "chamfer_p95_mm": round(max(score["chamfer"]["a_to_b_p95_mm"], score["chamfer"]["b_to_a_p95_mm"]), 2),
@@ -147,7 +149,7 @@ def to_markdown(result: dict) -> str:
         "",
         "| garment | kind | Chamfer mm (p95) | template before fit mm | placement mm | held-out PSNR dB (fit #1) | "
         "visible PSNR cond. / uncond. dB | V / F | min angle ° | self-int. | inside body | walk rollbacks | Gaussians | "
-        "iterations fit #1 / #2 | minutes |",
+        "iterations fit #1 / #2 | minutes (CPU) |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in result["garments"]:
@@ -156,7 +158,7 @@ def to_markdown(result: dict) -> str:
             f"{r['placement_mm']:.1f} | {r['psnr_heldout']:.2f} ({r['fit1_psnr_heldout']:.2f}) | "
             f"{r['psnr_visible_conditional']:.2f} / {r['psnr_visible_unconditional']:.2f} | {r['vertices']} / {r['triangles']} | "
             f"{r['min_angle_deg']:.1f} | {r['self_intersections']} | {r['vertices_inside_body']} | {r['walk_rollbacks']} | {r['gaussians']} | "
-            f"{r['fit1_iterations']} / {r['fit2_iterations']} | {r['minutes']:.1f} |"
+            f"{r['fit1_iterations']} / {r['fit2_iterations']} | {r['minutes']:.1f} ({r.get('cpu_minutes', float('nan')):.1f}) |"
         )
     rows = result["garments"]
     if rows:

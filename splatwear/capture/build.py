@@ -56,7 +56,8 @@ def _read_json(path: Path) -> dict:
 
 
 class _Stages:
-    """One progress display over the stages; records each stage's wall minutes."""
+    """One progress display over the stages; records each stage's wall and process-CPU minutes
+    (CPU: what the build costs on a machine that others share)."""
 
     def __init__(self, show_progress: bool | None):
         import sys
@@ -69,7 +70,12 @@ class _Stages:
 
     def start(self, name: str) -> float:
         self.bar.set_postfix_str(name)
+        self._cpu_start = time.process_time()
         return time.perf_counter()
+
+    def cpu_minutes(self) -> float:
+        """Process CPU minutes since the last :meth:`start`."""
+        return (time.process_time() - self._cpu_start) / 60
 
     def done(self) -> None:
         self.bar.update(1)
@@ -149,7 +155,7 @@ def _stage_fit1(dataset: PosedImages, work: Path, config: Config, device: str, s
         stages.done()
         summary = _read_json(folder / "fit.json")
         summary.pop("curve", None)
-        return summary | {"skipped": True, "stage_minutes": summary["minutes"]}
+        return summary | {"skipped": True, "stage_minutes": summary["minutes"], "stage_cpu_minutes": summary["cpu_minutes"]}
     fit_config = copy.deepcopy(config.fit)
     fit_config.iterations = config.capture_build.fit1_iterations
     fit_config.max_gaussians = config.capture_build.fit1_max_gaussians
@@ -159,7 +165,9 @@ def _stage_fit1(dataset: PosedImages, work: Path, config: Config, device: str, s
                   show_progress=stages.show)  # fmt: skip
     summary.pop("curve", None)
     stages.done()
-    return summary | {"stage_minutes": max(summary["minutes"], (time.perf_counter() - t0) / 60)}  # the fit's wall spans resumes
+    # the fit's own wall and CPU times span its resumes
+    return summary | {"stage_minutes": max(summary["minutes"], (time.perf_counter() - t0) / 60),
+                      "stage_cpu_minutes": max(summary["cpu_minutes"], stages.cpu_minutes())}  # fmt: skip
 
 
 def _fit1_gaussians(work: Path):
@@ -195,7 +203,8 @@ def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height
         sim, info = align_to_avatar(points.double().numpy(), cameras, surface, config.capture_build, height=height, on_garment=on_garment,
                                     garment_gap=looseness)  # fmt: skip
         info["source"] = source + (" + height" if height is not None else "")
-    stored = {"similarity": sim.to_dict(), "matrix": sim.matrix().tolist(), **info, "stage_minutes": (time.perf_counter() - t0) / 60}
+    stored = {"similarity": sim.to_dict(), "matrix": sim.matrix().tolist(), **info, "stage_minutes": (time.perf_counter() - t0) / 60,
+              "stage_cpu_minutes": stages.cpu_minutes()}  # fmt: skip
     _write_json(path, stored)
     stages.done()
     return sim, stored
@@ -222,7 +231,8 @@ def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages:
     os.close(handle)
     np.savez(tmp, vertices=v, triangles=f, template_vertices=tv, template_triangles=tf)
     publish(tmp, mesh_path)
-    info = {**info, "template_vertices": int(len(tv)), "stage_minutes": (time.perf_counter() - t0) / 60}
+    info = {**info, "template_vertices": int(len(tv)), "stage_minutes": (time.perf_counter() - t0) / 60,
+            "stage_cpu_minutes": stages.cpu_minutes()}  # fmt: skip
     _write_json(info_path, info)
     stages.done()
     return (v, f), info
@@ -272,6 +282,7 @@ def _stage_fit2(dataset, work: Path, config: Config, surface, sim, mesh, compare
             result = trainer.gaussians().to("cpu")
             info["psnr_heldout"] = held[0]
             info["stage_minutes"] = (time.perf_counter() - t0) / 60
+            info["stage_cpu_minutes"] = stages.cpu_minutes()
     write_ply(ply, result, comment="splatwear capture fit #2 (avatar world)")
     _write_json(info_path, info)
     stages.done()
@@ -297,6 +308,7 @@ def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, bod
     hint, material, _ = kind_material(kind, config)
     checks = mesh_checks(v, f, surface)
     minutes = sum(float(s.get("stage_minutes", 0.0)) for s in report["stages"].values())
+    cpu_minutes = sum(float(s.get("stage_cpu_minutes", 0.0)) for s in report["stages"].values())
     meta = {"capture": {"dataset": report["dataset"], "world": report["stages"]["world"].get("matrix"), "cleanup": counts, "mesh": checks}}
     garment = Garment(name, kind, hint, vt, ft, kept, binding, material, "captured", meta)
     path = save_garment(garment, out, overwrite=overwrite)
@@ -306,9 +318,11 @@ def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, bod
     Image.fromarray(strip).save(tmp)
     publish(tmp, path / "turntable.png")
     minutes += (time.perf_counter() - t0) / 60
+    cpu_minutes += stages.cpu_minutes()
     fit2 = report["stages"]["fit2"]
     summary = {"garment": str(path), "name": name, "layer_hint": hint, "material": material, "cleanup": counts, "mesh": checks,
                "gaussians": len(kept), "psnr_heldout": fit2.get("psnr_heldout"), "minutes": minutes,
+               "cpu_minutes": cpu_minutes,
                "psnr_visible_conditional": fit2.get("psnr_visible_conditional"),
                "psnr_visible_unconditional": fit2.get("psnr_visible_unconditional")}  # fmt: skip
     _write_json(path / "capture.json", {**report, **summary})

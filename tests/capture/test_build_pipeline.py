@@ -46,6 +46,8 @@ def test_build_writes_a_valid_wearable_garment(built):
     assert stored["mesh"]["vertices"] == len(garment.vertices) and stored["gaussians"] == len(garment.gaussians)
     assert stored["cleanup"]["kept"] == len(garment.gaussians) <= stored["cleanup"]["input"]
     assert report["psnr_heldout"] > 10.0
+    assert all(stored["stages"][s]["stage_cpu_minutes"] > 0 for s in ("fit1", "template", "fit2"))
+    assert report["cpu_minutes"] >= sum(stored["stages"][s]["stage_cpu_minutes"] for s in stored["stages"])
     assert (root / "mine.capture" / "fit1" / "fit.json").is_file() and (root / "mine.capture" / "template.npz").is_file()
 
 
