@@ -250,6 +250,8 @@ def _stage_fit2(dataset, work: Path, config: Config, surface, sim, mesh, compare
         return read_ply(ply), _read_json(info_path) | {"skipped": True}
     build = config.capture_build
     fit = fit2_config(config.fit, build)
+    if fit.torch_threads:  # as fit #1 does (a resumed build skips it, and with it its setting)
+        torch.set_num_threads(fit.torch_threads)
     views = [View(v.name, v.image.to(device), v.camera.to(device), v.mask.to(device)) for v in _world_views(dataset.views, sim)]
     train, test = PosedImages(views).split(config.capture.holdout_every)
     _, extent = scene_extent(train)
