@@ -358,11 +358,13 @@ class PrepareConfig:
     long_side: int = 1280  # px: frames are downscaled to this long side (never upscaled)
     sharpness_window: float = 0.5  # fraction of the slot spacing searched around each even slot for the sharpest frame
     duplicate_threshold: float = 0.004  # mean abs difference (at 64 px, [0, 1]) below which a frame repeats the last kept one
+    duplicate_fraction: float = 0.25  # ... and below this fraction of the median difference between consecutive chosen frames
     min_frames: int = 20  # fewer usable frames is an error
     sfm_long_side: int = 1280  # px: SIFT runs on frames at most this size (poses scaled back)
     max_features: int = 4096  # SIFT features per frame
     sequential_overlap: int = 8  # video: each frame is matched with this many next ones (and 2^k jumps)
     loop_every: int = 10  # video: every n-th frame is also matched with all other such frames (loop closure)
+    final_max_reproj_error: float = 2.0  # px: after mapping, observations reprojecting farther are removed, then one global BA (0: off)
     exhaustive_below: int = 60  # photo folders up to this many images: exhaustive matching, else sequential
     min_registered: float = 0.5  # fraction of frames SfM must register
     init_min_inliers: int = 100  # verified matches the initial image pair needs (COLMAP's default)

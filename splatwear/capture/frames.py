@@ -5,7 +5,10 @@ Video frames are decoded with imageio-ffmpeg (ffmpeg applies the file's rotation
 portrait phone clips come out portrait). Of ``count`` even slots over the clip, each takes the
 sharpest frame (largest variance of the Laplacian of its grey image at 480 px) within
 ``sharpness_window`` of the slot spacing around the slot centre; a frame that barely differs
-from the last kept one (mean absolute difference of 64 px thumbnails) is dropped. Photos are
+from the last kept one (mean absolute difference of 64 px thumbnails below both
+``duplicate_threshold`` and ``duplicate_fraction`` of the median difference between consecutive
+chosen frames, so that low-contrast views passing by at normal speed are not taken for a camera
+at rest) is dropped. Photos are
 turned upright by their EXIF orientation. Both are downscaled (area) to ``long_side``.
 """
 
@@ -133,9 +136,11 @@ def read_video_frames(path: str | Path, config: PrepareConfig, count: int | None
     if not scores:
         raise InputError(path, "the video has no frames; give an MP4/MOV file or a folder of photos")
     chosen = pick_sharp_slots(np.array(scores), count, config.sharpness_window)
+    steps = [float(np.abs(thumbs[b] - thumbs[a]).mean()) for a, b in zip(chosen, chosen[1:])]
+    threshold = min(config.duplicate_threshold, config.duplicate_fraction * float(np.median(steps))) if steps else 0.0
     kept, duplicates, last = [], 0, None
     for i in chosen:  # a near-repeat of the previous kept frame (camera at rest) adds nothing
-        if last is not None and float(np.abs(thumbs[i] - thumbs[last]).mean()) < config.duplicate_threshold:
+        if last is not None and float(np.abs(thumbs[i] - thumbs[last]).mean()) < threshold:
             duplicates += 1
             continue
         kept.append(i)

@@ -159,6 +159,7 @@ def _frames_to_posed(source: Path, kind: str, work: Path, config: PrepareConfig,
     sfm = run_sfm(image_dir, names, work / "sfm", config, video=kind == "video", show_progress=show_progress)
     report["sfm"] = {"registered": len(sfm.registered), "total": len(names), "registered_fraction": round(sfm.registered_fraction, 4),
                      "reprojection_error_px": round(sfm.reprojection_error, 4), "points": sfm.points,
+                     "removed_observations": sfm.removed_observations,
                      "dropped": [Path(n).stem for n in sfm.dropped], "steps_s": sfm.timings}  # fmt: skip
     if sfm.registered_fraction < config.min_registered:
         raise SplatwearError(f"SfM registered only {len(sfm.registered)} of {len(names)} frames ({sfm.registered_fraction:.0%} < "

@@ -9,7 +9,9 @@ so that :func:`splatwear.capture.dataset.load_colmap` reads it like any COLMAP p
 Pairs: exhaustive for small photo sets; otherwise sequential (each frame with the next
 ``sequential_overlap`` and with jumps of 2^k frames) plus loop closure by matching every
 ``loop_every``-th frame with all other such frames (pycolmap's own loop detection needs a
-vocabulary-tree file that is not bundled, so this keyframe matching stands in for it).
+vocabulary-tree file that is not bundled, so this keyframe matching stands in for it). After
+mapping, observations that reproject farther than
+``final_max_reproj_error`` px are removed and the model gets one more global bundle adjustment.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from splatwear.capture.dataset import import_pycolmap
 from splatwear.config import PrepareConfig
@@ -29,7 +33,8 @@ __all__ = ["SfmResult", "sequential_pairs", "run_sfm"]
 @dataclass
 class SfmResult:
     """What SfM recovered: ``model_dir`` (COLMAP binary model), ``registered`` / ``dropped``
-    frame names, the mean reprojection error (px), point count and timings (s)."""
+    frame names, the mean reprojection error (px), point count, timings (s) and how many
+    observations the final filter removed."""
 
     model_dir: Path
     registered: list[str]
@@ -37,6 +42,7 @@ class SfmResult:
     reprojection_error: float
     points: int
     timings: dict = field(default_factory=dict)
+    removed_observations: int = 0  # observations removed by the final reprojection-error filter
 
     @property
     def registered_fraction(self) -> float:
@@ -124,12 +130,40 @@ def _run_sfm(pycolmap, image_dir: Path, names: list[str], work: Path, config: Pr
         raise SplatwearError(f"SfM registered none of the {len(names)} frames: film the garment with more texture in view, "
                              "slower, and all around")  # fmt: skip
     best = max(models.values(), key=lambda rec: rec.num_reg_images())
+    removed = 0
+    if config.final_max_reproj_error > 0:
+        t0 = time.perf_counter()
+        removed = _drop_far_observations(best, config.final_max_reproj_error)
+        options = pycolmap.BundleAdjustmentOptions()
+        options.print_summary = False
+        pycolmap.bundle_adjustment(best, options)
+        timings["final_adjustment"] = time.perf_counter() - t0
     model_dir = work / "sparse" / "0"
     model_dir.mkdir(parents=True, exist_ok=True)
     best.write_binary(str(model_dir))
     registered = sorted(im.name for im in best.images.values() if _is_registered(im))
     dropped = [n for n in names if n not in set(registered)]
-    return SfmResult(model_dir, registered, dropped, float(best.compute_mean_reprojection_error()), int(best.num_points3D()), timings)
+    return SfmResult(model_dir, registered, dropped, float(best.compute_mean_reprojection_error()), int(best.num_points3D()), timings,
+                     removed)  # fmt: skip
+
+
+def _drop_far_observations(reconstruction, max_error: float) -> int:
+    """Remove from ``reconstruction`` every observation whose reprojection error exceeds
+    ``max_error`` px (a point left with fewer than two goes); returns how many were removed."""
+    far = []
+    for point_id, point in reconstruction.points3D.items():
+        for element in point.track.elements:
+            image = reconstruction.images[element.image_id]
+            uv = reconstruction.cameras[image.camera_id].img_from_cam(image.cam_from_world() * point.xyz)
+            if uv is None or np.linalg.norm(uv - image.points2D[element.point2D_idx].xy) > max_error:
+                far.append((point_id, element.image_id, element.point2D_idx))
+    for point_id, image_id, point2d in far:
+        if reconstruction.exists_point3D(point_id):
+            if reconstruction.points3D[point_id].track.length() <= 2:
+                reconstruction.delete_point3D(point_id)
+            else:
+                reconstruction.delete_observation(image_id, point2d)
+    return len(far)
 
 
 def _is_registered(image) -> bool:
