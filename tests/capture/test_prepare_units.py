@@ -62,6 +62,8 @@ def test_video_frames_spread_sharp_deduplicated_and_rotated(tmp_path):
     assert len(chosen) == 21 and all(f.image.shape == (38, 64, 3) for f in chosen)  # long side 80 → 64
     assert all(f.index % 2 == 0 for f in chosen[1:])  # each moving slot took its sharp frame
     assert [f.name for f in chosen] == [f"{f.index:05d}" for f in chosen]
+    loose = PrepareConfig(frames=30, min_frames=5, long_side=64, duplicate_threshold=1.0)  # every step is "small" in absolute terms
+    assert read_video_frames(tmp_path / "clip.mp4", loose)[1]["duplicates"] == 9  # the clip's median step still tells rest from motion
     rotated = tmp_path / "rotated.mp4"  # a phone's portrait clip: landscape pixels + display rotation
     subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-display_rotation", "90", "-i",
                     str(tmp_path / "clip.mp4"), "-c", "copy", str(rotated)], check=True)  # fmt: skip
@@ -231,3 +233,27 @@ def test_write_images_in_threads_round_trip_at_any_compression(tmp_path):
     (tmp_path / "not_a_folder").write_text("")
     with pytest.raises(OSError):  # a failure in a worker thread reaches the caller
         write_images([(tmp_path / "not_a_folder" / f"{i}.png", smooth) for i in range(2)], threads=2)
+
+
+def test_final_filter_removes_far_observations_only():
+    pycolmap = pytest.importorskip("pycolmap")
+    from splatwear.capture.sfm import _drop_far_observations
+
+    rec = pycolmap.Reconstruction()
+    camera = pycolmap.Camera.create_from_model_name(1, "SIMPLE_PINHOLE", 100.0, 100, 100)
+    rec.add_camera_with_trivial_rig(camera)
+    points = np.array([[0.0, 0.0, 5.0], [1.0, 0.0, 5.0], [0.0, 1.0, 5.0]])
+    for i in range(3):  # three cameras side by side; image 2 sees point 0 shifted by `shift` px
+        pose = pycolmap.Rigid3d(pycolmap.Rotation3d(), np.array([-0.5 * i, 0.0, 0.0]))
+        shift = {0: 1.5, 1: 0.0, 2: 5.0}[i]
+        uv = [camera.img_from_cam(pose * p) + (np.array([shift, 0.0]) if j == 0 else 0.0) for j, p in enumerate(points)]
+        image = pycolmap.Image(name=f"{i}.png", points2D=pycolmap.Point2DList([pycolmap.Point2D(u) for u in uv]), camera_id=1, image_id=i + 1)
+        rec.add_image_with_trivial_frame(image, pose)
+    for j, p in enumerate(points):
+        track = pycolmap.Track()
+        for i in range(3):
+            track.add_element(i + 1, j)
+        rec.add_point3D(p, track)
+    assert _drop_far_observations(rec, 2.0) == 1  # 5 px goes, 1.5 px stays
+    assert sorted(pt.track.length() for pt in rec.points3D.values()) == [2, 3, 3]
+    assert _drop_far_observations(rec, 1.0) == 1 and rec.num_points3D() == 2  # left with one observation: the point goes
