@@ -62,7 +62,8 @@ def options_from_args(args) -> CapturePrepareBenchOptions:
 
 def score_against_truth(prepared: str | Path, synthetic: str | Path, threshold: float = 0.5) -> dict:
     """Pose and mask scores of a dataset prepared from ``synthetic``/orbit.mp4 (views named by
-    video frame number) against its truth (``truth.json`` video cameras, ``video_masks/``)."""
+    video frame number) against its truth (``truth.json`` video cameras, ``video_masks/``),
+    with the five worst camera centres as [video frame, error / orbit radius]."""
     from splatwear.capture import load_dataset, read_image, resize_image
     from splatwear.capture.metrics import mask_iou, pose_errors
     from splatwear.core import Camera
@@ -77,7 +78,8 @@ def score_against_truth(prepared: str | Path, synthetic: str | Path, threshold: 
     result = {"views": len(data.views), "orbit_radius_m": truth["orbit_radius"],
               "rotation_error_deg": {"median": float(np.median(rot_err)), "max": float(rot_err.max())},
               "centre_error_radius": {"median": float(np.median(centre_err)) / truth["orbit_radius"],
-                                      "max": float(centre_err.max()) / truth["orbit_radius"]}}  # fmt: skip
+                                      "max": float(centre_err.max()) / truth["orbit_radius"]},
+              "worst_centres": [[frames[i], float(centre_err[i]) / truth["orbit_radius"]] for i in np.argsort(-centre_err)[:5]]}  # fmt: skip
     ious = []
     for v, i in zip(data.views, frames):
         if v.mask is None:
@@ -173,6 +175,9 @@ def to_markdown(result: dict) -> str:
         f"| camera-centre error / orbit radius, median / max | {100 * s['centre_error_radius']['median']:.3f} % / "
         f"{100 * s['centre_error_radius']['max']:.3f} % | ≤ 1 % |",
     ]
+    if "worst_centres" in s:
+        worst = ", ".join(f"{frame} ({100 * err:.2f} %)" for frame, err in s["worst_centres"])
+        lines.append(f"| worst camera centres (video frame, error / radius) | {worst} | |")
     if "mask_iou" in s:
         m = s["mask_iou"]
         lines.append(f"| mask IoU vs true garment masks, mean / min | {m['mean']:.4f} / {m['min']:.4f} | ≥ 0.95 |")
