@@ -7,7 +7,11 @@ The issue's targets (rotation ≤ 1°, centre ≤ 1 % of the orbit radius, IoU �
 at full size by ``splatwear bench capture-prepare``. At this test size (a quarter of the pixels,
 ~400 SIFT features a frame) two runs measured rotation 0.9–1.4° median / 1.7–2.3° worst, centres
 1 % / 3.2–3.4 % of the radius and mask IoU 0.926–0.951 mean / 0.906–0.938 worst (the SfM differs
-between runs: threads): the bounds below are that level with some margin, not the targets."""
+between runs: threads): the bounds below are that level with some margin, not the targets.
+The SfM here runs on one thread (with the mapper's fixed seed), so that the test gives the same
+numbers every run: multi-threaded runs occasionally fell outside the bounds (centre max 5.1 %,
+mask IoU min 0.856); the one-thread run scores rotation 0.76° / 1.75°, centres 0.95 % / 3.2 %,
+IoU 0.951 / 0.933 (three identical runs)."""
 
 from __future__ import annotations
 
@@ -35,7 +39,7 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def prepared(tmp_path_factory):
     out = tmp_path_factory.mktemp("prepare") / "data"
-    config = PrepareConfig(frames=24, init_min_inliers=60, register_min_inliers=20, sequential_overlap=4)
+    config = PrepareConfig(frames=24, init_min_inliers=60, register_min_inliers=20, sequential_overlap=4, threads=1)
     return prepare_capture(VIDEO / "orbit.mp4", out, config, key="auto", show_progress=False)
 
 
