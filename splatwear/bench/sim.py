@@ -219,12 +219,12 @@ def to_markdown(result: dict) -> str:
     if target:
         t = target[0]
         def verdict(ms: float) -> str:
-            return "meets it" if ms <= TARGET_MS else f"misses by {ms - TARGET_MS:.1f} ms"
+            return "meets it" if ms <= TARGET_MS else f"misses by {ms - TARGET_MS:.2f} ms"
 
         lines[3:3] = [
             f"Target: ≤ {TARGET_MS:g} ms per frame for two garments of ~2000 particles each with layer springs "
-            f"({' + '.join(OUTFITS[1])}, {t['particles']} particles): {t['ms_per_frame_median']:.1f} ms median wall, "
-            f"{t['thread_cpu_ms_per_frame_median']:.1f} ms thread CPU — wall {verdict(t['ms_per_frame_median'])}, thread CPU {verdict(t['thread_cpu_ms_per_frame_median'])}. "
+            f"({' + '.join(OUTFITS[1])}, {t['particles']} particles): {t['ms_per_frame_median']:.2f} ms median wall, "
+            f"{t['thread_cpu_ms_per_frame_median']:.2f} ms thread CPU — wall {verdict(t['ms_per_frame_median'])}, thread CPU {verdict(t['thread_cpu_ms_per_frame_median'])}. "
             "Repeated runs on the shared machine vary by about ±30 %.",
             "",
         ]
