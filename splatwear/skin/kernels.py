@@ -26,6 +26,7 @@ __all__ = [
     "mark_triangles_kernel",
     "triangle_gradients_kernel",
     "skin_gaussians_kernel",
+    "rest_view_dir",
     "rest_view_dirs_kernel",
     "closest_triangle_kernel",
 ]
@@ -73,9 +74,9 @@ def polar_rotation(f: wp.mat33) -> wp.mat33:
     (:func:`polar_rotation_svd`)."""
     x = f
     for _ in range(_POLAR_ITERATIONS):
-        x0 = wp.vec3(x[0, 0], x[1, 0], x[2, 0])
-        x1 = wp.vec3(x[0, 1], x[1, 1], x[2, 1])
-        x2 = wp.vec3(x[0, 2], x[1, 2], x[2, 2])
+        x0 = x[:, 0]
+        x1 = x[:, 1]
+        x2 = x[:, 2]
         c0 = wp.cross(x1, x2)
         det = wp.dot(x0, c0)
         if not (det > 0.0):  # also NaN
@@ -130,6 +131,12 @@ def triangle_gradients_kernel(
         out_r[t] = polar_rotation(f)
 
 
+@wp.func
+def rest_view_dir(r: wp.mat33, mean: wp.vec3, camera_centre: wp.vec3) -> wp.vec3:
+    """d_rest = Rᵀ (mean − camera centre): the SH lookup direction in the rest frame (not unit)."""
+    return wp.transpose(r) * (mean - camera_centre)
+
+
 @wp.kernel
 def skin_gaussians_kernel(
     ids: wp.array(dtype=wp.int64),
@@ -163,7 +170,7 @@ def skin_gaussians_kernel(
         r = tri_r[t]
         out_rotations[m] = r
         if with_view_dirs != 0:
-            out_view_dirs[m] = wp.transpose(r) * (mean - camera_centre)
+            out_view_dirs[m] = rest_view_dir(r, mean, camera_centre)
 
 
 @wp.kernel
@@ -173,9 +180,9 @@ def rest_view_dirs_kernel(
     camera_centre: wp.vec3,
     out_dirs: wp.array(dtype=wp.vec3),
 ):
-    """d_rest = Rᵀ (mean − camera centre): the SH lookup direction in the rest frame (not unit)."""
+    """:func:`rest_view_dir` of row m."""
     m = wp.tid()
-    out_dirs[m] = wp.transpose(rotations[m]) * (means[m] - camera_centre)
+    out_dirs[m] = rest_view_dir(rotations[m], means[m], camera_centre)
 
 
 @wp.kernel
