@@ -9,10 +9,12 @@ For each garment: a synthetic capture (``capture synth`` defaults; not timed), t
   estimated placement and the true similarity (so it scores the shape; ``placement_mm``, the
   mean distance between where the true mesh's vertices land through both transforms and where
   they are, scores the placement);
-- ``psnr_heldout``: fit #2 on the held-out views (whole image, black background);
-- ``psnr_visible_conditional`` / ``_unconditional``: the held-out render restricted to visible
-  triangles (only the Gaussians of the triangles a view sees drawn, as the try-on draws them;
-  scored where a garment triangle is visible), fit #2 with and without conditional rendering;
+- ``psnr_heldout``: fit #2 on the held-out views as the capture scene shows it (whole image,
+  black background; only the Gaussians of the garment triangles the view sees past the mannequin
+  drawn, as fit #2 trains and the try-on draws them: :func:`~splatwear.capture.conditional.scene_scores`);
+  ``psnr_heldout_all_drawn``: the same views with every Gaussian drawn and no mannequin;
+- ``psnr_visible_conditional`` / ``_unconditional``: that render scored only where a garment
+  triangle is visible, fit #2 with and without conditional rendering;
 - the mesh: vertices, triangles, min angle, self-intersections, vertices inside the rest body;
   ``walk``: 10 s of the walk clip with the cloth solver, rollbacks counted;
 - ``minutes``: wall minutes of the build (all stages) on this machine; ``cpu_minutes`` the
@@ -118,6 +120,8 @@ def run(options: CaptureBenchOptions, config) -> dict:
             "chamfer_mm": round(score["chamfer"]["chamfer_mm"], 2),
             "psnr_heldout": round(fit2["psnr_heldout_conditional"], 2),
             "psnr_heldout_unconditional": round(fit2.get("psnr_heldout_unconditional", float("nan")), 2),
+            "psnr_heldout_all_drawn": round(fit2["psnr_heldout_all_drawn_conditional"], 2),
+            "psnr_heldout_all_drawn_unconditional": round(fit2.get("psnr_heldout_all_drawn_unconditional", float("nan")), 2),
             "psnr_visible_conditional": round(fit2["psnr_visible_conditional"], 2),
             "psnr_visible_unconditional": round(fit2["psnr_visible_unconditional"], 2),
             # fit #1's own wall time spans its resumes (capture.json of a resumed build counted only the last part)
@@ -147,7 +151,7 @@ def to_markdown(result: dict) -> str:
         "",
         f"Machine: {result['device']}",
         "",
-        "| garment | kind | Chamfer mm (p95) | template before fit mm | placement mm | held-out PSNR dB (fit #1) | "
+        "| garment | kind | Chamfer mm (p95) | template before fit mm | placement mm | held-out PSNR dB: scene, all drawn (fit #1) | "
         "visible PSNR cond. / uncond. dB | V / F | min angle ° | self-int. | inside body | walk rollbacks | Gaussians | "
         "iterations fit #1 / #2 | minutes (CPU) |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
@@ -155,7 +159,7 @@ def to_markdown(result: dict) -> str:
     for r in result["garments"]:
         lines.append(
             f"| {r['name']} | {r['kind']} | {r['chamfer_mm']:.2f} ({r['chamfer_p95_mm']:.1f}) | {r['template_chamfer_mm']:.1f} | "
-            f"{r['placement_mm']:.1f} | {r['psnr_heldout']:.2f} ({r['fit1_psnr_heldout']:.2f}) | "
+            f"{r['placement_mm']:.1f} | {r['psnr_heldout']:.2f}, {r['psnr_heldout_all_drawn']:.2f} ({r['fit1_psnr_heldout']:.2f}) | "
             f"{r['psnr_visible_conditional']:.2f} / {r['psnr_visible_unconditional']:.2f} | {r['vertices']} / {r['triangles']} | "
             f"{r['min_angle_deg']:.1f} | {r['self_intersections']} | {r['vertices_inside_body']} | {r['walk_rollbacks']} | {r['gaussians']} | "
             f"{r['fit1_iterations']} / {r['fit2_iterations']} | {r['minutes']:.1f} ({r.get('cpu_minutes', float('nan')):.1f}) |"

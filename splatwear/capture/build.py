@@ -239,7 +239,7 @@ def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages:
 
 
 def _stage_fit2(dataset, work: Path, config: Config, surface, sim, mesh, compare_unconditional: bool, device: str, stages: _Stages):
-    from splatwear.capture.conditional import ConditionalTrainer, fit2_config, seed_on_mesh, visible_psnr
+    from splatwear.capture.conditional import ConditionalTrainer, fit2_config, scene_scores, seed_on_mesh
     from splatwear.capture.trainer import scene_extent
     from splatwear.splat import GaussianSet, read_ply, write_ply, num_sh_coeffs
 
@@ -274,15 +274,17 @@ def _stage_fit2(dataset, work: Path, config: Config, surface, sim, mesh, compare
         t_run = time.perf_counter()
         trainer = ConditionalTrainer(seeds, train, fit, extent, vt, ft, occluder, build, conditional, render, device)
         _train(trainer, fit.iterations, f"fit #2 ({label})", stages.show)
-        held = trainer.evaluate(test)
-        info[f"psnr_heldout_{label}"] = held[0]
-        info[f"ssim_heldout_{label}"] = held[1]
-        info[f"psnr_garment_heldout_{label}"] = held[2]
-        info[f"psnr_visible_{label}"] = visible_psnr(trainer, test, vt, ft, occluder)
+        scene = scene_scores(trainer, test, vt, ft, occluder)
+        info[f"psnr_heldout_{label}"] = scene["psnr"]
+        info[f"ssim_heldout_{label}"] = scene["ssim"]
+        info[f"psnr_visible_{label}"] = scene["psnr_visible"]
+        drawn_all = trainer.evaluate(test)  # every Gaussian drawn, no mannequin
+        info[f"psnr_heldout_all_drawn_{label}"] = drawn_all[0]
+        info[f"psnr_garment_heldout_all_drawn_{label}"] = drawn_all[2]
         info[f"minutes_{label}"] = (time.perf_counter() - t_run) / 60
         if result is None:
             result = trainer.gaussians().to("cpu")
-            info["psnr_heldout"] = held[0]
+            info["psnr_heldout"] = scene["psnr"]
             info["stage_minutes"] = (time.perf_counter() - t0) / 60
             info["stage_cpu_minutes"] = stages.cpu_minutes()
     write_ply(ply, result, comment="splatwear capture fit #2 (avatar world)")

@@ -18,8 +18,10 @@ an exact z-buffer) gives the garment triangles visible from it; a Gaussian is dr
 view only when its nearest triangle (recomputed every ``fit2_rebind_every`` iterations) is
 visible. So a Gaussian on the back of a tee never learns what the front views see through the
 front layer, and the front must cover its triangles by itself — what the try-on needs, whose
-layer resolution draws only the Gaussians of visible triangles (:func:`visible_psnr` scores
-exactly that render). Held-out PSNR and the final garment draw every Gaussian. No density control.
+layer resolution draws only the Gaussians of visible triangles. Held-out views are scored by the
+same rule (:func:`scene_scores`): the mannequin stays in the scene as the occluder it was in the
+capture, where the masked target is black. The final garment keeps every Gaussian. No density
+control.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from scipy.spatial import cKDTree
 
 from splatwear.capture.dataset import View
 from splatwear.capture.mesh_render import rasterize_triangles
-from splatwear.capture.metrics import psnr
+from splatwear.capture.metrics import psnr, ssim
 from splatwear.capture.trainer import GaussianTrainer
 from splatwear.config import CaptureBuildConfig, FitConfig, GarmentConfig, RenderConfig
 from splatwear.core import Camera, closest_points_on_triangles
@@ -40,7 +42,7 @@ from splatwear.garment import bind_gaussians
 from splatwear.garment.geometry import triangle_areas
 from splatwear.splat import GaussianSet
 
-__all__ = ["triangle_ids", "visible_triangles", "seed_on_mesh", "ConditionalTrainer", "fit2_config", "visible_psnr"]
+__all__ = ["triangle_ids", "visible_triangles", "seed_on_mesh", "ConditionalTrainer", "fit2_config", "scene_scores"]
 
 
 def triangle_ids(vertices: torch.Tensor, triangles: torch.Tensor, occluder: tuple[torch.Tensor, torch.Tensor] | None,
@@ -141,23 +143,32 @@ class ConditionalTrainer(GaussianTrainer):
 
 
 @torch.no_grad()
-def visible_psnr(trainer: "ConditionalTrainer", views: list[View], vertices: torch.Tensor, triangles: torch.Tensor, occluder) -> float:
-    """PSNR (dB) of the render restricted to visible triangles (the paper's Fig. 11): per view,
-    only the Gaussians whose nearest triangle (bound anew) is visible from it are drawn, as the
-    try-on's layer resolution draws a garment, on black; scored against the masked target over
-    the pixels where a garment triangle is visible (the triangle-id map with the ``occluder``).
-    A fit whose front leans on Gaussians of the back shows the backdrop through the front here."""
+def scene_scores(trainer: "ConditionalTrainer", views: list[View], vertices: torch.Tensor, triangles: torch.Tensor,
+                 occluder) -> dict:  # fmt: skip
+    """Fit #2 scored on held-out ``views`` as the capture scene shows the garment: per view only
+    the Gaussians whose nearest triangle (bound anew) is visible from it with the mannequin
+    ``occluder`` in place are drawn (the rule fit #2 trains by and the try-on's layer resolution
+    draws a garment by), on black, against the masked target. Returns
+
+    - ``psnr`` (dB) and ``ssim``: whole image, mean over the views (as
+      :meth:`GaussianTrainer.evaluate` averages them);
+    - ``psnr_visible`` (dB): the pixels where a garment triangle is visible, pooled over the views
+      (the paper's Fig. 11): a fit whose front leans on Gaussians of the back shows the backdrop
+      through the front here.
+    """
     trainer._rebind()
     bg = torch.zeros(3)
-    rendered, target = [], []
+    whole, rendered, target = [], [], []
     for v in views:
         ids = triangle_ids(vertices, triangles, occluder, v.camera)
-        seen = (ids >= 0).to(v.image.device)
-        if not bool(seen.any()):
-            continue
         shown = _drawn(ids, len(triangles)).to(trainer.nearest.device)[trainer.nearest]
-        rendered.append(trainer.render(v, bg, shown=shown)["rgb"].clamp(0, 1)[seen])
-        target.append(trainer.target(v, bg)[seen])
-    if not rendered:
-        return float("nan")
-    return psnr(torch.cat(rendered), torch.cat(target))
+        image, goal = trainer.render(v, bg, shown=shown)["rgb"].clamp(0, 1), trainer.target(v, bg)
+        whole.append((psnr(image, goal), float(ssim(image, goal))))
+        seen = (ids >= 0).to(image.device)
+        rendered.append(image[seen])
+        target.append(goal[seen])
+    if not views:
+        return {"psnr": float("nan"), "ssim": float("nan"), "psnr_visible": float("nan")}
+    pixels = torch.cat(rendered)
+    return {"psnr": float(np.mean([w[0] for w in whole])), "ssim": float(np.mean([w[1] for w in whole])),
+            "psnr_visible": psnr(pixels, torch.cat(target)) if len(pixels) else float("nan")}  # fmt: skip

@@ -53,31 +53,57 @@ def test_hidden_gaussians_are_not_drawn_and_get_no_gradient():
     assert bool((plain.opacities(view) > 0).all())
 
 
-def test_visible_psnr_draws_only_the_gaussians_of_visible_triangles():
+def _sheet_fit(v, f, view, build, colour, front_opacity: float, back_opacity: float, widen: float = 1.0) -> ConditionalTrainer:
+    """Gaussians seeded on both sheets in ``colour``, their scales × e^``widen``, the front and
+    back sheets' at the given opacities, as a trainer that draws them."""
+    from splatwear.splat import GaussianSet
+    from splatwear.splat.sh import rgb_to_sh0
+
+    source = GaussianSet(torch.zeros(1, 3), torch.tensor([[1.0, 0, 0, 0]]), torch.full((1, 3), -3.0), torch.zeros(1),
+                         rgb_to_sh0(colour[None])[:, None, :].repeat(1, 16, 1))  # fmt: skip
+    seeds = seed_on_mesh(v.numpy().astype(np.float64), f.numpy(), source, build)
+    on_back = seeds.means[:, 2] < 0.25
+    logit = torch.where(on_back, torch.logit(torch.tensor(back_opacity)), torch.logit(torch.tensor(front_opacity)))
+    scaled = GaussianSet(seeds.means, seeds.quats, seeds.log_scales + widen, logit, seeds.sh)
+    return ConditionalTrainer(scaled, [view], fit2_config(FitConfig(), build), 2.0, v, f, None, build, conditional=False)
+
+
+def test_scene_scores_draw_only_the_gaussians_of_visible_triangles():
     """The Fig. 11 failure: a front sheet left transparent while the back sheet's Gaussians paint
     what the front camera sees looks right when every Gaussian is drawn, and shows the backdrop
     once only the visible triangles' Gaussians are (as the try-on draws them)."""
-    from splatwear.capture.conditional import visible_psnr
-    from splatwear.splat import GaussianSet
-    from splatwear.splat.sh import rgb_to_sh0
+    from splatwear.capture.conditional import scene_scores
 
     v, f = _two_sheets()
     cam = Camera.look_at((0, 0, 2.5), (0, 0, 0), 24, 24, fov_y_deg=20.0)
     build = CaptureBuildConfig(fit2_spacing=0.08)
     colour = torch.tensor([0.8, 0.2, 0.1])
-    source = GaussianSet(torch.zeros(1, 3), torch.tensor([[1.0, 0, 0, 0]]), torch.full((1, 3), -3.0), torch.zeros(1),
-                         rgb_to_sh0(colour[None])[:, None, :].repeat(1, 16, 1))  # fmt: skip
-    seeds = seed_on_mesh(v.numpy().astype(np.float64), f.numpy(), source, build)
-    on_back = seeds.means[:, 2] < 0.25
     view = View("held", colour.expand(24, 24, 3).clone(), cam, torch.ones(24, 24))
-
-    def fitted(front_opacity: float, back_opacity: float) -> ConditionalTrainer:
-        logit = torch.where(on_back, torch.logit(torch.tensor(back_opacity)), torch.logit(torch.tensor(front_opacity)))
-        scaled = GaussianSet(seeds.means, seeds.quats, seeds.log_scales + 1.0, logit, seeds.sh)  # wide: each sheet covers
-        return ConditionalTrainer(scaled, [view], fit2_config(FitConfig(), build), 2.0, v, f, None, build, conditional=False)
-
-    leaning = fitted(1e-4, 0.999)  # the front leans on the back
-    covering = fitted(0.999, 0.999)  # the front covers its triangles
+    leaning = _sheet_fit(v, f, view, build, colour, 1e-4, 0.999)  # the front leans on the back (wide: each sheet covers)
+    covering = _sheet_fit(v, f, view, build, colour, 0.999, 0.999)  # the front covers its triangles
     assert leaning.evaluate([view])[0] > 25.0 and covering.evaluate([view])[0] > 25.0  # every Gaussian drawn: both look right
-    assert visible_psnr(covering, [view], v, f, None) > 25.0
-    assert visible_psnr(leaning, [view], v, f, None) < 10.0
+    assert scene_scores(covering, [view], v, f, None)["psnr_visible"] > 25.0
+    assert scene_scores(leaning, [view], v, f, None)["psnr_visible"] < 10.0
+    assert scene_scores(leaning, [view], v, f, None)["psnr"] < 10.0  # the whole image is the sheet here
+
+
+def test_scene_scores_keep_the_mannequin_in_the_held_out_view():
+    """Where the mannequin hides the garment the masked target is black; a fit that draws only
+    the triangles a camera sees (as fit #2 trains) is scored with the mannequin in its place, so
+    garment painted behind it does not count against it, and the visible pixels score as before."""
+    from splatwear.capture.conditional import scene_scores, triangle_ids
+
+    v, f = _two_sheets()
+    cam = Camera.look_at((0, 0, 2.5), (0, 0, 0), 24, 24, fov_y_deg=20.0)
+    build = CaptureBuildConfig(fit2_spacing=0.04)
+    colour = torch.tensor([0.8, 0.2, 0.1])
+    occluder = (torch.tensor([[-0.6, -0.62, 0.51], [0.62, 0.6, 0.51], [-0.6, 0.6, 0.51]]), torch.tensor([[0, 1, 2]]))  # hides triangle 1
+    seen = triangle_ids(v, f, occluder, cam) >= 0
+    assert 0.2 < float(seen.float().mean()) < 0.6
+    view = View("held", colour * seen[..., None].float(), cam, seen.float())
+    fit = _sheet_fit(v, f, view, build, colour, 0.999, 0.999, widen=0.0)  # garment everywhere, behind the mannequin too
+    everything = fit.evaluate([view])[0]
+    scene = scene_scores(fit, [view], v, f, occluder)
+    assert everything < 12.0, everything
+    assert scene["psnr"] > everything + 5.0, (scene, everything)  # 15.8 vs 9.2 dB: what is left spills over the diagonal
+    assert scene["psnr_visible"] > 25.0, scene
