@@ -380,6 +380,7 @@ class PrepareConfig:
     grabcut_iterations: int = 3
     grabcut_long_side: int = 640  # px: GrabCut runs at most at this size (the mask is upsampled)
     grabcut_margin: float = 0.05  # GrabCut runs in the keyed garment's bounding box grown by this fraction of the long side
+    key_hole_fraction: float = 0.02  # holes enclosed by the keyed garment up to this fraction of its area are garment (a print's motifs)
     carve_min_views: float = 0.9  # a voxel stays when it lies inside this fraction of the silhouettes that see it
     carve_views: int = 16  # views (spread over the orbit) whose silhouettes carve the visual hull
     carve_grid: int = 64  # voxels per side of the carving cube

@@ -63,7 +63,7 @@ def options_from_args(args) -> CapturePrepareBenchOptions:
 def score_against_truth(prepared: str | Path, synthetic: str | Path, threshold: float = 0.5) -> dict:
     """Pose and mask scores of a dataset prepared from ``synthetic``/orbit.mp4 (views named by
     video frame number) against its truth (``truth.json`` video cameras, ``video_masks/``),
-    with the five worst camera centres as [video frame, error / orbit radius]."""
+    with the five worst camera centres as [video frame, error / orbit radius] and masks as [video frame, IoU]."""
     from splatwear.capture import load_dataset, read_image, resize_image
     from splatwear.capture.metrics import mask_iou, pose_errors
     from splatwear.core import Camera
@@ -80,14 +80,16 @@ def score_against_truth(prepared: str | Path, synthetic: str | Path, threshold: 
               "centre_error_radius": {"median": float(np.median(centre_err)) / truth["orbit_radius"],
                                       "max": float(centre_err.max()) / truth["orbit_radius"]},
               "worst_centres": [[frames[i], float(centre_err[i]) / truth["orbit_radius"]] for i in np.argsort(-centre_err)[:5]]}  # fmt: skip
-    ious = []
+    ious, keyed = [], []
     for v, i in zip(data.views, frames):
         if v.mask is None:
             continue
         m = read_image(synthetic / truth["masks"] / f"{i:05d}.png")[..., :1]
         ious.append(mask_iou(v.mask, resize_image(m, v.camera.width, v.camera.height)[..., 0], threshold))
+        keyed.append(i)
     if ious:
         result["mask_iou"] = {"mean": float(np.mean(ious)), "min": float(np.min(ious)), "median": float(np.median(ious))}
+        result["worst_masks"] = [[keyed[j], float(ious[j])] for j in np.argsort(ious)[:5]]
     return result
 
 
@@ -181,4 +183,7 @@ def to_markdown(result: dict) -> str:
     if "mask_iou" in s:
         m = s["mask_iou"]
         lines.append(f"| mask IoU vs true garment masks, mean / min | {m['mean']:.4f} / {m['min']:.4f} | ≥ 0.95 |")
+    if "worst_masks" in s:
+        worst = ", ".join(f"{frame} ({iou:.3f})" for frame, iou in s["worst_masks"])
+        lines.append(f"| worst masks (video frame, IoU) | {worst} | |")
     return "\n".join(lines) + "\n"

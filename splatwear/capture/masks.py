@@ -9,7 +9,8 @@ Keying (``docs/capture.md``, "Masks"):
    garment from the rest of the foreground;
 2. per frame, every pixel takes the model with the smallest squared Mahalanobis distance
    (+ log-determinant); that labelling seeds OpenCV's GrabCut (certain / probable garment and
-   background), which refines the boundary;
+   background), which refines the boundary; small holes enclosed by the garment (a print's
+   motifs in a colour like the mannequin's) are filled;
 3. across views: a voxel visual hull of the foreground (garment or mannequin, i.e. not
    backdrop) silhouettes of ``carve_views`` views through the SfM cameras; garment pixels whose
    ray misses the hull are removed (this catches keying errors a single view cannot).
@@ -229,11 +230,17 @@ class _Models:
     garment: _ColourModel
 
 
-def _fill_holes(mask: np.ndarray, cv2) -> np.ndarray:
-    """``mask`` with every region not connected to the image border filled."""
+def _fill_holes(mask: np.ndarray, cv2, max_fraction: float | None = None) -> np.ndarray:
+    """``mask`` with the regions not connected to the image border (4-connected) filled: every
+    one, or with ``max_fraction`` those of at most that fraction of the mask's area."""
     outside = np.pad(~mask, 1, constant_values=True).astype(np.uint8)
-    cv2.floodFill(outside, None, (0, 0), 2)
-    return mask | (outside[1:-1, 1:-1] != 2)
+    if max_fraction is None:
+        cv2.floodFill(outside, None, (0, 0), 2)
+        return mask | (outside[1:-1, 1:-1] != 2)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(outside, connectivity=4)
+    border = labels[0, 0]
+    small = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] <= max_fraction * mask.sum())
+    return mask | np.isin(labels[1:-1, 1:-1], small[small != border])
 
 
 def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: PrepareConfig, key: KeyColours, cv2) -> _Models:
@@ -338,6 +345,7 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> 
             cv2.grabCut(bgr, seed_crop, None, bgd, fgd, config.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
             seed[crop] = seed_crop
         garment = _largest_components((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD), cv2)
+    garment = _fill_holes(garment, cv2, config.key_hole_fraction)
     foreground = garment | silhouette
     if scale < 1:
         up = cv2.resize(np.stack([garment, foreground], 2).astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)

@@ -257,3 +257,46 @@ def test_final_filter_removes_far_observations_only():
     assert _drop_far_observations(rec, 2.0) == 1  # 5 px goes, 1.5 px stays
     assert sorted(pt.track.length() for pt in rec.points3D.values()) == [2, 3, 3]
     assert _drop_far_observations(rec, 1.0) == 1 and rec.num_points3D() == 2  # left with one observation: the point goes
+
+
+def test_fill_holes_up_to_a_fraction_of_the_area():
+    cv2 = pytest.importorskip("cv2")
+    from splatwear.capture.masks import _fill_holes
+
+    mask = np.zeros((60, 60), bool)
+    mask[5:55, 5:55] = True  # 2500 px
+    mask[10:13, 10:13] = False  # 9 px hole
+    mask[20:40, 20:40] = False  # 400 px hole
+    mask[50:55, 0:5] = False  # a notch at the border: not a hole
+    filled = _fill_holes(mask, cv2, 0.02)
+    assert filled[10:13, 10:13].all() and not filled[20:40, 20:40].any()
+    assert _fill_holes(mask, cv2)[20:40, 20:40].all()  # no bound: every hole
+    assert not filled[0:5, 0:5].any()
+
+
+def test_keying_keeps_a_print_in_the_mannequins_colour():
+    """Motifs of a print that match the mannequin's colour are enclosed by the garment: keyed
+    as garment, not as mannequin."""
+    cv2 = pytest.importorskip("cv2")
+    from splatwear.capture.masks import _key_models, _key_one
+
+    backdrop, skin, cloth = np.array([0.2, 0.5, 0.25]), np.array([0.85, 0.7, 0.6]), np.array([0.4, 0.6, 0.85])
+    images, truths = [], []
+    for shift in range(4):
+        img = np.tile(backdrop, (160, 120, 1)).astype(np.float32)
+        x0 = 30 + 2 * shift
+        img[10:40, x0 + 15 : x0 + 45] = skin  # head and neck
+        img[40:150, x0 - 5 : x0 + 65] = skin  # the mannequin under the garment, arms out at the sides
+        img[40:150, x0 : x0 + 60] = cloth
+        truth = np.zeros((160, 120), bool)
+        truth[40:150, x0 : x0 + 60] = True
+        for y in range(50, 140, 14):
+            for x in range(x0 + 6, x0 + 54, 12):
+                img[y : y + 5, x : x + 5] = skin  # the print
+        images.append(img)
+        truths.append(truth)
+    config = PrepareConfig(grabcut_iterations=1)
+    models = _key_models(images, config, None, cv2)
+    for img, truth in zip(images, truths):
+        garment, _ = _key_one(img, models, config, cv2)
+        assert mask_iou(torch.from_numpy(garment.astype(np.float32)), torch.from_numpy(truth.astype(np.float32))) > 0.97
