@@ -408,6 +408,7 @@ class CaptureBuildConfig:
     template_lr: float = 5e-3  # Adam rate on u = (I + λL) X (m per step, before the smoothing solve)
     template_smoothing: float = 20.0  # λ of the large-steps parametrisation (0: plain vertex positions)
     template_min_opacity: float = 0.1  # fit-#1 Gaussians below it are ignored by the Chamfer terms
+    template_trim_distance: float = 0.012  # m: after the fit, triangles at an opening with no point this close are peeled (a cut longer than the garment)
     template_samples: int = 4000  # points and mesh samples per step for the two Chamfer directions
     weight_chamfer: float = 1.0  # mean robust distance √(d² + 1 mm²) in cm, both directions, opacity-weighted
     weight_area: float = 0.05  # mean (A / median A − 1)²

@@ -18,7 +18,10 @@ Loss per step, on the vertex positions X (metres):
 - **outside the body**: mean max(0, c − sd)² in cm² with sd the signed distance of a vertex to
   the rest skin (nearest point and smooth normal held per step) and c = ``outside_clearance``.
 
-Adam with the rate decaying exponentially to a tenth. A final sliver pass
+Adam with the rate decaying exponentially to a tenth. Then the openings are trimmed to the
+points (:func:`trim_openings`: the kind's cut may be longer than the garment — a tee's sleeves
+past their ends — and the Chamfer pulls such a surplus into a crumpled rim instead of removing
+it). A final sliver pass
 (:func:`~splatwear.garment.remesh.improve_slivers`) on the fitted surface keeps every angle above
 the remesher's minimum; with a body, the sim-ready pass
 (:func:`~splatwear.capture.cleanup.make_sim_ready`) then pushes vertices inside the body out and
@@ -34,10 +37,10 @@ from scipy.spatial import cKDTree
 from splatwear.capture.cleanup import make_sim_ready
 from splatwear.config import CaptureBuildConfig, GarmentConfig
 from splatwear.errors import SplatwearError
-from splatwear.garment.geometry import SurfaceProjector, mesh_quality, unique_edges
+from splatwear.garment.geometry import SurfaceProjector, boundary_edges, mesh_quality, unique_edges
 from splatwear.progress import progress
 
-__all__ = ["template_mesh", "fit_template", "mesh_losses", "chamfer_mm", "TEMPLATE_KINDS"]
+__all__ = ["template_mesh", "fit_template", "trim_openings", "mesh_losses", "chamfer_mm", "TEMPLATE_KINDS"]
 
 TEMPLATE_KINDS = ("tee", "longsleeve", "singlet", "vest", "hoodie")
 
@@ -138,6 +141,49 @@ def visible_depth(covariances: torch.Tensor, opacities: torch.Tensor, normals: t
     return sigma * torch.sqrt((2 * torch.log(2 * opacities.clamp(min=0.5))).clamp(min=0))
 
 
+def _parts(triangles: np.ndarray) -> int:
+    """Connected parts (through shared vertices) of a triangle list."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    used, local = np.unique(triangles, return_inverse=True)
+    local = local.reshape(triangles.shape)
+    rows = np.concatenate([local[:, 0], local[:, 1]])
+    cols = np.concatenate([local[:, 1], local[:, 2]])
+    graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(used), len(used)))
+    return int(connected_components(graph, directed=False)[0])
+
+
+def trim_openings(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarray, max_distance: float,
+                  max_rounds: int = 10) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
+    """Peel the openings of a mesh (V, 3) / (F, 3) back to the ``points`` (N, 3), in rounds: a
+    triangle with an edge on the boundary whose three vertices and centroid are all farther than
+    ``max_distance`` (m) from every point is removed. A round stops the peeling instead when it
+    would split the mesh into more parts or make a boundary vertex a bow-tie (four boundary
+    edges), so a strap the points do not reach stays. Returns the vertices still used, the
+    triangles re-indexed, and the number of triangles removed."""
+    tree = cKDTree(np.asarray(points, np.float64))
+    f = np.asarray(triangles, np.int64)
+    far_vertex = tree.query(vertices)[0] > max_distance
+    far = far_vertex[f].all(1) & (tree.query(np.asarray(vertices)[f].mean(1))[0] > max_distance)
+    keep = np.ones(len(f), bool)
+    parts = _parts(f)
+    for _ in range(max_rounds):
+        current = np.flatnonzero(keep)
+        _, face_edge, count = unique_edges(f[current])
+        peel = current[(count[face_edge] == 1).any(1) & far[current]]
+        if not len(peel):
+            break
+        trial = keep.copy()
+        trial[peel] = False
+        rest = f[trial]
+        if not len(rest) or _parts(rest) > parts or np.bincount(boundary_edges(rest).ravel()).max() > 2:
+            break
+        keep = trial
+    used, local = np.unique(f[keep], return_inverse=True)
+    return np.asarray(vertices)[used], local.reshape(-1, 3), int((~keep).sum())
+
+
 def _robust_cm(d2: torch.Tensor) -> torch.Tensor:
     return 100.0 * torch.sqrt(d2 + 1e-6)
 
@@ -222,9 +268,10 @@ def fit_template(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarray
         terms = {"loss": float(loss.detach()), "chamfer_cm": float(chamfer.detach()) / 2, "outside": float(outside.detach()),
                  **{k: float(v.detach()) for k, v in shape.items()}}  # fmt: skip
     v_out = factor.solve(u.detach().numpy())
+    v_out, f_np, trimmed = trim_openings(v_out, f_np, points, config.template_trim_distance)
     min_angle = GarmentConfig().remesh_min_angle_deg
     v_out, f_out = improve_slivers(v_out, f_np, surface_projection(v_out, f_np), min_angle)
-    report = {"iterations": n_iter, "points": int(len(points)), "final": terms}
+    report = {"iterations": n_iter, "points": int(len(points)), "final": terms, "trimmed_triangles": trimmed}
     if surface is not None:  # sim-ready: nothing inside the body, no fold through itself
         v_out, f_out, report["sim_ready"] = make_sim_ready(v_out, f_out, surface, config, min_angle)
     return v_out, f_out, {**report, "quality": mesh_quality(v_out, f_out)}

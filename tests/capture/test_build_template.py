@@ -66,3 +66,35 @@ def test_chamfer_of_a_shifted_copy_is_the_shift():
     assert chamfer_mm(v, f, v, f, samples=2000)["chamfer_mm"] < 0.05
     shifted = chamfer_mm(v, f, v * np.array([1.02, 1.0, 1.02]), f, samples=4000)["chamfer_mm"]
     assert 2.0 < shifted < 3.5  # radius 150 mm scaled by 2 % ≈ 3 mm, less at the flat facets
+
+
+def test_trim_openings_peels_a_cut_longer_than_the_points():
+    from splatwear.capture.template import trim_openings
+    from splatwear.garment.geometry import boundary_edges
+    from splatwear.garment.sampling import uniform_surface_sample
+
+    v, f = _tube(0.15, 0.15, rings=14)  # 0.5 m high, rings 38 mm apart
+    points = uniform_surface_sample(v, f, 6000, np.random.default_rng(0))[0]
+    points = points[points[:, 1] < 0.3]  # the garment ends at 0.3 m
+    tv, tf, removed = trim_openings(v, f, points, 0.012)
+    top = tv[:, 1].max()
+    assert removed > 0 and 0.3 <= top < 0.3 + 0.012 + 0.08, top  # peeled to within a ring of the end
+    assert tv[:, 1].min() == 0.0  # the supported opening stays
+    assert np.bincount(boundary_edges(tf).ravel()).max() == 2  # still two clean loops
+    assert len(np.unique(tf)) == len(tv)
+
+
+def test_trim_openings_never_cuts_a_strap_the_points_miss():
+    from splatwear.capture.template import _parts, trim_openings
+
+    xs, ys = np.meshgrid(np.linspace(0, 1, 21), np.linspace(0, 0.1, 3))  # a 1 m × 0.1 m strip
+    v = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], 1)
+    f = []
+    for r in range(2):
+        for c in range(20):
+            p = r * 21 + c
+            f += [[p, p + 1, p + 22], [p, p + 22, p + 21]]
+    f = np.array(f)
+    points = v[(v[:, 0] < 0.2) | (v[:, 0] > 0.8)]  # its middle unseen
+    tv, tf, removed = trim_openings(v, f, points, 0.012)
+    assert removed == 0 and _parts(tf) == 1 and len(tf) == len(f)
