@@ -211,6 +211,7 @@ def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height
 
 
 def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages: _Stages):
+    from splatwear.capture.cleanup import backdrop_coloured
     from splatwear.capture.template import fit_template, template_mesh
 
     t0 = stages.start("template mesh fit")
@@ -221,6 +222,8 @@ def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages:
         stages.done()
         return mesh, _read_json(info_path) | {"skipped": True}
     g = _fit1_gaussians(work)
+    black = backdrop_coloured(g, config.capture_build.cleanup_background_tolerance)
+    g = g[~black]  # black paint for the masked-out mannequin (its arms below a sleeve), not garment
     points = sim.points(g.means.double().numpy())
     tv, tf = template_mesh(surface, kind, config.capture_build, config.garment)
     a = sim.scale * sim.rotation
@@ -231,7 +234,7 @@ def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages:
     os.close(handle)
     np.savez(tmp, vertices=v, triangles=f, template_vertices=tv, template_triangles=tf)
     publish(tmp, mesh_path)
-    info = {**info, "template_vertices": int(len(tv)), "stage_minutes": (time.perf_counter() - t0) / 60,
+    info = {**info, "template_vertices": int(len(tv)), "backdrop_coloured_points": int(black.sum()), "stage_minutes": (time.perf_counter() - t0) / 60,
             "stage_cpu_minutes": stages.cpu_minutes()}  # fmt: skip
     _write_json(info_path, info)
     stages.done()

@@ -29,17 +29,24 @@ from splatwear.config import CaptureBuildConfig
 from splatwear.garment.geometry import SurfaceProjector, boundary_edges, triangle_angles, unique_edges
 from splatwear.splat import GaussianSet, sh0_to_rgb
 
-__all__ = ["clean_gaussians", "intersecting_pairs", "self_intersections", "make_sim_ready", "mesh_checks"]
+__all__ = ["backdrop_coloured", "clean_gaussians", "intersecting_pairs", "self_intersections", "make_sim_ready", "mesh_checks"]
 
 SLIVER_PASSES = 3  # sim-ready pass: sliver passes after relaxations, at most
+
+
+def backdrop_coloured(gaussians: GaussianSet, tolerance: float, background=(0.0, 0.0, 0.0)) -> torch.Tensor:
+    """(N,) bool: the Gaussians whose band-0 colour is within ``tolerance`` of the ``background``
+    in every channel — paint for the masked-out backdrop (and for the mannequin, black in the
+    masked images), not garment."""
+    rgb = sh0_to_rgb(gaussians.sh[:, 0].detach().cpu()).clamp(0, 1)
+    return ((rgb - torch.as_tensor(background, dtype=rgb.dtype)).abs() <= tolerance).all(1)
 
 
 def clean_gaussians(gaussians: GaussianSet, vertices: np.ndarray, triangles: np.ndarray, config: CaptureBuildConfig,
                     background=(0.0, 0.0, 0.0)) -> tuple[GaussianSet, dict]:  # fmt: skip
     """The Gaussians kept (see the module docstring) and the counts dropped per reason."""
     g = gaussians.to("cpu")
-    rgb = sh0_to_rgb(g.sh[:, 0]).clamp(0, 1)
-    backdrop = ((rgb - torch.as_tensor(background, dtype=rgb.dtype)).abs() <= config.cleanup_background_tolerance).all(1)
+    backdrop = backdrop_coloured(g, config.cleanup_background_tolerance, background)
     q, _, _ = SurfaceProjector(vertices, triangles, k=12).project(g.means.double().numpy())
     far = torch.from_numpy(np.linalg.norm(q - g.means.double().numpy(), axis=1) > config.cleanup_max_distance)
     transparent = g.opacities < config.cleanup_min_opacity
