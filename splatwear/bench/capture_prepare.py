@@ -134,7 +134,9 @@ def run(options: CapturePrepareBenchOptions, config) -> dict:
     report = json.loads((folder / "prepare.json").read_text())
     scores = score_against_truth(folder, video_dir)
     meta = json.loads((video_dir / "truth.json").read_text())["video"]
-    return {"machine": machine_summary("cpu"), "note": f"load average over the last 5 min at the end: {os.getloadavg()[1]:.1f} (above the core count, wall times are inflated)",
+    load = os.getloadavg()[1]
+    note = f"load average over the last 5 min at the end: {load:.1f}" + (" (above the core count: wall times are inflated)" if load > (os.cpu_count() or 1) else "")
+    return {"machine": machine_summary("cpu"), "note": note,
             "video": {"frames": meta["frames"], "fps": meta["fps"], "render_s": render_s, "size": report["frames"].get("size"),
                       "rendered_long_side": json.loads((video_dir / "dataset.json").read_text())["frames"][0]["camera"]["height"]},
             "frames_prepared": report["frames"]["kept"], "registered": report["sfm"]["registered"],
