@@ -156,6 +156,8 @@ def scene_scores(trainer: "ConditionalTrainer", views: list[View], vertices: tor
       (the paper's Fig. 11): a fit whose front leans on Gaussians of the back shows the backdrop
       through the front here.
     """
+    if not views:
+        return {"psnr": float("nan"), "ssim": float("nan"), "psnr_visible": float("nan")}
     trainer._rebind()
     bg = torch.zeros(3)
     whole, rendered, target = [], [], []
@@ -167,8 +169,6 @@ def scene_scores(trainer: "ConditionalTrainer", views: list[View], vertices: tor
         seen = (ids >= 0).to(image.device)
         rendered.append(image[seen])
         target.append(goal[seen])
-    if not views:
-        return {"psnr": float("nan"), "ssim": float("nan"), "psnr_visible": float("nan")}
     pixels = torch.cat(rendered)
     return {"psnr": float(np.mean([w[0] for w in whole])), "ssim": float(np.mean([w[1] for w in whole])),
             "psnr_visible": psnr(pixels, torch.cat(target)) if len(pixels) else float("nan")}  # fmt: skip

@@ -237,7 +237,7 @@ def _fill_holes(mask: np.ndarray, cv2, max_fraction: float | None = None) -> np.
     if max_fraction is None:
         cv2.floodFill(outside, None, (0, 0), 2)
         return mask | (outside[1:-1, 1:-1] != 2)
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(outside, connectivity=4)
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(outside, connectivity=4)
     border = labels[0, 0]
     small = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] <= max_fraction * mask.sum())
     return mask | np.isin(labels[1:-1, 1:-1], small[small != border])

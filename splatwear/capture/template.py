@@ -19,9 +19,8 @@ Loss per step, on the vertex positions X (metres):
   the rest skin (nearest point and smooth normal held per step) and c = ``outside_clearance``.
 
 Adam with the rate decaying exponentially to a tenth. Then the openings are trimmed to the
-points (:func:`trim_openings`: the kind's cut may be longer than the garment — a tee's sleeves
-past their ends — and the Chamfer pulls such a surplus into a crumpled rim instead of removing
-it). A final sliver pass
+points (:func:`trim_openings`: the kind's cut may be longer than the garment, a tee's cut on a
+cap-sleeve top, and no loss term can remove the surplus). A final sliver pass
 (:func:`~splatwear.garment.remesh.improve_slivers`) on the fitted surface keeps every angle above
 the remesher's minimum; with a body, the sim-ready pass
 (:func:`~splatwear.capture.cleanup.make_sim_ready`) then pushes vertices inside the body out and
