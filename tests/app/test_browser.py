@@ -118,7 +118,8 @@ def test_viewer_in_headless_chromium(make_viewer):
             page.get_by_text("Record (MP4)").click()
             wait_for(lambda: viewer.recorder is not None and viewer.recorder.frames >= 3, "three recorded frames")
             page.get_by_text("Record (MP4)").click()
-            wait_for(lambda: viewer.recorder is None and viewer.last_output is not None, "the recording to be written")
+            # Liveness again: stopping waits for the frame in flight, then encodes (> 30 s once with two test runs on the 2 cores).
+            wait_for(lambda: viewer.recorder is None and viewer.last_output is not None, "the recording to be written", timeout=3 * TIMEOUT_S)
             if os.environ.get("SPLATWEAR_VIEWER_SCREENSHOT"):
                 page.screenshot(path=os.environ["SPLATWEAR_VIEWER_SCREENSHOT"])
         finally:
