@@ -36,7 +36,7 @@ from scipy.spatial import cKDTree
 from splatwear.capture.cleanup import make_sim_ready
 from splatwear.config import CaptureBuildConfig, GarmentConfig
 from splatwear.errors import SplatwearError
-from splatwear.garment.geometry import SurfaceProjector, boundary_edges, mesh_quality, unique_edges
+from splatwear.garment.geometry import SurfaceProjector, boundary_edges, compact, connected_components, mesh_quality, unique_edges
 from splatwear.progress import progress
 
 __all__ = ["template_mesh", "fit_template", "trim_openings", "mesh_losses", "chamfer_mm", "TEMPLATE_KINDS"]
@@ -140,19 +140,6 @@ def visible_depth(covariances: torch.Tensor, opacities: torch.Tensor, normals: t
     return sigma * torch.sqrt((2 * torch.log(2 * opacities.clamp(min=0.5))).clamp(min=0))
 
 
-def _parts(triangles: np.ndarray) -> int:
-    """Connected parts (through shared vertices) of a triangle list."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    used, local = np.unique(triangles, return_inverse=True)
-    local = local.reshape(triangles.shape)
-    rows = np.concatenate([local[:, 0], local[:, 1]])
-    cols = np.concatenate([local[:, 1], local[:, 2]])
-    graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(used), len(used)))
-    return int(connected_components(graph, directed=False)[0])
-
-
 def trim_openings(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarray, max_distance: float,
                   max_rounds: int = 10) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
     """Peel the openings of a mesh (V, 3) / (F, 3) back to the ``points`` (N, 3), in rounds: a
@@ -166,7 +153,7 @@ def trim_openings(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarra
     far_vertex = tree.query(vertices)[0] > max_distance
     far = far_vertex[f].all(1) & (tree.query(np.asarray(vertices)[f].mean(1))[0] > max_distance)
     keep = np.ones(len(f), bool)
-    parts = _parts(f)
+    parts = connected_components(len(vertices), f).max() + 1
     for _ in range(max_rounds):
         current = np.flatnonzero(keep)
         _, face_edge, count = unique_edges(f[current])
@@ -176,11 +163,12 @@ def trim_openings(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarra
         trial = keep.copy()
         trial[peel] = False
         rest = f[trial]
-        if not len(rest) or _parts(rest) > parts or np.bincount(boundary_edges(rest).ravel()).max() > 2:
+        if not len(rest) or connected_components(len(vertices), rest).max() + 1 > parts \
+                or np.bincount(boundary_edges(rest).ravel()).max() > 2:  # fmt: skip
             break
         keep = trial
-    used, local = np.unique(f[keep], return_inverse=True)
-    return np.asarray(vertices)[used], local.reshape(-1, 3), int((~keep).sum())
+    v_kept, f_kept, _ = compact(np.asarray(vertices), f, keep)
+    return v_kept, f_kept, int((~keep).sum())
 
 
 def _robust_cm(d2: torch.Tensor) -> torch.Tensor:

@@ -85,7 +85,8 @@ def test_trim_openings_peels_a_cut_longer_than_the_points():
 
 
 def test_trim_openings_never_cuts_a_strap_the_points_miss():
-    from splatwear.capture.template import _parts, trim_openings
+    from splatwear.capture.template import trim_openings
+    from splatwear.garment.geometry import connected_components
 
     xs, ys = np.meshgrid(np.linspace(0, 1, 21), np.linspace(0, 0.1, 3))  # a 1 m × 0.1 m strip
     v = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], 1)
@@ -97,4 +98,4 @@ def test_trim_openings_never_cuts_a_strap_the_points_miss():
     f = np.array(f)
     points = v[(v[:, 0] < 0.2) | (v[:, 0] > 0.8)]  # its middle unseen
     tv, tf, removed = trim_openings(v, f, points, 0.012)
-    assert removed == 0 and _parts(tf) == 1 and len(tf) == len(f)
+    assert removed == 0 and connected_components(len(tv), tf).max() + 1 == 1 and len(tf) == len(f)
