@@ -113,7 +113,7 @@ def _walk_joints(body, frames: int, config):
 
 
 def _replay(body, garments, joints, sim_config, device, options, measure: bool):
-    """One replay of the clip: (solver, wall times, thread CPU times, metric samples)."""
+    """One replay of the clip: (solver, wall times, process CPU times (all threads), metric samples)."""
     from splatwear.device import synchronize
     from splatwear.sim import ClothSolver
 
@@ -122,12 +122,12 @@ def _replay(body, garments, joints, sim_config, device, options, measure: bool):
     previous = body.rest_joints
     for k in range(len(joints)):
         synchronize(device)
-        t0, c0 = time.perf_counter(), time.thread_time()
+        t0, c0 = time.perf_counter(), time.process_time()
         solver.step(previous, joints[k])
         synchronize(device)
         if k >= options.warmup:
             times.append(time.perf_counter() - t0)
-            cpu_times.append(time.thread_time() - c0)
+            cpu_times.append(time.process_time() - c0)
             if measure and (k - options.warmup) % options.sample_every == 0:
                 samples.append((solver.stretch(), solver.tunnel_fraction(joints[k]), solver.layer_penetration_fraction()))
         previous = joints[k]
@@ -155,7 +155,7 @@ def _run_case(body, garments, joints, sim_config, device, options):
         "colours": len(solver.colour_ranges),
         "ms_per_frame_median": round(1e3 * float(medians[best]), 3),
         "ms_per_frame_p90": round(1e3 * float(p90[best]), 3),
-        "thread_cpu_ms_per_frame_median": round(1e3 * float(cpu_medians[best]), 3),
+        "cpu_ms_per_frame_median": round(1e3 * float(cpu_medians[best]), 3),
         "ms_per_frame_median_per_replay": [round(1e3 * float(m), 3) for m in medians],
         "stretch_mean": round(stretch, 5),
         "tunnel_fraction": round(tunnel, 5),
@@ -180,7 +180,7 @@ def run(options: SimBenchOptions, config) -> dict:
             sim_config = dataclasses.replace(config.sim, layer_springs=springs)
             case = _run_case(body, garments, joints, sim_config, options.device, options)
             print(f"{'+'.join(case['garments'])} springs {'on' if springs else 'off'}: {case['particles']} particles, "
-                  f"{case['ms_per_frame_median']:.1f} ms/frame ({case['thread_cpu_ms_per_frame_median']:.1f} ms CPU), "
+                  f"{case['ms_per_frame_median']:.1f} ms/frame ({case['cpu_ms_per_frame_median']:.1f} ms CPU), "
                   f"tunnel {case['tunnel_fraction']:.2%}, layer penetration {case['layer_penetration_fraction']:.2%}, rollbacks {case['rollbacks']}")
             cases.append(case)
     import os
@@ -208,11 +208,12 @@ def to_markdown(result: dict) -> str:
         f"replayed {result['repeats']}× per case (times: the replay with the lowest median; quality: the first replay); "
         f"garments from the {result['garment_source']}. "
         f"Machine load (1-min average) at the end of the run: {result['load_average_1min_after']} — other jobs share the cores, so wall times are upper bounds; "
-        "the thread CPU time of the stepping thread (Warp runs CPU kernels on it) is the better estimate of an idle machine's wall time.",
+        "CPU ms/frame is the process CPU time of all threads (Warp runs CPU kernels on the calling thread; the layer query runs beside the capsule set-up on "
+        "the solver's second thread, `sim.overlap_setup`): the work, which exceeds an idle machine's wall time by the overlapped part.",
         "Stretch = mean |L/L₀ − 1| over edges; tunnel = particles inside a capsule (deeper than the collision thickness); "
         "layer penetration = outer-garment particles inside the garment beneath. Quality columns are means over frames sampled every few frames.",
         "",
-        "| garments (inner → outer) | layer springs | particles | ms/frame (median) | ms/frame (p90) | thread CPU ms/frame (median) | stretch | tunnel | layer penetration | rollbacks |",
+        "| garments (inner → outer) | layer springs | particles | ms/frame (median) | ms/frame (p90) | CPU ms/frame, all threads (median) | stretch | tunnel | layer penetration | rollbacks |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     target = [c for c in result["cases"] if c["garments"] == list(OUTFITS[1]) and c["layer_springs"]]
@@ -224,13 +225,13 @@ def to_markdown(result: dict) -> str:
         lines[3:3] = [
             f"Target: ≤ {TARGET_MS:g} ms per frame for two garments of ~2000 particles each with layer springs "
             f"({' + '.join(OUTFITS[1])}, {t['particles']} particles): {t['ms_per_frame_median']:.2f} ms median wall, "
-            f"{t['thread_cpu_ms_per_frame_median']:.2f} ms thread CPU — wall {verdict(t['ms_per_frame_median'])}, thread CPU {verdict(t['thread_cpu_ms_per_frame_median'])}. "
+            f"{t['cpu_ms_per_frame_median']:.2f} ms CPU (all threads) — wall {verdict(t['ms_per_frame_median'])}. "
             "Repeated runs on the shared machine vary by about ±30 %.",
             "",
         ]
     for c in result["cases"]:
         lines.append(
             f"| {', '.join(c['garments'])} | {'on' if c['layer_springs'] else 'off'} | {c['particles']} | {c['ms_per_frame_median']:.2f} | "
-            f"{c['ms_per_frame_p90']:.2f} | {c['thread_cpu_ms_per_frame_median']:.2f} | {c['stretch_mean']:.2%} | {c['tunnel_fraction']:.2%} | {c['layer_penetration_fraction']:.2%} | {c['rollbacks']} |"
+            f"{c['ms_per_frame_p90']:.2f} | {c['cpu_ms_per_frame_median']:.2f} | {c['stretch_mean']:.2%} | {c['tunnel_fraction']:.2%} | {c['layer_penetration_fraction']:.2%} | {c['rollbacks']} |"
         )
     return "\n".join(lines) + "\n"

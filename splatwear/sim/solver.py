@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import torch
@@ -78,7 +79,9 @@ class ClothSolver:
             self._fused_colours = not self._wp_device.is_cuda
         else:
             self._fused_colours = config.color_launches == "fused"
-        self._graph = None  # the Warp graph of a frame's launches (graph_capture)
+        self._graphs: dict = {}  # name → the Warp graph of one part of a frame's launches (graph_capture)
+        self.overlap_setup = config.overlap_setup  # CPU: the layer query on a second thread (see _start_layer_setup)
+        self._setup_thread: ThreadPoolExecutor | None = None  # created on first use
         self._last_joints = None  # joints_end of the last step (its capsule ends are in _ends1)
         self._rollbacks = 0
         self.frame = 0
@@ -206,6 +209,23 @@ class ClothSolver:
         wp = self._wp
         if not self._fit_checked:
             self._check_fit(joints_start)
+        layers = self._start_layer_setup()
+        try:
+            self._set_capsule_ends(joints_start, joints_end)
+            self._replay("capsules", self._capsule_setup)
+        finally:
+            if layers is not None:  # the layer query ran on the set-up thread: wait for it (and see its errors)
+                layers.result()
+        self._replay("substeps", self._frame_launches)
+        self._report_health()
+        if self._wp_device.is_cuda:  # consumers read positions on torch's stream: it waits for Warp's
+            wp.stream_from_torch(self._torch_device).wait_stream(self._wp_device.stream)
+        self.frame += 1
+        return self.positions
+
+    def _set_capsule_ends(self, joints_start, joints_end) -> None:
+        """The frame's capsule ends at its start and end (torch ops on the joints) into the fixed buffers."""
+        wp = self._wp
         joints_start = torch.as_tensor(joints_start)
         if self._last_joints is not None and joints_start.shape == self._last_joints.shape and torch.equal(joints_start.to(self._last_joints), self._last_joints):
             self._ends0_t.copy_(self._ends1_t)  # the usual chain: this frame starts where the last one ended
@@ -220,35 +240,48 @@ class ClothSolver:
         if self._last_joints is None:
             self._last_joints = torch.empty((self._num_joints, 3), dtype=torch.float32, device=self._ends1_t.device)
         self._last_joints.copy_(torch.as_tensor(joints_end))
-        if self._layer_enabled:
-            for mesh in self._meshes:  # outside the graph (Mesh.refit is not captured); the frame-start positions
-                mesh.refit()
-        self._replay(self._frame_launches)
-        self._report_health()
-        if self._wp_device.is_cuda:  # consumers read positions on torch's stream: it waits for Warp's
-            wp.stream_from_torch(self._torch_device).wait_stream(self._wp_device.stream)
-        self.frame += 1
-        return self.positions
 
-    def _replay(self, launches) -> None:
+    def _replay(self, name: str, launches) -> None:
         """Run ``launches`` (a method that only launches kernels on fixed buffers): recorded once
-        as a Warp graph and replayed with ``config.graph_capture``, else launched directly."""
+        as the Warp graph ``name`` and replayed with ``config.graph_capture``, else launched directly."""
         wp = self._wp
         if not self.config.graph_capture:
             launches()
             return
-        if self._graph is None:
+        if name not in self._graphs:
             with wp.ScopedCapture(device=self._wp_device, force_module_load=True) as capture:
                 launches()
-            self._graph = capture.graph
-        wp.capture_launch(self._graph)
+            self._graphs[name] = capture.graph
+        wp.capture_launch(self._graphs[name])
+
+    def _start_layer_setup(self):
+        """Start the frame's layer query (each outer particle's nearest inner triangle at the
+        frame-start positions); returns its future, or None once it is done.
+
+        It only reads the positions and writes its own buffers, as do the capsule ends and the
+        capsule set-up, so on the CPU with :attr:`overlap_setup` (``config.overlap_setup``; a
+        caller whose other threads already keep the cores busy may switch it off between steps)
+        it runs on a second thread beside them — once its graph is recorded (captures run one at
+        a time). The results are the same either way."""
+        if not self._layer_enabled:
+            return None
+        if self.overlap_setup and not self._wp_device.is_cuda and "layers" in self._graphs:
+            if self._setup_thread is None:
+                self._setup_thread = ThreadPoolExecutor(1, thread_name_prefix="splatwear-sim-setup")
+            return self._setup_thread.submit(self._layer_setup)
+        self._layer_setup()
+        return None
+
+    def _layer_setup(self) -> None:
+        """Refit the inner garments' BVHs to the frame-start positions (Mesh.refit is not captured
+        in a graph), then the layer query."""
+        for mesh in self._meshes:
+            mesh.refit()
+        self._replay("layers", self._query_layers)
 
     def _frame_launches(self) -> None:
-        """Every launch of a frame after the mesh refit: capsule set-up, layer query, the
-        substeps, the health rule and the gather into :attr:`positions`."""
-        self._capsule_setup()
-        if self._layer_enabled:
-            self._query_layers()
+        """Every launch of a frame after its set-up: the substeps, the health rule and the gather
+        into :attr:`positions`."""
         self._substeps()
         self._apply_health()
         self._publish()

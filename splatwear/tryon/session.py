@@ -261,6 +261,7 @@ class Session:
         solver = None
         if loaded:
             solver = ClothSolver([g for g, _ in loaded], self.body.capsules, self.config.sim, dev, rest_joints=self.body.rest_joints)
+            solver.overlap_setup = self.config.sim.overlap_setup and not self.pipelined  # pipelined: the cores are busy already
         self.garments = [g for g, _ in loaded]
         self._parts = parts
         self.solver = solver
@@ -466,6 +467,8 @@ class Session:
     @pipelined.setter
     def pipelined(self, on: bool) -> None:
         self._pipeline = bool(on)  # frames already simulated ahead are taken by the next steps either way
+        if self.solver is not None:  # read at the solver's next step
+            self.solver.overlap_setup = self.config.sim.overlap_setup and not self.pipelined
 
     def wait(self) -> None:
         """Let the frames being prepared on the other threads finish (they are kept for the next

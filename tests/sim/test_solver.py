@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 import torch
 
 from splatwear.config import SimConfig
+from splatwear.errors import SplatwearError
 from splatwear.sim import ClothSolver, SimulationWarning
 from cloth_scenes import sleeve_scene, square_on_capsule_scene
 
@@ -53,13 +56,28 @@ def test_runs_are_deterministic_and_launch_modes_agree():
     garments, capsules, joints = sleeve_scene(layers=2, around=16, rows=6)
     moving = joints + torch.tensor([0.0, 0.03, 0.0])
     results = []
-    for overrides in ({}, {}, {"graph_capture": False}, {"color_launches": "per_color"}):
+    for overrides in ({}, {}, {"graph_capture": False}, {"color_launches": "per_color"}, {"overlap_setup": False}):
         solver = ClothSolver(garments, capsules, SimConfig(**overrides), "cpu", rest_joints=joints)
         for f in range(12):
             solver.step(joints if f % 2 else moving, moving if f % 2 else joints)
         results.append(solver.positions.clone())
     for other in results[1:]:
         assert torch.equal(results[0], other)
+
+
+def test_layer_query_runs_beside_the_capsule_setup_and_bad_joints_still_raise():
+    garments, capsules, joints = sleeve_scene(layers=2, around=16, rows=6)
+    solver = ClothSolver(garments, capsules, SimConfig(), "cpu", rest_joints=joints)
+    for _ in range(3):
+        solver.step(joints, joints)
+    assert any(t.name.startswith("splatwear-sim-setup") for t in threading.enumerate())
+    with pytest.raises(SplatwearError, match="joints must be"):  # raised while the layer query is in flight
+        solver.step(joints, joints[:-1])
+    reference = ClothSolver(garments, capsules, SimConfig(overlap_setup=False), "cpu", rest_joints=joints)
+    for _ in range(4):
+        reference.step(joints, joints)
+    solver.step(joints, joints)
+    assert torch.equal(solver.positions, reference.positions)
 
 
 def test_reset_restores_rest_state():
