@@ -116,9 +116,11 @@ def predict(
     damp: wp.array(dtype=float),
     gravity: wp.vec3,
     h: float,
+    offset: int,
 ):
-    """Explicit prediction; ``damp`` is the per-substep velocity factor of the particle's garment."""
-    i = wp.tid()
+    """Explicit prediction of particle ``offset`` + tid; ``damp`` is the per-substep velocity
+    factor of the particle's garment."""
+    i = unwrapped(wp.tid() + offset)
     p = x[i]
     x_prev[i] = p
     if inv_mass[i] > 0.0:
@@ -202,6 +204,8 @@ def layer_spring(
     k: int,
     x: wp.array(dtype=wp.vec3),
     x_prev: wp.array(dtype=wp.vec3),
+    inner_x: wp.array(dtype=wp.vec3),
+    inner_x_prev: wp.array(dtype=wp.vec3),
     inv_mass: wp.array(dtype=float),
     particles: wp.array(dtype=int),
     tri: wp.array(dtype=wp.vec3i),
@@ -227,6 +231,9 @@ def layer_spring(
     independent and the launch order does not matter. λ is clamped to pushes (λ ≥ 0).
     The residual is ≥ 0, so a particle already ``thickness`` outside (with λ = 0) is done before
     the substep-start terms are read: the same result, for most particles at less cost.
+    The triangle's vertices are read from ``inner_x`` (now) and ``inner_x_prev`` (the substep's
+    start), indexed like ``x``: ``x`` and ``x_prev`` themselves, or the inner garment's positions
+    of this substep recorded by another thread (the solver's two-thread frame).
     Friction (:func:`friction`): the tangential motion of x relative to q over the substep is
     cancelled when below μ_s·Δn and otherwise reduced by μ_k·Δn, Δn the normal correction.
     Spring k with λ accumulated so far ``lam0``: moves its particle's x and returns the new λ,
@@ -248,9 +255,9 @@ def layer_spring(
     uv = bary[k]
     u = uv[0]
     vb = uv[1]
-    xa = x[ta]
-    xb = x[tb]
-    xc = x[tc]
+    xa = inner_x[ta]
+    xb = inner_x[tb]
+    xc = inner_x[tc]
     q = xa * u + xb * vb + xc * (1.0 - u - vb)
     nn = wp.cross(xb - xa, xc - xa)
     nl = wp.length(nn)
@@ -263,9 +270,9 @@ def layer_spring(
         # C = gap + (a residual ≥ 0) ≥ 0 and no push accumulated: λ stays 0, nothing moves —
         # the usual case, decided without the substep-start terms below (~40 % of the launch)
         return 0.0
-    pa = x_prev[ta]
-    pb = x_prev[tb]
-    pc = x_prev[tc]
+    pa = inner_x_prev[ta]
+    pb = inner_x_prev[tb]
+    pc = inner_x_prev[tc]
     q_prev = pa * u + pb * vb + pc * (1.0 - u - vb)
     pen_prev = float(0.0)
     nn_prev = wp.cross(pb - pa, pc - pa)
@@ -288,6 +295,8 @@ def layer_spring(
 def solve_layer(
     x: wp.array(dtype=wp.vec3),
     x_prev: wp.array(dtype=wp.vec3),
+    inner_x: wp.array(dtype=wp.vec3),
+    inner_x_prev: wp.array(dtype=wp.vec3),
     inv_mass: wp.array(dtype=float),
     particles: wp.array(dtype=int),
     tri: wp.array(dtype=wp.vec3i),
@@ -300,14 +309,15 @@ def solve_layer(
     alpha_tilde: float,
     lam: wp.array(dtype=float),
     first_iteration: int,
+    offset: int,
 ):
-    """:func:`layer_spring` of every outer particle k, λ accumulated in ``lam`` over the
-    iterations of a substep (``first_iteration`` = 1 starts it at 0)."""
-    k = wp.tid()
+    """:func:`layer_spring` of outer particle k = ``offset`` + tid, λ accumulated in ``lam`` over
+    the iterations of a substep (``first_iteration`` = 1 starts it at 0)."""
+    k = unwrapped(wp.tid() + offset)
     lam0 = float(0.0)
     if first_iteration == 0:
         lam0 = lam[k]
-    lam_new = layer_spring(k, x, x_prev, inv_mass, particles, tri, bary, contact, mu_static, mu_kinetic, thickness, max_depenetration, alpha_tilde, lam0)
+    lam_new = layer_spring(k, x, x_prev, inner_x, inner_x_prev, inv_mass, particles, tri, bary, contact, mu_static, mu_kinetic, thickness, max_depenetration, alpha_tilde, lam0)
     if lam_new != -1.0:  # −1: inactive, λ left as it is
         lam[k] = lam_new
 
@@ -316,6 +326,8 @@ def solve_layer(
 def solve_layer_sweep(
     x: wp.array(dtype=wp.vec3),
     x_prev: wp.array(dtype=wp.vec3),
+    inner_x: wp.array(dtype=wp.vec3),
+    inner_x_prev: wp.array(dtype=wp.vec3),
     inv_mass: wp.array(dtype=float),
     particles: wp.array(dtype=int),
     tri: wp.array(dtype=wp.vec3i),
@@ -326,10 +338,11 @@ def solve_layer_sweep(
     thickness: float,
     max_depenetration: float,
     alpha_tilde: float,
+    offset: int,
 ):
     """:func:`solve_layer` for one iteration per substep (the default): λ starts at 0 and is
     never read back, so no λ array (the same positions bit for bit)."""
-    layer_spring(wp.tid(), x, x_prev, inv_mass, particles, tri, bary, contact, mu_static, mu_kinetic, thickness, max_depenetration, alpha_tilde, 0.0)
+    layer_spring(unwrapped(wp.tid() + offset), x, x_prev, inner_x, inner_x_prev, inv_mass, particles, tri, bary, contact, mu_static, mu_kinetic, thickness, max_depenetration, alpha_tilde, 0.0)
 
 
 @wp.kernel
@@ -356,9 +369,11 @@ def collide_capsules(
     predict_next: int,
     contact: wp.array(dtype=int),
     bad: wp.array(dtype=int),
+    offset: int,
 ):
     """Capsule collisions with friction, the velocity update, the health check and (when
-    ``predict_next`` = 1) the next substep's :func:`predict`, fused into one pass.
+    ``predict_next`` = 1) the next substep's :func:`predict` of particle i = ``offset`` + tid,
+    fused into one pass.
 
     Capsule c's axis is ``axes_now[c]`` at the substep's end and ``axes_prev[c]`` at its start
     (rows of :func:`interpolate_capsule_axes`). For each candidate
@@ -382,7 +397,7 @@ def collide_capsules(
     constraint snapping back inside the frame is transient, a runaway is still fast at the
     frame's end.
     """
-    i = wp.tid()
+    i = unwrapped(wp.tid() + offset)
     p = x[i]
     pp = x_prev[i]
     w = inv_mass[i]
@@ -697,14 +712,24 @@ def gather_positions(x: wp.array(dtype=wp.vec3), to_internal: wp.array(dtype=int
     out[i] = x[to_internal[i]]
 
 
+@wp.func
+def frame_flag(bad: wp.array(dtype=int)) -> int:
+    """The frame's health flag: the largest of the slots in ``bad``."""
+    flag = bad[0]
+    for j in range(1, bad.shape[0]):
+        flag = wp.max(flag, bad[j])
+    return flag
+
+
 @wp.kernel
 def apply_health(bad: wp.array(dtype=int), rolled_back: wp.array(dtype=int), x: wp.array(dtype=wp.vec3), x_good: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3)):
     """End of a frame, particle i, on the device (no host read): flag ``bad[0]`` = 0 keeps the
     frame (``x_good`` ← x); 2 (non-finite), or 1 (runaway) when the last frame was not rolled back
     (``rolled_back[0]`` = 0), restores x ← x_good; a second runaway in a row keeps x (x_good ← x).
-    Any flag zeroes the velocity. :func:`close_health` then updates the flags."""
+    Any flag zeroes the velocity. :func:`close_health` then updates the flags. The flag is the
+    largest of ``bad``'s slots (one per thread that stepped the frame)."""
     i = wp.tid()
-    flag = bad[0]
+    flag = frame_flag(bad)
     if flag == 0:
         x_good[i] = x[i]
         return
@@ -718,8 +743,8 @@ def apply_health(bad: wp.array(dtype=int), rolled_back: wp.array(dtype=int), x: 
 @wp.kernel
 def close_health(bad: wp.array(dtype=int), rolled_back: wp.array(dtype=int), report: wp.array(dtype=int)):
     """One thread, after :func:`apply_health`: ``report`` = (the frame's flag, 1 when it restored
-    the last good positions), then ``rolled_back[0]`` = (flag ≠ 0) and the flag is cleared."""
-    flag = bad[0]
+    the last good positions), then ``rolled_back[0]`` = (flag ≠ 0) and every flag slot is cleared."""
+    flag = frame_flag(bad)
     restored = int(0)
     if flag != 0 and (flag >= 2 or rolled_back[0] == 0):
         restored = 1
@@ -728,4 +753,5 @@ def close_health(bad: wp.array(dtype=int), rolled_back: wp.array(dtype=int), rep
     rolled_back[0] = 0
     if flag != 0:
         rolled_back[0] = 1
-    bad[0] = 0
+    for j in range(bad.shape[0]):
+        bad[j] = 0

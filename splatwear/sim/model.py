@@ -41,6 +41,8 @@ def check_config(config: SimConfig) -> None:
         raise SplatwearError(f"sim.capsule_block_size must be ≥ 1, got {config.capsule_block_size}")
     if config.color_launches not in ("auto", "per_color", "fused"):
         raise SplatwearError(f"sim.color_launches must be auto, per_color or fused, got {config.color_launches!r}")
+    if config.cpu_threads not in (1, 2):
+        raise SplatwearError(f"sim.cpu_threads must be 1 or 2, got {config.cpu_threads}")
 
 
 def garment_parts(garment: Any, index: int) -> tuple[Any, Any, Any, str]:

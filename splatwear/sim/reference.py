@@ -82,22 +82,27 @@ def friction(p, rel, n, push, mu_static, mu_kinetic):
     return p
 
 
-def solve_layer(x, x_prev, inv_mass, particles, tri, bary, contact, mu_static, mu_kinetic, thickness, max_depenetration, alpha_tilde, lam, first_iteration):
-    """One-sided layer springs with friction, skipped for particles in capsule contact (see the kernel). Returns (x, lam)."""
+def solve_layer(x, x_prev, inv_mass, particles, tri, bary, contact, mu_static, mu_kinetic, thickness, max_depenetration, alpha_tilde, lam, first_iteration,
+                inner_x=None, inner_x_prev=None):
+    """One-sided layer springs with friction, skipped for particles in capsule contact (see the kernel).
+    The triangles' vertices come from ``inner_x`` / ``inner_x_prev`` (default: ``x`` as it is
+    being updated, and ``x_prev``). Returns (x, lam)."""
     x, lam = x.copy(), lam.copy()
     for k, i in enumerate(particles):
         a, b, c = tri[k]
         if a < 0 or contact[i] or inv_mass[i] <= 0:
             continue
         u, v = bary[k]
-        q = x[a] * u + x[b] * v + x[c] * (1 - u - v)
-        nn = np.cross(x[b] - x[a], x[c] - x[a])
+        xi = x if inner_x is None else inner_x
+        pi = x_prev if inner_x_prev is None else inner_x_prev
+        q = xi[a] * u + xi[b] * v + xi[c] * (1 - u - v)
+        nn = np.cross(xi[b] - xi[a], xi[c] - xi[a])
         if np.linalg.norm(nn) < 1e-12:
             continue
         n = nn / np.linalg.norm(nn)
         w = inv_mass[i]
-        q_prev = x_prev[a] * u + x_prev[b] * v + x_prev[c] * (1 - u - v)
-        nn_prev = np.cross(x_prev[b] - x_prev[a], x_prev[c] - x_prev[a])
+        q_prev = pi[a] * u + pi[b] * v + pi[c] * (1 - u - v)
+        nn_prev = np.cross(pi[b] - pi[a], pi[c] - pi[a])
         pen_prev = 0.0
         if np.linalg.norm(nn_prev) > 1e-12:
             pen_prev = max(thickness - (x_prev[i] - q_prev) @ (nn_prev / np.linalg.norm(nn_prev)), 0.0)

@@ -17,8 +17,10 @@ device side: the Warp state and the stepping.
 from __future__ import annotations
 
 import logging
+import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -36,6 +38,16 @@ log = logging.getLogger(__name__)
 
 class SimulationWarning(RuntimeWarning):
     """A frame produced NaN or runaway velocities and was rolled back."""
+
+
+@dataclass(frozen=True)
+class _Share:
+    """The particles, constraints and layer springs one launch sequence steps: [start, stop) ranges
+    of the internal particle order, the packed constraints and the layer-spring arrays."""
+
+    particles: tuple[int, int]
+    constraints: tuple[int, int]
+    springs: tuple[int, int]
 
 
 class ClothSolver:
@@ -71,17 +83,18 @@ class ClothSolver:
         self.num_particles, self.num_constraints = model.num_particles, model.num_constraints
         self._h = model.substep
         self._to_internal_np = model.to_internal
-        self._upload_particles()
-        self._upload_capsules()
-        self._upload_layers()
-        self._upload_health()
         if config.color_launches == "auto":
             self._fused_colours = not self._wp_device.is_cuda
         else:
             self._fused_colours = config.color_launches == "fused"
+        self._upload_particles()
+        self._upload_capsules()
+        self._upload_layers()
+        self._upload_health()
         self._graphs: dict = {}  # name → the Warp graph of one part of a frame's launches (graph_capture)
-        self.overlap_setup = config.overlap_setup  # CPU: the layer query on a second thread (see _start_layer_setup)
-        self._setup_thread: ThreadPoolExecutor | None = None  # created on first use
+        self.cpu_threads = config.cpu_threads  # CPU: 2 runs parts of a frame on a second thread (same results; see step)
+        self._second_thread: ThreadPoolExecutor | None = None  # created on first use
+        self._plan_shares()
         self._last_joints = None  # joints_end of the last step (its capsule ends are in _ends1)
         self._rollbacks = 0
         self.frame = 0
@@ -107,7 +120,14 @@ class ClothSolver:
         self._damp = self._f32(m.damp)
         self._mu_s = self._f32(m.mu_static)
         self._mu_k = self._f32(m.mu_kinetic)
-        self._constraints = pack_distance_constraints(m.pairs, m.rest_length, m.alpha_tilde, (1.0 / m.mass).astype(np.float32), dev)
+        # Fused (CPU) launches sweep the constraints garment by garment, each garment's in colour order: the
+        # same updates in the same order per particle as colour by colour (garments share no particle),
+        # and a garment's constraints are one range (the two-thread frame gives the outermost its own).
+        garment = np.searchsorted([g.start for g in m.garment_slices], m.pairs[:, 0], side="right") - 1
+        order = np.argsort(garment, kind="stable") if self._fused_colours else np.arange(m.num_constraints)
+        ends = np.cumsum(np.bincount(garment, minlength=len(m.garment_slices)))
+        self._garment_constraints = [(int(a), int(b)) for a, b in zip(np.concatenate([[0], ends[:-1]]), ends)]
+        self._constraints = pack_distance_constraints(m.pairs[order], m.rest_length[order], m.alpha_tilde[order], (1.0 / m.mass).astype(np.float32), dev)
         self._lam = wp.zeros(m.num_constraints, dtype=float, device=dev)
         self._depth = wp.zeros(m.num_particles, dtype=float, device=dev)
         self._contact = wp.zeros(m.num_particles, dtype=int, device=dev)  # pushed by a capsule in the last substep
@@ -162,7 +182,8 @@ class ClothSolver:
         """The frame health flags and, on CUDA, the ring of pinned host slots its reports are read from."""
         wp = self._wp
         dev = self._wp_device
-        self._bad = wp.zeros(1, dtype=int, device=dev)
+        self._bad = wp.zeros(2, dtype=int, device=dev)  # the frame's flag: one slot per thread that steps it (apply_health takes the max)
+        self._bad_outer = self._bad[1:]  # the two-thread frame's outer share (CPU atomics are not atomic across threads)
         self._rolled_back_flag = wp.zeros(1, dtype=int, device=dev)  # the last frame was rolled back
         self._report = wp.zeros(2, dtype=int, device=dev)  # (flag, restored) of the last frame
         self._report_host = wp.zeros((4, 2), dtype=int, device="cpu", pinned=dev.is_cuda)
@@ -205,6 +226,22 @@ class ClothSolver:
 
         ``joints_start``, ``joints_end`` (B,3): joint positions at the frame's start and end; the
         capsules follow their linear interpolation across the substeps.
+
+        On the CPU with :attr:`cpu_threads` = 2 (``config.cpu_threads``; a caller whose own threads
+        keep the cores busy already sets 1 between steps) two parts of the frame run on a second
+        thread, with the same results bit for bit (tested):
+
+        * the set-up: the layer query (:meth:`_start_layer_setup`) beside the capsule ends and
+          candidates — both only read the frame-start positions and write their own buffers;
+        * the substeps (:meth:`_split_substeps`): the garments inside the outermost on the second
+          thread, the outermost here. Nothing of the outermost garment acts on those inside it;
+          its layer springs read the garment just inside it from the positions the second thread
+          records at each substep, as the one-thread frame's springs see them, and each of its
+          substeps waits for that record. Garments share no particle or constraint, and each
+          thread has its own slot of the health flag.
+
+        Both wait until their graphs are recorded (on the first frame, one thread: captures run
+        one at a time).
         """
         wp = self._wp
         if not self._fit_checked:
@@ -214,9 +251,13 @@ class ClothSolver:
             self._set_capsule_ends(joints_start, joints_end)
             self._replay("capsules", self._capsule_setup)
         finally:
-            if layers is not None:  # the layer query ran on the set-up thread: wait for it (and see its errors)
+            if layers is not None:  # the layer query ran on the second thread: wait for it (and see its errors)
                 layers.result()
-        self._replay("substeps", self._frame_launches)
+        if self._can_split and self.cpu_threads >= 2:
+            self._split_substeps()
+            self._replay("finish", self._finish)
+        else:
+            self._replay("substeps", self._frame_launches)
         self._report_health()
         if self._wp_device.is_cuda:  # consumers read positions on torch's stream: it waits for Warp's
             wp.stream_from_torch(self._torch_device).wait_stream(self._wp_device.stream)
@@ -254,23 +295,46 @@ class ClothSolver:
             self._graphs[name] = capture.graph
         wp.capture_launch(self._graphs[name])
 
+    def _recorded(self, name) -> bool:
+        """Whether launching ``name`` needs no capture (recorded already, or no graphs)."""
+        return not self.config.graph_capture or name in self._graphs
+
+    def _threaded(self, name) -> bool:
+        """Whether this frame runs work on the second thread: two CPU threads asked for and the
+        graph ``name`` (the last one that work records) recorded."""
+        return self.cpu_threads >= 2 and not self._wp_device.is_cuda and self._recorded(name)
+
+    def _submit(self, work):
+        """Run ``work`` on the solver's second thread; returns its future."""
+        if self._second_thread is None:
+            self._second_thread = ThreadPoolExecutor(1, thread_name_prefix="splatwear-sim")
+        return self._second_thread.submit(work)
+
     def _start_layer_setup(self):
         """Start the frame's layer query (each outer particle's nearest inner triangle at the
-        frame-start positions); returns its future, or None once it is done.
-
-        It only reads the positions and writes its own buffers, as do the capsule ends and the
-        capsule set-up, so on the CPU with :attr:`overlap_setup` (``config.overlap_setup``; a
-        caller whose other threads already keep the cores busy may switch it off between steps)
-        it runs on a second thread beside them — once its graph is recorded (captures run one at
-        a time). The results are the same either way."""
+        frame-start positions): on the second thread (see :meth:`step`), returning its future, or
+        at once, returning None."""
         if not self._layer_enabled:
             return None
-        if self.overlap_setup and not self._wp_device.is_cuda and "layers" in self._graphs:
-            if self._setup_thread is None:
-                self._setup_thread = ThreadPoolExecutor(1, thread_name_prefix="splatwear-sim-setup")
-            return self._setup_thread.submit(self._layer_setup)
+        if self._threaded("layers"):
+            return self._submit(self._layer_setup)
         self._layer_setup()
         return None
+
+    def _split_substeps(self) -> None:
+        """The substeps as two shares (see :meth:`step`): the inner one on the second thread, the
+        outer one here, each of its substeps once the inner share has recorded it; on one thread
+        (or to record their graphs) the inner share first, then the outer."""
+        if not self._threaded(("outer", self.config.substeps - 1)):
+            self._run_share(self._inner, "inner")
+            self._run_share(self._outer, "outer")
+            return
+        recorded = threading.Semaphore(0) if self._layer_enabled else None
+        inner = self._submit(lambda: self._run_share(self._inner, "inner", recorded=recorded))
+        try:
+            self._run_share(self._outer, "outer", needs=recorded)
+        finally:
+            inner.result()
 
     def _layer_setup(self) -> None:
         """Refit the inner garments' BVHs to the frame-start positions (Mesh.refit is not captured
@@ -280,9 +344,12 @@ class ClothSolver:
         self._replay("layers", self._query_layers)
 
     def _frame_launches(self) -> None:
-        """Every launch of a frame after its set-up: the substeps, the health rule and the gather
-        into :attr:`positions`."""
+        """Every launch of a one-thread frame after its set-up: the substeps, then :meth:`_finish`."""
         self._substeps()
+        self._finish()
+
+    def _finish(self) -> None:
+        """The end of a frame: the health rule and the gather into :attr:`positions`."""
         self._apply_health()
         self._publish()
 
@@ -322,15 +389,39 @@ class ClothSolver:
             device=self._wp_device,
         )
 
+    def _plan_shares(self) -> None:
+        """The whole outfit as one share, and the two shares of the two-thread frame: garments
+        0…G−2 (``_inner``) and the outermost garment (``_outer``), whose layer springs read the
+        garment just inside it from positions that share records at every substep."""
+        wp, dev = self._wp, self._wp_device
+        P, G = self.num_particles, len(self.garment_slices)
+        springs = len(self._layer_tri) if self._layer_enabled else 0
+        self._whole = _Share((0, P), (0, self.num_constraints), (0, springs))
+        self._can_split = G >= 2 and self._fused_colours and self.config.iterations == 1 and not dev.is_cuda
+        if not self._can_split:
+            return
+        first_outer = self.garment_slices[1].start  # layer spring k is particle first_outer + k
+        split = self.garment_slices[-1].start
+        cut = self._garment_constraints[-1][0]
+        s_cut = split - first_outer if springs else 0
+        self._inner = _Share((0, split), (0, cut), (0, s_cut))
+        self._outer = _Share((split, P), (cut, self.num_constraints), (s_cut, springs))
+        if not self._layer_enabled:
+            return
+        # Per substep s, the positions of garment G−2 (now and at the substep's start) as the outermost
+        # garment's springs read them in the one-thread frame; rows indexed like the particles.
+        self._record_range = (self.garment_slices[-2].start, split)
+        self._record_x = wp.zeros((self.config.substeps, split), dtype=wp.vec3, device=dev)
+        self._record_x_prev = wp.zeros((self.config.substeps, split), dtype=wp.vec3, device=dev)
+
     def _substeps(self) -> None:
-        """The launches of one frame: predict once, then per substep distance (one launch per colour,
-        or one over all colours), layer springs, and capsules fused with the next prediction."""
+        """The launches of one frame on one thread: predict once, then per substep distance (one
+        launch per colour, or one over all colours), layer springs, and capsules fused with the next
+        prediction."""
         wp, K = self._wp, self._kernels
-        cfg, dev, h = self.config, self._wp_device, self._h
-        gravity = wp.vec3(0.0, cfg.gravity, 0.0)
-        layer_alpha = cfg.layer_compliance / (h * h)
+        cfg, dev = self.config, self._wp_device
         ranges = [(0, self.num_constraints)] if self._fused_colours else self.colour_ranges
-        wp.launch(K.predict, dim=self.num_particles, inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, gravity, h], device=dev)
+        self._launch_predict(self._whole)
         for s in range(cfg.substeps):
             for it in range(cfg.iterations):
                 first = 1 if it == 0 else 0
@@ -340,20 +431,78 @@ class ClothSolver:
                     else:
                         wp.launch(K.solve_distance, dim=stop - start, inputs=[self._x, self._constraints, self._lam, first, start], device=dev)
                 if self._layer_enabled:
-                    springs = [self._x, self._x_prev, self._inv_mass, self._layer_particles, self._layer_tri, self._layer_bary,
-                               self._contact, self._mu_s, self._mu_k, cfg.layer_thickness, cfg.max_depenetration, layer_alpha]
-                    if cfg.iterations == 1:  # λ starts at 0 and is never read back
-                        wp.launch(K.solve_layer_sweep, dim=len(self._layer_tri), inputs=springs, device=dev)
-                    else:
-                        wp.launch(K.solve_layer, dim=len(self._layer_tri), inputs=[*springs, self._layer_lam, first], device=dev)
-            wp.launch(
-                K.collide_capsules,
-                dim=self.num_particles,
-                inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, self._axes_sub[s], self._axes_sub[s + 1], self._rad_a,
-                        self._rad_b, self._cand, self._kmax, self._cand_count, self._mu_s, self._mu_k, cfg.collision_thickness, cfg.max_depenetration,
-                        h, cfg.max_speed, gravity, 1 if s + 1 < cfg.substeps else 0, self._contact, self._bad],
-                device=dev,
-            )
+                    self._launch_springs(self._whole, self._x, self._x_prev, first)
+            self._launch_collide(self._whole, s, self._bad)
+
+    def _share_substep(self, share: _Share, s: int) -> None:
+        """Substep ``s`` of one share of the two-thread frame (the inner garments, or the outermost).
+
+        The inner share, after its constraints and springs, records garment G−2's positions; the
+        outer share's springs read that record of substep ``s`` (see :meth:`step`)."""
+        wp = self._wp
+        inner = share is self._inner
+        if s == 0:
+            self._launch_predict(share)
+        self._launch_sweep(share)
+        if self._layer_enabled and not inner:
+            self._launch_springs(share, self._record_x[s], self._record_x_prev[s], 1)
+        elif share.springs[1] > share.springs[0]:
+            self._launch_springs(share, self._x, self._x_prev, 1)
+        if self._layer_enabled and inner:
+            start, stop = self._record_range
+            wp.copy(self._record_x[s], self._x, dest_offset=start, src_offset=start, count=stop - start)
+            wp.copy(self._record_x_prev[s], self._x_prev, dest_offset=start, src_offset=start, count=stop - start)
+        self._launch_collide(share, s, self._bad if inner else self._bad_outer)
+
+    def _run_share(self, share: _Share, name: str, recorded=None, needs=None) -> None:
+        """All substeps of ``share`` (graphs ``(name, s)``). ``recorded`` is released once per
+        substep done (all of them if one fails, so that no waiter hangs); ``needs`` is acquired
+        before each substep."""
+        done = 0
+        try:
+            for s in range(self.config.substeps):
+                if needs is not None:
+                    needs.acquire()
+                self._replay((name, s), lambda s=s: self._share_substep(share, s))
+                if recorded is not None:
+                    recorded.release()
+                done += 1
+        finally:
+            if recorded is not None and done < self.config.substeps:
+                recorded.release(self.config.substeps - done)
+
+    def _launch_predict(self, share: _Share) -> None:
+        wp, cfg = self._wp, self.config
+        start, stop = share.particles
+        wp.launch(self._kernels.predict, dim=stop - start,
+                  inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, wp.vec3(0.0, cfg.gravity, 0.0), self._h, start], device=self._wp_device)
+
+    def _launch_sweep(self, share: _Share) -> None:
+        start, stop = share.constraints
+        self._wp.launch(self._kernels.solve_distance_sweep, dim=stop - start, inputs=[self._x, self._constraints, start], device=self._wp_device)
+
+    def _launch_springs(self, share: _Share, inner_x, inner_x_prev, first_iteration: int) -> None:
+        """The share's layer springs, their triangles read from ``inner_x`` and ``inner_x_prev``."""
+        wp, K, cfg = self._wp, self._kernels, self.config
+        start, stop = share.springs
+        springs = [self._x, self._x_prev, inner_x, inner_x_prev, self._inv_mass, self._layer_particles, self._layer_tri, self._layer_bary,
+                   self._contact, self._mu_s, self._mu_k, cfg.layer_thickness, cfg.max_depenetration, cfg.layer_compliance / (self._h * self._h)]
+        if cfg.iterations == 1:  # λ starts at 0 and is never read back
+            wp.launch(K.solve_layer_sweep, dim=stop - start, inputs=[*springs, start], device=self._wp_device)
+        else:
+            wp.launch(K.solve_layer, dim=stop - start, inputs=[*springs, self._layer_lam, first_iteration, start], device=self._wp_device)
+
+    def _launch_collide(self, share: _Share, s: int, bad) -> None:
+        wp, cfg = self._wp, self.config
+        start, stop = share.particles
+        wp.launch(
+            self._kernels.collide_capsules,
+            dim=stop - start,
+            inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, self._axes_sub[s], self._axes_sub[s + 1], self._rad_a,
+                    self._rad_b, self._cand, self._kmax, self._cand_count, self._mu_s, self._mu_k, cfg.collision_thickness, cfg.max_depenetration,
+                    self._h, cfg.max_speed, wp.vec3(0.0, cfg.gravity, 0.0), 1 if s + 1 < cfg.substeps else 0, self._contact, bad, start],
+            device=self._wp_device,
+        )
 
     @property
     def rollbacks(self) -> int:

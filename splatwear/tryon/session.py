@@ -261,7 +261,7 @@ class Session:
         solver = None
         if loaded:
             solver = ClothSolver([g for g, _ in loaded], self.body.capsules, self.config.sim, dev, rest_joints=self.body.rest_joints)
-            solver.overlap_setup = self.config.sim.overlap_setup and not self.pipelined  # pipelined: the cores are busy already
+            solver.cpu_threads = 1 if self.pipelined else self.config.sim.cpu_threads  # pipelined: the cores are busy already
         self.garments = [g for g, _ in loaded]
         self._parts = parts
         self.solver = solver
@@ -468,7 +468,7 @@ class Session:
     def pipelined(self, on: bool) -> None:
         self._pipeline = bool(on)  # frames already simulated ahead are taken by the next steps either way
         if self.solver is not None:  # read at the solver's next step
-            self.solver.overlap_setup = self.config.sim.overlap_setup and not self.pipelined
+            self.solver.cpu_threads = 1 if self.pipelined else self.config.sim.cpu_threads
 
     def wait(self) -> None:
         """Let the frames being prepared on the other threads finish (they are kept for the next

@@ -80,10 +80,18 @@ def test_predict_matches_reference(device):
     damp = rng.uniform(0.9, 1.0, n)
     h, g = 1.0 / 1200, (0.0, -9.81, 0.0)
     xw, xpw, vw = _v3(x, device), _v3(np.zeros((n, 3)), device), _v3(v, device)
-    wp.launch(K.predict, dim=n, inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), wp.vec3(*g), h], device=device)
+    wp.launch(K.predict, dim=n, inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), wp.vec3(*g), h, 0], device=device)
     x_ref, xp_ref = ref.predict(x, v, inv_mass, damp, g, h)
     np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
     np.testing.assert_allclose(xpw.numpy(), xp_ref, atol=ATOL)
+    # A launch over particles [20, 35) only (offset 20): those predicted, the others untouched.
+    xw, xpw = _v3(x, device), _v3(np.zeros((n, 3)), device)
+    wp.launch(K.predict, dim=15, inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), wp.vec3(*g), h, 20], device=device)
+    inside = np.zeros(n, dtype=bool)
+    inside[20:35] = True
+    np.testing.assert_allclose(xw.numpy()[inside], x_ref[inside], atol=ATOL)
+    np.testing.assert_array_equal(xw.numpy()[~inside], x[~inside].astype(np.float32))
+    np.testing.assert_array_equal(xpw.numpy()[~inside], 0.0)
 
 
 @pytest.mark.parametrize("per_color", [True, False])
@@ -209,7 +217,7 @@ def test_collide_matches_reference(device, predict_next):
     wp.launch(
         K.collide_capsules, dim=n,
         inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), axes[4], axes[5], _f32(ra, device), _f32(rb, device), _arr(cand.ravel(), int, device), kmax, _i32(count, device), _f32(mu_s, device), _f32(mu_k, device),
-                th, max_dep, h, max_speed, wp.vec3(*g), predict_next, contact, bad],
+                th, max_dep, h, max_speed, wp.vec3(*g), predict_next, contact, bad, 0],
         device=device,
     )
     x_ref, xp_ref, v_ref, contact_ref, bad_ref = ref.collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, ra, rb, cand, count,
@@ -281,23 +289,34 @@ def test_layer_projection_matches_reference(device):
     inv_mass = rng.uniform(0.5, 2.0, len(x))
     mu_s, mu_k = np.full(len(x), 0.4), np.full(len(x), 0.2)
     contact = (rng.random(len(x)) < 0.2).astype(np.int32)  # some particles touched a capsule
-    xw, lw = _v3(x, device), _f32(np.zeros(len(outer)), device)
-    args = [_v3(x_prev, device), _f32(inv_mass, device), _i32(outer, device), _arr(tri.astype(np.int32), wp.vec3i, device),
-            _arr(bary.astype(np.float32), wp.vec2, device), _i32(contact, device), _f32(mu_s, device), _f32(mu_k, device), 0.004, 0.002, 0.3, lw]
+    xw, xpw, lw = _v3(x, device), _v3(x_prev, device), _f32(np.zeros(len(outer)), device)
+    args = [_f32(inv_mass, device), _i32(outer, device), _arr(tri.astype(np.int32), wp.vec3i, device),
+            _arr(bary.astype(np.float32), wp.vec2, device), _i32(contact, device), _f32(mu_s, device), _f32(mu_k, device), 0.004, 0.002, 0.3]
     x_ref, lam_ref = x, np.zeros(len(outer))
-    for first in (1, 0):
-        wp.launch(K.solve_layer, dim=len(outer), inputs=[xw, *args, first], device=device)
+    for first in (1, 0):  # the triangles read from x and x_prev themselves
+        wp.launch(K.solve_layer, dim=len(outer), inputs=[xw, xpw, xw, xpw, *args, lw, first, 0], device=device)
         x_ref, lam_ref = ref.solve_layer(x_ref, x_prev, inv_mass, outer, tri, bary, contact, mu_s, mu_k, 0.004, 0.002, 0.3, lam_ref, first)
     np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
     np.testing.assert_allclose(lw.numpy(), lam_ref, atol=1e-4, rtol=1e-3)
     assert np.abs(x_ref - x).max() > 1e-3
     # One sweep without λ (solve_layer_sweep) moves the particles as the first λ sweep does, bit for bit.
     xs, xl = _v3(x, device), _v3(x, device)
-    wp.launch(K.solve_layer_sweep, dim=len(outer), inputs=[xs, *args[:-1]], device=device)
-    wp.launch(K.solve_layer, dim=len(outer), inputs=[xl, *args[:-1], _f32(np.full(len(outer), 7.0), device), 1], device=device)
+    wp.launch(K.solve_layer_sweep, dim=len(outer), inputs=[xs, xpw, xs, xpw, *args, 0], device=device)
+    wp.launch(K.solve_layer, dim=len(outer), inputs=[xl, xpw, xl, xpw, *args, _f32(np.full(len(outer), 7.0), device), 1, 0], device=device)
     np.testing.assert_array_equal(xs.numpy(), xl.numpy())
     x_one, _ = ref.solve_layer(x, x_prev, inv_mass, outer, tri, bary, contact, mu_s, mu_k, 0.004, 0.002, 0.3, np.zeros(len(outer)), 1)
     np.testing.assert_allclose(xs.numpy(), x_one, atol=ATOL)
+    # The triangles read from recorded inner positions (the two-thread frame), springs [10, 40) only.
+    inner_now, inner_start = x + rng.normal(0, 0.002, x.shape), x_prev + rng.normal(0, 0.002, x.shape)
+    xr = _v3(x, device)
+    wp.launch(K.solve_layer_sweep, dim=30, inputs=[xr, xpw, _v3(inner_now, device), _v3(inner_start, device), *args, 10], device=device)
+    sub = slice(10, 40)
+    x_rec, _ = ref.solve_layer(x, x_prev, inv_mass, outer[sub], tri[sub], bary[sub], contact, mu_s, mu_k, 0.004, 0.002, 0.3, np.zeros(30), 1,
+                               inner_x=inner_now, inner_x_prev=inner_start)
+    np.testing.assert_allclose(xr.numpy(), x_rec, atol=ATOL)
+    assert np.abs(x_rec - x_one).max() > 1e-4  # the recorded positions were used
+    untouched = np.setdiff1d(np.arange(len(x)), outer[sub])
+    np.testing.assert_array_equal(xr.numpy()[untouched], x[untouched].astype(np.float32))
     assert (np.abs(x_one - x).max(axis=1) > 0).sum() >= 5  # several springs pushed
 
 
@@ -358,7 +377,7 @@ def test_collide_flags_non_finite(device, predict_next):
         K.collide_capsules, dim=2,
         inputs=[xw, xpw, vw, _f32([1.0, 1.0], device), _f32([1.0, 1.0], device), axes[0], axes[1], _f32([0.05], device), _f32([0.05], device),
                 wp.zeros(2, dtype=int, device=device), 1, _i32([0, 0], device), _f32([0.3, 0.3], device), _f32([0.2, 0.2], device),
-                0.005, 0.001, 1 / 1200, 20.0, wp.vec3(0.0, -9.81, 0.0), predict_next, contact, bad],
+                0.005, 0.001, 1 / 1200, 20.0, wp.vec3(0.0, -9.81, 0.0), predict_next, contact, bad, 0],
         device=device,
     )
     assert int(bad.numpy()[0]) == (0 if predict_next else 2)
@@ -380,14 +399,14 @@ def test_interpolate_capsule_axes_matches_reference(device):
 def test_health_matches_reference(device, flag, rolled_back):
     rng = np.random.default_rng(10)
     x, x_good, v = rng.normal(size=(3, 7, 3))
-    bad, rb, report = _i32([flag], device), _i32([rolled_back], device), _i32([9, 9], device)
+    bad, rb, report = _i32([0, flag][:: 1 if flag % 2 else -1], device), _i32([rolled_back], device), _i32([9, 9], device)  # the flag in either slot
     xw, gw, vw = _v3(x, device), _v3(x_good, device), _v3(v, device)
     wp.launch(K.apply_health, dim=7, inputs=[bad, rb, xw, gw, vw], device=device)
     wp.launch(K.close_health, dim=1, inputs=[bad, rb, report], device=device)
     x_ref, good_ref, v_ref, report_ref, rb_ref = ref.apply_health(flag, rolled_back, x, x_good, v)
     for got, want in ((xw, x_ref), (gw, good_ref), (vw, v_ref)):
         np.testing.assert_allclose(got.numpy(), want, atol=ATOL)
-    assert tuple(report.numpy()) == report_ref and int(rb.numpy()[0]) == rb_ref and int(bad.numpy()[0]) == 0
+    assert tuple(report.numpy()) == report_ref and int(rb.numpy()[0]) == rb_ref and not bad.numpy().any()
 
 
 def test_kernels_compile_for_cuda(tmp_path):

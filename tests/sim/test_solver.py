@@ -56,7 +56,7 @@ def test_runs_are_deterministic_and_launch_modes_agree():
     garments, capsules, joints = sleeve_scene(layers=2, around=16, rows=6)
     moving = joints + torch.tensor([0.0, 0.03, 0.0])
     results = []
-    for overrides in ({}, {}, {"graph_capture": False}, {"color_launches": "per_color"}, {"overlap_setup": False}):
+    for overrides in ({}, {}, {"graph_capture": False}, {"color_launches": "per_color"}, {"cpu_threads": 1}):
         solver = ClothSolver(garments, capsules, SimConfig(**overrides), "cpu", rest_joints=joints)
         for f in range(12):
             solver.step(joints if f % 2 else moving, moving if f % 2 else joints)
@@ -65,19 +65,31 @@ def test_runs_are_deterministic_and_launch_modes_agree():
         assert torch.equal(results[0], other)
 
 
-def test_layer_query_runs_beside_the_capsule_setup_and_bad_joints_still_raise():
-    garments, capsules, joints = sleeve_scene(layers=2, around=16, rows=6)
+def test_two_thread_frames_equal_one_thread_frames_and_bad_joints_still_raise():
+    garments, capsules, joints = sleeve_scene(layers=3, around=16, rows=6)
+    moving = joints + torch.tensor([0.0, 0.03, 0.0])
+    for springs in (True, False):
+        results = []
+        for threads in (2, 1):
+            solver = ClothSolver(garments, capsules, SimConfig(layer_springs=springs, cpu_threads=threads), "cpu", rest_joints=joints)
+            for f in range(8):
+                solver.step(joints if f % 2 else moving, moving if f % 2 else joints)
+            results.append(solver.positions.clone())
+        assert torch.equal(results[0], results[1])
+        assert (results[0] - torch.as_tensor(np.concatenate([g[0] for g in garments]), dtype=torch.float32)).abs().max() > 1e-3  # it moved
     solver = ClothSolver(garments, capsules, SimConfig(), "cpu", rest_joints=joints)
     for _ in range(3):
         solver.step(joints, joints)
-    assert any(t.name.startswith("splatwear-sim-setup") for t in threading.enumerate())
+    assert any(t.name.startswith("splatwear-sim") for t in threading.enumerate())  # the second thread ran
     with pytest.raises(SplatwearError, match="joints must be"):  # raised while the layer query is in flight
         solver.step(joints, joints[:-1])
-    reference = ClothSolver(garments, capsules, SimConfig(overlap_setup=False), "cpu", rest_joints=joints)
+    reference = ClothSolver(garments, capsules, SimConfig(cpu_threads=1), "cpu", rest_joints=joints)
     for _ in range(4):
         reference.step(joints, joints)
     solver.step(joints, joints)
     assert torch.equal(solver.positions, reference.positions)
+    with pytest.raises(SplatwearError, match="cpu_threads"):
+        ClothSolver(garments, capsules, SimConfig(cpu_threads=3), "cpu", rest_joints=joints)
 
 
 def test_reset_restores_rest_state():

@@ -29,7 +29,7 @@ def test_pipelined_steps_equal_serial_steps(tiny_scene, tiny_config):
     serial, piped = _pair(tiny_scene, tiny_config)
     assert not serial.pipelined and piped.pipelined
     # The solver's own set-up thread only where the session keeps no threads of its own.
-    assert serial.solver.overlap_setup and not piped.solver.overlap_setup
+    assert serial.solver.cpu_threads == 2 and piped.solver.cpu_threads == 1
     # Rendered steps, a live method switch and back, the SH switch: bit-identical frames.
     plan = ["ours", "ours", "ours", "naive", "ours", "ours", "single_view_processed", "ours"]
     for k, method in enumerate(plan):
@@ -49,10 +49,10 @@ def test_pipelined_steps_equal_serial_steps(tiny_scene, tiny_config):
     assert torch.equal(serial.scene_vertices, piped.scene_vertices)
     # Switching the pipeline off keeps the frame simulated ahead; a restart drops it.
     piped.pipelined = False
-    assert piped.solver.overlap_setup
+    assert piped.solver.cpu_threads == 2
     _same(serial.step(), piped.step())
     piped.pipelined = True
-    assert not piped.solver.overlap_setup
+    assert piped.solver.cpu_threads == 1
     for s in (serial, piped):
         s.restart()
     for _ in range(2):
@@ -61,7 +61,7 @@ def test_pipelined_steps_equal_serial_steps(tiny_scene, tiny_config):
     body, garments, _ = tiny_scene
     for s in (serial, piped):
         s.set_garments([garments["bad_books"]])
-    assert serial.solver.overlap_setup and not piped.solver.overlap_setup
+    assert serial.solver.cpu_threads == 2 and piped.solver.cpu_threads == 1
     for _ in range(3):
         _same(serial.step(), piped.step())
     piped.close()
