@@ -6,7 +6,9 @@ its blend-in from rest) and reports the median wall time of :meth:`ClothSolver.s
 sampled every ``--sample-every`` frames of the first replay: mean edge strain,
 the fraction of particles inside a capsule (deeper than the collision thickness) and the
 fraction of outer-garment particles inside the garment just beneath. Every case runs with the
-layer springs on and off. Garments come from the sample wardrobe (built into the cache on
+layer springs on and off. On the CPU each case is also timed with ``sim.cpu_threads`` = 1 (the
+solver on the calling thread only), its replays alternated with the two-thread ones, and the
+final positions of the two compared. Garments come from the sample wardrobe (built into the cache on
 first use), or from the procedural meshes of its items when the wardrobe cannot be built.
 """
 
@@ -38,6 +40,7 @@ class SimBenchOptions:
     sample_every: int = 10  # quality metrics every N frames
     repeats: int = 2  # timed replays per case; the lowest median is reported
     outfits: str | None = None  # ';'-separated outfits of ','-separated sample garments (None: OUTFITS)
+    one_thread: bool = True  # CPU: also time each case with sim.cpu_threads = 1, replays alternated
 
 
 def add_arguments(parser) -> None:
@@ -51,6 +54,8 @@ def add_arguments(parser) -> None:
         help="';'-separated outfits of ','-separated sample garments, inner first (default: "
         + "; ".join(",".join(o) for o in OUTFITS) + ")",
     )
+    parser.add_argument("--no-one-thread", dest="one_thread", action="store_false",
+                        help="do not also time each case with sim.cpu_threads = 1 (CPU)")
 
 
 def options_from_args(args) -> SimBenchOptions:
@@ -135,33 +140,54 @@ def _replay(body, garments, joints, sim_config, device, options, measure: bool):
 
 
 def _run_case(body, garments, joints, sim_config, device, options):
-    """Quality metrics from the first replay; times: the lowest per-replay median of ``--repeats`` replays."""
+    """Quality metrics from the first replay; times: the lowest per-replay median of ``--repeats``
+    replays, and the same with one solver thread (replays alternated) where that is compared."""
+    import torch
+
+    one = dataclasses.replace(sim_config, cpu_threads=1)
+    compare = options.one_thread and device == "cpu" and sim_config.cpu_threads > 1
     solver, times, cpu_times, samples = _replay(body, garments, joints, sim_config, device, options, measure=True)
-    medians = [np.median(times)]
-    cpu_medians = [np.median(cpu_times)]
-    p90 = [np.percentile(times, 90)]
-    for _ in range(options.repeats - 1):
-        _, t, c, _ = _replay(body, garments, joints, sim_config, device, options, measure=False)
-        medians.append(np.median(t))
-        cpu_medians.append(np.median(c))
-        p90.append(np.percentile(t, 90))
-    best = int(np.argmin(medians))
+    runs = {"main": [(times, cpu_times)], "one": []}
+    final = {"main": solver.positions.clone()}
+    for r in range(options.repeats):
+        for key, cfg in (("one", one), ("main", sim_config)):
+            if (key == "one" and not compare) or (key == "main" and r == options.repeats - 1):
+                continue
+            s, t, c, _ = _replay(body, garments, joints, cfg, device, options, measure=False)
+            runs[key].append((t, c))
+            final.setdefault(key, s.positions.clone())
+    def best(key):
+        medians = [np.median(t) for t, _ in runs[key]]
+        k = int(np.argmin(medians))
+        t, c = runs[key][k]
+        return medians, float(medians[k]), float(np.percentile(t, 90)), float(np.median(c))
+    medians, wall, p90, cpu = best("main")
     stretch, tunnel, layer = (float(np.mean(col)) for col in zip(*samples))
-    return {
+    case = {
         "garments": [name for name, *_ in garments],
         "layer_springs": sim_config.layer_springs,
         "particles": solver.num_particles,
         "constraints": solver.num_constraints,
         "colours": len(solver.colour_ranges),
-        "ms_per_frame_median": round(1e3 * float(medians[best]), 3),
-        "ms_per_frame_p90": round(1e3 * float(p90[best]), 3),
-        "cpu_ms_per_frame_median": round(1e3 * float(cpu_medians[best]), 3),
+        "cpu_threads": sim_config.cpu_threads if device == "cpu" else None,
+        "ms_per_frame_median": round(1e3 * wall, 3),
+        "ms_per_frame_p90": round(1e3 * p90, 3),
+        "cpu_ms_per_frame_median": round(1e3 * cpu, 3),
         "ms_per_frame_median_per_replay": [round(1e3 * float(m), 3) for m in medians],
         "stretch_mean": round(stretch, 5),
         "tunnel_fraction": round(tunnel, 5),
         "layer_penetration_fraction": round(layer, 5),
         "rollbacks": solver.rollbacks,
     }
+    if compare:
+        one_medians, one_wall, _, one_cpu = best("one")
+        case.update({
+            "one_thread_ms_per_frame_median": round(1e3 * one_wall, 3),
+            "one_thread_cpu_ms_per_frame_median": round(1e3 * one_cpu, 3),
+            "one_thread_ms_per_frame_median_per_replay": [round(1e3 * float(m), 3) for m in one_medians],
+            "one_thread_same_positions": bool(torch.equal(final["main"], final["one"])),
+        })
+    return case
 
 
 def run(options: SimBenchOptions, config) -> dict:
@@ -180,7 +206,8 @@ def run(options: SimBenchOptions, config) -> dict:
             sim_config = dataclasses.replace(config.sim, layer_springs=springs)
             case = _run_case(body, garments, joints, sim_config, options.device, options)
             print(f"{'+'.join(case['garments'])} springs {'on' if springs else 'off'}: {case['particles']} particles, "
-                  f"{case['ms_per_frame_median']:.1f} ms/frame ({case['cpu_ms_per_frame_median']:.1f} ms CPU), "
+                  f"{case['ms_per_frame_median']:.1f} ms/frame ({case['cpu_ms_per_frame_median']:.1f} ms CPU"
+                  + (f"; one thread {case['one_thread_ms_per_frame_median']:.1f}" if "one_thread_ms_per_frame_median" in case else "") + "), "
                   f"tunnel {case['tunnel_fraction']:.2%}, layer penetration {case['layer_penetration_fraction']:.2%}, rollbacks {case['rollbacks']}")
             cases.append(case)
     import os
@@ -213,8 +240,9 @@ def to_markdown(result: dict) -> str:
         "Stretch = mean |L/L₀ − 1| over edges; tunnel = particles inside a capsule (deeper than the collision thickness); "
         "layer penetration = outer-garment particles inside the garment beneath. Quality columns are means over frames sampled every few frames.",
         "",
-        "| garments (inner → outer) | layer springs | particles | ms/frame (median) | ms/frame (p90) | CPU ms/frame, all threads (median) | stretch | tunnel | layer penetration | rollbacks |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| garments (inner → outer) | layer springs | particles | ms/frame (median) | ms/frame (p90) | CPU ms/frame, all threads (median) "
+        "| one thread: ms/frame (median) | two threads / one | same positions | stretch | tunnel | layer penetration | rollbacks |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|",
     ]
     target = [c for c in result["cases"] if c["garments"] == list(OUTFITS[1]) and c["layer_springs"]]
     if target:
@@ -225,13 +253,19 @@ def to_markdown(result: dict) -> str:
         lines[3:3] = [
             f"Target: ≤ {TARGET_MS:g} ms per frame for two garments of ~2000 particles each with layer springs "
             f"({' + '.join(OUTFITS[1])}, {t['particles']} particles): {t['ms_per_frame_median']:.2f} ms median wall, "
-            f"{t['cpu_ms_per_frame_median']:.2f} ms CPU (all threads) — wall {verdict(t['ms_per_frame_median'])}. "
-            "Repeated runs on the shared machine vary by about ±30 %.",
+            f"{t['cpu_ms_per_frame_median']:.2f} ms CPU (all threads) — wall {verdict(t['ms_per_frame_median'])}"
+            + (f"; with one solver thread, in the same run, {t['one_thread_ms_per_frame_median']:.2f} ms ({verdict(t['one_thread_ms_per_frame_median'])}). "
+               if "one_thread_ms_per_frame_median" in t else ". ")
+            + "Repeated runs on the shared machine vary by about ±30 %.",
             "",
         ]
     for c in result["cases"]:
+        one = c.get("one_thread_ms_per_frame_median")
+        compared = (f"{one:.2f} | {c['ms_per_frame_median'] / one:.2f} | {'yes' if c['one_thread_same_positions'] else '**no**'}"
+                    if one else " |  | ")
         lines.append(
             f"| {', '.join(c['garments'])} | {'on' if c['layer_springs'] else 'off'} | {c['particles']} | {c['ms_per_frame_median']:.2f} | "
-            f"{c['ms_per_frame_p90']:.2f} | {c['cpu_ms_per_frame_median']:.2f} | {c['stretch_mean']:.2%} | {c['tunnel_fraction']:.2%} | {c['layer_penetration_fraction']:.2%} | {c['rollbacks']} |"
+            f"{c['ms_per_frame_p90']:.2f} | {c['cpu_ms_per_frame_median']:.2f} | {compared} | {c['stretch_mean']:.2%} | {c['tunnel_fraction']:.2%} | "
+            f"{c['layer_penetration_fraction']:.2%} | {c['rollbacks']} |"
         )
     return "\n".join(lines) + "\n"
