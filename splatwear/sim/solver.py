@@ -95,6 +95,7 @@ class ClothSolver:
         self.cpu_threads = config.cpu_threads  # CPU: 2 runs parts of a frame on a second thread (same results; see step)
         self._second_thread: ThreadPoolExecutor | None = None  # created on first use
         self._plan_shares()
+        self._parts = self._graph_parts()
         self._last_joints = None  # joints_end of the last step (its capsule ends are in _ends1)
         self._rollbacks = 0
         self.frame = 0
@@ -240,24 +241,25 @@ class ClothSolver:
           substeps waits for that record. Garments share no particle or constraint, and each
           thread has its own slot of the health flag.
 
-        Both wait until their graphs are recorded (on the first frame, one thread: captures run
-        one at a time).
+        Every part's graph is recorded at the first step, before any of this (:meth:`_record_graphs`).
         """
         wp = self._wp
         if not self._fit_checked:
             self._check_fit(joints_start)
+        if self.config.graph_capture and not self._graphs:
+            self._record_graphs()
         layers = self._start_layer_setup()
         try:
             self._set_capsule_ends(joints_start, joints_end)
-            self._replay("capsules", self._capsule_setup)
+            self._replay("capsules")
         finally:
             if layers is not None:  # the layer query ran on the second thread: wait for it (and see its errors)
                 layers.result()
         if self._can_split and self.cpu_threads >= 2:
             self._split_substeps()
-            self._replay("finish", self._finish)
+            self._replay("finish")
         else:
-            self._replay("substeps", self._frame_launches)
+            self._replay("substeps")
         self._report_health()
         if self._wp_device.is_cuda:  # consumers read positions on torch's stream: it waits for Warp's
             wp.stream_from_torch(self._torch_device).wait_stream(self._wp_device.stream)
@@ -282,27 +284,36 @@ class ClothSolver:
             self._last_joints = torch.empty((self._num_joints, 3), dtype=torch.float32, device=self._ends1_t.device)
         self._last_joints.copy_(torch.as_tensor(joints_end))
 
-    def _replay(self, name: str, launches) -> None:
-        """Run ``launches`` (a method that only launches kernels on fixed buffers): recorded once
-        as the Warp graph ``name`` and replayed with ``config.graph_capture``, else launched directly."""
+    def _graph_parts(self) -> dict:
+        """Name → launch method of every part of a frame that runs as one unit (a Warp graph with
+        ``config.graph_capture``): the capsule set-up, the layer query, the one-thread substeps,
+        and the two-thread frame's substeps of each share and its end."""
+        parts = {"capsules": self._capsule_setup, "substeps": self._frame_launches}
+        if self._layer_enabled:
+            parts["layers"] = self._query_layers
+        if self._can_split:
+            for s in range(self.config.substeps):
+                parts["inner", s] = lambda s=s: self._share_substep(self._inner, s)
+                parts["outer", s] = lambda s=s: self._share_substep(self._outer, s)
+            parts["finish"] = self._finish
+        return parts
+
+    def _record_graphs(self) -> None:
+        """Record every part's graph (recording runs nothing), all at the first step: CPU graph
+        capture is process-global, so it must not overlap launches of other threads — the
+        solver's own second thread, or a caller's that later switches :attr:`cpu_threads`."""
         wp = self._wp
-        if not self.config.graph_capture:
-            launches()
-            return
-        if name not in self._graphs:
+        for name, launches in self._parts.items():
             with wp.ScopedCapture(device=self._wp_device, force_module_load=True) as capture:
                 launches()
             self._graphs[name] = capture.graph
-        wp.capture_launch(self._graphs[name])
 
-    def _recorded(self, name) -> bool:
-        """Whether launching ``name`` needs no capture (recorded already, or no graphs)."""
-        return not self.config.graph_capture or name in self._graphs
-
-    def _threaded(self, name) -> bool:
-        """Whether this frame runs work on the second thread: two CPU threads asked for and the
-        graph ``name`` (the last one that work records) recorded."""
-        return self.cpu_threads >= 2 and not self._wp_device.is_cuda and self._recorded(name)
+    def _replay(self, name) -> None:
+        """Run part ``name``: its recorded graph, or its launches without ``config.graph_capture``."""
+        if self.config.graph_capture:
+            self._wp.capture_launch(self._graphs[name])
+        else:
+            self._parts[name]()
 
     def _submit(self, work):
         """Run ``work`` on the solver's second thread; returns its future."""
@@ -316,19 +327,14 @@ class ClothSolver:
         at once, returning None."""
         if not self._layer_enabled:
             return None
-        if self._threaded("layers"):
+        if self.cpu_threads >= 2 and not self._wp_device.is_cuda:
             return self._submit(self._layer_setup)
         self._layer_setup()
         return None
 
     def _split_substeps(self) -> None:
         """The substeps as two shares (see :meth:`step`): the inner one on the second thread, the
-        outer one here, each of its substeps once the inner share has recorded it; on one thread
-        (or to record their graphs) the inner share first, then the outer."""
-        if not self._threaded(("outer", self.config.substeps - 1)):
-            self._run_share(self._inner, "inner")
-            self._run_share(self._outer, "outer")
-            return
+        outer one here, each of its substeps once the inner share has recorded it."""
         recorded = threading.Semaphore(0) if self._layer_enabled else None
         inner = self._submit(lambda: self._run_share(self._inner, "inner", recorded=recorded))
         try:
@@ -341,7 +347,7 @@ class ClothSolver:
         in a graph), then the layer query."""
         for mesh in self._meshes:
             mesh.refit()
-        self._replay("layers", self._query_layers)
+        self._replay("layers")
 
     def _frame_launches(self) -> None:
         """Every launch of a one-thread frame after its set-up: the substeps, then :meth:`_finish`."""
@@ -463,7 +469,7 @@ class ClothSolver:
             for s in range(self.config.substeps):
                 if needs is not None:
                     needs.acquire()
-                self._replay((name, s), lambda s=s: self._share_substep(share, s))
+                self._replay((name, s))
                 if recorded is not None:
                     recorded.release()
                 done += 1

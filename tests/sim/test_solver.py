@@ -70,12 +70,14 @@ def test_two_thread_frames_equal_one_thread_frames_and_bad_joints_still_raise():
     moving = joints + torch.tensor([0.0, 0.03, 0.0])
     for springs in (True, False):
         results = []
-        for threads in (2, 1):
-            solver = ClothSolver(garments, capsules, SimConfig(layer_springs=springs, cpu_threads=threads), "cpu", rest_joints=joints)
+        for threads in (2, 1, "switched"):  # "switched": 2 and 1 by turns, set between steps (as a session does)
+            solver = ClothSolver(garments, capsules, SimConfig(layer_springs=springs, cpu_threads=1 if threads == 1 else 2), "cpu", rest_joints=joints)
             for f in range(8):
+                if threads == "switched":
+                    solver.cpu_threads = 1 + f % 2
                 solver.step(joints if f % 2 else moving, moving if f % 2 else joints)
             results.append(solver.positions.clone())
-        assert torch.equal(results[0], results[1])
+        assert torch.equal(results[0], results[1]) and torch.equal(results[0], results[2])
         assert (results[0] - torch.as_tensor(np.concatenate([g[0] for g in garments]), dtype=torch.float32)).abs().max() > 1e-3  # it moved
     solver = ClothSolver(garments, capsules, SimConfig(), "cpu", rest_joints=joints)
     for _ in range(3):
