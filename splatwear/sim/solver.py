@@ -478,12 +478,14 @@ class ClothSolver:
                 recorded.release(self.config.substeps - done)
 
     def _launch_predict(self, share: _Share) -> None:
+        """The frame's first prediction of the share's particles."""
         wp, cfg = self._wp, self.config
         start, stop = share.particles
         wp.launch(self._kernels.predict, dim=stop - start,
                   inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, wp.vec3(0.0, cfg.gravity, 0.0), self._h, start], device=self._wp_device)
 
     def _launch_sweep(self, share: _Share) -> None:
+        """One λ-free sweep over the share's constraints (fused launches: their order is the colours')."""
         start, stop = share.constraints
         self._wp.launch(self._kernels.solve_distance_sweep, dim=stop - start, inputs=[self._x, self._constraints, start], device=self._wp_device)
 
@@ -499,6 +501,7 @@ class ClothSolver:
             wp.launch(K.solve_layer, dim=stop - start, inputs=[*springs, self._layer_lam, first_iteration, start], device=self._wp_device)
 
     def _launch_collide(self, share: _Share, s: int, bad) -> None:
+        """Substep ``s``'s capsule pass of the share's particles; ``bad``: the health-flag slot it may raise."""
         wp, cfg = self._wp, self.config
         start, stop = share.particles
         wp.launch(
