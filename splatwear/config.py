@@ -120,7 +120,8 @@ class SimConfig:
     fit_inside_fraction: float = 0.5  # more rest vertices inside capsules than this → does not fit
     min_triangle_area: float = 1e-10  # m²: smaller triangles are rejected as degenerate
     graph_capture: bool = True  # record each part of a frame (capsule set-up, layer query, substeps) as a Warp graph (CPU and CUDA)
-    cpu_threads: int = 2  # CPU: 2 runs the layer query and the outermost garment's substeps on a second thread (same results; a pipelined try-on session, whose threads keep the cores busy already, sets 1)
+    cpu_threads: int = 2  # CPU: 2 runs the layer query, and the inner garments' substeps beside the outer ones', on a second thread (same results; a pipelined try-on session, whose threads keep the cores busy already, sets 1)
+    split_balance: float = 0.65  # cpu_threads 2: the substeps are split only if the larger share holds ≤ this fraction of the particles (73 % was slower than one thread; docs/cloth.md)
     color_launches: str = "auto"  # auto | per_color | fused (CPU: one serial launch in colour order)
     capsule_block_size: int = 16  # particles per block of the exact capsule pre-selection (speed only, same candidates)
 

@@ -27,7 +27,7 @@ DESCRIPTION = "cloth simulation: ms per frame, stretch, tunnelling, layer penetr
 # inner → outer, sample-wardrobe names; bad_books + longsleeve is the "two garments of ~2000
 # particles" target case.
 TARGET_MS = 10.0  # issue 17 (was 15, issue 4): two garments of ~2000 particles, one 1/40 s frame on this CPU
-OUTFITS = (("bad_books",), ("bad_books", "longsleeve"), ("bad_books", "hoodie"), ("singlet", "bad_books", "hoodie"))
+OUTFITS = (("bad_books",), ("bad_books", "longsleeve"), ("bad_books", "hoodie"), ("singlet", "bad_books", "hoodie"), ("singlet", "bad_books", "fur_vest"))
 
 
 @dataclass
@@ -170,6 +170,7 @@ def _run_case(body, garments, joints, sim_config, device, options):
         "constraints": solver.num_constraints,
         "colours": len(solver.colour_ranges),
         "cpu_threads": sim_config.cpu_threads if device == "cpu" else None,
+        "thread_shares": solver.thread_shares,
         "ms_per_frame_median": round(1e3 * wall, 3),
         "ms_per_frame_p90": round(1e3 * p90, 3),
         "cpu_ms_per_frame_median": round(1e3 * cpu, 3),
@@ -226,6 +227,11 @@ def run(options: SimBenchOptions, config) -> dict:
     }
 
 
+def _shares(shares) -> str:
+    """'a, b \\| c' for the two-thread frame's shares, 'no' where the substeps stay on one thread."""
+    return "no" if not shares else " \\| ".join(", ".join(names) for names in shares)
+
+
 def to_markdown(result: dict) -> str:
     lines = [
         "# Cloth simulation benchmark",
@@ -240,9 +246,9 @@ def to_markdown(result: dict) -> str:
         "Stretch = mean |L/L₀ − 1| over edges; tunnel = particles inside a capsule (deeper than the collision thickness); "
         "layer penetration = outer-garment particles inside the garment beneath. Quality columns are means over frames sampled every few frames.",
         "",
-        "| garments (inner → outer) | layer springs | particles | ms/frame (median) | ms/frame (p90) | CPU ms/frame, all threads (median) "
+        "| garments (inner → outer) | layer springs | particles | substeps split (inner \\| outer) | ms/frame (median) | ms/frame (p90) | CPU ms/frame, all threads (median) "
         "| one thread: ms/frame (median) | two threads / one | same positions | stretch | tunnel | layer penetration | rollbacks |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|",
+        "|---|---|---:|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|",
     ]
     target = [c for c in result["cases"] if c["garments"] == list(OUTFITS[1]) and c["layer_springs"]]
     if target:
@@ -264,7 +270,7 @@ def to_markdown(result: dict) -> str:
         compared = (f"{one:.2f} | {c['ms_per_frame_median'] / one:.2f} | {'yes' if c['one_thread_same_positions'] else '**no**'}"
                     if one else " |  | ")
         lines.append(
-            f"| {', '.join(c['garments'])} | {'on' if c['layer_springs'] else 'off'} | {c['particles']} | {c['ms_per_frame_median']:.2f} | "
+            f"| {', '.join(c['garments'])} | {'on' if c['layer_springs'] else 'off'} | {c['particles']} | {_shares(c.get('thread_shares'))} | {c['ms_per_frame_median']:.2f} | "
             f"{c['ms_per_frame_p90']:.2f} | {c['cpu_ms_per_frame_median']:.2f} | {compared} | {c['stretch_mean']:.2%} | {c['tunnel_fraction']:.2%} | "
             f"{c['layer_penetration_fraction']:.2%} | {c['rollbacks']} |"
         )

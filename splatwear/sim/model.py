@@ -43,6 +43,8 @@ def check_config(config: SimConfig) -> None:
         raise SplatwearError(f"sim.color_launches must be auto, per_color or fused, got {config.color_launches!r}")
     if config.cpu_threads not in (1, 2):
         raise SplatwearError(f"sim.cpu_threads must be 1 or 2, got {config.cpu_threads}")
+    if not 0.5 <= config.split_balance <= 1.0:
+        raise SplatwearError(f"sim.split_balance must be in [0.5, 1], got {config.split_balance}")
 
 
 def garment_parts(garment: Any, index: int) -> tuple[Any, Any, Any, str]:

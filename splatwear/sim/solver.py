@@ -43,11 +43,14 @@ class SimulationWarning(RuntimeWarning):
 @dataclass(frozen=True)
 class _Share:
     """The particles, constraints and layer springs one launch sequence steps: [start, stop) ranges
-    of the internal particle order, the packed constraints and the layer-spring arrays."""
+    of the internal particle order, the packed constraints and the layer-spring arrays.
+    ``recorded_springs``: springs whose inner garment belongs to the other share of a two-thread
+    frame (they read its per-substep record, before the share's other springs)."""
 
     particles: tuple[int, int]
     constraints: tuple[int, int]
     springs: tuple[int, int]
+    recorded_springs: tuple[int, int] = (0, 0)
 
 
 class ClothSolver:
@@ -397,26 +400,34 @@ class ClothSolver:
 
     def _plan_shares(self) -> None:
         """The whole outfit as one share, and the two shares of the two-thread frame: garments
-        0…G−2 (``_inner``) and the outermost garment (``_outer``), whose layer springs read the
-        garment just inside it from positions that share records at every substep."""
+        0…k−1 (``_inner``) and k…G−1 (``_outer``), the cut k the one that balances their
+        particles best. Garment k's layer springs read garment k − 1 from the record the inner
+        share writes at every substep. No split (``_can_split`` False) where the larger share
+        would hold more than ``config.split_balance`` of the particles: a thread then mostly waits
+        for the other, and the split costs more than it saves."""
         wp, dev = self._wp, self._wp_device
         P, G = self.num_particles, len(self.garment_slices)
         springs = len(self._layer_tri) if self._layer_enabled else 0
         self._whole = _Share((0, P), (0, self.num_constraints), (0, springs))
-        self._can_split = G >= 2 and self._fused_colours and self.config.iterations == 1 and not dev.is_cuda
-        if not self._can_split:
+        self._can_split = False
+        if G < 2 or not self._fused_colours or self.config.iterations != 1 or dev.is_cuda:
             return
-        first_outer = self.garment_slices[1].start  # layer spring k is particle first_outer + k
-        split = self.garment_slices[-1].start
-        cut = self._garment_constraints[-1][0]
-        s_cut = split - first_outer if springs else 0
-        self._inner = _Share((0, split), (0, cut), (0, s_cut))
-        self._outer = _Share((split, P), (cut, self.num_constraints), (s_cut, springs))
+        starts = [g.start for g in self.garment_slices]
+        cut = min(range(1, G), key=lambda k: max(starts[k], P - starts[k]))
+        if max(starts[cut], P - starts[cut]) > self.config.split_balance * P:
+            return
+        self._can_split = True
+        split, first_outer = starts[cut], starts[1]  # layer spring j is particle first_outer + j
+        c_cut = self._garment_constraints[cut][0]
+        s_cut = split - first_outer if springs else 0  # springs of garments 1…k−1 | k…G−1
+        s_rec = self.garment_slices[cut].stop - first_outer if springs else 0  # garment k's springs end here
+        self._inner = _Share((0, split), (0, c_cut), (0, s_cut))
+        self._outer = _Share((split, P), (c_cut, self.num_constraints), (s_rec, springs), recorded_springs=(s_cut, s_rec))
         if not self._layer_enabled:
             return
-        # Per substep s, the positions of garment G−2 (now and at the substep's start) as the outermost
-        # garment's springs read them in the one-thread frame; rows indexed like the particles.
-        self._record_range = (self.garment_slices[-2].start, split)
+        # Per substep s, garment k − 1's positions (now and at the substep's start) as garment k's springs
+        # read them in the one-thread frame; rows indexed like the particles.
+        self._record_range = (starts[cut - 1], split)
         self._record_x = wp.zeros((self.config.substeps, split), dtype=wp.vec3, device=dev)
         self._record_x_prev = wp.zeros((self.config.substeps, split), dtype=wp.vec3, device=dev)
 
@@ -437,23 +448,25 @@ class ClothSolver:
                     else:
                         wp.launch(K.solve_distance, dim=stop - start, inputs=[self._x, self._constraints, self._lam, first, start], device=dev)
                 if self._layer_enabled:
-                    self._launch_springs(self._whole, self._x, self._x_prev, first)
+                    self._launch_springs(self._whole.springs, self._x, self._x_prev, first)
             self._launch_collide(self._whole, s, self._bad)
 
     def _share_substep(self, share: _Share, s: int) -> None:
-        """Substep ``s`` of one share of the two-thread frame (the inner garments, or the outermost).
+        """Substep ``s`` of one share of the two-thread frame (the inner garments, or the outer ones).
 
-        The inner share, after its constraints and springs, records garment G−2's positions; the
-        outer share's springs read that record of substep ``s`` (see :meth:`step`)."""
+        The inner share, after its constraints and springs, records garment k − 1's positions;
+        the outer share's first garment's springs read that record of substep ``s``, then its
+        other garments' springs read the live positions, in the one-thread frame's order (see
+        :meth:`step`)."""
         wp = self._wp
         inner = share is self._inner
         if s == 0:
             self._launch_predict(share)
         self._launch_sweep(share)
-        if self._layer_enabled and not inner:
-            self._launch_springs(share, self._record_x[s], self._record_x_prev[s], 1)
-        elif share.springs[1] > share.springs[0]:
-            self._launch_springs(share, self._x, self._x_prev, 1)
+        if share.recorded_springs[1] > share.recorded_springs[0]:
+            self._launch_springs(share.recorded_springs, self._record_x[s], self._record_x_prev[s], 1)
+        if share.springs[1] > share.springs[0]:
+            self._launch_springs(share.springs, self._x, self._x_prev, 1)
         if self._layer_enabled and inner:
             start, stop = self._record_range
             wp.copy(self._record_x[s], self._x, dest_offset=start, src_offset=start, count=stop - start)
@@ -489,10 +502,10 @@ class ClothSolver:
         start, stop = share.constraints
         self._wp.launch(self._kernels.solve_distance_sweep, dim=stop - start, inputs=[self._x, self._constraints, start], device=self._wp_device)
 
-    def _launch_springs(self, share: _Share, inner_x, inner_x_prev, first_iteration: int) -> None:
-        """The share's layer springs, their triangles read from ``inner_x`` and ``inner_x_prev``."""
+    def _launch_springs(self, springs_range: tuple[int, int], inner_x, inner_x_prev, first_iteration: int) -> None:
+        """Layer springs [start, stop), their triangles read from ``inner_x`` and ``inner_x_prev``."""
         wp, K, cfg = self._wp, self._kernels, self.config
-        start, stop = share.springs
+        start, stop = springs_range
         springs = [self._x, self._x_prev, inner_x, inner_x_prev, self._inv_mass, self._layer_particles, self._layer_tri, self._layer_bary,
                    self._contact, self._mu_s, self._mu_k, cfg.layer_thickness, cfg.max_depenetration, cfg.layer_compliance / (self._h * self._h)]
         if cfg.iterations == 1:  # λ starts at 0 and is never read back
@@ -512,6 +525,15 @@ class ClothSolver:
                     self._h, cfg.max_speed, wp.vec3(0.0, cfg.gravity, 0.0), 1 if s + 1 < cfg.substeps else 0, self._contact, bad, start],
             device=self._wp_device,
         )
+
+    @property
+    def thread_shares(self) -> tuple[list[str], list[str]] | None:
+        """The garment names of the two-thread frame's shares (inner, outer), or None where the
+        substeps run on one thread (one garment, an unbalanced outfit, CUDA; see ``split_balance``)."""
+        if not self._can_split:
+            return None
+        cut = next(g for g, part in enumerate(self.garment_slices) if part.start == self._outer.particles[0])
+        return list(self.names[:cut]), list(self.names[cut:])
 
     @property
     def rollbacks(self) -> int:

@@ -11,7 +11,7 @@ import torch
 from splatwear.config import SimConfig
 from splatwear.errors import SplatwearError
 from splatwear.sim import ClothSolver, SimulationWarning
-from cloth_scenes import sleeve_scene, square_on_capsule_scene
+from cloth_scenes import cylinder, sleeve_scene, square_on_capsule_scene
 
 wp = pytest.importorskip("warp")
 
@@ -65,13 +65,26 @@ def test_runs_are_deterministic_and_launch_modes_agree():
         assert torch.equal(results[0], other)
 
 
-def test_two_thread_frames_equal_one_thread_frames_and_bad_joints_still_raise():
+def _dense_inner_sleeves():
+    """Three sleeves whose innermost one has as many particles as the other two together."""
     garments, capsules, joints = sleeve_scene(layers=3, around=16, rows=6)
+    v, f = cylinder(0.06, 0.5, 44, 6)
+    garments[0] = (np.stack([v[:, 1], -v[:, 0] + 1.0, v[:, 2]], axis=1), f, {})
+    return garments, capsules, joints
+
+
+@pytest.mark.parametrize("scene, shares", [
+    (lambda: sleeve_scene(layers=3, around=16, rows=6), (["garment 0", "garment 1"], ["garment 2"])),  # 16 + 20 | 24 particles a ring
+    (_dense_inner_sleeves, (["garment 0"], ["garment 1", "garment 2"])),  # the outer share's first garment reads the record, the next live
+])
+def test_two_thread_frames_equal_one_thread_frames(scene, shares):
+    garments, capsules, joints = scene()
     moving = joints + torch.tensor([0.0, 0.03, 0.0])
     for springs in (True, False):
         results = []
         for threads in (2, 1, "switched"):  # "switched": 2 and 1 by turns, set between steps (as a session does)
             solver = ClothSolver(garments, capsules, SimConfig(layer_springs=springs, cpu_threads=1 if threads == 1 else 2), "cpu", rest_joints=joints)
+            assert solver.thread_shares == shares
             for f in range(8):
                 if threads == "switched":
                     solver.cpu_threads = 1 + f % 2
@@ -79,6 +92,12 @@ def test_two_thread_frames_equal_one_thread_frames_and_bad_joints_still_raise():
             results.append(solver.positions.clone())
         assert torch.equal(results[0], results[1]) and torch.equal(results[0], results[2])
         assert (results[0] - torch.as_tensor(np.concatenate([g[0] for g in garments]), dtype=torch.float32)).abs().max() > 1e-3  # it moved
+
+
+def test_unbalanced_outfits_keep_the_substeps_on_one_thread_and_bad_joints_still_raise():
+    garments, capsules, joints = sleeve_scene(layers=3, around=16, rows=6)
+    assert ClothSolver(garments, capsules, SimConfig(split_balance=0.55), "cpu", rest_joints=joints).thread_shares is None  # best cut: 60 %
+    assert ClothSolver(garments[:1], capsules, SimConfig(), "cpu", rest_joints=joints).thread_shares is None
     solver = ClothSolver(garments, capsules, SimConfig(), "cpu", rest_joints=joints)
     for _ in range(3):
         solver.step(joints, joints)
@@ -92,6 +111,8 @@ def test_two_thread_frames_equal_one_thread_frames_and_bad_joints_still_raise():
     assert torch.equal(solver.positions, reference.positions)
     with pytest.raises(SplatwearError, match="cpu_threads"):
         ClothSolver(garments, capsules, SimConfig(cpu_threads=3), "cpu", rest_joints=joints)
+    with pytest.raises(SplatwearError, match="split_balance"):
+        ClothSolver(garments, capsules, SimConfig(split_balance=0.4), "cpu", rest_joints=joints)
 
 
 def test_reset_restores_rest_state():
