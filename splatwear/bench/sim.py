@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -122,7 +123,8 @@ def _replay(body, garments, joints, sim_config, device, options, measure: bool):
     from splatwear.device import synchronize
     from splatwear.sim import ClothSolver
 
-    solver = ClothSolver([(v, f, m) for _, v, f, m in garments], body.capsules, sim_config, device, rest_joints=body.rest_joints)
+    outfit = [SimpleNamespace(name=n, vertices=v, triangles=f, material=m) for n, v, f, m in garments]
+    solver = ClothSolver(outfit, body.capsules, sim_config, device, rest_joints=body.rest_joints)
     times, cpu_times, samples = [], [], []
     previous = body.rest_joints
     for k in range(len(joints)):
