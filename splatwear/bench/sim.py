@@ -244,7 +244,7 @@ def to_markdown(result: dict) -> str:
         f"garments from the {result['garment_source']}. "
         f"Machine load (1-min average) at the end of the run: {result['load_average_1min_after']} — other jobs share the cores, so wall times are upper bounds; "
         "CPU ms/frame is the process CPU time of all threads (Warp runs CPU kernels on the thread that launches them; with `sim.cpu_threads` = 2 the solver runs "
-        "the layer query and the outermost garment's substeps on a second thread): the work, which exceeds an idle machine's wall time by the overlapped part.",
+        "the layer query, and the inner garments' substeps where the outfit splits evenly (the split column), on a second thread): the work, which exceeds an idle machine's wall time by the overlapped part.",
         "Stretch = mean |L/L₀ − 1| over edges; tunnel = particles inside a capsule (deeper than the collision thickness); "
         "layer penetration = outer-garment particles inside the garment beneath. Quality columns are means over frames sampled every few frames.",
         "",

@@ -126,7 +126,7 @@ class ClothSolver:
         self._mu_k = self._f32(m.mu_kinetic)
         # Fused (CPU) launches sweep the constraints garment by garment, each garment's in colour order: the
         # same updates in the same order per particle as colour by colour (garments share no particle),
-        # and a garment's constraints are one range (the two-thread frame gives the outermost its own).
+        # and a garment's constraints are one range (the two-thread frame cuts the outfit between garments).
         garment = np.searchsorted([g.start for g in m.garment_slices], m.pairs[:, 0], side="right") - 1
         order = np.argsort(garment, kind="stable") if self._fused_colours else np.arange(m.num_constraints)
         ends = np.cumsum(np.bincount(garment, minlength=len(m.garment_slices)))
@@ -237,11 +237,12 @@ class ClothSolver:
 
         * the set-up: the layer query (:meth:`_start_layer_setup`) beside the capsule ends and
           candidates — both only read the frame-start positions and write their own buffers;
-        * the substeps (:meth:`_split_substeps`): the garments inside the outermost on the second
-          thread, the outermost here. Nothing of the outermost garment acts on those inside it;
-          its layer springs read the garment just inside it from the positions the second thread
-          records at each substep, as the one-thread frame's springs see them, and each of its
-          substeps waits for that record. Garments share no particle or constraint, and each
+        * the substeps (:meth:`_split_substeps`), where the outfit can be cut into two balanced
+          shares (:meth:`_plan_shares`): the inner garments on the second thread, the outer ones
+          here. Nothing of the outer garments acts on the inner ones; the first outer garment's
+          layer springs read the garment just inside it from the positions the second thread
+          records at each substep, as the one-thread frame's springs see them, and each outer
+          substep waits for that record. Garments share no particle or constraint, and each
           thread has its own slot of the health flag.
 
         Every part's graph is recorded at the first step, before any of this (:meth:`_record_graphs`).
