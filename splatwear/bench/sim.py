@@ -151,13 +151,14 @@ def _run_case(body, garments, joints, sim_config, device, options):
     solver, times, cpu_times, samples = _replay(body, garments, joints, sim_config, device, options, measure=True)
     runs = {"main": [(times, cpu_times)], "one": []}
     final = {"main": solver.positions.clone()}
+    schedule = []  # after the first replay: one thread, two threads, … alternated, --repeats of each
     for r in range(options.repeats):
-        for key, cfg in (("one", one), ("main", sim_config)):
-            if (key == "one" and not compare) or (key == "main" and r == options.repeats - 1):
-                continue
-            s, t, c, _ = _replay(body, garments, joints, cfg, device, options, measure=False)
-            runs[key].append((t, c))
-            final.setdefault(key, s.positions.clone())
+        schedule += [("one", one)] * compare + [("main", sim_config)] * (r < options.repeats - 1)
+    for key, cfg in schedule:
+        s, t, c, _ = _replay(body, garments, joints, cfg, device, options, measure=False)
+        runs[key].append((t, c))
+        if key not in final:
+            final[key] = s.positions.clone()
     def best(key):
         medians = [np.median(t) for t, _ in runs[key]]
         k = int(np.argmin(medians))

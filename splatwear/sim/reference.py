@@ -88,13 +88,13 @@ def solve_layer(x, x_prev, inv_mass, particles, tri, bary, contact, mu_static, m
     The triangles' vertices come from ``inner_x`` / ``inner_x_prev`` (default: ``x`` as it is
     being updated, and ``x_prev``). Returns (x, lam)."""
     x, lam = x.copy(), lam.copy()
+    xi = x if inner_x is None else inner_x  # x itself: the triangles see the updates made so far
+    pi = x_prev if inner_x_prev is None else inner_x_prev
     for k, i in enumerate(particles):
         a, b, c = tri[k]
         if a < 0 or contact[i] or inv_mass[i] <= 0:
             continue
         u, v = bary[k]
-        xi = x if inner_x is None else inner_x
-        pi = x_prev if inner_x_prev is None else inner_x_prev
         q = xi[a] * u + xi[b] * v + xi[c] * (1 - u - v)
         nn = np.cross(xi[b] - xi[a], xi[c] - xi[a])
         if np.linalg.norm(nn) < 1e-12:

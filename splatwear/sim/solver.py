@@ -417,7 +417,7 @@ class ClothSolver:
         cut = min(range(1, G), key=lambda k: max(starts[k], P - starts[k]))
         if max(starts[cut], P - starts[cut]) > self.config.split_balance * P:
             return
-        self._can_split = True
+        self._can_split, self._cut = True, cut
         split, first_outer = starts[cut], starts[1]  # layer spring j is particle first_outer + j
         c_cut = self._garment_constraints[cut][0]
         s_cut = split - first_outer if springs else 0  # springs of garments 1…k−1 | k…G−1
@@ -533,8 +533,7 @@ class ClothSolver:
         substeps run on one thread (one garment, an unbalanced outfit, CUDA; see ``split_balance``)."""
         if not self._can_split:
             return None
-        cut = next(g for g, part in enumerate(self.garment_slices) if part.start == self._outer.particles[0])
-        return list(self.names[:cut]), list(self.names[cut:])
+        return list(self.names[: self._cut]), list(self.names[self._cut :])
 
     @property
     def rollbacks(self) -> int:

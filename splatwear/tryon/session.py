@@ -261,10 +261,10 @@ class Session:
         solver = None
         if loaded:
             solver = ClothSolver([g for g, _ in loaded], self.body.capsules, self.config.sim, dev, rest_joints=self.body.rest_joints)
-            solver.cpu_threads = 1 if self.pipelined else self.config.sim.cpu_threads  # pipelined: the cores are busy already
         self.garments = [g for g, _ in loaded]
         self._parts = parts
         self.solver = solver
+        self._set_solver_threads()
         self.scene = scene = LayeredScene([p.scene_part for p in parts], self.body.always_visible, dev)
         g0 = self.num_gaussians = scene.num_gaussians
         # Per-frame buffers.
@@ -467,7 +467,12 @@ class Session:
     @pipelined.setter
     def pipelined(self, on: bool) -> None:
         self._pipeline = bool(on)  # frames already simulated ahead are taken by the next steps either way
-        if self.solver is not None:  # read at the solver's next step
+        self._set_solver_threads()
+
+    def _set_solver_threads(self) -> None:
+        """The solver's CPU threads (read at its next step): one when pipelined, whose threads keep
+        the cores busy already, else ``sim.cpu_threads``."""
+        if self.solver is not None:
             self.solver.cpu_threads = 1 if self.pipelined else self.config.sim.cpu_threads
 
     def wait(self) -> None:
