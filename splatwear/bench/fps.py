@@ -3,9 +3,23 @@
 Outfits B, B+P, B+P+S ("Bad Books" tee, "Pigeons" tee, "Singlet"), SH on/off, ``ours`` vs
 ``naive``, each run by a
 :class:`splatwear.tryon.Session` playing the walk while the camera orbits, 512² output.
-Every row restarts the session (cloth at rest, empty layer history), runs ``--warmup``
-frames, then times ``--frames`` frames; medians per stage (sim, layers, skin, splat, total;
-wall ms between device synchronisations) and fps = 1000 / median total.
+Every row (outfit, SH, pipelined or serial) restarts the session (cloth at rest, empty layer
+history) and times ``ours`` and ``naive`` *interleaved*, so that a change of the machine's load
+during the row reaches both methods alike:
+
+- serial rows, frame by frame: each frame is simulated once (``step(render=False)``) and drawn
+  by every method (``render(method=…)``), the order rotating each frame (ours first, then naive
+  first, …); a method's frame time is the shared sim ms + its own render ms;
+- pipelined rows, block by block: a pipelined step's worker threads prepare the next frames for
+  the method in effect, so the methods cannot share frames; they alternate in blocks of
+  ``--block`` timed frames (order ours, naive, naive, ours, …: one pair of blocks, its order
+  rotating), each block after ``--block-warmup`` untimed steps (the first steps after a switch
+  resolve their layers on the caller, and the switch resets ours' layer history).
+
+``--warmup`` untimed frames per method first, then ≥ ``--frames`` timed frames per method;
+medians per stage (sim, layers, skin, splat, total; wall ms between device synchronisations),
+fps = 1000 / median total, and the spread of ours/naive over the frames (serial) or block pairs
+(pipelined): naive total ÷ ours total of each.
 
 Layer order: the paper lists its garments outer → inner ("B, P, S in this order"), so inner →
 outer here is singlet, pigeons, bad_books (the sample "bad_books" tee is cut 4 mm looser than
@@ -21,9 +35,12 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import os
 import statistics
 import time
 from dataclasses import dataclass
+
+import numpy as np
 
 from splatwear.bench.registry import machine_summary
 
@@ -37,6 +54,8 @@ PAPER_FPS = {
     ("B+P+S", True, "ours"): 18, ("B+P+S", True, "naive"): 24, ("B+P+S", False, "ours"): 20, ("B+P+S", False, "naive"): 34,
 }  # fmt: skip
 STAGES = ("sim", "layers", "skin", "splat", "total")
+METHODS = ("ours", "naive")  # timed interleaved in every row
+REFERENCE = "naive"  # the ratios' denominator
 WORKER_STAGES = ("sim", "layers", "sim_cpu", "layers_cpu")  # pipelined rows: ms the other threads spent on the frame
 RATIO_TARGET = 1.0  # issue 17: ours fps ≥ naive fps on every row (the culling pays for itself)
 FPS_TARGET_CPU = 12.0  # issue 17: B+P+S with SH at 512², CPU scale
@@ -54,6 +73,8 @@ class FpsBenchOptions:
     sh_degree: int = 3  # SH degree of the 'SH on' rows (zero-padded)
     outfits: tuple[str, ...] = tuple(OUTFITS)
     pipeline: str = "both"  # on | off | both
+    block: int = 5  # pipelined rows: timed frames per method block (the methods alternate block by block)
+    block_warmup: int = 2  # pipelined rows: untimed steps at the start of each block (the pipeline refills after the switch)
 
 
 def add_arguments(parser) -> None:
@@ -68,6 +89,9 @@ def add_arguments(parser) -> None:
         "--pipeline", choices=["on", "off", "both"], default=d.pipeline,
         help="pipelined session steps (next frame simulated and resolved on a second thread), serial ones, or both (default)",
     )  # fmt: skip
+    parser.add_argument("--block", type=int, default=d.block, help="pipelined rows: timed frames per method block (default 5)")
+    parser.add_argument("--block-warmup", type=int, default=d.block_warmup,
+                        help="pipelined rows: untimed steps at the start of each block (default 2)")  # fmt: skip
 
 
 def options_from_args(args) -> FpsBenchOptions:
@@ -77,7 +101,7 @@ def options_from_args(args) -> FpsBenchOptions:
 
     outfits = tuple(o.strip() for o in args.outfits.split(",")) if args.outfits else tuple(OUTFITS)
     return FpsBenchOptions(getattr(args, "device", None), args.scale, args.frames, args.warmup, parse_resolution(args.resolution),
-                           args.sh_degree, outfits, args.pipeline)  # fmt: skip
+                           args.sh_degree, outfits, args.pipeline, args.block, args.block_warmup)  # fmt: skip
 
 
 def _pad_sh(gaussians, degree: int):
@@ -110,6 +134,8 @@ def run(options: FpsBenchOptions, config) -> dict:
 
     if options.frames < 1 or options.warmup < 0:
         raise SplatwearError("--frames must be ≥ 1 and --warmup ≥ 0")
+    if options.block < 1 or options.block_warmup < 0:
+        raise SplatwearError("--block must be ≥ 1 and --block-warmup ≥ 0")
     if not 0 <= options.sh_degree <= 3:
         raise SplatwearError(f"--sh-degree must be 0…3, got {options.sh_degree}")
     width, height = options.resolution
@@ -132,19 +158,22 @@ def run(options: FpsBenchOptions, config) -> dict:
     clip = session_clip(config.motion.clip, body, config.motion, 1.0 / config.sim.dt, config.session.transition_seconds)
     orbit = OrbitController.from_config(config.session, config.render, width, height)
     session = Session(body, [], clip, config, device, orbit=orbit, body_gaussians=(_pad_sh(sets, options.sh_degree), binding))
-    rows = []
     modes = {"on": (True,), "off": (False,), "both": (True, False)}[options.pipeline]
+    if device != "cpu" and True in modes:
+        print(f"pipelined rows skipped: a session on {device} never pipelines (the device queue overlaps the host)")
+        modes = (False,)
+    rows = []
     with torch_threads(config.session.torch_threads):
         for label in wanted:
             session.set_garments([garments[n] for n in OUTFITS[label]])
             for sh in (True, False):
                 for pipelined in modes:
-                    for method in ("ours", "naive"):
-                        rows.append(_measure_row(session, options, config, label, sh, pipelined, method))
+                    rows += _measure_rows(session, options, config, label, sh, pipelined)
     session.close()
     return {
         "device": device,
         "machine": machine_summary(device),
+        "load_average_1min_after": round(os.getloadavg()[0], 2),
         "scale": options.scale,
         "resolution": [width, height],
         "layer_resolution": session.layer_resolution,
@@ -153,62 +182,144 @@ def run(options: FpsBenchOptions, config) -> dict:
         "sh_degree_on": options.sh_degree,
         "frames": options.frames,
         "warmup": options.warmup,
+        "block": options.block,
+        "block_warmup": options.block_warmup,
         "motion": clip.name,
         "layer_order": "singlet < pigeons < bad_books",
         "rows": rows,
     }
 
 
-def _measure_row(session, options, config, label: str, sh: bool, pipelined: bool, method: str) -> dict:
-    """One row: restart ``session`` (dressed in outfit ``label``), ``options.warmup`` untimed then
-    ``options.frames`` timed steps; medians per stage, CPU times, fps."""
+@dataclass
+class _Sample:
+    """One timed frame of one method: wall ms per stage, CPU ms, worker-thread ms, Gaussians drawn;
+    ``group``: the frame (serial) or block pair (pipelined) it is compared within."""
+
+    timings: dict[str, float]
+    cpu_ms: float  # process CPU (all threads) of the frame
+    main_cpu_ms: float  # the calling thread's CPU
+    worker: dict[str, float]
+    drawn: int
+    group: int
+
+
+def _order(methods: tuple[str, ...], k: int) -> tuple[str, ...]:
+    """``methods`` in the order of frame or block pair ``k``: rotated by ``k``, so each goes first in turn."""
+    i = k % len(methods)
+    return methods[i:] + methods[:i]
+
+
+def _interleave_serial(session, methods: tuple[str, ...], frames: int, warmup: int) -> dict[str, list[_Sample]]:
+    """A serial ``session``: ``warmup`` + ``frames`` frames, each simulated once and drawn by every
+    method of ``methods`` in :func:`_order`; the timed frames' samples per method (sim shared)."""
+    samples = {m: [] for m in methods}
+    for k in range(warmup + frames):
+        c0, t0 = time.process_time(), time.thread_time()
+        sim = session.step(render=False)
+        sim_cpu, sim_main = time.process_time() - c0, time.thread_time() - t0
+        for method in _order(methods, k):
+            c0, t0 = time.process_time(), time.thread_time()
+            frame = session.render(method=method)
+            cpu, main = time.process_time() - c0 + sim_cpu, time.thread_time() - t0 + sim_main
+            if k >= warmup:
+                timings = dict(frame.timings, sim=sim.timings["sim"], total=frame.timings["total"] + sim.timings["sim"])
+                samples[method].append(_Sample(timings, 1e3 * cpu, 1e3 * main, {}, frame.drawn, k - warmup))
+    return samples
+
+
+def _interleave_pipelined(session, methods: tuple[str, ...], frames: int, warmup: int, block: int, block_warmup: int) -> dict[str, list[_Sample]]:
+    """A pipelined ``session``: ``warmup`` steps per method, then pairs of blocks (methods in
+    :func:`_order` per pair), each ``block_warmup`` untimed and ``block`` timed steps, until every
+    method has ≥ ``frames`` timed frames. A block's CPU ms per frame is its process CPU ÷ ``block``."""
+    for method in methods:
+        session.method = method
+        for _ in range(warmup):
+            session.step()
+    samples = {m: [] for m in methods}
+    for pair in range(-(-frames // block)):
+        for method in _order(methods, pair):
+            session.method = method
+            for _ in range(block_warmup):
+                session.step()
+            c0 = time.process_time()
+            timed = []
+            for _ in range(block):
+                t0 = time.thread_time()
+                frame = session.step()
+                timed.append((dict(frame.timings), 1e3 * (time.thread_time() - t0), dict(frame.worker_timings or {}), frame.drawn))
+            cpu = 1e3 * (time.process_time() - c0) / block
+            samples[method] += [_Sample(t, cpu, main, w, d, pair) for t, main, w, d in timed]
+    return samples
+
+
+def _spread(values) -> dict:
+    """Median, 10th and 90th percentile of ``values`` and their count."""
+    p10, median, p90 = np.percentile(np.asarray(values, dtype=np.float64), (10, 50, 90))
+    return {"median": round(float(median), 3), "p10": round(float(p10), 3), "p90": round(float(p90), 3), "n": len(values)}
+
+
+def _group_ratios(ours: list[_Sample], naive: list[_Sample]) -> list[float]:
+    """naive ÷ ours median total ms (= ours ÷ naive fps) within each group both were timed in."""
+    def by_group(samples):
+        groups = {}
+        for s in samples:
+            groups.setdefault(s.group, []).append(s.timings["total"])
+        return {g: _median(v) for g, v in groups.items()}
+
+    a, b = by_group(ours), by_group(naive)
+    return [b[g] / a[g] for g in sorted(a) if g in b]
+
+
+def _measure_rows(session, options, config, label: str, sh: bool, pipelined: bool) -> list[dict]:
+    """The rows of every method of :data:`METHODS` for ``session`` (dressed in outfit ``label``),
+    restarted and timed interleaved (module docstring); medians per stage, CPU times, fps, and for
+    the methods other than :data:`REFERENCE` the spread of their fps ratio to it."""
     session.pipelined = pipelined
     session.restart()
     session.orbit.azimuth_deg = config.session.camera_azimuth_deg
-    session.method, session.sh = method, sh
-    times = {k: [] for k in STAGES}
-    worker = {k: [] for k in WORKER_STAGES}
-    drawn, main_cpu = [], []
+    session.method, session.sh = METHODS[0], sh
     start = time.perf_counter()
-    cpu_start = 0.0
-    for k in range(options.warmup + options.frames):
-        if k == options.warmup:
-            cpu_start = time.process_time()  # every thread of this process
-        main_start = time.thread_time()
-        frame = session.step()
-        if k >= options.warmup:
-            main_cpu.append(1e3 * (time.thread_time() - main_start))
-            for key in STAGES:
-                times[key].append(frame.timings[key])
-            for key in WORKER_STAGES:
-                worker[key].append((frame.worker_timings or {}).get(key, 0.0))
-            drawn.append(frame.drawn)
-    cpu_ms = 1e3 * (time.process_time() - cpu_start) / options.frames
-    ms = {key: round(_median(v), 2) for key, v in times.items()}
-    threads_cpu = [_median(main_cpu)] + [_median(worker[k]) for k in ("sim_cpu", "layers_cpu")]
-    idle_ms = max(*threads_cpu, cpu_ms / 2.0)  # the busiest thread, or the work shared by 2 cores
-    row = {
-        "garments": list(OUTFITS[label]),
-        "outfit": label,
-        "sh": sh,
-        "method": method,
-        "pipelined": pipelined,
-        "fps": round(1e3 / ms["total"], 2),
-        "ms": ms,
-        "worker_ms": {key: round(_median(v), 2) for key, v in worker.items()},
-        "cpu_ms_per_frame": round(cpu_ms, 2),
-        "main_cpu_ms": round(threads_cpu[0], 2),
-        "fps_idle_estimate": round(1e3 / idle_ms, 2),
-        "gaussians_drawn": int(_median(drawn)),
-        "gaussians_total": session.num_gaussians,
-        "paper_fps": PAPER_FPS[(label, sh, method)],
-    }
-    print(
-        f"{label:6} SH {'on ' if sh else 'off'} {method:5} {'pipelined' if pipelined else 'serial   '}: {row['fps']:6.2f} fps  {ms}"
-        f"  other threads {row['worker_ms']}  CPU {cpu_ms:.0f} ms/frame, est. {row['fps_idle_estimate']:.2f} fps on 2 idle cores"
-        f"  ({time.perf_counter() - start:.0f} s)"
-    )
-    return row
+    if pipelined:
+        samples = _interleave_pipelined(session, METHODS, options.frames, options.warmup, options.block, options.block_warmup)
+    else:
+        samples = _interleave_serial(session, METHODS, options.frames, options.warmup)
+    rows = []
+    for method in METHODS:
+        got = samples[method]
+        ms = {key: round(_median([s.timings[key] for s in got]), 2) for key in STAGES}
+        worker = {key: round(_median([s.worker.get(key, 0.0) for s in got]), 2) for key in WORKER_STAGES}
+        cpu_ms = statistics.fmean(s.cpu_ms for s in got)
+        main_cpu = _median([s.main_cpu_ms for s in got])
+        idle_ms = max(main_cpu, worker["sim_cpu"], worker["layers_cpu"], cpu_ms / 2.0)  # the busiest thread, or the work shared by 2 cores
+        row = {
+            "garments": list(OUTFITS[label]),
+            "outfit": label,
+            "sh": sh,
+            "method": method,
+            "pipelined": pipelined,
+            "interleaved": f"blocks of {options.block}" if pipelined else "frames",
+            "timed_frames": len(got),
+            "fps": round(1e3 / ms["total"], 2),
+            "ms": ms,
+            "worker_ms": worker,
+            "cpu_ms_per_frame": round(cpu_ms, 2),
+            "main_cpu_ms": round(main_cpu, 2),
+            "fps_idle_estimate": round(1e3 / idle_ms, 2),
+            "gaussians_drawn": int(_median([s.drawn for s in got])),
+            "gaussians_total": session.num_gaussians,
+            "paper_fps": PAPER_FPS[(label, sh, method)],
+        }
+        if method != REFERENCE:
+            row["ratio_spread"] = dict(_spread(_group_ratios(got, samples[REFERENCE])), over="block pairs" if pipelined else "frames")
+        rows.append(row)
+        spread = row.get("ratio_spread")
+        print(
+            f"{label:6} SH {'on ' if sh else 'off'} {method:5} {'pipelined' if pipelined else 'serial   '}: {row['fps']:6.2f} fps  {ms}"
+            f"  other threads {row['worker_ms']}  CPU {cpu_ms:.0f} ms/frame, est. {row['fps_idle_estimate']:.2f} fps on 2 idle cores"
+            + (f"  ÷ {REFERENCE} per {spread['over']}: {spread['median']:.2f} ({spread['p10']:.2f}–{spread['p90']:.2f})" if spread else "")
+            + f"  ({time.perf_counter() - start:.0f} s)"
+        )
+    return rows
 
 
 def _key(row) -> tuple:
@@ -240,11 +351,12 @@ def _table_lines(result: dict) -> list[str]:
     lines = [
         "# Try-on fps (the paper's Table 1)",
         "",
-        f"`splatwear bench fps --scale {result['scale']} --frames {result['frames']} --warmup {result['warmup']}` · {result['machine']}",
+        f"`splatwear bench fps --scale {result['scale']} --frames {result['frames']} --warmup {result['warmup']} --block {result['block']} "
+        f"--block-warmup {result['block_warmup']}` · {result['machine']} · load average (1 min) at the end: {result['load_average_1min_after']}",
         "",
         f"Session per row (`splatwear.tryon.Session`): motion `{result['motion']}`, orbit camera, {w}×{h} output, "
         f"layer rig {result['layer_resolution']}², B = bad_books, P = pigeons, S = singlet, layered inner → outer "
-        f"{result['layer_order']} (the paper's B, P, S read outer → inner). Medians of {result['frames']} frames after {result['warmup']} warm-up frames; fps = 1000 / median total. "
+        f"{result['layer_order']} (the paper's B, P, S read outer → inner). Medians of ≥ {result['frames']} timed frames per method ('frames' column) after {result['warmup']} warm-up frames per method; fps = 1000 / median total. "
         f"'SH on' = degree {result['sh_degree_on']} (the CPU-scale assets' colours are degree 0; their SH is zero-padded, so the cost is "
         "the paper's and the image unchanged). The paper's numbers are an RTX 4090 at paper scale (1.2M body + 250k–500k per "
         "garment); compare ratios, not absolute fps.",
@@ -258,8 +370,18 @@ def _table_lines(result: dict) -> list[str]:
         "threads' CPU ms per frame, CPU ms/frame ÷ 2) — the busiest thread or the whole work shared by two cores, whichever "
         "binds: a model from measured CPU times for a machine without other jobs, not a measurement.",
         "",
-        "| outfit | SH | pipelined | method | fps | ours/naive | paper fps | paper ours/naive | sim ms | layers ms | skin ms | splat ms | total ms | sim / layers threads ms | CPU ms/frame | fps est. (2 idle cores) | est. ours/naive | Gaussians drawn |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "**Interleaved**: ours and naive are timed in the same stretch of each row, so a change of the machine's load reaches both. "
+        "Serial rows, frame by frame: every frame is simulated once and drawn by both methods (`render(method=…)`), the one drawn "
+        "first alternating; each method's total is the shared sim ms (equal in both rows) + its own render ms. Pipelined rows cannot "
+        "share frames — the sim and layer threads prepare the next frames for the method in effect — so the methods alternate in "
+        f"blocks of {result['block']} timed steps (ours, naive, naive, ours, …), each block after {result['block_warmup']} untimed "
+        "steps (after a switch the first steps resolve their layers on the calling thread and ours' layer history starts afresh); "
+        "neighbouring frames of the same motion, not the same frames. 'ours/naive' is the ratio of the fps medians; "
+        "'ours/naive spread' the median and 10th–90th percentiles of naive total ÷ ours total per frame (serial) or per block pair "
+        "(pipelined, the medians of its two blocks).",
+        "",
+        "| outfit | SH | pipelined | method | frames | fps | ours/naive | ours/naive spread: median (p10–p90) | paper fps | paper ours/naive | sim ms | layers ms | skin ms | splat ms | total ms | sim / layers threads ms | CPU ms/frame | fps est. (2 idle cores) | est. ours/naive | Gaussians drawn |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     ratios = _ratios(result)
     estimates = _ratios(result, "fps_idle_estimate")
@@ -274,8 +396,11 @@ def _table_lines(result: dict) -> list[str]:
         cpu = f"{r['cpu_ms_per_frame']:.0f}" if "cpu_ms_per_frame" in r else ""
         est = f"{r['fps_idle_estimate']:.2f}" if "fps_idle_estimate" in r else ""
         est_ratio = f"{estimates[key]:.2f}" if ours and key in estimates else ""
+        spread = r.get("ratio_spread")
+        spread_text = f"{spread['median']:.2f} ({spread['p10']:.2f}–{spread['p90']:.2f}) over {spread['n']} {spread['over']}" if spread else ""
         lines.append(
-            f"| {r['outfit']} | {'Y' if r['sh'] else 'N'} | {'Y' if piped else 'N'} | {r['method']} | {r['fps']:.2f} | {f'{ratios[key]:.2f}' if ours and key in ratios else ''} "
+            f"| {r['outfit']} | {'Y' if r['sh'] else 'N'} | {'Y' if piped else 'N'} | {r['method']} | {r['timed_frames']} | {r['fps']:.2f} "
+            f"| {f'{ratios[key]:.2f}' if ours and key in ratios else ''} | {spread_text} "
             f"| {r['paper_fps']} | {f'{paper_ratio[key[:2]]:.2f}' if ours else ''} | {ms['sim']:.1f} | {ms['layers']:.1f} | {ms['skin']:.1f} "
             f"| {ms['splat']:.1f} | {ms['total']:.1f} | {second} | {cpu} | {est} | {est_ratio} "
             f"| {r['gaussians_drawn']:,} / {r['gaussians_total']:,} |"
@@ -286,6 +411,7 @@ def _table_lines(result: dict) -> list[str]:
 def _target_lines(result: dict) -> list[str]:
     w, h = result["resolution"]
     ratios, estimates = _ratios(result), _ratios(result, "fps_idle_estimate")
+    spreads_all = {_key(r): r["ratio_spread"] for r in result["rows"] if "ratio_spread" in r}
     lines = ["", "## Targets", ""]
     for piped in sorted({k[2] for k in ratios}, reverse=True):
         subset = {k: v for k, v in ratios.items() if k[2] == piped}
@@ -295,6 +421,14 @@ def _target_lines(result: dict) -> list[str]:
             + ", ".join(f"{_label(k)[:-len(' pipelined')] if piped else _label(k)} {v:.2f}" for k, v in subset.items())
             + " (the paper: 0.53–0.75)."
         )
+        spreads = {k: spreads_all[k] for k in subset if k in spreads_all}
+        if spreads:
+            low = min(s["p10"] for s in spreads.values())
+            lines.append(
+                f"  Spread over each row's {next(iter(spreads.values()))['over']}, median (p10–p90): "
+                + ", ".join(f"{_label(k[:2] + (False,))} {s['median']:.2f} ({s['p10']:.2f}–{s['p90']:.2f})" for k, s in spreads.items())
+                + f"; lowest p10 {low:.2f}."
+            )
     for piped in sorted({k[2] for k in estimates}, reverse=True):
         subset = {k: v for k, v in estimates.items() if k[2] == piped}
         lines.append(
@@ -343,7 +477,9 @@ def _time_lines(result: dict) -> list[str]:
         ]
     lines += [
         "",
-        "Wall times on a shared machine: single runs vary by up to ~20–30 % with the load of other jobs (compare rows of one "
-        "run, not across runs). Both cores are only a gain when the machine has a core to spare.",
+        "Wall times on a shared machine: absolute fps vary by up to ~20–30 % between runs with the load of other jobs (compare "
+        "rows of one run, not across runs); the methods of a row share that load (interleaved), so their ratio does not move "
+        "with it, and its spread shows how far single frames or blocks scatter. Both cores are only a gain when the machine has "
+        "a core to spare.",
     ]
     return lines
