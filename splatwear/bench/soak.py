@@ -1,0 +1,286 @@
+"""``splatwear bench soak``: a long try-on session — non-finite values, cloth rollbacks, memory.
+
+A :class:`~splatwear.tryon.Session` (pipelined by default, ``--pipeline off`` for serial steps)
+dressed in four sample garments (``--garments``, inner → outer) plays fast clips joined with
+``+`` and looping (``--motion``) while the camera orbits, rendering every step with ``ours``, for
+``--minutes`` of wall time. Every frame the drawn image and the scene vertices (body and cloth)
+are checked for non-finite values; the cloth solver's rollbacks (its health flag: non-finite
+positions or a runaway speed) are counted. Every ``--sample-seconds`` the process's resident
+memory is read (``VmRSS`` of ``/proc/self/status``).
+
+Memory: the baseline is the first sample at or after the warm-up (``--warmup-fraction`` of the
+run: 1 minute of 10); growth = (last sample − baseline) ÷ baseline, against the target ≤ 5 %;
+also the maximum sample, the kernel's peak (``VmHWM``, setup included) and the slope of a line
+fitted to the samples after the warm-up. With ``--md PATH`` the RSS over time is plotted beside
+it (``PATH`` with ``.png``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from splatwear.bench.registry import fill_options, machine_summary
+
+DESCRIPTION = "soak: a long session of four garments on fast looping clips — NaN, cloth rollbacks, RSS growth"
+
+RSS_GROWTH_TARGET = 5.0  # issue 32: % growth of resident memory from the warm-up's end to the end of the run
+PLOT_SIZE = (720, 360)  # px, the RSS plot
+
+
+@dataclass
+class SoakBenchOptions:
+    """What ``splatwear bench soak`` runs (the command-line options; see ``--help``)."""
+
+    device: str | None = None  # None: cuda when available
+    minutes: float = 10.0  # wall time of the soak, min
+    garments: str = "singlet,bad_books,longsleeve,fur_vest"  # sample garments, inner → outer
+    motion: str = "run+torso_twist+wave+arm_raise"  # clips joined with '+', looping
+    resolution: tuple[int, int] = (512, 512)  # output width, height, px
+    pipeline: str = "on"  # on: pipelined steps (CPU); off: serial
+    sample_seconds: float = 5.0  # s between RSS samples
+    warmup_fraction: float = 0.1  # the RSS baseline: the first sample after this fraction of the run
+    max_frames: int = 0  # stop after this many frames too (0: only --minutes)
+    md: str | None = None  # the command's --md: the RSS plot is written beside it
+    overwrite: bool = False  # the command's --overwrite: replace an existing plot
+
+
+def add_arguments(parser) -> None:
+    d = SoakBenchOptions()
+    parser.add_argument("--minutes", type=float, default=d.minutes, help="wall time of the soak, minutes (default 10)")
+    parser.add_argument("--garments", default=d.garments, help=f"sample garments, inner → outer (default {d.garments})")
+    parser.add_argument("--motion", default=d.motion, help=f"clips joined with '+', looping (default {d.motion})")
+    parser.add_argument("--resolution", default="x".join(map(str, d.resolution)), metavar="WxH", help="output size (default 512x512)")
+    parser.add_argument("--pipeline", choices=["on", "off"], default=d.pipeline, help="pipelined session steps (default) or serial ones")
+    parser.add_argument("--sample-seconds", type=float, default=d.sample_seconds, help="seconds between RSS samples (default 5)")
+    parser.add_argument("--warmup-fraction", type=float, default=d.warmup_fraction,
+                        help="RSS baseline: the first sample after this fraction of the run (default 0.1)")  # fmt: skip
+    parser.add_argument("--max-frames", type=int, default=d.max_frames, help="stop after this many frames too (default 0: only --minutes)")
+
+
+def options_from_args(args) -> SoakBenchOptions:
+    """The parsed command line as :class:`SoakBenchOptions` (``--resolution`` WxH)."""
+    from splatwear.parsing import parse_resolution
+
+    return dataclasses.replace(fill_options(SoakBenchOptions, args), resolution=parse_resolution(args.resolution))
+
+
+def rss_mb(field: str = "VmRSS") -> float:
+    """``field`` of ``/proc/self/status`` (VmRSS: resident memory now; VmHWM: its peak), MB."""
+    from splatwear.errors import SplatwearError
+
+    try:
+        text = Path("/proc/self/status").read_text()
+    except OSError as exc:
+        raise SplatwearError(f"bench soak reads resident memory from /proc/self/status (Linux): {exc}") from None
+    for line in text.splitlines():
+        if line.startswith(f"{field}:"):
+            return int(line.split()[1]) / 1024.0  # kB
+    raise SplatwearError(f"/proc/self/status has no {field} line")
+
+
+def run(options: SoakBenchOptions, config) -> dict:
+    """Build the session ``options`` asks for and :func:`soak` it; a JSON-ready dict (the plot
+    written beside ``options.md`` when set)."""
+    import copy
+
+    from splatwear.body import Body
+    from splatwear.core import torch_threads
+    from splatwear.device import resolve_device
+    from splatwear.errors import SplatwearError
+    from splatwear.tryon import OrbitController, Session
+
+    if options.minutes <= 0 or options.sample_seconds <= 0 or not 0 <= options.warmup_fraction < 1 or options.max_frames < 0:
+        raise SplatwearError("--minutes and --sample-seconds must be > 0, --warmup-fraction in [0, 1), --max-frames ≥ 0")
+    plot = Path(options.md).with_suffix(".png") if options.md else None
+    if plot is not None and plot.exists() and not options.overwrite:  # before the work, as the command's own outputs
+        raise SplatwearError(f"{plot} (the RSS plot beside --md) exists; pass --overwrite to replace it")
+    garments = [g.strip() for g in options.garments.split(",") if g.strip()]
+    config = copy.deepcopy(config)
+    config.session.pipeline = options.pipeline == "on"
+    device = resolve_device(options.device)
+    body = Body(config.body)
+    orbit = OrbitController.from_config(config.session, config.render, *options.resolution)
+    session = Session(body, garments, options.motion, config, device, orbit=orbit)
+    with torch_threads(config.session.torch_threads):
+        result = soak(session, options)
+    session.close()
+    result.update({"device": device, "machine": machine_summary(device), "load_average_1min_after": round(os.getloadavg()[0], 2)})
+    if plot is not None:
+        plot.parent.mkdir(parents=True, exist_ok=True)
+        write_plot(result, plot)
+        result["plot"] = plot.name
+    return result
+
+
+def soak(session, options: SoakBenchOptions) -> dict:
+    """Step ``session`` (rendering each step) for ``options.minutes`` (or ``max_frames`` frames),
+    counting frames with a non-finite image or scene vertices, sampling RSS every
+    ``options.sample_seconds``; the result without the machine fields (see :func:`run`)."""
+    import torch
+
+    seconds = 60.0 * options.minutes
+    samples = []  # [s since start, RSS MB, frames so far, rollbacks so far]
+    bad_images = bad_vertices = frames = 0
+    frame_ms = []  # the current sample interval's step wall ms (cleared at each sample)
+    interval_ms = []  # median step ms per sample interval
+    start = time.perf_counter()
+    next_sample = 0.0
+    while True:
+        now = time.perf_counter() - start
+        done = now >= seconds or (options.max_frames and frames >= options.max_frames)
+        if now >= next_sample or done:
+            samples.append([round(now, 2), round(rss_mb(), 2), frames, session.solver.rollbacks if session.solver else 0])
+            interval_ms.append(round(float(np.median(frame_ms)), 2) if frame_ms else None)
+            frame_ms.clear()
+            next_sample = options.sample_seconds * (int(now / options.sample_seconds) + 1)
+        if done:
+            break
+        frame = session.step()
+        frames += 1
+        frame_ms.append(frame.timings["total"])
+        bad_images += not bool(torch.isfinite(frame.image).all())
+        bad_vertices += not bool(torch.isfinite(session.scene_vertices).all())
+    elapsed = time.perf_counter() - start
+    session.wait()  # the frames simulated ahead count too
+    rollbacks = session.solver.rollbacks if session.solver else 0
+    memory = rss_summary(samples, options.warmup_fraction * elapsed)
+    return {
+        "minutes": options.minutes,
+        "max_frames": options.max_frames,
+        "seconds": round(elapsed, 1),
+        "garments": session.garment_names,
+        "motion": session.clip.name,
+        "clip_frames": session.clip.num_frames,
+        "clip_loops": round(frames / session.clip.num_frames, 1),
+        "resolution": list(options.resolution),
+        "pipelined": session.pipelined,
+        "method": session.method,
+        "gaussians_total": session.num_gaussians,
+        "particles": session.solver.num_particles if session.solver else 0,
+        "frames": frames,
+        "fps": round(frames / elapsed, 2),
+        "frame_ms_median_per_interval": interval_ms,
+        "non_finite_images": bad_images,
+        "non_finite_vertices": bad_vertices,
+        "rollbacks": rollbacks,
+        "sample_seconds": options.sample_seconds,
+        "warmup_fraction": options.warmup_fraction,
+        "rss_samples": samples,
+        **memory,
+        "rss_peak_hwm_mb": round(rss_mb("VmHWM"), 1),
+        "passed": {
+            "non_finite": bad_images == 0 and bad_vertices == 0,
+            "rollbacks": rollbacks == 0,
+            "rss_growth": memory["rss_growth_pct"] <= RSS_GROWTH_TARGET,
+        },
+    }
+
+
+def rss_summary(samples, warmup_s: float) -> dict:
+    """Baseline (the first sample at or after ``warmup_s`` s), end, max, growth % and the fitted slope after the baseline (MB/min) of ``samples``
+    ``[[s, MB, …], …]``."""
+    t = np.array([s[0] for s in samples], dtype=np.float64)
+    mb = np.array([s[1] for s in samples], dtype=np.float64)
+    first = min(int(np.searchsorted(t, warmup_s)), len(t) - 1)
+    base, end = mb[first], mb[-1]
+    slope = np.polyfit(t[first:] / 60.0, mb[first:], 1)[0] if len(t) - first >= 3 else 0.0
+    return {
+        "rss_baseline_mb": round(float(base), 1),
+        "rss_baseline_s": round(float(t[first]), 2),
+        "rss_end_mb": round(float(end), 1),
+        "rss_max_mb": round(float(mb.max()), 1),
+        "rss_growth_pct": round(100.0 * float(end - base) / float(base), 2),
+        "rss_slope_mb_per_min": round(float(slope), 2),
+    }
+
+
+def write_plot(result: dict, path: Path) -> None:
+    """RSS (MB) over time (min) of ``result`` as a PNG at ``path``: the samples, the baseline,
+    the target (baseline + 5 %) and the end of the warm-up."""
+    from PIL import Image, ImageDraw
+
+    w, h = PLOT_SIZE
+    left, right, top, bottom = 70, 20, 30, 40
+    t = np.array([s[0] for s in result["rss_samples"]]) / 60.0
+    mb = np.array([s[1] for s in result["rss_samples"]])
+    base = result["rss_baseline_mb"]
+    limit = base * (1.0 + RSS_GROWTH_TARGET / 100.0)
+    lo, hi = min(mb.min(), base) * 0.98, max(mb.max(), limit) * 1.01
+    t_max = max(float(t.max()), 1e-6)
+
+    def xy(tt, m):
+        return left + (w - left - right) * tt / t_max, top + (h - top - bottom) * (hi - m) / (hi - lo)
+
+    image = Image.new("RGB", PLOT_SIZE, "white")
+    draw = ImageDraw.Draw(image)
+    draw.rectangle([left, top, w - right, h - bottom], outline=(0, 0, 0))
+    for k in range(5):  # y ticks
+        m = lo + (hi - lo) * k / 4
+        _, y = xy(0, m)
+        draw.line([left - 4, y, left, y], fill=(0, 0, 0))
+        draw.text((4, y - 6), f"{m:.0f} MB", fill=(0, 0, 0))
+    for k in range(6):  # x ticks
+        tt = t_max * k / 5
+        x, _ = xy(tt, lo)
+        draw.line([x, h - bottom, x, h - bottom + 4], fill=(0, 0, 0))
+        draw.text((x - 12, h - bottom + 8), f"{tt:.1f} min", fill=(0, 0, 0))
+    x0, _ = xy(result["rss_baseline_s"] / 60.0, lo)
+    draw.line([x0, top, x0, h - bottom], fill=(150, 150, 150))
+    for level, colour in ((base, (110, 110, 110)), (limit, (200, 30, 30))):
+        _, y = xy(0, level)
+        draw.line([left, y, w - right, y], fill=colour)
+    draw.line([xy(a, b) for a, b in zip(t, mb)], fill=(20, 70, 200), width=2)
+    draw.text((left, 8), f"RSS over the soak: {result['rss_baseline_mb']:.0f} MB after the warm-up (grey) -> {result['rss_end_mb']:.0f} MB "
+              f"({result['rss_growth_pct']:+.2f} %); red: baseline + {RSS_GROWTH_TARGET:g} %", fill=(0, 0, 0))  # fmt: skip
+    image.save(path)
+
+
+def _verdict(ok: bool) -> str:
+    return "**met**" if ok else "**missed**"
+
+
+def to_markdown(result: dict) -> str:
+    """The page of a result of :func:`run`: targets, the run, RSS per minute."""
+    w, h = result["resolution"]
+    passed = result["passed"]
+    lines = [
+        "# Soak: a long try-on session",
+        "",
+        f"`splatwear bench soak --minutes {result['minutes']:g}` · {result['machine']} · load average (1 min) at the end: "
+        f"{result['load_average_1min_after']}",
+        "",
+        f"{'Pipelined' if result['pipelined'] else 'Serial'} session, inner → outer {' < '.join(result['garments'])} "
+        f"({result['particles']:,} cloth particles, {result['gaussians_total']:,} Gaussians with the body), motion "
+        f"`{result['motion']}` ({result['clip_frames']} frames, looping: played {result['clip_loops']}×), orbit camera, {w}×{h}, "
+        f"method `{result['method']}`, every step rendered. {result['frames']:,} frames in {result['seconds'] / 60.0:.1f} min: "
+        f"{result['fps']:.2f} fps on this machine.",
+        "",
+        "| target | measured | |",
+        "|---|---|---|",
+        f"| no non-finite image or scene vertex | {result['non_finite_images']} frames with a non-finite image, "
+        f"{result['non_finite_vertices']} with non-finite vertices | {_verdict(passed['non_finite'])} |",
+        f"| no cloth rollback (the solver's health flag) | {result['rollbacks']} | {_verdict(passed['rollbacks'])} |",
+        f"| RSS growth after the warm-up ≤ {RSS_GROWTH_TARGET:g} % | {result['rss_growth_pct']:+.2f} % ({result['rss_baseline_mb']:.0f} MB at "
+        f"{result['rss_baseline_s'] / 60.0:.1f} min → {result['rss_end_mb']:.0f} MB at the end; max sampled {result['rss_max_mb']:.0f} MB, "
+        f"fitted slope {result['rss_slope_mb_per_min']:+.2f} MB/min) | {_verdict(passed['rss_growth'])} |",
+        "",
+        f"RSS sampled every {result['sample_seconds']:g} s (`VmRSS`); the baseline is the first sample after "
+        f"{100 * result['warmup_fraction']:.0f} % of the run. Peak resident memory of the process, setup included (`VmHWM`): "
+        f"{result['rss_peak_hwm_mb']:.0f} MB.",
+    ]
+    if result.get("plot"):
+        lines += ["", f"![RSS over the soak]({result['plot']})"]
+    lines += ["", "| min | RSS MB | frames | fps in the minute before | rollbacks |", "|---:|---:|---:|---:|---:|"]
+    shown, last = [], None
+    for s in result["rss_samples"]:  # about one row a minute, and the last sample
+        if last is None or s[0] - last[0] >= 60.0 or s is result["rss_samples"][-1]:
+            fps = (s[2] - last[2]) / (s[0] - last[0]) if last is not None and s[0] > last[0] else None
+            shown.append(f"| {s[0] / 60.0:.1f} | {s[1]:.0f} | {s[2]:,} | {f'{fps:.1f}' if fps is not None else ''} | {s[3]} |")
+            last = s
+    return "\n".join(lines + shown) + "\n"
