@@ -51,3 +51,13 @@ def tiny_scene():
         garments[name] = make_garment(body, item.kind, item.pattern, n_gaussians=TINY_GAUSSIANS, name=name, fur=item.fur,
                                       target_vertices=item.vertices, seed=item.seed, surface=surface)  # fmt: skip
     return body, garments, make_body_gaussians(body, TINY_BODY_GAUSSIANS, surface=surface)
+
+
+@pytest.fixture(scope="session")
+def tiny_garment_paths(tiny_scene, tmp_path_factory):
+    """The two garments of :func:`tiny_scene` saved as ``.garment`` folders: [singlet, bad_books] paths."""
+    from splatwear.garment import save_garment
+
+    _, garments, _ = tiny_scene
+    root = tmp_path_factory.mktemp("garments")
+    return [str(save_garment(garments[n], root / f"{n}.garment")) for n in ("singlet", "bad_books")]

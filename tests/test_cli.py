@@ -70,3 +70,22 @@ def test_cuda_request_without_cuda(capsys):
         pytest.skip("CUDA present")
     assert main(["demo", "--device", "cuda"]) == 2
     assert "CUDA is not available" in capsys.readouterr().err
+
+
+def test_only_the_cli_imports_the_cli():
+    """The command imports the library (benchmarks included), never the other way round
+    (``python -m splatwear``, ``__main__``, is the command)."""
+    import ast
+    from pathlib import Path
+
+    import splatwear
+
+    package = Path(splatwear.__file__).parent
+    offenders = []
+    for path in package.rglob("*.py"):
+        if path.is_relative_to(package / "cli") or path.name == "__main__.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+            offenders += [f"{path.relative_to(package)}: {n}" for n in names if n == "splatwear.cli" or n.startswith("splatwear.cli.")]
+    assert offenders == []

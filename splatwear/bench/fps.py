@@ -97,7 +97,7 @@ def add_arguments(parser) -> None:
 def options_from_args(args) -> FpsBenchOptions:
     """The parsed command line as :class:`FpsBenchOptions` (``--resolution`` WxH, ``--outfits``
     split at commas)."""
-    from splatwear.cli.options import parse_resolution
+    from splatwear.parsing import parse_resolution
 
     outfits = tuple(o.strip() for o in args.outfits.split(",")) if args.outfits else tuple(OUTFITS)
     return FpsBenchOptions(getattr(args, "device", None), args.scale, args.frames, args.warmup, parse_resolution(args.resolution),

@@ -50,6 +50,7 @@ def bench_video(config) -> str:
     """The default input: the avatar doing an arm raise at 640×480, 30 fps, five times (15 s), cached."""
     from splatwear.body import Body
     from splatwear.motion import load_clip
+    from splatwear.outputs import atomic_file
     from splatwear.paths import assets_dir
     from splatwear.tryon import VideoWriter
     from splatwear.webcam.synthetic import render_avatar_video
@@ -60,18 +61,16 @@ def bench_video(config) -> str:
     body = Body(config.body)
     clip = load_clip("arm_raise", body)  # 3 s at 40 fps
     video = render_avatar_video(body, clip, [round(i * 40 / 30) for i in range(90)], width=640, height=480, fov_y_deg=55.0, distance=3.0, config=config)
-    tmp = path.with_name(path.stem + ".partial.mp4")
-    with VideoWriter(tmp, 30) as writer:
+    with atomic_file(path) as tmp, VideoWriter(tmp, 30) as writer:
         for _ in range(5):
             for frame in video.frames:
                 writer.write(frame)
-    tmp.replace(path)
     return str(path)
 
 
 def run(options: WebcamBenchOptions, config) -> dict:
     from splatwear.body import Body
-    from splatwear.cli.options import parse_garments
+    from splatwear.parsing import parse_garments
     from splatwear.core import torch_threads
     from splatwear.webcam.capture import FrameSource
     from splatwear.webcam.live import WebcamTryOn

@@ -6,7 +6,8 @@ and ``set_defaults(handler=fn)``, where ``fn(args, config) -> int``. Heavy impor
 inside handlers so that ``--help`` is instant.
 
 User mistakes (:class:`~splatwear.errors.SplatwearError`, missing files) print one line and
-exit 2; anything else prints one line and exits 1 unless ``--verbose`` asks for the traceback.
+exit 2; anything else prints one line and exits 1. ``--verbose`` prints the traceback before
+that line and keeps the exit code.
 """
 
 from __future__ import annotations
@@ -64,9 +65,32 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _fail(message: str, code: int) -> int:
+def _fail(message: str, code: int, traceback: bool) -> int:
+    """Print the one error line (after the traceback when ``traceback``: ``--verbose``) and
+    return the exit code, which ``--verbose`` does not change."""
+    if traceback:
+        import traceback as tb
+
+        tb.print_exc()
     print(f"splatwear: error: {message}", file=sys.stderr)
     return code
+
+
+def _setup_output(verbose: bool) -> None:
+    """Logging and warnings for a command: splatwear's own lines (INFO, or DEBUG with
+    ``--verbose``), its warnings as one-line notes; other packages' log records and warnings
+    only with ``--verbose`` (:mod:`splatwear.console`)."""
+    from splatwear.console import show_warnings_as_notes
+
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s" if verbose else "%(message)s"))
+    if not verbose:
+        handler.addFilter(lambda record: record.name == "splatwear" or record.name.startswith("splatwear."))
+    logging.basicConfig(level=logging.DEBUG if verbose else logging.INFO, handlers=[handler])
+    logging.getLogger("splatwear").setLevel(logging.DEBUG if verbose else logging.INFO)
+    show_warnings_as_notes(show_others=verbose)
+    # Warp stays quiet (banner, module loads, the CPU-only CUDA note) unless --verbose puts
+    # splatwear's logger at DEBUG: see splatwear.device.init_warp.
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,14 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "handler", None) is None:
         parser.print_help()
         return 2 if args.command is None else 0
-    logging.basicConfig(
-        level=logging.DEBUG if args.verbose else logging.INFO,
-        format="%(levelname)s %(name)s: %(message)s" if args.verbose else "%(message)s",
-    )
-    if not args.verbose:
-        logging.getLogger("anny").setLevel(logging.WARNING)  # its cache-loading chatter
-    # Warp stays quiet (banner, module loads, the CPU-only CUDA note) unless --verbose puts
-    # splatwear's logger at DEBUG: see splatwear.device.init_warp.
+    _setup_output(args.verbose)
     try:
         from splatwear.config import load_config
         from splatwear.device import resolve_device
@@ -91,19 +108,14 @@ def main(argv: list[str] | None = None) -> int:
         args.device = resolve_device(args.device)
         return int(args.handler(args, config) or 0)
     except SplatwearError as exc:
-        if args.verbose:
-            raise
-        return _fail(str(exc), 2)
+        return _fail(str(exc), 2, args.verbose)
     except (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as exc:
-        if args.verbose:
-            raise
-        return _fail(f"{exc.strerror or exc}: {exc.filename}" if exc.filename else str(exc), 2)
+        return _fail(f"{exc.strerror or exc}: {exc.filename}" if exc.filename else str(exc), 2, args.verbose)
     except KeyboardInterrupt:
-        return _fail("interrupted", 130)
+        return _fail("interrupted", 130, False)
     except Exception as exc:  # noqa: BLE001 - the one place that turns crashes into a line
-        if args.verbose:
-            raise
-        return _fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --verbose for the traceback)", 1)
+        hint = "" if args.verbose else " (rerun with --verbose for the traceback)"
+        return _fail(f"internal error: {type(exc).__name__}: {exc}{hint}", 1, args.verbose)
 
 
 if __name__ == "__main__":

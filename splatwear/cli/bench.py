@@ -1,14 +1,16 @@
 """``splatwear bench NAME``: run one benchmark of :data:`splatwear.bench.registry.BENCHMARKS`;
-``--json PATH`` and ``--md PATH`` write its result (only when given)."""
+``--json PATH`` and ``--md PATH`` write its result (only when given; an existing file is
+replaced only with ``--overwrite``, checked before the benchmark runs)."""
 
 from __future__ import annotations
 
 import importlib
 import importlib.util
 import json
-from pathlib import Path
 
 from splatwear.bench.registry import BENCHMARKS
+from splatwear.errors import SplatwearError
+from splatwear.outputs import atomic_file, check_output_file
 
 __all__ = ["register"]
 
@@ -25,6 +27,7 @@ def register(subparsers, common) -> None:
                                aliases=[name.replace("_", "-")] if "_" in name else [])  # fmt: skip
         sub.add_argument("--json", metavar="PATH", default=None, help="write the result as JSON")
         sub.add_argument("--md", metavar="PATH", default=None, help="write the result as a markdown table")
+        sub.add_argument("--overwrite", action="store_true", help="replace existing --json/--md files")
         if hasattr(module, "add_arguments"):
             module.add_arguments(sub)
         sub.set_defaults(handler=_runner(module))
@@ -32,17 +35,16 @@ def register(subparsers, common) -> None:
 
 def _runner(module):
     def handler(args, config) -> int:
+        outputs = {option: check_output_file(path, args.overwrite, option=option, suffixes=(suffix,))
+                   for option, path, suffix in (("--json", args.json, ".json"), ("--md", args.md, ".md")) if path}  # fmt: skip
+        if len({p.resolve() for p in outputs.values()}) < len(outputs):
+            raise SplatwearError("--json and --md name the same file")
         options = module.options_from_args(args) if hasattr(module, "options_from_args") else args
         result = module.run(options, config)
-        if args.json:
-            path = Path(args.json)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(result, indent=2) + "\n")
-            print(f"wrote {path}")
-        if args.md:
-            path = Path(args.md)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(module.to_markdown(result))
+        texts = {"--json": lambda: json.dumps(result, indent=2) + "\n", "--md": lambda: module.to_markdown(result)}
+        for option, path in outputs.items():
+            with atomic_file(path) as tmp:
+                tmp.write_text(texts[option]())
             print(f"wrote {path}")
         if not args.json and not args.md:
             print(json.dumps(result, indent=2))

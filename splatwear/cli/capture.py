@@ -4,6 +4,8 @@ a ``.garment``) and ``splatwear fit`` (train Gaussians on a posed-image dataset)
 
 from __future__ import annotations
 
+from splatwear.cli.options import number
+
 __all__ = ["register"]
 
 
@@ -14,7 +16,7 @@ def register(subparsers, common) -> None:
     p.add_argument("--garment", required=True, help="sample garment name (e.g. pigeons, bad_books) or .garment directory")
     p.add_argument("--out", required=True, help="output dataset folder (must not exist or be empty)")
     p.add_argument("--video", action="store_true", help="also write orbit.mp4")
-    p.add_argument("--video-frames", type=int, default=None,
+    p.add_argument("--video-frames", type=number(int, 0), default=None,
                    help="orbit.mp4 is a continuous handheld orbit of this many frames (motion blur, H.264) with true masks")
     p.add_argument("--backdrop", choices=("room", "plain"), default=None, help="textured room or a plain studio backdrop")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
@@ -23,7 +25,7 @@ def register(subparsers, common) -> None:
     p = inner.add_parser("prepare", parents=[common], help="a phone video or photo folder -> posed, masked frames for fit")
     p.add_argument("source", help="video file (MP4/MOV), folder of photos, or an existing COLMAP project / transforms.json")
     p.add_argument("--out", required=True, help="output dataset folder (must not exist or be empty)")
-    p.add_argument("--frames", type=int, default=None, help="frames chosen from a video (default prepare.frames = 250)")
+    p.add_argument("--frames", type=number(int, 1), default=None, help="frames chosen from a video (default prepare.frames = 250; at least prepare.min_frames = 20)")
     group = p.add_mutually_exclusive_group()
     group.add_argument("--masks", default=None, metavar="DIR", help="garment masks made with any tool, named like the frames")
     group.add_argument("--key", default=None, metavar="SPEC",
@@ -48,7 +50,7 @@ def register(subparsers, common) -> None:
         p.add_argument("--out", required=True, help="output NAME.garment")
         p.add_argument("--name", default=None, help="garment name (default: from --out)")
         p.add_argument("--work", default=None, help="folder for the stages' results (default: NAME.capture beside --out)")
-        p.add_argument("--height", type=float, default=None, help="the mannequin's height span in metres (fixes the scale)")
+        p.add_argument("--height", type=number(float, 0.05, 3.0), default=None, help="the mannequin's height span in metres, 0.05–3 (fixes the scale)")
         p.add_argument("--transform", default=None, help="4×4 capture→avatar similarity: 16 numbers (row-major) or a .json/.txt file of them")
         p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
         p.add_argument("--compare-unconditional", action="store_true", help="also train fit #2 without conditional rendering and report both")
@@ -57,9 +59,11 @@ def register(subparsers, common) -> None:
     p = subparsers.add_parser("fit", parents=[common], help="fit 3D Gaussians to a posed-image dataset")
     p.add_argument("data", help="dataset: our folder, transforms.json (or its folder) or a COLMAP project")
     p.add_argument("--out", required=True, help="output folder (PLY, curve, held-out renders, checkpoint)")
-    p.add_argument("--iterations", type=int, default=None, help="override fit.iterations")
-    p.add_argument("--minutes", type=float, default=None, help="stop after this wall time (override fit.max_minutes)")
-    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    p.add_argument("--iterations", type=number(int, 1), default=None, help="override fit.iterations (≥ 1)")
+    p.add_argument("--minutes", type=number(float, 0, low_open=True), default=None, help="stop after this wall time (> 0; override fit.max_minutes)")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt (a fit of the same dataset)")
+    group.add_argument("--overwrite", action="store_true", help="replace an earlier fit in OUT (kept until the new one is done)")
     p.set_defaults(handler=_fit)
 
 
@@ -82,7 +86,7 @@ def _prepare(args, config) -> int:
 
     folder = prepare_capture(args.source, args.out, config.prepare, masks=args.masks, key=args.key, frames=args.frames,
                              sam2_checkpoint=args.sam2_checkpoint, sam2_box=args.sam2_box, sam2_config=args.sam2_config,
-                             overwrite=args.overwrite)  # fmt: skip
+                             overwrite=args.overwrite, capture=config.capture)  # fmt: skip
     report = json.loads((folder / "prepare.json").read_text())
     sfm = report["sfm"]
     line = f"wrote {folder}: {sfm['registered']} of {sfm['total']} frames posed"
@@ -129,6 +133,9 @@ def _print_build(result: dict) -> None:
     print(f"wrote {result['garment']}: {mesh['vertices']} vertices, {mesh['triangles']} triangles (min angle "
           f"{mesh['min_angle_deg']:.1f}°), {result['gaussians']} Gaussians, held-out PSNR {result['psnr_heldout']:.2f} dB, "
           f"{result['minutes']:.1f} min")  # fmt: skip
+    reused = [name for name, stage in result.get("stages", {}).items() if stage.get("skipped")]
+    if reused:
+        print(f"  reused the finished stages {', '.join(reused)} (same dataset, kind and settings)")
 
 
 def _build(args, config) -> int:
@@ -154,7 +161,7 @@ def _fit(args, config) -> int:
     if args.minutes is not None:
         fit_config.max_minutes = args.minutes
     result = fit(args.data, args.out, fit_config, capture=config.capture, render=config.render, device=args.device,
-                 resume=args.resume)  # fmt: skip
+                 resume=args.resume, overwrite=args.overwrite)  # fmt: skip
     print(f"{result['iterations']} iterations in {result['minutes']:.1f} min: held-out PSNR {result['psnr_heldout']:.2f} dB, "
           f"SSIM {result['ssim_heldout']:.4f}, {result['gaussians']} Gaussians -> {args.out}")  # fmt: skip
     return 0

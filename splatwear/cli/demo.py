@@ -6,8 +6,10 @@ import statistics
 import time
 from pathlib import Path
 
-from splatwear.cli.options import parse_garments, parse_resolution
+from splatwear.cli.options import number
 from splatwear.errors import SplatwearError
+from splatwear.outputs import atomic_file, check_output_file
+from splatwear.parsing import parse_garments, parse_resolution
 
 __all__ = ["register", "run_demo"]
 
@@ -26,10 +28,11 @@ def register(subparsers, common) -> None:
     parser.add_argument("--garments", default=None, help="comma-separated garments, inner → outer: sample names or .garment paths (default: singlet,bad_books,fur_vest)")
     parser.add_argument("--motion", default=None, help="built-in clip or motion file; join clips with '+' (default: walk+arm_raise)")
     parser.add_argument("--joint-map", default=None, metavar="FILE.json", help="BVH only: JSON file of role → joint name, for joints not recognised by name (e.g. {\"thigh.L\": \"Bone_07\"})")
-    parser.add_argument("--frames", type=int, default=None, help="rendered video frames (default: one pass of the motion)")
+    parser.add_argument("--frames", type=number(int, 1), default=None, help="rendered video frames (default: one pass of the motion)")
     parser.add_argument("--resolution", default=None, metavar="WxH", help="video size in pixels (default: 512x512)")
     parser.add_argument("--method", default=None, choices=["ours", "ours_paper", "naive", "single_view_visible", "single_view_processed", "levelset_inside", "levelset_exact"], help="layer method of demo.mp4 (default: ours)")
     parser.add_argument("--out", default="splatwear-demo", help="output folder (default: splatwear-demo)")
+    parser.add_argument("--overwrite", action="store_true", help="replace the files of an earlier demo in --out")
     parser.add_argument("--scale", default=None, choices=["cpu", "paper"], help="Gaussian counts: cpu (default) or paper (slow to build on a CPU)")
     parser.add_argument("--wardrobe", action="append", default=[], metavar="DIR", help="also let --garments name every *.garment directory in DIR by its stem (repeatable)")
     parser.set_defaults(handler=_demo)
@@ -40,8 +43,9 @@ def _median(values) -> float:
 
 
 def run_demo(config, device: str, out: Path, garments, motion: str, frames: int | None, width: int, height: int,
-             method: str = "ours", progress_bar: bool | None = None) -> dict:  # fmt: skip
-    """Run the demo and write :data:`OUTPUTS` into ``out``; returns the summary numbers."""
+             method: str = "ours", progress_bar: bool | None = None, overwrite: bool = False) -> dict:  # fmt: skip
+    """Run the demo and write :data:`OUTPUTS` into ``out`` (each refused when it exists unless
+    ``overwrite``, and written beside its name until the demo is done); returns the summary numbers."""
     from splatwear.core import torch_threads  # torch: imported when the command runs
 
     import imageio.v2 as imageio
@@ -56,7 +60,9 @@ def run_demo(config, device: str, out: Path, garments, motion: str, frames: int 
     if sc.render_every < 1:
         raise SplatwearError(f"session.render_every must be ≥ 1, got {sc.render_every}")
     if out.exists() and not out.is_dir():
-        raise SplatwearError(f"--out {out}: exists and is not a folder")
+        raise SplatwearError(f"--out {out} is a file: give a folder")
+    for name in OUTPUTS:
+        check_output_file(out / name, overwrite)
     start = time.perf_counter()
     body = Body(config.body, device="cpu")
     clip = session_clip(motion, body, config.motion, 1.0 / config.sim.dt, sc.transition_seconds)
@@ -65,17 +71,14 @@ def run_demo(config, device: str, out: Path, garments, motion: str, frames: int 
     steps_per_pass = clip.num_frames
     frames = frames or max(1, -(-steps_per_pass // sc.render_every))
     setup_s = time.perf_counter() - start
-    out.mkdir(parents=True, exist_ok=True)
-    existing = [name for name in OUTPUTS if (out / name).exists()]
-    if existing:
-        print(f"replacing {', '.join(existing)} in {out}/")
     compare_methods = ("naive", "ours")
     shown = list(dict.fromkeys([method, *compare_methods]))
     stats = {m: {k: [] for k in STAGES} | {"drawn": []} for m in shown}
     contact_every = max(1, frames // max(1, sc.contact_frames))
     contact, captions = [], []
     loop_start = time.perf_counter()
-    with torch_threads(sc.torch_threads), VideoWriter(out / "demo.mp4", sc.video_fps) as demo_video, VideoWriter(out / "compare.mp4", sc.video_fps) as compare_video:
+    with (torch_threads(sc.torch_threads), atomic_file(out / "demo.mp4") as demo_path, atomic_file(out / "compare.mp4") as compare_path,
+          VideoWriter(demo_path, sc.video_fps) as demo_video, VideoWriter(compare_path, sc.video_fps) as compare_video):  # fmt: skip
         for index in progress(range(frames), desc="demo", enabled=progress_bar):
             for _ in range(sc.render_every - 1):
                 session.step(render=False)
@@ -93,7 +96,8 @@ def run_demo(config, device: str, out: Path, garments, motion: str, frames: int 
                 contact.append(images[method])
                 captions.append(f"{method}  t = {(index + 1) * sc.render_every * config.sim.dt:.2f} s")
     loop_s = time.perf_counter() - loop_start
-    imageio.imwrite(out / "contact.png", contact_sheet(contact, columns=4, captions=captions))
+    with atomic_file(out / "contact.png") as tmp:
+        imageio.imwrite(tmp, contact_sheet(contact, columns=4, captions=captions))
     summary = {
         "frames": frames,
         "simulation_steps": frames * sc.render_every,
@@ -154,6 +158,7 @@ def _demo(args, config) -> int:
     summary = run_demo(
         config, args.device, Path(args.out), garments, args.motion or sc.demo_motion,
         args.frames if args.frames is not None else (sc.demo_frames or None), width, height, args.method or config.layers.method,
+        overwrite=args.overwrite,
     )  # fmt: skip
     _print_summary(summary)
     return 0

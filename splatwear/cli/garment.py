@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from splatwear.cli.options import number
+from splatwear.outputs import atomic_file, check_output_file, check_output_folder
+
 __all__ = ["register"]
 
 
@@ -24,11 +27,11 @@ def register(subparsers, common) -> None:
     p.add_argument("--motif", default="", choices=["", "text", "birds"], help="print patterns: text or birds")
     p.add_argument("--text", default="", help="text of a text print")
     p.add_argument("--color", action="append", default=[], metavar="R,G,B", help="pattern colour in [0,1] (repeat for 2nd/3rd)")
-    p.add_argument("--period", type=float, default=0.06, help="pattern length scale in metres")
-    p.add_argument("--looseness", type=float, default=None, help="metres from the skin (default: per kind, see config)")
-    p.add_argument("--gaussians", type=int, default=None, help="number of Gaussians (default: by --scale)")
+    p.add_argument("--period", type=number(float, 0, low_open=True), default=0.06, help="pattern length scale in metres (> 0)")
+    p.add_argument("--looseness", type=number(float, 0.0, 0.2), default=None, help="metres from the skin, 0–0.2 (default: per kind, see config)")
+    p.add_argument("--gaussians", type=number(int, 1), default=None, help="number of Gaussians (default: by --scale)")
     p.add_argument("--scale", choices=["cpu", "paper"], default="cpu", help="default Gaussian count: garment.gaussians_per_garment_cpu or _paper")
-    p.add_argument("--vertices", type=int, default=None, help="target simulation-mesh vertices (default: garment.target_vertices)")
+    p.add_argument("--vertices", type=number(int, 1), default=None, help="target simulation-mesh vertices (default: garment.target_vertices)")
     p.add_argument("--fur", action="store_true", help="spread the Gaussians off the surface (fur)")
     p.add_argument("--name", default=None)
     p.add_argument("--seed", type=int, default=0)
@@ -50,27 +53,29 @@ def register(subparsers, common) -> None:
     p.add_argument("--object", default=None, metavar="NAME", help="import only this object of a file holding several (default: merge all)")
     p.add_argument("--fit-scale", action="store_true", help="scale the garment uniformly to the avatar's girth (else a misfit is an error)")
     p.add_argument("--color", default=None, metavar="R,G,B", help="colour in [0,1] for a mesh without texture or vertex colours")
-    p.add_argument("--gaussians", type=int, default=None, help="number of Gaussians (default: by --scale)")
+    p.add_argument("--gaussians", type=number(int, 1), default=None, help="number of Gaussians (default: by --scale)")
     p.add_argument("--scale", choices=["cpu", "paper"], default="cpu", help="default Gaussian count: garment.gaussians_per_garment_cpu or _paper")
-    p.add_argument("--vertices", type=int, default=None, help="target simulation-mesh vertices, 1000–2500 (default: garment.target_vertices)")
+    p.add_argument("--vertices", type=number(int, 1), default=None, help="target simulation-mesh vertices, 1000–2500 (default: garment.target_vertices)")
     p.add_argument("--name", default=None, help="garment name (default: the file's stem)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--preview", default=None, metavar="PNG", help="also write a turntable of the garment on the avatar")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing garment asset")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing garment asset (and --preview file)")
     p.set_defaults(handler=_import)
 
     p = inner.add_parser("show", parents=[common], help="render a turntable strip of a garment on the body")
     p.add_argument("garment", nargs="+", help=".garment directories or sample names, inner to outer")
     p.add_argument("--out", required=True, help="output PNG")
-    p.add_argument("--size", type=int, default=320, help="pixels per view")
-    p.add_argument("--views", type=int, default=6, help="turntable angles")
+    p.add_argument("--size", type=number(int, 16, 4096), default=320, help="pixels per view (16–4096)")
+    p.add_argument("--views", type=number(int, 1, 64), default=6, help="turntable angles (1–64)")
     p.add_argument("--no-body", action="store_true", help="the garment(s) alone")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(handler=_show)
 
     p = subparsers.add_parser("export", parents=[common], help="export garment Gaussians as one 3DGS PLY (world space)")
     p.add_argument("garment", nargs="+", help=".garment directories or sample names")
     p.add_argument("--out", required=True, help="output .ply")
     p.add_argument("--with-body", action="store_true", help="include the avatar's Gaussians")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(handler=_export)
 
 
@@ -128,6 +133,7 @@ def _make(args, config) -> int:
     from splatwear.garment import save_garment, make_garment, Pattern
 
     pattern = Pattern(args.pattern, _parse_colours(args.color), period=args.period, motif=args.motif, text=args.text)
+    check_output_folder(_garment_path(args.out), "garment", args.overwrite)
     body = Body(config.body)
     count = args.gaussians or (config.garment.gaussians_per_garment_paper if args.scale == "paper" else config.garment.gaussians_per_garment_cpu)
     garment = make_garment(
@@ -141,18 +147,13 @@ def _make(args, config) -> int:
 
 
 def _import(args, config) -> int:
-    from pathlib import Path
-
     from splatwear.body import Body
     from splatwear.garment import save_garment, import_garment
 
-    out = Path(args.out)
-    if out.suffix != ".garment":
-        out = out.with_name(out.name + ".garment")
-    if out.exists() and not args.overwrite:  # before the work, not after it
-        from splatwear.errors import SplatwearError
-
-        raise SplatwearError(f"{out} already exists (pass --overwrite to replace it)")
+    out = check_output_folder(_garment_path(args.out), "garment", args.overwrite, [args.mesh, args.texture])
+    preview = None
+    if args.preview:
+        preview = check_output_file(args.preview, args.overwrite, [args.mesh, args.texture, out], "--preview", (".png",))
     colour = _parse_colours([args.color])[0] if args.color else None
     count = args.gaussians or (config.garment.gaussians_per_garment_paper if args.scale == "paper" else config.garment.gaussians_per_garment_cpu)
     body = Body(config.body)
@@ -165,8 +166,8 @@ def _import(args, config) -> int:
         print(line)
     path = save_garment(garment, out, overwrite=args.overwrite)
     print(f"wrote {path}: {len(garment.vertices)} vertices, {len(garment.triangles)} triangles, {len(garment.gaussians)} Gaussians ({garment.kind}, {garment.layer_hint} layer)")
-    if args.preview:
-        _turntable([garment], config, Path(args.preview), size=320, views=6, with_body=True, body=body)
+    if preview is not None:
+        _turntable([garment], config, preview, size=320, views=6, with_body=True, body=body)
     return 0
 
 
@@ -184,9 +185,16 @@ def _turntable(garments, config, out, size: int, views: int, with_body: bool, bo
         body_set, _ = body_gaussians(body or Body(config.body), "cpu", config.garment, config.body)
     angles = [360.0 * i / views for i in range(views)]
     image = preview_strip([g.gaussians for g in garments], body_set, angles, size)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(image).save(out)
+    with atomic_file(out) as tmp:
+        Image.fromarray(image).save(tmp, format="PNG")
     print(f"wrote {out} ({image.shape[1]}×{image.shape[0]})")
+
+
+def _garment_path(out: str):
+    from pathlib import Path
+
+    out = Path(out)
+    return out if out.suffix == ".garment" else out.with_name(out.name + ".garment")
 
 
 def _garments(names, config):
@@ -196,17 +204,15 @@ def _garments(names, config):
 
 
 def _show(args, config) -> int:
-    from pathlib import Path
-
-    _turntable(_garments(args.garment, config), config, Path(args.out), args.size, args.views, not args.no_body)
+    out = check_output_file(args.out, args.overwrite, args.garment, suffixes=(".png",))
+    _turntable(_garments(args.garment, config), config, out, args.size, args.views, not args.no_body)
     return 0
 
 
 def _export(args, config) -> int:
-    from pathlib import Path
-
     from splatwear.splat import GaussianSet, write_ply
 
+    out = check_output_file(args.out, args.overwrite, args.garment, suffixes=(".ply",))
     garments = _garments(args.garment, config)
     sets = [g.gaussians for g in garments]
     if args.with_body:
@@ -214,9 +220,8 @@ def _export(args, config) -> int:
         from splatwear.garment import body_gaussians
 
         sets.insert(0, body_gaussians(Body(config.body), "cpu", config.garment, config.body)[0])
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     gaussians = GaussianSet.cat(sets)
-    write_ply(out, gaussians, comment="splatwear export: " + ", ".join(g.name for g in garments))
+    with atomic_file(out) as tmp:
+        write_ply(tmp, gaussians, comment="splatwear export: " + ", ".join(g.name for g in garments))
     print(f"wrote {out}: {len(gaussians)} Gaussians")
     return 0

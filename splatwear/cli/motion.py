@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from splatwear.cli.options import number
+
 __all__ = ["register"]
 
 
@@ -19,7 +21,8 @@ def register(subparsers, common) -> None:
     )
     show.add_argument("clip", metavar="CLIP", help="built-in clip name (see `splatwear motion list`) or motion file")
     show.add_argument("--out", required=True, metavar="FILE.png", help="picture to write")
-    show.add_argument("--frames", type=int, default=None, help="number of frames shown (default: motion.show_frames)")
+    show.add_argument("--frames", type=number(int, 1, 64), default=None, help="number of frames shown, 1–64 (default: motion.show_frames)")
+    show.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     show.add_argument("--joint-map", default=None, metavar="FILE.json", help="BVH only: JSON file of role → joint name, for joints not recognised by name (e.g. {\"thigh.L\": \"Bone_07\"})")
     show.set_defaults(handler=_show)
 
@@ -46,10 +49,15 @@ def _show(args, config) -> int:
     from splatwear.motion.library import check_clip_name, load_clip
     from splatwear.motion.render import render_strip
 
+    from pathlib import Path
+
+    from splatwear.outputs import check_output_file
+
     check_clip_name(args.clip)
+    out = check_output_file(args.out, args.overwrite, [args.clip] if Path(args.clip).exists() else [], suffixes=(".png",))
     count = args.frames if args.frames is not None else config.motion.show_frames
     if count < 1:
-        raise SplatwearError(f"--frames must be at least 1, got {count}")
+        raise SplatwearError(f"motion.show_frames must be at least 1, got {count}")
     body = Body(config.body, device=args.device)
     clip = load_clip(args.clip, body, fps=1.0 / config.sim.dt, joint_map=args.joint_map or config.motion.joint_map).resample(1.0 / config.sim.dt)
     span = clip.num_frames if clip.loop else max(clip.num_frames - 1, 1)
@@ -58,7 +66,7 @@ def _show(args, config) -> int:
     pose = body.pose(rotations[index], translation[index])
     labels = [f"{clip.name} t={i / clip.fps:.2f}s" for i in index]
     path = render_strip(
-        pose.vertices.cpu().numpy(), body.triangles.cpu().numpy(), pose.triangle_normals.cpu().numpy(), args.out, labels
+        pose.vertices.cpu().numpy(), body.triangles.cpu().numpy(), pose.triangle_normals.cpu().numpy(), out, labels
     )
     print(f"wrote {path} ({len(index)} frames of {clip.name!r}, {clip.num_frames} frames at {clip.fps:g} Hz)")
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from splatwear.cli.options import number
 from splatwear.errors import SplatwearError
 
 __all__ = ["register", "wardrobe_items", "build_viewer"]
@@ -19,12 +20,12 @@ def register(subparsers, common) -> None:
         "and streamed to the browser. Listens on 127.0.0.1 unless --host says otherwise. Ctrl-C stops it.",
     )
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on (default: 127.0.0.1, this machine only)")
-    parser.add_argument("--port", type=int, default=8080, help="port (default: 8080)")
+    parser.add_argument("--port", type=number(int, 1, 65535), default=8080, help="port (default: 8080)")
     parser.add_argument("--garments", default=None, help="starting outfit, comma-separated, inner → outer (default: singlet,bad_books,fur_vest)")
     parser.add_argument("--motion", default=None, help="starting clip; join clips with '+' (default: walk+arm_raise)")
     parser.add_argument("--wardrobe", action="append", default=[], metavar="DIR", help="also offer every *.garment directory in DIR (repeatable)")
     parser.add_argument("--out", default="splatwear-view", help="folder for snapshots and recordings (default: splatwear-view)")
-    parser.add_argument("--resolution", type=int, default=None, metavar="PX", help="longer image side when the camera is still (default: 512)")
+    parser.add_argument("--resolution", type=number(int, 16, 4096), default=None, metavar="PX", help="longer image side when the camera is still (default: 512)")
     parser.add_argument("--paused", action="store_true", help="start with the motion paused")
     parser.add_argument("--scale", default=None, choices=["cpu", "paper"], help="Gaussian counts of the sample wardrobe (default: cpu)")
     parser.set_defaults(handler=_view)
@@ -54,7 +55,7 @@ def build_viewer(args, config):
     """The Viewer for parsed ``args`` (not started)."""
     from splatwear.app import ViewerSettings, Viewer
     from splatwear.body import Body
-    from splatwear.cli.options import parse_garments
+    from splatwear.parsing import parse_garments
     from splatwear.tryon import session_clip, Session
 
     if args.scale:

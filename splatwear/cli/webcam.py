@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from splatwear.cli.options import number
 from splatwear.errors import SplatwearError
+from splatwear.outputs import check_output_file
 
 __all__ = ["register"]
 
@@ -19,31 +21,25 @@ def register(subparsers, common) -> None:
         "pip install 'splatwear[webcam]'. Settings: the [webcam] table (splatwear/config.py).",
     )
     source = parser.add_mutually_exclusive_group()
-    source.add_argument("--camera", type=int, default=None, metavar="N", help="webcam index for cv2.VideoCapture (default 0 when no --video)")
+    source.add_argument("--camera", type=number(int, 0), default=None, metavar="N", help="webcam index for cv2.VideoCapture (default 0 when no --video)")
     source.add_argument("--video", default=None, metavar="FILE", help="a video file instead of a webcam")
     parser.add_argument("--garments", default=None, help="comma-separated garments, inner → outer (default: webcam.garments = bad_books)")
     parser.add_argument("--out", default=None, metavar="FILE.mp4", help="write the composited video here")
     parser.add_argument("--debug-out", default=None, metavar="FILE.mp4", help="write the side-by-side debug view (frame | landmarks + avatar | composite)")
     parser.add_argument("--overwrite", action="store_true", help="replace existing --out/--debug-out files")
     parser.add_argument("--view", action="store_true", help="stream the composite to the viser viewer (http://127.0.0.1:8080)")
-    parser.add_argument("--port", type=int, default=8080, help="viewer port (default 8080)")
+    parser.add_argument("--port", type=number(int, 1, 65535), default=8080, help="viewer port (default 8080)")
     parser.add_argument("--offline", action="store_true", help="video files: process every frame as fast as possible (default: play in real time, dropping frames)")
-    parser.add_argument("--frames", type=int, default=0, help="stop after this many input frames (default: all)")
-    parser.add_argument("--height", type=float, default=None, help="the person's height in m (default: from the tracked limb lengths)")
-    parser.add_argument("--fov", type=float, default=None, help="the camera's vertical field of view in degrees (default: webcam.fov_y_deg = 55)")
+    parser.add_argument("--frames", type=number(int, 0), default=0, help="stop after this many input frames (default 0: all)")
+    parser.add_argument("--height", type=number(float, 0.5, 2.5), default=None, help="the person's height in m, 0.5–2.5 (default: from the tracked limb lengths)")
+    parser.add_argument("--fov", type=number(float, 10.0, 150.0), default=None, help="the camera's vertical field of view in degrees, 10–150 (default: webcam.fov_y_deg = 55)")
     parser.set_defaults(handler=_webcam)
 
 
-def _output(path, overwrite: bool) -> Path | None:
+def _output(path, overwrite: bool, option: str, video) -> Path | None:
     if path is None:
         return None
-    path = Path(path)
-    if path.suffix.lower() != ".mp4":
-        raise SplatwearError(f"{path}: the output must be an .mp4 file")
-    if path.exists() and not overwrite:
-        raise SplatwearError(f"{path} exists: pass --overwrite to replace it, or choose another name")
-    if path.is_dir():
-        raise SplatwearError(f"{path} is a folder")
+    path = check_output_file(path, overwrite, [video] if video else [], option, (".mp4",))
     path.parent.mkdir(parents=True, exist_ok=True)
     return path
 
@@ -53,7 +49,8 @@ def _webcam(args, config) -> int:
 
     require_webcam_extra()  # first: a missing extra is a one-line error, before anything is built
     from splatwear.body import Body
-    from splatwear.cli.options import parse_garments
+    from splatwear.parsing import parse_garments
+    from splatwear.console import quiet_native_output
     from splatwear.core import torch_threads
     from splatwear.webcam.capture import FrameSource
     from splatwear.webcam.live import WebcamTryOn
@@ -61,16 +58,10 @@ def _webcam(args, config) -> int:
 
     wc = config.webcam
     if args.fov is not None:
-        if not 10.0 <= args.fov <= 150.0:
-            raise SplatwearError(f"--fov must lie in 10…150 degrees, got {args.fov}")
         wc.fov_y_deg = args.fov
     if args.height is not None:
-        if not 0.5 <= args.height <= 2.5:
-            raise SplatwearError(f"--height must lie in 0.5…2.5 m, got {args.height}")
         wc.height = args.height
-    if args.frames < 0:
-        raise SplatwearError(f"--frames must be ≥ 0, got {args.frames}")
-    out, debug_out = _output(args.out, args.overwrite), _output(args.debug_out, args.overwrite)
+    out, debug_out = _output(args.out, args.overwrite, "--out", args.video), _output(args.debug_out, args.overwrite, "--debug-out", args.video)
     if out is not None and debug_out is not None and out.resolve() == debug_out.resolve():
         raise SplatwearError("--out and --debug-out name the same file")
     garments = parse_garments(args.garments if args.garments is not None else wc.garments)
@@ -86,9 +77,10 @@ def _webcam(args, config) -> int:
         print(f"viewer: http://127.0.0.1:{args.port}")
     try:
         body = Body(config.body)
-        tryon = WebcamTryOn(body, garments, config, args.device, (source.width, source.height))
-        with torch_threads(config.session.torch_threads):
-            stats = run_webcam(tryon, source, tryon.config, out, debug_out, viewer)
+        with quiet_native_output():  # MediaPipe/TF Lite, OpenCV and FFmpeg log natively while the session runs
+            tryon = WebcamTryOn(body, garments, config, args.device, (source.width, source.height))
+            with torch_threads(config.session.torch_threads):
+                stats = run_webcam(tryon, source, tryon.config, out, debug_out, viewer)
     finally:
         if viewer is not None:
             viewer.close()

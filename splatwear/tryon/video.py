@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from splatwear.console import verbose
 from splatwear.errors import SplatwearError
 
 __all__ = ["VideoWriter", "side_by_side", "contact_sheet", "label_image"]
@@ -25,7 +26,9 @@ class VideoWriter:
         if fps <= 0:
             raise SplatwearError(f"video fps must be > 0, got {fps}")
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._writer = imageio.get_writer(str(self.path), fps=fps, codec="libx264", quality=quality, macro_block_size=1, pixelformat="yuv420p")
+        level = "warning" if verbose() else "error"  # ffmpeg writes to the terminal itself: its warnings only with --verbose
+        self._writer = imageio.get_writer(str(self.path), fps=fps, codec="libx264", quality=quality, macro_block_size=1, pixelformat="yuv420p",
+                                          ffmpeg_log_level=level)  # fmt: skip
         self.frames = 0
 
     def write(self, frame: np.ndarray) -> None:

@@ -11,15 +11,6 @@ import torch
 from splatwear.errors import SplatwearError
 
 
-@pytest.fixture(scope="module")
-def tiny_garment_paths(tiny_scene, tmp_path_factory):
-    from splatwear.garment import save_garment
-
-    _, garments, _ = tiny_scene
-    root = tmp_path_factory.mktemp("garments")
-    return [str(save_garment(garments[n], root / f"{n}.garment")) for n in ("singlet", "bad_books")]
-
-
 def test_demo_command_writes_its_three_files(tiny_garment_paths, tmp_path, monkeypatch, capsys):
     import imageio.v2 as imageio
 
@@ -48,7 +39,7 @@ def test_demo_command_writes_its_three_files(tiny_garment_paths, tmp_path, monke
 
 def test_demo_rejects_bad_options(tmp_path):
     from splatwear.cli import main
-    from splatwear.cli.options import parse_garments, parse_resolution
+    from splatwear.parsing import parse_garments, parse_resolution
 
     assert parse_resolution("320x240") == (320, 240)
     with pytest.raises(SplatwearError, match="expected WxH"):
