@@ -231,6 +231,7 @@ class ImportConfig:
     looseness_dress: float = 0.012  # m kept from the skin by kinds the procedural generator lacks (as a tee)
     looseness_coat: float = 0.032  # (as a hoodie)
     min_piece_fraction: float = 0.01  # loose pieces under this fraction of the area are dropped
+    max_source_triangles: int = 250_000  # larger meshes are refused up front (decimate them): more triangles than the paper scale's Gaussians add no detail
     min_sim_vertices: int = 1000
     max_sim_vertices: int = 2500
     min_angle_deg: float = 10.0  # simulation-mesh quality target (reported when missed)
@@ -243,6 +244,8 @@ class CaptureConfig:
 
     holdout_every: int = 8  # every n-th view (0, n, 2n, ...) is held out for evaluation; 0: none
     downscale: float = 1.0  # images (and intrinsics) shrunk by this factor on load
+    min_mask_coverage: float = 0.001  # a mask marking less than this fraction of its view as garment is empty
+    max_empty_masks: float = 0.5  # a capture whose masks are empty in more than this fraction of the views is refused
 
 
 @dataclass

@@ -2,8 +2,11 @@
 ``.garment`` (the paper's dual reconstruction, §3.2, with its manual cleanup automated).
 
 Stages, each writing its result into the work folder (default ``NAME.capture/`` beside the
-output) and a JSON marker last, so a stage whose marker exists is skipped when the build is run
-again (a fit #1 that stopped midway resumes from its checkpoint):
+output, marked as a splatwear ``capture work`` folder) and a JSON record last. Each record holds
+the stage's key: a digest of the dataset's content, the kind, the placement options and the
+settings the stage reads, chained through the stages before it (:func:`stage_keys`). A stage
+whose record holds the current key is skipped when the build runs again (a fit #1 that stopped
+midway resumes from its checkpoint); a changed input re-runs that stage and all after it:
 
 1. ``fit1/``: 3DGS fit (:func:`~splatwear.capture.trainer.fit`) with the scale regularisers, on
    black, with the masks;
@@ -19,21 +22,23 @@ again (a fit #1 that stopped midway resumes from its checkpoint):
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
-import os
-import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from splatwear.capture.dataset import PosedImages, View, load_dataset
-from splatwear.capture.images import publish
+from splatwear.capture.dataset import PosedImages, View, check_masks, load_dataset
 from splatwear.config import Config
 from splatwear.errors import InputError, SplatwearError
+from splatwear.outputs import (MARKER, atomic_file, check_not_input, check_output_folder, is_ours, mark, read_marker, remove_ours,
+                               settings_digest)  # fmt: skip
+from splatwear.progress import stage_line
 
-__all__ = ["build_garment", "STAGES", "work_folder"]
+__all__ = ["build_garment", "STAGES", "work_folder", "stage_keys", "check_placement", "check_build", "work_in"]
 
 STAGES = ("fit1", "world", "template", "fit2", "garment")
 
@@ -45,10 +50,8 @@ def work_folder(out: str | Path) -> Path:
 
 
 def _write_json(path: Path, data: dict) -> None:
-    handle, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=path.parent)
-    with os.fdopen(handle, "w") as fh:
-        json.dump(data, fh, indent=1, default=float)
-    publish(tmp, path)
+    with atomic_file(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=1, default=float))
 
 
 def _read_json(path: Path) -> dict:
@@ -56,32 +59,118 @@ def _read_json(path: Path) -> dict:
 
 
 class _Stages:
-    """One progress display over the stages; records each stage's wall and process-CPU minutes
-    (CPU: what the build costs on a machine that others share)."""
+    """One progress display over the stages (a bar on a terminal, one line per stage otherwise,
+    see :mod:`splatwear.progress`); records each stage's wall and process-CPU minutes (CPU:
+    what the build costs on a machine that others share)."""
 
     def __init__(self, show_progress: bool | None):
         import sys
 
         from tqdm.auto import tqdm
 
+        self.lines = show_progress is None and not sys.stderr.isatty()
         enabled = sys.stderr.isatty() if show_progress is None else show_progress
-        self.bar = tqdm(total=len(STAGES), desc="capture build", disable=not enabled, dynamic_ncols=True, position=0)
-        self.show = enabled
+        self.bar = tqdm(total=len(STAGES), desc="capture build", disable=not enabled or self.lines, dynamic_ncols=True, position=0)
+        self.show = None if self.lines else enabled
+        self.index = 0
 
     def start(self, name: str) -> float:
         self.bar.set_postfix_str(name)
+        self.index += 1
+        self.name = name
+        if self.lines:
+            stage_line(f"capture build [{self.index}/{len(STAGES)}] {name}")
         self._cpu_start = time.process_time()
-        return time.perf_counter()
+        self._t0 = time.perf_counter()
+        return self._t0
 
     def cpu_minutes(self) -> float:
         """Process CPU minutes since the last :meth:`start`."""
         return (time.process_time() - self._cpu_start) / 60
 
-    def done(self) -> None:
+    def done(self, skipped: bool = False) -> None:
         self.bar.update(1)
+        if self.lines:
+            what = "skipped: done before with the same inputs" if skipped else f"done in {time.perf_counter() - self._t0:.0f} s"
+            stage_line(f"capture build [{self.index}/{len(STAGES)}] {self.name}: {what}")
 
     def close(self) -> None:
         self.bar.close()
+
+
+def stage_keys(dataset_digest: str, kind: str, height: float | None, transform, compare_unconditional: bool, config: Config) -> dict:
+    """Stage name → key: a digest of what the stage's result depends on, chained (each key
+    includes the one before it), so a changed input re-runs its stage and every later one."""
+    build = config.capture_build
+
+    def fields(prefix: str) -> dict:  # the capture_build settings of one stage (named by its prefix)
+        return {f.name: getattr(build, f.name) for f in dataclasses.fields(build) if f.name.startswith(prefix)}
+
+    fit1 = settings_digest("fit1", dataset_digest, config.fit, config.capture, fields("fit1_"))
+    world = settings_digest("world", fit1, kind, height, transform, fields("world_"), config.body, config.garment)
+    template = settings_digest("template", world, build, config.garment)  # the later stages: all of capture_build
+    fit2 = settings_digest("fit2", template, config.fit, config.render, compare_unconditional)
+    return {"fit1": fit1, "world": world, "template": template, "fit2": fit2}
+
+
+def _current(record: Path, key: str) -> bool:
+    """Whether the stage record ``record`` exists and holds ``key``."""
+    try:
+        return _read_json(record).get("key") == key
+    except (OSError, ValueError):
+        return False
+
+
+def check_placement(height: float | None, transform) -> None:
+    """The placement options, checked before any work (a bad value must not wait for fit #1)."""
+    from splatwear.capture.world import Similarity
+
+    if height is not None and transform is not None:
+        raise SplatwearError("give --height or --transform, not both")
+    if height is not None and not 0.05 <= height <= 3.0:
+        raise SplatwearError(f"--height {height}: the mannequin's height span must lie in 0.05…3 m")
+    if transform is not None:
+        Similarity.from_matrix(transform)
+
+
+def check_build(kind: str, out: str | Path, work: str | Path | None, height: float | None, transform, overwrite: bool,
+                sources: list) -> tuple[Path, Path]:  # fmt: skip
+    """Everything a build can check before any work: the kind, the placement options, ``out``
+    (a new or replaceable garment, see :mod:`splatwear.outputs`) and the work folder (new, or
+    one of splatwear's), both clear of ``sources``. Returns (out with ``.garment``, work folder)."""
+    from splatwear.capture.template import TEMPLATE_KINDS
+
+    if kind not in TEMPLATE_KINDS:
+        raise SplatwearError(f"--kind must be one of {', '.join(TEMPLATE_KINDS)}, got {kind!r}")
+    check_placement(height, transform)
+    out = Path(out)
+    if out.suffix != ".garment":
+        out = out.with_name(out.name + ".garment")
+    check_output_folder(out, "garment", overwrite, sources)
+    work = Path(work) if work is not None else work_folder(out)
+    if work.exists() and not work.is_dir():
+        raise SplatwearError(f"--work {work} is a file: give a folder")
+    check_not_input(work, [*sources, out], "--work", allow_inside=False)
+    if work.is_dir() and any(work.iterdir()) and not is_ours(work, "capture work"):
+        raise SplatwearError(f"--work {work} is not a splatwear capture work folder (no {MARKER} of one in it): "
+                             "refusing to write there; choose another folder")  # fmt: skip
+    return out, work
+
+
+@contextmanager
+def work_in(work: Path):
+    """Create and mark the work folder ``work`` when needed; if the block fails before anything
+    was written into a folder it created, remove it again (no empty ``NAME.capture/`` left)."""
+    created = not work.exists()
+    work.mkdir(parents=True, exist_ok=True)
+    if not is_ours(work, "capture work"):
+        mark(work, "capture work")
+    try:
+        yield work
+    except BaseException:
+        if created and {p.name for p in work.iterdir()} <= {MARKER}:
+            remove_ours(work)
+        raise
 
 
 def _world_views(views: list[View], sim) -> list[View]:
@@ -104,65 +193,70 @@ def _train(trainer, iterations: int, desc: str, show: bool) -> None:
 
 def build_garment(data: str | Path, kind: str, out: str | Path, config: Config | None = None, work: str | Path | None = None,
                   name: str | None = None, height: float | None = None, transform=None, overwrite: bool = False,
-                  compare_unconditional: bool = False, device: str = "cpu", show_progress: bool | None = None) -> dict:  # fmt: skip
+                  compare_unconditional: bool = False, device: str = "cpu", show_progress: bool | None = None,
+                  inputs=None) -> dict:  # fmt: skip
     """Build ``out`` (``NAME.garment``) from the capture ``data`` (see the module docstring)
     and return its ``capture.json`` content. ``height`` (m) or ``transform`` (4×4) replace the
     automatic placement; ``compare_unconditional`` also trains fit #2 without conditional
-    rendering (same seeds and budget) for the comparison it reports."""
-    from splatwear.body import Body
-    from splatwear.capture.template import TEMPLATE_KINDS
-    from splatwear.garment.procedural import BodySurface
-
+    rendering (same seeds and budget) for the comparison it reports. Every option, ``out``
+    (refused when it exists unless ``overwrite``) and the work folder are checked before any
+    work; ``inputs``: the paths the outputs must keep clear of (default: ``data``; ``capture run``
+    names its video, its dataset being the work folder's own)."""
     config = config or Config()
-    if kind not in TEMPLATE_KINDS:
-        raise SplatwearError(f"--kind must be one of {', '.join(TEMPLATE_KINDS)}, got {kind!r}")
-    if height is not None and transform is not None:
-        raise SplatwearError("give --height or --transform, not both")
-    out = Path(out)
-    if out.suffix != ".garment":
-        out = out.with_name(out.name + ".garment")
-    work = Path(work) if work is not None else work_folder(out)
-    if (out / "capture.json").is_file() and not overwrite:
-        return _read_json(out / "capture.json")
-    if out.exists() and not overwrite:
-        raise SplatwearError(f"{out} already exists (pass --overwrite to replace it)")
-    work.mkdir(parents=True, exist_ok=True)
+    if not isinstance(data, PosedImages) and not Path(data).exists():
+        raise InputError(data, "dataset path does not exist")
+    sources = list(inputs) if inputs is not None else [] if isinstance(data, PosedImages) else [data]
+    out, work = check_build(kind, out, work, height, transform, overwrite, sources)
     stages = _Stages(show_progress)
     try:
-        dataset = data if isinstance(data, PosedImages) else load_dataset(data, config.capture)
-        if not all(v.mask is not None for v in dataset.views):
-            raise InputError(dataset.source or data, "capture build needs a mask for every view (the garment's pixels)")
-        body = Body(config.body)
-        surface = BodySurface(body)
-        report = {"kind": kind, "dataset": str(dataset.source or data), "work": str(work), "stages": {}}
-        report["stages"]["fit1"] = _stage_fit1(dataset, work, config, device, stages)
-        sim, report["stages"]["world"] = _stage_world(dataset, work, kind, config, surface, height, transform, stages)
-        mesh, report["stages"]["template"] = _stage_template(work, kind, config, surface, sim, stages)
-        gaussians, report["stages"]["fit2"] = _stage_fit2(dataset, work, config, surface, sim, mesh, compare_unconditional, device, stages)
-        report.update(_stage_garment(out, name or out.name.removesuffix(".garment"), kind, config, surface, body, mesh, gaussians,
-                                     report, overwrite, stages))  # fmt: skip
+        with work_in(work):
+            dataset = data if isinstance(data, PosedImages) else load_dataset(data, config.capture)
+            check_masks(dataset.views, config.capture, dataset.source or data)
+            keys = stage_keys(dataset.digest(), kind, height, transform, compare_unconditional, config)
+            return _run_stages(dataset, data, kind, out, work, name, height, transform, overwrite, compare_unconditional, device,
+                               config, keys, stages)  # fmt: skip
     finally:
         stages.close()
+
+
+def _run_stages(dataset, data, kind, out, work, name, height, transform, overwrite, compare_unconditional, device, config, keys,
+                stages) -> dict:  # fmt: skip
+    from splatwear.body import Body
+    from splatwear.garment.procedural import BodySurface
+
+    body = Body(config.body)
+    surface = BodySurface(body)
+    report = {"kind": kind, "dataset": str(dataset.source or data), "work": str(work), "keys": keys, "stages": {}}
+    report["stages"]["fit1"] = _stage_fit1(dataset, work, config, device, stages, keys["fit1"])
+    sim, report["stages"]["world"] = _stage_world(dataset, work, kind, config, surface, height, transform, stages, keys["world"])
+    mesh, report["stages"]["template"] = _stage_template(work, kind, config, surface, sim, stages, keys["template"])
+    gaussians, report["stages"]["fit2"] = _stage_fit2(dataset, work, config, surface, sim, mesh, compare_unconditional, device, stages,
+                                                      keys["fit2"])  # fmt: skip
+    report.update(_stage_garment(out, name or out.name.removesuffix(".garment"), kind, config, surface, body, mesh, gaussians,
+                                 report, overwrite, stages))  # fmt: skip
     return report
 
 
-def _stage_fit1(dataset: PosedImages, work: Path, config: Config, device: str, stages: _Stages) -> dict:
+def _stage_fit1(dataset: PosedImages, work: Path, config: Config, device: str, stages: _Stages, key: str) -> dict:
     from splatwear.capture.trainer import fit
 
     folder = work / "fit1"
     t0 = stages.start("fit #1")
-    if (folder / "fit.json").is_file():
-        stages.done()
+    if _current(folder / "fit.json", key):
+        stages.done(skipped=True)
         summary = _read_json(folder / "fit.json")
         summary.pop("curve", None)
         return summary | {"skipped": True, "stage_minutes": summary["minutes"], "stage_cpu_minutes": summary["cpu_minutes"]}
+    resume = (folder / "checkpoint.pt").is_file() and (read_marker(folder) or {}).get("key") == key
+    if folder.exists() and not resume:
+        remove_ours(folder)  # another dataset's or settings' fit
     fit_config = copy.deepcopy(config.fit)
     fit_config.iterations = config.capture_build.fit1_iterations
     fit_config.max_gaussians = config.capture_build.fit1_max_gaussians
     fit_config.init_hull_fraction = config.capture_build.fit1_hull_fraction
     fit_config.background, fit_config.use_masks = "black", True
-    summary = fit(dataset, folder, fit_config, capture=config.capture, device=device, resume=(folder / "checkpoint.pt").is_file(),
-                  show_progress=stages.show)  # fmt: skip
+    summary = fit(dataset, folder, fit_config, capture=config.capture, device=device, resume=resume, show_progress=stages.show,
+                  key=key)  # fmt: skip
     summary.pop("curve", None)
     stages.done()
     # the fit's own wall and CPU times span its resumes
@@ -176,16 +270,16 @@ def _fit1_gaussians(work: Path):
     return read_ply(work / "fit1" / "gaussians.ply")
 
 
-def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height, transform, stages: _Stages):
+def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height, transform, stages: _Stages, key: str):
     from splatwear.capture.trainer import inside_masks
     from splatwear.garment.importer import kind_material
     from splatwear.capture.world import Similarity, align_to_avatar
 
     path = work / "world.json"
     t0 = stages.start("into the avatar's world")
-    if path.is_file():
+    if _current(path, key):
         stored = _read_json(path)
-        stages.done()
+        stages.done(skipped=True)
         return Similarity.from_dict(stored["similarity"]), stored | {"skipped": True}
     if transform is not None:
         sim = Similarity.from_matrix(transform)
@@ -203,23 +297,23 @@ def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height
         sim, info = align_to_avatar(points.double().numpy(), cameras, surface, config.capture_build, height=height, on_garment=on_garment,
                                     garment_gap=looseness)  # fmt: skip
         info["source"] = source + (" + height" if height is not None else "")
-    stored = {"similarity": sim.to_dict(), "matrix": sim.matrix().tolist(), **info, "stage_minutes": (time.perf_counter() - t0) / 60,
+    stored = {"key": key, "similarity": sim.to_dict(), "matrix": sim.matrix().tolist(), **info, "stage_minutes": (time.perf_counter() - t0) / 60,
               "stage_cpu_minutes": stages.cpu_minutes()}  # fmt: skip
     _write_json(path, stored)
     stages.done()
     return sim, stored
 
 
-def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages: _Stages):
+def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages: _Stages, key: str):
     from splatwear.capture.cleanup import backdrop_coloured
     from splatwear.capture.template import fit_template, template_mesh
 
     t0 = stages.start("template mesh fit")
     mesh_path, info_path = work / "template.npz", work / "template.json"
-    if mesh_path.is_file() and info_path.is_file():
+    if mesh_path.is_file() and _current(info_path, key):
         with np.load(mesh_path) as m:
             mesh = (m["vertices"], m["triangles"])
-        stages.done()
+        stages.done(skipped=True)
         return mesh, _read_json(info_path) | {"skipped": True}
     g = _fit1_gaussians(work)
     black = backdrop_coloured(g, config.capture_build.cleanup_background_tolerance)
@@ -230,26 +324,25 @@ def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages:
     covariances = np.einsum("ij,njk,lk->nil", a, g.covariances().double().numpy(), a)
     v, f, info = fit_template(tv, tf, points, g.opacities.double().numpy(), config.capture_build, surface, covariances,
                               show_progress=stages.show)  # fmt: skip
-    handle, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=work)
-    os.close(handle)
-    np.savez(tmp, vertices=v, triangles=f, template_vertices=tv, template_triangles=tf)
-    publish(tmp, mesh_path)
-    info = {**info, "template_vertices": int(len(tv)), "backdrop_coloured_points": int(black.sum()), "stage_minutes": (time.perf_counter() - t0) / 60,
+    with atomic_file(mesh_path) as tmp:
+        np.savez(tmp, vertices=v, triangles=f, template_vertices=tv, template_triangles=tf)
+    info = {"key": key, **info, "template_vertices": int(len(tv)), "backdrop_coloured_points": int(black.sum()), "stage_minutes": (time.perf_counter() - t0) / 60,
             "stage_cpu_minutes": stages.cpu_minutes()}  # fmt: skip
     _write_json(info_path, info)
     stages.done()
     return (v, f), info
 
 
-def _stage_fit2(dataset, work: Path, config: Config, surface, sim, mesh, compare_unconditional: bool, device: str, stages: _Stages):
+def _stage_fit2(dataset, work: Path, config: Config, surface, sim, mesh, compare_unconditional: bool, device: str, stages: _Stages,
+                key: str):  # fmt: skip
     from splatwear.capture.conditional import ConditionalTrainer, fit2_config, scene_scores, seed_on_mesh
     from splatwear.capture.trainer import scene_extent
     from splatwear.splat import GaussianSet, read_ply, write_ply, num_sh_coeffs
 
     ply, info_path = work / "fit2.ply", work / "fit2.json"
     t0 = stages.start("fit #2 (conditional)")
-    if ply.is_file() and info_path.is_file():
-        stages.done()
+    if ply.is_file() and _current(info_path, key):
+        stages.done(skipped=True)
         return read_ply(ply), _read_json(info_path) | {"skipped": True}
     build = config.capture_build
     fit = fit2_config(config.fit, build)
@@ -268,7 +361,7 @@ def _stage_fit2(dataset, work: Path, config: Config, surface, sim, mesh, compare
     occluder = _occluder(surface)
     render = copy.deepcopy(config.render)
     render.background = (0.0, 0.0, 0.0)
-    info = {"seeds": len(seeds), "iterations": fit.iterations, "conditional": build.fit2_conditional}
+    info = {"key": key, "seeds": len(seeds), "iterations": fit.iterations, "conditional": build.fit2_conditional}
     runs = [("conditional" if build.fit2_conditional else "unconditional", build.fit2_conditional)]
     if compare_unconditional and build.fit2_conditional:
         runs.append(("unconditional", False))
@@ -318,20 +411,20 @@ def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, bod
     cpu_minutes = sum(float(s.get("stage_cpu_minutes", 0.0)) for s in report["stages"].values())
     meta = {"capture": {"dataset": report["dataset"], "world": report["stages"]["world"].get("matrix"), "cleanup": counts, "mesh": checks}}
     garment = Garment(name, kind, hint, vt, ft, kept, binding, material, "captured", meta)
-    path = save_garment(garment, out, overwrite=overwrite)
     strip = preview_strip([kept], body_gaussians(body, "cpu", config.garment, config.body)[0], size=config.capture_build.turntable_size)
-    handle, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".png", dir=path)
-    os.close(handle)
-    Image.fromarray(strip).save(tmp)
-    publish(tmp, path / "turntable.png")
-    minutes += (time.perf_counter() - t0) / 60
-    cpu_minutes += stages.cpu_minutes()
     fit2 = report["stages"]["fit2"]
-    summary = {"garment": str(path), "name": name, "layer_hint": hint, "material": material, "cleanup": counts, "mesh": checks,
+    summary = {"garment": str(out), "name": name, "layer_hint": hint, "material": material, "cleanup": counts, "mesh": checks,
                "gaussians": len(kept), "psnr_heldout": fit2.get("psnr_heldout"), "minutes": minutes,
                "cpu_minutes": cpu_minutes,
                "psnr_visible_conditional": fit2.get("psnr_visible_conditional"),
                "psnr_visible_unconditional": fit2.get("psnr_visible_unconditional")}  # fmt: skip
-    _write_json(path / "capture.json", {**report, **summary})
+
+    def extras(folder: Path) -> None:  # inside the asset before it is published: all or nothing
+        Image.fromarray(strip).save(folder / "turntable.png")
+        summary["minutes"] += (time.perf_counter() - t0) / 60
+        summary["cpu_minutes"] += stages.cpu_minutes()
+        (folder / "capture.json").write_text(json.dumps({**report, **summary}, indent=1, default=float))
+
+    summary["garment"] = str(save_garment(garment, out, overwrite=overwrite, extras=extras))
     stages.done()
     return summary

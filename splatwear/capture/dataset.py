@@ -9,14 +9,13 @@ held-out split (every n-th view). Format details and conventions: ``docs/capture
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
-import shutil
-import tempfile
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 import torch
@@ -24,7 +23,8 @@ import torch
 from splatwear.config import CaptureConfig
 from splatwear.core import Camera
 from splatwear.errors import InputError, SplatwearError
-from splatwear.capture.images import publish, read_image, resize_image, undistort_image, write_images
+from splatwear.capture.images import read_image, resize_image, undistort_image, write_images
+from splatwear.outputs import check_output_folder, discard_temp, mark, replace_folder, temp_folder
 
 __all__ = [
     "View",
@@ -35,6 +35,7 @@ __all__ = [
     "load_colmap",
     "load_splatwear_dataset",
     "save_dataset",
+    "check_masks",
     "DATASET_FORMAT",
     "COLMAP_MODELS",
 ]
@@ -91,12 +92,46 @@ class PosedImages:
         views = [_downscale_view(v, factor) for v in self.views]
         return PosedImages(views, self.points, self.point_colours, self.source, dict(self.metadata, downscale=factor))
 
+    def digest(self) -> str:
+        """A hex digest of what a fit learns from: every view's name, camera, image and mask
+        pixels, and the SfM points (not ``source`` or ``metadata``)."""
+        h = hashlib.blake2b(digest_size=16)
+        for v in self.views:
+            h.update(json.dumps([v.name, v.camera.to_dict()], sort_keys=True).encode())
+            for pixels in (v.image, v.mask):
+                if pixels is not None:
+                    h.update(str(tuple(pixels.shape)).encode())
+                    h.update(pixels.detach().cpu().contiguous().numpy().tobytes())
+        for points in (self.points, self.point_colours):
+            if points is not None:
+                h.update(points.detach().cpu().contiguous().numpy().tobytes())
+        return h.hexdigest()
+
 
 def _downscale_view(view: View, factor: float) -> View:
     cam = view.camera.scaled(1.0 / factor)
     image = resize_image(view.image, cam.width, cam.height)
     mask = None if view.mask is None else resize_image(view.mask[..., None], cam.width, cam.height)[..., 0]
     return View(view.name, image, cam, mask)
+
+
+def check_masks(views: list[View], config: CaptureConfig, source) -> dict[str, float]:
+    """Each view's mask coverage (fraction of its pixels ≥ 0.5), by view name. Raises
+    :class:`InputError` naming ``source`` when a view has no mask, or when more than
+    ``config.max_empty_masks`` of the masks are empty (coverage < ``config.min_mask_coverage``:
+    all-black masks, or a key that found no garment); a few empty ones are one note."""
+    missing = [v.name for v in views if v.mask is None]
+    if missing:
+        raise InputError(source, f"{len(missing)} of {len(views)} views have no mask (first: {missing[0]}); a garment capture needs one for every view")
+    coverage = {v.name: round(float((v.mask >= 0.5).float().mean()), 5) for v in views}
+    empty = [name for name, c in coverage.items() if c < config.min_mask_coverage]
+    if len(empty) > config.max_empty_masks * len(views):
+        what = "every mask is" if len(empty) == len(views) else f"{len(empty)} of {len(views)} masks are"
+        raise InputError(source, f"{what} empty (under {config.min_mask_coverage:.1%} garment pixels; first: {empty[0]}): "
+                                 "white in a mask marks the garment — check the masks or the key colours")  # fmt: skip
+    if empty:
+        warnings.warn(f"{source}: {len(empty)} of {len(views)} masks are empty (first: {empty[0]})", CaptureWarning, stacklevel=2)
+    return coverage
 
 
 # ---------------------------------------------------------------------- dispatch
@@ -387,18 +422,19 @@ def load_splatwear_dataset(folder: str | Path) -> PosedImages:
 
 
 def save_dataset(data: PosedImages | Iterable[View], folder: str | Path, metadata: dict | None = None, overwrite: bool = False,
-                 compress_level: int | None = None, threads: int = 1) -> Path:  # fmt: skip
-    """Write views (PNG images and masks, cameras, points) as our folder format. Written into a
-    temporary folder beside ``folder`` and renamed into place, so a reader never sees half a
-    dataset; an existing non-empty ``folder`` is an error unless ``overwrite``.
+                 compress_level: int | None = None, threads: int = 1, inputs: Iterable = (), key: str | None = None,
+                 extras: Callable[[Path], None] | None = None) -> Path:  # fmt: skip
+    """Write views (PNG images and masks, cameras, points) as our folder format, marked as a
+    splatwear ``dataset`` (``key``: what it was made from, see :mod:`splatwear.outputs`).
+    Written into a temporary folder beside ``folder`` and renamed into place, so a reader never
+    sees half a dataset. An existing non-empty ``folder`` is an error unless ``overwrite``, and
+    even then unless it is a splatwear dataset outside every path of ``inputs``.
     ``compress_level``: PNG zlib level (:func:`write_image`); ``threads``: images encoded in
-    parallel (the encoder releases the GIL)."""
-    folder = Path(folder)
-    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())) and not overwrite:
-        raise InputError(folder, "output folder exists and is not empty (pass overwrite to replace it)")
+    parallel (the encoder releases the GIL); ``extras(tmp)`` writes more files into the
+    temporary folder before it is published (all or nothing)."""
+    folder = check_output_folder(folder, "dataset", overwrite, inputs)
     dataset = data if isinstance(data, PosedImages) else PosedImages(list(data))
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=folder.parent))
+    tmp = temp_folder(folder)
     try:
         frames, writes = [], []
         for i, view in enumerate(dataset.views):
@@ -416,10 +452,10 @@ def save_dataset(data: PosedImages | Iterable[View], folder: str | Path, metadat
             np.savez(tmp / "points.npz", xyz=dataset.points.cpu().numpy(), rgb=colours.cpu().numpy())
             doc["points"] = "points.npz"
         (tmp / "dataset.json").write_text(json.dumps(doc, indent=1))
-        if folder.exists():
-            shutil.rmtree(folder)
-        publish(tmp, folder, directory=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        if extras is not None:
+            extras(tmp)
+        mark(tmp, "dataset", key)
+        replace_folder(tmp, folder)
+    finally:
+        discard_temp(tmp)
     return folder

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Iterable
@@ -13,8 +11,9 @@ import torch
 
 from splatwear.core import Camera
 from splatwear.errors import InputError
+from splatwear.outputs import atomic_file
 
-__all__ = ["read_image", "write_image", "write_images", "resize_image", "undistort_image", "publish"]
+__all__ = ["read_image", "write_image", "write_images", "resize_image", "undistort_image"]
 
 
 def read_image(path: str | Path) -> torch.Tensor:
@@ -39,15 +38,6 @@ def read_image(path: str | Path) -> torch.Tensor:
     return torch.from_numpy(data.astype(np.float32) / scale)
 
 
-def publish(tmp: str | Path, path: str | Path, directory: bool = False) -> None:
-    """Give a temporary file (or folder) the permissions a plain write would have (umask
-    applied; mkstemp/mkdtemp make them private) and rename it onto ``path`` atomically."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, (0o777 if directory else 0o666) & ~umask)
-    os.replace(tmp, path)
-
-
 def write_image(path: str | Path, image: torch.Tensor | np.ndarray, compress_level: int | None = None) -> None:
     """Write an (H, W, C) or (H, W) image in [0, 1] (or already uint8) as 8-bit PNG/JPEG,
     atomically (temp file + rename in the same folder). ``compress_level``: PNG zlib level 0–9
@@ -62,16 +52,9 @@ def write_image(path: str | Path, image: torch.Tensor | np.ndarray, compress_lev
         data = (torch.as_tensor(image).detach().clamp(0, 1).cpu().numpy() * 255.0 + 0.5).astype(np.uint8)
     if data.ndim == 3 and data.shape[2] == 1:
         data = data[:, :, 0]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=path.suffix, dir=path.parent)
-    os.close(handle)
-    try:
-        options = {"compress_level": compress_level} if compress_level is not None and path.suffix.lower() == ".png" else {}
+    options = {"compress_level": compress_level} if compress_level is not None and path.suffix.lower() == ".png" else {}
+    with atomic_file(path) as tmp:
         iio.imwrite(tmp, data, extension=path.suffix, **options)
-        publish(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def write_images(items: Iterable[tuple[str | Path, torch.Tensor | np.ndarray]], compress_level: int | None = None,

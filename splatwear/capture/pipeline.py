@@ -2,9 +2,9 @@
 in one go: prepare → fit → build, with one progress display and resumable stages.
 
 Prepare (:func:`splatwear.capture.prepare.prepare_capture`: frames, masks, camera poses) writes
-a dataset folder inside the work folder; it is skipped when that folder already holds a
-complete dataset (``dataset.json``), and skipped altogether when ``source`` is itself a dataset
-(our folder, a transforms.json or a COLMAP project). The build's stages resume the same way
+a dataset folder inside the work folder; it is skipped when that folder was prepared from the
+same bytes of ``source`` with the same settings (its marker's key), and skipped altogether when
+``source`` is itself a dataset (our folder, a transforms.json or a COLMAP project). The build's stages resume the same way
 (:mod:`splatwear.capture.build`).
 """
 
@@ -12,9 +12,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from splatwear.capture.build import build_garment, work_folder
+from splatwear.capture.build import build_garment, check_build, work_in
 from splatwear.config import Config
 from splatwear.errors import InputError, SplatwearError
+from splatwear.outputs import read_marker
+from splatwear.progress import stage_line
 
 __all__ = ["run_capture", "is_dataset"]
 
@@ -31,24 +33,30 @@ def is_dataset(path: str | Path) -> bool:
 def run_capture(source: str | Path, kind: str, out: str | Path, config: Config | None = None, work: str | Path | None = None,
                 **build_options) -> dict:  # fmt: skip
     """Prepare ``source`` unless it is a dataset, then :func:`build_garment` into ``out``;
-    returns the build's report (``capture.json``) with the dataset folder used."""
+    returns the build's report (``capture.json``) with the dataset folder used. Everything the
+    build checks up front is checked before the prepare step too; the prepared dataset is
+    reused only while its key (:func:`~splatwear.capture.prepare.prepare_key`) matches."""
     config = config or Config()
     source = Path(source)
     if not source.exists():
         raise InputError(source, "capture source does not exist")
-    out = Path(out)
-    work = Path(work) if work is not None else work_folder(out if out.suffix == ".garment" else out.with_name(out.name + ".garment"))
+    out, work = check_build(kind, out, work, build_options.get("height"), build_options.get("transform"),
+                            build_options.get("overwrite", False), [source])  # fmt: skip
     if is_dataset(source):
-        dataset = source
-    else:
-        dataset = work / "dataset"
-        if not (dataset / "dataset.json").is_file():
-            try:
-                from splatwear.capture.prepare import prepare_capture  # imported only for videos
-            except ModuleNotFoundError as exc:
-                if exc.name != "splatwear.capture.prepare":
-                    raise
-                raise SplatwearError(f"{source} is not a dataset and this splatwear cannot prepare videos yet") from None
-            dataset = Path(prepare_capture(source, dataset, getattr(config, "prepare", None)))
-    report = build_garment(dataset, kind, out, config, work=work, **build_options)
+        return {**build_garment(source, kind, out, config, work=work, **build_options), "dataset_folder": str(source)}
+    try:
+        from splatwear.capture.prepare import prepare_capture, prepare_key  # imported only for videos
+    except ModuleNotFoundError as exc:
+        if exc.name != "splatwear.capture.prepare":
+            raise
+        raise SplatwearError(f"{source} is not a dataset and this splatwear cannot prepare videos yet") from None
+    dataset = work / "dataset"
+    with work_in(work):
+        key = prepare_key(source, config.prepare)
+        if (read_marker(dataset) or {}).get("key") == key:
+            stage_line(f"capture run: prepare skipped: {dataset} was prepared from the same video and settings")
+        else:
+            prepare_capture(source, dataset, config.prepare, overwrite=True, capture=config.capture,
+                            show_progress=build_options.get("show_progress"))  # fmt: skip
+    report = build_garment(dataset, kind, out, config, work=work, inputs=[source], **build_options)
     return {**report, "dataset_folder": str(dataset)}

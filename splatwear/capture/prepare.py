@@ -12,23 +12,22 @@ plus ``masked/`` (images on black), ``contact_sheet.png``, ``camera_path.png`` a
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from splatwear.capture.dataset import PosedImages, View, _colmap_model_dir, load_colmap, load_dataset, save_dataset
+from splatwear.capture.dataset import PosedImages, View, _colmap_model_dir, check_masks, load_colmap, load_dataset, save_dataset
 from splatwear.capture.frames import IMAGE_SUFFIXES, read_image_folder, read_video_frames
 from splatwear.capture.images import write_image, write_images
 from splatwear.capture.masks import KeyColours, check_sam2, key_masks, masks_from_folder, parse_box, parse_key, sam2_masks
 from splatwear.capture.sfm import run_sfm
-from splatwear.config import PrepareConfig
+from splatwear.config import CaptureConfig, PrepareConfig
 from splatwear.errors import InputError, SplatwearError
+from splatwear.outputs import check_output_folder, discard_temp, files_digest, settings_digest, temp_folder
 
-__all__ = ["prepare_capture", "camera_path_image", "frames_contact_sheet"]
+__all__ = ["prepare_capture", "prepare_key", "camera_path_image", "frames_contact_sheet"]
 
 
 def _source_kind(source: Path) -> str:
@@ -47,7 +46,7 @@ def _source_kind(source: Path) -> str:
 
 
 def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=None, key=None, frames=None,
-                    sam2_checkpoint=None, sam2_box=None, sam2_config=None, overwrite=False,
+                    sam2_checkpoint=None, sam2_box=None, sam2_config=None, overwrite=False, capture: CaptureConfig | None = None,
                     show_progress: bool | None = None) -> Path:  # fmt: skip
     """Prepare the capture ``source`` (video, photo folder, or an existing COLMAP project /
     transforms.json whose poses are kept) into the dataset folder ``out``. ``masks``: a folder
@@ -56,13 +55,18 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
     ``frames`` overrides ``config.frames``. ``sam2_checkpoint``: masks by Segment Anything 2
     instead (the ``sam2`` package), prompted with ``sam2_box`` ("x0,y0,x1,y1" or a tuple, px of
     the first frame) or the box of the key's garment on the first frame; ``sam2_config``: its
-    model config name when the checkpoint's file name does not tell it. Returns the dataset folder."""
+    model config name when the checkpoint's file name does not tell it; ``capture``: the mask
+    checks (:func:`~splatwear.capture.dataset.check_masks`). Every input and ``out``
+    are checked before any work (:mod:`splatwear.outputs`); the dataset is marked with
+    :func:`prepare_key`. Returns the dataset folder."""
     config = config or PrepareConfig()
     source, out = Path(source), Path(out)
     if masks is not None and key is not None:
         raise SplatwearError("give either --masks DIR or --key, not both")
-    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not overwrite:
-        raise InputError(out, "output folder exists and is not empty (pass --overwrite to replace it)")
+    if frames is not None and frames < config.min_frames:
+        raise SplatwearError(f"--frames {frames}: at least prepare.min_frames = {config.min_frames} frames are needed for the camera poses")
+    if masks is not None and not Path(masks).is_dir():
+        raise InputError(masks, "mask folder does not exist")
     if sam2_checkpoint is not None:
         if masks is not None:
             raise SplatwearError("give either --masks DIR or --sam2-checkpoint, not both")
@@ -72,10 +76,12 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
     sam2_box = parse_box(sam2_box) if isinstance(sam2_box, str) else sam2_box
     key = parse_key(key) if isinstance(key, str) else key
     kind = _source_kind(source)
+    inputs = [source, masks, sam2_checkpoint]
+    check_output_folder(out, "dataset", overwrite, inputs)
+    digest = prepare_key(source, config, masks=masks, key=key, frames=frames, sam2_checkpoint=sam2_checkpoint, sam2_box=sam2_box)
     report: dict = {"source": str(source), "kind": kind, "timings": {}}
     t_start = time.perf_counter()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{out.name}-prepare-", dir=out.parent))
+    work = temp_folder(out.with_name(out.name + "-prepare"))
     try:
         if kind == "dataset":
             data = _import_dataset(source, masks, report)
@@ -96,17 +102,30 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
             report["masks"] = {"method": "none"}
         report["timings"]["masks"] = time.perf_counter() - t0
         if report["masks"]["method"] != "none":
-            report["masks"]["coverage"] = {v.name: round(float(v.mask.mean()), 5) for v in data.views}
+            report["masks"]["coverage"] = check_masks(data.views, capture or CaptureConfig(), masks or f"the {report['masks']['method']} masks")
         t0 = time.perf_counter()
+
+        def write_overview(folder: Path) -> None:
+            _write_overview(folder, data, config)
+            report["timings"]["write"] = time.perf_counter() - t0
+            report["timings"]["total"] = time.perf_counter() - t_start
+            (folder / "prepare.json").write_text(json.dumps(report, indent=1))
+
         folder = save_dataset(data, out, metadata={"prepared_from": str(source), "kind": kind}, overwrite=overwrite,
-                              compress_level=config.png_compression, threads=config.write_threads)  # fmt: skip
-        _write_overview(folder, data, config)
-        report["timings"]["write"] = time.perf_counter() - t0
-        report["timings"]["total"] = time.perf_counter() - t_start
-        (folder / "prepare.json").write_text(json.dumps(report, indent=1))
+                              compress_level=config.png_compression, threads=config.write_threads, inputs=inputs, key=digest,
+                              extras=write_overview)  # fmt: skip
     finally:
-        shutil.rmtree(work, ignore_errors=True)
+        discard_temp(work)
     return folder
+
+
+def prepare_key(source, config: PrepareConfig, **options) -> str:
+    """A hex digest of what :func:`prepare_capture` makes a dataset from: the bytes of ``source``
+    (a file, or every file in a folder) and of a mask folder or SAM2 checkpoint named in
+    ``options``, the other ``options`` (those not None) and ``config``."""
+    options = {k: v for k, v in options.items() if v is not None}
+    files = [Path(p) for p in (source, options.pop("masks", None), options.pop("sam2_checkpoint", None)) if p is not None]
+    return files_digest(files, settings_digest(config, options))
 
 
 def _with_masks(data: PosedImages, masks: list[torch.Tensor]) -> PosedImages:

@@ -24,8 +24,9 @@ import numpy as np
 
 from splatwear.capture.dataset import import_pycolmap
 from splatwear.config import PrepareConfig
+from splatwear.console import quiet_native_output
 from splatwear.errors import SplatwearError
-from splatwear.progress import progress
+from splatwear.progress import progress_bar
 
 __all__ = ["SfmResult", "sequential_pairs", "run_sfm"]
 
@@ -73,15 +74,13 @@ def run_sfm(image_dir: Path, names: list[str], work: Path, config: PrepareConfig
             show_progress: bool | None = None) -> SfmResult:  # fmt: skip
     """SfM of the images ``names`` (file names in ``image_dir``) into ``work`` (database and
     ``sparse/0``). ``video``: one shared camera and sequential + loop pairs; otherwise one camera
-    per photo and exhaustive pairs up to ``config.exhaustive_below`` photos. COLMAP's log is
-    limited to warnings; a bar counts the frames the mapper registers."""
+    per photo and exhaustive pairs up to ``config.exhaustive_below`` photos. COLMAP's log shows
+    only with ``--verbose`` (:func:`~splatwear.console.quiet_native_output`; setting
+    ``pycolmap.logging.minloglevel`` does not silence it); a bar counts the frames the mapper
+    registers."""
     pycolmap = import_pycolmap()
-    level = pycolmap.logging.minloglevel
-    pycolmap.logging.minloglevel = 1
-    try:
+    with quiet_native_output():
         return _run_sfm(pycolmap, image_dir, names, work, config, video, show_progress)
-    finally:
-        pycolmap.logging.minloglevel = level
 
 
 def _run_sfm(pycolmap, image_dir: Path, names: list[str], work: Path, config: PrepareConfig, video: bool,
@@ -122,7 +121,7 @@ def _run_sfm(pycolmap, image_dir: Path, names: list[str], work: Path, config: Pr
     options.random_seed = 0
     options.mapper.init_min_num_inliers = config.init_min_inliers
     options.mapper.abs_pose_min_num_inliers = config.register_min_inliers
-    with progress(range(len(names)), "SfM: registering frames", total=len(names), enabled=show_progress) as bar:
+    with progress_bar(len(names), "SfM: registering frames", enabled=show_progress) as bar:
         models = pycolmap.incremental_mapping(database, image_dir, work / "models", options=options,
                                               next_image_callback=lambda: bar.update(1))  # fmt: skip
     timings["mapping"] = time.perf_counter() - t0

@@ -29,6 +29,7 @@ from splatwear.errors import SplatwearError
 from splatwear.garment import Pattern, load_garment, resolve_garment
 from splatwear.core import vertex_normals
 from splatwear.garment.textures import texture, value_noise
+from splatwear.outputs import check_output_folder
 from splatwear.progress import progress
 
 __all__ = ["SceneMeshes", "build_scene", "orbit_cameras", "handheld_orbit", "render_view", "render_blurred_view",
@@ -251,6 +252,8 @@ def synth_capture(garment: str, out: str | Path, config: SynthCaptureConfig | No
     to the folder ``out`` (our dataset format + ``truth.json`` + ``truth_mesh.npz`` and, with
     ``video``, ``orbit.mp4``). Returns the folder."""
     config = config or SynthCaptureConfig()
+    inputs = [garment] if Path(garment).exists() else []
+    check_output_folder(out, "dataset", overwrite, inputs)
     rng = np.random.default_rng(config.seed)
     scene = build_scene(garment)
     cams = orbit_cameras(scene.centre, config, rng)
@@ -270,18 +273,19 @@ def synth_capture(garment: str, out: str | Path, config: SynthCaptureConfig | No
     data = PosedImages(views, points.float(), colours.float())
     meta = {"synthetic": True, "garment": scene.garment_name, "views": n, "rings": list(config.rings),
             "focal_35mm": config.focal_35mm}  # fmt: skip
-    folder = save_dataset(data, out, metadata=meta, overwrite=overwrite)
     truth = {"transform": "x_dataset = scale * rotation @ x_true + translation", "scale": scale, "rotation": rot.tolist(),
              "translation": trans.tolist(), "mesh": "truth_mesh.npz", "garment": scene.garment_name,
              "true_cameras": [c.to_dict() for c in cams]}  # fmt: skip
-    (folder / "truth.json").write_text(json.dumps(truth, indent=1))
-    np.savez(folder / "truth_mesh.npz", vertices=scene.garment_vertices.numpy(), triangles=scene.garment_triangles.numpy())
-    if video and config.video_frames > 0:
-        truth["video"] = _write_handheld_video(folder, scene, config, show_progress)
+
+    def extras(folder: Path) -> None:  # the truth and the clip, inside the dataset before it is published
+        np.savez(folder / "truth_mesh.npz", vertices=scene.garment_vertices.numpy(), triangles=scene.garment_triangles.numpy())
+        if video and config.video_frames > 0:
+            truth["video"] = _write_handheld_video(folder, scene, config, show_progress)
+        elif video:
+            _write_video(folder / "orbit.mp4", [v.image for v in views], config.video_fps)
         (folder / "truth.json").write_text(json.dumps(truth, indent=1))
-    elif video:
-        _write_video(folder / "orbit.mp4", [v.image for v in views], config.video_fps)
-    return folder
+
+    return save_dataset(data, out, metadata=meta, overwrite=overwrite, inputs=inputs, extras=extras)
 
 
 def _write_handheld_video(folder: Path, scene: SceneMeshes, config: SynthCaptureConfig,

@@ -216,38 +216,17 @@ def fit_template(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarray
             group["lr"] = config.template_lr * 0.1 ** (it / max(1, n_iter - 1))
         x = _SmoothSolve.apply(u, factor)
         xv = x.detach().numpy()
-        # points → mesh: closest point on the nearest triangle (held), distance differentiable
-        pick = rng.choice(len(points), size=batch, replace=False) if batch < len(points) else np.arange(len(points))
-        _, tri, bary = SurfaceProjector(xv, f_np, k=8).project(points[pick])
-        bary_t = torch.from_numpy(bary)
-        tri_t = torch.from_numpy(tri)
-        on_mesh = (bary_t[:, :, None] * x[f[tri_t]]).sum(1)
         normals = _face_normals(x.detach(), f)
-        if cov is not None:
-            on_mesh = on_mesh - visible_depth(cov[pick], w[pick], normals[tri_t])[:, None] * normals[tri_t]
-        d_pm = ((on_mesh - pts[pick]) ** 2).sum(1)
-        # mesh → points: area-uniform samples to their nearest point
-        a, b, c = (xv[f_np[:, i]] for i in range(3))
-        area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
-        t = rng.choice(len(f_np), size=config.template_samples, p=area / area.sum())
-        r1, r2 = np.sqrt(rng.random(len(t))), rng.random(len(t))
-        sb = torch.from_numpy(np.stack([1 - r1, r1 * (1 - r2), r1 * r2], 1))
-        samples = (sb[:, :, None] * x[f[torch.from_numpy(t)]]).sum(1)
-        _, nearest = tree.query(samples.detach().numpy())
-        nearest = torch.from_numpy(nearest)
-        if cov is not None:
-            t_t = torch.from_numpy(t)
-            samples = samples - visible_depth(cov[nearest], w[nearest], normals[t_t])[:, None] * normals[t_t]
-        d_mp = ((samples - pts[nearest]) ** 2).sum(1)
+        pick = rng.choice(len(points), size=batch, replace=False) if batch < len(points) else np.arange(len(points))
+        d_pm = _points_to_mesh(x, xv, f, f_np, points, pts, pick, cov, w, normals)
+        d_mp = _mesh_to_points(x, xv, f, f_np, tree, pts, config.template_samples, rng, cov, w, normals)
         chamfer = (w[pick] * _robust_cm(d_pm)).sum() / w[pick].sum() + _robust_cm(d_mp).mean()
         shape = mesh_losses(x, f, edges, pairs)
         loss = config.weight_chamfer * chamfer + config.weight_area * shape["area"] + config.weight_angle * shape["angle"] \
             + config.weight_normal * shape["normal"] + config.weight_edge * shape["edge"]  # fmt: skip
         outside = x.new_zeros(())
         if surface is not None and config.weight_outside:
-            _, q, n, _ = surface.signed_distance(xv)
-            sd = ((x - torch.from_numpy(q)) * torch.from_numpy(n)).sum(1)
-            outside = (100.0 * torch.relu(config.outside_clearance - sd)).pow(2).mean()
+            outside = _outside_penalty(x, xv, surface, config.outside_clearance)
             loss = loss + config.weight_outside * outside
         optimiser.zero_grad()
         loss.backward()
@@ -262,6 +241,43 @@ def fit_template(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarray
     if surface is not None:  # sim-ready: nothing inside the body, no fold through itself
         v_out, f_out, report["sim_ready"] = make_sim_ready(v_out, f_out, surface, config, min_angle)
     return v_out, f_out, {**report, "quality": mesh_quality(v_out, f_out)}
+
+
+def _points_to_mesh(x, xv, f, f_np, points, pts, pick, cov, w, normals) -> torch.Tensor:
+    """Squared distances (batch,) from the points ``pick`` to the closest point of their nearest
+    triangle (held; the distance is differentiable in ``x``); with ``cov``, to the mesh moved
+    inward by each Gaussian's visible depth."""
+    _, tri, bary = SurfaceProjector(xv, f_np, k=8).project(points[pick])
+    bary_t = torch.from_numpy(bary)
+    tri_t = torch.from_numpy(tri)
+    on_mesh = (bary_t[:, :, None] * x[f[tri_t]]).sum(1)
+    if cov is not None:
+        on_mesh = on_mesh - visible_depth(cov[pick], w[pick], normals[tri_t])[:, None] * normals[tri_t]
+    return ((on_mesh - pts[pick]) ** 2).sum(1)
+
+
+def _mesh_to_points(x, xv, f, f_np, tree, pts, count: int, rng, cov, w, normals) -> torch.Tensor:
+    """Squared distances (count,) from area-uniform samples of the mesh to their nearest point
+    (KD-tree ``tree`` over ``pts``); with ``cov``, the samples moved inward by that point's visible depth."""
+    a, b, c = (xv[f_np[:, i]] for i in range(3))
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    t = rng.choice(len(f_np), size=count, p=area / area.sum())
+    r1, r2 = np.sqrt(rng.random(len(t))), rng.random(len(t))
+    sb = torch.from_numpy(np.stack([1 - r1, r1 * (1 - r2), r1 * r2], 1))
+    samples = (sb[:, :, None] * x[f[torch.from_numpy(t)]]).sum(1)
+    _, nearest = tree.query(samples.detach().numpy())
+    nearest = torch.from_numpy(nearest)
+    if cov is not None:
+        t_t = torch.from_numpy(t)
+        samples = samples - visible_depth(cov[nearest], w[nearest], normals[t_t])[:, None] * normals[t_t]
+    return ((samples - pts[nearest]) ** 2).sum(1)
+
+
+def _outside_penalty(x, xv, surface, clearance: float) -> torch.Tensor:
+    """Mean squared shortfall (in cm) of the vertices' signed distance to the body below ``clearance`` m."""
+    _, q, n, _ = surface.signed_distance(xv)
+    sd = ((x - torch.from_numpy(q)) * torch.from_numpy(n)).sum(1)
+    return (100.0 * torch.relu(clearance - sd)).pow(2).mean()
 
 
 def _surface_samples(vertices: np.ndarray, triangles: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -21,10 +19,11 @@ import numpy as np
 import torch
 
 from splatwear.capture.dataset import PosedImages, View, load_dataset
-from splatwear.capture.images import publish, write_image
+from splatwear.capture.images import write_image
 from splatwear.capture.metrics import psnr, ssim
 from splatwear.config import CaptureConfig, FitConfig, RenderConfig
 from splatwear.errors import InputError, SplatwearError
+from splatwear.outputs import MARKER, atomic_file, check_not_input, check_output_folder, discard_temp, is_ours, mark, replace_folder, temp_folder
 from splatwear.core import quat_to_matrix as quat_to_rotmat
 from splatwear.splat import GaussianSet, Rasterizer, ScreenStats, num_sh_coeffs, rgb_to_sh0
 
@@ -355,40 +354,79 @@ class GaussianTrainer:
 
 
 def _atomic_save(obj, path: Path) -> None:
-    handle, tmp = tempfile.mkstemp(prefix="tmp-", suffix=path.suffix, dir=path.parent)
-    os.close(handle)
-    try:
+    with atomic_file(path) as tmp:
         torch.save(obj, tmp)
-        publish(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+
+def _check_fit_output(out: Path, data, resume: bool, overwrite: bool) -> None:
+    """The rule of :mod:`splatwear.outputs` for a fit folder, before anything is loaded."""
+    inputs = [] if isinstance(data, PosedImages) else [data]
+    if resume and overwrite:
+        raise SplatwearError("give --resume or --overwrite, not both")
+    if resume:
+        if not (out / "checkpoint.pt").is_file():
+            raise InputError(out / "checkpoint.pt", "no checkpoint to resume from")
+        if not is_ours(out, "fit"):
+            raise SplatwearError(f"{out} was not made by splatwear fit (no {MARKER} of a fit in it): cannot resume there")
+        check_not_input(out, inputs)
+        return
+    if out.is_dir() and any(out.iterdir()) and not overwrite:
+        raise SplatwearError(f"--out {out} exists and is not empty: pass --resume to continue its fit or --overwrite to replace it")
+    check_output_folder(out, "fit", overwrite, inputs)
+
+
+def _resume_state(out: Path, key: str) -> dict:
+    """The checkpoint of the fit in ``out``, refused when it was trained on another dataset."""
+    state = torch.load(out / "checkpoint.pt", weights_only=False)
+    if state.get("key") != key:
+        raise SplatwearError(f"{out / 'checkpoint.pt'} was trained on another dataset (or the same one changed): "
+                             "resume with the dataset it was made from, or pass --overwrite to start over")  # fmt: skip
+    return state
 
 
 def fit(data: str | Path | PosedImages, out: str | Path, config: FitConfig | None = None, capture: CaptureConfig | None = None,
-        render: RenderConfig | None = None, device: str = "cpu", resume: bool = False, stop_after: int | None = None,
-        show_progress: bool | None = None) -> dict:  # fmt: skip
+        render: RenderConfig | None = None, device: str = "cpu", resume: bool = False, overwrite: bool = False,
+        stop_after: int | None = None, show_progress: bool | None = None, key: str | None = None) -> dict:  # fmt: skip
     """Train on ``data`` (a path or a loaded dataset) and write into ``out``: ``gaussians.ply``,
     ``curve.png`` (loss and held-out PSNR), ``heldout.png`` (ground truth above renders),
-    ``fit.json`` (the summary returned) and ``checkpoint.pt`` (for ``resume``). ``stop_after``
-    pauses at that iteration (the schedules still follow ``config.iterations``)."""
-    from tqdm.auto import tqdm
-
-    from splatwear.splat import write_ply
-
+    ``fit.json`` (the summary returned) and ``checkpoint.pt`` (for ``resume``), marked as a
+    splatwear ``fit`` with ``key`` (default: the dataset's :meth:`~PosedImages.digest`); a resumed
+    checkpoint must carry the same key. An existing ``out`` is replaced only with ``overwrite``
+    (trained beside it and swapped in at the end, see :mod:`splatwear.outputs`).
+    ``stop_after`` pauses at that iteration (the schedules still follow ``config.iterations``)."""
     config, capture = config or FitConfig(), capture or CaptureConfig()
     render = render or RenderConfig(background=(0.0, 0.0, 0.0))
     out = Path(out)
-    checkpoint = out / "checkpoint.pt"
-    if resume and not checkpoint.is_file():
-        raise InputError(checkpoint, "no checkpoint to resume from")
-    if not resume and out.exists() and any(out.iterdir()):
-        raise InputError(out, "output folder exists and is not empty (use --resume to continue a fit)")
+    _check_fit_output(out, data, resume, overwrite)
     if config.background not in ("black", "random"):
         raise SplatwearError(f"fit.background must be black or random, got {config.background!r}")
+    if config.iterations < 1 or config.max_minutes < 0:
+        raise SplatwearError(f"fit.iterations must be ≥ 1 and fit.max_minutes ≥ 0, got {config.iterations} and {config.max_minutes}")
     if config.torch_threads:
         torch.set_num_threads(config.torch_threads)
     dataset = data if isinstance(data, PosedImages) else load_dataset(data, capture)
+    key = key or dataset.digest()
+    state = _resume_state(out, key) if resume else None
+    replacing = out.is_dir() and any(out.iterdir()) and not resume
+    target = temp_folder(out) if replacing else out
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+        mark(target, "fit", key)
+        summary = _train_and_write(dataset, target, config, capture, render, device, state, stop_after, show_progress, key)
+        if replacing:
+            replace_folder(target, out)
+    finally:
+        if replacing:
+            discard_temp(target)
+    return summary
+
+
+def _train_and_write(dataset: PosedImages, out: Path, config: FitConfig, capture: CaptureConfig, render: RenderConfig, device: str,
+                     state: dict | None, stop_after: int | None, show_progress: bool | None, key: str) -> dict:  # fmt: skip
+    """The training loop of :func:`fit` (from ``state`` when resuming), then its files in ``out``."""
+    from splatwear.progress import progress_bar
+    from splatwear.splat import write_ply
+
     views = [View(v.name, v.image.to(device), v.camera.to(device), None if v.mask is None else v.mask.to(device)) for v in dataset.views]
     train, test = PosedImages(views).split(capture.holdout_every)
     if not train:
@@ -397,55 +435,49 @@ def fit(data: str | Path | PosedImages, out: str | Path, config: FitConfig | Non
     use_masks = config.use_masks and all(v.mask is not None for v in views)
     trainer = GaussianTrainer(initial_gaussians(dataset, train, config, extent, use_masks), train, config, extent, render,
                               device, use_masks)  # fmt: skip
-    curve: list[dict] = []
-    elapsed = 0.0
-    if resume:
-        state = torch.load(checkpoint, weights_only=False)
+    curve, elapsed, cpu_before = [], 0.0, 0.0
+    if state is not None:
         trainer.load_state_dict(state["trainer"])
-        curve, elapsed = state["curve"], state["elapsed"]
-    out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter() - elapsed
-    cpu_start = time.process_time() - (state.get("cpu_seconds", 0.0) if resume else 0.0)
-    enabled = show_progress if show_progress is not None else None
-    bar = tqdm(total=config.iterations, initial=trainer.iteration, desc="fit", disable=enabled is False, dynamic_ncols=True)
+        curve, elapsed, cpu_before = state["curve"], state["elapsed"], state.get("cpu_seconds", 0.0)
+    start, cpu_start = time.perf_counter() - elapsed, time.process_time() - cpu_before
+
+    def checkpoint() -> None:
+        _atomic_save({"trainer": trainer.state_dict(), "curve": curve, "elapsed": time.perf_counter() - start,
+                      "cpu_seconds": time.process_time() - cpu_start, "key": key}, out / "checkpoint.pt")  # fmt: skip
+
+    def point(losses: list[float], held: tuple) -> dict:
+        return {"iteration": trainer.iteration, "minutes": (time.perf_counter() - start) / 60,
+                "loss": float(np.mean(losses)) if losses else float("nan"), "psnr_heldout": held[0], "ssim_heldout": held[1],
+                "psnr_garment_heldout": held[2], "gaussians": trainer.num_gaussians}  # fmt: skip
+
     losses: list[float] = []
     last = config.iterations if stop_after is None else min(stop_after, config.iterations)
-    while trainer.iteration < last:
-        if config.max_minutes and time.perf_counter() - start > 60 * config.max_minutes:
-            break
-        loss, train_psnr = trainer.step()
-        losses.append(loss)
-        bar.update(1)
-        bar.set_postfix(loss=f"{loss:.4f}", psnr=f"{train_psnr:.1f}", n=trainer.num_gaussians)
-        it = trainer.iteration
-        if it % config.eval_every == 0 or it == last:
-            held = trainer.evaluate(test)
-            curve.append({"iteration": it, "minutes": (time.perf_counter() - start) / 60, "loss": float(np.mean(losses)),
-                          "psnr_heldout": held[0], "ssim_heldout": held[1], "psnr_garment_heldout": held[2],
-                          "gaussians": trainer.num_gaussians})  # fmt: skip
-            losses = []
-        if config.checkpoint_every and it % config.checkpoint_every == 0:
-            _atomic_save({"trainer": trainer.state_dict(), "curve": curve, "elapsed": time.perf_counter() - start,
-                          "cpu_seconds": time.process_time() - cpu_start}, checkpoint)  # fmt: skip
-    bar.close()
-    minutes = (time.perf_counter() - start) / 60
+    with progress_bar(config.iterations, "fit", initial=trainer.iteration, enabled=show_progress) as bar:
+        while trainer.iteration < last:
+            if config.max_minutes and time.perf_counter() - start > 60 * config.max_minutes:
+                break
+            loss, train_psnr = trainer.step()
+            losses.append(loss)
+            bar.update(1)
+            bar.set_postfix(loss=f"{loss:.4f}", psnr=f"{train_psnr:.1f}", n=trainer.num_gaussians)
+            if trainer.iteration % config.eval_every == 0 or trainer.iteration == last:
+                curve.append(point(losses, trainer.evaluate(test)))
+                losses = []
+            if config.checkpoint_every and trainer.iteration % config.checkpoint_every == 0:
+                checkpoint()
     held = trainer.evaluate(test)
     if not curve or curve[-1]["iteration"] != trainer.iteration:
-        curve.append({"iteration": trainer.iteration, "minutes": minutes, "loss": float(np.mean(losses)) if losses else float("nan"),
-                      "psnr_heldout": held[0], "ssim_heldout": held[1], "psnr_garment_heldout": held[2],
-                      "gaussians": trainer.num_gaussians})  # fmt: skip
-    cpu_minutes = (time.process_time() - cpu_start) / 60
-    _atomic_save({"trainer": trainer.state_dict(), "curve": curve, "elapsed": minutes * 60, "cpu_seconds": cpu_minutes * 60}, checkpoint)
-    gaussians = trainer.gaussians().to("cpu")
-    write_ply(out / "gaussians.ply", gaussians, comment=f"splatwear fit of {dataset.source or 'a dataset'}")
+        curve.append(point(losses, held))
+    minutes, cpu_minutes = (time.perf_counter() - start) / 60, (time.process_time() - cpu_start) / 60
+    checkpoint()
+    write_ply(out / "gaussians.ply", trainer.gaussians().to("cpu"), comment=f"splatwear fit of {dataset.source or 'a dataset'}")
     write_curve_png(out / "curve.png", curve)
     _heldout_png(out / "heldout.png", trainer, test[: config.heldout_renders] or train[:1])
-    summary = {"dataset": str(dataset.source), "iterations": trainer.iteration, "minutes": minutes, "cpu_minutes": cpu_minutes,
-               "psnr_heldout": held[0],
-               "ssim_heldout": held[1], "psnr_garment_heldout": held[2], "gaussians": trainer.num_gaussians,
-               "heldout_views": len(test),
-               "train_views": len(train), "curve": curve}  # fmt: skip
-    (out / "fit.json").write_text(json.dumps(summary, indent=1))
+    summary = {"dataset": str(dataset.source), "key": key, "iterations": trainer.iteration, "minutes": minutes,
+               "cpu_minutes": cpu_minutes, "psnr_heldout": held[0], "ssim_heldout": held[1], "psnr_garment_heldout": held[2],
+               "gaussians": trainer.num_gaussians, "heldout_views": len(test), "train_views": len(train), "curve": curve}  # fmt: skip
+    with atomic_file(out / "fit.json") as tmp:
+        tmp.write_text(json.dumps(summary, indent=1))
     return summary
 
 
@@ -489,7 +521,5 @@ def write_curve_png(path: Path, curve: list[dict], size: tuple[int, int] = (640,
         series([c["loss"] for c in curve], (200, 40, 40), "training loss", "right")
         draw.text((x0, y1 + 8), "0", fill="black")
         draw.text((x1 - 40, y1 + 8), f"{top} it", fill="black")
-    handle, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".png", dir=path.parent)
-    os.close(handle)
-    img.save(tmp)
-    publish(tmp, path)
+    with atomic_file(path) as tmp:
+        img.save(tmp)

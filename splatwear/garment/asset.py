@@ -7,10 +7,12 @@
 - ``gaussians.ply`` the rest-pose Gaussians, world space, 3DGS layout (viewable on its own);
 - ``binding.npz``   per Gaussian ``triangle`` (int64), ``anchor`` (int64 vertex index) and
   ``offset`` (float32 (N, 3), r = μ − X_anchor), paper §3.3.
+- ``.splatwear-output.json`` the marker that splatwear made the folder (:mod:`splatwear.outputs`).
 
 :func:`save_garment` writes into a temporary sibling directory and renames it into place, so a
 crash never leaves a half-written asset, and it never replaces an existing directory unless
-``overwrite=True`` (and then only one that is itself a garment asset).
+``overwrite=True`` (and then only one that is itself a garment asset: the rule of
+:mod:`splatwear.outputs`).
 :func:`validate_garment` checks what the online pipeline relies on and raises
 :class:`~splatwear.errors.InputError` naming the asset and the problem.
 """
@@ -19,11 +21,9 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
@@ -33,6 +33,7 @@ from splatwear.core import triangle_areas
 from splatwear.errors import InputError, SplatwearError
 from splatwear.garment.binding import Binding
 from splatwear.garment.geometry import triangle_angles, unique_edges
+from splatwear.outputs import check_output_folder, discard_temp, mark, replace_folder, temp_folder
 from splatwear.splat import GaussianSet, read_ply, write_ply
 
 __all__ = ["Garment", "load_garment", "save_garment", "validate_garment", "FORMAT_VERSION", "LAYER_HINTS", "MATERIAL_FIELDS"]
@@ -97,35 +98,28 @@ class Garment:
 
 
 # --------------------------------------------------------------------------- save
-def save_garment(garment: Garment, path: str | Path, overwrite: bool = False) -> Path:
-    """Write ``garment`` as the directory ``path`` (``.garment`` is appended when missing).
+def save_garment(garment: Garment, path: str | Path, overwrite: bool = False, extras: Callable[[Path], None] | None = None) -> Path:
+    """Write ``garment`` as the directory ``path`` (``.garment`` is appended when missing),
+    marked as a splatwear ``garment`` (:mod:`splatwear.outputs`).
 
-    Writes everything into a temporary sibling first and renames it into place. An existing
-    ``path`` raises :class:`SplatwearError` unless ``overwrite``; even then, a directory that is
-    not a garment asset (no ``garment.json``) is never replaced. Returns the final path."""
+    Writes everything into a temporary sibling first (``extras(tmp)`` may add files there) and
+    renames it into place. An existing ``path`` raises :class:`SplatwearError` unless
+    ``overwrite``; even then, a directory that is not a garment asset is never replaced.
+    Returns the final path."""
     path = Path(path)
     if path.suffix != SUFFIX:
         path = path.with_name(path.name + SUFFIX)
-    if path.exists():
-        if not overwrite:
-            raise SplatwearError(f"{path} already exists (pass overwrite=True / --overwrite to replace it)")
-        if not path.is_dir() or not (path / "garment.json").is_file():
-            raise SplatwearError(f"{path} exists and is not a garment asset; refusing to replace it")
+    check_output_folder(path, "garment", overwrite)
     validate_garment(garment, source=f"garment {garment.name!r}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    tmp = temp_folder(path)
     try:
         _write(garment, tmp)
-        if path.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old", dir=path.parent))
-            os.replace(path, old / "asset")
-            os.replace(tmp, path)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, path)
+        if extras is not None:
+            extras(tmp)
+        mark(tmp, "garment")
+        replace_folder(tmp, path)
     finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+        discard_temp(tmp)
     return path
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from splatwear.errors import SplatwearError
+from splatwear.outputs import atomic_file
 
 __all__ = ["render_strip"]
 
@@ -65,8 +66,8 @@ def render_strip(vertices, triangles, normals, path, frame_labels=None, panel: i
             draw.text((col * panel + 4, 2), str(frame_labels[col]), fill=(0, 0, 0))
     path = Path(path)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        image.save(path)
+        with atomic_file(path) as tmp:
+            image.save(tmp, format="PNG")
     except OSError as exc:
         raise SplatwearError(f"{path}: cannot write the picture ({exc.strerror or exc})") from None
     return path

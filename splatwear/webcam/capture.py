@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from splatwear.console import quiet_native_output
 from splatwear.errors import InputError, SplatwearError
 
 __all__ = ["Handoff", "CapturedFrame", "FrameSource", "ArraySource"]
@@ -98,11 +99,17 @@ class FrameSource:
             path = Path(video)
             if not path.is_file():
                 raise InputError(path, "video file does not exist")
-            self._cap = cv2.VideoCapture(str(path))
+            from splatwear.capture.frames import IMAGE_SUFFIXES
+
+            if path.suffix.lower() in IMAGE_SUFFIXES:
+                raise InputError(path, "a single picture is not a video: give a video file (MP4/MOV) or --camera N")
+            with quiet_native_output():  # FFmpeg's and OpenCV's own lines
+                self._cap = cv2.VideoCapture(str(path))
             if not self._cap.isOpened():
                 raise InputError(path, "cannot be opened as a video (OpenCV/FFmpeg could not read it)")
         else:
-            self._cap = cv2.VideoCapture(int(camera))
+            with quiet_native_output():  # OpenCV tries each backend and logs every failure
+                self._cap = cv2.VideoCapture(int(camera))
             if not self._cap.isOpened():
                 raise SplatwearError(
                     f"no camera at index {camera} (cv2.VideoCapture({camera}) did not open): try another --camera N, "

@@ -2,24 +2,30 @@
 
 from __future__ import annotations
 
+import os
 import statistics
+import tempfile
 import time
 from pathlib import Path
 
 from splatwear.errors import SplatwearError
+from splatwear.outputs import publish
 from splatwear.webcam.live import LIVE_STAGES
 
 __all__ = ["run_webcam", "AtomicVideo"]
 
 
 class AtomicVideo:
-    """An MP4 written to ``<name>.partial.mp4`` and renamed onto ``path`` when closed without error."""
+    """An MP4 written to a private temporary file beside ``path`` and renamed onto it when closed
+    without error (no frames, or a failed run: removed, ``path`` untouched)."""
 
     def __init__(self, path, fps: float):
         from splatwear.tryon import VideoWriter
 
         self.path = Path(path)
-        self._tmp = self.path.with_name(self.path.stem + ".partial.mp4")
+        handle, name = tempfile.mkstemp(prefix=f".{self.path.stem}.", suffix=".mp4", dir=self.path.parent)
+        os.close(handle)
+        self._tmp = Path(name)
         self._writer = VideoWriter(self._tmp, max(1, round(fps)))
 
     def write(self, frame) -> None:
@@ -28,7 +34,7 @@ class AtomicVideo:
     def close(self, keep: bool = True) -> None:
         self._writer.close()
         if keep and self._writer.frames:
-            self._tmp.replace(self.path)
+            publish(self._tmp, self.path)
         else:
             self._tmp.unlink(missing_ok=True)
 
@@ -88,10 +94,11 @@ def run_webcam(tryon, source, config, out=None, debug_out=None, viewer=None, pro
         finally:
             end = time.perf_counter()
             cpu_total = time.process_time() - cpu_start
+            bar.close()
             tracker.stop()
             source.stop()
             for v in videos:
-                v.close(keep=ok)
+                v.close(keep=ok and stats["tracked"] > 0)  # no person: nothing was tried on, nothing is kept
         if tracker.error is not None:
             raise tracker.error
     except BaseException:
@@ -99,6 +106,9 @@ def run_webcam(tryon, source, config, out=None, debug_out=None, viewer=None, pro
         raise
     if stats["frames"] == 0:
         raise SplatwearError("no frames were read from the input")
+    if stats["tracked"] == 0:
+        raise SplatwearError(f"no person was found in any of the {stats['frames']} frames, so nothing was tried on or written: "
+                             "film the whole body (head to knees at least), facing the camera, in even light")  # fmt: skip
     return _summary(stats, source, tracker, videos, start, first_done, end, cpu_total)
 
 

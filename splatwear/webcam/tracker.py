@@ -12,21 +12,16 @@ from __future__ import annotations
 
 import contextlib
 import importlib.util
-import os
-import sys
-import threading
 
 import numpy as np
 
 from splatwear.config import WebcamConfig
+from splatwear.console import quiet_native_output
 from splatwear.errors import SplatwearError
 from splatwear.webcam.filters import OneEuroFilter, VisibilityHold
 from splatwear.webcam.landmarks import PoseLandmarks, blazepose_to_world
 
-__all__ = ["BlazePose", "LandmarkSmoother", "require_webcam_extra", "webcam_extra_missing", "filtered_native_stderr", "INSTALL_HINT"]
-
-MEDIAPIPE_NOISE = (b"inference_feedback_manager", b"absl::InitializeLog", b"XNNPACK delegate", b"landmark_projection_calculator")
-"""Substrings of the native log lines MediaPipe/TFLite print when a graph starts (not errors)."""
+__all__ = ["BlazePose", "LandmarkSmoother", "require_webcam_extra", "webcam_extra_missing", "INSTALL_HINT"]
 
 INSTALL_HINT = "pip install 'splatwear[webcam]' (in a checkout: pip install -e '.[webcam]')"
 
@@ -43,35 +38,6 @@ def require_webcam_extra() -> None:
         raise SplatwearError(f"the webcam try-on needs the optional 'webcam' extra ({', '.join(missing)} not installed): {INSTALL_HINT}")
 
 
-@contextlib.contextmanager
-def filtered_native_stderr(noise: tuple[bytes, ...] = MEDIAPIPE_NOISE):
-    """Inside, lines written to file descriptor 2 — by Python or by native code such as
-    MediaPipe's C++ logging — reach the real stderr unless they contain one of ``noise``.
-    (fd 2 is redirected into a pipe that a thread forwards line by line; other threads' stderr
-    output meanwhile passes through the same filter, so nothing else is lost.)"""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    read, write = os.pipe()
-    os.dup2(write, 2)
-    os.close(write)
-
-    def forward() -> None:
-        with os.fdopen(read, "rb") as pipe:
-            for line in pipe:
-                if not any(n in line for n in noise):
-                    os.write(saved, line)
-
-    pump = threading.Thread(target=forward, name="splatwear-stderr-filter", daemon=True)
-    pump.start()
-    try:
-        yield
-    finally:
-        sys.stderr.flush()
-        os.dup2(saved, 2)  # closes the pipe's last write end: the thread reads to the end and stops
-        pump.join(timeout=5.0)
-        os.close(saved)
-
-
 class BlazePose:
     """33-landmark pose of the most prominent person in RGB frames.
 
@@ -81,31 +47,29 @@ class BlazePose:
 
     def __init__(self, config: WebcamConfig | None = None, video: bool = True):
         require_webcam_extra()
+        cfg = config or WebcamConfig()
+        # MediaPipe logs natively on its import, its graph start and, on its own threads, when it
+        # first runs a model: fd 2 stays quiet from here until the first frame is done.
+        self._quiet = contextlib.ExitStack()
+        self._quiet.enter_context(quiet_native_output())
         from mediapipe.python.solutions import pose as mp_pose
 
-        cfg = config or WebcamConfig()
-        self._started = False  # MediaPipe logs its graph start natively on the first frame
-        with filtered_native_stderr():
-            self._pose = mp_pose.Pose(
-                static_image_mode=not video,
-                model_complexity=1,
-                smooth_landmarks=False,
-                enable_segmentation=False,
-                min_detection_confidence=cfg.min_detection_confidence,
-                min_tracking_confidence=cfg.min_tracking_confidence,
-            )
+        self._pose = mp_pose.Pose(
+            static_image_mode=not video,
+            model_complexity=1,
+            smooth_landmarks=False,
+            enable_segmentation=False,
+            min_detection_confidence=cfg.min_detection_confidence,
+            min_tracking_confidence=cfg.min_tracking_confidence,
+        )
 
     def __call__(self, rgb: np.ndarray, time: float = 0.0) -> PoseLandmarks | None:
         """Landmarks of ``rgb`` (H,W,3) uint8, or None when no person is found."""
         rgb = np.ascontiguousarray(rgb)
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise SplatwearError(f"BlazePose takes (H,W,3) uint8 RGB frames, got {rgb.shape} {rgb.dtype}")
-        if self._started:
-            result = self._pose.process(rgb)
-        else:
-            with filtered_native_stderr():
-                result = self._pose.process(rgb)
-            self._started = True
+        result = self._pose.process(rgb)
+        self._quiet.close()
         if result.pose_landmarks is None or result.pose_world_landmarks is None:
             return None
         h, w = rgb.shape[:2]
@@ -115,6 +79,7 @@ class BlazePose:
         return PoseLandmarks(world, image, visibility, (w, h), time)
 
     def close(self) -> None:
+        self._quiet.close()
         self._pose.close()
 
     def __enter__(self) -> "BlazePose":

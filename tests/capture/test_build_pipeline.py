@@ -4,8 +4,10 @@ iterations): a valid .garment, capture.json, turntable, resumed stages and one-l
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
+import torch
 
 from splatwear.config import Config, SynthCaptureConfig
 
@@ -68,8 +70,9 @@ def test_run_on_a_dataset_folder_skips_prepare(built):
 
     root, capture, config, _ = built
     assert is_dataset(capture) and not is_dataset(root / "nothing-here")
-    report = run_capture(capture, "singlet", root / "mine.garment", config)  # all done: returns the stored report
+    report = run_capture(capture, "singlet", root / "mine.garment", config, overwrite=True, show_progress=False)
     assert report["dataset_folder"] == str(capture) and report["kind"] == "singlet"
+    assert all(report["stages"][s].get("skipped") for s in ("fit1", "world", "template", "fit2"))  # same inputs: only the garment is remade
 
 
 def test_cli_errors_are_one_line(built, capsys):
@@ -89,3 +92,71 @@ def test_run_refuses_a_missing_source(tmp_path):
 
     with pytest.raises(SplatwearError):
         run_capture(tmp_path / "no-such-video.mp4", "tee", tmp_path / "x.garment")
+
+
+def test_build_onto_a_finished_garment_is_refused_not_faked(built, capsys):
+    from splatwear.cli import main
+
+    root, capture, _, _ = built
+    before = (root / "mine.garment" / "gaussians.ply").read_bytes()
+    assert main(["capture", "build", str(root / "missing"), "--kind", "singlet", "--out", str(root / "mine.garment")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    for action, kind in (("build", "tee"), ("build", "singlet"), ("run", "singlet")):
+        assert main(["capture", action, str(capture), "--kind", kind, "--out", str(root / "mine.garment")]) == 2
+        assert "pass --overwrite" in capsys.readouterr().err
+    assert (root / "mine.garment" / "gaussians.ply").read_bytes() == before
+
+
+def test_a_changed_setting_reruns_its_stage_and_the_later_ones(built):
+    import copy
+
+    from splatwear.capture.build import build_garment
+
+    root, capture, config, _ = built
+    changed = copy.deepcopy(config)
+    changed.capture_build.template_iterations += 5
+    report = build_garment(capture, "singlet", root / "mine.garment", changed, overwrite=True, show_progress=False)
+    assert [bool(report["stages"][s].get("skipped")) for s in ("fit1", "world", "template", "fit2")] == [True, True, False, False]
+
+
+def test_input_errors_are_found_before_any_work_and_leave_nothing(tmp_path, capsys):
+    from splatwear.capture import View, save_dataset
+    from splatwear.cli import main
+    from splatwear.core import Camera
+
+    cams = [Camera.look_at((2 * math.sin(a), 0.3, 2 * math.cos(a)), (0, 0, 0), 24, 16, fov_y_deg=50.0) for a in (0.0, 1.5, 3.0, 4.5)]
+    image = torch.rand(16, 24, 3, generator=torch.Generator().manual_seed(0))
+    bare = save_dataset([View(f"v{i}", image, c) for i, c in enumerate(cams)], tmp_path / "bare")
+    black = save_dataset([View(f"v{i}", image, c, torch.zeros(16, 24)) for i, c in enumerate(cams)], tmp_path / "black")
+    good = save_dataset([View(f"v{i}", image, c, torch.ones(16, 24)) for i, c in enumerate(cams)], tmp_path / "good")
+    out = ["--kind", "tee", "--out", str(tmp_path / "x.garment"), "--device", "cpu"]
+    assert main(["capture", "build", str(bare), *out]) == 2
+    assert "4 of 4 views have no mask" in capsys.readouterr().err
+    assert main(["capture", "build", str(black), *out]) == 2
+    assert "every mask is empty" in capsys.readouterr().err
+    assert main(["capture", "build", str(good), *out, "--transform", " ".join(["0"] * 15 + ["1"])]) == 2
+    assert "--transform" in capsys.readouterr().err
+    user = tmp_path / "photos"
+    user.mkdir()
+    (user / "holiday.jpg").write_bytes(b"mine")
+    assert main(["capture", "build", str(good), *out, "--work", str(user)]) == 2
+    assert "not a splatwear capture work folder" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bare", "black", "good", "photos"]  # no x.capture/, no x.garment
+    assert [p.name for p in user.iterdir()] == ["holiday.jpg"]
+
+
+def test_overwrite_with_another_capture_rebuilds_every_stage_and_says_so(built, capsys):
+    from splatwear.capture.build import build_garment
+    from splatwear.capture.synth import synth_capture
+
+    root, capture, config, first = built
+    before = (root / "mine.garment" / "gaussians.ply").read_bytes()
+    synth = SynthCaptureConfig(long_side=48, views_per_ring=4, rings=(-0.1, 0.2), supersample=1, points=400, seed=2)
+    other = synth_capture("singlet", root / "cap2", synth, show_progress=False)
+    capsys.readouterr()
+    report = build_garment(other, "singlet", root / "mine.garment", config, overwrite=True)  # stderr is no terminal: stage lines
+    assert not any(report["stages"][s].get("skipped") for s in ("fit1", "world", "template", "fit2"))
+    assert report["keys"]["fit1"] != first["keys"]["fit1"]
+    assert (root / "mine.garment" / "gaussians.ply").read_bytes() != before
+    err = capsys.readouterr().err
+    assert "splatwear: capture build [1/5] fit #1" in err and "splatwear: capture build [5/5] cleanup and garment: done" in err

@@ -211,7 +211,7 @@ def test_our_format_round_trip_split_and_downscale(tmp_path):
     data = load_transforms_json(path)
     data.points = torch.randn(7, 3)
     out = save_dataset(data, tmp_path / "ds", metadata={"garment": "tee"})
-    with pytest.raises(InputError, match="not empty"):
+    with pytest.raises(SplatwearError, match="not empty"):
         save_dataset(data, out)
     back = load_dataset(out)
     assert back.metadata["garment"] == "tee" and torch.allclose(back.points, data.points)

@@ -79,3 +79,37 @@ def test_user_masks_on_an_imported_dataset(prepared, tmp_path):
     assert np.allclose(again.views[0].camera.viewmat.numpy(), data.views[0].camera.viewmat.numpy(), atol=1e-5)
     scores = score_against_truth(out, VIDEO)
     assert scores["mask_iou"]["min"] > 0.99  # the true masks themselves (resampled)
+
+
+def test_the_dataset_is_marked_with_its_inputs_key(prepared):
+    from splatwear.capture.masks import parse_key
+    from splatwear.capture.prepare import prepare_key
+    from splatwear.outputs import read_marker
+
+    config = PrepareConfig(frames=24, init_min_inliers=60, register_min_inliers=20, sequential_overlap=4, threads=1)
+    marker = read_marker(prepared)
+    assert marker["what"] == "dataset" and marker["key"] == prepare_key(VIDEO / "orbit.mp4", config, key=parse_key("auto"))
+    assert marker["key"] != prepare_key(VIDEO / "orbit.mp4", config)  # no key: other masks, another dataset
+
+
+def test_capture_run_prepares_a_video_once(tmp_path, monkeypatch):
+    from splatwear.capture import prepare as prepare_module
+    from splatwear.capture.pipeline import run_capture
+    from splatwear.config import Config
+    from splatwear.errors import SplatwearError
+
+    calls = []
+    real = prepare_module.prepare_capture
+
+    def counting(source, out, config, **options):
+        calls.append(source)
+        return real(source, out, config, **options)
+
+    monkeypatch.setattr(prepare_module, "prepare_capture", counting)
+    config = Config()
+    config.prepare = PrepareConfig(frames=24, init_min_inliers=60, register_min_inliers=20, sequential_overlap=4, threads=1)
+    for _ in range(2):  # capture run keys no masks yet, so the build refuses the dataset: after the prepare step
+        with pytest.raises(SplatwearError, match="have no mask"):
+            run_capture(VIDEO / "orbit.mp4", "tee", tmp_path / "x.garment", config, show_progress=False)
+    assert len(calls) == 1  # the second run found the dataset prepared from the same video and settings
+    assert (tmp_path / "x.capture" / "dataset" / "dataset.json").is_file() and not (tmp_path / "x.garment").exists()

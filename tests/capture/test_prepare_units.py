@@ -195,7 +195,7 @@ def test_sfm_registering_too_few_frames_is_an_error(tmp_path, monkeypatch):
         prepare_capture(folder, tmp_path / "out")
     files, names, video = calls[0]
     assert files == names == [f"p{i:02d}.png" for i in range(20)] and video is False  # photos: one camera each
-    assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out-prepare-*"))  # nothing half-written
+    assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out*"))  # nothing half-written
 
 
 def test_colour_model_distances_match_plain_mahalanobis():
@@ -300,3 +300,69 @@ def test_keying_keeps_a_print_in_the_mannequins_colour():
     for img, truth in zip(images, truths):
         garment, _ = _key_one(img, models, config, cv2)
         assert mask_iou(torch.from_numpy(garment.astype(np.float32)), torch.from_numpy(truth.astype(np.float32))) > 0.97
+
+
+def _small_dataset(folder, masks: bool = True):
+    """A four-view dataset in our format (as ``capture prepare`` would write it)."""
+    from splatwear.capture import View, save_dataset
+    from splatwear.core import Camera
+
+    views = []
+    for i in range(4):
+        cam = Camera.look_at((2.0 * math.sin(i), 0.3, 2.0 * math.cos(i)), (0, 0, 0), 24, 16, fov_y_deg=50.0)
+        image = torch.from_numpy(_pattern(16, 24, i)).float() / 255
+        views.append(View(f"v{i}", image, cam, torch.ones(16, 24) if masks else None))
+    return save_dataset(views, folder)
+
+
+def test_overwrite_never_deletes_the_source_or_a_user_folder(tmp_path, monkeypatch, capsys):
+    from splatwear.cli import main
+
+    source = _small_dataset(tmp_path / "parent" / "src")
+    (source / "notes.txt").write_text("mine")
+    before = sorted(p.name for p in source.rglob("*"))
+    monkeypatch.chdir(tmp_path / "parent")
+    for out, why in ((source, "is the input"), (tmp_path / "parent", "contains the input"), (".", "contains the input")):
+        assert main(["capture", "prepare", str(source), "--out", str(out), "--overwrite", "--device", "cpu"]) == 2
+        assert why in capsys.readouterr().err
+        assert sorted(p.name for p in source.rglob("*")) == before and (source / "notes.txt").read_text() == "mine"
+    user = tmp_path / "photos"
+    user.mkdir()
+    (user / "holiday.jpg").write_bytes(b"mine")
+    assert main(["capture", "prepare", str(source), "--out", str(user), "--overwrite", "--device", "cpu"]) == 2
+    assert "not made by splatwear" in capsys.readouterr().err
+    assert main(["capture", "synth", "--garment", "singlet", "--out", str(user), "--overwrite", "--device", "cpu"]) == 2
+    assert "not made by splatwear" in capsys.readouterr().err
+    assert [p.name for p in user.iterdir()] == ["holiday.jpg"]
+    assert main(["capture", "prepare", str(source), "--out", str(tmp_path / "again"), "--device", "cpu"]) == 0
+    assert main(["capture", "prepare", str(source), "--out", str(tmp_path / "again"), "--overwrite", "--device", "cpu"]) == 0  # ours: replaced
+
+
+def test_prepare_checks_frames_and_the_output_before_any_work(tmp_path, capsys):
+    from pathlib import Path
+
+    from splatwear.cli import main
+
+    video = Path(__file__).parents[1] / "data" / "capture" / "synth_video" / "orbit.mp4"
+    assert main(["capture", "prepare", str(video), "--out", str(tmp_path / "o"), "--frames", "5", "--device", "cpu"]) == 2
+    err = capsys.readouterr().err
+    assert "--frames 5" in err and "prepare.min_frames = 20" in err and "scoring frames" not in err
+    (tmp_path / "afile").write_text("x")
+    assert main(["capture", "prepare", str(video), "--out", str(tmp_path / "afile"), "--device", "cpu"]) == 2
+    err = capsys.readouterr().err
+    assert "is a file: give a folder" in err and "scoring frames" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+def test_all_black_masks_are_refused(tmp_path, capsys):
+    from PIL import Image
+
+    from splatwear.cli import main
+
+    source = _small_dataset(tmp_path / "src", masks=False)
+    black = tmp_path / "masks"
+    black.mkdir()
+    for i in range(4):
+        Image.fromarray(np.zeros((16, 24), dtype=np.uint8)).save(black / f"v{i}.png")
+    assert main(["capture", "prepare", str(source), "--out", str(tmp_path / "o"), "--masks", str(black), "--device", "cpu"]) == 2
+    assert "every mask is empty" in capsys.readouterr().err and not (tmp_path / "o").exists()

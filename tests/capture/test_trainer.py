@@ -13,7 +13,7 @@ from splatwear.capture import PosedImages, View
 from splatwear.capture.trainer import GaussianTrainer, fit, initial_gaussians, scene_extent
 from splatwear.config import CaptureConfig, FitConfig
 from splatwear.core import Camera
-from splatwear.errors import InputError
+from splatwear.errors import InputError, SplatwearError
 from splatwear.splat import rasterize, read_ply
 
 W, H = 32, 24
@@ -63,7 +63,7 @@ def test_fit_improves_heldout_psnr_and_writes_its_outputs(tiny_dataset, tmp_path
     assert len(read_ply(tmp_path / "fit" / "gaussians.ply")) == result["gaussians"]
     curve = json.loads((tmp_path / "fit" / "fit.json").read_text())["curve"]
     assert [c["iteration"] for c in curve] == [50, 100, 150, 200]
-    with pytest.raises(InputError, match="not empty"):
+    with pytest.raises(SplatwearError, match="not empty: pass --resume .* or --overwrite"):
         fit(tiny_dataset, tmp_path / "fit", config, show_progress=False)
 
 
@@ -77,6 +77,25 @@ def test_resume_continues_exactly(tiny_dataset, tmp_path):
     assert torch.allclose(a.means, b.means, atol=1e-6) and torch.allclose(a.sh, b.sh, atol=1e-6)
     with pytest.raises(InputError, match="no checkpoint"):
         fit(tiny_dataset, tmp_path / "c", small_config(), resume=True, show_progress=False)
+
+
+def test_resume_refuses_another_datasets_checkpoint_and_overwrite_replaces_it(tiny_dataset, tmp_path):
+    first = fit(tiny_dataset, tmp_path / "f", small_config(iterations=20), stop_after=10, show_progress=False)
+    other = PosedImages([View(v.name, v.image.flip(1), v.camera, v.mask.flip(1)) for v in tiny_dataset.views], tiny_dataset.points,
+                        tiny_dataset.point_colours)  # fmt: skip
+    with pytest.raises(SplatwearError, match="trained on another dataset"):
+        fit(other, tmp_path / "f", small_config(iterations=20), resume=True, show_progress=False)
+    assert json.loads((tmp_path / "f" / "fit.json").read_text())["key"] == first["key"] == tiny_dataset.digest()
+    replaced = fit(other, tmp_path / "f", small_config(iterations=20), overwrite=True, show_progress=False)
+    assert replaced["key"] == other.digest() != first["key"] and replaced["iterations"] == 20
+    assert json.loads((tmp_path / "f" / "fit.json").read_text())["key"] == other.digest()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]  # trained beside it, swapped in, nothing left over
+    user = tmp_path / "photos"
+    user.mkdir()
+    (user / "holiday.jpg").write_bytes(b"mine")
+    with pytest.raises(SplatwearError, match="not made by splatwear"):
+        fit(other, user, small_config(iterations=20), overwrite=True, show_progress=False)
+    assert [p.name for p in user.iterdir()] == ["holiday.jpg"]
 
 
 def test_density_control_clones_splits_prunes_within_budget(tiny_dataset):

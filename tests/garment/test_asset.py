@@ -40,7 +40,7 @@ def test_round_trip_is_exact(tmp_path):
     g = _garment(sh_degree=3)
     path = save_garment(g, tmp_path / "sheet")
     assert path.name == "sheet.garment" and path.is_dir()
-    assert sorted(p.name for p in path.iterdir()) == ["binding.npz", "garment.json", "gaussians.ply", "mesh.ply"]
+    assert sorted(p.name for p in path.iterdir()) == [".splatwear-output.json", "binding.npz", "garment.json", "gaussians.ply", "mesh.ply"]
     assert [p.name for p in tmp_path.iterdir()] == ["sheet.garment"]  # no temporary left behind
     info = json.loads((path / "garment.json").read_text())
     assert info["units"] == "m" and info["format_version"] == 1 and info["counts"]["gaussians"] == len(g.gaussians)
@@ -55,7 +55,7 @@ def test_round_trip_is_exact(tmp_path):
 def test_save_never_clobbers(tmp_path):
     g = _garment()
     path = save_garment(g, tmp_path / "a.garment")
-    with pytest.raises(SplatwearError, match="already exists"):
+    with pytest.raises(SplatwearError, match="exists and is not empty: pass --overwrite"):
         save_garment(g, path)
     g.name = "renamed"
     save_garment(g, path, overwrite=True)
@@ -63,7 +63,7 @@ def test_save_never_clobbers(tmp_path):
     user = tmp_path / "photos.garment"
     user.mkdir()
     (user / "holiday.jpg").write_bytes(b"x")
-    with pytest.raises(SplatwearError, match="not a garment asset"):
+    with pytest.raises(SplatwearError, match="not made by splatwear"):
         save_garment(g, user, overwrite=True)
     assert (user / "holiday.jpg").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.garment", "photos.garment"]

@@ -17,7 +17,7 @@ def test_make_show_export(tmp_path, capsys):
     info = json.loads((out / "garment.json").read_text())
     assert info["kind"] == "singlet" and info["counts"]["gaussians"] == 1500 and info["meta"]["pattern"]["kind"] == "stripes"
     assert main(args) == 2  # exists: refuses without --overwrite
-    assert "already exists" in capsys.readouterr().err
+    assert "pass --overwrite" in capsys.readouterr().err
     png = tmp_path / "stripy.png"
     assert main(["garment", "show", str(out), "--no-body", "--views", "3", "--size", "96", "--out", str(png)]) == 0
     from PIL import Image

@@ -1,25 +1,41 @@
-"""MediaPipe's native start-up log lines are filtered from fd 2; everything else passes."""
+"""Native libraries' stderr lines (MediaPipe, COLMAP, OpenCV) are silenced unless --verbose;
+Python's own stderr lines always pass."""
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 import threading
 
 
-def test_filtered_native_stderr_drops_only_the_noise(capfd):
-    from splatwear.webcam.tracker import filtered_native_stderr
+def test_quiet_native_output_silences_fd2_only(capfd):
+    from splatwear.console import quiet_native_output
 
-    with filtered_native_stderr((b"feedback manager", b"XNNPACK")):
+    with quiet_native_output():
         os.write(2, b"W0000 inference: feedback manager requires one signature\n")
-        os.write(2, b"a real error from native code\n")
-        print("python's own warning", file=sys.stderr)
-        other = threading.Thread(target=lambda: os.write(2, b"INFO: Created TensorFlow Lite XNNPACK delegate\nanother thread speaks\n"))
+        print("python's own line", file=sys.stderr)
+        other = threading.Thread(target=lambda: os.write(2, b"INFO: Created TensorFlow Lite XNNPACK delegate\n"))
         other.start()
         other.join()
-    os.write(2, b"after: unfiltered, feedback manager included\n")
+        with quiet_native_output():  # nested: fd 2 stays silenced until the outer block ends
+            os.write(2, b"I20261225 bundle_adjustment.cc:46] === Global bundle adjustment ===\n")
+        os.write(2, b"still inside the outer block\n")
+    os.write(2, b"after: native lines pass again\n")
     err = capfd.readouterr().err
-    assert "requires one signature" not in err and "XNNPACK" not in err
-    for kept in ("a real error from native code", "python's own warning", "another thread speaks", "after: unfiltered, feedback manager included"):
-        assert kept in err
-    assert err.index("a real error") < err.index("another thread") < err.index("after:")  # fd 2's order is kept
+    assert "feedback manager" not in err and "XNNPACK" not in err and "bundle adjustment" not in err and "still inside" not in err
+    assert "python's own line" in err and "after: native lines pass again" in err
+
+
+def test_verbose_shows_native_output(capfd):
+    from splatwear.console import quiet_native_output
+
+    logger = logging.getLogger("splatwear")
+    level = logger.level
+    logger.setLevel(logging.DEBUG)
+    try:
+        with quiet_native_output():
+            os.write(2, b"a native line\n")
+    finally:
+        logger.setLevel(level)
+    assert "a native line" in capfd.readouterr().err

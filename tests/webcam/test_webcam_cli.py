@@ -38,7 +38,13 @@ def test_bad_inputs_are_one_line_errors(capsys, tmp_path):
     assert main(["webcam", "--video", str(bad), "--out", str(existing)]) == 2
     assert "--overwrite" in capsys.readouterr().err
     assert existing.read_bytes() == b"keep me"
-    assert main(["webcam", "--video", str(bad), "--fov", "5"]) == 2
+    with pytest.raises(SystemExit) as exit_:  # refused by the parser, with the range
+        main(["webcam", "--video", str(bad), "--fov", "5"])
+    assert exit_.value.code == 2 and "must lie in [10.0, 150.0]" in capsys.readouterr().err
+    picture = tmp_path / "person.jpg"
+    picture.write_bytes(b"\xff\xd8 not even a real jpeg")
+    assert main(["webcam", "--video", str(picture)]) == 2
+    assert "a single picture is not a video" in capsys.readouterr().err
 
 
 def test_webcam_command_writes_the_videos(tmp_path, capsys):
@@ -69,7 +75,25 @@ def test_webcam_command_writes_the_videos(tmp_path, capsys):
     assert wide[0].shape[1] > 3 * 320  # frame | landmarks + avatar | composite
     changed = np.abs(frames[-1].astype(int) - video.frames[-1].astype(int)).sum(-1) > 60
     assert changed.sum() > 300  # the garment is composited
-    assert not (tmp_path / "result.partial.mp4").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["debug.mp4", "person.mp4", "result.mp4"]  # no temporary file left
+
+
+def test_a_video_with_no_person_is_an_error_and_writes_nothing(tmp_path, capsys):
+    pytest.importorskip("mediapipe", reason="needs the 'webcam' extra")
+    pytest.importorskip("cv2", reason="needs the 'webcam' extra")
+    from splatwear.tryon import VideoWriter
+
+    source = tmp_path / "empty_room.mp4"
+    with VideoWriter(source, 10) as writer:
+        for shade in range(60, 120, 10):
+            writer.write(np.full((240, 320, 3), shade, dtype=np.uint8))
+    out = tmp_path / "result.mp4"
+    assert main(["webcam", "--video", str(source), "--offline", "--out", str(out), "--set", "webcam.body_gaussians=6000"]) == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert "no person was found in any of the 6 frames" in lines[-1], err
+    assert all(line.startswith("splatwear: ") for line in lines), err  # progress lines and the error only: no native log
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty_room.mp4"]  # no result.mp4, no partial file
 
 
 def test_view_stream_sends_to_clients():
