@@ -7,16 +7,27 @@ Motion (clip, play/pause, frame slider, speed), Layers (method, SH, history leng
 view layout), Output (snapshot PNG, record MP4) and Stats.
 
 Every callback goes through one Viewer method (which takes the session lock), so setting a
-handle's ``value`` from Python drives the app exactly as a click in the page does. Values the
-app itself writes back (frame slider, option lists) are written with :attr:`ViewerGui.updating`
-set, and callbacks ignore those.
+handle's ``value`` from Python drives the app exactly as a click in the page does (at once, in
+the writing thread). The panels are shared by every connected browser (``server.gui``). A
+browser's event is read as it arrives (the value it sent, the garment selected when it clicked)
+and queued; one worker thread runs the queue, so the actions of all browsers take effect in the
+order the server received them. Until its action starts, a queued value is not written over by
+:meth:`ViewerGui.refresh`, which writes the app's state back (frame slider, option lists) and
+whose writes fire no action.
 """
 
 from __future__ import annotations
 
+import collections
+import logging
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
 __all__ = ["ViewerGui", "NONE"]
 
 NONE = "—"  # dropdown entry when a list is empty
+
+log = logging.getLogger(__name__)
 
 
 class ViewerGui:
@@ -26,7 +37,10 @@ class ViewerGui:
         from splatwear.layers import METHODS, LAYOUTS
 
         self.viewer = viewer
-        self.updating = False
+        self._refreshing = threading.local()  # .active: this thread is inside refresh()
+        self.events = ThreadPoolExecutor(max_workers=1, thread_name_prefix="splatwear-view-gui")  # browsers' actions, in arrival order
+        self._queued = collections.Counter()  # id(handle) → browser events queued and not started
+        self._queued_lock = threading.Lock()
         gui = viewer.server.gui
         session = viewer.session
         self.error = gui.add_markdown("", visible=False)
@@ -62,20 +76,33 @@ class ViewerGui:
     def _wire(self) -> None:
         v = self.viewer
 
-        def on(handle, fn, click=False):
-            def callback(_event):
-                if not self.updating:
-                    fn(handle.value)
+        def on(handle, fn, click=False, read=None):
+            """``fn(read())`` for each event of ``handle`` (``read`` defaults to its value)."""
+            read = read or (lambda: handle.value)
+            key = id(handle)
 
-            (handle.on_click if click else handle.on_update)(callback)
+            async def from_browser(event):  # on viser's event loop, right after it stored the event
+                if event.client is not None:
+                    with self._queued_lock:
+                        self._queued[key] += 1
+                    self.events.submit(self._run_queued, key, fn, read()).add_done_callback(_log_failure)
+
+            def from_python(event):  # a write from Python, in the writing thread (for a browser's event viser calls it too: skipped)
+                if event.client is None and not getattr(self._refreshing, "active", False):
+                    fn(read())
+
+            register = handle.on_click if click else handle.on_update
+            register(from_browser)
+            register(from_python)
 
         def picked(handle):
-            return None if handle.value == NONE else handle.value
+            """A reader of the name selected in ``handle`` (None for the empty entry)."""
+            return lambda: None if handle.value == NONE else handle.value
 
-        on(self.add, lambda _: picked(self.available) and v.add_garment(picked(self.available)), click=True)
-        on(self.remove, lambda _: picked(self.worn) and v.remove_garment(picked(self.worn)), click=True)
-        on(self.inward, lambda _: picked(self.worn) and v.move_garment(picked(self.worn), outward=False), click=True)
-        on(self.outward, lambda _: picked(self.worn) and v.move_garment(picked(self.worn), outward=True), click=True)
+        on(self.add, lambda name: name and v.add_garment(name), click=True, read=picked(self.available))
+        on(self.remove, lambda name: name and v.remove_garment(name), click=True, read=picked(self.worn))
+        on(self.inward, lambda name: name and v.move_garment(name, outward=False), click=True, read=picked(self.worn))
+        on(self.outward, lambda name: name and v.move_garment(name, outward=True), click=True, read=picked(self.worn))
         on(self.clip, v.set_clip)
         on(self.play, lambda _: v.set_playing(not v.playing), click=True)
         on(self.frame, lambda value: int(value) != v.clip_frame and v.seek(int(value)))
@@ -86,6 +113,13 @@ class ViewerGui:
         on(self.views, lambda value: value != str(v.session.config.layers.views_ours) and v.set_views(value))
         on(self.snapshot, lambda _: v.snapshot(), click=True)
         on(self.record, v.set_recording)
+
+    def _run_queued(self, key: int, fn, value) -> None:
+        """Run a browser's queued action; from its start, refresh() may write its handle again."""
+        with self.viewer.lock:
+            with self._queued_lock:
+                self._queued[key] -= 1
+            fn(value)
 
     # ------------------------------------------------------------------ readout
     def _layer_text(self) -> str:
@@ -130,9 +164,10 @@ class ViewerGui:
         ])  # fmt: skip
 
     def refresh(self) -> None:
-        """Write the app's state into the panels (callbacks ignore these writes)."""
+        """Write the app's state into the panels (callbacks ignore these writes), except the
+        value of a handle whose browser event is still queued."""
         v = self.viewer
-        self.updating = True
+        self._refreshing.active = True
         try:
             worn = self._worn_options()
             keep = self.worn.value if self.worn.value in worn else worn[-1]
@@ -153,8 +188,21 @@ class ViewerGui:
                 (self.output, "content", f"Output folder: `{v.out_dir}`" + (f" · last written: `{v.last_output.name}`" if v.last_output else "")),
                 (self.stats, "content", self.stats_text()),
             ):
+                if attr == "value" and self._queued[id(handle)]:
+                    continue
                 current = getattr(handle, attr)
                 if (tuple(current) if attr == "options" else current) != value:
                     setattr(handle, attr, value)
         finally:
-            self.updating = False
+            self._refreshing.active = False
+
+    def close(self) -> None:
+        """Drop the browsers' queued actions; wait for the one running."""
+        self.events.shutdown(wait=True, cancel_futures=True)
+
+
+def _log_failure(future) -> None:
+    """Log an exception that escaped a queued action (the actions report their own errors)."""
+    if not future.cancelled() and future.exception() is not None:
+        exc = future.exception()
+        log.error("splatwear view: a GUI event failed: %s", exc, exc_info=exc)

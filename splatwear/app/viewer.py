@@ -10,8 +10,10 @@ The session is simulated and rendered on the server; each connected browser gets
 through ``client.scene.set_background_image``. One render thread serves all clients: per loop
 iteration it advances the motion (when playing) by ``speed`` simulation steps (1/40 s each,
 fractional speeds accumulate), then renders once per client whose picture is out of date, from
-that client's camera. A :class:`threading.RLock` guards the session: GUI callbacks (viser's
-thread pool) and the render thread take it around every use.
+that client's camera. A :class:`threading.RLock` guards the session: the GUI actions (the
+browsers' events on one worker thread, in arrival order; see :mod:`splatwear.app.gui`) and the
+render thread take it around every use. The panels are shared by all browsers; the camera and
+the picture are each browser's own.
 
 The code is in four parts: this :class:`Viewer` (the server, its panels and the lifecycle), the
 :class:`~splatwear.app.controller.ViewerController` it extends (the actions on the session),
@@ -82,11 +84,13 @@ class Viewer(ViewerController):
         return self
 
     def stop(self) -> None:
-        """Stop the render thread, close a recording, stop the server."""
+        """Stop the render thread and the server, drop the browsers' queued actions, close a
+        recording."""
         self.loop.stop()
+        self.server.stop()
+        self.gui.close()
         with self.lock:
             self._close_recorder()
-        self.server.stop()
 
     def __enter__(self) -> "Viewer":
         return self.start()

@@ -29,15 +29,16 @@ ARGS = ["--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsaf
 TIMEOUT_S = 30.0
 
 
-def wait_for(condition, what: str, timeout: float = TIMEOUT_S, every: float = 0.1):
-    """Poll ``condition()`` until it returns a truthy value (returned) or fail after ``timeout``."""
+def wait_for(condition, what, timeout: float = TIMEOUT_S, every: float = 0.1):
+    """Poll ``condition()`` until it returns a truthy value (returned) or fail after ``timeout``
+    saying ``what`` (a string, or a function giving it then)."""
     deadline = time.time() + timeout
     while True:
         value = condition()
         if (value is not None) if isinstance(value, np.ndarray) else bool(value):
             return value
         if time.time() > deadline:
-            pytest.fail(f"timed out after {timeout:.0f} s waiting for {what}")
+            pytest.fail(f"timed out after {timeout:.0f} s waiting for {what() if callable(what) else what}")
         time.sleep(every)
 
 
@@ -86,7 +87,7 @@ def test_viewer_in_headless_chromium(make_viewer):
             wait_for(lambda: (lambda im: im if float((im.min(axis=2) < 100).mean()) > 0.002 else None)(canvas_pixels(page)),
                              "the avatar to appear on the canvas")  # fmt: skip
             wait_for(lambda: viewer.stats()["resolution"] == _full(viewer), "a full-resolution frame")
-            before = wait_for(lambda: _settled(page), "a settled picture")
+            before = wait_for(lambda: settled(page), "a settled picture")
 
             # Orbit: drag across the canvas.
             box = page.locator("canvas").first.bounding_box()
@@ -101,7 +102,7 @@ def test_viewer_in_headless_chromium(make_viewer):
             wait_for(lambda: changed(before, canvas_pixels(page)), "the picture to change after the orbit drag")
 
             # Add a garment: the layer list and the picture change.
-            before = wait_for(lambda: _settled(page), "a settled picture")
+            before = wait_for(lambda: settled(page), "a settled picture")
             assert "2. bad_books" not in page.content()
             page.get_by_role("button", name="Add on top").click()
             wait_for(lambda: viewer.outfit == ["singlet", "bad_books"], "the garment to be added")
@@ -138,7 +139,7 @@ def _full(viewer):
     return (width, height) if max(width, height) == side else None
 
 
-def _settled(page):
+def settled(page):
     """A canvas screenshot equal to the next one (no frame in flight), or None."""
     a = canvas_pixels(page)
     time.sleep(0.3)
