@@ -606,6 +606,7 @@ def import_garment(
     config: Config | None = None,
     device: str = "cpu",
     surface=None,
+    show_progress: bool | None = None,
 ):
     """Import the garment mesh at ``path`` for ``body`` (a :class:`~splatwear.body.Body`);
     see the module docstring. Returns (:class:`~splatwear.garment.Garment`, :class:`ImportReport`).
@@ -613,13 +614,14 @@ def import_garment(
     ``units`` auto | m | cm | mm | in, ``up`` auto | y | z, ``kind`` auto or one of
     :data:`IMPORT_KINDS`; ``n_gaussians`` defaults to ``garment.gaussians_per_garment_cpu``,
     ``target_vertices`` to ``garment.target_vertices``; ``colour`` is the default pattern's
-    colour for meshes without texture or vertex colours."""
+    colour for meshes without texture or vertex colours; ``show_progress``: a bar over the
+    remeshing of a fine source (:func:`splatwear.progress.progress`; None: on a terminal)."""
 
     config = config or Config()
     ic, gc = config.importer, config.garment
     target, n_gaussians = _check_import_options(kind, units, up, target_vertices, n_gaussians, config)
     path = Path(path)
-    source = read_garment_mesh(path, object_name, texture, ic.min_piece_fraction)
+    source = read_garment_mesh(path, object_name, texture, ic.min_piece_fraction, ic.max_source_triangles)
     report = ImportReport(notes=list(source.notes))
     surface = surface or BodySurface(body)
 
@@ -629,7 +631,7 @@ def import_garment(
     report.kind, report.kind_reason = (auto_kind, reason) if kind == "auto" else (kind, f"given; the shape says {auto_kind}: {reason}")
     layer_hint, material, looseness = kind_material(report.kind, config)
 
-    sim_v, sim_f = _simulation_mesh(v, f, target, surface, config, report)
+    sim_v, sim_f = _simulation_mesh(v, f, target, surface, config, report, show_progress)
 
     # relaxation
     arms = _arm_rotations(v, openings, surface, sleeves, ic)
@@ -682,14 +684,15 @@ def _check_import_options(kind: str, units: str, up: str, target_vertices, n_gau
     return target, n_gaussians
 
 
-def _simulation_mesh(v: np.ndarray, f: np.ndarray, target: int, surface, config: Config, report: "ImportReport") -> tuple[np.ndarray, np.ndarray]:
+def _simulation_mesh(v: np.ndarray, f: np.ndarray, target: int, surface, config: Config, report: "ImportReport",
+                     show_progress: bool | None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """The placed mesh remeshed to about ``target`` vertices (one corrected try), wound outward."""
     ic, gc = config.importer, config.garment
     edge = target_edge_length(float(triangle_areas(v, f).sum()), target)
-    sim_v, sim_f = isotropic_remesh(v, f, edge, iterations=gc.remesh_iterations)
+    sim_v, sim_f = isotropic_remesh(v, f, edge, iterations=gc.remesh_iterations, show_progress=show_progress)
     if not ic.min_sim_vertices <= len(sim_v) <= ic.max_sim_vertices:  # one corrected try, aiming inside the range
         aim = float(np.clip(target, 1.05 * ic.min_sim_vertices, 0.95 * ic.max_sim_vertices))
-        sim_v, sim_f = isotropic_remesh(v, f, edge * np.sqrt(len(sim_v) / aim), iterations=gc.remesh_iterations)
+        sim_v, sim_f = isotropic_remesh(v, f, edge * np.sqrt(len(sim_v) / aim), iterations=gc.remesh_iterations, show_progress=show_progress)
         if not ic.min_sim_vertices <= len(sim_v) <= ic.max_sim_vertices:
             report.notes.append(f"the simulation mesh has {len(sim_v)} vertices, outside {ic.min_sim_vertices}–{ic.max_sim_vertices}")
     outward = _outward_fraction(sim_v, sim_f, surface)

@@ -7,11 +7,14 @@ triangle corner (kept per corner because seams split UVs), per-vertex colours, t
 image, and ``notes``: what was repaired or left out, one line each, for the user.
 
 Problems a user must fix raise :class:`~splatwear.errors.InputError` naming the file, one line:
-a missing or unreadable file, an unknown format, a point cloud (no faces), an unknown
-``--object``, a mesh with nothing left after repair. What can be repaired is repaired and noted:
-a missing MTL or texture (imported untextured), degenerate or duplicate triangles (dropped),
-edges shared by three or more triangles (the extra triangles dropped), inconsistent winding
-(made consistent), small loose pieces (dropped), several objects (merged unless ``--object``).
+a missing or unreadable file, an unknown format, more triangles than ``max_triangles`` (counted
+in the file before it is read where the format allows: OBJ face lines, the PLY header), a point
+cloud (no faces), an unknown ``--object``, a mesh with nothing left after repair, edges shared by
+three or more triangles (a fin: which triangles to drop is the user's call), a closed surface (no
+opening to put it on by). What can be repaired safely is repaired and noted: a missing MTL or
+texture (imported untextured), degenerate or duplicate triangles (dropped), bow-tie vertices
+(split, one per fan of triangles), inconsistent winding (made consistent), small loose pieces
+(dropped), several objects (merged unless ``--object``).
 """
 
 from __future__ import annotations
@@ -123,12 +126,44 @@ def _visual_arrays(mesh) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarr
     return uv, texture, colours
 
 
-def read_garment_mesh(path: str | Path, object_name: str | None = None, texture: str | Path | None = None, min_piece_fraction: float = 0.01) -> SourceMesh:
+def _file_face_count(path: Path) -> tuple[int, str] | None:
+    """(count, "triangles" or "faces") from the file without parsing it into a mesh: an OBJ's face
+    lines (an n-gon is n − 2 triangles), a PLY header's face element; None for other formats."""
+    suffix = path.suffix.lower()
+    if suffix == ".obj":
+        triangles = 0
+        with path.open("rb") as fh:
+            for line in fh:
+                if line.startswith((b"f ", b"f\t")):
+                    triangles += len(line.split()) - 3
+        return triangles, "triangles"
+    if suffix == ".ply":
+        with path.open("rb") as fh:
+            for line in fh:
+                words = line.split()
+                if words[:2] == [b"element", b"face"] and len(words) == 3 and words[2].isdigit():
+                    return int(words[2]), "faces"
+                if words[:1] == [b"end_header"]:
+                    break
+    return None
+
+
+def _check_size(path: Path, count: int, what: str, max_triangles: int) -> None:
+    if count > max_triangles:
+        raise InputError(
+            path, f"has {count:,} {what}: garment import takes at most {max_triangles:,} triangles (importer.max_source_triangles); "
+            f"decimate it to {max_triangles:,} or fewer first (e.g. Blender's Decimate modifier, ratio {max_triangles / count:.2g})"
+        )  # fmt: skip
+
+
+def read_garment_mesh(path: str | Path, object_name: str | None = None, texture: str | Path | None = None, min_piece_fraction: float = 0.01,
+                      max_triangles: int | None = None) -> SourceMesh:  # fmt: skip
     """Read and repair a garment mesh (see the module docstring).
 
     ``object_name`` picks one object of a file holding several (else all are merged, noted);
     ``texture`` overrides the texture image (the mesh must have UVs); pieces smaller than
-    ``min_piece_fraction`` of the area are dropped."""
+    ``min_piece_fraction`` of the area are dropped; a mesh of more than ``max_triangles`` is
+    refused (before it is read where :func:`_file_face_count` can count it)."""
     path = Path(path)
     if not path.exists():
         raise InputError(path, "mesh file does not exist")
@@ -138,6 +173,9 @@ def read_garment_mesh(path: str | Path, object_name: str | None = None, texture:
         raise InputError(path, f"unsupported mesh format {path.suffix or '(no suffix)'!r} (supported: {', '.join(MESH_SUFFIXES)}; convert FBX to OBJ or GLB first)")
     is_obj = path.suffix.lower() == ".obj"
     notes, obj_textured = _obj_references(path) if is_obj else ([], False)
+    counted = _file_face_count(path) if max_triangles is not None else None
+    if counted is not None:
+        _check_size(path, *counted, max_triangles)
     scene = _load_scene(path)
     meshes = _scene_meshes(path, scene, object_name, notes)
 
@@ -155,6 +193,8 @@ def read_garment_mesh(path: str | Path, object_name: str | None = None, texture:
         offset += len(v)
     v = np.concatenate(vertices)
     f = np.concatenate(triangles)
+    if max_triangles is not None:
+        _check_size(path, len(f), "triangles", max_triangles)
     corner_uv = np.concatenate(uvs) if all(u is not None for u in uvs) else None
     if corner_uv is None and any(u is not None for u in uvs):
         notes.append("only some objects have UV coordinates: imported untextured")
@@ -176,7 +216,7 @@ def read_garment_mesh(path: str | Path, object_name: str | None = None, texture:
         raise InputError(path, f"{int((~np.isfinite(v)).any(axis=1).sum())} vertices have NaN/Inf coordinates")
 
     v, f, corner_uv, vertex_colours = _weld(v, f, corner_uv, vertex_colours)
-    f, corner_uv = _repair(path, v, f, corner_uv, notes, min_piece_fraction)
+    v, f, corner_uv, vertex_colours = _repair(path, v, f, corner_uv, vertex_colours, notes, min_piece_fraction)
     used = np.unique(f)
     remap = np.full(len(v), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
@@ -214,19 +254,33 @@ def _scene_meshes(path: Path, scene, object_name: str | None, notes: list[str]) 
 
 
 def _weld(v, f, corner_uv, colours):
-    """Join vertices at the same position (to 1e-7 of the extent): UV seams and per-face-split
-    exports become one connected surface. Triangle order and corners are kept."""
+    """Join vertices at the same position (to 1e-7 of the extent; vertices nearer than that are
+    snapped together first, so rounding to the tolerance grid cannot keep them apart): UV seams
+    and per-face-split exports become one connected surface. Triangle order and corners are kept."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components as components
+    from scipy.spatial import cKDTree
+
     extent = max(float(np.ptp(v, axis=0).max()), 1e-12)
-    key = np.round((v - v.min(axis=0)) / (1e-7 * extent)).astype(np.int64)
+    tolerance = 1e-7 * extent
+    near = cKDTree(v).query_pairs(tolerance, output_type="ndarray")
+    if len(near):  # each group of near vertices onto its first one's position
+        _, group = components(coo_matrix((np.ones(len(near)), (near[:, 0], near[:, 1])), shape=(len(v), len(v))), directed=False)
+        leader = np.full(group.max() + 1, len(v))
+        np.minimum.at(leader, group, np.arange(len(v)))
+        v = v[leader[group]]
+    key = np.round((v - v.min(axis=0)) / tolerance).astype(np.int64)
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     inverse = inverse.ravel()
     welded_colours = None if colours is None else colours[first]
     return v[first], inverse[f], corner_uv, welded_colours
 
 
-def _repair(path, v, f, corner_uv, notes, min_piece_fraction):
-    """Drop degenerate and duplicate triangles, triangles beyond the second on an edge, small
-    loose pieces; make the winding consistent. Corner UVs follow their triangles."""
+def _repair(path, v, f, corner_uv, colours, notes, min_piece_fraction):
+    """Drop degenerate and duplicate triangles; refuse edges shared by 3+ triangles; split bow-tie
+    vertices; drop small loose pieces; refuse a closed surface; make the winding consistent.
+    Returns (vertices, triangles, corner UVs, vertex colours): corner UVs follow their triangles,
+    colours their vertices."""
     keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])
     area = triangle_areas(v, f)
     keep &= area > 1e-12 * max(float(np.ptp(v, axis=0).max()) ** 2, 1e-30)
@@ -240,17 +294,17 @@ def _repair(path, v, f, corner_uv, notes, min_piece_fraction):
     f, corner_uv = f[keep], None if corner_uv is None else corner_uv[keep]
     if len(f) == 0:
         raise InputError(path, "has no valid triangles (all are degenerate)")
-    # Non-manifold edges: keep the first two triangles on each edge.
-    edges, face_edge, count = unique_edges(f)
-    if (count > 2).any():
-        order = np.argsort(face_edge.ravel(order="F"), kind="stable")
-        slots = face_edge.ravel(order="F")[order]
-        rank = np.empty(len(slots), dtype=np.int64)
-        starts = np.r_[0, np.flatnonzero(np.diff(slots)) + 1]
-        rank[order] = np.arange(len(slots)) - np.repeat(starts, np.diff(np.r_[starts, len(slots)]))
-        excess = (rank.reshape(3, -1).T >= 2).any(axis=1)
-        notes.append(f"{int((count > 2).sum())} edges were shared by 3+ triangles (non-manifold): dropped {int(excess.sum())} triangles")
-        f, corner_uv = f[~excess], None if corner_uv is None else corner_uv[~excess]
+    edges, _, count = unique_edges(f)
+    fins = np.flatnonzero(count > 2)
+    if len(fins):
+        raise InputError(
+            path, f"{_count(len(fins), 'edge', 'edges')} shared by 3 or more triangles (non-manifold: a fin, or three panels on one seam), "
+            f"{_at_the_first(len(fins))} {_position(v[edges[fins[0]]].mean(axis=0))} in the file's units: delete the extra triangles or split the seam in your modelling tool"
+        )  # fmt: skip
+    v, f, colours, split = _split_bow_ties(v, f, colours)
+    if len(split):
+        notes.append(f"split {_count(len(split), 'bow-tie vertex', 'bow-tie vertices')} (fans of triangles meeting at one point only, "
+                     f"{_at_the_first(len(split))} {_position(v[split[0]])}) into one vertex per fan")  # fmt: skip
     # Small loose pieces (labels, buttons, stray triangles).
     labels = connected_components(len(v), f)
     area = np.bincount(labels, weights=triangle_areas(v, f))
@@ -258,11 +312,58 @@ def _repair(path, v, f, corner_uv, notes, min_piece_fraction):
     if small.any():
         drop = small[labels]
         notes.append(f"dropped {int(small.sum())} small loose piece(s) ({int(drop.sum())} triangles, {100 * area[small].sum() / area.sum():.1f} % of the area)")
-        f, corner_uv = f[~drop], None if corner_uv is None else corner_uv[~drop]
+        f, corner_uv, labels = f[~drop], None if corner_uv is None else corner_uv[~drop], labels[~drop]
+    _, face_edge, count = unique_edges(f)
+    if not (count[face_edge[labels == np.argmax(area)]] == 1).any():
+        raise InputError(path, "is closed (no boundary edge: no neck, hem or sleeve opening), so it cannot be put on: cut the openings in your modelling tool")
     f, corner_uv, flipped = _consistent_winding(len(v), f, corner_uv)
     if flipped:
         notes.append(f"made the winding consistent ({flipped} triangles flipped)")
-    return f, corner_uv
+    return v, f, corner_uv, colours
+
+
+def _position(p: np.ndarray) -> str:
+    return "(" + ", ".join(f"{x:.4g}" for x in p) + ")"
+
+
+def _count(n: int, one: str, many: str) -> str:
+    return f"{n} {one if n == 1 else many}"
+
+
+def _at_the_first(n: int) -> str:
+    return "at" if n == 1 else "the first at"
+
+
+def _split_bow_ties(v: np.ndarray, f: np.ndarray, colours: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
+    """Give each fan of triangles around a vertex (triangles joined through edges at it) its own
+    vertex: a bow-tie vertex, where fans meet at a point only, keeps its first fan and gets a copy
+    (same position and colour) per other fan. Needs edges shared by at most two triangles.
+    Returns (vertices, triangles, colours, the bow-tie vertices)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components as components
+
+    _, face_edge, count = unique_edges(f)
+    t, k = np.nonzero(count[face_edge] == 2)  # local edge k of triangle t (corners k, k + 1) is interior
+    order = np.argsort(face_edge[t, k], kind="stable")
+    (t1, t2), (k1, k2) = t[order].reshape(-1, 2).T, k[order].reshape(-1, 2).T  # the two sides of each interior edge
+    same = f[t1, k1] == f[t2, k2]  # both sides start the edge at the same vertex (inconsistent winding)
+    c1, c1n = 3 * t1 + k1, 3 * t1 + (k1 + 1) % 3
+    c2, c2n = 3 * t2 + k2, 3 * t2 + (k2 + 1) % 3
+    rows = np.concatenate([c1, c1n])
+    cols = np.concatenate([np.where(same, c2, c2n), np.where(same, c2n, c2)])  # corner at the same vertex across the edge
+    corners = 3 * len(f)
+    _, fan = components(coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(corners, corners)), directed=False)
+    vertex = f.ravel()
+    pairs, corner_pair = np.unique(np.stack([vertex, fan], axis=1), axis=0, return_inverse=True)
+    extra = np.r_[False, pairs[1:, 0] == pairs[:-1, 0]]  # a vertex's fans after its first
+    if not extra.any():
+        return v, f, colours, np.zeros(0, dtype=np.int64)
+    index = pairs[:, 0].copy()
+    index[extra] = len(v) + np.arange(int(extra.sum()))
+    split = np.unique(pairs[extra, 0])
+    v = np.concatenate([v, v[pairs[extra, 0]]])
+    colours = None if colours is None else np.concatenate([colours, colours[pairs[extra, 0]]])
+    return v, index[corner_pair.ravel()].reshape(f.shape), colours, split
 
 
 def _consistent_winding(num_vertices: int, f: np.ndarray, corner_uv: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None, int]:

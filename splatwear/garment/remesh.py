@@ -39,6 +39,7 @@ from splatwear.garment.geometry import (
     triangle_angles,
     unique_edges,
 )
+from splatwear.progress import progress
 
 __all__ = ["isotropic_remesh", "improve_slivers", "tangential_relax", "surface_projection", "target_edge_length", "boundary_vertex_mask"]
 
@@ -232,16 +233,17 @@ def _folds(before: list[np.ndarray], after: list[np.ndarray]) -> bool:
     return l1 < 1e-12 or _dot(n0, n1) < 0.3 * l0 * l1
 
 
-def _collapse_short_edges(v: np.ndarray, f: np.ndarray, low: float, high: float) -> tuple[np.ndarray, np.ndarray, int]:
+def _collapse_short_edges(v: np.ndarray, f: np.ndarray, low: float, high: float, show_progress: bool | None = False) -> tuple[np.ndarray, np.ndarray, int]:
     """Collapse edges shorter than ``low``, shortest first, where the collapse keeps the mesh
-    manifold and its boundary, creates no edge longer than ``high`` and folds no triangle."""
+    manifold and its boundary, creates no edge longer than ``high`` and folds no triangle.
+    ``show_progress``: a bar over the short edges (see :func:`splatwear.progress.progress`)."""
     state = _CollapseState(v, f)
     edges, _, _ = unique_edges(f)
     length = np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1)
+    order = np.argsort(length)
+    short = order[: np.searchsorted(length[order], low)]
     collapsed = 0
-    for e in np.argsort(length):
-        if length[e] >= low:
-            break
+    for e in progress(short, "remeshing: collapsing short edges", enabled=show_progress):
         a, b = int(edges[e, 0]), int(edges[e, 1])
         if _len(state.v[a] - state.v[b]) >= low:
             continue
@@ -471,11 +473,14 @@ def isotropic_remesh(
     project: Projection | None = None,
     relax_steps: int = 2,
     min_angle_deg: float = 15.0,
+    show_progress: bool | None = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Remesh towards uniform edges of length ``edge_length`` (m); see the module docstring.
 
     ``project`` defaults to :func:`surface_projection` of the input mesh. The final
     :func:`improve_slivers` pass removes triangles with an angle under ``min_angle_deg``.
+    ``show_progress`` shows a bar over the first collapse pass, the long part for a fine input
+    (see :func:`splatwear.progress.progress`; False: none).
     Returns (vertices (V', 3), triangles (F', 3)) with the input's orientation.
     """
     v = np.asarray(vertices, dtype=np.float64)
@@ -483,9 +488,9 @@ def isotropic_remesh(
     if project is None:
         project = surface_projection(v, f)
     low, high = 0.8 * edge_length, 4.0 / 3.0 * edge_length
-    for _ in range(iterations):
+    for iteration in range(iterations):
         v, f, _ = _split_long_edges(v, f, high)
-        v, f, _ = _collapse_short_edges(v, f, low, high)
+        v, f, _ = _collapse_short_edges(v, f, low, high, show_progress if iteration == 0 else False)
         v, f = _remove_ears(v, f)
         f, _ = _flip_edges(v, f)
         for _ in range(relax_steps):

@@ -63,7 +63,8 @@ class ClothSolver:
     Stepping allocates no Warp memory: the frame's capsule ends (a few small torch ops on the
     joints) are copied into fixed buffers and the substeps replay a captured Warp graph. A frame whose particles become non-finite or faster than
     ``config.max_speed`` is rolled back to the last good frame (velocities zeroed), counted in
-    :attr:`rollbacks` and reported with a :class:`SimulationWarning`.
+    :attr:`rollbacks`, logged (the first one as a warning, later ones at debug level) and reported
+    with a :class:`SimulationWarning`.
     """
 
     def __init__(self, garments, capsules, config: SimConfig | None = None, device: str = "cpu", rest_joints=None):
@@ -590,8 +591,12 @@ class ClothSolver:
         cause = "non-finite positions" if flag >= 2 else f"speed above {self.config.max_speed} m/s"
         action = "rolled back to the last good frame" if restored else "kept the new positions (second runaway in a row)"
         message = f"cloth frame {frame}: {cause}; {action}, velocities zeroed ({self._rollbacks} rollback(s) so far)"
-        log.warning(message)
-        warnings.warn(message, SimulationWarning, stacklevel=4)
+        if self._rollbacks == 1:  # one line, not one a frame: later ones are counted in rollbacks
+            log.warning("%s; later ones are counted (ClothSolver.rollbacks) and logged at debug level", message)
+        else:
+            log.debug(message)
+        # One text per cause and action, so Python's default filter shows each once per call site.
+        warnings.warn(f"cloth {cause}: {action}, velocities zeroed", SimulationWarning, stacklevel=4)
 
     # ------------------------------------------------------------------ diagnostics (not for the hot path)
     def stretch(self) -> float:

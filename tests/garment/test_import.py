@@ -113,19 +113,19 @@ def test_units_and_up_are_detected_from_the_size_and_shape(tee):
     assert len(loops) == 4  # neck, hem, two sleeves
 
 
-@pytest.mark.parametrize("kind, looseness, expected", [("singlet", 0.004, "singlet"), ("longsleeve", 0.02, "longsleeve"), ("vest", 0.06, "vest")])
-def test_kind_from_the_shape(tmp_path, avatar, kind, looseness, expected):
+@pytest.mark.parametrize("kind, looseness, vertices, expected", [("singlet", 0.004, 900, "singlet"), ("longsleeve", 0.02, 1500, "longsleeve"), ("vest", 0.06, 900, "vest")])
+def test_kind_from_the_shape(tmp_path, avatar, kind, looseness, vertices, expected):
     """Procedural cuts written as OBJ and read back: sleeveless close-fitting → singlet, long
-    sleeves → longsleeve, sleeveless and loose → vest."""
+    sleeves → longsleeve, sleeveless and loose → vest. (The procedural longsleeve's cuffs below
+    ~1200 vertices are 3-vertex holes of coincident vertices, which the weld closes.)"""
     from splatwear.garment.procedural import garment_mesh
 
     _, surface = avatar
-    v, f, _ = garment_mesh(surface, kind, looseness, GarmentConfig(), target_vertices=900)  # coarser closes the cuffs
+    v, f, _ = garment_mesh(surface, kind, looseness, GarmentConfig(), target_vertices=vertices)
     _write_obj(tmp_path / "g.obj", v * 100.0, f)
     placed = place_on_avatar(read_garment_mesh(tmp_path / "g.obj"), surface)
     assert placed.kind == expected, placed.kind_reason
-    if kind != "longsleeve":  # the procedural longsleeve's cuffs at this size are near-degenerate 3-vertex holes
-        assert set(placed.openings.arms) == {"L", "R"}
+    assert set(placed.openings.arms) == {"L", "R"}
 
 
 # --------------------------------------------------------------------------- imports
@@ -258,17 +258,30 @@ def test_missing_mtl_several_objects_and_repairs(tmp_path, tee):
     assert len(only.triangles) == 1 and only.objects == ["label"]
     with pytest.raises(InputError, match="has no object 'sleeve' .objects: .*shirt"):
         read_garment_mesh(tmp_path / "two.obj", object_name="sleeve")
-    # degenerate, duplicate, non-manifold and flipped triangles are repaired and noted
-    bad = np.concatenate([f, f[:1], [[f[0, 0], f[0, 0], f[0, 1]]], [[f[0, 0], f[0, 1], len(v)]]])
+    # degenerate, duplicate and flipped triangles are repaired and noted (a fin is refused: test_import_hostile.py)
+    bad = np.concatenate([f, f[:1], [[f[0, 0], f[0, 0], f[0, 1]]]])
     bad[5] = bad[5][::-1]
-    _write_obj(tmp_path / "bad.obj", np.concatenate([v, v[:1] + 0.01]), bad)
+    _write_obj(tmp_path / "bad.obj", v, bad)
     mesh = read_garment_mesh(tmp_path / "bad.obj")
-    text = " ".join(mesh.notes)
-    assert "degenerate or duplicate" in text and "non-manifold" in text and "winding" in text
-    from splatwear.garment.geometry import unique_edges
+    assert any("dropped 2 degenerate or duplicate" in n for n in mesh.notes) and any("1 triangles flipped" in n for n in mesh.notes)
+    assert len(mesh.triangles) == len(f)
 
-    _, _, count = unique_edges(mesh.triangles)
-    assert count.max() <= 2
+
+def test_pinched_hem_imports_with_its_bow_tie_vertex_split(tmp_path, capsys, tee):
+    """Two hem vertices made one (a bow-tie vertex: the hem's fans meet at a point) import, the
+    vertex split and noted; unsplit, the import failed at its end ('mesh has 1 degenerate triangles')."""
+    from splatwear.cli import main
+
+    v, f, _ = tee
+    hem = min(boundary_loops(f), key=lambda loop: v[loop, 1].mean())
+    keep, gone = hem[0], hem[4]
+    v = v.copy()
+    v[keep] = 0.5 * (v[keep] + v[gone])
+    _write_obj(tmp_path / "pinched.obj", v, np.where(f == gone, keep, f))  # v[gone] is left unused
+    code = main(["garment", "import", str(tmp_path / "pinched.obj"), "--out", str(tmp_path / "pinched.garment"), "--gaussians", str(FEW)])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "note: split 1 bow-tie vertex" in out
 
 
 def test_gltf_with_external_buffers_reads_uvs_and_texture(tmp_path, tee):
