@@ -395,6 +395,9 @@ class PrepareConfig:
     write_threads: int = 2  # PNGs encoded in parallel
 
 
+MANNEQUIN_HEIGHT_M = (0.05, 5.0)  # the range `capture build --height` (the mannequin's height span, m) may take
+
+
 @dataclass
 class CaptureBuildConfig:
     """``splatwear capture build``: fit #1 → avatar world → template mesh → fit #2 → garment."""

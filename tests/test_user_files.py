@@ -88,7 +88,7 @@ def test_out_of_range_values_are_refused_by_the_parser(argv, capsys):
         main(argv)
     assert exit_.value.code == 2
     err = capsys.readouterr().err
-    assert "must lie in" in err or "not allowed with" in err or "expected" in err, err
+    assert "must lie in" in err or "must be" in err or "not allowed with" in err or "expected" in err, err
 
 
 def test_verbose_keeps_exit_code_two(tmp_path, capsys):

@@ -123,12 +123,11 @@ def _current(record: Path, key: str) -> bool:
 
 def check_placement(height: float | None, transform) -> None:
     """The placement options, checked before any work (a bad value must not wait for fit #1)."""
-    from splatwear.capture.world import Similarity
+    from splatwear.capture.world import Similarity, check_height
 
     if height is not None and transform is not None:
         raise SplatwearError("give --height or --transform, not both")
-    if height is not None and not 0.05 <= height <= 3.0:
-        raise SplatwearError(f"--height {height}: the mannequin's height span must lie in 0.05…3 m")
+    check_height(height)
     if transform is not None:
         Similarity.from_matrix(transform)
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from splatwear.config import CaptureBuildConfig
+from splatwear.config import MANNEQUIN_HEIGHT_M, CaptureBuildConfig
 from splatwear.core import Camera
 from splatwear.errors import SplatwearError
 from splatwear.garment.geometry import SurfaceProjector
@@ -165,6 +165,13 @@ def mannequin_surface(surface) -> tuple[np.ndarray, np.ndarray]:
     return surface.vertices, surface.outer_triangles[keep]
 
 
+def check_height(height: float | None) -> None:
+    """Refuse a ``--height`` outside :data:`MANNEQUIN_HEIGHT_M` (None: no height given)."""
+    low, high = MANNEQUIN_HEIGHT_M
+    if height is not None and not low <= height <= high:
+        raise SplatwearError(f"--height must be the mannequin's height in metres ({low:g}–{high:g}), got {height}")
+
+
 def align_to_avatar(points: np.ndarray, cameras: list[Camera], surface, config: CaptureBuildConfig,
                     height: float | None = None, on_garment: np.ndarray | None = None,
                     garment_gap: float = 0.0) -> tuple[Similarity, dict]:  # fmt: skip
@@ -191,8 +198,7 @@ def align_to_avatar(points: np.ndarray, cameras: list[Camera], surface, config: 
     lo, hi = np.percentile(p[:, 1], [1, 99])
     m_lo, m_hi = np.percentile(mv[used, 1], [1, 99])
     span = (m_hi - m_lo) if height is None else float(height)
-    if height is not None and not 0.05 < height < 5.0:
-        raise SplatwearError(f"--height must be the mannequin's height in metres (0.05–5), got {height}")
+    check_height(height)
     scale0 = span / max(hi - lo, 1e-9)
     projector = SurfaceProjector(mv, mf, k=10)
     target_centre = np.array([np.median(mv[used, 0]), 0.5 * (m_lo + m_hi), np.median(mv[used, 2])])

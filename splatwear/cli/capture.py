@@ -5,6 +5,7 @@ a ``.garment``) and ``splatwear fit`` (train Gaussians on a posed-image dataset)
 from __future__ import annotations
 
 from splatwear.cli.options import number
+from splatwear.config import MANNEQUIN_HEIGHT_M
 
 __all__ = ["register"]
 
@@ -50,7 +51,8 @@ def register(subparsers, common) -> None:
         p.add_argument("--out", required=True, help="output NAME.garment")
         p.add_argument("--name", default=None, help="garment name (default: from --out)")
         p.add_argument("--work", default=None, help="folder for the stages' results (default: NAME.capture beside --out)")
-        p.add_argument("--height", type=number(float, 0.05, 3.0), default=None, help="the mannequin's height span in metres, 0.05–3 (fixes the scale)")
+        p.add_argument("--height", type=number(float, *MANNEQUIN_HEIGHT_M), default=None,
+                       help="the mannequin's height span in metres, 0.05–5 (fixes the scale)")
         p.add_argument("--transform", default=None, help="4×4 capture→avatar similarity: 16 numbers (row-major) or a .json/.txt file of them")
         p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
         p.add_argument("--compare-unconditional", action="store_true", help="also train fit #2 without conditional rendering and report both")

@@ -25,7 +25,7 @@ def number(kind=int, low=None, high=None, low_open: bool = False):
             raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
         below = low is not None and (value <= low if low_open else value < low)
         if below or (high is not None and value > high):
-            raise argparse.ArgumentTypeError(f"must lie in {_range(low, high, low_open)}, got {text}")
+            raise argparse.ArgumentTypeError(f"must {_range(low, high, low_open)}, got {text}")
         return value
 
     parse.__name__ = kind.__name__  # argparse names the type in its messages
@@ -33,8 +33,9 @@ def number(kind=int, low=None, high=None, low_open: bool = False):
 
 
 def _range(low, high, low_open: bool) -> str:
+    """The allowed values in words: "be ≥ 1", "be > 0", "lie in [10.0, 150.0]"."""
     if high is None:
-        return f"{'>' if low_open else '≥'} {low}"
+        return f"be {'>' if low_open else '≥'} {low}"
     if low is None:
-        return f"≤ {high}"
-    return f"{'(' if low_open else '['}{low}, {high}]"
+        return f"be ≤ {high}"
+    return f"lie in {'(' if low_open else '['}{low}, {high}]"

@@ -113,3 +113,15 @@ def test_capture_run_prepares_a_video_once(tmp_path, monkeypatch):
             run_capture(VIDEO / "orbit.mp4", "tee", tmp_path / "x.garment", config, show_progress=False)
     assert len(calls) == 1  # the second run found the dataset prepared from the same video and settings
     assert (tmp_path / "x.capture" / "dataset" / "dataset.json").is_file() and not (tmp_path / "x.garment").exists()
+
+
+def test_the_command_prints_only_its_own_lines(tmp_path, capfd):
+    """COLMAP's glog lines, pycolmap's and OpenCV's never reach the terminal without --verbose."""
+    from splatwear.cli import main
+
+    assert main(["capture", "prepare", str(VIDEO / "orbit.mp4"), "--out", str(tmp_path / "data"), "--frames", "24", "--key", "auto",
+                 "--set", "prepare.threads=1", "--device", "cpu"]) == 0  # fmt: skip
+    captured = capfd.readouterr()
+    lines = [line for line in captured.err.splitlines() if line.strip()]
+    assert lines and all(line.startswith("splatwear: ") for line in lines), captured.err
+    assert "frames posed" in captured.out

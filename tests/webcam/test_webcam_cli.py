@@ -21,7 +21,8 @@ def test_without_the_extra_the_command_names_it(monkeypatch, capsys, tmp_path):
     assert "'webcam' extra" in capsys.readouterr().err
 
 
-def test_bad_inputs_are_one_line_errors(capsys, tmp_path):
+def test_bad_inputs_are_one_line_errors(capfd, tmp_path):
+    capsys = capfd  # file-descriptor level: OpenCV's and FFmpeg's own lines would show here
     pytest.importorskip("mediapipe", reason="needs the 'webcam' extra")
     pytest.importorskip("cv2", reason="needs the 'webcam' extra")
     assert main(["webcam", "--video", str(tmp_path / "missing.mp4")]) == 2
@@ -32,7 +33,7 @@ def test_bad_inputs_are_one_line_errors(capsys, tmp_path):
     assert "cannot be opened as a video" in capsys.readouterr().err
     assert main(["webcam", "--camera", "97"]) == 2
     err = capsys.readouterr().err
-    assert "no camera at index 97" in err and "--video" in err
+    assert "no camera at index 97" in err and "--video" in err and len(err.strip().splitlines()) == 1, err
     existing = tmp_path / "out.mp4"
     existing.write_bytes(b"keep me")
     assert main(["webcam", "--video", str(bad), "--out", str(existing)]) == 2
