@@ -1,8 +1,9 @@
 """Progress for anything that takes more than a few seconds, on stderr.
 
 ``enabled``: True draws a tqdm bar; None (the default) draws one on a terminal and, when stderr
-is not a terminal (CI, a log file, a batch job), prints plain lines instead — one when the
-step starts, one every ``LINE_SECONDS`` while it runs, one when it ends; False prints nothing.
+is not a terminal (CI, a log file, a batch job), prints plain lines instead — a step that
+lasts under ``QUIET_SECONDS`` prints nothing; a longer one a line once it has run that long,
+one every ``LINE_SECONDS`` while it runs and one when it ends; False prints nothing.
 """
 
 from __future__ import annotations
@@ -14,9 +15,10 @@ from typing import Iterable, Iterator, TypeVar
 
 T = TypeVar("T")
 
-__all__ = ["progress", "progress_bar", "stage_line", "LINE_SECONDS"]
+__all__ = ["progress", "progress_bar", "stage_line", "LINE_SECONDS", "QUIET_SECONDS"]
 
 LINE_SECONDS = 30.0  # seconds between the plain progress lines of a long step
+QUIET_SECONDS = 1.0  # a step shorter than this prints no plain lines
 
 
 def stage_line(text: str) -> None:
@@ -29,17 +31,17 @@ class _Lines:
 
     def __init__(self, total: int | None, desc: str, initial: int = 0):
         self.total, self.desc, self.n = total, desc, initial
-        self.start = self.last = time.perf_counter()
+        self.start = time.perf_counter()
+        self.last = None  # when the last line was printed (None: none yet)
         self.postfix = ""
-        of = f" of {total}" if total else ""
-        stage_line(f"{desc}: started{f' at {initial}' if initial else ''}{of}")
 
     def update(self, n: int = 1) -> None:
         self.n += n
         now = time.perf_counter()
-        if now - self.last >= LINE_SECONDS:
+        due = now - self.start >= QUIET_SECONDS if self.last is None else now - self.last >= LINE_SECONDS
+        if due:
             self.last = now
-            of = f"/{self.total}" if self.total else ""
+            of = f" of {self.total}" if self.total else ""
             stage_line(f"{self.desc}: {self.n}{of} ({now - self.start:.0f} s){self.postfix}")
 
     def set_postfix(self, **values) -> None:
@@ -49,7 +51,9 @@ class _Lines:
         self.postfix = f" {text}" if text else ""
 
     def close(self) -> None:
-        stage_line(f"{self.desc}: done, {self.n} in {time.perf_counter() - self.start:.1f} s")
+        seconds = time.perf_counter() - self.start
+        if self.last is not None or seconds >= QUIET_SECONDS:
+            stage_line(f"{self.desc}: done, {self.n} in {seconds:.1f} s")
 
 
 def _make(total: int | None, desc: str, initial: int, enabled: bool | None, leave: bool):

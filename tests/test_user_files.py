@@ -97,12 +97,15 @@ def test_verbose_keeps_exit_code_two(tmp_path, capsys):
     assert "Traceback" in err and err.strip().splitlines()[-1].startswith("splatwear: error:")
 
 
-def test_progress_prints_lines_when_stderr_is_not_a_terminal(capsys):
+def test_progress_prints_lines_when_stderr_is_not_a_terminal(capsys, monkeypatch):
+    from splatwear import progress as module
     from splatwear.progress import progress
 
+    assert list(progress(range(3), "short")) == [0, 1, 2] and capsys.readouterr().err == ""  # under QUIET_SECONDS: nothing
+    monkeypatch.setattr(module, "QUIET_SECONDS", 0.0)
     assert list(progress(range(3), "counting")) == [0, 1, 2]
     lines = capsys.readouterr().err.strip().splitlines()
-    assert lines[0] == "splatwear: counting: started of 3" and lines[-1].startswith("splatwear: counting: done, 3 in")
+    assert lines[0].startswith("splatwear: counting: 1 of 3 (") and lines[-1].startswith("splatwear: counting: done, 3 in"), lines
     assert list(progress(range(3), "quiet", enabled=False)) == [0, 1, 2] and capsys.readouterr().err == ""
 
 

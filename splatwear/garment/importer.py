@@ -569,6 +569,9 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
             v = v + _place(v, f, openings, surface, ic)
             report.fit_scale, report.scale = report.fit_scale * s, report.scale * s
             report.girth_ratio = _fit(v, f, surface)
+            if not report.girth_ratio:
+                raise SplatwearError(f"{path}: --fit-scale: scaled {report.fit_scale:.2f}×, the garment no longer covers the avatar's "
+                                     "torso (no girth could be measured): check --units and --up, or import it without --fit-scale")  # fmt: skip
             if abs(min(report.girth_ratio.values()) - ic.fit_scale_ease) < 0.01:
                 break
     if not report.girth_ratio:

@@ -148,3 +148,16 @@ def test_cloth_runaways_are_logged_once_then_counted(caplog):
     assert [r.levelno for r in records] == [logging.WARNING] + [logging.DEBUG] * 5
     assert "cloth frame 0:" in records[0].getMessage() and "later ones are counted" in records[0].getMessage()
     assert len(shown) == 2  # rolled back (the first), kept (the second and later ones in a row)
+
+
+def test_fit_scale_that_loses_the_torso_is_one_line(tmp_path, capsys, monkeypatch):
+    """A garment that, once scaled by --fit-scale, covers no girth of the torso any more is a user
+    error naming the option, not an internal ValueError from an empty fit."""
+    from splatwear.garment import importer
+
+    fits = iter([{1.2: 0.8}])  # the first placement measures a girth, the scaled one none
+    monkeypatch.setattr(importer, "_fit", lambda v, f, surface: next(fits, {}))
+    tee = Path(__file__).resolve().parents[1] / "data" / "garments" / "diffavatar_tshirt.obj"
+    code = main(["garment", "import", str(tee), "--out", str(tmp_path / "tee.garment"), "--fit-scale"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--fit-scale" in err[0] and "no longer covers the avatar's torso" in err[0], err
