@@ -108,7 +108,7 @@ class SimConfig:
     layer_thickness: float = 0.004  # m, one-sided spring rest distance to the inner layer
     layer_springs: bool = True  # Fig. 9 ablation switch
     layer_compliance: float = 1e-3  # m/N; stiffer (1e-7) fought pinched armpits into rollback loops
-    max_speed: float = 20.0  # m/s; above it the frame is reported and rolled back
+    max_speed: float = 20.0  # m/s; a particle faster over a frame (farther than max_speed · dt from its start) rolls the frame back
     kinetic_friction: float = 0.25  # default kinetic coefficient (friction above is the static one)
     iterations: int = 1  # constraint sweeps per substep (λ accumulates across them)
     capsule_candidates: int = 4  # capsules tested per particle in a substep (nearest, chosen per frame)

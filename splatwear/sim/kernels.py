@@ -364,9 +364,10 @@ def collide_capsules(
     thickness: float,
     max_depenetration: float,
     h: float,
-    max_speed: float,
+    max_travel: float,
     gravity: wp.vec3,
     predict_next: int,
+    x_good: wp.array(dtype=wp.vec3),
     contact: wp.array(dtype=int),
     bad: wp.array(dtype=int),
     offset: int,
@@ -393,9 +394,11 @@ def collide_capsules(
     Then v = (x − x_prev)/h, stored in ``v`` only at the frame's last substep (``predict_next``
     = 0; the earlier substeps' predictions use it directly). There a non-finite
     position sets ``bad[0]`` to 2 (a NaN from any substep is still there: every update of a NaN
-    particle, and of its constraint partners, stays NaN) and |v| > max_speed sets it to 1 — a
-    constraint snapping back inside the frame is transient, a runaway is still fast at the
-    frame's end.
+    particle, and of its constraint partners, stays NaN) and a particle farther than
+    ``max_travel`` (= max_speed · dt) from where the frame started (``x_good``: the frame-start
+    positions) sets it to 1 — a runaway moves fast over the whole frame, while one substep's
+    velocity alone also spikes when cloth pinched between two capsules snaps back (measured:
+    29.6 m/s for one substep of a sleeve whose frame-average speed was 1.9 m/s).
     """
     i = unwrapped(wp.tid() + offset)
     p = x[i]
@@ -455,7 +458,7 @@ def collide_capsules(
         v[i] = vel  # read only by the next frame's predict (earlier substeps predict from vel here)
         if not wp.isfinite(p):
             wp.atomic_max(bad, 0, 2)
-        elif wp.dot(vel, vel) > max_speed * max_speed:
+        elif wp.length_sq(p - x_good[i]) > max_travel * max_travel:
             wp.atomic_max(bad, 0, 1)
     if predict_next != 0 and w > 0.0:
         x_prev[i] = p

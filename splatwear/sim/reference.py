@@ -121,10 +121,11 @@ def solve_layer(x, x_prev, inv_mass, particles, tri, bary, contact, mu_static, m
 
 def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, radius_b,
                      candidates, candidate_count, mu_static, mu_kinetic, thickness,
-                     max_depenetration, h, max_speed, gravity, predict_next):
+                     max_depenetration, h, max_travel, gravity, predict_next, x_good):
     """Capsule push-out, friction, velocity, health flag and optional next prediction (see the kernel).
 
-    ends_prev, ends_now (C,2,3): capsule end points at the substep's start and end. Returns
+    ends_prev, ends_now (C,2,3): capsule end points at the substep's start and end; x_good (N,3)
+    the frame-start positions the runaway test measures ``max_travel`` (m) from. Returns
     (x, x_prev, v, contact, bad); v is zero unless ``predict_next`` = 0.
     """
     x, x_prev = x.copy(), x_prev.copy()
@@ -174,7 +175,7 @@ def collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, radius_a, r
             v[i] = vel
         if not predict_next and not np.isfinite(p).all():  # checked at the frame's last substep
             bad = 2
-        elif not predict_next and vel @ vel > max_speed**2:
+        elif not predict_next and (p - x_good[i]) @ (p - x_good[i]) > max_travel**2:
             bad = max(bad, 1)
         if predict_next and inv_mass[i] > 0:
             x_prev[i] = p

@@ -62,7 +62,7 @@ class ClothSolver:
     launch per frame). Garment g owns particles ``garment_slices[g]``.
     Stepping allocates no Warp memory: the frame's capsule ends (a few small torch ops on the
     joints) are copied into fixed buffers and the substeps replay a captured Warp graph. A frame whose particles become non-finite or faster than
-    ``config.max_speed`` is rolled back to the last good frame (velocities zeroed), counted in
+    ``config.max_speed`` over the frame (farther than max_speed · dt from its start) is rolled back to the last good frame (velocities zeroed), counted in
     :attr:`rollbacks`, logged (the first one as a warning, later ones at debug level) and reported
     with a :class:`SimulationWarning`.
     """
@@ -524,7 +524,8 @@ class ClothSolver:
             dim=stop - start,
             inputs=[self._x, self._x_prev, self._v, self._inv_mass, self._damp, self._axes_sub[s], self._axes_sub[s + 1], self._rad_a,
                     self._rad_b, self._cand, self._kmax, self._cand_count, self._mu_s, self._mu_k, cfg.collision_thickness, cfg.max_depenetration,
-                    self._h, cfg.max_speed, wp.vec3(0.0, cfg.gravity, 0.0), 1 if s + 1 < cfg.substeps else 0, self._contact, bad, start],
+                    self._h, cfg.max_speed * cfg.dt, wp.vec3(0.0, cfg.gravity, 0.0), 1 if s + 1 < cfg.substeps else 0, self._x_good,
+                    self._contact, bad, start],
             device=self._wp_device,
         )
 

@@ -208,7 +208,8 @@ def test_collide_matches_reference(device, predict_next):
     count = np.array([len(c) for c in cands], dtype=np.int32)
     for i, c in enumerate(cands):
         cand[i, : len(c)] = c
-    h, th, max_dep, max_speed, g = 1 / 1200, 0.005, 0.002, 2.0, (0.0, -9.81, 0.0)
+    h, th, max_dep, max_travel, g = 1 / 1200, 0.005, 0.002, 1e-3, (0.0, -9.81, 0.0)
+    x_good = x + rng.normal(0, 2e-4, x.shape)  # the frame's start: within max_travel of x, so only pushed particles travel farther
     a, ab, _ = ref.interpolate_capsule_axes(e0.reshape(-1, 3), e1.reshape(-1, 3), 10)
     ends_prev, ends_now = (np.stack([a[s], a[s] + ab[s]], axis=1) for s in (4, 5))  # substep 4 → 5 of 10
     axes = _axes(e0, e1, 10, device)
@@ -217,16 +218,16 @@ def test_collide_matches_reference(device, predict_next):
     wp.launch(
         K.collide_capsules, dim=n,
         inputs=[xw, xpw, vw, _f32(inv_mass, device), _f32(damp, device), axes[4], axes[5], _f32(ra, device), _f32(rb, device), _arr(cand.ravel(), int, device), kmax, _i32(count, device), _f32(mu_s, device), _f32(mu_k, device),
-                th, max_dep, h, max_speed, wp.vec3(*g), predict_next, contact, bad, 0],
+                th, max_dep, h, max_travel, wp.vec3(*g), predict_next, _v3(x_good, device), contact, bad, 0],
         device=device,
     )
     x_ref, xp_ref, v_ref, contact_ref, bad_ref = ref.collide_capsules(x, x_prev, inv_mass, damp, ends_prev, ends_now, ra, rb, cand, count,
-                                                                      mu_s, mu_k, th, max_dep, h, max_speed, g, predict_next)
+                                                                      mu_s, mu_k, th, max_dep, h, max_travel, g, predict_next, x_good)
     np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
     np.testing.assert_allclose(xpw.numpy(), xp_ref, atol=ATOL)
     expected_v = v_ref if not predict_next else np.full((n, 3), 7.0)  # v is stored at the frame's last substep only
     np.testing.assert_allclose(vw.numpy(), expected_v, atol=0.05)  # velocity = Δx / h amplifies float32 rounding by 1200
-    assert int(bad.numpy()[0]) == bad_ref == (0 if predict_next else 1)  # speed is checked at the frame's last substep
+    assert int(bad.numpy()[0]) == bad_ref == (0 if predict_next else 1)  # the travel is checked at the frame's last substep
     assert np.array_equal(contact.numpy(), contact_ref) and 0 < contact_ref.sum() < n
     assert np.abs(x_ref - x).max() > 1e-3  # some particles were pushed out
     resolved = (xpw if predict_next else xw).numpy()  # predict_next: x_prev holds the resolved position
@@ -377,11 +378,33 @@ def test_collide_flags_non_finite(device, predict_next):
         K.collide_capsules, dim=2,
         inputs=[xw, xpw, vw, _f32([1.0, 1.0], device), _f32([1.0, 1.0], device), axes[0], axes[1], _f32([0.05], device), _f32([0.05], device),
                 wp.zeros(2, dtype=int, device=device), 1, _i32([0, 0], device), _f32([0.3, 0.3], device), _f32([0.2, 0.2], device),
-                0.005, 0.001, 1 / 1200, 20.0, wp.vec3(0.0, -9.81, 0.0), predict_next, contact, bad, 0],
+                0.005, 0.001, 1 / 1200, 0.5, wp.vec3(0.0, -9.81, 0.0), predict_next, _v3(x, device), contact, bad, 0],
         device=device,
     )
     assert int(bad.numpy()[0]) == (0 if predict_next else 2)
     assert np.isnan(xw.numpy()[1]).any() and np.isfinite(xw.numpy()[0]).all()  # the NaN is carried to the check
+
+
+@pytest.mark.parametrize("frame_start_offset, flagged", [(0.0, 0), (0.6, 1)])
+def test_collide_flags_a_runaway_by_its_travel_over_the_frame(device, frame_start_offset, flagged):
+    """The last substep's velocity alone (3 cm in 1/1200 s = 36 m/s: pinched cloth snapping back)
+    is no runaway; a particle 0.6 m from where the frame started (24 m/s over 1/40 s) is."""
+    x = np.array([[0.0, 2.0, 0.0], [0.3, 2.0, 0.0]])
+    x_prev = x + np.array([[0.0, 0.03, 0.0], [0.0, 0.0, 0.0]])
+    x_good = x + np.array([[frame_start_offset, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    xw, xpw, vw = _v3(x, device), _v3(x_prev, device), _v3(np.zeros((2, 3)), device)
+    bad, contact = wp.zeros(1, dtype=int, device=device), wp.zeros(2, dtype=int, device=device)
+    ends = np.array([[[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]]])
+    axes = _axes(ends, ends, 1, device)
+    args = [_f32([1.0, 1.0], device), _f32([1.0, 1.0], device), axes[0], axes[1], _f32([0.05], device), _f32([0.05], device),
+            wp.zeros(2, dtype=int, device=device), 1, _i32([0, 0], device), _f32([0.3, 0.3], device), _f32([0.2, 0.2], device),
+            0.005, 0.001, 1 / 1200, 20.0 / 40.0, wp.vec3(0.0, -9.81, 0.0), 0, _v3(x_good, device), contact, bad, 0]  # fmt: skip
+    wp.launch(K.collide_capsules, dim=2, inputs=[xw, xpw, vw, *args], device=device)
+    assert int(bad.numpy()[0]) == flagged
+    assert np.linalg.norm(vw.numpy()[0]) > 30.0  # the substep's velocity was that fast either way
+    _, _, _, _, bad_ref = ref.collide_capsules(x, x_prev, [1.0, 1.0], [1.0, 1.0], ends, ends, [0.05], [0.05], np.zeros((2, 1), int),
+                                               [0, 0], [0.3, 0.3], [0.2, 0.2], 0.005, 0.001, 1 / 1200, 0.5, (0.0, -9.81, 0.0), 0, x_good)  # fmt: skip
+    assert bad_ref == flagged
 
 
 def test_interpolate_capsule_axes_matches_reference(device):
