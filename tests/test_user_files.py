@@ -82,6 +82,8 @@ def test_demo_refuses_to_replace_an_earlier_demo(tiny_garment_paths, tmp_path, m
     ["capture", "build", "d", "--kind", "tee", "--out", "o", "--height", "-1"],
     ["webcam", "--fov", "5"],
     ["view", "--port", "0"],
+    ["bench", "sim", "--frames", "0"],
+    ["bench", "soak", "--minutes", "-5"],
 ])  # fmt: skip
 def test_out_of_range_values_are_refused_by_the_parser(argv, capsys):
     with pytest.raises(SystemExit) as exit_:

@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass
 
 from splatwear.bench.registry import fill_options, machine_summary
+from splatwear.parsing import number
 
 __all__ = ["DESCRIPTION", "add_arguments", "run", "to_markdown", "BodyBenchOptions", "options_from_args"]
 
@@ -33,9 +34,9 @@ class BodyBenchOptions:
 
 def add_arguments(parser) -> None:
     d = BodyBenchOptions()
-    parser.add_argument("--frames", type=int, default=d.frames, help="frames per batched call (default 64)")
-    parser.add_argument("--repeats", type=int, default=d.repeats, help="timed repeats; the median is reported (default 20)")
-    parser.add_argument("--warmup", type=int, default=d.warmup, help="untimed calls first (default 3)")
+    parser.add_argument("--frames", type=number(int, 1), default=d.frames, help="frames per batched call (default 64)")
+    parser.add_argument("--repeats", type=number(int, 1), default=d.repeats, help="timed repeats; the median is reported (default 20)")
+    parser.add_argument("--warmup", type=number(int, 0), default=d.warmup, help="untimed calls first (default 3)")
     parser.add_argument(
         "--threads", type=int, default=d.threads, help="torch CPU threads while timing (default 1: steady on a shared machine)"
     )

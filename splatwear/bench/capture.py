@@ -34,6 +34,7 @@ import numpy as np
 
 from splatwear.bench.registry import fill_options, machine_summary
 from splatwear.errors import SplatwearError
+from splatwear.parsing import number
 
 DESCRIPTION = "capture build on synthetic captures: Chamfer to the true mesh, PSNR, conditional vs unconditional, mesh checks, walk"
 
@@ -54,7 +55,7 @@ def add_arguments(parser) -> None:
     d = CaptureBenchOptions()
     parser.add_argument("--garments", default=d.garments, help=f"sample garments to capture (comma-separated; default {d.garments})")
     parser.add_argument("--work", default=d.work, help="folder for the captures and builds (reused: finished stages are skipped)")
-    parser.add_argument("--seconds", type=float, default=d.seconds, help=f"seconds of the walk (default {d.seconds:g})")
+    parser.add_argument("--seconds", type=number(float, 0, low_open=True), default=d.seconds, help=f"seconds of the walk (default {d.seconds:g})")
 
 
 def options_from_args(args) -> CaptureBenchOptions:

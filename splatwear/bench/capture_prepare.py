@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from splatwear.bench.registry import fill_options, machine_summary
+from splatwear.parsing import number
 
 DESCRIPTION = "capture prepare on a synthetic 720p phone video: time per step, pose error, mask IoU"
 
@@ -47,11 +48,11 @@ def add_arguments(parser) -> None:
     d = CapturePrepareBenchOptions()
     parser.add_argument("--video", default=d.video, help="an existing synthetic capture folder with orbit.mp4 (default: render one)")
     parser.add_argument("--garment", default=d.garment, help=f"sample garment of the rendered clip (default {d.garment})")
-    parser.add_argument("--frames", type=int, default=d.frames, help=f"frames prepared (default {d.frames})")
-    parser.add_argument("--frames-in", type=int, default=d.frames_in, help=f"frames of the rendered clip (default {d.frames_in})")
-    parser.add_argument("--fps", type=int, default=d.fps, help=f"frame rate of the rendered clip (default {d.fps})")
-    parser.add_argument("--render-long-side", type=int, default=d.render_long_side, help="px, portrait height the clip is rendered at")
-    parser.add_argument("--long-side", type=int, default=d.long_side, help="px, portrait height of the clip prepared (1280: 720p)")
+    parser.add_argument("--frames", type=number(int, 1), default=d.frames, help=f"frames prepared (default {d.frames})")
+    parser.add_argument("--frames-in", type=number(int, 1), default=d.frames_in, help=f"frames of the rendered clip (default {d.frames_in})")
+    parser.add_argument("--fps", type=number(int, 1), default=d.fps, help=f"frame rate of the rendered clip (default {d.fps})")
+    parser.add_argument("--render-long-side", type=number(int, 16), default=d.render_long_side, help="px, portrait height the clip is rendered at")
+    parser.add_argument("--long-side", type=number(int, 16), default=d.long_side, help="px, portrait height of the clip prepared (1280: 720p)")
     parser.add_argument("--keep", default=d.keep, help="keep the prepared dataset here")
 
 

@@ -19,6 +19,7 @@ from pathlib import Path
 import torch
 
 from splatwear.bench.registry import fill_options, machine_summary
+from splatwear.parsing import number
 
 DESCRIPTION = "differentiable rasterizer fwd/bwd ms and a fit on a synthetic capture"
 
@@ -41,10 +42,10 @@ class FitBenchOptions:
 def add_arguments(parser) -> None:
     d = FitBenchOptions()
     parser.add_argument("--cases", default=d.cases, help="WxHxN,... rasterizer cases")
-    parser.add_argument("--repeats", type=int, default=d.repeats)
+    parser.add_argument("--repeats", type=number(int, 1), default=d.repeats)
     parser.add_argument("--dataset", default=d.dataset, help="capture to fit (default: synthesise the sample tee 'pigeons')")
     parser.add_argument("--garment", default=d.garment, help="garment of the synthesised capture")
-    parser.add_argument("--minutes", type=float, default=d.minutes, help="wall-time budget of the fit")
+    parser.add_argument("--minutes", type=number(float, 0, low_open=True), default=d.minutes, help="wall-time budget of the fit")
     parser.add_argument("--skip-fit", action="store_true", help="time the rasterizer only")
 
 

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from splatwear.bench.registry import machine_summary
+from splatwear.parsing import number
 
 DESCRIPTION = "Table 1: fps and stage ms of the try-on session, outfits B, B+P, B+P+S, SH on/off, ours vs naive"
 
@@ -80,17 +81,17 @@ class FpsBenchOptions:
 def add_arguments(parser) -> None:
     d = FpsBenchOptions()
     parser.add_argument("--scale", choices=["cpu", "paper"], default=d.scale, help="Gaussian counts (paper: Table 2's, and the 512² layer rig)")
-    parser.add_argument("--frames", type=int, default=d.frames, help="timed frames per row (default 50)")
-    parser.add_argument("--warmup", type=int, default=d.warmup, help="untimed frames per row first (default 10)")
+    parser.add_argument("--frames", type=number(int, 1), default=d.frames, help="timed frames per row (default 50)")
+    parser.add_argument("--warmup", type=number(int, 0), default=d.warmup, help="untimed frames per row first (default 10)")
     parser.add_argument("--resolution", default="x".join(map(str, d.resolution)), metavar="WxH", help="output size (default 512x512)")
-    parser.add_argument("--sh-degree", type=int, default=d.sh_degree, help="SH degree of the 'SH on' rows (default 3, zero-padded)")
+    parser.add_argument("--sh-degree", type=number(int, 0, 3), default=d.sh_degree, help="SH degree of the 'SH on' rows (default 3, zero-padded)")
     parser.add_argument("--outfits", default=None, help="outfits to run, e.g. 'B,B+P+S' (default: all three)")
     parser.add_argument(
         "--pipeline", choices=["on", "off", "both"], default=d.pipeline,
         help="pipelined session steps (next frame simulated and resolved on a second thread), serial ones, or both (default)",
     )  # fmt: skip
-    parser.add_argument("--block", type=int, default=d.block, help="pipelined rows: timed frames per method block (default 5)")
-    parser.add_argument("--block-warmup", type=int, default=d.block_warmup,
+    parser.add_argument("--block", type=number(int, 1), default=d.block, help="pipelined rows: timed frames per method block (default 5)")
+    parser.add_argument("--block-warmup", type=number(int, 0), default=d.block_warmup,
                         help="pipelined rows: untimed steps at the start of each block (default 2)")  # fmt: skip
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from splatwear.bench.registry import fill_options, machine_summary
+from splatwear.parsing import number
 
 DESCRIPTION = "garment import: a real CLO T-shirt onto the avatar (detection, fit, relaxation, mesh quality), then 10 s of walking alone and layered"
 
@@ -39,8 +40,8 @@ class GarmentImportBenchOptions:
 def add_arguments(parser) -> None:
     d = GarmentImportBenchOptions()
     parser.add_argument("--mesh", default=d.mesh, help="garment mesh to import (default: the DiffAvatar T-shirt)")
-    parser.add_argument("--gaussians", type=int, default=d.gaussians, help="Gaussians of the imported garment (default 30000)")
-    parser.add_argument("--seconds", type=float, default=d.seconds, help="seconds of the walk (default 10)")
+    parser.add_argument("--gaussians", type=number(int, 1), default=d.gaussians, help="Gaussians of the imported garment (default 30000)")
+    parser.add_argument("--seconds", type=number(float, 0, low_open=True), default=d.seconds, help="seconds of the walk (default 10)")
     parser.add_argument("--between", default=d.between, help="sample garments worn inside and outside it (default singlet,fur_vest)")
 
 

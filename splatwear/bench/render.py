@@ -19,6 +19,7 @@ from pathlib import Path
 import torch
 
 from splatwear.bench.registry import fill_options, machine_summary
+from splatwear.parsing import number
 
 DESCRIPTION = "rasterizer ms/frame for 100k/300k/1M Gaussians at 512² and 1024², per-stage profile, skinning"
 
@@ -52,9 +53,9 @@ class RenderBenchOptions:
 
 def add_arguments(parser) -> None:
     d = RenderBenchOptions()
-    parser.add_argument("--sizes", type=int, nargs="+", default=list(d.sizes), help="Gaussian counts")
-    parser.add_argument("--resolutions", type=int, nargs="+", default=list(d.resolutions), help="square image sizes")
-    parser.add_argument("--repeats", type=int, default=d.repeats, help="timed frames per case (fewer for ≥1M Gaussians × ≥1024²)")
+    parser.add_argument("--sizes", type=number(int, 1), nargs="+", default=list(d.sizes), help="Gaussian counts")
+    parser.add_argument("--resolutions", type=number(int, 16, 8192), nargs="+", default=list(d.resolutions), help="square image sizes")
+    parser.add_argument("--repeats", type=number(int, 1), default=d.repeats, help="timed frames per case (fewer for ≥1M Gaussians × ≥1024²)")
     parser.add_argument("--png", default=d.png, help="sample render PNG (default: beside --json, else none)")
     parser.add_argument("--skip-skinning", action="store_true", help="leave out the 1M-Gaussian skinning timing")
     parser.add_argument(

@@ -22,6 +22,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from splatwear.bench.registry import fill_options, machine_summary
+from splatwear.parsing import number
 
 DESCRIPTION = "cloth simulation: ms per frame, stretch, tunnelling, layer penetration (1-3 garments, springs on/off)"
 
@@ -46,10 +47,10 @@ class SimBenchOptions:
 
 def add_arguments(parser) -> None:
     d = SimBenchOptions()
-    parser.add_argument("--frames", type=int, default=d.frames, help="frames to time per case after warm-up (default 120 = 3 s)")
-    parser.add_argument("--warmup", type=int, default=d.warmup, help="untimed frames first (graph capture, caches)")
-    parser.add_argument("--sample-every", type=int, default=d.sample_every, help="quality metrics every N frames")
-    parser.add_argument("--repeats", type=int, default=d.repeats, help="timed replays per case; the lowest median is reported (default 2)")
+    parser.add_argument("--frames", type=number(int, 1), default=d.frames, help="frames to time per case after warm-up (default 120 = 3 s)")
+    parser.add_argument("--warmup", type=number(int, 0), default=d.warmup, help="untimed frames first (graph capture, caches)")
+    parser.add_argument("--sample-every", type=number(int, 1), default=d.sample_every, help="quality metrics every N frames")
+    parser.add_argument("--repeats", type=number(int, 1), default=d.repeats, help="timed replays per case; the lowest median is reported (default 2)")
     parser.add_argument(
         "--outfits", default=d.outfits,
         help="';'-separated outfits of ','-separated sample garments, inner first (default: "

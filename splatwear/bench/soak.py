@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from splatwear.bench.registry import fill_options, machine_summary
+from splatwear.parsing import number
 
 DESCRIPTION = "soak: a long session of four garments on fast looping clips — NaN, cloth rollbacks, RSS growth"
 
@@ -52,15 +53,15 @@ class SoakBenchOptions:
 
 def add_arguments(parser) -> None:
     d = SoakBenchOptions()
-    parser.add_argument("--minutes", type=float, default=d.minutes, help="wall time of the soak, minutes (default 10)")
+    parser.add_argument("--minutes", type=number(float, 0, low_open=True), default=d.minutes, help="wall time of the soak, minutes (default 10)")
     parser.add_argument("--garments", default=d.garments, help=f"sample garments, inner → outer (default {d.garments})")
     parser.add_argument("--motion", default=d.motion, help=f"clips joined with '+', looping (default {d.motion})")
     parser.add_argument("--resolution", default="x".join(map(str, d.resolution)), metavar="WxH", help="output size (default 512x512)")
     parser.add_argument("--pipeline", choices=["on", "off"], default=d.pipeline, help="pipelined session steps (default) or serial ones")
-    parser.add_argument("--sample-seconds", type=float, default=d.sample_seconds, help="seconds between RSS samples (default 5)")
-    parser.add_argument("--warmup-fraction", type=float, default=d.warmup_fraction,
+    parser.add_argument("--sample-seconds", type=number(float, 0, low_open=True), default=d.sample_seconds, help="seconds between RSS samples (default 5)")
+    parser.add_argument("--warmup-fraction", type=number(float, 0.0, 0.9), default=d.warmup_fraction,
                         help="RSS baseline: the first sample after this fraction of the run (default 0.1)")  # fmt: skip
-    parser.add_argument("--max-frames", type=int, default=d.max_frames, help="stop after this many frames too (default 0: only --minutes)")
+    parser.add_argument("--max-frames", type=number(int, 0), default=d.max_frames, help="stop after this many frames too (default 0: only --minutes)")
 
 
 def options_from_args(args) -> SoakBenchOptions:

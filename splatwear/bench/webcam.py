@@ -16,6 +16,7 @@ import os
 from dataclasses import dataclass
 
 from splatwear.bench.registry import fill_options, machine_summary
+from splatwear.parsing import number
 
 DESCRIPTION = "live webcam try-on on a video file: fps, latency (capture → composite), per-stage ms"
 FPS_TARGET_CPU = 12.0
@@ -37,7 +38,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--video", default=d.video, metavar="FILE", help="input video (default: a synthetic 640×480 avatar clip, built once)")
     parser.add_argument("--garments", default=d.garments, help="comma-separated garments, inner → outer (default: bad_books)")
     parser.add_argument("--offline", action="store_true", help="process every frame as fast as possible instead of real-time playback")
-    parser.add_argument("--fov", type=float, default=d.fov, help="camera vertical field of view, degrees (the synthetic clip's is 55)")
+    parser.add_argument("--fov", type=number(float, 10.0, 150.0), default=d.fov, help="camera vertical field of view, degrees (the synthetic clip's is 55)")
 
 
 def options_from_args(args) -> WebcamBenchOptions:

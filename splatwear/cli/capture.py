@@ -4,7 +4,7 @@ a ``.garment``) and ``splatwear fit`` (train Gaussians on a posed-image dataset)
 
 from __future__ import annotations
 
-from splatwear.cli.options import number
+from splatwear.parsing import number
 from splatwear.config import MANNEQUIN_HEIGHT_M
 
 __all__ = ["register"]

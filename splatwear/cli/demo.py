@@ -6,7 +6,7 @@ import statistics
 import time
 from pathlib import Path
 
-from splatwear.cli.options import number
+from splatwear.parsing import number
 from splatwear.errors import SplatwearError
 from splatwear.outputs import atomic_file, check_output_file
 from splatwear.parsing import parse_garments, parse_resolution

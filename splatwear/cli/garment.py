@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from splatwear.cli.options import number
+from splatwear.parsing import number
 from splatwear.outputs import atomic_file, check_output_file, check_output_folder
 
 __all__ = ["register"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from splatwear.cli.options import number
+from splatwear.parsing import number
 
 __all__ = ["register"]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from splatwear.cli.options import number
+from splatwear.parsing import number
 from splatwear.errors import SplatwearError
 
 __all__ = ["register", "wardrobe_items", "build_viewer"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from splatwear.cli.options import number
+from splatwear.parsing import number
 from splatwear.errors import SplatwearError
 from splatwear.outputs import check_output_file
 

@@ -51,6 +51,7 @@ from splatwear.bench.layers.scenes import SampleScene, SyntheticScene
 from splatwear.bench.layers.scoring import CANDIDATES, LEVELSETS, REPORTED, RIG_VARIANTS, ChangeRate, cost, flicker, quality, sequence_part
 from splatwear.errors import SplatwearError
 from splatwear.bench.registry import machine_summary
+from splatwear.parsing import number
 
 __all__ = ["DESCRIPTION", "LayersBenchOptions", "add_arguments", "options_from_args", "run", "to_markdown",
            "REPORTED", "CANDIDATES", "RIG_VARIANTS", "LEVELSETS", "ChangeRate", "flicker"]  # fmt: skip
@@ -87,18 +88,18 @@ def add_arguments(parser) -> None:
     d = LayersBenchOptions()
     parser.add_argument("--resolutions", default=",".join(map(str, d.resolutions)), help="comma-separated square resolutions (default 128,256,512)")
     parser.add_argument("--strategies", default=",".join(d.strategies), help="rasterizer strategies to time (kbuffer, peel)")
-    parser.add_argument("--triangles", type=int, default=d.triangles, help="synthetic scene size (default 35000)")
-    parser.add_argument("--frames", type=int, default=d.frames, help="timed frames per setting after 2 warm-up frames")
-    parser.add_argument("--threads", type=int, default=d.threads, help="CPU threads for the rasterizer (default: layers.cpu_threads)")
+    parser.add_argument("--triangles", type=number(int, 1), default=d.triangles, help="synthetic scene size (default 35000)")
+    parser.add_argument("--frames", type=number(int, 1), default=d.frames, help="timed frames per setting after 2 warm-up frames")
+    parser.add_argument("--threads", type=number(int, 1), default=d.threads, help="CPU threads for the rasterizer (default: layers.cpu_threads)")
     parser.add_argument("--part", choices=("all", "quality", "cost", "sequence"), default=d.part,
                         help="what to measure (default all; sequence: one simulated sequence of --sequence-garments)")
-    parser.add_argument("--sequence-frames", type=int, default=d.sequence_frames, help="scored frames per simulated sequence (default 16; the arm raise 16 more)")
-    parser.add_argument("--sequence-warmup", type=int, default=d.sequence_warmup, help="frames simulated before scoring (default 20; the arm raise 10 more)")
-    parser.add_argument("--seeds", type=int, default=d.seeds, help="tuning bumps: penetration seeds (default 2; held-out bump scenes use 2 others)")
-    parser.add_argument("--cameras", type=int, default=d.cameras, help="bump scenes: user cameras around the avatar per seed (default 6)")
-    parser.add_argument("--layer-resolution", type=int, default=d.layer_resolution, help="layer-resolution R for the quality part (default: layers.resolution_cpu / _paper)")
-    parser.add_argument("--eval-resolution", type=int, default=d.eval_resolution, help="Gaussian-render resolution for scoring (default: 2 × the layer resolution)")
-    parser.add_argument("--gaussians", type=int, default=d.gaussians, help="synthetic scene: Gaussians sampled on its triangles (default 60000)")
+    parser.add_argument("--sequence-frames", type=number(int, 1), default=d.sequence_frames, help="scored frames per simulated sequence (default 16; the arm raise 16 more)")
+    parser.add_argument("--sequence-warmup", type=number(int, 0), default=d.sequence_warmup, help="frames simulated before scoring (default 20; the arm raise 10 more)")
+    parser.add_argument("--seeds", type=number(int, 1), default=d.seeds, help="tuning bumps: penetration seeds (default 2; held-out bump scenes use 2 others)")
+    parser.add_argument("--cameras", type=number(int, 1), default=d.cameras, help="bump scenes: user cameras around the avatar per seed (default 6)")
+    parser.add_argument("--layer-resolution", type=number(int, 16), default=d.layer_resolution, help="layer-resolution R for the quality part (default: layers.resolution_cpu / _paper)")
+    parser.add_argument("--eval-resolution", type=number(int, 16), default=d.eval_resolution, help="Gaussian-render resolution for scoring (default: 2 × the layer resolution)")
+    parser.add_argument("--gaussians", type=number(int, 1), default=d.gaussians, help="synthetic scene: Gaussians sampled on its triangles (default 60000)")
     parser.add_argument("--scene", choices=("sample", "synthetic"), default=d.scene,
                         help="the anny body with sample-wardrobe garments (default), or the synthetic stand-in")
     parser.add_argument("--png", metavar="DIR", default=d.png, help="write per-method strips (leak red, holes blue) of held-out frames here")
