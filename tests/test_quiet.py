@@ -48,3 +48,19 @@ def test_layer_kernels_compile_without_warnings(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert "warning" not in (done.stdout + done.stderr).lower(), done.stdout + done.stderr
+
+
+def test_commands_show_only_splatwears_log_records_unless_verbose():
+    """Other packages' log records (imageio-ffmpeg relays ffmpeg's warnings through one) reach
+    the terminal only with --verbose; splatwear's own INFO lines always."""
+    code = (
+        "import logging, sys\n"
+        "from splatwear.cli import _setup_output\n"
+        "_setup_output(verbose=sys.argv[1] == 'v')\n"
+        "logging.getLogger('imageio_ffmpeg').warning('ffmpeg says: deprecated pixel format')\n"
+        "logging.getLogger('splatwear.capture').info('our line')\n"
+    )
+    quiet = subprocess.run([sys.executable, "-c", code, "q"], capture_output=True, text=True, timeout=120)
+    loud = subprocess.run([sys.executable, "-c", code, "v"], capture_output=True, text=True, timeout=120)
+    assert "our line" in quiet.stderr and "ffmpeg says" not in quiet.stderr, quiet.stderr
+    assert "our line" in loud.stderr and "ffmpeg says" in loud.stderr, loud.stderr

@@ -79,7 +79,8 @@ def test_webcam_command_writes_the_videos(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["debug.mp4", "person.mp4", "result.mp4"]  # no temporary file left
 
 
-def test_a_video_with_no_person_is_an_error_and_writes_nothing(tmp_path, capsys):
+def test_a_video_with_no_person_is_an_error_and_writes_nothing(tmp_path, capfd):
+    capsys = capfd  # file-descriptor level: MediaPipe's and TF Lite's own start-up lines would show here
     pytest.importorskip("mediapipe", reason="needs the 'webcam' extra")
     pytest.importorskip("cv2", reason="needs the 'webcam' extra")
     from splatwear.tryon import VideoWriter
