@@ -66,6 +66,7 @@ from splatwear.splat import GaussianSet
 __all__ = ["UNIT_SCALES", "IMPORT_KINDS", "ImportReport", "Placement", "import_garment", "place_on_avatar", "detect_units", "detect_up", "boundary_loops", "kind_material"]
 
 UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
+UNIT_NAMES = {"m": "metres", "cm": "centimetres", "mm": "millimetres", "in": "inches"}
 # Kinds an imported garment may have: the procedural ones (their layer hint and material) and
 # long garments, which the procedural generator does not make.
 # (layer hint, cloth material): properties of the kind, like the procedural KIND_SHAPES
@@ -537,8 +538,8 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
     extent = float(np.ptp(v, axis=0).max())
     if not ic.plausible_extent[0] <= extent <= ic.plausible_extent[1]:
         raise SplatwearError(
-            f"{path}: in {report.units} the garment is {extent:.3g} m across, not a garment's size "
-            f"({ic.plausible_extent[0]}–{ic.plausible_extent[1]} m); give --units"
+            f"{path}: read in {UNIT_NAMES[report.units]} ({'detected' if report.units_detected else 'given'}), the garment is "
+            f"{extent:.3g} m across, not a garment's size ({ic.plausible_extent[0]}–{ic.plausible_extent[1]} m); give --units"
         )
     rotation = _orient(v, report.up, report.notes)
     v = v @ rotation.T

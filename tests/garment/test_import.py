@@ -215,7 +215,7 @@ def test_too_small_and_too_large_are_reported_not_stretched(tmp_path, avatar, te
     _write_obj(tmp_path / "tent.obj", (top + 2.0 * (v - top)) * 100.0, f)
     with pytest.raises(SplatwearError, match="too large for the avatar"):
         import_garment(tmp_path / "tent.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, units="cm", surface=surface)
-    with pytest.raises(SplatwearError, match="not a garment's size.*give --units"):
+    with pytest.raises(SplatwearError, match=r"read in metres \(given\), the garment is .* m across, not a garment.s size.*give --units"):
         import_garment(tmp_path / "child.obj", body, n_gaussians=FEW, units="m", surface=surface)  # cm read as metres
     # --fit-scale scales it uniformly instead, and says so
     garment, report = import_garment(tmp_path / "child.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, units="cm", fit_scale=True, surface=surface)
