@@ -46,7 +46,7 @@ def _start() -> None:
 def _stop() -> None:
     replacement, saved = sys.stderr, _state["saved_fd"]
     sys.stderr = _state["stderr"]
-    replacement.close()
+    replacement.flush()  # not closed: a progress bar made inside the block may still write to it (it closes when unused)
     os.dup2(saved, 2)
     os.close(saved)
     _state.update(saved_fd=None, stderr=None)

@@ -39,3 +39,15 @@ def test_verbose_shows_native_output(capfd):
     finally:
         logger.setLevel(level)
     assert "a native line" in capfd.readouterr().err
+
+
+def test_a_stream_taken_inside_the_block_still_writes_after_it(capfd):
+    """A progress bar made inside the block holds the stand-in ``sys.stderr``; it must not be
+    closed under the bar when fd 2 is restored."""
+    from splatwear.console import quiet_native_output
+
+    with quiet_native_output():
+        held = sys.stderr
+    held.write("a bar's last line\n")
+    held.flush()
+    assert "a bar's last line" in capfd.readouterr().err
