@@ -27,19 +27,24 @@ def _session(tiny_scene, config, pipelined: bool, size: int = 48):
     return Session(body, [garments["singlet"], garments["bad_books"]], None, cfg, "cpu", orbit=OrbitController(width=size, height=size), body_gaussians=body_gs)
 
 
+def _record_calls(monkeypatch, session, name: str, note) -> list:
+    """Wrap ``session.<name>`` so that each call appends ``note(frame, *args, **kwargs)`` to the list returned."""
+    real, calls = getattr(session, name), []
+
+    def recording(*args, **kwargs):
+        frame = real(*args, **kwargs)
+        calls.append(note(frame, *args, **kwargs))
+        return frame
+
+    monkeypatch.setattr(session, name, recording)
+    return calls
+
+
 def test_serial_rows_draw_each_frame_with_both_methods_in_alternating_order(tiny_scene, tiny_config, monkeypatch):
     from splatwear.bench.fps import _group_ratios, _interleave_serial
 
     session = _session(tiny_scene, tiny_config, pipelined=False)
-    calls = []
-    render = session.render
-
-    def recording_render(vertices=None, method=None):
-        frame = render(vertices, method)
-        calls.append((frame.step, method))
-        return frame
-
-    monkeypatch.setattr(session, "render", recording_render)
+    calls = _record_calls(monkeypatch, session, "render", lambda frame, vertices=None, method=None: (frame.step, method))
     samples = _interleave_serial(session, ("ours", "naive"), frames=4, warmup=1)
     # one simulated frame per step, drawn by both methods; who goes first alternates
     assert calls == [(0, "ours"), (0, "naive"), (1, "naive"), (1, "ours"), (2, "ours"), (2, "naive"),
@@ -59,15 +64,7 @@ def test_pipelined_rows_alternate_method_blocks(tiny_scene, tiny_config, monkeyp
     from splatwear.bench.fps import _group_ratios, _interleave_pipelined
 
     session = _session(tiny_scene, tiny_config, pipelined=True)
-    calls = []
-    step = session.step
-
-    def recording_step(render=True, pose=None):
-        frame = step(render, pose)
-        calls.append(session.method)
-        return frame
-
-    monkeypatch.setattr(session, "step", recording_step)
+    calls = _record_calls(monkeypatch, session, "step", lambda frame, *args, **kwargs: session.method)
     samples = _interleave_pipelined(session, ("ours", "naive"), frames=3, warmup=1, block=2, block_warmup=1)
     session.close()
     o, n = "ours", "naive"
