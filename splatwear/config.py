@@ -64,6 +64,18 @@ class MotionConfig:
 
 
 @dataclass
+class RetargetConfig:
+    """BVH retargeting onto the avatar (splatwear.motion.bvh): the source's rest pose, its axes, feet on the floor."""
+
+    rest_frame: int = -1  # file frame (0-based) where the source stands at rest; −1: the zero pose if it stands, else the most T/A-pose-like frame
+    standing_tolerance_deg: float = 25.0  # a pose whose legs, hip line and elbows are this close (mean °) to a standing T/A pose stands
+    up_snap_deg: float = 25.0  # the rest pose's up (feet → neck) this close to a file axis is taken as that axis
+    left_right_margin: float = 0.05  # the thighs must rest this fraction of the hip height apart sideways to tell left from right
+    ground_contact: bool = True  # the lowest sole touches y = 0 while a source foot touches its floor (False: one offset per clip)
+    contact_height: float = 0.03  # m at the avatar's scale: a source foot point at most this above its rest height touches the floor
+
+
+@dataclass
 class GarmentConfig:
     """Procedural garments and their Gaussians."""
 
@@ -448,6 +460,7 @@ class Config:
 
     body: BodyConfig = field(default_factory=BodyConfig)
     motion: MotionConfig = field(default_factory=MotionConfig)
+    retarget: RetargetConfig = field(default_factory=RetargetConfig)
     garment: GarmentConfig = field(default_factory=GarmentConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     layers: LayerConfig = field(default_factory=LayerConfig)

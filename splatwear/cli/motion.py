@@ -24,6 +24,11 @@ def register(subparsers, common) -> None:
     show.add_argument("--frames", type=number(int, 1, 64), default=None, help="number of frames shown, 1–64 (default: motion.show_frames)")
     show.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     show.add_argument("--joint-map", default=None, metavar="FILE.json", help="BVH only: JSON file of role → joint name, for joints not recognised by name (e.g. {\"thigh.L\": \"Bone_07\"})")
+    show.add_argument("--rest-frame", type=number(int, 0), default=None, metavar="N",
+                      help="BVH only: the file frame (from 0) where the person stands at rest (default: retarget.rest_frame; "
+                      "the zero pose if a person stands in it, else the most T/A-pose-like frame)")  # fmt: skip
+    show.add_argument("--no-ground-contact", action="store_true",
+                      help="BVH only: keep the source's root height (one offset for the clip) instead of putting the lowest foot on the floor while the source's feet touch theirs")  # fmt: skip
     show.set_defaults(handler=_show)
 
 
@@ -42,6 +47,8 @@ def _list(args, config) -> int:
 
 
 def _show(args, config) -> int:
+    import dataclasses
+
     import numpy as np
 
     from splatwear.body import Body
@@ -58,8 +65,14 @@ def _show(args, config) -> int:
     count = args.frames if args.frames is not None else config.motion.show_frames
     if count < 1:
         raise SplatwearError(f"motion.show_frames must be at least 1, got {count}")
+    retarget = dataclasses.replace(config.retarget)
+    if args.rest_frame is not None:
+        retarget.rest_frame = args.rest_frame
+    if args.no_ground_contact:
+        retarget.ground_contact = False
     body = Body(config.body, device=args.device)
-    clip = load_clip(args.clip, body, fps=1.0 / config.sim.dt, joint_map=args.joint_map or config.motion.joint_map).resample(1.0 / config.sim.dt)
+    clip = load_clip(args.clip, body, fps=1.0 / config.sim.dt, joint_map=args.joint_map or config.motion.joint_map, retarget=retarget)
+    clip = clip.resample(1.0 / config.sim.dt)
     span = clip.num_frames if clip.loop else max(clip.num_frames - 1, 1)
     index = np.unique(np.linspace(0, span, count, endpoint=clip.loop is False).round().astype(int).clip(0, clip.num_frames - 1))
     rotations, translation = clip.tensors(body.device)

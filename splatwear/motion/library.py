@@ -76,12 +76,13 @@ def check_clip_name(name_or_path) -> None:
         raise InputError(path, "motion file does not exist")
 
 
-def load_clip(name_or_path, body=None, fps: float = 40.0, joint_map=None) -> MotionClip:
+def load_clip(name_or_path, body=None, fps: float = 40.0, joint_map=None, retarget=None) -> MotionClip:
     """A built-in clip by name (sampled at ``fps``), or a motion file by suffix (its own rate).
 
     ``body`` (a :class:`splatwear.body.Body`) supplies the skeleton; None uses anny's default
     body. Files: ``.npz`` AMASS, ``.bvh`` BVH (joints by role; ``joint_map``: a JSON file of role →
-    joint name for the rest), ``.json``/``.txt`` DeepMimic; ``deepmimic:<name>``
+    joint name for the rest; ``retarget``: a :class:`splatwear.config.RetargetConfig`, default
+    settings when None), ``.json``/``.txt`` DeepMimic; ``deepmimic:<name>``
     picks a clip shipped with pybullet (optional extra, :func:`deepmimic_clips`). Unknown names and
     bad files raise :class:`SplatwearError` / :class:`InputError` saying what is known or wrong.
     """
@@ -105,7 +106,7 @@ def load_clip(name_or_path, body=None, fps: float = 40.0, joint_map=None) -> Mot
     if suffix == ".bvh":
         from splatwear.motion.bvh import load_bvh
 
-        return load_bvh(path, skeleton, joint_map=joint_map or None)
+        return load_bvh(path, skeleton, joint_map=joint_map or None, settings=retarget)
     from splatwear.motion.deepmimic import load_deepmimic
 
     return load_deepmimic(path, skeleton)

@@ -65,14 +65,16 @@ class Poser:
             p = sk.parents[c]
             self.deltas[:, c] = np.swapaxes(G[:, p], -1, -2) @ G[:, c]
 
-    def ground(self, per_frame: bool = False, window: int | None = None, loop: bool = False) -> None:
+    def ground(self, per_frame: bool = False, window: int | None = None, loop: bool = False, contact=None) -> None:
         """Shift the root vertically so the lowest sole point touches y = 0.
 
         Default: one offset for the whole clip. ``per_frame``: every frame (motions that never
         leave the floor). ``window`` (frames): the floor follows the lowest sole within a sliding
         window (a min filter, then a box filter of the same width for continuity), which keeps
         jumps shorter than the window and absorbs slow drifts of the source's floor contact
-        (mocap skeletons have no sole thickness: feet hover or dip by centimetres).
+        (mocap skeletons have no sole thickness: feet hover or dip by centimetres). ``contact``
+        (T,) bool: the lowest sole touches the floor in those frames, the correction is linearly
+        interpolated between them (held before the first and after the last).
         """
         from scipy.ndimage import minimum_filter1d, uniform_filter1d
 
@@ -80,6 +82,9 @@ class Poser:
         lowest = self.skeleton.soles(G, J)[..., 1].min(axis=1)
         if per_frame:
             floor = lowest
+        elif contact is not None:
+            frames = np.flatnonzero(contact)
+            floor = np.interp(np.arange(len(lowest)), frames, lowest[frames])
         elif window is not None and window > 1 and len(lowest) > 1:
             mode = "wrap" if loop else "nearest"
             floor = uniform_filter1d(minimum_filter1d(lowest, window, mode=mode), window, mode=mode)
