@@ -72,7 +72,7 @@ class RetargetConfig:
     up_snap_deg: float = 25.0  # the rest pose's up (feet → neck) this close to a file axis is taken as that axis
     left_right_margin: float = 0.05  # the thighs must rest this fraction of the hip height apart sideways to tell left from right
     ground_contact: bool = True  # the lowest sole touches y = 0 while a source foot touches its floor (False: one offset per clip)
-    contact_height: float = 0.03  # m at the avatar's scale: a source foot point at most this above its rest height touches the floor
+    contact_height: float = 0.02  # m at the avatar's scale: a source foot point at most this above its rest height touches the floor
 
 
 @dataclass
