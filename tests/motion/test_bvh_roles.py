@@ -8,27 +8,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from splatwear.bench.retarget import CANONICAL, END_SITES
 from splatwear.errors import InputError
 from splatwear.motion import load_clip
 from splatwear.motion.bvh import detect_units
 from splatwear.motion.joint_roles import find_roles, split_name
 
 # One skeleton (metres, arms out along ±X, hips 0.95 m above the toe tips), by role:
-# (role, parent role, offset from the parent)
-TEMPLATE = [
-    ("hips", None, (0.0, 0.95, 0.0)),
-    ("thigh.L", "hips", (0.09, -0.05, 0.0)), ("shin.L", "thigh.L", (0.0, -0.42, 0.0)),
-    ("foot.L", "shin.L", (0.0, -0.42, 0.0)), ("toe.L", "foot.L", (0.0, -0.05, 0.12)),
-    ("thigh.R", "hips", (-0.09, -0.05, 0.0)), ("shin.R", "thigh.R", (0.0, -0.42, 0.0)),
-    ("foot.R", "shin.R", (0.0, -0.42, 0.0)), ("toe.R", "foot.R", (0.0, -0.05, 0.12)),
-    ("spine0", "hips", (0.0, 0.1, 0.0)), ("spine1", "spine0", (0.0, 0.12, 0.0)), ("spine2", "spine1", (0.0, 0.12, 0.0)),
-    ("neck", "spine2", (0.0, 0.14, 0.0)), ("head", "neck", (0.0, 0.1, 0.0)),
-    ("shoulder.L", "spine2", (0.04, 0.1, 0.0)), ("upper_arm.L", "shoulder.L", (0.14, 0.0, 0.0)),
-    ("forearm.L", "upper_arm.L", (0.28, 0.0, 0.0)), ("hand.L", "forearm.L", (0.25, 0.0, 0.0)),
-    ("shoulder.R", "spine2", (-0.04, 0.1, 0.0)), ("upper_arm.R", "shoulder.R", (-0.14, 0.0, 0.0)),
-    ("forearm.R", "upper_arm.R", (-0.28, 0.0, 0.0)), ("hand.R", "forearm.R", (-0.25, 0.0, 0.0)),
-]  # fmt: skip
-END_SITES = {"toe.L": (0, 0, 0.05), "toe.R": (0, 0, 0.05), "head": (0, 0.12, 0), "hand.L": (0.08, 0, 0), "hand.R": (-0.08, 0, 0)}
+# (role, parent role, offset from the parent): bench retarget's canonical skeleton.
+TEMPLATE = CANONICAL
 
 
 def _sided(pattern):
