@@ -229,7 +229,7 @@ class ImportConfig:
     placement_range: float = 0.25  # m: the vertical search moves the garment at most this far from the neckline placement
     placement_step: float = 0.005  # m
     placement_penetration: float = 0.005  # fraction of torso vertices allowed inside the skin when resting on the shoulders
-    fit_min_ratio: float = 1.02  # garment / avatar girth at the garment's tightest torso height below this: too small
+    fit_min_ratio: float = 1.02  # garment / avatar girth at the garment's tightest torso height below this: made for a smaller body, scaled up uniformly (or too small: max_fit_stretch)
     fit_max_ratio: float = 1.8  # above this even at its tightest: too large
     fit_scale_ease: float = 1.12  # --fit-scale: the tightest girth ratio becomes this
     relax_blend_frames: int = 40  # cloth frames (1/40 s) from the garment's arm pose to the rest pose
@@ -243,7 +243,12 @@ class ImportConfig:
     looseness_dress: float = 0.012  # m kept from the skin by kinds the procedural generator lacks (as a tee)
     looseness_coat: float = 0.032  # (as a hoodie)
     min_piece_fraction: float = 0.01  # loose pieces under this fraction of the area are dropped
-    max_source_triangles: int = 250_000  # larger meshes are refused up front (decimate them): more triangles than the paper scale's Gaussians add no detail
+    max_source_triangles: int = 10_000_000  # larger files are refused before they are read (memory: ~1 kB per triangle while reading)
+    working_triangles: int = 100_000  # denser meshes (scans) are decimated to about this many before placement
+    weld_distance: float = 1e-5  # m: vertices nearer than this are one (duplicates, near-duplicates)
+    inner_shell_distance: float = 0.01  # m: a piece within this of a larger one (90 % of its vertices) is an inner shell, dropped
+    max_hole_perimeter: float = 0.1  # m: holes shorter round than this (and than half the longest opening) are closed
+    max_fit_stretch: float = 1.5  # a garment whose tightest girth is below fit_min_ratio / this cannot go on (too small, refused)
     min_sim_vertices: int = 1000
     max_sim_vertices: int = 2500
     min_angle_deg: float = 10.0  # simulation-mesh quality target (reported when missed)

@@ -148,7 +148,8 @@ def _make(args, config) -> int:
 
 def _import(args, config) -> int:
     from splatwear.body import Body
-    from splatwear.garment import save_garment, import_garment
+    from splatwear.garment import read_garment_mesh, save_garment, import_garment
+    from splatwear.garment.importer import check_import_options
 
     out = check_output_folder(_garment_path(args.out), "garment", args.overwrite, [args.mesh, args.texture])
     preview = None
@@ -156,11 +157,13 @@ def _import(args, config) -> int:
         preview = check_output_file(args.preview, args.overwrite, [args.mesh, args.texture, out], "--preview", (".png",))
     colour = _parse_colours([args.color])[0] if args.color else None
     count = args.gaussians or (config.garment.gaussians_per_garment_paper if args.scale == "paper" else config.garment.gaussians_per_garment_cpu)
+    check_import_options(args.kind, args.units, args.up, args.vertices, count, config)
+    source = read_garment_mesh(args.mesh, args.object, args.texture, config.importer, args.units)  # before the avatar: a refusal is quick
     body = Body(config.body)
     garment, report = import_garment(
         args.mesh, body, kind=args.kind, texture=args.texture, units=args.units, up=args.up, object_name=args.object,
         fit_scale=args.fit_scale, n_gaussians=count, target_vertices=args.vertices, name=args.name, colour=colour,
-        seed=args.seed, config=config, device=args.device,
+        seed=args.seed, config=config, device=args.device, source=source,
     )  # fmt: skip
     for line in report.lines():
         print(line)

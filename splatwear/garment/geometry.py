@@ -15,6 +15,7 @@ from splatwear.core import closest_points_on_triangles, triangle_areas, triangle
 __all__ = [
     "unique_edges",
     "boundary_edges",
+    "boundary_loops",
     "triangle_angles",
     "mesh_quality",
     "closest_points_on_segments",
@@ -46,6 +47,33 @@ def boundary_edges(triangles: np.ndarray) -> np.ndarray:
     directed = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]]).astype(np.int64)
     _, face_edge, count = unique_edges(triangles)
     return directed[count[face_edge.T.ravel()] == 1]
+
+
+def boundary_loops(triangles: np.ndarray) -> list[np.ndarray]:
+    """The boundary of a mesh as closed vertex loops (each (n,), in boundary-edge order); a
+    vertex where two loops touch is walked through once per loop."""
+    edges = boundary_edges(triangles)
+    if len(edges) == 0:
+        return []
+    order = np.argsort(edges[:, 0], kind="stable")
+    starts = {}
+    for i in order:
+        starts.setdefault(int(edges[i, 0]), []).append(int(i))
+    used = np.zeros(len(edges), dtype=bool)
+    loops = []
+    for first in range(len(edges)):
+        if used[first]:
+            continue
+        loop, e = [], first
+        while not used[e]:
+            used[e] = True
+            loop.append(int(edges[e, 0]))
+            nxt = [k for k in starts.get(int(edges[e, 1]), []) if not used[k]]
+            if not nxt:
+                break
+            e = nxt[0]
+        loops.append(np.array(loop, dtype=np.int64))
+    return loops
 
 
 def triangle_angles(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:

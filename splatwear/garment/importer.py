@@ -53,19 +53,19 @@ from splatwear.core import axis_angle, matrix_to_quat, quat_to_matrix, rotation_
 from splatwear.errors import SplatwearError
 from splatwear.garment.asset import Garment
 from splatwear.garment.binding import bind_gaussians
-from splatwear.garment.geometry import SurfaceProjector, boundary_edges, mesh_quality, unique_edges
-from splatwear.garment.mesh_io import read_garment_mesh
+from splatwear.garment.geometry import SurfaceProjector, boundary_loops, mesh_quality, unique_edges
+from splatwear.garment.mesh_io import UNIT_SCALES, SourceMesh, detect_units, read_garment_mesh
 from splatwear.garment.procedural import KIND_SHAPES, BodySurface, looseness_for
-from splatwear.garment.remesh import isotropic_remesh, target_edge_length
+from splatwear.garment.remesh import drop_slivers, isotropic_remesh, target_edge_length
+from splatwear.garment.repair import Repairs
 from splatwear.garment.seeding import surface_gaussians
 from splatwear.garment.textures import Pattern, texture
 from splatwear.sim import ClothSolver, SimulationWarning
 from splatwear.skin import GaussianSkinner
 from splatwear.splat import GaussianSet
 
-__all__ = ["UNIT_SCALES", "IMPORT_KINDS", "ImportReport", "Placement", "import_garment", "place_on_avatar", "detect_units", "detect_up", "boundary_loops", "kind_material"]
+__all__ = ["UNIT_SCALES", "IMPORT_KINDS", "ImportReport", "Placement", "import_garment", "place_on_avatar", "detect_units", "detect_up", "boundary_loops", "kind_material", "check_import_options"]
 
-UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 UNIT_NAMES = {"m": "metres", "cm": "centimetres", "mm": "millimetres", "in": "inches"}
 # Kinds an imported garment may have: the procedural ones (their layer hint and material) and
 # long garments, which the procedural generator does not make.
@@ -108,10 +108,15 @@ class ImportReport:
     relax: dict = field(default_factory=dict)
     quality: dict = field(default_factory=dict)
     texture: str = ""
+    input_triangles: int = 0  # as read, before repair
+    repairs: Repairs = field(default_factory=Repairs)
+    sliver_guard_dropped: int = 0  # simulation-mesh triangles dropped for an angle under importer.min_angle_deg
+    body_scale: float = 1.0  # the uniform scale given to a garment made for a smaller body (1: none)
     notes: list[str] = field(default_factory=list)
 
     def lines(self) -> list[str]:
         out = [
+            f"read {self.input_triangles:,} triangles; {self.repairs.line()}",
             f"units: {self.units}" + (" (detected from the size)" if self.units_detected else " (given)") + f"; up: {self.up}" + (" (detected from the shape)" if self.up_detected else " (given)"),
             f"kind: {self.kind} ({self.kind_reason})",
         ]
@@ -119,6 +124,9 @@ class ImportReport:
             tight = min(self.girth_ratio, key=self.girth_ratio.get)
             out.append(f"fit: girth {self.girth_ratio[tight]:.2f}× the avatar's at its tightest ({tight:.2f} m), "
                        f"up to {max(self.girth_ratio.values()):.2f}×" + (f"; scaled {self.fit_scale:.3f}× (--fit-scale)" if self.fit_scale != 1.0 else ""))  # fmt: skip
+        if self.body_scale != 1.0:
+            out.append(f"made for a smaller body: scaled uniformly {self.body_scale:.3f}× about the back of the neckline (a fallback: draping "
+                       "onto the avatar by a body morph is issue 29, not done)")  # fmt: skip
         if self.arm_angles_deg:
             out.append("sleeves: " + ", ".join(f"{side} {a:.0f}° from the avatar's arm" for side, a in self.arm_angles_deg.items()))
         if self.relax:
@@ -134,20 +142,12 @@ class ImportReport:
 
     def to_dict(self) -> dict:
         d = dict(self.__dict__)
+        d["repairs"] = self.repairs.to_dict()
         d["girth_ratio"] = {f"{y:.3f}": r for y, r in self.girth_ratio.items()}
         return d
 
 
 # --------------------------------------------------------------------------- units and axes
-def detect_units(vertices: np.ndarray, config: ImportConfig) -> str:
-    """The unit of :data:`UNIT_SCALES` that brings the largest bounding-box extent closest (in
-    log scale) to ``config.reference_extent``."""
-    extent = float(np.ptp(vertices, axis=0).max())
-    if extent <= 0:
-        raise SplatwearError("the mesh has no extent (all vertices coincide)")
-    return min(UNIT_SCALES, key=lambda u: abs(np.log(extent * UNIT_SCALES[u] / config.reference_extent)))
-
-
 def detect_up(vertices: np.ndarray) -> str:
     """"z" when the mesh is thinnest along Y (a Z-up garment's front-to-back axis), else "y"."""
     extent = np.ptp(vertices, axis=0)
@@ -155,33 +155,6 @@ def detect_up(vertices: np.ndarray) -> str:
 
 
 _Z_UP_TO_WORLD = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # as anny: up z → y, front −y → z
-
-
-def boundary_loops(triangles: np.ndarray) -> list[np.ndarray]:
-    """The boundary of a mesh as closed vertex loops (each (n,), in boundary-edge order); a
-    vertex where two loops touch is walked through once per loop."""
-    edges = boundary_edges(triangles)
-    if len(edges) == 0:
-        return []
-    order = np.argsort(edges[:, 0], kind="stable")
-    starts = {}
-    for i in order:
-        starts.setdefault(int(edges[i, 0]), []).append(int(i))
-    used = np.zeros(len(edges), dtype=bool)
-    loops = []
-    for first in range(len(edges)):
-        if used[first]:
-            continue
-        loop, e = [], first
-        while not used[e]:
-            used[e] = True
-            loop.append(int(edges[e, 0]))
-            nxt = [k for k in starts.get(int(edges[e, 1]), []) if not used[k]]
-            if not nxt:
-                break
-            e = nxt[0]
-        loops.append(np.array(loop, dtype=np.int64))
-    return loops
 
 
 @dataclass
@@ -309,6 +282,33 @@ def _torso_axis(surface, y: float) -> np.ndarray:
     near = np.abs(p[:, 1] - y) < 0.03
     p = p[near] if near.sum() > 10 else p
     return 0.5 * (p[:, [0, 2]].min(axis=0) + p[:, [0, 2]].max(axis=0))
+
+
+def _region(surface, y: float) -> str:
+    """The torso region at height ``y`` (m): hips, waist or chest (by the crotch → shoulder fraction)."""
+    fraction = (y - surface.crotch_y) / (surface.shoulder_y - surface.crotch_y)
+    return "hips" if fraction < 0.3 else ("waist" if fraction < 0.5 else "chest")
+
+
+def _scale_to_ease(v, f, openings, surface, ic: ImportConfig, report: "ImportReport", path, why: str) -> tuple[np.ndarray, float]:
+    """Scale the placed garment uniformly about the back of its neckline until its tightest girth
+    ratio is ``fit_scale_ease``, placing it again after each scale (the tight place can move to
+    another height: a few rounds). Updates ``report.scale`` and ``report.girth_ratio``; returns
+    (vertices, the factor)."""
+    factor = 1.0
+    for _ in range(4):
+        s = ic.fit_scale_ease / min(report.girth_ratio.values())
+        pivot = v[openings.neck][np.argmax(v[openings.neck, 1])] if openings.neck is not None else v[np.argmax(v[:, 1])]
+        v = pivot + s * (v - pivot)
+        v = v + _place(v, f, openings, surface, ic)
+        factor, report.scale = factor * s, report.scale * s
+        report.girth_ratio = _fit(v, f, surface)
+        if not report.girth_ratio:
+            raise SplatwearError(f"{path}: {why}: scaled {factor:.2f}×, the garment no longer covers the avatar's "
+                                 "torso (no girth could be measured): check --units and --up" + (", or import it without --fit-scale" if why.startswith("--") else ""))  # fmt: skip
+        if abs(min(report.girth_ratio.values()) - ic.fit_scale_ease) < 0.01:
+            break
+    return v, factor
 
 
 def _place(v: np.ndarray, f: np.ndarray, openings: _Openings, surface, config: ImportConfig) -> np.ndarray:
@@ -562,33 +562,25 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
     if fit_scale:
         if not report.girth_ratio:
             raise SplatwearError(f"{path}: --fit-scale needs the garment to cover the torso (no girth could be measured)")
-        # placing the scaled garment again moves its tight place to another height: a few rounds
-        for _ in range(4):
-            s = ic.fit_scale_ease / min(report.girth_ratio.values())
-            pivot = v[openings.neck][np.argmax(v[openings.neck, 1])] if openings.neck is not None else v[np.argmax(v[:, 1])]
-            v = pivot + s * (v - pivot)
-            v = v + _place(v, f, openings, surface, ic)
-            report.fit_scale, report.scale = report.fit_scale * s, report.scale * s
-            report.girth_ratio = _fit(v, f, surface)
-            if not report.girth_ratio:
-                raise SplatwearError(f"{path}: --fit-scale: scaled {report.fit_scale:.2f}×, the garment no longer covers the avatar's "
-                                     "torso (no girth could be measured): check --units and --up, or import it without --fit-scale")  # fmt: skip
-            if abs(min(report.girth_ratio.values()) - ic.fit_scale_ease) < 0.01:
-                break
+        v, report.fit_scale = _scale_to_ease(v, f, openings, surface, ic, report, path, "--fit-scale")
     if not report.girth_ratio:
         report.notes.append("the garment does not cover the mid-torso: its fit was not measured")
     else:
-        tight = min(report.girth_ratio.values())
+        height = min(report.girth_ratio, key=report.girth_ratio.get)
+        tight = report.girth_ratio[height]
         if tight < ic.fit_min_ratio:
+            if tight * ic.max_fit_stretch < ic.fit_min_ratio:
+                raise SplatwearError(
+                    f"{path}: too small for the avatar: at the {_region(surface, height)} its girth is {tight:.2f}× the avatar's, so it would "
+                    f"have to stretch {ic.fit_min_ratio / tight:.2f}× to go on (at most {ic.max_fit_stretch}×, importer.max_fit_stretch); "
+                    "check --units, or pass --fit-scale to scale it uniformly"
+                )  # fmt: skip
+            v, report.body_scale = _scale_to_ease(v, f, openings, surface, ic, report, path, "a garment made for a smaller body")
+        if min(report.girth_ratio.values()) > ic.fit_max_ratio:
             raise SplatwearError(
-                f"{path}: too small for the avatar: at its tightest its girth is {tight:.2f}× the avatar's (needs ≥ {ic.fit_min_ratio}); "
-                "it is not stretched to fit — pass --fit-scale to scale it uniformly, or check --units"
-            )
-        if tight > ic.fit_max_ratio:
-            raise SplatwearError(
-                f"{path}: too large for the avatar: even at its tightest its girth is {tight:.2f}× the avatar's (at most {ic.fit_max_ratio}); "
-                "pass --fit-scale to scale it uniformly, or check --units"
-            )
+                f"{path}: too large for the avatar: even at its tightest its girth is {min(report.girth_ratio.values()):.2f}× the avatar's "
+                f"(at most {ic.fit_max_ratio}); pass --fit-scale to scale it uniformly, or check --units"
+            )  # fmt: skip
     kind, reason, sleeves = _kind(v, openings, surface, report.girth_ratio, ic)
     return Placement(v, rotation, openings, kind, reason, sleeves)
 
@@ -611,6 +603,7 @@ def import_garment(
     device: str = "cpu",
     surface=None,
     show_progress: bool | None = None,
+    source: tuple[SourceMesh, Repairs] | None = None,
 ):
     """Import the garment mesh at ``path`` for ``body`` (a :class:`~splatwear.body.Body`);
     see the module docstring. Returns (:class:`~splatwear.garment.Garment`, :class:`ImportReport`).
@@ -619,14 +612,16 @@ def import_garment(
     :data:`IMPORT_KINDS`; ``n_gaussians`` defaults to ``garment.gaussians_per_garment_cpu``,
     ``target_vertices`` to ``garment.target_vertices``; ``colour`` is the default pattern's
     colour for meshes without texture or vertex colours; ``show_progress``: a bar over the
-    remeshing of a fine source (:func:`splatwear.progress.progress`; None: on a terminal)."""
+    remeshing of a fine source (:func:`splatwear.progress.progress`; None: on a terminal);
+    ``source``: the mesh at ``path`` as :func:`read_garment_mesh` returned it, when already read
+    (the CLI reads and repairs it before building the avatar, so that a refusal is quick)."""
 
     config = config or Config()
     ic, gc = config.importer, config.garment
-    target, n_gaussians = _check_import_options(kind, units, up, target_vertices, n_gaussians, config)
+    target, n_gaussians = check_import_options(kind, units, up, target_vertices, n_gaussians, config)
     path = Path(path)
-    source = read_garment_mesh(path, object_name, texture, ic.min_piece_fraction, ic.max_source_triangles)
-    report = ImportReport(notes=list(source.notes))
+    source, repairs = source or read_garment_mesh(path, object_name, texture, ic, units)
+    report = ImportReport(input_triangles=source.input_triangles, repairs=repairs, notes=list(source.notes))
     surface = surface or BodySurface(body)
 
     placed = place_on_avatar(source, surface, units, up, fit_scale, ic, report)
@@ -646,18 +641,24 @@ def import_garment(
         "frames": frames, "rollbacks": int(rollbacks), "pushed_out": pushed, "min_skin_distance_m": closest,
         "mean_move_m": float(np.linalg.norm(relaxed - sim_v, axis=1).mean()),
     }  # fmt: skip
-    report.quality = mesh_quality(relaxed, sim_f)
-    if report.quality["min_angle_deg"] < ic.min_angle_deg:
-        report.notes.append(f"simulation mesh min angle {report.quality['min_angle_deg']:.1f}° is below the {ic.min_angle_deg}° target")
 
     # Gaussians on the placed source surface, carried to the relaxed simulation mesh
     pattern = Pattern("solid", (tuple(colour) if colour is not None else tuple(ic.default_color),), noise=0.08)
+    if source.texture is None and source.vertex_colours is None:
+        report.notes.append("no texture or vertex colours: a plain material (" + ("--color" if colour is not None else "importer.default_color") + ") is used")
     colour, report.texture = _colour_function(source, v, pattern, seed)
     gaussians, samples = surface_gaussians(v, f, n_gaussians, colour, gc, seed=seed)
     gaussians = _carry_gaussians(gaussians, sim_v, sim_f, relaxed)
+    relaxed, sim_f = _guard_angles(relaxed, sim_f, ic.min_angle_deg, "the relaxation", report)
+    report.quality = mesh_quality(relaxed, sim_f)
     vertices = torch.from_numpy(relaxed).float()
     triangles = torch.from_numpy(np.ascontiguousarray(sim_f))
     binding = bind_gaussians(vertices, triangles, gaussians)
+    far = binding.distances(vertices, triangles, gaussians.means) > gc.max_binding_distance
+    if bool(far.any()):  # on source cloth the simulation mesh does not follow (a flap, a guarded-out triangle)
+        gaussians, binding = gaussians[~far], binding[~far]
+        report.notes.append(f"dropped {int(far.sum())} Gaussians farther than {gc.max_binding_distance} m from the simulation mesh "
+                            "(on source cloth it does not follow)")  # fmt: skip
     transform = np.eye(4)  # file coordinates → placed world coordinates (before the relaxation)
     transform[:3, :3] = report.scale * rotation
     transform[:3, 3] = (v - source.vertices @ transform[:3, :3].T).mean(axis=0)
@@ -670,7 +671,7 @@ def import_garment(
     return garment, report
 
 
-def _check_import_options(kind: str, units: str, up: str, target_vertices, n_gaussians, config: Config) -> tuple[int, int]:
+def check_import_options(kind: str, units: str, up: str, target_vertices, n_gaussians, config: Config) -> tuple[int, int]:
     """Check :func:`import_garment`'s options; returns (target simulation vertices, Gaussians)."""
     ic, gc = config.importer, config.garment
     if units not in ("auto", *UNIT_SCALES):
@@ -699,6 +700,7 @@ def _simulation_mesh(v: np.ndarray, f: np.ndarray, target: int, surface, config:
         sim_v, sim_f = isotropic_remesh(v, f, edge * np.sqrt(len(sim_v) / aim), iterations=gc.remesh_iterations, show_progress=show_progress)
         if not ic.min_sim_vertices <= len(sim_v) <= ic.max_sim_vertices:
             report.notes.append(f"the simulation mesh has {len(sim_v)} vertices, outside {ic.min_sim_vertices}–{ic.max_sim_vertices}")
+    sim_v, sim_f = _guard_angles(sim_v, sim_f, ic.min_angle_deg, "the remesher", report)
     outward = _outward_fraction(sim_v, sim_f, surface)
     if outward < 0.5:
         sim_f = sim_f[:, ::-1].copy()
@@ -713,3 +715,16 @@ def _outward_fraction(v: np.ndarray, f: np.ndarray, surface) -> float:
     n = triangle_normals(v, f)
     area = triangle_areas(v, f)
     return float(area[np.einsum("ij,ij->i", n, centroids - q) > 0].sum() / max(area.sum(), 1e-30))
+
+
+def _guard_angles(v: np.ndarray, f: np.ndarray, min_angle_deg: float, after: str, report: "ImportReport") -> tuple[np.ndarray, np.ndarray]:
+    """Drop the simulation mesh's triangles with an angle under ``min_angle_deg``
+    (:func:`~splatwear.garment.remesh.drop_slivers`), noted, so the asset always passes its checks."""
+    try:
+        v, f, dropped = drop_slivers(v, f, min_angle_deg)
+    except ValueError:
+        raise SplatwearError(f"nothing usable is left of the garment after {after}: every triangle has an angle under {min_angle_deg}°") from None
+    if dropped:
+        report.notes.append(f"dropped {dropped} triangles under {min_angle_deg}° left by {after} (the sliver guard)")
+        report.sliver_guard_dropped += dropped
+    return v, f

@@ -2,19 +2,19 @@
 scans): OBJ (+MTL, texture, vertex colours), glTF/GLB and PLY, through trimesh.
 
 :func:`read_garment_mesh` returns a :class:`SourceMesh` in the file's own units and axes:
-welded vertices (UV seams joined, so the topology is the garment's), triangles, the UV of each
-triangle corner (kept per corner because seams split UVs), per-vertex colours, the texture
-image, and ``notes``: what was repaired or left out, one line each, for the user.
+triangles, the UV of each triangle corner (kept per corner because seams split UVs),
+per-vertex colours, the texture image and ``notes`` (what was left out, one line each), repaired
+by :func:`~splatwear.garment.repair.repair_mesh` (welded, decimated when dense, degenerate
+triangles dropped, non-manifold edges and bow-ties split, stray pieces and inner shells dropped,
+small holes closed, winding made consistent), with the :class:`~splatwear.garment.repair.Repairs`.
 
 Problems a user must fix raise :class:`~splatwear.errors.InputError` naming the file, one line:
-a missing or unreadable file, an unknown format, more triangles than ``max_triangles`` (counted
-in the file before it is read where the format allows: OBJ face lines, the PLY header), a point
-cloud (no faces), an unknown ``--object``, a mesh with nothing left after repair, edges shared by
-three or more triangles (a fin: which triangles to drop is the user's call), a closed surface (no
-opening to put it on by). What can be repaired safely is repaired and noted: a missing MTL or
-texture (imported untextured), degenerate or duplicate triangles (dropped), bow-tie vertices
-(split, one per fan of triangles), inconsistent winding (made consistent), small loose pieces
-(dropped), several objects (merged unless ``--object``).
+a missing or unreadable file, an unknown format, more triangles than
+``importer.max_source_triangles`` (counted in the file before it is read where the format
+allows: OBJ face lines, the PLY header), a point cloud (no faces), an unknown ``--object``, a
+mesh with nothing usable left after repair, a closed surface (no opening to put it on by). A
+missing MTL or texture is noted (imported untextured); several objects are merged unless
+``--object``.
 """
 
 from __future__ import annotations
@@ -25,13 +25,23 @@ from pathlib import Path
 
 import numpy as np
 
-from splatwear.errors import InputError
-from splatwear.core import triangle_areas
-from splatwear.garment.geometry import connected_components, unique_edges
+from splatwear.config import ImportConfig
+from splatwear.errors import InputError, SplatwearError
+from splatwear.garment.repair import Repairs, repair_mesh
 
-__all__ = ["SourceMesh", "read_garment_mesh", "read_texture", "MESH_SUFFIXES"]
+__all__ = ["SourceMesh", "read_garment_mesh", "read_texture", "MESH_SUFFIXES", "UNIT_SCALES", "detect_units"]
 
 MESH_SUFFIXES = (".obj", ".glb", ".gltf", ".ply")
+UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
+
+
+def detect_units(vertices: np.ndarray, config: ImportConfig) -> str:
+    """The unit of :data:`UNIT_SCALES` that brings the largest bounding-box extent closest (in
+    log scale) to ``config.reference_extent``."""
+    extent = float(np.ptp(vertices, axis=0).max())
+    if extent <= 0:
+        raise SplatwearError("the mesh has no extent (all vertices coincide)")
+    return min(UNIT_SCALES, key=lambda u: abs(np.log(extent * UNIT_SCALES[u] / config.reference_extent)))
 
 
 @dataclass
@@ -42,7 +52,8 @@ class SourceMesh:
     vertex), ``corner_uv`` (F, 3, 2) float64 UV of each triangle corner (v up, as in OBJ/glTF
     after trimesh) or None, ``vertex_colours`` (V, 3) float64 in [0, 1] or None, ``texture``
     (H, W, 3) float64 in [0, 1] or None, ``texture_source`` where it came from, ``objects``
-    the names of the objects merged, ``notes`` one line per repair or omission."""
+    the names of the objects merged, ``notes`` one line per omission, ``input_triangles`` the
+    count as read (before repair)."""
 
     path: Path
     vertices: np.ndarray
@@ -53,6 +64,7 @@ class SourceMesh:
     texture_source: str = ""
     objects: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    input_triangles: int = 0  # as read, before repair
 
 
 def read_texture(path: str | Path) -> np.ndarray:
@@ -156,14 +168,18 @@ def _check_size(path: Path, count: int, what: str, max_triangles: int) -> None:
         )  # fmt: skip
 
 
-def read_garment_mesh(path: str | Path, object_name: str | None = None, texture: str | Path | None = None, min_piece_fraction: float = 0.01,
-                      max_triangles: int | None = None) -> SourceMesh:  # fmt: skip
-    """Read and repair a garment mesh (see the module docstring).
+def read_garment_mesh(path: str | Path, object_name: str | None = None, texture: str | Path | None = None,
+                      config: ImportConfig | None = None, units: str = "auto") -> tuple[SourceMesh, Repairs]:  # fmt: skip
+    """Read and repair a garment mesh (see the module docstring); returns (the mesh, what
+    :func:`~splatwear.garment.repair.repair_mesh` repaired).
 
     ``object_name`` picks one object of a file holding several (else all are merged, noted);
-    ``texture`` overrides the texture image (the mesh must have UVs); pieces smaller than
-    ``min_piece_fraction`` of the area are dropped; a mesh of more than ``max_triangles`` is
-    refused (before it is read where :func:`_file_face_count` can count it)."""
+    ``texture`` overrides the texture image (the mesh must have UVs); ``config`` the import
+    settings (``max_source_triangles``: a larger file is refused, before it is read where
+    :func:`_file_face_count` can count it; the repair's tolerances); ``units`` the file's units
+    (auto: :func:`detect_units`), which turn the repair's metric tolerances into file units."""
+    config = config or ImportConfig()
+    max_triangles = config.max_source_triangles
     path = Path(path)
     if not path.exists():
         raise InputError(path, "mesh file does not exist")
@@ -173,7 +189,7 @@ def read_garment_mesh(path: str | Path, object_name: str | None = None, texture:
         raise InputError(path, f"unsupported mesh format {path.suffix or '(no suffix)'!r} (supported: {', '.join(MESH_SUFFIXES)}; convert FBX to OBJ or GLB first)")
     is_obj = path.suffix.lower() == ".obj"
     notes, obj_textured = _obj_references(path) if is_obj else ([], False)
-    counted = _file_face_count(path) if max_triangles is not None else None
+    counted = _file_face_count(path)
     if counted is not None:
         _check_size(path, *counted, max_triangles)
     scene = _load_scene(path)
@@ -193,8 +209,7 @@ def read_garment_mesh(path: str | Path, object_name: str | None = None, texture:
         offset += len(v)
     v = np.concatenate(vertices)
     f = np.concatenate(triangles)
-    if max_triangles is not None:
-        _check_size(path, len(f), "triangles", max_triangles)
+    _check_size(path, len(f), "triangles", max_triangles)
     corner_uv = np.concatenate(uvs) if all(u is not None for u in uvs) else None
     if corner_uv is None and any(u is not None for u in uvs):
         notes.append("only some objects have UV coordinates: imported untextured")
@@ -215,15 +230,11 @@ def read_garment_mesh(path: str | Path, object_name: str | None = None, texture:
     if not np.isfinite(v).all():
         raise InputError(path, f"{int((~np.isfinite(v)).any(axis=1).sum())} vertices have NaN/Inf coordinates")
 
-    v, f, corner_uv, vertex_colours = _weld(v, f, corner_uv, vertex_colours)
-    v, f, corner_uv, vertex_colours = _repair(path, v, f, corner_uv, vertex_colours, notes, min_piece_fraction)
-    used = np.unique(f)
-    remap = np.full(len(v), -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    return SourceMesh(
-        path, v[used], remap[f], corner_uv, None if vertex_colours is None else vertex_colours[used], image, texture_source,
-        [p[0] for p in meshes], notes,
-    )  # fmt: skip
+    if not len(f):
+        raise InputError(path, "holds no triangles")
+    mesh = SourceMesh(path, v, f, corner_uv, vertex_colours, image, texture_source, [p[0] for p in meshes], notes, len(f))
+    metres_per_unit = UNIT_SCALES[detect_units(v, config) if units == "auto" else units]
+    return repair_mesh(mesh, config, metres_per_unit)
 
 
 def _scene_meshes(path: Path, scene, object_name: str | None, notes: list[str]) -> list[tuple]:
@@ -251,172 +262,3 @@ def _scene_meshes(path: Path, scene, object_name: str | None, notes: list[str]) 
     elif len(meshes) > 1:
         notes.append(f"{len(meshes)} objects ({', '.join(p[0] for p in meshes)}) merged into one garment; pick one with --object NAME")
     return meshes
-
-
-def _weld(v, f, corner_uv, colours):
-    """Join vertices at the same position (to 1e-7 of the extent; vertices nearer than that are
-    snapped together first, so rounding to the tolerance grid cannot keep them apart): UV seams
-    and per-face-split exports become one connected surface. Triangle order and corners are kept."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components as components
-    from scipy.spatial import cKDTree
-
-    extent = max(float(np.ptp(v, axis=0).max()), 1e-12)
-    tolerance = 1e-7 * extent
-    near = cKDTree(v).query_pairs(tolerance, output_type="ndarray")
-    if len(near):  # each group of near vertices onto its first one's position
-        _, group = components(coo_matrix((np.ones(len(near)), (near[:, 0], near[:, 1])), shape=(len(v), len(v))), directed=False)
-        leader = np.full(group.max() + 1, len(v))
-        np.minimum.at(leader, group, np.arange(len(v)))
-        v = v[leader[group]]
-    key = np.round((v - v.min(axis=0)) / tolerance).astype(np.int64)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.ravel()
-    welded_colours = None if colours is None else colours[first]
-    return v[first], inverse[f], corner_uv, welded_colours
-
-
-def _repair(path, v, f, corner_uv, colours, notes, min_piece_fraction):
-    """Drop degenerate and duplicate triangles; refuse edges shared by 3+ triangles; split bow-tie
-    vertices; drop small loose pieces; refuse a closed surface; make the winding consistent.
-    Returns (vertices, triangles, corner UVs, vertex colours): corner UVs follow their triangles,
-    colours their vertices."""
-    keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])
-    area = triangle_areas(v, f)
-    keep &= area > 1e-12 * max(float(np.ptp(v, axis=0).max()) ** 2, 1e-30)
-    _, first = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
-    unique = np.zeros(len(f), dtype=bool)
-    unique[first] = True
-    dropped = int((~keep).sum()) + int((keep & ~unique).sum())
-    keep &= unique
-    if dropped:
-        notes.append(f"dropped {dropped} degenerate or duplicate triangles")
-    f, corner_uv = f[keep], None if corner_uv is None else corner_uv[keep]
-    if len(f) == 0:
-        raise InputError(path, "has no valid triangles (all are degenerate)")
-    edges, _, count = unique_edges(f)
-    fins = np.flatnonzero(count > 2)
-    if len(fins):
-        raise InputError(
-            path, f"{_count(len(fins), 'edge', 'edges')} shared by 3 or more triangles (non-manifold: a fin, or three panels on one seam), "
-            f"{_at_the_first(len(fins))} {_position(v[edges[fins[0]]].mean(axis=0))} in the file's units: delete the extra triangles or split the seam in your modelling tool"
-        )  # fmt: skip
-    v, f, colours, split = _split_bow_ties(v, f, colours)
-    if len(split):
-        notes.append(f"split {_count(len(split), 'bow-tie vertex', 'bow-tie vertices')} (fans of triangles meeting at one point only, "
-                     f"{_at_the_first(len(split))} {_position(v[split[0]])}) into one vertex per fan")  # fmt: skip
-    # Small loose pieces (labels, buttons, stray triangles).
-    labels = connected_components(len(v), f)
-    area = np.bincount(labels, weights=triangle_areas(v, f))
-    small = area < min_piece_fraction * area.sum()
-    if small.any():
-        drop = small[labels]
-        notes.append(f"dropped {int(small.sum())} small loose piece(s) ({int(drop.sum())} triangles, {100 * area[small].sum() / area.sum():.1f} % of the area)")
-        f, corner_uv, labels = f[~drop], None if corner_uv is None else corner_uv[~drop], labels[~drop]
-    _, face_edge, count = unique_edges(f)
-    if not (count[face_edge[labels == np.argmax(area)]] == 1).any():
-        raise InputError(path, "is closed (no boundary edge: no neck, hem or sleeve opening), so it cannot be put on: cut the openings in your modelling tool")
-    f, corner_uv, flipped = _consistent_winding(len(v), f, corner_uv)
-    if flipped:
-        notes.append(f"made the winding consistent ({flipped} triangles flipped)")
-    return v, f, corner_uv, colours
-
-
-def _position(p: np.ndarray) -> str:
-    return "(" + ", ".join(f"{x:.4g}" for x in p) + ")"
-
-
-def _count(n: int, one: str, many: str) -> str:
-    return f"{n} {one if n == 1 else many}"
-
-
-def _at_the_first(n: int) -> str:
-    return "at" if n == 1 else "the first at"
-
-
-def _split_bow_ties(v: np.ndarray, f: np.ndarray, colours: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
-    """Give each fan of triangles around a vertex (triangles joined through edges at it) its own
-    vertex: a bow-tie vertex, where fans meet at a point only, keeps its first fan and gets a copy
-    (same position and colour) per other fan. Needs edges shared by at most two triangles.
-    Returns (vertices, triangles, colours, the bow-tie vertices)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components as components
-
-    _, face_edge, count = unique_edges(f)
-    t, k = np.nonzero(count[face_edge] == 2)  # local edge k of triangle t (corners k, k + 1) is interior
-    order = np.argsort(face_edge[t, k], kind="stable")
-    (t1, t2), (k1, k2) = t[order].reshape(-1, 2).T, k[order].reshape(-1, 2).T  # the two sides of each interior edge
-    same = f[t1, k1] == f[t2, k2]  # both sides start the edge at the same vertex (inconsistent winding)
-    c1, c1n = 3 * t1 + k1, 3 * t1 + (k1 + 1) % 3
-    c2, c2n = 3 * t2 + k2, 3 * t2 + (k2 + 1) % 3
-    rows = np.concatenate([c1, c1n])
-    cols = np.concatenate([np.where(same, c2, c2n), np.where(same, c2n, c2)])  # corner at the same vertex across the edge
-    corners = 3 * len(f)
-    _, fan = components(coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(corners, corners)), directed=False)
-    vertex = f.ravel()
-    pairs, corner_pair = np.unique(np.stack([vertex, fan], axis=1), axis=0, return_inverse=True)
-    extra = np.r_[False, pairs[1:, 0] == pairs[:-1, 0]]  # a vertex's fans after its first
-    if not extra.any():
-        return v, f, colours, np.zeros(0, dtype=np.int64)
-    index = pairs[:, 0].copy()
-    index[extra] = len(v) + np.arange(int(extra.sum()))
-    split = np.unique(pairs[extra, 0])
-    v = np.concatenate([v, v[pairs[extra, 0]]])
-    colours = None if colours is None else np.concatenate([colours, colours[pairs[extra, 0]]])
-    return v, index[corner_pair.ravel()].reshape(f.shape), colours, split
-
-
-def _consistent_winding(num_vertices: int, f: np.ndarray, corner_uv: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None, int]:
-    """Flip triangles so that neighbours traverse their shared edge in opposite directions
-    (breadth-first over each piece from its first triangle). Returns (triangles, corner UVs,
-    number flipped). A non-orientable piece (a Möbius strip) keeps its conflicts."""
-    from collections import deque
-
-    edges, face_edge, count = unique_edges(f)
-    if not (count == 2).any():
-        return f, corner_uv, 0
-    # the two triangles on each interior edge
-    e_faces = np.full((len(edges), 2), -1, dtype=np.int64)
-    slots = np.zeros(len(edges), dtype=np.int64)
-    for k in range(3):
-        for t, e in enumerate(face_edge[:, k]):
-            if slots[e] < 2:
-                e_faces[e, slots[e]] = t
-                slots[e] += 1
-
-    def forward(t, e):  # does triangle t traverse edge e as (lo, hi)?
-        a, b = edges[e]
-        tri = f[t]
-        for k in range(3):
-            if tri[k] == a and tri[(k + 1) % 3] == b:
-                return True
-        return False
-
-    flip = np.zeros(len(f), dtype=bool)
-    seen = np.zeros(len(f), dtype=bool)
-    for start in range(len(f)):
-        if seen[start]:
-            continue
-        seen[start] = True
-        queue = deque([start])
-        while queue:
-            t = queue.popleft()
-            for e in face_edge[t]:
-                if count[e] != 2:
-                    continue
-                u = e_faces[e, 0] if e_faces[e, 1] == t else e_faces[e, 1]
-                if seen[u]:
-                    continue
-                seen[u] = True
-                same = forward(t, e) == forward(u, e)  # both the same way: inconsistent
-                flip[u] = flip[t] ^ same
-                queue.append(u)
-    if not flip.any():
-        return f, corner_uv, 0
-    f = f.copy()
-    f[flip] = f[flip][:, ::-1]
-    if corner_uv is not None:
-        corner_uv = corner_uv.copy()
-        corner_uv[flip] = corner_uv[flip][:, ::-1]
-    return f, corner_uv, int(flip.sum())
-

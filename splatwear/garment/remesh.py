@@ -41,7 +41,7 @@ from splatwear.garment.geometry import (
 )
 from splatwear.progress import progress
 
-__all__ = ["isotropic_remesh", "improve_slivers", "tangential_relax", "surface_projection", "target_edge_length", "boundary_vertex_mask"]
+__all__ = ["isotropic_remesh", "improve_slivers", "drop_slivers", "tangential_relax", "surface_projection", "target_edge_length", "boundary_vertex_mask"]
 
 Projection = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -350,6 +350,20 @@ def improve_slivers(
         if collapsed + flips + moved == 0:
             break
     return v, f
+
+
+def drop_slivers(v: np.ndarray, f: np.ndarray, min_angle_deg: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """The guard behind :func:`improve_slivers`: drop every triangle with an angle under
+    ``min_angle_deg`` (or a NaN angle: zero-length edges) and the vertices no triangle uses
+    any more, so that what is left passes the asset checks whatever the input. Returns
+    (vertices, triangles, triangles dropped)."""
+    good = triangle_angles(v, f).min(axis=1) >= min_angle_deg  # NaN compares False: dropped
+    if good.all():
+        return v, f, 0
+    if not good.any():
+        raise ValueError(f"every triangle has an angle under {min_angle_deg}°")
+    v, f, _ = compact(v, f, good)
+    return v, f, int((~good).sum())
 
 
 # --------------------------------------------------------------------------- ears

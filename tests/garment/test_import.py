@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from splatwear.config import Config, GarmentConfig
+from splatwear.config import Config, GarmentConfig, ImportConfig
 from splatwear.errors import InputError, SplatwearError
 from splatwear.garment import KIND_SHAPES
 from splatwear.garment.importer import boundary_loops, detect_units, detect_up, import_garment, place_on_avatar
@@ -123,7 +123,7 @@ def test_kind_from_the_shape(tmp_path, avatar, kind, looseness, vertices, expect
     _, surface = avatar
     v, f, _ = garment_mesh(surface, kind, looseness, GarmentConfig(), target_vertices=vertices)
     _write_obj(tmp_path / "g.obj", v * 100.0, f)
-    placed = place_on_avatar(read_garment_mesh(tmp_path / "g.obj"), surface)
+    placed = place_on_avatar(read_garment_mesh(tmp_path / "g.obj")[0], surface)
     assert placed.kind == expected, placed.kind_reason
     assert set(placed.openings.arms) == {"L", "R"}
 
@@ -194,6 +194,7 @@ def test_ply_vertex_colours_and_untextured_obj(tmp_path, avatar, tee):
     trimesh.Trimesh(v, f, vertex_colors=(colours * 255).astype(np.uint8), process=False).export(tmp_path / "tee.ply")
     garment, report = import_garment(tmp_path / "tee.ply", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, surface=surface)
     assert report.units == "m" and report.texture == "vertex colours"
+    assert not any("plain material" in n for n in report.notes)
     _check_sides(garment)
 
     _write_obj(tmp_path / "plain.obj", v, f, uv, mtl="plain.mtl", texture="gone.png")
@@ -202,26 +203,35 @@ def test_ply_vertex_colours_and_untextured_obj(tmp_path, avatar, tee):
     assert garment.kind == "longsleeve" and "the shape says tee" in report.kind_reason  # --kind overrides, the report tells
     assert garment.material == KIND_SHAPES["longsleeve"].material()
     assert report.texture.startswith("default pattern")
+    assert any(n == "no texture or vertex colours: a plain material (--color) is used" for n in report.notes)  # the warning
     assert np.abs(np.median(_colours(garment), axis=0) - [0.2, 0.6, 0.3]).max() < 0.05
 
 
-def test_too_small_and_too_large_are_reported_not_stretched(tmp_path, avatar, tee):
+def test_garment_for_a_smaller_body_is_scaled_and_one_that_cannot_go_on_is_refused(tmp_path, avatar, tee):
+    """At 0.75 of its size the tee is a garment made for a smaller body: put on with a uniform
+    scale (the fallback while body-morph draping, issue 29, has not landed), reported; at 0.5 it
+    would have to stretch beyond importer.max_fit_stretch: refused, naming the region. Too large
+    stays an error unless --fit-scale, which scales it uniformly."""
     body, surface = avatar
     v, f, _ = tee
     top = v[np.argmax(v[:, 1])]
-    _write_obj(tmp_path / "child.obj", (top + 0.75 * (v - top)) * 100.0, f)
-    with pytest.raises(SplatwearError, match="too small for the avatar.*not stretched"):
+    _write_obj(tmp_path / "small.obj", (top + 0.75 * (v - top)) * 100.0, f)
+    garment, report = import_garment(tmp_path / "small.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, units="cm", surface=surface)
+    assert 1.1 < report.body_scale < 1.6 and report.fit_scale == 1.0
+    assert abs(min(report.girth_ratio.values()) - Config().importer.fit_scale_ease) < 0.03
+    assert any(line.startswith(f"made for a smaller body: scaled uniformly {report.body_scale:.3f}×") and "issue 29" in line for line in report.lines())
+    assert _skin_distances(surface, garment).min() > 0.0
+    _write_obj(tmp_path / "child.obj", (top + 0.5 * (v - top)) * 100.0, f)
+    with pytest.raises(SplatwearError, match=r"too small for the avatar: at the (hips|waist|chest) its girth is 0\.\d\d× the avatar's, so it would have to stretch"):
         import_garment(tmp_path / "child.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, units="cm", surface=surface)
     _write_obj(tmp_path / "tent.obj", (top + 2.0 * (v - top)) * 100.0, f)
     with pytest.raises(SplatwearError, match="too large for the avatar"):
         import_garment(tmp_path / "tent.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, units="cm", surface=surface)
     with pytest.raises(SplatwearError, match=r"read in metres \(given\), the garment is .* m across, not a garment.s size.*give --units"):
-        import_garment(tmp_path / "child.obj", body, n_gaussians=FEW, units="m", surface=surface)  # cm read as metres
-    # --fit-scale scales it uniformly instead, and says so
-    garment, report = import_garment(tmp_path / "child.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, units="cm", fit_scale=True, surface=surface)
-    assert 1.05 < report.fit_scale < 1.4  # = fit_scale_ease / the tightest ratio (just under 1)
+        import_garment(tmp_path / "small.obj", body, n_gaussians=FEW, units="m", surface=surface)  # cm read as metres
+    garment, report = import_garment(tmp_path / "tent.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, units="cm", fit_scale=True, surface=surface)
+    assert 0.4 < report.fit_scale < 0.8 and report.body_scale == 1.0
     assert abs(min(report.girth_ratio.values()) - Config().importer.fit_scale_ease) < 0.03
-    assert _skin_distances(surface, garment).min() > 0.0
 
 
 # --------------------------------------------------------------------------- reading and its errors
@@ -249,21 +259,21 @@ def test_missing_mtl_several_objects_and_repairs(tmp_path, tee):
     v, f, uv = tee
     label_v = v[:3] + [0.0, 0.0, 0.5]  # a tiny separate "label" object
     _write_obj(tmp_path / "two.obj", v, f, mtl="absent.mtl", objects={"shirt": (v, f, None), "label": (label_v, np.array([[0, 1, 2]]), None)})
-    mesh = read_garment_mesh(tmp_path / "two.obj")
+    mesh, repairs = read_garment_mesh(tmp_path / "two.obj")
     assert any("absent.mtl" in n and "missing" in n for n in mesh.notes)
     assert any("2 objects" in n and "--object" in n for n in mesh.notes)
-    assert any("small loose piece" in n for n in mesh.notes)  # the label, merged, is dropped as a loose piece
+    assert repairs.small_pieces == 1 and "dropped 1 small loose piece" in repairs.line()  # the label, merged, is dropped as a loose piece
     assert len(mesh.triangles) == len(f)
-    only = read_garment_mesh(tmp_path / "two.obj", object_name="label", min_piece_fraction=0.0)
+    only, _ = read_garment_mesh(tmp_path / "two.obj", object_name="label", config=ImportConfig(min_piece_fraction=0.0))
     assert len(only.triangles) == 1 and only.objects == ["label"]
     with pytest.raises(InputError, match="has no object 'sleeve' .objects: .*shirt"):
         read_garment_mesh(tmp_path / "two.obj", object_name="sleeve")
-    # degenerate, duplicate and flipped triangles are repaired and noted (a fin is refused: test_import_hostile.py)
+    # degenerate, duplicate and flipped triangles are repaired, in the summary line (more in test_repair.py)
     bad = np.concatenate([f, f[:1], [[f[0, 0], f[0, 0], f[0, 1]]]])
     bad[5] = bad[5][::-1]
     _write_obj(tmp_path / "bad.obj", v, bad)
-    mesh = read_garment_mesh(tmp_path / "bad.obj")
-    assert any("dropped 2 degenerate or duplicate" in n for n in mesh.notes) and any("1 triangles flipped" in n for n in mesh.notes)
+    mesh, repairs = read_garment_mesh(tmp_path / "bad.obj")
+    assert repairs.line() == "repairs: dropped 1 zero-area triangle, dropped 1 duplicate triangle, made the winding consistent (1 triangle flipped)"
     assert len(mesh.triangles) == len(f)
 
 
@@ -281,7 +291,7 @@ def test_pinched_hem_imports_with_its_bow_tie_vertex_split(tmp_path, capsys, tee
     code = main(["garment", "import", str(tmp_path / "pinched.obj"), "--out", str(tmp_path / "pinched.garment"), "--gaussians", str(FEW)])
     out = capsys.readouterr().out
     assert code == 0
-    assert "note: split 1 bow-tie vertex" in out
+    assert "split 1 bow-tie vertex" in out.splitlines()[0]  # the first line: what was read and repaired
 
 
 def test_gltf_with_external_buffers_reads_uvs_and_texture(tmp_path, tee):
@@ -290,7 +300,7 @@ def test_gltf_with_external_buffers_reads_uvs_and_texture(tmp_path, tee):
     v, f, uv = tee
     material = trimesh.visual.material.PBRMaterial(baseColorTexture=_half_texture(), baseColorFactor=[255, 255, 255, 255])
     trimesh.Trimesh(v, f, visual=trimesh.visual.TextureVisuals(uv=uv, material=material), process=False).export(tmp_path / "tee.gltf")
-    mesh = read_garment_mesh(tmp_path / "tee.gltf")
+    mesh, _ = read_garment_mesh(tmp_path / "tee.gltf")
     assert mesh.corner_uv is not None and mesh.corner_uv.shape == (len(f), 3, 2)
     assert np.allclose(mesh.texture[0, 0], RED, atol=0.01) and np.allclose(mesh.texture[0, -1], BLUE, atol=0.01)
     assert len(mesh.vertices) == len(v) and not mesh.notes

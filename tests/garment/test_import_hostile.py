@@ -1,5 +1,5 @@
-"""``splatwear garment import`` on hostile meshes (issue 32): a fin, a bow-tie, a closed box and a
-mesh over the size limit are answered early — one line and exit 2, or a safe repair in one note —
+"""``splatwear garment import`` on hostile meshes (issues 32, 28): a fin and a bow-tie are split, a
+closed box and a mesh over the size limit are answered early — one line and exit 2 —
 and a cloth runaway is reported once, not once a frame. The meshes are written here (cm)."""
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import pytest
 import torch
 
 from splatwear.cli import main
+from splatwear.config import ImportConfig
 from splatwear.errors import InputError
 from splatwear.garment.geometry import connected_components
 from splatwear.garment.mesh_io import read_garment_mesh
@@ -39,16 +40,15 @@ def _cli_import(mesh: Path, capsys, *extra: str) -> tuple[int, list[str]]:
     return code, capsys.readouterr().err.strip().splitlines()
 
 
-def test_fin_triangle_is_refused_with_where_it_is(tmp_path, capsys):
-    """A third triangle on an edge (a fin) is named with the edge's position, not repaired into a
-    hole that fails minutes later as 'cannot be relaxed … zero-area triangle(s)'."""
+def test_fin_triangle_is_cut_loose_and_dropped(tmp_path):
+    """A third triangle on an edge (a fin) is split off the sheet (the flat pair stays joined) and,
+    a loose crumb then, dropped: one summary line with where it was (was: refused, issue 32)."""
     v, f = _grid(7, 10.0)  # 60 cm square
     a, b = 3 * 7 + 3, 3 * 7 + 4  # the interior edge (30, 30, 0)–(30, 40, 0)
     fin_tip = [[30.0, 35.0, 10.0]]
-    code, err = _cli_import(_write_obj(tmp_path / "fin.obj", np.vstack([v, fin_tip]), [*f, [a, b, len(v)]]), capsys)
-    assert code == 2 and len(err) == 1, err
-    assert "1 edge shared by 3 or more triangles (non-manifold: a fin" in err[0]
-    assert "at (30, 35, 0) in the file's units" in err[0] and "modelling tool" in err[0]
+    mesh, repairs = read_garment_mesh(_write_obj(tmp_path / "fin.obj", np.vstack([v, fin_tip]), [*f, [a, b, len(v)]]), config=ImportConfig(min_piece_fraction=0.02))
+    assert repairs.non_manifold_edges == 1 and repairs.small_pieces == 1 and len(mesh.triangles) == len(f)
+    assert "split 1 non-manifold edge (3+ triangles; the first at (30, 35, 0) in the file's units)" in repairs.line()
 
 
 def test_bow_tie_vertex_is_split_into_one_vertex_per_fan(tmp_path):
@@ -57,27 +57,31 @@ def test_bow_tie_vertex_is_split_into_one_vertex_per_fan(tmp_path):
     v2, f2 = _grid(2, 30.0, origin=(30.0, 30.0))
     v = np.vstack([v1, v2[1:]])  # v2[0] is v1[3], the corner (30, 30, 0)
     remap = np.r_[3, np.arange(4, 7)]
-    mesh = read_garment_mesh(_write_obj(tmp_path / "bowtie.obj", v, [*f1, *remap[f2]]))
+    mesh, repairs = read_garment_mesh(_write_obj(tmp_path / "bowtie.obj", v, [*f1, *remap[f2]]))
     assert len(mesh.vertices) == 8 and len(mesh.triangles) == 4
     assert len(np.unique(connected_components(len(mesh.vertices), mesh.triangles))) == 2  # no longer joined at a point
-    bow_ties = [n for n in mesh.notes if "bow-tie" in n]
-    assert len(bow_ties) == 1 and "split 1 bow-tie vertex" in bow_ties[0] and "(30, 30, 0)" in bow_ties[0]
+    assert repairs.split_vertices == 1 and "split 1 bow-tie vertex (the first at (30, 30, 0) in the file's units)" in repairs.line()
 
 
 def test_near_coincident_vertices_are_welded_across_a_rounding_border(tmp_path):
-    """Two copies of a vertex 2e-9 m apart (the weld tolerance: 1e-7 of the 1 m extent) that round
-    into neighbouring cells are one vertex: the two triangles share their edge."""
+    """Two copies of a vertex 2e-9 m apart (under the weld tolerance) that round into neighbouring
+    cells are one vertex: the two triangles share their edge."""
     corners = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5 + 0.49e-7, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.5 + 0.51e-7, 1.0, 0.0]]
     lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in corners] + ["f 1 2 3", "f 4 5 6"]
     (tmp_path / "near.obj").write_text("\n".join(lines) + "\n")
-    mesh = read_garment_mesh(tmp_path / "near.obj")
+    mesh, _ = read_garment_mesh(tmp_path / "near.obj")
     assert len(mesh.vertices) == 4 and len(np.unique(connected_components(4, mesh.triangles))) == 1
 
 
-def test_closed_mesh_is_refused_early(tmp_path, capsys):
+def test_closed_mesh_is_refused_early(tmp_path, capsys, monkeypatch):
     """A closed box (no neck, hem or sleeve opening) cannot be put on: one line, not cloth runaways
-    and a late binding error."""
+    and a late binding error — and before the avatar is built (the mesh is read and repaired first)."""
     import trimesh
+
+    def no_avatar(*args, **kwargs):
+        raise AssertionError("the avatar was built before the mesh was read")
+
+    monkeypatch.setattr("splatwear.body.Body", no_avatar)
 
     box = trimesh.creation.box(extents=(40.0, 60.0, 25.0)).subdivide()  # cm
     code, err = _cli_import(_write_obj(tmp_path / "box.obj", box.vertices, box.faces), capsys)
@@ -113,9 +117,9 @@ def test_mesh_over_the_triangle_limit_is_refused(tmp_path, capsys, monkeypatch, 
 def test_mesh_at_the_triangle_limit_is_read(tmp_path):
     v, f = _grid(21, 3.0)
     path = _write_obj(tmp_path / "limit.obj", v, f)
-    assert len(read_garment_mesh(path, max_triangles=800).triangles) == 800
+    assert len(read_garment_mesh(path, config=ImportConfig(max_source_triangles=800))[0].triangles) == 800
     with pytest.raises(InputError, match="has 800 triangles"):
-        read_garment_mesh(path, max_triangles=799)
+        read_garment_mesh(path, config=ImportConfig(max_source_triangles=799))
 
 
 class _Capsule:

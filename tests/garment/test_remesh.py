@@ -95,3 +95,78 @@ def test_improve_slivers_removes_needles_and_caps_and_terminates():
     lone_f = np.array([[0, 2, 1]])
     v3, f3 = improve_slivers(lone_v, lone_f, _flat, min_angle_deg=15.0)
     assert np.array_equal(f3, lone_f) and np.array_equal(v3, lone_v)
+
+
+# --------------------------------------------------------------------------- the sliver guard (issue 28)
+def _tube(around: int = 40, along: int = 16):
+    """An open cylinder, r 0.15 m, 0.5 m tall: a garment-sized surface with two openings."""
+    a = np.linspace(0, 2 * np.pi, around, endpoint=False)
+    y = np.linspace(0, 0.5, along)
+    v = np.stack([0.15 * np.cos(a)[None].repeat(along, 0), y[:, None].repeat(around, 1), 0.15 * np.sin(a)[None].repeat(along, 0)], -1).reshape(-1, 3)
+    i = np.arange(along * around).reshape(along, around)
+    j = np.roll(i, -1, axis=1)
+    p, q, r, s = i[:-1].ravel(), j[:-1].ravel(), j[1:].ravel(), i[1:].ravel()
+    return v, np.concatenate([np.stack([p, s, r], 1), np.stack([p, r, q], 1)])
+
+
+def _insert(v, f, tris, weights):
+    """Split triangles ``tris`` into three at the point with barycentric ``weights`` (T, 3)."""
+    k = len(v) + np.arange(len(tris))
+    v = np.concatenate([v, np.einsum("tk,tkd->td", weights, v[f[tris]])])
+    a, b, c = f[tris].T
+    rest = np.delete(f, tris, axis=0)
+    return v, np.concatenate([rest, np.stack([a, b, k], 1), np.stack([b, c, k], 1), np.stack([c, a, k], 1)])
+
+
+def _hostile_meshes():
+    """Meshes built to defeat a remesher: slivers (points 1e-4 of a triangle off an edge), needles
+    (three rounds of centroid splits), near-duplicate vertices (points 1e-9 m from a corner, joined
+    into the mesh) and 1e-6 m features (points 1e-6 m inside a corner, a boundary notch 1e-6 m deep)."""
+    rng = np.random.default_rng(0)
+    v, f = _tube()
+    tris = rng.choice(len(f), 200, replace=False)
+    yield "slivers", _insert(v, f, tris, np.tile([0.5 - 5e-5, 0.5 - 5e-5, 1e-4], (200, 1)))
+    nv, nf = v, f
+    for _ in range(3):
+        nv, nf = _insert(nv, nf, np.arange(len(nf)), np.full((len(nf), 3), 1 / 3))
+    yield "needles", (nv, nf)
+    edge = np.linalg.norm(v[f[0, 0]] - v[f[0, 1]])
+    yield "near-duplicates", _insert(v, f, tris, np.tile([1 - 2e-9 / edge, 1e-9 / edge, 1e-9 / edge], (200, 1)))
+    mv, mf = _insert(v, f, tris, np.tile([1 - 2e-6 / edge, 1e-6 / edge, 1e-6 / edge], (200, 1)))
+    rim = np.flatnonzero(np.abs(mv[:, 1]) < 1e-12)[::3]
+    mv = mv.copy()
+    mv[rim, 1] += 1e-6  # a notch 1e-6 m deep at every third hem vertex
+    yield "1e-6 m features", (mv, mf)
+
+
+def test_remesher_output_passes_the_asset_checks_on_hostile_meshes():
+    """Whatever the input, the remesher then its guard (:func:`drop_slivers`) give a mesh with every
+    angle ≥ 10° that :func:`validate_garment`'s mesh checks accept; the guard drops at most 1 % of
+    the triangles (the remesher itself does nearly all the work)."""
+    from splatwear.config import GarmentConfig
+    from splatwear.garment.asset import _check_mesh
+    from splatwear.garment.geometry import triangle_angles
+    from splatwear.garment.remesh import drop_slivers
+
+    def fail(problem):
+        raise AssertionError(problem)
+
+    for name, (v, f) in _hostile_meshes():
+        assert triangle_angles(v, f).min() < 2.0, name  # hostile indeed (the needles: 1.97°)
+        sv, sf = isotropic_remesh(v, f, target_edge_length(mesh_quality(v, f)["area_m2"], 600))
+        gv, gf, dropped = drop_slivers(sv, sf, 10.0)
+        assert triangle_angles(gv, gf).min() >= 10.0, name
+        _check_mesh(gv, gf, GarmentConfig(), fail)
+        assert dropped <= 0.01 * len(sf) and 400 <= len(gv) <= 800, (name, dropped, len(gv))
+
+
+def test_drop_slivers_drops_what_is_under_the_angle_and_zero_length_edges():
+    from splatwear.garment.remesh import drop_slivers
+
+    v, f = _grid(4)
+    v = np.concatenate([v, [[0.5, 0.0, 1.0 + 1e-3]], [[0.0, 0.0, 0.0]]])  # a sliver on the far edge; a copy of vertex 0
+    f = np.concatenate([f, [[4, len(v) - 2, 24]], [[0, 1, len(v) - 1]]])  # fmt: skip
+    gv, gf, dropped = drop_slivers(v, f, 10.0)
+    assert dropped == 2 and len(gf) == len(f) - 2 and len(gv) == len(v) - 2
+    with np.testing.assert_raises(ValueError):
+        drop_slivers(v, f[-2:], 10.0)

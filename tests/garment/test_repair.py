@@ -1,0 +1,156 @@
+"""Mesh repair before the import (issue 28): CAD exports (per-face vertices, slivers, zero-area and
+duplicate triangles, flipped triangles, a fin on a seam), scans (a stray piece, a second wall, a
+small hole, millions of triangles). The meshes are made here, small, so each test takes a second."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from splatwear.config import ImportConfig
+from splatwear.core import triangle_areas
+from splatwear.errors import InputError
+from splatwear.garment.geometry import boundary_loops, connected_components, unique_edges
+from splatwear.garment.mesh_io import read_garment_mesh
+from splatwear.garment.repair import cluster_decimate
+
+
+def _tube(around: int = 24, along: int = 10, radius: float = 0.15, height: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """An open cylinder (metres, axis Y, two openings), wound outward."""
+    a = np.linspace(0, 2 * np.pi, around, endpoint=False)
+    y = np.linspace(0, height, along)
+    v = np.stack([np.cos(a)[None].repeat(along, 0), y[:, None].repeat(around, 1), np.sin(a)[None].repeat(along, 0)], axis=-1).reshape(-1, 3)
+    v[:, [0, 2]] *= radius
+    i = np.arange(along * around).reshape(along, around)
+    j = np.roll(i, -1, axis=1)
+    p, q, r, s = i[:-1].ravel(), j[:-1].ravel(), j[1:].ravel(), i[1:].ravel()
+    return v, np.concatenate([np.stack([p, s, r], 1), np.stack([p, r, q], 1)])
+
+
+def _write_obj(path: Path, v: np.ndarray, f: np.ndarray, colours: np.ndarray | None = None) -> Path:
+    rows = [f"v {float(x)!r} {float(y)!r} {float(z)!r}" + ("" if colours is None else " " + " ".join(f"{c:.4f}" for c in colours[k])) for k, (x, y, z) in enumerate(v)]
+    path.write_text("\n".join(rows + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in f]) + "\n")
+    return path
+
+
+def _is_clean(f: np.ndarray) -> bool:
+    """Manifold edges, consistent winding, no repeated corner."""
+    _, _, count = unique_edges(f)
+    directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    return bool((count <= 2).all() and len(np.unique(directed, axis=0)) == len(directed) and (np.diff(np.sort(f, axis=1), axis=1) > 0).all())
+
+
+def test_cad_export_is_repaired_in_one_summary_line(tmp_path):
+    """Per-face vertices (each triangle its own three), a zero-area triangle, a duplicate, ten
+    flipped triangles and a fin on an interior edge: welded, dropped, flipped back and split; the
+    surface is one clean piece with the tube's two openings."""
+    v, f = _tube()
+    v = v * 100.0  # cm
+    n = len(f)
+    soup = v[f].reshape(-1, 3)  # per-face vertices
+    tris = np.arange(3 * n).reshape(n, 3)
+    tris[:10] = tris[:10, ::-1]  # ten flipped
+    a, b = f[40, 0], f[40, 1]
+    extra_v = np.array([v[a], v[b], 0.5 * (v[a] + v[b]), v[a], v[b], 0.5 * (v[a] + v[b]) + [0.0, 0.0, 8.0]])
+    soup = np.vstack([soup, extra_v])
+    m = 3 * n
+    extra = np.array([[m, m + 1, m + 2], [m + 3, m + 4, m + 5]])  # zero area (collinear), a fin on edge a–b
+    tris = np.vstack([tris, extra, tris[20:21]])  # … and a duplicate of triangle 20
+    mesh, repairs = read_garment_mesh(_write_obj(tmp_path / "cad.obj", soup, tris))
+    assert repairs.zero_area == 1 and repairs.duplicates == 1 and repairs.flipped == 10
+    assert repairs.non_manifold_edges == 1 and repairs.merged_vertices == len(soup) - len(v) - 2  # the midpoint and the fin's tip are new
+    line = repairs.line()
+    assert line.startswith("repairs: merged") and "1 zero-area triangle" in line and "1 non-manifold edge" in line and "(10 triangles flipped)" in line
+    assert repairs.small_pieces == 1  # the fin, cut loose, is under 1 % of the area
+    assert len(mesh.triangles) == n and _is_clean(mesh.triangles)
+    assert len(np.unique(connected_components(len(mesh.vertices), mesh.triangles))) == 1 and len(boundary_loops(mesh.triangles)) == 2
+
+
+def test_three_panels_on_one_seam_keep_the_smooth_pair_joined(tmp_path):
+    """Two halves of a flat sheet and a third panel standing up on their shared seam: the two flat
+    halves stay joined (the smoothest continuation), the upright panel gets its own seam vertices."""
+    x, z = np.meshgrid(np.linspace(-0.3, 0.3, 7), np.linspace(0.0, 0.3, 4), indexing="ij")
+    sheet = np.stack([x.ravel(), np.zeros(x.size), z.ravel()], axis=1)  # y = 0, the seam at x = 0 (row 3)
+    i = np.arange(x.size).reshape(7, 4)
+    quads = lambda g: np.concatenate([np.stack([g[:-1, :-1].ravel(), g[:-1, 1:].ravel(), g[1:, 1:].ravel()], 1),
+                                      np.stack([g[:-1, :-1].ravel(), g[1:, 1:].ravel(), g[1:, :-1].ravel()], 1)])  # fmt: skip
+    f_sheet = quads(i)
+    up_y, up_z = np.meshgrid(np.linspace(0.0, 0.3, 4)[1:], np.linspace(0.0, 0.3, 4), indexing="ij")
+    upright = np.stack([np.zeros(up_y.size), up_y.ravel(), up_z.ravel()], axis=1)
+    j = np.vstack([i[3], len(sheet) + np.arange(up_y.size).reshape(3, 4)])  # its first row is the seam
+    v, f = np.vstack([sheet, upright]), np.vstack([f_sheet, quads(j)])
+    mesh, repairs = read_garment_mesh(_write_obj(tmp_path / "seam.obj", v, f), config=ImportConfig(min_piece_fraction=0.0), units="m")
+    assert repairs.non_manifold_edges == 3 and _is_clean(mesh.triangles)
+    labels = connected_components(len(mesh.vertices), mesh.triangles)
+    assert len(np.unique(labels)) == 2
+    flat = np.abs(mesh.vertices[mesh.triangles].mean(axis=1)[:, 1]) < 1e-9
+    assert len(np.unique(labels[flat])) == 1 and set(labels[flat]).isdisjoint(labels[~flat])  # the flat halves are one piece
+
+
+def test_scan_loses_its_stray_piece_and_inner_wall_and_its_hole_is_closed(tmp_path):
+    """A scanned tube with a pinhole (two triangles missing), a crumb far away and an inner wall
+    (a patch 4 mm inside): the crumb and the wall are dropped, the hole closed, the openings kept."""
+    v, f = _tube(around=48, along=21)  # 2.0 × 2.5 cm quads
+    hole = [300, 300 + len(f) // 2]  # the two halves of one quad: 9 cm round
+    keep = np.ones(len(f), dtype=bool)
+    keep[hole] = False
+    f = f[keep]
+    crumb = np.array([[1.0, 1.0, 1.0], [1.01, 1.0, 1.0], [1.0, 1.01, 1.0]])
+    inside = (v[:, 1] > 0.1) & (v[:, 1] < 0.3) & (v[:, 0] > 0.05)  # a patch of the wall …
+    patch_f = f[inside[f].all(axis=1)]
+    inner = v.copy()
+    inner[:, [0, 2]] *= (0.15 - 0.004) / 0.15  # … 4 mm inside
+    n = len(v)
+    v_all = np.vstack([v, inner, crumb])
+    f_all = np.vstack([f, patch_f + n, [[2 * n, 2 * n + 1, 2 * n + 2]]])
+    mesh, repairs = read_garment_mesh(_write_obj(tmp_path / "scan.obj", v_all, f_all), units="m")
+    assert repairs.small_pieces == 1 and repairs.inner_shells == 1 and repairs.inner_shell_triangles == len(patch_f)
+    assert repairs.closed_holes == 1
+    assert len(boundary_loops(mesh.triangles)) == 2 and _is_clean(mesh.triangles)
+    assert np.isclose(triangle_areas(mesh.vertices, mesh.triangles).sum(), triangle_areas(*_tube(around=48, along=21)).sum(), rtol=0.01)
+
+
+def test_openings_are_not_holes(tmp_path):
+    """A tube's two openings (94 cm round) are never closed, even with a hole limit above them:
+    only loops shorter than half the longest are holes."""
+    v, f = _tube()
+    _, repairs = read_garment_mesh(_write_obj(tmp_path / "tube.obj", v, f), config=ImportConfig(max_hole_perimeter=5.0), units="m")
+    assert repairs.closed_holes == 0 and repairs.line() == "repairs: none needed"
+
+
+def test_dense_scan_is_decimated_to_the_working_size_keeping_shape_and_colour(tmp_path):
+    """A 15,000-triangle coloured tube with a working size of 2,000: about 2,000 clean triangles
+    (at most 1.25×), the same area within 3 %, colours averaged (inside the input's range)."""
+    v, f = _tube(around=150, along=51)
+    colours = np.clip(0.5 + 0.3 * v[:, [0]] / 0.15 + np.zeros((1, 3)), 0, 1)
+    config = ImportConfig(working_triangles=2_000)
+    mesh, repairs = read_garment_mesh(_write_obj(tmp_path / "dense.obj", v, f, colours), config=config, units="m")
+    assert repairs.decimated_from == len(f) and 1_000 <= len(mesh.triangles) <= 2_500 and repairs.decimated_to >= len(mesh.triangles) - 50
+    assert _is_clean(mesh.triangles) and len(boundary_loops(mesh.triangles)) == 2
+    assert np.isclose(triangle_areas(mesh.vertices, mesh.triangles).sum(), triangle_areas(v, f).sum(), rtol=0.03)
+    assert mesh.vertex_colours is not None and mesh.vertex_colours.min() >= colours.min() - 1e-6 and mesh.vertex_colours.max() <= colours.max() + 1e-6
+
+
+def test_cluster_decimate_keeps_corner_uvs_with_their_triangles():
+    v, f = _tube(around=60, along=21)
+    uv = np.random.default_rng(0).random((len(f), 3, 2))
+    dv, df, duv, _ = cluster_decimate(v, f, uv, None, 500)
+    assert len(df) <= 625 and duv.shape == (len(df), 3, 2)
+    assert set(map(tuple, duv.reshape(-1, 2))) <= set(map(tuple, uv.reshape(-1, 2)))
+
+
+def test_nothing_usable_is_refused_with_the_reason(tmp_path):
+    v = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.5, 0.0]])
+    with pytest.raises(InputError, match="no usable triangles: all 2 are degenerate"):
+        read_garment_mesh(_write_obj(tmp_path / "flat.obj", v, np.array([[0, 1, 2], [3, 3, 1]])))
+
+
+def test_read_errors_come_before_the_repair_limits(tmp_path):
+    """A file over importer.max_source_triangles is still refused before it is read."""
+    v, f = _tube()
+    config = dataclasses.replace(ImportConfig(), max_source_triangles=len(f) - 1)
+    with pytest.raises(InputError, match=f"has {len(f)} triangles"):
+        read_garment_mesh(_write_obj(tmp_path / "tube.obj", v, f), config=config)
