@@ -412,6 +412,23 @@ class PrepareConfig:
     write_threads: int = 2  # PNGs encoded in parallel
 
 
+@dataclass
+class CaptureReportConfig:
+    """``report.png`` / ``report.json`` of a capture (:mod:`splatwear.capture.report`): when a finding is a warning."""
+
+    max_orbit_gap_deg: float = 30.0  # a wider gap between neighbouring camera angles about the orbit's axis is a hole (warned, red)
+    min_registered_fraction: float = 0.9  # SfM posing fewer of the chosen frames is warned
+    dropped_min_run: int = 5  # this many consecutive chosen frames dropped by SfM is warned
+    max_reprojection_px: float = 1.5  # px: a larger mean SfM reprojection error is warned
+    blur_long_side: int = 480  # px: the detail ratio is measured on the grey frame at this long side
+    blur_fraction: float = 0.7  # a frame whose detail ratio is below this × the capture's median is blurred
+    blur_min_run: int = 5  # this many consecutive blurred frames are warned
+    edge_band_px: int = 2  # px: a mask reaching into this border band touches the frame edge
+    mask_threshold: float = 0.5  # soft masks are garment where ≥ this
+    max_edge_fraction: float = 0.1  # the garment touching the edge in more of the masked frames is warned
+    picture_frames: int = 6  # frames shown with their masks in report.png
+
+
 MANNEQUIN_HEIGHT_M = (0.05, 5.0)  # the range `capture build --height` (the mannequin's height span, m) may take
 
 
@@ -478,6 +495,7 @@ class Config:
     webcam: WebcamConfig = field(default_factory=WebcamConfig)
     prepare: PrepareConfig = field(default_factory=PrepareConfig)
     capture_build: CaptureBuildConfig = field(default_factory=CaptureBuildConfig)
+    report: CaptureReportConfig = field(default_factory=CaptureReportConfig)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

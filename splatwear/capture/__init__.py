@@ -19,6 +19,7 @@ from splatwear.capture.build import build_garment
 from splatwear.capture.images import read_image, resize_image, undistort_image, write_image
 from splatwear.capture.prepare import prepare_capture
 from splatwear.capture.pipeline import run_capture
+from splatwear.capture.report import capture_findings, write_report
 from splatwear.capture.template import chamfer_mm, fit_template, template_mesh
 from splatwear.capture.world import Similarity, align_to_avatar
 
@@ -31,6 +32,8 @@ __all__ = [
     "prepare_capture",
     "build_garment",
     "run_capture",
+    "capture_findings",
+    "write_report",
     "fit_template",
     "template_mesh",
     "chamfer_mm",
