@@ -248,7 +248,7 @@ class ImportConfig:
     weld_distance: float = 1e-5  # m: vertices nearer than this are one (duplicates, near-duplicates)
     inner_shell_distance: float = 0.01  # m: a piece within this of a larger one (90 % of its vertices) is an inner shell, dropped
     max_hole_perimeter: float = 0.1  # m: holes shorter round than this (and than half the longest opening) are closed
-    max_fit_stretch: float = 1.5  # a garment whose tightest girth is below fit_min_ratio / this cannot go on (too small, refused)
+    max_fit_stretch: float = 1.5  # a garment made for a smaller body that must be scaled up more than this cannot go on (too small, refused)
     min_sim_vertices: int = 1000
     max_sim_vertices: int = 2500
     min_angle_deg: float = 10.0  # simulation-mesh quality target (reported when missed)

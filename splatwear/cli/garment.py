@@ -48,7 +48,7 @@ def register(subparsers, common) -> None:
     p.add_argument("--kind", default="auto", choices=["auto", "singlet", "tee", "longsleeve", "vest", "hoodie", "dress", "coat"],
                    help="garment kind: layer hint and cloth material (default: auto, from the shape)")
     p.add_argument("--texture", default=None, metavar="IMG", help="texture image for the mesh's UVs (overrides the file's own)")
-    p.add_argument("--units", default="auto", choices=["auto", "m", "cm", "mm", "in"], help="units of the file (default: auto, from the size)")
+    p.add_argument("--units", default="auto", choices=["auto", "m", "dm", "cm", "mm", "in"], help="units of the file (default: auto, from the size)")
     p.add_argument("--up", default="auto", choices=["auto", "y", "z"], help="up axis of the file (default: auto, from the shape)")
     p.add_argument("--object", default=None, metavar="NAME", help="import only this object of a file holding several (default: merge all)")
     p.add_argument("--fit-scale", action="store_true", help="scale the garment uniformly to the avatar's girth (else a misfit is an error)")

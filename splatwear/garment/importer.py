@@ -66,7 +66,7 @@ from splatwear.splat import GaussianSet
 
 __all__ = ["UNIT_SCALES", "IMPORT_KINDS", "ImportReport", "Placement", "import_garment", "place_on_avatar", "detect_units", "detect_up", "boundary_loops", "kind_material", "check_import_options"]
 
-UNIT_NAMES = {"m": "metres", "cm": "centimetres", "mm": "millimetres", "in": "inches"}
+UNIT_NAMES = {"m": "metres", "dm": "decimetres", "cm": "centimetres", "mm": "millimetres", "in": "inches"}
 # Kinds an imported garment may have: the procedural ones (their layer hint and material) and
 # long garments, which the procedural generator does not make.
 # (layer hint, cloth material): properties of the kind, like the procedural KIND_SHAPES
@@ -214,6 +214,20 @@ def _orient(v: np.ndarray, up: str, notes: list[str]) -> np.ndarray:
         rotation = quarter @ rotation
         notes.append("the garment faced sideways: turned a quarter turn about the vertical")
     return rotation
+
+
+def _leg_openings(v: np.ndarray, loops: list[np.ndarray]) -> bool:
+    """Two openings side by side (left and right of the middle) at the bottom of the garment (their
+    centres in its lowest 15 %), none beside them higher up but the one at the top: trouser legs."""
+    if len(loops) < 3:
+        return False
+    low, height = v[:, 1].min(), float(np.ptp(v[:, 1]))
+    centre_x, width = 0.5 * (v[:, 0].min() + v[:, 0].max()), float(np.ptp(v[:, 0]))
+    centres = np.array([v[loop].mean(axis=0) for loop in loops])
+    bottom = centres[:, 1] < low + 0.15 * height
+    side = centres[:, 0] - centre_x
+    legs = bottom & (np.abs(side) > 0.05 * width)
+    return bool((side[legs] > 0).any() and (side[legs] < 0).any() and (~bottom).sum() == 1)
 
 
 def _front_turn(v: np.ndarray, neck: np.ndarray | None) -> bool:
@@ -551,6 +565,9 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
         v, rotation = v @ half.T, half @ rotation
         openings = _openings(v, loops)  # left and right swap
         report.notes.append("the front (lowest neckline point) was at −Z: turned half a turn about the vertical")
+    if _leg_openings(v, loops):
+        raise SplatwearError(f"{path}: looks like a lower-body garment (trousers or shorts: two leg openings side by side at its bottom); "
+                             "garment import takes upper-body garments and dresses, lower-body ones are not supported yet (issue 31)")  # fmt: skip
     if openings.neck is None:
         report.notes.append("no neck opening found: placed by the garment's top")
     if openings.other:
@@ -569,13 +586,13 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
         height = min(report.girth_ratio, key=report.girth_ratio.get)
         tight = report.girth_ratio[height]
         if tight < ic.fit_min_ratio:
-            if tight * ic.max_fit_stretch < ic.fit_min_ratio:
-                raise SplatwearError(
-                    f"{path}: too small for the avatar: at the {_region(surface, height)} its girth is {tight:.2f}× the avatar's, so it would "
-                    f"have to stretch {ic.fit_min_ratio / tight:.2f}× to go on (at most {ic.max_fit_stretch}×, importer.max_fit_stretch); "
-                    "check --units, or pass --fit-scale to scale it uniformly"
-                )  # fmt: skip
             v, report.body_scale = _scale_to_ease(v, f, openings, surface, ic, report, path, "a garment made for a smaller body")
+            if report.body_scale > ic.max_fit_stretch:
+                raise SplatwearError(
+                    f"{path}: too small for the avatar: at the {_region(surface, height)} its girth is {tight:.2f}× the avatar's, and it would "
+                    f"have to be scaled {report.body_scale:.2f}× to go on (at most {ic.max_fit_stretch}×, importer.max_fit_stretch): "
+                    "made for a child's body? check --units, or pass --fit-scale to scale it anyway"
+                )  # fmt: skip
         if min(report.girth_ratio.values()) > ic.fit_max_ratio:
             raise SplatwearError(
                 f"{path}: too large for the avatar: even at its tightest its girth is {min(report.girth_ratio.values()):.2f}× the avatar's "

@@ -32,7 +32,7 @@ from splatwear.garment.repair import Repairs, repair_mesh
 __all__ = ["SourceMesh", "read_garment_mesh", "read_texture", "MESH_SUFFIXES", "UNIT_SCALES", "detect_units"]
 
 MESH_SUFFIXES = (".obj", ".glb", ".gltf", ".ply")
-UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
+UNIT_SCALES = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "in": 0.0254}  # dm: MakeHuman's assets
 
 
 def detect_units(vertices: np.ndarray, config: ImportConfig) -> str:

@@ -335,15 +335,16 @@ def _inner_shells(v: np.ndarray, f: np.ndarray, labels: np.ndarray, area: np.nda
 
 
 def close_small_holes(v: np.ndarray, f: np.ndarray, corner_uv: np.ndarray | None, colours: np.ndarray | None, max_perimeter: float):
-    """Fill simple boundary loops (no point visited twice: not a slit) shorter than ``max_perimeter`` (file units) and than half the longest
+    """Fill simple boundary loops (no vertex visited twice) shorter than ``max_perimeter`` (file units) and than half the longest
     loop (so a garment's openings stay open) with a fan of triangles around a new vertex at the
-    loop's centroid (UV and colour: the loop's mean). Returns (vertices, triangles, corner UVs,
+    loop's centroid (UV and colour: the loop's mean; fan triangles of zero area, across a slit, are
+    left out). Returns (vertices, triangles, corner UVs,
     colours, holes closed)."""
     loops = boundary_loops(f)
     if len(loops) < 2:
         return v, f, corner_uv, colours, 0
     perimeter = np.array([np.linalg.norm(v[loop] - v[np.roll(loop, -1)], axis=1).sum() for loop in loops])
-    simple = [len(loop) >= 3 and len(np.unique(v[loop], axis=0)) == len(loop) for loop in loops]  # not a slit (a loop through one point twice)
+    simple = [len(np.unique(loop)) == len(loop) and len(np.unique(v[loop], axis=0)) >= 3 for loop in loops]  # through no vertex twice, not a slit
     small = [loop for loop, p, ok in zip(loops, perimeter, simple) if ok and p < max_perimeter and p < 0.5 * perimeter.max()]
     if not small:
         return v, f, corner_uv, colours, 0
@@ -364,8 +365,10 @@ def close_small_holes(v: np.ndarray, f: np.ndarray, corner_uv: np.ndarray | None
         if colours is not None:
             new_c.append(colours[loop].mean(axis=0))
     v = np.concatenate([v, np.array(new_v)])
-    f = np.concatenate([f, *new_f])
-    corner_uv = None if corner_uv is None else np.concatenate([corner_uv, *new_uv])
+    fill = np.concatenate(new_f)
+    flat = triangle_areas(v, fill) <= 1e-12 * float(np.ptp(v, axis=0).max()) ** 2  # across a slit's two coincident sides
+    f = np.concatenate([f, fill[~flat]])
+    corner_uv = None if corner_uv is None else np.concatenate([corner_uv, np.concatenate(new_uv)[~flat]])
     colours = None if colours is None else np.concatenate([colours, np.array(new_c)])
     return v, f, corner_uv, colours, len(small)
 

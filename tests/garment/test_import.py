@@ -210,7 +210,7 @@ def test_ply_vertex_colours_and_untextured_obj(tmp_path, avatar, tee):
 def test_garment_for_a_smaller_body_is_scaled_and_one_that_cannot_go_on_is_refused(tmp_path, avatar, tee):
     """At 0.75 of its size the tee is a garment made for a smaller body: put on with a uniform
     scale (the fallback while body-morph draping, issue 29, has not landed), reported; at 0.5 it
-    would have to stretch beyond importer.max_fit_stretch: refused, naming the region. Too large
+    would have to be scaled beyond importer.max_fit_stretch: refused, naming the region. Too large
     stays an error unless --fit-scale, which scales it uniformly."""
     body, surface = avatar
     v, f, _ = tee
@@ -222,7 +222,7 @@ def test_garment_for_a_smaller_body_is_scaled_and_one_that_cannot_go_on_is_refus
     assert any(line.startswith(f"made for a smaller body: scaled uniformly {report.body_scale:.3f}×") and "issue 29" in line for line in report.lines())
     assert _skin_distances(surface, garment).min() > 0.0
     _write_obj(tmp_path / "child.obj", (top + 0.5 * (v - top)) * 100.0, f)
-    with pytest.raises(SplatwearError, match=r"too small for the avatar: at the (hips|waist|chest) its girth is 0\.\d\d× the avatar's, so it would have to stretch"):
+    with pytest.raises(SplatwearError, match=r"too small for the avatar: at the (hips|waist|chest) its girth is 0\.\d\d× the avatar's, and it would have to be scaled 1\.\d\d×"):
         import_garment(tmp_path / "child.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, units="cm", surface=surface)
     _write_obj(tmp_path / "tent.obj", (top + 2.0 * (v - top)) * 100.0, f)
     with pytest.raises(SplatwearError, match="too large for the avatar"):

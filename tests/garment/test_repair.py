@@ -154,3 +154,21 @@ def test_read_errors_come_before_the_repair_limits(tmp_path):
     config = dataclasses.replace(ImportConfig(), max_source_triangles=len(f) - 1)
     with pytest.raises(InputError, match=f"has {len(f)} triangles"):
         read_garment_mesh(_write_obj(tmp_path / "tube.obj", v, f), config=config)
+
+
+def test_the_benchmarks_hostile_meshes_are_hostile_and_repaired(tmp_path):
+    """``bench garment-import --hostile`` makes a CAD export and a scan from the T-shirt; reading them
+    finds (and repairs) what was put in: slivers at T-junctions, near-duplicates, zero-area and
+    duplicate triangles, flips and a fin; zero-area faces, holes, a crumb, an inner wall, colours."""
+    from splatwear.bench.garment_import import write_hostile_meshes
+
+    tee = Path(__file__).resolve().parents[1] / "data" / "garments" / "diffavatar_tshirt.obj"
+    cad, scan, small = write_hostile_meshes(tee, tmp_path)
+    mesh, r = read_garment_mesh(cad)
+    assert r.zero_area >= 50 and r.duplicates == 50 and r.t_junctions >= 380 and r.flipped >= 100 and r.non_manifold_edges == 1
+    assert r.merged_vertices >= 600 and _is_clean(mesh.triangles)
+    mesh, r = read_garment_mesh(scan)
+    assert mesh.input_triangles >= 50_000 and r.zero_area >= 300 and r.closed_holes >= 3 and r.inner_shells == 1 and r.small_pieces == 1
+    assert mesh.vertex_colours is not None and _is_clean(mesh.triangles) and len(boundary_loops(mesh.triangles)) == 4  # neck, hem, sleeves
+    mesh, r = read_garment_mesh(small)
+    assert np.ptp(mesh.vertices, axis=0).max() == pytest.approx(0.88 * np.ptp(read_garment_mesh(tee)[0].vertices, axis=0).max())
