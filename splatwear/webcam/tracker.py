@@ -21,7 +21,7 @@ from splatwear.errors import SplatwearError
 from splatwear.webcam.filters import OneEuroFilter, VisibilityHold
 from splatwear.webcam.landmarks import PoseLandmarks, blazepose_to_world
 
-__all__ = ["BlazePose", "LandmarkSmoother", "require_webcam_extra", "webcam_extra_missing", "INSTALL_HINT"]
+__all__ = ["BlazePose", "LandmarkSmoother", "SideSwapCheck", "require_webcam_extra", "webcam_extra_missing", "INSTALL_HINT"]
 
 INSTALL_HINT = "pip install 'splatwear[webcam]' (in a checkout: pip install -e '.[webcam]')"
 
@@ -89,9 +89,8 @@ class BlazePose:
         self.close()
 
 
-class LandmarkSmoother:
-    """Side-swap check, visibility hold (``min_visibility``), then One-Euro smoothing of world
-    and image landmarks.
+class SideSwapCheck:
+    """Undoes a tracker's side swap between consecutive frames of one sequence.
 
     A tracker can lose which side is which between two frames (it then sees the person from
     behind: every left/right pair exchanged, the torso turned by 180°). A half turn within one
@@ -99,18 +98,11 @@ class LandmarkSmoother:
     against the previous frame's, the pairs are exchanged back (:attr:`swaps` counts them).
     """
 
-    def __init__(self, config: WebcamConfig | None = None):
-        cfg = config or WebcamConfig()
-        self._hold_world = VisibilityHold(cfg.min_visibility)
-        self._hold_image = VisibilityHold(cfg.min_visibility)
-        make = lambda: OneEuroFilter(cfg.one_euro_min_cutoff, cfg.one_euro_beta, cfg.one_euro_d_cutoff)  # noqa: E731
-        self._world, self._image = make(), make()
+    def __init__(self):
         self._left = None
         self.swaps = 0
 
     def reset(self) -> None:
-        for f in (self._hold_world, self._hold_image, self._world, self._image):
-            f.reset()
         self._left = None
 
     def __call__(self, lm: PoseLandmarks) -> PoseLandmarks:
@@ -119,6 +111,32 @@ class LandmarkSmoother:
             lm, left = lm.mirrored(), -left
             self.swaps += 1
         self._left = left
+        return lm
+
+
+class LandmarkSmoother:
+    """Side-swap check (:class:`SideSwapCheck`), visibility hold (``min_visibility``), then
+    One-Euro smoothing of world and image landmarks."""
+
+    def __init__(self, config: WebcamConfig | None = None):
+        cfg = config or WebcamConfig()
+        self._hold_world = VisibilityHold(cfg.min_visibility)
+        self._hold_image = VisibilityHold(cfg.min_visibility)
+        make = lambda: OneEuroFilter(cfg.one_euro_min_cutoff, cfg.one_euro_beta, cfg.one_euro_d_cutoff)  # noqa: E731
+        self._world, self._image = make(), make()
+        self._sides = SideSwapCheck()
+
+    @property
+    def swaps(self) -> int:
+        """Side swaps undone so far."""
+        return self._sides.swaps
+
+    def reset(self) -> None:
+        for f in (self._hold_world, self._hold_image, self._world, self._image, self._sides):
+            f.reset()
+
+    def __call__(self, lm: PoseLandmarks) -> PoseLandmarks:
+        lm = self._sides(lm)
         world = self._world(self._hold_world(lm.world, lm.visibility), lm.time)
         # Image landmarks are smoothed in units of the frame height, so that beta means the same for any size.
         scale = float(lm.size[1])
