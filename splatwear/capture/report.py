@@ -86,12 +86,17 @@ def _orbit(views: list[View], config: CaptureReportConfig) -> dict | None:
     order = np.argsort(angles)
     sorted_angles = angles[order]
     steps = np.diff(np.append(sorted_angles, sorted_angles[0] + 360.0))
-    gaps = [{"between": [views[order[k]].name, views[order[(k + 1) % len(order)]].name], "from_deg": round(float(sorted_angles[k]), 2),
-             "deg": round(float(steps[k]), 2)} for k in np.argsort(-steps) if steps[k] > config.max_orbit_gap_deg]  # fmt: skip
+
+    def between(k: int) -> list[str]:  # the cameras either side of gap k, in capture order
+        i, j = sorted((int(order[k]), int(order[(k + 1) % len(order)])))
+        return [views[i].name, views[j].name]
+
+    gaps = [{"between": between(k), "from_deg": round(float(sorted_angles[k]), 2), "deg": round(float(steps[k]), 2)}
+            for k in np.argsort(-steps) if steps[k] > config.max_orbit_gap_deg]  # fmt: skip
     k = int(np.argmax(steps))
     return {"angle_deg": np.round(angles, 2).tolist(), "radius_m": np.round(np.linalg.norm(xy, axis=1), 4).tolist(),
             "covered_deg": round(360.0 - float(steps[k]), 2), "largest_gap_deg": round(float(steps[k]), 2),
-            "largest_gap_between": [views[order[k]].name, views[order[(k + 1) % len(order)]].name], "gaps": gaps}  # fmt: skip
+            "largest_gap_between": between(k), "gaps": gaps}  # fmt: skip
 
 
 def _registration(views: list[View], prepare: dict, config: CaptureReportConfig) -> dict:
@@ -309,6 +314,11 @@ def _timeline(report: dict, width: int, height: int = 200):
     return image
 
 
+_BUILD_LABELS = {"psnr_heldout_fit1": "fit #1 held-out PSNR {:.1f} dB", "psnr_heldout_fit2": "fit #2 held-out PSNR {:.1f} dB",
+                 "world_trimmed_rms_m": "placement on the avatar: {:.4f} m RMS (trimmed)", "gaussians": "{} Gaussians",
+                 "mesh_min_angle_deg": "mesh: smallest angle {:.1f}°", "minutes": "built in {:.1f} min"}  # fmt: skip
+
+
 def _numbers(report: dict, width: int):
     reg, cut, blur = report["registration"], report["cut_off"], report["blur"]
     error = reg["reprojection_error_px"]
@@ -318,13 +328,12 @@ def _numbers(report: dict, width: int):
              (f"dropped by SfM: {len(reg['dropped'])}" + (f", runs {', '.join(_span(r) for r in reg['dropped_runs'])}"
                                                           if reg["dropped_runs"] else ""), _INK),
              ("", _INK), ("blur", _INK),
-             (f"{len(blur['blurred'])} frames below the threshold, {len(blur['runs'])} runs", _INK),
+             (f"{len(blur['blurred'])} frames below the threshold; runs: {', '.join(_span(r) for r in blur['runs']) or 'none'}", _INK),
              ("", _INK), ("masks: " + report["masks"]["method"], _INK),
              (f"garment at the frame edge in {len(cut['frames'])} of {cut['masked_frames']} frames" if cut else "no masks", _INK)]  # fmt: skip
     if "build" in report:
-        b = report["build"]
-        lines += [("", _INK), ("build", _INK)] + [(f"{k}: {v:.4g}" if isinstance(v, float) else f"{k}: {v}", _INK)
-                                                   for k, v in b.items() if v is not None]  # fmt: skip
+        lines += [("", _INK), ("build", _INK)] + [(label.format(report["build"][key]), _INK) for key, label in _BUILD_LABELS.items()
+                                                   if report["build"][key] is not None]  # fmt: skip
     return _text_block(lines, 20, width)
 
 
@@ -385,13 +394,16 @@ def _template_over_points(data: PosedImages, work: Path, size: int):
     image = Image.new("RGB", (size, size), "white")
     draw = ImageDraw.Draw(image)
     for x, y in px(points):
-        if 0 <= x < size and 0 <= y < size:
-            draw.point((x, y), fill=_GREY)
+        draw.ellipse((x - 1.5, y - 1.5, x + 1.5, y + 1.5), fill=(60, 60, 60))
+    meshed = image.copy()
+    draw_mesh = ImageDraw.Draw(meshed)
     edges = np.unique(np.sort(np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]]), 1), axis=0)
     uv = px(vertices)
     for a, b in edges:
-        draw.line((*uv[a], *uv[b]), fill=(40, 80, 210), width=1)
-    draw.text((8, 8), "template mesh over the SfM points (front)", fill=_INK, font=_font(18))
+        draw_mesh.line((*uv[a], *uv[b]), fill=(40, 80, 210), width=1)
+    image = Image.blend(image, meshed, 0.6)  # the points show through the mesh
+    draw = ImageDraw.Draw(image)
+    draw.text((8, 8), f"template (blue), {len(points)} SfM points, front", fill=_INK, font=_font(18))
     return image
 
 

@@ -67,9 +67,9 @@ def test_half_orbit_warns_with_the_gap_and_its_frames():
     f = capture_findings(data, prepare_of(data), CONFIG)
     assert f["orbit"]["covered_deg"] == pytest.approx(180, abs=1.0)
     assert f["orbit"]["largest_gap_deg"] == pytest.approx(180, abs=1.0)
-    assert set(f["orbit"]["largest_gap_between"]) == {"00000", "00040"}  # the two ends of the arc
+    assert f["orbit"]["largest_gap_between"] == ["00000", "00040"]  # the two ends of the arc, in capture order
     assert len(f["warnings"]) == 1
-    assert f["warnings"][0].startswith("only 180° of the orbit is covered (largest gap 180° between frames")
+    assert f["warnings"][0].startswith("only 180° of the orbit is covered (largest gap 180° between frames 00000 and 00040)")
     assert "walk all the way round" in f["warnings"][0]
 
 
