@@ -101,7 +101,9 @@ def _orbit(views: list[View], config: CaptureReportConfig) -> dict | None:
 
 def _registration(views: list[View], prepare: dict, config: CaptureReportConfig) -> dict:
     sfm = prepare.get("sfm", {})
-    chosen = prepare.get("frames", {}).get("names") or [v.name for v in views]
+    chosen = prepare.get("frames", {}).get("names") or []
+    if not {v.name for v in views} <= set(chosen):  # not named as prepare chose them: the posed views are the sequence
+        chosen = [v.name for v in views]
     dropped = set(sfm.get("dropped", []))
     total = sfm.get("total", len(views))
     return {"posed": len(views), "total": total, "fraction": round(len(views) / total, 4) if total else None,
@@ -304,7 +306,8 @@ def _timeline(report: dict, width: int, height: int = 200):
     ticks = [(n, bottom + 4, _RED) for n in report["registration"]["dropped"]]
     ticks += [(n, bottom + 18, (150, 40, 170)) for n in (report["cut_off"] or {}).get("frames", [])]
     for name, y, colour in ticks:
-        draw.line((x_of(name), y, x_of(name), y + 12), fill=colour, width=2)
+        if name in index:
+            draw.line((x_of(name), y, x_of(name), y + 12), fill=colour, width=2)
     draw.rectangle((left, top, right, bottom), outline=_GREY)
     font = _font(16)
     draw.text((left, 8), f"detail ratio per frame (blue; blurred below the red line = {blur['threshold']:.2f}); ticks: dropped by "
