@@ -11,7 +11,7 @@ from splatwear.motion.skeleton import skeleton_for
 
 __all__ = ["builtin_clips", "check_clip_name", "deepmimic_clips", "describe", "load_clip", "playback_clip", "FILE_SUFFIXES"]
 
-FILE_SUFFIXES = {".npz": "AMASS-style axis-angle poses", ".bvh": "BVH (CMU, Mixamo, Blender, SMPL-style joint names; --joint-map for others)",
+FILE_SUFFIXES = {".npz": "AMASS-style axis-angle poses, or a clip saved by `motion from-video`", ".bvh": "BVH (CMU, Mixamo, Blender, SMPL-style joint names; --joint-map for others)",
                  ".json": "DeepMimic humanoid clip", ".txt": "DeepMimic humanoid clip (pybullet's .txt)"}  # fmt: skip
 
 _DESCRIPTIONS = {
@@ -80,7 +80,7 @@ def load_clip(name_or_path, body=None, fps: float = 40.0, joint_map=None, retarg
     """A built-in clip by name (sampled at ``fps``), or a motion file by suffix (its own rate).
 
     ``body`` (a :class:`splatwear.body.Body`) supplies the skeleton; None uses anny's default
-    body. Files: ``.npz`` AMASS, ``.bvh`` BVH (joints by role; ``joint_map``: a JSON file of role →
+    body. Files: ``.npz`` AMASS or a clip saved by :func:`~splatwear.motion.clip_file.save_clip`, ``.bvh`` BVH (joints by role; ``joint_map``: a JSON file of role →
     joint name for the rest; ``retarget``: a :class:`splatwear.config.RetargetConfig`, default
     settings when None), ``.json``/``.txt`` DeepMimic; ``deepmimic:<name>``
     picks a clip shipped with pybullet (optional extra, :func:`deepmimic_clips`). Unknown names and
@@ -101,8 +101,9 @@ def load_clip(name_or_path, body=None, fps: float = 40.0, joint_map=None, retarg
     suffix = path.suffix.lower()
     if suffix == ".npz":
         from splatwear.motion.amass import load_amass
+        from splatwear.motion.clip_file import is_saved_clip, load_saved_clip
 
-        return load_amass(path, skeleton)
+        return load_saved_clip(path, skeleton) if is_saved_clip(path) else load_amass(path, skeleton)
     if suffix == ".bvh":
         from splatwear.motion.bvh import load_bvh
 
