@@ -29,6 +29,7 @@ __all__ = [
     "SynthCaptureConfig",
     "FitConfig",
     "WebcamConfig",
+    "FromVideoConfig",
     "PrepareConfig",
     "CaptureBuildConfig",
     "Config",
@@ -376,6 +377,16 @@ class WebcamConfig:
 
 
 @dataclass
+class FromVideoConfig:
+    """``splatwear motion from-video``: a clip from a video, tracked offline (splatwear.motion.from_video)."""
+
+    smooth_seconds: float = 0.04  # s, σ of the zero-phase Gaussian over the landmark tracks and the bone rotations (−3 dB at 0.1325 / σ Hz)
+    root_smooth_seconds: float = 0.15  # s, σ of the same filter over the root translation (monocular depth is noisy)
+    ground_window_seconds: float = 1.0  # s: the lowest sole point within a sliding window of this length touches y = 0
+    min_tracked: float = 0.5  # fraction of the frames in which a person must be found (the rest is interpolated)
+
+
+@dataclass
 class PrepareConfig:
     """``splatwear capture prepare``: video/photos → posed, masked frames (docs/capture.md)."""
 
@@ -493,6 +504,7 @@ class Config:
     synth: SynthCaptureConfig = field(default_factory=SynthCaptureConfig)
     fit: FitConfig = field(default_factory=FitConfig)
     webcam: WebcamConfig = field(default_factory=WebcamConfig)
+    from_video: FromVideoConfig = field(default_factory=FromVideoConfig)
     prepare: PrepareConfig = field(default_factory=PrepareConfig)
     capture_build: CaptureBuildConfig = field(default_factory=CaptureBuildConfig)
     report: CaptureReportConfig = field(default_factory=CaptureReportConfig)

@@ -1,10 +1,13 @@
-"""``splatwear motion list`` and ``splatwear motion show CLIP --out file.png``."""
+"""``splatwear motion list``, ``splatwear motion show CLIP --out file.png`` and
+``splatwear motion from-video VIDEO --out clip.npz``."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from splatwear.parsing import number
 
-__all__ = ["register"]
+__all__ = ["register", "write_strip"]
 
 
 def register(subparsers, common) -> None:
@@ -30,6 +33,22 @@ def register(subparsers, common) -> None:
     show.add_argument("--no-ground-contact", action="store_true",
                       help="BVH only: keep the source's root height (one offset for the clip) instead of putting the lowest foot on the floor while the source's feet touch theirs")  # fmt: skip
     show.set_defaults(handler=_show)
+    video = inner.add_parser(
+        "from-video",
+        parents=[common],
+        help="track a person in a video into a motion clip (.npz) that any command can play (needs the 'webcam' extra)",
+        description="Track the person in VIDEO offline (MediaPipe BlazePose, the webcam try-on's fit), smooth the motion "
+        "(zero-phase), take the root from the image, put the feet on the floor and write the clip as .npz "
+        "(play it with `splatwear demo --motion clip.npz`). Needs the optional extra: pip install 'splatwear[webcam]'. "
+        "Settings: [from_video] and [webcam].",
+    )
+    video.add_argument("video", metavar="VIDEO", help="video file of one person, whole body in view (MP4/MOV/…)")
+    video.add_argument("--out", required=True, metavar="FILE.npz", help="motion clip to write")
+    video.add_argument("--preview", default=None, metavar="FILE.png", help="also write a strip of the clip (front and side views, as `motion show`)")
+    video.add_argument("--frames", type=number(int, 1, 64), default=None, help="frames shown in --preview, 1–64 (default: motion.show_frames)")
+    video.add_argument("--fov", type=number(float, 10.0, 150.0), default=None, help="the camera's vertical field of view in degrees, 10–150 (default: webcam.fov_y_deg = 55)")
+    video.add_argument("--overwrite", action="store_true", help="replace existing --out/--preview files")
+    video.set_defaults(handler=_from_video)
 
 
 def _list(args, config) -> int:
@@ -46,25 +65,43 @@ def _list(args, config) -> int:
     return 0
 
 
+def write_strip(clip, body, out, count: int, config) -> tuple[Path, int]:
+    """Write ``count`` evenly spaced frames of ``clip`` (resampled to the simulation rate) posed on
+    ``body`` as the front/side PNG strip ``out``; returns the path and the number of frames shown."""
+    import numpy as np
+
+    from splatwear.motion.render import render_strip
+
+    clip = clip.resample(1.0 / config.sim.dt)
+    span = clip.num_frames if clip.loop else max(clip.num_frames - 1, 1)
+    index = np.unique(np.linspace(0, span, count, endpoint=clip.loop is False).round().astype(int).clip(0, clip.num_frames - 1))
+    rotations, translation = clip.tensors(body.device)
+    pose = body.pose(rotations[index], translation[index])
+    labels = [f"{clip.name} t={i / clip.fps:.2f}s" for i in index]
+    path = render_strip(pose.vertices.cpu().numpy(), body.triangles.cpu().numpy(), pose.triangle_normals.cpu().numpy(), out, labels)
+    return path, len(index)
+
+
+def _strip_frames(args, config) -> int:
+    """Columns of the strip: ``--frames`` or ``motion.show_frames`` (checked ≥ 1)."""
+    from splatwear.errors import SplatwearError
+
+    count = args.frames if args.frames is not None else config.motion.show_frames
+    if count < 1:
+        raise SplatwearError(f"motion.show_frames must be at least 1, got {count}")
+    return count
+
+
 def _show(args, config) -> int:
     import dataclasses
 
-    import numpy as np
-
     from splatwear.body import Body
-    from splatwear.errors import SplatwearError
     from splatwear.motion.library import check_clip_name, load_clip
-    from splatwear.motion.render import render_strip
-
-    from pathlib import Path
-
     from splatwear.outputs import check_output_file
 
     check_clip_name(args.clip)
     out = check_output_file(args.out, args.overwrite, [args.clip] if Path(args.clip).exists() else [], suffixes=(".png",))
-    count = args.frames if args.frames is not None else config.motion.show_frames
-    if count < 1:
-        raise SplatwearError(f"motion.show_frames must be at least 1, got {count}")
+    count = _strip_frames(args, config)
     retarget = dataclasses.replace(config.retarget)
     if args.rest_frame is not None:
         retarget.rest_frame = args.rest_frame
@@ -72,14 +109,39 @@ def _show(args, config) -> int:
         retarget.ground_contact = False
     body = Body(config.body, device=args.device)
     clip = load_clip(args.clip, body, fps=1.0 / config.sim.dt, joint_map=args.joint_map or config.motion.joint_map, retarget=retarget)
-    clip = clip.resample(1.0 / config.sim.dt)
-    span = clip.num_frames if clip.loop else max(clip.num_frames - 1, 1)
-    index = np.unique(np.linspace(0, span, count, endpoint=clip.loop is False).round().astype(int).clip(0, clip.num_frames - 1))
-    rotations, translation = clip.tensors(body.device)
-    pose = body.pose(rotations[index], translation[index])
-    labels = [f"{clip.name} t={i / clip.fps:.2f}s" for i in index]
-    path = render_strip(
-        pose.vertices.cpu().numpy(), body.triangles.cpu().numpy(), pose.triangle_normals.cpu().numpy(), out, labels
-    )
-    print(f"wrote {path} ({len(index)} frames of {clip.name!r}, {clip.num_frames} frames at {clip.fps:g} Hz)")
+    path, shown = write_strip(clip, body, out, count, config)
+    print(f"wrote {path} ({shown} frames of {clip.name!r}, {clip.num_frames} frames at {clip.fps:g} Hz)")
+    return 0
+
+
+def _from_video(args, config) -> int:
+    from splatwear.webcam import require_webcam_extra
+
+    require_webcam_extra()  # first: a missing extra is a one-line error, before anything is built
+    from splatwear.body import Body
+    from splatwear.capture.frames import IMAGE_SUFFIXES
+    from splatwear.errors import InputError
+    from splatwear.motion.clip_file import save_clip
+    from splatwear.motion.from_video import motion_from_video
+    from splatwear.outputs import check_output_file
+
+    video = Path(args.video)
+    if not video.is_file():
+        raise InputError(video, "video file does not exist")
+    if video.suffix.lower() in IMAGE_SUFFIXES:
+        raise InputError(video, "a single picture is not a video: give a video file (MP4/MOV)")
+    out = check_output_file(args.out, args.overwrite, [video], suffixes=(".npz",))
+    preview = check_output_file(args.preview, args.overwrite, [video], "--preview", (".png",)) if args.preview else None
+    count = _strip_frames(args, config)
+    if args.fov is not None:
+        config.webcam.fov_y_deg = args.fov
+    body = Body(config.body, device=args.device)
+    made = motion_from_video(video, body, config)
+    clip, tracked = made.clip, made.track.tracked
+    save_clip(clip, out, body)
+    filled = f", the other {int((~tracked).sum())} interpolated" if not tracked.all() else ""
+    print(f"wrote {out} ({clip.num_frames} frames at {clip.fps:g} Hz, {clip.duration:.1f} s; a person found in {int(tracked.sum())} of {len(tracked)} frames{filled})")
+    if preview is not None:
+        path, shown = write_strip(clip, body, preview, count, config)
+        print(f"wrote {path} ({shown} frames)")
     return 0
