@@ -539,13 +539,45 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
     """Steps 2–6 of the module docstring for a :class:`~splatwear.garment.mesh_io.SourceMesh` on
     a :class:`~splatwear.garment.procedural.BodySurface`: units, axes, openings, rigid
     placement (and ``fit_scale``), the fit check (raises for a misfit) and the kind. Fills
-    ``report`` (units, up, scale, girth ratios, notes)."""
+    ``report`` (units, up, scale, girth ratios, notes).
+
+    ``units`` auto: the units of :data:`UNIT_SCALES` by closeness of the size to
+    ``reference_extent`` (:func:`detect_units`), the first in which the garment is placed and its
+    girth measured without a misfit (a 38 cm crop top is centimetres, not 97 cm of inches); when
+    none is, the first that places at all; when none does, the closest one's error."""
     ic = config or ImportConfig()
     report = report if report is not None else ImportReport()
+    if units != "auto":
+        return _place_in(source, surface, units, False, up, fit_scale, ic, report)
+    extent = max(float(np.ptp(source.vertices, axis=0).max()), 1e-300)
+    order = sorted(UNIT_SCALES, key=lambda u: abs(np.log(extent * UNIT_SCALES[u] / ic.reference_extent)))
+    fallback, first_error = None, None
+    for unit in order:
+        trial = dataclasses.replace(report, notes=list(report.notes), girth_ratio={})
+        try:
+            placed = _place_in(source, surface, unit, True, up, fit_scale, ic, trial)
+        except SplatwearError as exc:
+            first_error = first_error or exc
+            continue
+        fallback = fallback or (placed, trial)
+        if trial.girth_ratio:
+            fallback = (placed, trial)
+            break
+    if fallback is None:
+        raise first_error
+    placed, trial = fallback
+    if trial.units != order[0]:
+        trial.notes.append(f"read in {UNIT_NAMES[trial.units]}: in {UNIT_NAMES[order[0]]}, the unit nearest by size, it did not fit the avatar")
+    report.__dict__.update(trial.__dict__)
+    return placed
+
+
+def _place_in(source, surface, units: str, detected: bool, up: str, fit_scale: bool, ic: ImportConfig, report: ImportReport) -> Placement:
+    """:func:`place_on_avatar` with the file read in ``units`` (``detected`` says whether they were)."""
     path = source.path
     # units and axes
-    report.units_detected, report.up_detected = units == "auto", up == "auto"
-    report.units = detect_units(source.vertices, ic) if units == "auto" else units
+    report.units_detected, report.up_detected = detected, up == "auto"
+    report.units = units
     report.up = detect_up(source.vertices) if up == "auto" else up
     report.scale = UNIT_SCALES[report.units]
     v = source.vertices * report.scale

@@ -63,39 +63,25 @@ class Repairs:
     flipped: int = 0
     first_split: str = ""
 
-    def total(self) -> int:
-        """Number of repairs of any kind (0: the mesh was clean)."""
-        return sum(v for k, v in self.to_dict().items() if isinstance(v, int) and k not in ("decimated_to",))
-
     def line(self) -> str:
         """One summary line, e.g. ``repairs: merged 120 duplicate vertices, dropped 30 zero-area triangles``."""
-        parts = []
-        if self.merged_vertices:
-            parts.append(f"merged {_count(self.merged_vertices, 'duplicate vertex', 'duplicate vertices')}")
-        if self.decimated_from:
-            parts.append(f"decimated {self.decimated_from:,} → {self.decimated_to:,} triangles")
-        if self.zero_area:
-            parts.append(f"dropped {_count(self.zero_area, 'zero-area triangle')}")
-        if self.duplicates:
-            parts.append(f"dropped {_count(self.duplicates, 'duplicate triangle')}")
-        if self.t_junctions:
-            parts.append(f"closed {_count(self.t_junctions, 'T-junction crack')} (an edge split at the vertex on it)")
-        if self.non_manifold_edges:
-            parts.append(f"split {_count(self.non_manifold_edges, 'non-manifold edge')} (3+ triangles; the first at {self.first_split}): "
-                         f"{_count(self.split_vertices, 'vertex', 'vertices')} split, one per fan of triangles")  # fmt: skip
-        elif self.split_vertices:
-            parts.append(f"split {_count(self.split_vertices, 'bow-tie vertex', 'bow-tie vertices')} (the first at {self.first_split}), one per fan of triangles")
-        if self.dropped_fin_triangles:
-            parts.append(f"dropped {_count(self.dropped_fin_triangles, 'triangle')} left on non-manifold edges")
-        if self.small_pieces:
-            parts.append(f"dropped {_count(self.small_pieces, 'small loose piece')} ({_count(self.small_piece_triangles, 'triangle')})")
-        if self.inner_shells:
-            parts.append(f"dropped {_count(self.inner_shells, 'inner shell')} ({_count(self.inner_shell_triangles, 'triangle')})")
-        if self.closed_holes:
-            parts.append(f"closed {_count(self.closed_holes, 'small hole')}")
-        if self.flipped:
-            parts.append(f"made the winding consistent ({_count(self.flipped, 'triangle')} flipped)")
-        return "repairs: " + (", ".join(parts) if parts else "none needed")
+        split_what = (f"{_count(self.non_manifold_edges, 'non-manifold edge')} (3+ triangles; the first at {self.first_split}): "
+                      f"{_count(self.split_vertices, 'vertex', 'vertices')} split, one per fan of triangles") if self.non_manifold_edges else (
+                      f"{_count(self.split_vertices, 'bow-tie vertex', 'bow-tie vertices')} (the first at {self.first_split}), one per fan of triangles")  # fmt: skip
+        parts = [
+            self.merged_vertices and f"merged {_count(self.merged_vertices, 'duplicate vertex', 'duplicate vertices')}",
+            self.decimated_from and f"decimated {self.decimated_from:,} → {self.decimated_to:,} triangles",
+            self.zero_area and f"dropped {_count(self.zero_area, 'zero-area triangle')}",
+            self.duplicates and f"dropped {_count(self.duplicates, 'duplicate triangle')}",
+            self.t_junctions and f"closed {_count(self.t_junctions, 'T-junction crack')} (an edge split at the vertex on it)",
+            self.split_vertices + self.non_manifold_edges and f"split {split_what}",
+            self.dropped_fin_triangles and f"dropped {_count(self.dropped_fin_triangles, 'triangle')} left on non-manifold edges",
+            self.small_pieces and f"dropped {_count(self.small_pieces, 'small loose piece')} ({_count(self.small_piece_triangles, 'triangle')})",
+            self.inner_shells and f"dropped {_count(self.inner_shells, 'inner shell')} ({_count(self.inner_shell_triangles, 'triangle')})",
+            self.closed_holes and f"closed {_count(self.closed_holes, 'small hole')}",
+            self.flipped and f"made the winding consistent ({_count(self.flipped, 'triangle')} flipped)",
+        ]
+        return "repairs: " + (", ".join(p for p in parts if p) or "none needed")
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

@@ -12,7 +12,7 @@ import torch
 from splatwear.config import Config, GarmentConfig, ImportConfig
 from splatwear.errors import InputError, SplatwearError
 from splatwear.garment import KIND_SHAPES
-from splatwear.garment.importer import boundary_loops, detect_units, detect_up, import_garment, place_on_avatar
+from splatwear.garment.importer import ImportReport, boundary_loops, detect_units, detect_up, import_garment, place_on_avatar
 from splatwear.garment.mesh_io import read_garment_mesh
 from splatwear.splat import sh0_to_rgb
 
@@ -411,3 +411,32 @@ def test_long_dress_imports_and_walks_with_the_legs(tmp_path, avatar):
     solver, tunnel = _simulate(garment, body, _walk_joints(body, 10.0))
     assert tunnel < 0.01
     assert torch.isfinite(solver.positions).all()
+
+
+def test_makehuman_shirt_in_decimetres_imports_and_its_trousers_are_refused(avatar):
+    """MakeHuman's CC0 casual suit (tests/data: cut into shirt and trousers; decimetres, panels
+    meeting at coincident unwelded vertices): the shirt's panels are welded into one tee, read in
+    dm (detected); the trousers are a lower-body garment, refused naming issue 31."""
+    body, surface = avatar
+    folder = TSHIRT.parent
+    garment, report = import_garment(folder / "makehuman_casualsuit04_shirt.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, surface=surface)
+    assert report.units == "dm" and report.units_detected and garment.kind == "tee"
+    assert report.repairs.merged_vertices > 0 and report.relax["rollbacks"] == 0 and report.quality["min_angle_deg"] >= 10.0
+    with pytest.raises(SplatwearError, match=r"lower-body garment \(trousers or shorts.*issue 31"):
+        place_on_avatar(read_garment_mesh(folder / "makehuman_casualsuit04_trousers.obj")[0], surface)
+
+
+def test_units_nearest_by_size_that_do_not_fit_give_way_to_ones_that_do(tmp_path, avatar):
+    """A crop top 40 cm tall written in centimetres is nearest 0.8 m read in inches (1 m tall,
+    covering no torso height): the next units by size, centimetres, fit, and are taken with a note."""
+    from splatwear.garment.procedural import cut_mesh, garment_mesh
+
+    _, surface = avatar
+    v, f, _ = garment_mesh(surface, "singlet", 0.02, GarmentConfig(), target_vertices=700)
+    v, f, _ = cut_mesh(v, f, v[:, 1].max() - 0.40 - v[:, 1])  # keep the top 40 cm
+    assert np.ptp(v, axis=0).max() < 0.45 and detect_units(v * 100.0, Config().importer) == "in"
+    _write_obj(tmp_path / "crop.obj", v * 100.0, f)
+    report = ImportReport()
+    place_on_avatar(read_garment_mesh(tmp_path / "crop.obj")[0], surface, report=report)
+    assert report.units == "cm" and report.units_detected and report.girth_ratio
+    assert "read in centimetres: in inches, the unit nearest by size, it did not fit the avatar" in report.notes
