@@ -7,7 +7,7 @@ from pathlib import Path
 
 from splatwear.parsing import number
 
-__all__ = ["register", "write_strip"]
+__all__ = ["register"]
 
 
 def register(subparsers, common) -> None:
@@ -65,23 +65,6 @@ def _list(args, config) -> int:
     return 0
 
 
-def write_strip(clip, body, out, count: int, config) -> tuple[Path, int]:
-    """Write ``count`` evenly spaced frames of ``clip`` (resampled to the simulation rate) posed on
-    ``body`` as the front/side PNG strip ``out``; returns the path and the number of frames shown."""
-    import numpy as np
-
-    from splatwear.motion.render import render_strip
-
-    clip = clip.resample(1.0 / config.sim.dt)
-    span = clip.num_frames if clip.loop else max(clip.num_frames - 1, 1)
-    index = np.unique(np.linspace(0, span, count, endpoint=clip.loop is False).round().astype(int).clip(0, clip.num_frames - 1))
-    rotations, translation = clip.tensors(body.device)
-    pose = body.pose(rotations[index], translation[index])
-    labels = [f"{clip.name} t={i / clip.fps:.2f}s" for i in index]
-    path = render_strip(pose.vertices.cpu().numpy(), body.triangles.cpu().numpy(), pose.triangle_normals.cpu().numpy(), out, labels)
-    return path, len(index)
-
-
 def _strip_frames(args, config) -> int:
     """Columns of the strip: ``--frames`` or ``motion.show_frames`` (checked ≥ 1)."""
     from splatwear.errors import SplatwearError
@@ -97,6 +80,7 @@ def _show(args, config) -> int:
 
     from splatwear.body import Body
     from splatwear.motion.library import check_clip_name, load_clip
+    from splatwear.motion.render import clip_strip
     from splatwear.outputs import check_output_file
 
     check_clip_name(args.clip)
@@ -109,7 +93,7 @@ def _show(args, config) -> int:
         retarget.ground_contact = False
     body = Body(config.body, device=args.device)
     clip = load_clip(args.clip, body, fps=1.0 / config.sim.dt, joint_map=args.joint_map or config.motion.joint_map, retarget=retarget)
-    path, shown = write_strip(clip, body, out, count, config)
+    path, shown = clip_strip(clip, body, out, count, 1.0 / config.sim.dt)
     print(f"wrote {path} ({shown} frames of {clip.name!r}, {clip.num_frames} frames at {clip.fps:g} Hz)")
     return 0
 
@@ -123,6 +107,7 @@ def _from_video(args, config) -> int:
     from splatwear.errors import InputError
     from splatwear.motion.clip_file import save_clip
     from splatwear.motion.from_video import motion_from_video
+    from splatwear.motion.render import clip_strip
     from splatwear.outputs import check_output_file
 
     video = Path(args.video)
@@ -142,6 +127,6 @@ def _from_video(args, config) -> int:
     filled = f", the other {int((~tracked).sum())} interpolated" if not tracked.all() else ""
     print(f"wrote {out} ({clip.num_frames} frames at {clip.fps:g} Hz, {clip.duration:.1f} s; a person found in {int(tracked.sum())} of {len(tracked)} frames{filled})")
     if preview is not None:
-        path, shown = write_strip(clip, body, preview, count, config)
+        path, shown = clip_strip(clip, body, preview, count, 1.0 / config.sim.dt)
         print(f"wrote {path} ({shown} frames)")
     return 0

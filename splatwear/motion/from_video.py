@@ -68,7 +68,7 @@ class VideoMotion:
 
 
 def track_video(path, config, progress_bar: bool | None = None) -> VideoTrack:
-    """BlazePose landmarks of every frame of the video ``path`` (steps 1 of the module docstring);
+    """BlazePose landmarks of every frame of the video ``path`` (step 1 of the module docstring);
     ``config`` a :class:`splatwear.config.Config` (its ``webcam`` section)."""
     from splatwear.progress import progress
     from splatwear.webcam.capture import FrameSource

@@ -15,7 +15,7 @@ import numpy as np
 from splatwear.errors import SplatwearError
 from splatwear.outputs import atomic_file
 
-__all__ = ["render_strip"]
+__all__ = ["render_strip", "clip_strip"]
 
 _VIEWS = {
     # name: (screen-right axis, depth axis towards the viewer)
@@ -71,3 +71,17 @@ def render_strip(vertices, triangles, normals, path, frame_labels=None, panel: i
     except OSError as exc:
         raise SplatwearError(f"{path}: cannot write the picture ({exc.strerror or exc})") from None
     return path
+
+
+def clip_strip(clip, body, path, count: int, fps: float) -> tuple[Path, int]:
+    """:func:`render_strip` of ``count`` (≥ 1) evenly spaced frames of ``clip`` resampled to
+    ``fps`` Hz, posed on ``body`` (a :class:`splatwear.body.Body`); returns the path and the
+    number of frames shown (fewer when the clip is shorter)."""
+    clip = clip.resample(fps)
+    span = clip.num_frames if clip.loop else max(clip.num_frames - 1, 1)
+    index = np.unique(np.linspace(0, span, count, endpoint=clip.loop is False).round().astype(int).clip(0, clip.num_frames - 1))
+    rotations, translation = clip.tensors(body.device)
+    pose = body.pose(rotations[index], translation[index])
+    labels = [f"{clip.name} t={i / clip.fps:.2f}s" for i in index]
+    written = render_strip(pose.vertices.cpu().numpy(), body.triangles.cpu().numpy(), pose.triangle_normals.cpu().numpy(), path, labels)
+    return written, len(index)
