@@ -22,6 +22,11 @@ def test_a_saved_clip_loads_back_as_it_was(body, skeleton, tmp_path):
     assert (back.name, back.fps, back.loop, back.loop_start) == (clip.name, clip.fps, clip.loop, clip.loop_start)
     assert np.array_equal(back.rotations.numpy(), clip.rotations.numpy())
     assert np.array_equal(back.root_translation.numpy(), clip.root_translation.numpy())
+    from splatwear.config import MotionConfig
+    from splatwear.tryon import session_clip
+
+    played = session_clip(str(path), body, MotionConfig(blend_in_seconds=0.5), 40.0)  # what `demo --motion wave.npz` plays
+    assert played.loop_start == 20 and np.allclose(played.rotations[20:].numpy(), clip.rotations.numpy(), atol=1e-6)
 
 
 def test_a_saved_clip_of_another_skeleton_or_version_is_refused(body, tmp_path):
