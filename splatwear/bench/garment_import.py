@@ -367,7 +367,7 @@ def _read_plain(path: Path) -> tuple[np.ndarray, np.ndarray]:
     import trimesh
 
     mesh = trimesh.load(path, process=False, force="mesh")
-    mesh.merge_vertices()
+    mesh.merge_vertices(merge_tex=True, merge_norm=True)  # by position only: UV seams joined (noise must not open them)
     return np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)
 
 
@@ -381,7 +381,7 @@ def _stripes(v: np.ndarray) -> np.ndarray:
 def write_dense_scan(source: Path, out: Path, triangles: int, seed: int = 0) -> Path:
     """A raw-scan stand-in of at least ``triangles`` triangles from the garment at ``source`` (cm,
     Y-up): subdivided (1→4, then 1→3 centroid splits: needles) to the smallest count reaching it,
-    1 mm of noise, striped vertex colours, 1 % of triangles zero-area (a repeated corner), in metres,
+    0.2 mm of noise (a structured-light scanner's), striped vertex colours, 1 % of triangles zero-area (a repeated corner), in metres,
     Z-up, binary PLY."""
     import trimesh
 
@@ -399,7 +399,7 @@ def write_dense_scan(source: Path, out: Path, triangles: int, seed: int = 0) -> 
     for _ in range(threes):
         v, f = _centroid_split(v, f)
     rng = np.random.default_rng(seed)
-    v = v + rng.normal(0.0, 0.001, v.shape)
+    v = v + rng.normal(0.0, 0.0002, v.shape)
     bad = rng.random(len(f)) < 0.01
     f = f.copy()
     f[bad, 2] = f[bad, 0]
@@ -417,7 +417,7 @@ def write_hostile_meshes(source: Path, folder: Path, seed: int = 0) -> list[Path
       apart (near-duplicates), 50 zero-area and 50 duplicate triangles, 100 flipped, a fin;
     - ``scan_dense.ply``: a scan — subdivided twice (≥ 50k triangles), 1 mm noise, striped vertex
       colours, zero-area faces, three small holes, a crumb and an inner wall 3 mm inside, metres, Z-up;
-    - ``small_tee.obj``: the garment at 0.88 of its size (made for a smaller body).
+    - ``small_tee.obj``: the garment at 0.8 of its size (made for a smaller body).
     """
     import trimesh
 
@@ -473,6 +473,6 @@ def write_hostile_meshes(source: Path, folder: Path, seed: int = 0) -> list[Path
     out.append(path)
     # made for a smaller body
     path = folder / "small_tee.obj"
-    trimesh.Trimesh(v * 0.88, f, process=False).export(path)
+    trimesh.Trimesh(v * 0.8, f, process=False).export(path)
     out.append(path)
     return out

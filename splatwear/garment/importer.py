@@ -218,7 +218,8 @@ def _orient(v: np.ndarray, up: str, notes: list[str]) -> np.ndarray:
 
 def _leg_openings(v: np.ndarray, loops: list[np.ndarray]) -> bool:
     """Two openings side by side (left and right of the middle) at the bottom of the garment (their
-    centres in its lowest 15 %), none beside them higher up but the one at the top: trouser legs."""
+    centres in its lowest 15 %), no other there (a long-sleeved top's hem lies between its cuffs)
+    and one higher up (the waist): trouser legs."""
     if len(loops) < 3:
         return False
     low, height = v[:, 1].min(), float(np.ptp(v[:, 1]))
@@ -227,7 +228,7 @@ def _leg_openings(v: np.ndarray, loops: list[np.ndarray]) -> bool:
     bottom = centres[:, 1] < low + 0.15 * height
     side = centres[:, 0] - centre_x
     legs = bottom & (np.abs(side) > 0.05 * width)
-    return bool((side[legs] > 0).any() and (side[legs] < 0).any() and (~bottom).sum() == 1)
+    return bool(legs.sum() == 2 and bottom.sum() == 2 and (side[legs] > 0).any() and (side[legs] < 0).any() and (~bottom).sum() == 1)
 
 
 def _front_turn(v: np.ndarray, neck: np.ndarray | None) -> bool:

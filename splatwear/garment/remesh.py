@@ -30,7 +30,7 @@ from typing import Callable
 import numpy as np
 from scipy.spatial import cKDTree
 
-from splatwear.core import vertex_normals
+from splatwear.core import triangle_areas, vertex_normals
 from splatwear.garment.geometry import (
     SurfaceProjector,
     boundary_edges,
@@ -354,10 +354,11 @@ def improve_slivers(
 
 def drop_slivers(v: np.ndarray, f: np.ndarray, min_angle_deg: float) -> tuple[np.ndarray, np.ndarray, int]:
     """The guard behind :func:`improve_slivers`: drop every triangle with an angle under
-    ``min_angle_deg`` (or a NaN angle: zero-length edges) and the vertices no triangle uses
-    any more, so that what is left passes the asset checks whatever the input. Returns
+    ``min_angle_deg`` (or a NaN angle: zero-length edges) or a vanishing area (under 1e-6 of the
+    median: it rounds to zero in float32) and the vertices no triangle uses any more, so that what is left passes the asset checks whatever the input. Returns
     (vertices, triangles, triangles dropped)."""
-    good = triangle_angles(v, f).min(axis=1) >= min_angle_deg  # NaN compares False: dropped
+    area = triangle_areas(v, f)
+    good = (triangle_angles(v, f).min(axis=1) >= min_angle_deg) & (area > 1e-6 * np.median(area))  # NaN compares False: dropped
     if good.all():
         return v, f, 0
     if not good.any():

@@ -16,7 +16,7 @@ import can place, in this order:
    per fan of triangles);
 5. **drop** small loose pieces (under ``min_piece_fraction`` of the area) and **inner shells**
    (a piece lying within ``inner_shell_distance`` of a larger one: a scan's double wall);
-6. make the **winding** consistent;
+6. make the **winding** consistent (dropping what a non-orientable piece leaves conflicting);
 7. **close** tiny holes (simple boundary loops shorter than ``max_hole_perimeter`` and than half
    the longest opening) with a fan around the loop's centroid.
 
@@ -61,6 +61,7 @@ class Repairs:
     inner_shell_triangles: int = 0
     closed_holes: int = 0
     flipped: int = 0
+    unorientable: int = 0
     first_split: str = ""
 
     def line(self) -> str:
@@ -80,6 +81,7 @@ class Repairs:
             self.inner_shells and f"dropped {_count(self.inner_shells, 'inner shell')} ({_count(self.inner_shell_triangles, 'triangle')})",
             self.closed_holes and f"closed {_count(self.closed_holes, 'small hole')}",
             self.flipped and f"made the winding consistent ({_count(self.flipped, 'triangle')} flipped)",
+            self.unorientable and f"dropped {_count(self.unorientable, 'triangle')} of non-orientable pieces",
         ]
         return "repairs: " + (", ".join(p for p in parts if p) or "none needed")
 
@@ -119,8 +121,8 @@ def cluster_decimate(v: np.ndarray, f: np.ndarray, corner_uv: np.ndarray | None,
     in one cell of a cubic grid become one (mean position and colour, of the cell's boundary
     vertices where it has some, so openings do not shrink); triangles whose corners
     fall in three cells stay (their corner UVs with them), the rest are dropped. The cell is sized
-    from the area (a surface crosses ~1.5 area / h² cells, two triangles each) and grown until
-    the count is reached. Returns (vertices, triangles, corner UVs, colours)."""
+    from the area (a surface crosses ~1.5 area / h² cells, two triangles each) and resized until
+    the count lies within 0.6–1.25 × the target (at most eight tries). Returns (vertices, triangles, corner UVs, colours)."""
     area = float(triangle_areas(v, f).sum())
     cell = np.sqrt(3.0 * area / max(target, 1))
     origin = v.min(axis=0)
@@ -131,9 +133,9 @@ def cluster_decimate(v: np.ndarray, f: np.ndarray, corner_uv: np.ndarray | None,
         g = label[f]
         keep = (g[:, 0] != g[:, 1]) & (g[:, 1] != g[:, 2]) & (g[:, 2] != g[:, 0])
         count = len(np.unique(np.sort(g[keep], axis=1), axis=0))
-        if count <= 1.25 * target:
+        if 0.6 * target <= count <= 1.25 * target:
             break
-        cell *= np.sqrt(count / target)
+        cell *= np.sqrt(count / target)  # a noisy scan's area overstates its size: the first cell can be too large
     n = label.max() + 1
     on_boundary = np.zeros(len(v), dtype=bool)
     on_boundary[boundary_edges(f).ravel()] = True
@@ -401,6 +403,18 @@ def _consistent_winding(f: np.ndarray, corner_uv: np.ndarray | None) -> tuple[np
     return f, corner_uv, int(flipped.sum())
 
 
+def _winding_conflicts(f: np.ndarray) -> np.ndarray:
+    """(F,) bool: the second of each pair of triangles that traverse an edge the same way (what
+    :func:`_consistent_winding` cannot fix on a non-orientable piece)."""
+    directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])  # row k · F + t: edge k of triangle t
+    _, first = np.unique(directed, axis=0, return_index=True)
+    repeated = np.ones(len(directed), dtype=bool)
+    repeated[first] = False
+    out = np.zeros(len(f), dtype=bool)
+    out[np.flatnonzero(repeated) % len(f)] = True
+    return out
+
+
 # --------------------------------------------------------------------------- all of it
 def repair_mesh(mesh, config: ImportConfig, metres_per_unit: float):
     """Repair a :class:`~splatwear.garment.mesh_io.SourceMesh` (file units, ``metres_per_unit``
@@ -450,6 +464,9 @@ def repair_mesh(mesh, config: ImportConfig, metres_per_unit: float):
         raise InputError(path, "is closed (no boundary edge: no neck, hem or sleeve opening), so it cannot be put on: cut the openings in your modelling tool")
 
     f, uv, r.flipped = _consistent_winding(f, uv)
+    unoriented = _winding_conflicts(f)  # a non-orientable piece (a Möbius strip, decimation debris)
+    r.unorientable = int(unoriented.sum())
+    f, uv = f[~unoriented], None if uv is None else uv[~unoriented]
     v, f, uv, colours, r.closed_holes = close_small_holes(v, f, uv, colours, config.max_hole_perimeter / metres_per_unit)
     v, f, used = compact(v, f)
     colours = None if colours is None else colours[used]

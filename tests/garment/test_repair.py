@@ -171,4 +171,4 @@ def test_the_benchmarks_hostile_meshes_are_hostile_and_repaired(tmp_path):
     assert mesh.input_triangles >= 50_000 and r.zero_area >= 300 and r.closed_holes >= 3 and r.inner_shells == 1 and r.small_pieces == 1
     assert mesh.vertex_colours is not None and _is_clean(mesh.triangles) and len(boundary_loops(mesh.triangles)) == 4  # neck, hem, sleeves
     mesh, r = read_garment_mesh(small)
-    assert np.ptp(mesh.vertices, axis=0).max() == pytest.approx(0.88 * np.ptp(read_garment_mesh(tee)[0].vertices, axis=0).max())
+    assert np.ptp(mesh.vertices, axis=0).max() == pytest.approx(0.8 * np.ptp(read_garment_mesh(tee)[0].vertices, axis=0).max())
