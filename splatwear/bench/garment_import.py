@@ -355,11 +355,24 @@ def _corpus_markdown(result: dict) -> str:
 
 
 # --------------------------------------------------------------------------- meshes made hostile
-def _centroid_split(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each triangle → three around its centroid (conforming; makes needles, as scanner software does)."""
+def _sqrt3_subdivide(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """√3-subdivision (Kobbelt 2000), positions not smoothed: a vertex at each triangle's centroid,
+    then every interior old edge flipped to join the two centroids beside it (boundary edges keep
+    their triangle): three times the triangles, near-uniform (no needles)."""
+    from splatwear.garment.geometry import unique_edges
+
     c = len(v) + np.arange(len(f))
     v = np.concatenate([v, v[f].mean(axis=1)])
-    return v, np.concatenate([np.stack([f[:, 0], f[:, 1], c], 1), np.stack([f[:, 1], f[:, 2], c], 1), np.stack([f[:, 2], f[:, 0], c], 1)])
+    _, face_edge, count = unique_edges(f)
+    t, k = np.nonzero(count[face_edge] == 1)
+    out = [np.stack([f[t, k], f[t, (k + 1) % 3], c[t]], axis=1)]  # boundary edge k of t with its centroid
+    t, k = np.nonzero(count[face_edge] == 2)
+    order = np.argsort(face_edge[t, k], kind="stable")
+    t1, t2 = t[order].reshape(-1, 2).T
+    k1 = k[order].reshape(-1, 2)[:, 0]
+    a, b = f[t1, k1], f[t1, (k1 + 1) % 3]  # t1 traverses a → b: its centroid is on the left, t2's on the right
+    out += [np.stack([a, c[t2], c[t1]], axis=1), np.stack([c[t2], b, c[t1]], axis=1)]
+    return v, np.concatenate(out)
 
 
 def _read_plain(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -380,7 +393,7 @@ def _stripes(v: np.ndarray) -> np.ndarray:
 
 def write_dense_scan(source: Path, out: Path, triangles: int, seed: int = 0) -> Path:
     """A raw-scan stand-in of at least ``triangles`` triangles from the garment at ``source`` (cm,
-    Y-up): subdivided (1→4, then 1→3 centroid splits: needles) to the smallest count reaching it,
+    Y-up): subdivided (1→4 and √3 steps: near-uniform, as a reconstruction's) to the smallest count reaching it,
     0.2 mm of noise (a structured-light scanner's), striped vertex colours, 1 % of triangles zero-area (a repeated corner), in metres,
     Z-up, binary PLY."""
     import trimesh
@@ -397,7 +410,7 @@ def write_dense_scan(source: Path, out: Path, triangles: int, seed: int = 0) -> 
     for _ in range(fours):
         v, f = trimesh.remesh.subdivide(v, f)
     for _ in range(threes):
-        v, f = _centroid_split(v, f)
+        v, f = _sqrt3_subdivide(v, f)
     rng = np.random.default_rng(seed)
     v = v + rng.normal(0.0, 0.0002, v.shape)
     bad = rng.random(len(f)) < 0.01

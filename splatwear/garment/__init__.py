@@ -6,6 +6,7 @@ from splatwear.garment.body_gaussians import body_gaussians, make_body_gaussians
 from splatwear.garment.importer import IMPORT_KINDS, ImportReport, import_garment
 from splatwear.garment.mesh_io import SourceMesh, read_garment_mesh
 from splatwear.garment.procedural import KIND_SHAPES, make_garment
+from splatwear.garment.repair import Repairs, repair_mesh
 from splatwear.garment.sampling import poisson_disc_sample
 from splatwear.garment.textures import PATTERNS, Pattern
 from splatwear.garment.wardrobe import WARDROBE, resolve_garment, sample_wardrobe
@@ -25,6 +26,8 @@ __all__ = [
     "IMPORT_KINDS",
     "read_garment_mesh",
     "SourceMesh",
+    "Repairs",
+    "repair_mesh",
     "Pattern",
     "PATTERNS",
     "poisson_disc_sample",

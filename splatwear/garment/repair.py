@@ -146,9 +146,43 @@ def cluster_decimate(v: np.ndarray, f: np.ndarray, corner_uv: np.ndarray | None,
     merged_colours = None
     if colours is not None:
         merged_colours = np.stack([np.bincount(label, weights=counted * colours[:, k], minlength=n) for k in range(3)], axis=1) / weight
-    _, first = np.unique(np.sort(g[keep], axis=1), axis=0, return_index=True)
-    chosen = np.flatnonzero(keep)[np.sort(first)]
+    _, first, inverse, support = np.unique(np.sort(g[keep], axis=1), axis=0, return_index=True, return_inverse=True, return_counts=True)
+    order = np.argsort(first)
+    chosen = np.flatnonzero(keep)[first[order]]
+    folded = np.einsum("ij,ij->i", triangle_normals(merged, g[chosen]), triangle_normals(v, f[chosen])) <= 0.0  # turned over by the merge
+    chosen = chosen[~folded]
+    junk = _cluster_junk(g[chosen], support[order][~folded])
+    chosen = chosen[~junk]
     return merged, g[chosen], None if corner_uv is None else corner_uv[chosen], merged_colours
+
+
+def _cluster_junk(f: np.ndarray, support: np.ndarray) -> np.ndarray:
+    """(F,) bool: clustered triangles to drop. Where cells meet at a corner, fine triangles there
+    cross both diagonals, so clustering makes overlapping triangles (a tetrahedron's faces): two
+    on one side of an edge, or 3+ on an edge. The most ``support`` (source triangles mapped onto
+    them) marks the surface: on each side of an edge the most supported triangle, on each edge the
+    two most supported are kept; a triangle kept by none of its crowded edges is dropped."""
+    directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])  # row k · F + t: edge k of triangle t
+    _, key = np.unique(directed, axis=0, return_inverse=True)
+    t = np.arange(len(directed)) % len(f)
+    junk = _least_supported(key.ravel(), t, support, 1, len(f))  # two on one side of an edge overlap
+    _, face_edge, count = unique_edges(f)
+    t, k = np.nonzero((count[face_edge] > 2) & ~junk[:, None])
+    return junk | _least_supported(face_edge[t, k], t, support, 2, len(f))
+
+
+def _least_supported(edge: np.ndarray, t: np.ndarray, support: np.ndarray, keep: int, n: int) -> np.ndarray:
+    """(n,) bool: triangles ``t`` (one entry per edge of theirs in ``edge``) that are among the
+    ``keep`` most supported of none of their edges that have more than ``keep`` triangles."""
+    order = np.lexsort((-support[t], edge))  # by edge, most supported first
+    t, edge = t[order], edge[order]
+    start = np.searchsorted(edge, edge)
+    crowded = (np.searchsorted(edge, edge, side="right") - start) > keep
+    kept = np.zeros(n, dtype=bool)
+    kept[t[crowded & (np.arange(len(edge)) - start < keep)]] = True
+    on_crowded = np.zeros(n, dtype=bool)
+    on_crowded[t[crowded]] = True
+    return on_crowded & ~kept
 
 
 # --------------------------------------------------------------------------- T-junctions
@@ -323,11 +357,11 @@ def _inner_shells(v: np.ndarray, f: np.ndarray, labels: np.ndarray, area: np.nda
 
 
 def close_small_holes(v: np.ndarray, f: np.ndarray, corner_uv: np.ndarray | None, colours: np.ndarray | None, max_perimeter: float):
-    """Fill simple boundary loops (no vertex visited twice) shorter than ``max_perimeter`` (file units) and than half the longest
-    loop (so a garment's openings stay open) with a fan of triangles around a new vertex at the
-    loop's centroid (UV and colour: the loop's mean; fan triangles of zero area, across a slit, are
-    left out). Returns (vertices, triangles, corner UVs,
-    colours, holes closed)."""
+    """Fill simple boundary loops (no vertex visited twice) shorter than ``max_perimeter`` (file
+    units) and than half the longest loop (so a garment's openings stay open) with a fan of
+    triangles around a new vertex at the loop's centroid (UV and colour: the loop's mean; fan
+    triangles of zero area, across a slit, are left out). Returns (vertices, triangles, corner
+    UVs, colours, holes closed)."""
     loops = boundary_loops(f)
     if len(loops) < 2:
         return v, f, corner_uv, colours, 0
