@@ -5,6 +5,8 @@ from splatwear.garment.geometry import boundary_edges, compact, mesh_quality, un
 from splatwear.garment.procedural import cut_mesh
 from splatwear.garment.remesh import isotropic_remesh, target_edge_length
 
+from _meshes import tube
+
 
 def _band():
     """An open band of a sphere (two boundary circles at |y| = 0.12), irregular triangles."""
@@ -98,17 +100,6 @@ def test_improve_slivers_removes_needles_and_caps_and_terminates():
 
 
 # --------------------------------------------------------------------------- the sliver guard (issue 28)
-def _tube(around: int = 40, along: int = 16):
-    """An open cylinder, r 0.15 m, 0.5 m tall: a garment-sized surface with two openings."""
-    a = np.linspace(0, 2 * np.pi, around, endpoint=False)
-    y = np.linspace(0, 0.5, along)
-    v = np.stack([0.15 * np.cos(a)[None].repeat(along, 0), y[:, None].repeat(around, 1), 0.15 * np.sin(a)[None].repeat(along, 0)], -1).reshape(-1, 3)
-    i = np.arange(along * around).reshape(along, around)
-    j = np.roll(i, -1, axis=1)
-    p, q, r, s = i[:-1].ravel(), j[:-1].ravel(), j[1:].ravel(), i[1:].ravel()
-    return v, np.concatenate([np.stack([p, s, r], 1), np.stack([p, r, q], 1)])
-
-
 def _insert(v, f, tris, weights):
     """Split triangles ``tris`` into three at the point with barycentric ``weights`` (T, 3)."""
     k = len(v) + np.arange(len(tris))
@@ -123,7 +114,7 @@ def _hostile_meshes():
     (three rounds of centroid splits), near-duplicate vertices (points 1e-9 m from a corner, joined
     into the mesh) and 1e-6 m features (points 1e-6 m inside a corner, a boundary notch 1e-6 m deep)."""
     rng = np.random.default_rng(0)
-    v, f = _tube()
+    v, f = tube(40, 16)
     tris = rng.choice(len(f), 200, replace=False)
     yield "slivers", _insert(v, f, tris, np.tile([0.5 - 5e-5, 0.5 - 5e-5, 1e-4], (200, 1)))
     nv, nf = v, f

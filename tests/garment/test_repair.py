@@ -17,17 +17,7 @@ from splatwear.garment.geometry import boundary_loops, connected_components, uni
 from splatwear.garment.mesh_io import read_garment_mesh
 from splatwear.garment.repair import cluster_decimate
 
-
-def _tube(around: int = 24, along: int = 10, radius: float = 0.15, height: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
-    """An open cylinder (metres, axis Y, two openings), wound outward."""
-    a = np.linspace(0, 2 * np.pi, around, endpoint=False)
-    y = np.linspace(0, height, along)
-    v = np.stack([np.cos(a)[None].repeat(along, 0), y[:, None].repeat(around, 1), np.sin(a)[None].repeat(along, 0)], axis=-1).reshape(-1, 3)
-    v[:, [0, 2]] *= radius
-    i = np.arange(along * around).reshape(along, around)
-    j = np.roll(i, -1, axis=1)
-    p, q, r, s = i[:-1].ravel(), j[:-1].ravel(), j[1:].ravel(), i[1:].ravel()
-    return v, np.concatenate([np.stack([p, s, r], 1), np.stack([p, r, q], 1)])
+from _meshes import tube
 
 
 def _write_obj(path: Path, v: np.ndarray, f: np.ndarray, colours: np.ndarray | None = None) -> Path:
@@ -47,7 +37,7 @@ def test_cad_export_is_repaired_in_one_summary_line(tmp_path):
     """Per-face vertices (each triangle its own three), a zero-area triangle, a duplicate, ten
     flipped triangles and a fin on an interior edge: welded, dropped, flipped back and split; the
     surface is one clean piece with the tube's two openings."""
-    v, f = _tube()
+    v, f = tube()
     v = v * 100.0  # cm
     n = len(f)
     soup = v[f].reshape(-1, 3)  # per-face vertices
@@ -93,7 +83,7 @@ def test_three_panels_on_one_seam_keep_the_smooth_pair_joined(tmp_path):
 def test_scan_loses_its_stray_piece_and_inner_wall_and_its_hole_is_closed(tmp_path):
     """A scanned tube with a pinhole (two triangles missing), a crumb far away and an inner wall
     (a patch 4 mm inside): the crumb and the wall are dropped, the hole closed, the openings kept."""
-    v, f = _tube(around=48, along=21)  # 2.0 × 2.5 cm quads
+    v, f = tube(around=48, along=21)  # 2.0 × 2.5 cm quads
     hole = [300, 300 + len(f) // 2]  # the two halves of one quad: 9 cm round
     keep = np.ones(len(f), dtype=bool)
     keep[hole] = False
@@ -110,13 +100,13 @@ def test_scan_loses_its_stray_piece_and_inner_wall_and_its_hole_is_closed(tmp_pa
     assert repairs.small_pieces == 1 and repairs.inner_shells == 1 and repairs.inner_shell_triangles == len(patch_f)
     assert repairs.closed_holes == 1
     assert len(boundary_loops(mesh.triangles)) == 2 and _is_clean(mesh.triangles)
-    assert np.isclose(triangle_areas(mesh.vertices, mesh.triangles).sum(), triangle_areas(*_tube(around=48, along=21)).sum(), rtol=0.01)
+    assert np.isclose(triangle_areas(mesh.vertices, mesh.triangles).sum(), triangle_areas(*tube(around=48, along=21)).sum(), rtol=0.01)
 
 
 def test_openings_are_not_holes(tmp_path):
     """A tube's two openings (94 cm round) are never closed, even with a hole limit above them:
     only loops shorter than half the longest are holes."""
-    v, f = _tube()
+    v, f = tube()
     _, repairs = read_garment_mesh(_write_obj(tmp_path / "tube.obj", v, f), config=ImportConfig(max_hole_perimeter=5.0), units="m")
     assert repairs.closed_holes == 0 and repairs.line() == "repairs: none needed"
 
@@ -124,7 +114,7 @@ def test_openings_are_not_holes(tmp_path):
 def test_dense_scan_is_decimated_to_the_working_size_keeping_shape_and_colour(tmp_path):
     """A 15,000-triangle coloured tube with a working size of 2,000: about 2,000 clean triangles
     (at most 1.25×), the same area within 3 %, colours averaged (inside the input's range)."""
-    v, f = _tube(around=150, along=51)
+    v, f = tube(around=150, along=51)
     colours = np.clip(0.5 + 0.3 * v[:, [0]] / 0.15 + np.zeros((1, 3)), 0, 1)
     config = ImportConfig(working_triangles=2_000)
     mesh, repairs = read_garment_mesh(_write_obj(tmp_path / "dense.obj", v, f, colours), config=config, units="m")
@@ -135,10 +125,13 @@ def test_dense_scan_is_decimated_to_the_working_size_keeping_shape_and_colour(tm
 
 
 def test_cluster_decimate_keeps_corner_uvs_with_their_triangles():
-    v, f = _tube(around=60, along=21)
+    v, f = tube(around=60, along=21)
     uv = np.random.default_rng(0).random((len(f), 3, 2))
     dv, df, duv, _ = cluster_decimate(v, f, uv, None, 500)
-    assert len(df) <= 625 and duv.shape == (len(df), 3, 2)
+    assert 300 <= len(df) <= 625 and duv.shape == (len(df), 3, 2)
+    _, _, count = unique_edges(df)
+    directed = np.concatenate([df[:, [0, 1]], df[:, [1, 2]], df[:, [2, 0]]])
+    assert (count <= 2).all() and len(np.unique(directed, axis=0)) == len(directed)  # no overlapping cluster triangles
     assert set(map(tuple, duv.reshape(-1, 2))) <= set(map(tuple, uv.reshape(-1, 2)))
 
 
@@ -150,7 +143,7 @@ def test_nothing_usable_is_refused_with_the_reason(tmp_path):
 
 def test_read_errors_come_before_the_repair_limits(tmp_path):
     """A file over importer.max_source_triangles is still refused before it is read."""
-    v, f = _tube()
+    v, f = tube()
     config = dataclasses.replace(ImportConfig(), max_source_triangles=len(f) - 1)
     with pytest.raises(InputError, match=f"has {len(f)} triangles"):
         read_garment_mesh(_write_obj(tmp_path / "tube.obj", v, f), config=config)
@@ -172,3 +165,21 @@ def test_the_benchmarks_hostile_meshes_are_hostile_and_repaired(tmp_path):
     assert mesh.vertex_colours is not None and _is_clean(mesh.triangles) and len(boundary_loops(mesh.triangles)) == 4  # neck, hem, sleeves
     mesh, r = read_garment_mesh(small)
     assert np.ptp(mesh.vertices, axis=0).max() == pytest.approx(0.8 * np.ptp(read_garment_mesh(tee)[0].vertices, axis=0).max())
+
+
+def test_sqrt3_subdivision_of_the_dense_scan_is_uniform_and_clean():
+    """The benchmark's dense scan is refined with √3 steps: three times the triangles, still closed,
+    manifold and consistently wound, no needles (the centroid split alone makes 1°–3° ones)."""
+    import trimesh
+
+    from splatwear.bench.garment_import import _sqrt3_subdivide
+    from splatwear.garment.geometry import triangle_angles
+
+    sphere = trimesh.creation.icosphere(2)
+    v, f = _sqrt3_subdivide(np.asarray(sphere.vertices), np.asarray(sphere.faces))
+    assert len(f) == 3 * len(sphere.faces) and _is_clean(f)
+    _, _, count = unique_edges(f)
+    assert (count == 2).all() and triangle_angles(v, f).min() > 45.0
+    tube_v, tube_f = tube()
+    v, f = _sqrt3_subdivide(tube_v, tube_f)  # with a boundary: its edges keep their triangle
+    assert len(f) == 3 * len(tube_f) and _is_clean(f) and len(boundary_loops(f)) == 2
