@@ -271,16 +271,17 @@ def corpus_row(mesh: Path, config, gaussians: int, seconds: float, device: str, 
     row = {"name": mesh.name, "input_triangles": None, "repairs": None, "units": None, "up": None, "kind": None, "vertices": None,
            "min_angle_deg": None, "relax_frames": None, "rollbacks": None, "seconds": None, "peak_mb": None, "error": None}  # fmt: skip
     try:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         source = read_garment_mesh(mesh, config=config.importer)
-        read_s = time.perf_counter() - t0
+        read_s, read_cpu = time.perf_counter() - t0, time.process_time() - c0
         row["input_triangles"], row["repairs"] = source[0].input_triangles, source[1].line().removeprefix("repairs: ")
         body = Body(config.body)
         surface = BodySurface(body)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         garment, report = import_garment(mesh, body, n_gaussians=gaussians, config=config, device=device, surface=surface, source=source)
         validate_garment(garment, config.garment)
         row["seconds"] = round(read_s + time.perf_counter() - t0, 1)
+        row["cpu_seconds"] = round(read_cpu + time.process_time() - c0, 1)  # this process's CPU time: the load of other jobs left out
         row.update(units=report.units, up=report.up, kind=report.kind, vertices=len(garment.vertices), min_angle_deg=round(report.quality["min_angle_deg"], 2),
                    relax_frames=report.relax["frames"], relax_rollbacks=report.relax["rollbacks"], body_scale=round(report.body_scale, 3),
                    sliver_guard_dropped=report.sliver_guard_dropped, notes=[n for n in report.notes if "mtl" not in n.lower()])  # fmt: skip
@@ -349,6 +350,11 @@ def _corpus_markdown(result: dict) -> str:
                  r.get("up") or "–", r.get("kind") or "–", r.get("vertices") or "–", f"{r['min_angle_deg']}°" if r.get("min_angle_deg") else "–",
                  r["rollbacks"] if r.get("rollbacks") is not None else "–", r.get("seconds") or "–", r.get("peak_mb") or "–", r.get("error") or ""]  # fmt: skip
         lines.append("| " + " | ".join(str(c).replace("|", "/") for c in cells) + " |")
+    lines += ["", "What else each import reported (relaxation frames, the smaller-body scale, triangles the sliver guard dropped, notes):", "",
+              "| mesh | relaxation frames | smaller-body scale | guard dropped | notes |", "|---|---:|---:|---:|---|"]  # fmt: skip
+    for r in result["rows"]:
+        if r.get("error") is None:
+            lines.append(f"| {r['name']} | {r['relax_frames']} | {r['body_scale']:g} | {r['sliver_guard_dropped']} | " + "; ".join(r["notes"]).replace("|", "/") + " |")
     if result.get("contact_sheet"):
         lines += ["", f"Contact sheet of the turntables (front, side, back, side): ![corpus]({result['contact_sheet']})"]
     return "\n".join(lines) + "\n"

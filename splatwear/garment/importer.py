@@ -2,8 +2,10 @@
 
 :func:`import_garment` runs, in our world (metres, Y up, the avatar on y = 0 facing +Z):
 
-1. **Read** (:func:`~splatwear.garment.mesh_io.read_garment_mesh`): welded, repaired, UVs per
-   triangle corner, texture or vertex colours.
+1. **Read and repair** (:func:`~splatwear.garment.mesh_io.read_garment_mesh`,
+   :func:`~splatwear.garment.repair.repair_mesh`): welded, decimated when dense, degenerate
+   triangles dropped, non-manifold edges and bow-ties split, loose pieces and inner shells dropped,
+   small holes closed; UVs per triangle corner, texture or vertex colours.
 2. **Units and axes**: the unit (m, cm, mm, in) that brings the largest extent closest to
    ``reference_extent`` (0.8 m); Z-up when the mesh is thinnest along Y (a garment is
    thinnest front to back), converted as anny is (x, y, z) → (x, z, −y); the thinnest
@@ -19,12 +21,15 @@
    ``fit_scale_ease``.
 5. **Fit**: convex girths of the garment and the avatar at torso heights from the crotch to
    below the armpits; the smallest ratio (the garment's tightest place) below ``fit_min_ratio``
-   (too small) or above ``fit_max_ratio`` (too large) is an error, never a silent stretch.
+   is a garment made for a smaller body, scaled uniformly to ``fit_scale_ease`` and reported
+   (the fallback while body-morph draping is not there), too small only beyond
+   ``max_fit_stretch``; above ``fit_max_ratio`` (too large) it is an error.
 6. **Kind** (``auto``): hem below the crotch → dress (coat with long sleeves); cloth above the
    neck → hoodie; arm openings at the shoulder → sleeveless (singlet, or vest when loose or
    open at the front); else tee or longsleeve by the sleeve end's arm coordinate.
 7. **Simulation mesh**: :func:`~splatwear.garment.remesh.isotropic_remesh` of the placed
-   source to ``GarmentConfig.target_vertices``, projected onto the source surface.
+   source to ``GarmentConfig.target_vertices``, projected onto the source surface; then the
+   sliver guard (:func:`~splatwear.garment.remesh.drop_slivers`, also after the relaxation).
 8. **Relaxation** with the cloth solver against the body capsules: the avatar's upper arms
    start turned to the sleeves' direction (the garment's own arm pose) and return to the rest
    pose over ``relax_blend_frames``, then ``relax_settle_frames`` at rest, the cloth kept the
@@ -700,6 +705,9 @@ def import_garment(
     gaussians, samples = surface_gaussians(v, f, n_gaussians, colour, gc, seed=seed)
     gaussians = _carry_gaussians(gaussians, sim_v, sim_f, relaxed)
     relaxed, sim_f = _guard_angles(relaxed, sim_f, ic.min_angle_deg, "the relaxation", report)
+    if _outward_fraction(relaxed, sim_f, surface) < 0.5:  # the relaxation turned most of it over (the solver needs it outward)
+        sim_f = sim_f[:, ::-1].copy()
+        report.notes.append("the relaxed mesh was wound inward: flipped so its normals face away from the body")
     report.quality = mesh_quality(relaxed, sim_f)
     vertices = torch.from_numpy(relaxed).float()
     triangles = torch.from_numpy(np.ascontiguousarray(sim_f))
