@@ -102,6 +102,7 @@ class ImportReport:
 
     units: str = ""
     units_detected: bool = False
+    units_by_fit: bool = False  # detected: not the nearest by size, which did not fit
     up: str = ""
     up_detected: bool = False
     scale: float = 1.0  # file units → metres, × the --fit-scale factor
@@ -122,7 +123,8 @@ class ImportReport:
     def lines(self) -> list[str]:
         out = [
             f"read {self.input_triangles:,} triangles; {self.repairs.line()}",
-            f"units: {self.units}" + (" (detected from the size)" if self.units_detected else " (given)") + f"; up: {self.up}" + (" (detected from the shape)" if self.up_detected else " (given)"),
+            f"units: {self.units}" + ((" (detected from the size and the fit)" if self.units_by_fit else " (detected from the size)") if self.units_detected else " (given)")
+            + f"; up: {self.up}" + (" (detected from the shape)" if self.up_detected else " (given)"),
             f"kind: {self.kind} ({self.kind_reason})",
         ]
         if self.girth_ratio:
@@ -573,6 +575,7 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
         raise first_error
     placed, trial = fallback
     if trial.units != order[0]:
+        trial.units_by_fit = True
         trial.notes.append(f"read in {UNIT_NAMES[trial.units]}: in {UNIT_NAMES[order[0]]}, the unit nearest by size, it did not fit the avatar")
     report.__dict__.update(trial.__dict__)
     return placed

@@ -439,4 +439,5 @@ def test_units_nearest_by_size_that_do_not_fit_give_way_to_ones_that_do(tmp_path
     report = ImportReport()
     place_on_avatar(read_garment_mesh(tmp_path / "crop.obj")[0], surface, report=report)
     assert report.units == "cm" and report.units_detected and report.girth_ratio
+    assert report.lines()[1].startswith("units: cm (detected from the size and the fit)")
     assert "read in centimetres: in inches, the unit nearest by size, it did not fit the avatar" in report.notes
