@@ -36,6 +36,7 @@ __all__ = [
     "load_splatwear_dataset",
     "save_dataset",
     "check_masks",
+    "check_mask_sequence",
     "DATASET_FORMAT",
     "COLMAP_MODELS",
 ]
@@ -129,9 +130,29 @@ def check_masks(views: list[View], config: CaptureConfig, source) -> dict[str, f
         what = "every mask is" if len(empty) == len(views) else f"{len(empty)} of {len(views)} masks are"
         raise InputError(source, f"{what} empty (under {config.min_mask_coverage:.1%} garment pixels; first: {empty[0]}): "
                                  "white in a mask marks the garment — check the masks or the key colours")  # fmt: skip
+    full = [name for name, c in coverage.items() if c > config.max_mask_coverage]
+    if len(full) > config.max_empty_masks * len(views):
+        raise InputError(source, f"{len(full)} of {len(views)} masks cover almost the whole frame (over {config.max_mask_coverage:.0%}; "
+                                 f"first: {full[0]}): a mask marks only the garment — check the masks, or step back so the "
+                                 "garment does not fill the frame")  # fmt: skip
     if empty:
         warnings.warn(f"{source}: {len(empty)} of {len(views)} masks are empty (first: {empty[0]})", CaptureWarning, stacklevel=2)
     return coverage
+
+
+def check_mask_sequence(coverage: dict[str, float], config: CaptureConfig, source) -> list[str]:
+    """The frames (in the given, time order) whose mask coverage jumps from the previous
+    frame's by more than ``config.max_mask_jump`` × (either way); raises :class:`InputError`
+    naming ``source`` when more than ``config.max_mask_jumps`` of the frames jump (masks that
+    flicker between the garment and something else cannot be right)."""
+    names, values = list(coverage), np.maximum(np.array(list(coverage.values()), np.float64), 1e-6)
+    ratio = values[1:] / values[:-1]
+    jumps = [names[i + 1] for i in np.flatnonzero((ratio > config.max_mask_jump) | (ratio < 1 / config.max_mask_jump))]
+    if len(names) > 1 and len(jumps) > config.max_mask_jumps * (len(names) - 1):
+        raise InputError(source, f"the masks jump between frames: in {len(jumps)} of {len(names) - 1} steps the garment's area "
+                                 f"changes more than {config.max_mask_jump:g}× (first: {jumps[0]}); the masks follow something "
+                                 "else than the garment — give --masks DIR")  # fmt: skip
+    return jumps
 
 
 # ---------------------------------------------------------------------- dispatch

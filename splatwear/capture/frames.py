@@ -23,7 +23,8 @@ from splatwear.config import PrepareConfig
 from splatwear.errors import InputError, SplatwearError
 from splatwear.progress import progress
 
-__all__ = ["Frame", "IMAGE_SUFFIXES", "VIDEO_SUFFIXES", "read_video_frames", "read_image_folder", "sharpness", "pick_sharp_slots"]
+__all__ = ["Frame", "IMAGE_SUFFIXES", "VIDEO_SUFFIXES", "read_video_frames", "read_image_folder", "check_resolution", "sharpness",
+           "pick_sharp_slots"]
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp")
 VIDEO_SUFFIXES = (".mp4", ".mov", ".m4v", ".avi", ".mkv", ".webm", ".3gp")
@@ -129,6 +130,7 @@ def read_video_frames(path: str | Path, config: PrepareConfig, count: int | None
         raise SplatwearError(f"--frames must be ≥ 1, got {count}")
     frames_iter = _decode(path, "scoring frames", show_progress)
     meta = next(frames_iter)
+    check_resolution(path, *meta["size"], config)
     scores, thumbs = [], []
     for _, image in frames_iter:
         scores.append(sharpness(image))
@@ -175,12 +177,22 @@ def read_image_folder(folder: str | Path, config: PrepareConfig, show_progress: 
                 image = np.asarray(ImageOps.exif_transpose(im).convert("RGB"))
         except (OSError, UnidentifiedImageError) as exc:
             raise InputError(p, f"unreadable image ({exc})") from None
+        if i == 0:
+            check_resolution(p, image.shape[1], image.shape[0], config)
         image = _resize(image, config.long_side).copy()
         frames.append(Frame(p.stem, image, i, None, sharpness(image)))
     _check_count(folder, frames, config, "photos", "take more photos around the garment")
     if len({f.image.shape for f in frames}) > 1:
         raise InputError(folder, "photos differ in size or orientation after EXIF rotation; use photos from one camera setting")
     return frames
+
+
+def check_resolution(source: Path, width: int, height: int, config: PrepareConfig) -> None:
+    """Refuse frames too small for SfM to find enough features on a garment (long side under
+    ``config.min_long_side`` px), before any slow step."""
+    if max(width, height) < config.min_long_side:
+        raise InputError(source, f"frames are {width}×{height} px: too few pixels on the garment for the camera poses (need a long "
+                                 f"side of at least prepare.min_long_side = {config.min_long_side} px); film at 720p or more")  # fmt: skip
 
 
 def _check_count(source: Path, frames: list[Frame], config: PrepareConfig, what: str, advice: str) -> None:

@@ -33,7 +33,8 @@ from splatwear.config import PrepareConfig
 from splatwear.errors import InputError, SplatwearError
 from splatwear.progress import progress
 
-__all__ = ["KeyColours", "parse_key", "import_cv2", "masks_from_folder", "key_masks", "matte_edges", "visual_hull_silhouettes",
+__all__ = ["KeyColours", "parse_key", "import_cv2", "masks_from_folder", "key_masks", "key_agreement", "object_silhouettes",
+           "matte_edges", "visual_hull_silhouettes",
            "check_sam2", "sam2_config_name", "parse_box", "sam2_masks"]  # fmt: skip
 
 _HEX = re.compile(r"^#?([0-9a-fA-F]{6})$")
@@ -243,13 +244,20 @@ def _fill_holes(mask: np.ndarray, cv2, max_fraction: float | None = None) -> np.
     return mask | np.isin(labels[1:-1, 1:-1], small[small != border])
 
 
-def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: PrepareConfig, key: KeyColours, cv2) -> _Models:
+def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: PrepareConfig, key: KeyColours, cv2,
+                foregrounds: list[np.ndarray] | None = None) -> _Models:  # fmt: skip
     """Backdrop, mannequin and garment colour models from sample frames (Lab, valid pixels).
-    The foreground (not backdrop, holes filled) is clustered; without an explicit mannequin
-    colour, the mannequin's clusters are those concentrated at the top of the silhouettes (its
-    neck): at least 3× as large a share of their pixels in the top 6 % as the foreground has."""
+    The foreground (not backdrop, holes filled; or the given ``foregrounds``, boolean (H, W)
+    per frame, whose outside is then the backdrop's sample) is clustered; without an explicit
+    mannequin colour, the mannequin's clusters are those concentrated at the top of the
+    silhouettes (its neck): the one with the largest share of its pixels in the top 6 %, any
+    with at least 3× as large a share there as the foreground has, and any cluster that is the
+    same material lit more brightly (:func:`_lit_alike`: the neck is often in shade, the arms
+    in the light)."""
     rng = np.random.default_rng(0)
-    if key.backdrop is None:
+    if foregrounds is not None:
+        backdrop_px = np.concatenate([lab[ok & ~fg] for lab, ok, fg in zip(labs, valid, foregrounds)])
+    elif key.backdrop is None:
         border = []
         for lab, ok in zip(labs, valid):
             h, w = ok.shape
@@ -264,8 +272,8 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
         raise SplatwearError("keying found almost no backdrop pixels: give --key backdrop=#RRGGBB with the backdrop's colour")
     backdrop = _ColourModel(_subsample(backdrop_px, 30000, rng), config.key_components, cv2)
     pixels, in_top = [], []
-    for lab, ok in zip(labs, valid):
-        fg = _foreground(lab, ok, backdrop, config, cv2)
+    for i, (lab, ok) in enumerate(zip(labs, valid)):
+        fg = _foreground(lab, ok, backdrop, config, cv2) if foregrounds is None else foregrounds[i] & ok
         rows = np.flatnonzero(fg.any(1))
         if not len(rows):
             continue
@@ -282,7 +290,8 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
     nearest = clusters.per_cluster(_quadratic_features(pixels)).argmin(0)
     if key.mannequin is None:
         share = np.array([in_top[nearest == j].mean() if (nearest == j).any() else 0.0 for j in range(len(clusters.means))])
-        is_mannequin = share >= 3 * in_top.mean()
+        is_mannequin = _lit_alike((share >= 3 * in_top.mean()) | (share == share.max()), np.array(clusters.means),
+                                  config.mannequin_shading_ratio)  # fmt: skip
     else:
         target = _lab(np.array([[key.mannequin]], np.float32), cv2)[0, 0]
         is_mannequin = np.array([np.linalg.norm(m[1:] - target[1:]) < _CHROMA_MATCH for m in clusters.means])
@@ -292,6 +301,18 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
     if len(garment_px) < 100:
         raise SplatwearError("keying found no garment between backdrop and mannequin: check the --key colours")
     return _Models(backdrop, _ColourModel(mannequin_px, 2, cv2), _ColourModel(garment_px, config.key_components + 2, cv2))
+
+
+def _lit_alike(chosen: np.ndarray, means: np.ndarray, ratio: float) -> np.ndarray:
+    """``chosen`` (K,) bool clusters plus every cluster of the same material lit more brightly:
+    Lab means (K, 3) within ``_CHROMA_MATCH`` / 2 in chroma (a, b) of a chosen one, with a
+    lightness L from the chosen one's up to ``ratio`` × it. Only brighter: a garment's folds in
+    shade may share a mannequin's neutral chroma, its lit parts are what a shaded neck misses."""
+    out = chosen.copy()
+    for j in np.flatnonzero(chosen):
+        chroma = np.linalg.norm(means[:, 1:] - means[j, 1:], axis=1) < 0.5 * _CHROMA_MATCH
+        out |= chroma & (means[:, 0] >= means[j, 0]) & (means[:, 0] <= ratio * max(means[j, 0], 1.0))
+    return out
 
 
 def _foreground(lab: np.ndarray, valid: np.ndarray, backdrop: _ColourModel, config: PrepareConfig, cv2) -> np.ndarray:
@@ -306,14 +327,17 @@ def _foreground_of_distance(backdrop_distance: np.ndarray, valid: np.ndarray, co
     return _fill_holes(_largest_components(fg, cv2), cv2)
 
 
-def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> tuple[np.ndarray, np.ndarray]:
+def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2,
+             silhouette: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(garment, foreground) boolean masks (H, W) of one frame (RGB float in [0, 1]): colour
     classification seeding GrabCut at ``grabcut_long_side``, run in the keyed garment's bounding
     box grown by ``grabcut_margin`` of the long side (outside it the seeds stand, and GrabCut's
     cost, which grows with the pixels it is given, is not spent). Seeds: certain background = close
     to the backdrop model and outside the silhouette; probable background = the rest of the
     backdrop outside it and the mannequin; probable garment = garment, and backdrop-coloured
-    holes inside the silhouette; certain garment = the garment label eroded by 2 px."""
+    holes inside the silhouette; certain garment = the garment label eroded by 2 px. With
+    ``silhouette`` (boolean (H, W): garment and mannequin, e.g. :func:`object_silhouettes` in a
+    room) that is the foreground, and certain background is everything a margin outside it."""
     h, w = image.shape[:2]
     scale = min(1.0, config.grabcut_long_side / max(h, w))
     small = cv2.resize(image, (max(1, round(w * scale)), max(1, round(h * scale))), interpolation=cv2.INTER_AREA) if scale < 1 else image
@@ -325,8 +349,12 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> 
     backdrop_score = (backdrop + models.backdrop.logdets).min(0)
     label = np.stack([backdrop_score, models.mannequin.score(features), models.garment.score(features)]).argmin(0).reshape(shape)
     backdrop_distance = backdrop.min(0).reshape(shape)
-    silhouette = _foreground_of_distance(backdrop_distance, valid, config, cv2)
-    near_backdrop = backdrop_distance < 0.5 * config.key_threshold
+    if silhouette is None:
+        silhouette = _foreground_of_distance(backdrop_distance, valid, config, cv2)
+        near_backdrop = backdrop_distance < 0.5 * config.key_threshold
+    else:
+        silhouette = _resize_bool(silhouette, shape, cv2) & valid
+        near_backdrop = ~_dilate(silhouette, max(2, round(config.grabcut_margin * max(shape))), cv2)
     garment = silhouette & ((label == 2) | (label == 0))
     garment = _largest_components(cv2.morphologyEx(garment.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool), cv2)
     seed = np.full(shape, cv2.GC_PR_BGD, np.uint8)
@@ -347,10 +375,19 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2) -> 
         garment = _largest_components((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD), cv2)
     garment = _fill_holes(garment, cv2, config.key_hole_fraction)
     foreground = garment | silhouette
-    if scale < 1:
-        up = cv2.resize(np.stack([garment, foreground], 2).astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
-        return up[..., 0] >= 0.5, up[..., 1] >= 0.5
-    return garment, foreground
+    return _resize_bool(garment, (h, w), cv2), _resize_bool(foreground, (h, w), cv2)
+
+
+def _resize_bool(mask: np.ndarray, shape: tuple[int, int], cv2) -> np.ndarray:
+    """A boolean mask resized to (H, W) (bilinear, ≥ 0.5)."""
+    if mask.shape == tuple(shape):
+        return mask
+    return cv2.resize(mask.astype(np.float32), (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR) >= 0.5
+
+
+def _dilate(mask: np.ndarray, radius: int, cv2) -> np.ndarray:
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+    return cv2.dilate(mask.astype(np.uint8), kernel).astype(bool)
 
 
 def matte_edges(image: np.ndarray, garment: np.ndarray, cv2, band: int = 3, sigma: float = 3.0) -> np.ndarray:
@@ -382,23 +419,29 @@ def _spread(n: int, k: int) -> list[int]:
     return sorted(set(np.linspace(0, n - 1, min(n, k)).round().astype(int).tolist()))
 
 
-def _key_models(images: list[np.ndarray], config: PrepareConfig, key: KeyColours | None, cv2) -> _Models:
-    """The colour models of the key, fitted on 12 frames spread over ``images`` (RGB float)."""
+def _key_models(images: list[np.ndarray], config: PrepareConfig, key: KeyColours | None, cv2,
+               silhouettes: list[np.ndarray] | None = None) -> _Models:  # fmt: skip
+    """The colour models of the key, fitted on 12 frames spread over ``images`` (RGB float)
+    (with ``silhouettes``, their foregrounds are those)."""
     sample = _spread(len(images), 12)
     labs = [_lab(images[i], cv2) for i in sample]
-    return _fit_models(labs, [images[i].sum(2) > 1e-3 for i in sample], config, key or KeyColours(), cv2)
+    foregrounds = None if silhouettes is None else [silhouettes[i] for i in sample]
+    return _fit_models(labs, [images[i].sum(2) > 1e-3 for i in sample], config, key or KeyColours(), cv2, foregrounds)
 
 
 def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None = None, carve: bool = True,
-              show_progress: bool | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
+              show_progress: bool | None = None, silhouettes: list[np.ndarray] | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
     """Keyed garment masks (H, W) float32 in [0, 1] (soft at the edges) of posed, undistorted views, and a report
-    (colour model sizes, pixels removed by carving). ``carve`` needs at least 3 views."""
+    (colour model sizes, pixels removed by carving). ``carve`` needs at least 3 views. With
+    ``silhouettes`` (boolean (H, W) per view, garment and mannequin: :func:`object_silhouettes`)
+    the backdrop is whatever lies outside them, so it may be any room; only the garment and the
+    mannequin are told apart by colour."""
     cv2 = import_cv2()
     images = [v.image.numpy() for v in views]
-    models = _key_models(images, config, key, cv2)
+    models = _key_models(images, config, key, cv2, silhouettes)
     garments, foregrounds = [], []
-    for image in progress(images, "keying masks", total=len(images), enabled=show_progress):
-        g, f = _key_one(image, models, config, cv2)
+    for i, image in enumerate(progress(images, "keying masks", total=len(images), enabled=show_progress)):
+        g, f = _key_one(image, models, config, cv2, None if silhouettes is None else silhouettes[i])
         garments.append(g)
         foregrounds.append(f)
     report = {"backdrop_clusters": len(models.backdrop.means), "mannequin_clusters": len(models.mannequin.means),
@@ -409,6 +452,116 @@ def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None =
         garments = [g & h.numpy() for g, h in zip(garments, hulls)]
         report["carved_fraction"] = 1.0 - sum(int(g.sum()) for g in garments) / max(1, before)
     return [torch.from_numpy(matte_edges(image, g, cv2)) for image, g in zip(images, garments)], report
+
+
+# ---------------------------------------------------------------------- automatic masks
+def key_agreement(views: list[View], points: torch.Tensor | None, config: PrepareConfig) -> float:
+    """How well a colour key would work here, from 12 spread views: the key's foreground
+    (everything unlike the backdrop colours sampled at the image border) should hold the
+    object's SfM points (recall: the fraction of their projections inside it) and nothing far
+    from them (precision: the fraction of it inside their convex hull grown by
+    ``grabcut_margin``); returns the smaller of the two means. A plain backdrop scores near 1; a
+    room, whose colours recur on and around the garment, scores low (0 when the key finds no
+    mannequin or garment at all)."""
+    cv2 = import_cv2()
+    near = _object_points(views, points, config)
+    sample = [views[i] for i in _spread(len(views), 12)]
+    images = [v.image.numpy() for v in sample]
+    try:
+        models = _key_models(images, config, KeyColours(), cv2)
+    except SplatwearError:
+        return 0.0
+    recall, precision = [], []
+    for view, image in zip(sample, images):
+        keyed = _foreground(_lab(image, cv2), image.sum(2) > 1e-3, models.backdrop, config, cv2)
+        uv, _, ok = _project(view, near)
+        uv = uv[ok]
+        if len(uv) < 3:
+            continue
+        hull = np.zeros(keyed.shape, np.uint8)
+        cv2.fillConvexPoly(hull, cv2.convexHull(uv.astype(np.int32)), 1)
+        hull = _dilate(hull, max(2, round(config.grabcut_margin * max(keyed.shape))), cv2)
+        recall.append(float(keyed[uv[:, 1], uv[:, 0]].mean()))
+        precision.append(float((keyed & hull).sum() / max(1, keyed.sum())))
+    return float(min(np.mean(recall), np.mean(precision))) if recall else 0.0
+
+
+def _object_points(views: list[View], points: torch.Tensor | None, config: PrepareConfig) -> np.ndarray:
+    """(N, 3) float32 SfM points on what the cameras orbit: within ``object_radius`` × the mean
+    camera distance of the point the cameras look at; an error when fewer than ``object_min_points``."""
+    from splatwear.capture.trainer import _axes_meeting_point
+
+    if points is None or len(points) == 0:
+        raise SplatwearError("automatic masks need the SfM points, and this capture has none: give --masks DIR")
+    centre = _axes_meeting_point(views).double().numpy()
+    distance = float(np.mean([np.linalg.norm(v.camera.centre.double().numpy() - centre) for v in views]))
+    pts = points.double().numpy()
+    near = pts[np.linalg.norm(pts - centre, axis=1) < config.object_radius * distance].astype(np.float32)
+    if len(near) < config.object_min_points:
+        raise SplatwearError(f"SfM found only {len(near)} points on the object the cameras circle (at least "
+                             f"prepare.object_min_points = {config.object_min_points} are needed for automatic masks): "
+                             "film closer, with the garment filling more of the frame, or give --masks DIR")  # fmt: skip
+    return near
+
+
+def object_silhouettes(views: list[View], points: torch.Tensor | None, config: PrepareConfig,
+                       show_progress: bool | None = None) -> tuple[list[np.ndarray], dict]:  # fmt: skip
+    """Per view, the boolean (H, W) silhouette of what the cameras orbit (the garment on its
+    mannequin), found from the geometry, not from a backdrop colour: the SfM points within
+    ``object_radius`` × the mean camera distance of the point the cameras look at are the
+    object; in each view (at ``grabcut_long_side``) their projections, drawn as discs of
+    ``object_point_radius`` of the long side and closed, seed GrabCut as object, the rest of
+    their convex hull as probable object, the hull grown by ``grabcut_margin`` as probable
+    background and everything outside it as background. Returns the silhouettes and a report
+    (object points)."""
+    cv2 = import_cv2()
+    near = _object_points(views, points, config)
+    found = [_object_silhouette(view, near, config, cv2) for view in progress(views, "finding the object", total=len(views), enabled=show_progress)]
+    return found, {"object_points": int(len(near))}
+
+
+def _object_silhouette(view: View, points: np.ndarray, config: PrepareConfig, cv2) -> np.ndarray:
+    """:func:`object_silhouettes` of one view, for the object's points (N, 3)."""
+    image = view.image.numpy()
+    h, w = image.shape[:2]
+    scale = min(1.0, config.grabcut_long_side / max(h, w))
+    shape = (max(1, round(h * scale)), max(1, round(w * scale)))
+    uv, _, ok = _project(view, points)
+    uv = np.minimum((uv[ok] * scale).astype(np.int64), [shape[1] - 1, shape[0] - 1])
+    if len(uv) < 3:
+        return np.zeros((h, w), bool)
+    small = cv2.resize(image, (shape[1], shape[0]), interpolation=cv2.INTER_AREA) if scale < 1 else image
+    dots = np.zeros(shape, np.uint8)
+    dots[uv[:, 1], uv[:, 0]] = 1
+    radius = max(1, round(config.object_point_radius * max(shape)))
+    seeds = _dilate(dots, radius, cv2)
+    seeds = cv2.morphologyEx(seeds.astype(np.uint8), cv2.MORPH_CLOSE,
+                             cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (4 * radius + 1, 4 * radius + 1))).astype(bool)  # fmt: skip
+    hull = np.zeros(shape, np.uint8)
+    cv2.fillConvexPoly(hull, cv2.convexHull(uv.astype(np.int32)), 1)
+    grown = _dilate(hull, max(2, round(config.grabcut_margin * max(shape))), cv2)
+    seed = np.full(shape, cv2.GC_BGD, np.uint8)
+    seed[grown] = cv2.GC_PR_BGD
+    seed[hull.astype(bool) & ~_like_surroundings(small, grown, config, cv2)] = cv2.GC_PR_FGD
+    seed[seeds] = cv2.GC_FGD
+    if config.grabcut_iterations > 0 and (seed == cv2.GC_BGD).any():
+        bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
+        bgr = np.ascontiguousarray((np.clip(small[..., ::-1], 0, 1) * 255 + 0.5).astype(np.uint8))
+        cv2.setRNGSeed(0)  # GrabCut's colour models start from OpenCV's k-means: the same silhouette whatever ran before
+        cv2.grabCut(bgr, seed, None, bgd, fgd, config.grabcut_iterations, cv2.GC_INIT_WITH_MASK)
+    found = _fill_holes(_largest_components((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD), cv2), cv2)
+    return _resize_bool(found, (h, w), cv2)
+
+
+def _like_surroundings(image: np.ndarray, region: np.ndarray, config: PrepareConfig, cv2) -> np.ndarray:
+    """(H, W) bool: pixels whose colour is within ``key_threshold`` of a colour model (as the
+    key's) of the valid pixels outside ``region`` — inside it, probably more of the surroundings."""
+    lab = _lab(image, cv2)
+    outside = lab[~region & (image.sum(2) > 1e-3)]
+    if len(outside) < 100:
+        return np.zeros(region.shape, bool)
+    model = _ColourModel(_subsample(outside, 20000, np.random.default_rng(0)), config.key_components + 2, cv2)
+    return model.distance(_quadratic_features(lab.reshape(-1, 3))).reshape(region.shape) < config.key_threshold
 
 
 def visual_hull_silhouettes(views: list[View], silhouettes: list[torch.Tensor], config: PrepareConfig, cv2) -> list[torch.Tensor]:

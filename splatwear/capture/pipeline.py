@@ -31,18 +31,24 @@ def is_dataset(path: str | Path) -> bool:
 
 
 def run_capture(source: str | Path, kind: str, out: str | Path, config: Config | None = None, work: str | Path | None = None,
-                **build_options) -> dict:  # fmt: skip
-    """Prepare ``source`` unless it is a dataset, then :func:`build_garment` into ``out``;
-    returns the build's report (``capture.json``) with the dataset folder used. Everything the
-    build checks up front is checked before the prepare step too; the prepared dataset is
-    reused only while its key (:func:`~splatwear.capture.prepare.prepare_key`) matches."""
+                prepare_options: dict | None = None, **build_options) -> dict:  # fmt: skip
+    """Prepare ``source`` unless it is a dataset (with ``prepare_options``: the mask and frame
+    options of :func:`~splatwear.capture.prepare.prepare_capture`; none: automatic masks), then
+    :func:`build_garment` into ``out``; returns the build's report (``capture.json``) with the
+    dataset folder used. Everything the build checks up front is checked before the prepare step
+    too; the prepared dataset is reused only while its key
+    (:func:`~splatwear.capture.prepare.prepare_key`) matches."""
     config = config or Config()
     source = Path(source)
     if not source.exists():
         raise InputError(source, "capture source does not exist")
     out, work = check_build(kind, out, work, build_options.get("height"), build_options.get("transform"),
                             build_options.get("overwrite", False), [source])  # fmt: skip
+    options = {k: v for k, v in (prepare_options or {}).items() if v not in (None, False)}
     if is_dataset(source):
+        if options:
+            raise SplatwearError(f"{source} is already a prepared dataset: the prepare options ({', '.join(sorted(options))}) "
+                                 "apply to a video or a photo folder")  # fmt: skip
         return {**build_garment(source, kind, out, config, work=work, **build_options), "dataset_folder": str(source)}
     try:
         from splatwear.capture.prepare import prepare_capture, prepare_key  # imported only for videos
@@ -52,11 +58,11 @@ def run_capture(source: str | Path, kind: str, out: str | Path, config: Config |
         raise SplatwearError(f"{source} is not a dataset and this splatwear cannot prepare videos yet") from None
     dataset = work / "dataset"
     with work_in(work):
-        key = prepare_key(source, config.prepare)
+        key = prepare_key(source, config.prepare, **{k: v for k, v in options.items() if k != "sam2_config"})
         if (read_marker(dataset) or {}).get("key") == key:
             stage_line(f"capture run: prepare skipped: {dataset} was prepared from the same video and settings")
         else:
-            prepare_capture(source, dataset, config.prepare, overwrite=True, capture=config.capture,
-                            show_progress=build_options.get("show_progress"))  # fmt: skip
+            prepare_capture(source, dataset, config.prepare, overwrite=True, capture=config.capture, report_config=config.report,
+                            show_progress=build_options.get("show_progress"), **options)  # fmt: skip
     report = build_garment(dataset, kind, out, config, work=work, inputs=[source], **build_options)
     return {**report, "dataset_folder": str(dataset)}

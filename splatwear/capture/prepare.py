@@ -13,21 +13,25 @@ from __future__ import annotations
 
 import json
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from splatwear.capture.dataset import PosedImages, View, _colmap_model_dir, check_masks, load_colmap, load_dataset, save_dataset
+from splatwear.capture.dataset import (CaptureWarning, PosedImages, View, _colmap_model_dir, check_mask_sequence, check_masks,
+                                       load_colmap, load_dataset, save_dataset)
 from splatwear.capture.frames import IMAGE_SUFFIXES, read_image_folder, read_video_frames
 from splatwear.capture.images import write_image, write_images
-from splatwear.capture.masks import KeyColours, check_sam2, key_masks, masks_from_folder, parse_box, parse_key, sam2_masks
+from splatwear.capture.masks import (KeyColours, check_sam2, key_agreement, key_masks, masks_from_folder, object_silhouettes,
+                                     parse_box, parse_key, sam2_masks)
 from splatwear.capture.sfm import run_sfm
-from splatwear.config import CaptureConfig, PrepareConfig
+from splatwear.capture.report import write_report
+from splatwear.config import CaptureConfig, CaptureReportConfig, PrepareConfig
 from splatwear.errors import InputError, SplatwearError
 from splatwear.outputs import check_output_folder, discard_temp, files_digest, settings_digest, temp_folder
 
-__all__ = ["prepare_capture", "prepare_key", "camera_path_image", "frames_contact_sheet"]
+__all__ = ["prepare_capture", "prepare_key", "automatic_masks", "MASK_METHODS", "camera_path_image", "frames_contact_sheet"]
 
 
 def _source_kind(source: Path) -> str:
@@ -46,17 +50,22 @@ def _source_kind(source: Path) -> str:
 
 
 def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=None, key=None, frames=None,
-                    sam2_checkpoint=None, sam2_box=None, sam2_config=None, overwrite=False, capture: CaptureConfig | None = None,
+                    sam2_checkpoint=None, sam2_box=None, sam2_config=None, no_masks=False, overwrite=False,
+                    capture: CaptureConfig | None = None, report_config: CaptureReportConfig | None = None,
                     show_progress: bool | None = None) -> Path:  # fmt: skip
     """Prepare the capture ``source`` (video, photo folder, or an existing COLMAP project /
     transforms.json whose poses are kept) into the dataset folder ``out``. ``masks``: a folder
     of user masks (matched by frame name); ``key``: ``"auto"``, ``"backdrop=#RRGGBB,
     mannequin=#RRGGBB"`` or :class:`KeyColours` for automatic keying; neither: no masks.
-    ``frames`` overrides ``config.frames``. ``sam2_checkpoint``: masks by Segment Anything 2
+    ``frames`` overrides ``config.frames``. With none of ``masks``, ``key`` and
+    ``sam2_checkpoint``, a video or photo folder gets masks by ``config.masks``
+    (:func:`automatic_masks`) unless ``no_masks``; an imported dataset keeps its own. ``sam2_checkpoint``: masks by Segment Anything 2
     instead (the ``sam2`` package), prompted with ``sam2_box`` ("x0,y0,x1,y1" or a tuple, px of
     the first frame) or the box of the key's garment on the first frame; ``sam2_config``: its
     model config name when the checkpoint's file name does not tell it; ``capture``: the mask
-    checks (:func:`~splatwear.capture.dataset.check_masks`). Every input and ``out``
+    checks (:func:`~splatwear.capture.dataset.check_masks`); ``report_config``: when the capture
+    report (``report.png`` / ``report.json`` in ``out``, :mod:`~splatwear.capture.report`) warns,
+    each warning is also a :class:`~splatwear.capture.dataset.CaptureWarning`. Every input and ``out``
     are checked before any work (:mod:`splatwear.outputs`); the dataset is marked with
     :func:`prepare_key`. Returns the dataset folder."""
     config = config or PrepareConfig()
@@ -73,12 +82,18 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
         check_sam2(sam2_checkpoint, sam2_config)  # before the slow steps
     elif sam2_box is not None:
         raise SplatwearError("--sam2-box prompts SAM2: give --sam2-checkpoint FILE too")
+    method = "none" if no_masks else config.masks
+    if method not in MASK_METHODS:
+        raise SplatwearError(f"prepare.masks must be one of {', '.join(MASK_METHODS)}, got {method!r}")
+    if no_masks and (masks is not None or key is not None or sam2_checkpoint is not None):
+        raise SplatwearError("--no-masks makes no masks: leave out --masks, --key and --sam2-checkpoint")
     sam2_box = parse_box(sam2_box) if isinstance(sam2_box, str) else sam2_box
     key = parse_key(key) if isinstance(key, str) else key
     kind = _source_kind(source)
     inputs = [source, masks, sam2_checkpoint]
     check_output_folder(out, "dataset", overwrite, inputs)
-    digest = prepare_key(source, config, masks=masks, key=key, frames=frames, sam2_checkpoint=sam2_checkpoint, sam2_box=sam2_box)
+    digest = prepare_key(source, config, masks=masks, key=key, frames=frames, sam2_checkpoint=sam2_checkpoint, sam2_box=sam2_box,
+                         no_masks=no_masks)  # fmt: skip
     report: dict = {"source": str(source), "kind": kind, "timings": {}}
     t_start = time.perf_counter()
     work = temp_folder(out.with_name(out.name + "-prepare"))
@@ -98,15 +113,23 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
             report["masks"] = {"method": "key", "key": _key_text(key), **key_report}
         elif masks is not None:
             report["masks"] = {"method": "folder", "folder": str(masks)}
+        elif kind != "dataset" and method != "none":
+            found, report["masks"] = automatic_masks(data, config, method, show_progress)
+            data = _with_masks(data, found)
         else:
             report["masks"] = {"method": "none"}
         report["timings"]["masks"] = time.perf_counter() - t0
         if report["masks"]["method"] != "none":
-            report["masks"]["coverage"] = check_masks(data.views, capture or CaptureConfig(), masks or f"the {report['masks']['method']} masks")
+            what = masks or f"the {report['masks']['method']} masks"
+            report["masks"]["coverage"] = check_masks(data.views, capture or CaptureConfig(), what)
+            if kind == "video":
+                report["masks"]["jumps"] = check_mask_sequence(report["masks"]["coverage"], capture or CaptureConfig(), what)
         t0 = time.perf_counter()
 
         def write_overview(folder: Path) -> None:
             _write_overview(folder, data, config)
+            findings = write_report(folder, data, report, report_config or CaptureReportConfig())
+            report["warnings"] = findings["warnings"]
             report["timings"]["write"] = time.perf_counter() - t0
             report["timings"]["total"] = time.perf_counter() - t_start
             (folder / "prepare.json").write_text(json.dumps(report, indent=1))
@@ -116,16 +139,46 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
                               extras=write_overview)  # fmt: skip
     finally:
         discard_temp(work)
+    for line in report.get("warnings", []):
+        warnings.warn(f"capture report: {line}", CaptureWarning, stacklevel=2)
     return folder
 
 
 def prepare_key(source, config: PrepareConfig, **options) -> str:
     """A hex digest of what :func:`prepare_capture` makes a dataset from: the bytes of ``source``
     (a file, or every file in a folder) and of a mask folder or SAM2 checkpoint named in
-    ``options``, the other ``options`` (those not None) and ``config``."""
-    options = {k: v for k, v in options.items() if v is not None}
+    ``options``, the other ``options`` (those not None or False; a key or SAM2 box as text or
+    parsed) and ``config``."""
+    options = {k: v for k, v in options.items() if v is not None and v is not False}
+    if isinstance(options.get("key"), str):
+        options["key"] = parse_key(options["key"])
+    if isinstance(options.get("sam2_box"), str):
+        options["sam2_box"] = parse_box(options["sam2_box"])
     files = [Path(p) for p in (source, options.pop("masks", None), options.pop("sam2_checkpoint", None)) if p is not None]
     return files_digest(files, settings_digest(config, options))
+
+
+MASK_METHODS = ("auto", "key", "geometry", "none")
+
+
+def automatic_masks(data: PosedImages, config: PrepareConfig, method: str = "auto",
+                    show_progress: bool | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
+    """Garment masks of posed views nobody asked a mask tool for (``docs/capture.md``,
+    "Automatic masks"): ``key`` (the auto colour key, :func:`~splatwear.capture.masks.key_masks`),
+    ``geometry`` (the object found by the SfM points, :func:`~splatwear.capture.masks.object_silhouettes`,
+    then the key's garment/mannequin split inside it: any backdrop), or ``auto``: ``key`` when
+    the key's foreground agrees with the geometry's object (:func:`~splatwear.capture.masks.key_agreement`
+    ≥ ``key_agreement``: a plain backdrop), else ``geometry``. Returns the masks and the report's ``masks``."""
+    report: dict = {"method": method, "automatic": True}
+    if method == "auto":
+        report["key_agreement"] = round(key_agreement(data.views, data.points, config), 4)
+        report["method"] = "key" if report["key_agreement"] >= config.key_agreement else "geometry"
+    silhouettes = None
+    if report["method"] == "geometry":
+        silhouettes, object_report = object_silhouettes(data.views, data.points, config, show_progress)
+        report.update(object_report)
+    found, key_report = key_masks(data.views, config, KeyColours(), show_progress=show_progress, silhouettes=silhouettes)
+    return found, {**report, **key_report}
 
 
 def _with_masks(data: PosedImages, masks: list[torch.Tensor]) -> PosedImages:

@@ -26,16 +26,7 @@ def register(subparsers, common) -> None:
     p = inner.add_parser("prepare", parents=[common], help="a phone video or photo folder -> posed, masked frames for fit")
     p.add_argument("source", help="video file (MP4/MOV), folder of photos, or an existing COLMAP project / transforms.json")
     p.add_argument("--out", required=True, help="output dataset folder (must not exist or be empty)")
-    p.add_argument("--frames", type=number(int, 1), default=None, help="frames chosen from a video (default prepare.frames = 250; at least prepare.min_frames = 20)")
-    group = p.add_mutually_exclusive_group()
-    group.add_argument("--masks", default=None, metavar="DIR", help="garment masks made with any tool, named like the frames")
-    group.add_argument("--key", default=None, metavar="SPEC",
-                       help="key the garment off a plain backdrop and mannequin: auto or backdrop=#RRGGBB,mannequin=#RRGGBB")
-    p.add_argument("--sam2-checkpoint", default=None, metavar="FILE", help="Segment Anything 2 checkpoint (needs the sam2 package)")
-    p.add_argument("--sam2-box", default=None, metavar="X0,Y0,X1,Y1",
-                   help="SAM2 box prompt in pixels of the first frame (default: the box of the auto key's garment there)")
-    p.add_argument("--sam2-config", default=None, metavar="NAME",
-                   help="SAM2 model config, e.g. configs/sam2.1/sam2.1_hiera_s.yaml (default: from the checkpoint's file name)")
+    _add_prepare_options(p)
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     p.set_defaults(handler=_prepare)
     for action, source_help, handler in (
@@ -56,6 +47,8 @@ def register(subparsers, common) -> None:
         p.add_argument("--transform", default=None, help="4×4 capture→avatar similarity: 16 numbers (row-major) or a .json/.txt file of them")
         p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
         p.add_argument("--compare-unconditional", action="store_true", help="also train fit #2 without conditional rendering and report both")
+        if action == "run":
+            _add_prepare_options(p)
         p.set_defaults(handler=handler)
 
     p = subparsers.add_parser("fit", parents=[common], help="fit 3D Gaussians to a posed-image dataset")
@@ -67,6 +60,27 @@ def register(subparsers, common) -> None:
     group.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt (a fit of the same dataset)")
     group.add_argument("--overwrite", action="store_true", help="replace an earlier fit in OUT (kept until the new one is done)")
     p.set_defaults(handler=_fit)
+
+
+def _add_prepare_options(p) -> None:
+    """The options of the prepare step (``capture prepare`` and ``capture run``)."""
+    p.add_argument("--frames", type=number(int, 1), default=None, help="frames chosen from a video (default prepare.frames = 250; at least prepare.min_frames = 20)")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--masks", default=None, metavar="DIR", help="garment masks made with any tool, named like the frames "
+                       "(default: automatic — keyed on a plain backdrop, found from the SfM geometry in a room)")  # fmt: skip
+    group.add_argument("--key", default=None, metavar="SPEC",
+                       help="key the garment off a plain backdrop and mannequin: auto or backdrop=#RRGGBB,mannequin=#RRGGBB")
+    group.add_argument("--no-masks", action="store_true", help="make no masks (a scene capture, not a garment)")
+    p.add_argument("--sam2-checkpoint", default=None, metavar="FILE", help="Segment Anything 2 checkpoint (needs the sam2 package)")
+    p.add_argument("--sam2-box", default=None, metavar="X0,Y0,X1,Y1",
+                   help="SAM2 box prompt in pixels of the first frame (default: the box of the auto key's garment there)")
+    p.add_argument("--sam2-config", default=None, metavar="NAME",
+                   help="SAM2 model config, e.g. configs/sam2.1/sam2.1_hiera_s.yaml (default: from the checkpoint's file name)")
+
+
+def _prepare_options(args) -> dict:
+    return {"masks": args.masks, "key": args.key, "frames": args.frames, "sam2_checkpoint": args.sam2_checkpoint,
+            "sam2_box": args.sam2_box, "sam2_config": args.sam2_config, "no_masks": args.no_masks}  # fmt: skip
 
 
 def _synth(args, config) -> int:
@@ -86,9 +100,8 @@ def _prepare(args, config) -> int:
 
     from splatwear.capture import prepare_capture
 
-    folder = prepare_capture(args.source, args.out, config.prepare, masks=args.masks, key=args.key, frames=args.frames,
-                             sam2_checkpoint=args.sam2_checkpoint, sam2_box=args.sam2_box, sam2_config=args.sam2_config,
-                             overwrite=args.overwrite, capture=config.capture)  # fmt: skip
+    folder = prepare_capture(args.source, args.out, config.prepare, overwrite=args.overwrite, capture=config.capture,
+                             report_config=config.report, **_prepare_options(args))  # fmt: skip
     report = json.loads((folder / "prepare.json").read_text())
     sfm = report["sfm"]
     line = f"wrote {folder}: {sfm['registered']} of {sfm['total']} frames posed"
@@ -96,7 +109,7 @@ def _prepare(args, config) -> int:
         line += f" (reprojection error {sfm['reprojection_error_px']:.2f} px)"
     if report["masks"]["method"] != "none":
         line += f", masks by {report['masks']['method']}"
-    print(line + f" in {report['timings']['total']:.0f} s")
+    print(line + f" in {report['timings']['total']:.0f} s; the capture report: {folder / 'report.png'}")
     return 0
 
 
@@ -150,7 +163,7 @@ def _build(args, config) -> int:
 def _run(args, config) -> int:
     from splatwear.capture import run_capture
 
-    _print_build(run_capture(args.source, args.kind, args.out, config, **_build_options(args)))
+    _print_build(run_capture(args.source, args.kind, args.out, config, prepare_options=_prepare_options(args), **_build_options(args)))
     return 0
 
 

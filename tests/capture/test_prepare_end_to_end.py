@@ -1,5 +1,5 @@
 """capture prepare end to end on a small synthetic handheld video (tests/data/capture/synth_video,
-made by make_synth_video.py beside it: 32 frames, 288×512, half an orbit): poses against the
+made by tests/data/capture/make_synth_clips.py: 32 frames, 288×512, half an orbit): poses against the
 truth after a similarity alignment, keyed masks against the true garment masks, the overview
 files, user masks through an import. Skips without pycolmap / OpenCV.
 
@@ -31,6 +31,7 @@ from splatwear.capture import load_dataset, prepare_capture  # noqa: E402
 from splatwear.config import PrepareConfig  # noqa: E402
 
 VIDEO = Path(__file__).resolve().parents[1] / "data" / "capture" / "synth_video"
+ROOM = Path(__file__).resolve().parents[1] / "data" / "capture" / "synth_room"
 
 
 pytestmark = pytest.mark.slow
@@ -92,27 +93,37 @@ def test_the_dataset_is_marked_with_its_inputs_key(prepared):
     assert marker["key"] != prepare_key(VIDEO / "orbit.mp4", config)  # no key: other masks, another dataset
 
 
-def test_capture_run_prepares_a_video_once(tmp_path, monkeypatch):
+def test_capture_run_prepares_a_video_once_with_automatic_masks(tmp_path, monkeypatch):
+    from splatwear.capture import pipeline
     from splatwear.capture import prepare as prepare_module
-    from splatwear.capture.pipeline import run_capture
     from splatwear.config import Config
-    from splatwear.errors import SplatwearError
 
-    calls = []
+    calls, built = [], []
     real = prepare_module.prepare_capture
 
     def counting(source, out, config, **options):
         calls.append(source)
         return real(source, out, config, **options)
 
+    def build(dataset, kind, out, config, **options):  # the build itself is tested elsewhere: here, what it is given
+        built.append(load_dataset(dataset))
+        return {}
+
     monkeypatch.setattr(prepare_module, "prepare_capture", counting)
+    monkeypatch.setattr(pipeline, "build_garment", build)
     config = Config()
     config.prepare = PrepareConfig(frames=24, init_min_inliers=60, register_min_inliers=20, sequential_overlap=4, threads=1)
-    for _ in range(2):  # capture run keys no masks yet, so the build refuses the dataset: after the prepare step
-        with pytest.raises(SplatwearError, match="have no mask"):
-            run_capture(VIDEO / "orbit.mp4", "tee", tmp_path / "x.garment", config, show_progress=False)
+    for _ in range(2):
+        pipeline.run_capture(VIDEO / "orbit.mp4", "tee", tmp_path / "x.garment", config, show_progress=False)
     assert len(calls) == 1  # the second run found the dataset prepared from the same video and settings
-    assert (tmp_path / "x.capture" / "dataset" / "dataset.json").is_file() and not (tmp_path / "x.garment").exists()
+    assert len(built) == 2 and all(v.mask is not None for v in built[0].views)  # masks without asking
+    report = json.loads((tmp_path / "x.capture" / "dataset" / "prepare.json").read_text())
+    assert report["masks"]["method"] == "key" and report["masks"]["automatic"]  # a plain backdrop: keyed
+    scores = score_against_truth(tmp_path / "x.capture" / "dataset", VIDEO)
+    assert scores["mask_iou"]["mean"] >= 0.9
+    pipeline.run_capture(VIDEO / "orbit.mp4", "tee", tmp_path / "x.garment", config, show_progress=False,
+                         prepare_options={"no_masks": True})  # fmt: skip
+    assert len(calls) == 2 and all(v.mask is None for v in built[-1].views)  # other options: prepared again
 
 
 def test_the_command_prints_only_its_own_lines(tmp_path, capfd):
@@ -125,3 +136,20 @@ def test_the_command_prints_only_its_own_lines(tmp_path, capfd):
     lines = [line for line in captured.err.splitlines() if line.strip()]
     assert lines and all(line.startswith("splatwear: ") for line in lines), captured.err
     assert "frames posed" in captured.out
+
+
+def test_automatic_masks_in_a_room_come_from_the_geometry(tmp_path):
+    """A black tee on a white mannequin in a lived-in room (tests/data/capture/synth_room: 40
+    frames, 288×512, half an orbit): no colour key can tell the room from the garment, the SfM
+    points can. Measured (one thread, so every run is the same): 18 of 32 frames posed (the
+    tee's plain back loses SfM), mask IoU 0.93 mean / 0.82 worst — posters beside the arms, with
+    only a half orbit to carve them; the issue's 0.95 is a full-size target (docs/capture.md)."""
+    config = PrepareConfig(frames=32, init_min_inliers=60, register_min_inliers=20, sequential_overlap=4, threads=1)
+    out = prepare_capture(ROOM / "orbit.mp4", tmp_path / "room", config, show_progress=False)
+    report = json.loads((out / "prepare.json").read_text())
+    assert report["masks"]["method"] == "geometry" and report["masks"]["key_agreement"] < 0.75
+    scores = score_against_truth(out, ROOM)
+    assert scores["mask_iou"]["mean"] >= 0.92 and scores["mask_iou"]["min"] >= 0.8, scores["mask_iou"]
+    keyed = prepare_capture(ROOM / "orbit.mp4", tmp_path / "keyed", config, key="auto", show_progress=False)
+    assert score_against_truth(keyed, ROOM)["mask_iou"]["mean"] < scores["mask_iou"]["mean"] - 0.1  # what the key alone does here
+    assert any("orbit is covered" in w for w in report["warnings"])  # half an orbit: the report says so

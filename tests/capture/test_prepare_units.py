@@ -56,18 +56,18 @@ def test_video_frames_spread_sharp_deduplicated_and_rotated(tmp_path):
     still = _pattern(48, 80, 0)  # 20 frames at rest, then 40 moving ones, every other one blurred
     frames = [still] * 20 + [_pattern(48, 80, 100 + i, blur=1 if i % 2 == 0 else 7) for i in range(40)]
     _write_video(tmp_path / "clip.mp4", frames)
-    config = PrepareConfig(frames=30, min_frames=5, long_side=64)
+    config = PrepareConfig(frames=30, min_frames=5, long_side=64, min_long_side=16)
     chosen, info = read_video_frames(tmp_path / "clip.mp4", config)  # 30 slots of 2 frames
     assert info["source_frames"] == 60 and info["duplicates"] == 9  # the rest gives one frame, not ten
     assert len(chosen) == 21 and all(f.image.shape == (38, 64, 3) for f in chosen)  # long side 80 → 64
     assert all(f.index % 2 == 0 for f in chosen[1:])  # each moving slot took its sharp frame
     assert [f.name for f in chosen] == [f"{f.index:05d}" for f in chosen]
-    loose = PrepareConfig(frames=30, min_frames=5, long_side=64, duplicate_threshold=1.0)  # every step is "small" in absolute terms
+    loose = PrepareConfig(frames=30, min_frames=5, long_side=64, duplicate_threshold=1.0, min_long_side=16)  # every step is "small" in absolute terms
     assert read_video_frames(tmp_path / "clip.mp4", loose)[1]["duplicates"] == 9  # the clip's median step still tells rest from motion
     rotated = tmp_path / "rotated.mp4"  # a phone's portrait clip: landscape pixels + display rotation
     subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-display_rotation", "90", "-i",
                     str(tmp_path / "clip.mp4"), "-c", "copy", str(rotated)], check=True)  # fmt: skip
-    config = PrepareConfig(frames=10, min_frames=5, long_side=80)
+    config = PrepareConfig(frames=10, min_frames=5, long_side=80, min_long_side=16)
     upright, _ = read_video_frames(rotated, config)
     plain, _ = read_video_frames(tmp_path / "clip.mp4", config)
     assert upright[0].image.shape == (80, 48, 3)
@@ -84,7 +84,7 @@ def test_image_folder_honours_exif_orientation(tmp_path):
         exif = Image.Exif()
         exif[0x0112] = 6 if i == 0 else 1  # 6: the camera was turned, show rotated 90° clockwise
         Image.fromarray(base if i == 0 else np.rot90(base, -1).copy()).save(folder / f"p{i}.jpg", exif=exif, quality=95)
-    frames = read_image_folder(folder, PrepareConfig(min_frames=4))
+    frames = read_image_folder(folder, PrepareConfig(min_frames=4, min_long_side=16))
     assert [f.name for f in frames] == ["p0", "p1", "p2", "p3"]
     assert all(f.image.shape == (64, 40, 3) for f in frames)
     assert np.abs(frames[0].image.astype(int) - frames[1].image.astype(int)).mean() < 4
@@ -159,8 +159,11 @@ def test_bad_inputs_are_one_line_errors(tmp_path):
     assert "\n" not in str(err.value)
     short = tmp_path / "short.mp4"
     _write_video(short, [_pattern(48, 80, i) for i in range(12)])
+    small = PrepareConfig(min_long_side=16)
     with pytest.raises(SplatwearError, match=r"only 12 usable frames \(need ≥ 20\)"):
-        prepare_capture(short, tmp_path / "out")
+        prepare_capture(short, tmp_path / "out", small)
+    with pytest.raises(SplatwearError, match=r"frames are 80×48 px: too few pixels .* at least prepare.min_long_side = 360 px"):
+        prepare_capture(short, tmp_path / "out")  # refused at the first frame, before any slow step
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "x").write_text("")
     with pytest.raises(SplatwearError, match="not empty"):
@@ -192,7 +195,7 @@ def test_sfm_registering_too_few_frames_is_an_error(tmp_path, monkeypatch):
 
     monkeypatch.setattr(prepare, "run_sfm", fake_sfm)
     with pytest.raises(SplatwearError, match=r"SfM registered only 8 of 20 frames \(40% < 50%\): film slower"):
-        prepare_capture(folder, tmp_path / "out")
+        prepare_capture(folder, tmp_path / "out", PrepareConfig(min_long_side=16))
     files, names, video = calls[0]
     assert files == names == [f"p{i:02d}.png" for i in range(20)] and video is False  # photos: one camera each
     assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out*"))  # nothing half-written
