@@ -264,6 +264,9 @@ class CaptureConfig:
     downscale: float = 1.0  # images (and intrinsics) shrunk by this factor on load
     min_mask_coverage: float = 0.001  # a mask marking less than this fraction of its view as garment is empty
     max_empty_masks: float = 0.5  # a capture whose masks are empty in more than this fraction of the views is refused
+    max_mask_coverage: float = 0.95  # a mask marking more than this fraction of its view as garment covers the whole frame (refused like empty ones)
+    max_mask_jump: float = 2.0  # video: a mask whose garment area differs from the previous frame's by more than this factor jumps
+    max_mask_jumps: float = 0.1  # ... and a video whose masks jump in more than this fraction of the steps is refused
 
 
 @dataclass
@@ -284,10 +287,13 @@ class SynthCaptureConfig:
     mannequin_colour: tuple[float, float, float] = (0.82, 0.8, 0.76)
     points: int = 3000  # "SfM" points sampled on the garment and mannequin (noisy)
     point_noise: float = 0.003  # m
-    video_fps: int = 12
+    video_fps: int = 30  # frame rate of orbit.mp4 (a phone's)
     seed: int = 0
     # --video with video_frames > 0: orbit.mp4 is a continuous handheld orbit (not the stills)
-    video_frames: int = 0  # frames of the continuous orbit clip (at video_fps); 0: the stills as a clip
+    video_frames: int = 300  # frames of the continuous orbit clip (at video_fps: 10 s); 0: the stills as a clip
+    video_long_side: int = 1280  # px, portrait height of orbit.mp4 (720p, as a phone films; frames rendered smaller are upscaled)
+    video_render_long_side: int = 640  # px, portrait height the clip's frames are rendered at (the renderer takes ~1 s per 640 px frame on 2 cores)
+    video_supersample: int = 1  # samples per pixel side of the clip's frames (motion blur and H.264 soften them anyway)
     video_turns: float = 1.1  # turns around the garment over the clip (> 1: the end overlaps the start)
     video_height_sway: float = 0.12  # m, amplitude of one slow up-and-down over the clip
     video_wander: float = 0.01  # m, σ of the smooth handheld wander of the camera position
@@ -396,6 +402,7 @@ class PrepareConfig:
     duplicate_threshold: float = 0.004  # mean abs difference (at 64 px, [0, 1]) below which a frame repeats the last kept one
     duplicate_fraction: float = 0.25  # ... and below this fraction of the median difference between consecutive chosen frames
     min_frames: int = 20  # fewer usable frames is an error
+    min_long_side: int = 360  # px: frames (video or photos) with a shorter long side are refused up front (too few pixels for SfM)
     sfm_long_side: int = 1280  # px: SIFT runs on frames at most this size (poses scaled back)
     max_features: int = 4096  # SIFT features per frame
     sequential_overlap: int = 8  # video: each frame is matched with this many next ones (and 2^k jumps)
@@ -414,6 +421,12 @@ class PrepareConfig:
     grabcut_long_side: int = 640  # px: GrabCut runs at most at this size (the mask is upsampled)
     grabcut_margin: float = 0.05  # GrabCut runs in the keyed garment's bounding box grown by this fraction of the long side
     key_hole_fraction: float = 0.02  # holes enclosed by the keyed garment up to this fraction of its area are garment (a print's motifs)
+    masks: str = "auto"  # masks made when no mask option is given: auto (key on a plain backdrop, else geometry) | key | geometry | none
+    key_agreement: float = 0.75  # auto: the key is used when its foreground holds the SfM object points and little else this well (key_agreement())
+    object_radius: float = 0.5  # geometry masks: SfM points within this × the mean camera distance of the orbit's centre are the object
+    object_min_points: int = 50  # ... and at least this many are needed
+    mannequin_shading_ratio: float = 1.8  # a cluster of the mannequin's chroma up to this × its lightness is the mannequin lit more brightly
+    object_point_radius: float = 0.012  # fraction of the long side: each object point's disc in the GrabCut seed
     carve_min_views: float = 0.9  # a voxel stays when it lies inside this fraction of the silhouettes that see it
     carve_views: int = 16  # views (spread over the orbit) whose silhouettes carve the visual hull
     carve_grid: int = 64  # voxels per side of the carving cube
@@ -454,6 +467,10 @@ class CaptureBuildConfig:
     world_garment_trim: float = 0.7  # the same when garment points must be used (a looseness off the mannequin)
     world_iterations: int = 25  # ICP steps per start
     world_yaw_starts: int = 8  # starting yaws tried (evenly spaced); the best residual wins
+    world_min_mannequin_fraction: float = 0.3  # the mannequin's own points (outside the garment masks) align alone only when at least this share of all
+    world_scale_range: float = 1.6  # without --height: scales from 1/this to this × the height-span guess are tried
+    world_scale_steps: int = 9  # ... at this many steps
+    world_scale_refinements: int = 2  # then rounds of as many finer steps (each spanning the last step either side) around the best
     template_clearance: float = 0.01  # m: the body crop is offset this far from the skin before the fit
     template_drape: float = 0.0  # how much of the template's torso hangs straight (0: follows the body)
     template_vertices: int = 1800  # remeshed template size (1000–2500)

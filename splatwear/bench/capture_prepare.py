@@ -1,13 +1,14 @@
-"""``splatwear bench capture-prepare``: ``capture prepare --key auto`` on a synthetic handheld
-phone video (plain backdrop, motion blur, H.264), timed by step and scored against the truth.
+"""``splatwear bench capture-prepare``: ``capture prepare`` with its automatic masks on a
+synthetic handheld phone video (a plain backdrop or a room, motion blur, H.264), timed by step
+and scored against the truth.
 
 The video (``--frames-in`` frames at ``--fps``) is rendered by ``capture synth --video`` at
-``--render-long-side`` (the mesh renderer takes seconds per 720p frame on 2 cores) and, when that
-is smaller than ``--long-side`` (default 1280: 720p portrait), upscaled (Lanczos) and encoded
-again, so every step of ``prepare`` works on 720p frames; ``--video`` names an existing synthetic
-capture folder instead. Then ``--frames`` frames are prepared. Scores: per camera, rotation and camera-centre errors after
-the similarity (Umeyama) that best maps the true centres onto the recovered ones (centre errors
-as a fraction of the orbit radius), and the IoU of each keyed mask with the true garment mask.
+``--render-long-side`` (the mesh renderer takes seconds per 720p frame on 2 cores) and upscaled
+to ``--long-side`` (default 1280: 720p portrait), so every step of ``prepare`` works on 720p
+frames; ``--video`` names an existing synthetic capture folder instead. Then ``--frames`` frames
+are prepared. Scores: per camera, rotation and camera-centre errors after the similarity
+(Umeyama) that best maps the true centres onto the recovered ones (centre errors as a fraction
+of the orbit radius), and the IoU of each automatic mask with the true garment mask.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ class CapturePrepareBenchOptions:
     device: str = "cpu"
     video: str | None = None  # an existing synthetic capture folder with orbit.mp4 (None: render one)
     garment: str = "pigeons"  # sample garment of the rendered clip
+    backdrop: str = "plain"  # plain (a studio backdrop) | room (a textured room) behind the mannequin
     frames: int = 250  # frames prepared
     frames_in: int = 300  # frames of the rendered clip
     fps: int = 15  # frame rate of the rendered clip
@@ -48,6 +50,7 @@ def add_arguments(parser) -> None:
     d = CapturePrepareBenchOptions()
     parser.add_argument("--video", default=d.video, help="an existing synthetic capture folder with orbit.mp4 (default: render one)")
     parser.add_argument("--garment", default=d.garment, help=f"sample garment of the rendered clip (default {d.garment})")
+    parser.add_argument("--backdrop", choices=("plain", "room"), default=d.backdrop, help=f"behind the mannequin (default {d.backdrop})")
     parser.add_argument("--frames", type=number(int, 1), default=d.frames, help=f"frames prepared (default {d.frames})")
     parser.add_argument("--frames-in", type=number(int, 1), default=d.frames_in, help=f"frames of the rendered clip (default {d.frames_in})")
     parser.add_argument("--fps", type=number(int, 1), default=d.fps, help=f"frame rate of the rendered clip (default {d.fps})")
@@ -94,24 +97,6 @@ def score_against_truth(prepared: str | Path, synthetic: str | Path, threshold: 
     return result
 
 
-def _upscaled(video: Path, long_side: int, out: Path) -> Path:
-    """``video`` itself when its long side is already ``long_side``, else a Lanczos-upscaled
-    H.264 copy at ``out`` (a second compression, as a clip sent through a messenger)."""
-    import subprocess
-
-    import imageio_ffmpeg
-
-    meta = imageio_ffmpeg.read_frames(str(video)).__next__()
-    w, h = meta["size"]
-    if max(w, h) >= long_side:
-        return video
-    scale = long_side / max(w, h)
-    size = f"{round(w * scale / 2) * 2}:{round(h * scale / 2) * 2}"
-    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-i", str(video), "-vf", f"scale={size}:flags=lanczos",
-                    "-c:v", "libx264", "-crf", "20", "-pix_fmt", "yuv420p", str(out)], check=True)  # fmt: skip
-    return out
-
-
 def run(options: CapturePrepareBenchOptions, config) -> dict:
     from splatwear.capture import prepare_capture
     from splatwear.capture.synth import synth_capture
@@ -120,17 +105,18 @@ def run(options: CapturePrepareBenchOptions, config) -> dict:
     render_s = None
     if options.video is None:
         synth = config.synth
-        synth.long_side, synth.video_frames, synth.video_fps = options.render_long_side, options.frames_in, options.fps
-        synth.backdrop, synth.supersample, synth.views_per_ring, synth.rings = "plain", 1, 1, (0.05,)
+        synth.video_render_long_side, synth.video_long_side = options.render_long_side, options.long_side
+        synth.video_frames, synth.video_fps = options.frames_in, options.fps
+        synth.backdrop, synth.views_per_ring, synth.rings = options.backdrop, 1, (0.05,)
         t0 = time.perf_counter()
         video_dir = synth_capture(options.garment, tmp / "synth", synth, video=True)
         render_s = time.perf_counter() - t0
     else:
         video_dir = Path(options.video)
     out = Path(options.keep) if options.keep else tmp / "prepared"
-    video = _upscaled(video_dir / "orbit.mp4", options.long_side, tmp / "orbit_upscaled.mp4")
+    video = video_dir / "orbit.mp4"
     t0 = time.perf_counter()
-    folder = prepare_capture(video, out, config.prepare, key="auto", frames=options.frames, overwrite=True)
+    folder = prepare_capture(video, out, config.prepare, frames=options.frames, overwrite=True)
     wall = time.perf_counter() - t0
     report = json.loads((folder / "prepare.json").read_text())
     scores = score_against_truth(folder, video_dir)
@@ -139,8 +125,9 @@ def run(options: CapturePrepareBenchOptions, config) -> dict:
     note = f"load average over the last 5 min at the end: {load:.1f}" + (" (above the core count: wall times are inflated)" if load > (os.cpu_count() or 1) else "")
     return {"machine": machine_summary("cpu"), "note": note,
             "video": {"frames": meta["frames"], "fps": meta["fps"], "render_s": render_s, "size": report["frames"].get("size"),
-                      "rendered_long_side": json.loads((video_dir / "dataset.json").read_text())["frames"][0]["camera"]["height"]},
-            "frames_prepared": report["frames"]["kept"], "registered": report["sfm"]["registered"],
+                      "rendered_long_side": meta.get("rendered_long_side"),
+                      "backdrop": meta.get("backdrop")},
+            "frames_prepared": report["frames"]["kept"], "masks_method": report["masks"]["method"], "registered": report["sfm"]["registered"],
             "reprojection_error_px": report["sfm"]["reprojection_error_px"], "wall_s": wall,
             "timings_s": dict(report["timings"]), "sfm_steps_s": report["sfm"]["steps_s"],
             "scores": scores, "targets": {"rotation_deg": 1.0, "centre_fraction_of_radius": 0.01, "mask_iou": 0.95,
@@ -158,8 +145,8 @@ def to_markdown(result: dict) -> str:
         "",
         f"Synthetic handheld orbit: {result['video']['frames']} frames at {result['video']['fps']} fps, "
         f"{result['video']['size'][0]}×{result['video']['size'][1]} px (width × height; rendered at "
-        f"{result['video']['rendered_long_side']} px long side and upscaled), plain backdrop, motion blur, H.264; "
-        f"{result['frames_prepared']} frames prepared with `--key auto`.",
+        f"{result['video']['rendered_long_side']} px long side and upscaled), {result['video'].get('backdrop', 'plain')} backdrop, "
+        f"motion blur, H.264; {result['frames_prepared']} frames prepared with the automatic masks ({result['masks_method']}).",
         "",
         "| step | wall s |",
         "|---|---:|",

@@ -25,13 +25,15 @@ import copy
 import dataclasses
 import json
 import time
+import warnings
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from splatwear.capture.dataset import PosedImages, View, check_masks, load_dataset
+from splatwear.capture.dataset import CaptureWarning, PosedImages, View, check_masks, load_dataset
+from splatwear.capture.report import write_report
 from splatwear.config import Config
 from splatwear.errors import InputError, SplatwearError
 from splatwear.outputs import (MARKER, atomic_file, check_not_input, check_output_folder, is_ours, mark, read_marker, remove_ours,
@@ -232,7 +234,9 @@ def _run_stages(dataset, data, kind, out, work, name, height, transform, overwri
     gaussians, report["stages"]["fit2"] = _stage_fit2(dataset, work, config, surface, sim, mesh, compare_unconditional, device, stages,
                                                       keys["fit2"])  # fmt: skip
     report.update(_stage_garment(out, name or out.name.removesuffix(".garment"), kind, config, surface, body, mesh, gaussians,
-                                 report, overwrite, stages))  # fmt: skip
+                                 report, overwrite, stages, dataset))  # fmt: skip
+    for line in report.get("warnings", []):
+        warnings.warn(f"capture report: {line}", CaptureWarning, stacklevel=3)
     return report
 
 
@@ -389,7 +393,7 @@ def _stage_fit2(dataset, work: Path, config: Config, surface, sim, mesh, compare
 
 
 def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, body, mesh, gaussians, report: dict,
-                   overwrite: bool, stages: _Stages) -> dict:  # fmt: skip
+                   overwrite: bool, stages: _Stages, dataset: PosedImages) -> dict:  # fmt: skip
     from PIL import Image
 
     from splatwear.capture.cleanup import clean_gaussians, mesh_checks
@@ -422,6 +426,10 @@ def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, bod
         Image.fromarray(strip).save(folder / "turntable.png")
         summary["minutes"] += (time.perf_counter() - t0) / 60
         summary["cpu_minutes"] += stages.cpu_minutes()
+        prepared = Path(report["dataset"]) / "prepare.json"
+        findings = write_report(folder, dataset, _read_json(prepared) if prepared.is_file() else None, config.report,
+                                build={**report, **summary}, work=Path(report["work"]))  # fmt: skip
+        summary["warnings"] = findings["warnings"]
         (folder / "capture.json").write_text(json.dumps({**report, **summary}, indent=1, default=float))
 
     summary["garment"] = str(save_garment(garment, out, overwrite=overwrite, extras=extras))

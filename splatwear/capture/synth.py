@@ -33,7 +33,7 @@ from splatwear.outputs import check_output_folder
 from splatwear.progress import progress
 
 __all__ = ["SceneMeshes", "build_scene", "orbit_cameras", "handheld_orbit", "render_view", "render_blurred_view",
-           "random_similarity", "synth_capture"]  # fmt: skip
+           "random_similarity", "synth_capture", "room_albedo"]  # fmt: skip
 
 MANNEQUIN_PARTS = ("torso", "neck", "upperarm_l", "upperarm_r")
 _LIGHT = np.array([0.35, 0.75, 0.55]) / np.linalg.norm([0.35, 0.75, 0.55])
@@ -77,11 +77,57 @@ class SceneMeshes:
         r = part == 2
         if r.any() and backdrop is not None:
             out[r] = backdrop
-        elif r.any():  # a plaster-like room: grey with soft blotches and a darker floor
-            grey = 0.62 + 0.12 * value_noise(points[r], 3.0, seed=7) + 0.05 * value_noise(points[r], 11.0, seed=8)
-            grey = grey - 0.2 * (normals[r, 1] > 0.9)
-            out[r] = np.clip(grey, 0, 1)[:, None] * np.array([1.0, 0.97, 0.92])
+        elif r.any():
+            out[r] = room_albedo(points[r], normals[r])
         return np.clip(out, 0.0, 1.0)
+
+
+def _cell_random(cells: np.ndarray, salt: int) -> np.ndarray:
+    """(N,) pseudo-random numbers in [0, 1) of integer cells (N, k), one stream per ``salt``."""
+    h = np.full(len(cells), salt * 2654435761 + 97, dtype=np.int64)
+    for k in range(cells.shape[1]):
+        h = (h ^ (cells[:, k] * (73856093, 19349663, 83492791)[k % 3])) * 1274126177
+        h ^= h >> 15
+    return (h & 0xFFFFFF) / float(0x1000000)
+
+
+def room_albedo(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Albedo (P, 3) of a lived-in room at wall/floor/ceiling points (P, 3) m with their inward
+    normals: grey plaster with soft blotches; on the walls, posters and frames (about half of the
+    0.6 m cells hold one, 0.2–0.5 m, a random colour with printed detail and a dark rim); on the
+    floor, wooden planks (0.14 m, a tint per plank, grain). The edges and detail give SfM what a
+    real room gives it."""
+    grey = 0.62 + 0.12 * value_noise(points, 3.0, seed=7) + 0.05 * value_noise(points, 11.0, seed=8)
+    out = np.clip(grey, 0, 1)[:, None] * np.array([1.0, 0.97, 0.92])
+    wall = np.abs(normals[:, 1]) < 0.5
+    if wall.any():
+        p, n = points[wall], normals[wall]
+        along_x = np.abs(n[:, 2]) > np.abs(n[:, 0])  # a wall facing ±z runs along x
+        u = np.where(along_x, p[:, 0], p[:, 2])
+        side = (2 * along_x + (n[:, 0] + n[:, 2] > 0)).astype(np.int64)
+        cell_size = 0.6
+        cell = np.stack([np.floor(u / cell_size), np.floor(p[:, 1] / cell_size), side], 1).astype(np.int64)
+        has = _cell_random(cell, 1) < 0.55
+        size = 0.2 + 0.3 * np.stack([_cell_random(cell, 2), _cell_random(cell, 3)], 1)
+        corner = (cell_size - size) * np.stack([_cell_random(cell, 4), _cell_random(cell, 5)], 1)
+        local = np.stack([u / cell_size - cell[:, 0], p[:, 1] / cell_size - cell[:, 1]], 1) * cell_size - corner
+        inside = has & (local >= 0).all(1) & (local <= size).all(1)
+        rim = inside & ((local < 0.015) | (local > size - 0.015)).any(1)
+        colour = np.stack([_cell_random(cell, 6 + k) for k in range(3)], 1) * 0.8 + 0.1
+        detail = 0.75 + 0.25 * value_noise(p * np.array([1.0, 1.0, 1.0]), 45.0, seed=9)
+        poster = colour * detail[:, None]
+        block = np.where(inside[:, None], np.where(rim[:, None], 0.12, poster), out[wall])
+        out[wall] = block
+    floor = normals[:, 1] > 0.9
+    if floor.any():
+        p = points[floor]
+        plank = np.floor(p[:, 0] / 0.14).astype(np.int64)
+        seam = np.abs(p[:, 0] / 0.14 - np.round(p[:, 0] / 0.14)) < 0.04
+        tint = 0.3 + 0.15 * _cell_random(np.stack([plank, np.floor(p[:, 2] / 1.2 + 0.37 * plank).astype(np.int64)], 1), 10)
+        grain = 1 + 0.18 * value_noise(p * np.array([30.0, 1.0, 3.0]), 4.0, seed=11)
+        wood = (tint * grain)[:, None] * np.array([1.0, 0.72, 0.48])
+        out[floor] = np.where(seam[:, None], 0.08, wood)
+    return np.clip(out, 0.0, 1.0)
 
 
 def _room_hits(origin: torch.Tensor, dirs: torch.Tensor, lo: torch.Tensor, hi: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -102,9 +148,10 @@ def build_scene(garment_name: str) -> SceneMeshes:
     return SceneMeshes(load_garment(resolve_garment(garment_name)), Body())
 
 
-def _portrait_lens(config: SynthCaptureConfig) -> tuple[int, int, float]:
-    """(width, height, vertical field of view in degrees) of the portrait 9:16 phone camera."""
-    h = int(config.long_side)
+def _portrait_lens(config: SynthCaptureConfig, long_side: int | None = None) -> tuple[int, int, float]:
+    """(width, height, vertical field of view in degrees) of the portrait 9:16 phone camera
+    ``long_side`` px high (default ``config.long_side``)."""
+    h = int(config.long_side if long_side is None else long_side)
     w = int(round(h * 9 / 16))
     if h < 16 or config.views_per_ring < 1 or not config.rings:
         raise SplatwearError("synth: long_side ≥ 16, views_per_ring ≥ 1 and at least one ring are required")
@@ -126,8 +173,8 @@ def handheld_orbit(centre: torch.Tensor, config: SynthCaptureConfig, rng: np.ran
     camera then. ``video_turns`` turns at ``distance`` around the vertical axis through
     ``centre``, at the mean ring height with one slow sway of ``video_height_sway``, plus smooth
     wander of the position (``video_wander``), the aim and the roll (``video_shake_deg``, and
-    ``roll_deg`` slowly)."""
-    w, h, fov_y = _portrait_lens(config)
+    ``roll_deg`` slowly); the camera is ``video_render_long_side`` px high."""
+    w, h, fov_y = _portrait_lens(config, config.video_render_long_side)
     duration = config.video_frames / config.video_fps
     c = centre.double().numpy()
     start, sway_phase = rng.uniform(0, 2 * math.pi, 2)
@@ -293,12 +340,19 @@ def _write_handheld_video(folder: Path, scene: SceneMeshes, config: SynthCapture
     """Render the continuous handheld orbit into ``folder/orbit.mp4`` (motion blur, exposure and
     white-balance drift, noise, H.264 at ``video_quality``) with the true soft garment mask of
     every frame in ``folder/video_masks/NNNNN.png``; returns the truth record: fps, frame times
-    and the true camera of each frame (at the middle of its exposure, true frame)."""
+    and the true camera of each frame (at the middle of its exposure, true frame). Frames are
+    rendered ``video_render_long_side`` px high with ``video_supersample`` and, when that is
+    smaller than ``video_long_side``, upscaled (bicubic, antialiased) to it, masks and cameras too."""
+    from dataclasses import replace
+
     from splatwear.capture.images import write_image
     from splatwear.tryon import VideoWriter
 
     if config.video_blur_samples < 1 or not 0 <= config.video_shutter <= 1:
         raise SplatwearError("synth: video_blur_samples ≥ 1 and 0 ≤ video_shutter ≤ 1 are required")
+    render_config = replace(config, supersample=config.video_supersample)
+    out_w, out_h, _ = _portrait_lens(config, max(config.video_long_side, config.video_render_long_side))
+    upscale = out_h / _portrait_lens(config, config.video_render_long_side)[1]
     rng = np.random.default_rng([config.seed, 1])  # its own stream: the stills stay as they were
     camera_at = handheld_orbit(scene.centre, config, rng)
     n, fps = config.video_frames, config.video_fps
@@ -309,16 +363,21 @@ def _write_handheld_video(folder: Path, scene: SceneMeshes, config: SynthCapture
         for i in progress(range(n), "rendering video", total=n, enabled=show_progress):
             t = i / fps
             exposure = [camera_at(t + o * config.video_shutter / fps) for o in offsets]
-            image, mask = render_blurred_view(scene, exposure, config)
+            image, mask = render_blurred_view(scene, exposure, render_config)
             s = t / (n / fps) * 2 * math.pi
             gain = 1 + config.exposure_drift * math.sin(s + phase[0])
             balance = torch.tensor([1 + config.white_balance_drift * math.sin(2 * s + phase[k]) for k in (1, 2, 3)])
             noisy = image * gain * balance + torch.from_numpy(rng.normal(0, config.noise, image.shape)).float()
+            if upscale != 1:
+                both = torch.nn.functional.interpolate(torch.cat([noisy, mask[..., None]], 2).permute(2, 0, 1)[None], size=(out_h, out_w),
+                                                       mode="bicubic", antialias=True, align_corners=False)[0].permute(1, 2, 0)  # fmt: skip
+                noisy, mask = both[..., :3], both[..., 3].clamp(0, 1).contiguous()
             video.write((noisy.clamp(0, 1).numpy() * 255 + 0.5).astype(np.uint8))
             write_image(folder / "video_masks" / f"{i:05d}.png", mask)
-            cameras.append(camera_at(t).to_dict())
+            cameras.append(camera_at(t).scaled(upscale).to_dict())
             times.append(t)
     return {"file": "orbit.mp4", "fps": fps, "frames": n, "times": times, "masks": "video_masks", "cameras": cameras,
+            "rendered_long_side": _portrait_lens(config, config.video_render_long_side)[1], "backdrop": config.backdrop,
             "orbit_radius": config.distance, "frame": "true (apply scale, rotation, translation for the dataset frame)"}  # fmt: skip
 
 

@@ -24,7 +24,10 @@ cap-sleeve top, and no loss term can remove the surplus). A final sliver pass
 (:func:`~splatwear.garment.remesh.improve_slivers`) on the fitted surface keeps every angle above
 the remesher's minimum; with a body, the sim-ready pass
 (:func:`~splatwear.capture.cleanup.make_sim_ready`) then pushes vertices inside the body out and
-relaxes folds that make the surface cross itself.
+relaxes folds that make the surface cross itself. Last, a guard
+(:func:`~splatwear.garment.remesh.drop_slivers`) drops any triangle still under the asset
+checks' minimum angle (a needle a last push left: its area is near zero, so is the hole), so the
+build never refuses the template it made.
 """
 
 from __future__ import annotations
@@ -185,7 +188,7 @@ def fit_template(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarray
     the mesh moved that far inward along its outward normal. Returns the fitted vertices and
     triangles (a final sliver pass may change the count slightly) and a report (final loss
     terms, mesh quality)."""
-    from splatwear.garment.remesh import improve_slivers, surface_projection
+    from splatwear.garment.remesh import drop_slivers, improve_slivers, surface_projection
 
     points = np.asarray(points, dtype=np.float64)
     weights = np.ones(len(points)) if opacities is None else np.asarray(opacities, dtype=np.float64)
@@ -240,6 +243,8 @@ def fit_template(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarray
     report = {"iterations": n_iter, "points": int(len(points)), "final": terms, "trimmed_triangles": trimmed}
     if surface is not None:  # sim-ready: nothing inside the body, no fold through itself
         v_out, f_out, report["sim_ready"] = make_sim_ready(v_out, f_out, surface, config, min_angle)
+    # the guard: whatever the passes above left, no triangle the asset checks call degenerate
+    v_out, f_out, report["dropped_degenerate"] = drop_slivers(v_out, f_out, GarmentConfig().min_triangle_angle_deg)
     return v_out, f_out, {**report, "quality": mesh_quality(v_out, f_out)}
 
 

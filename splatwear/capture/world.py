@@ -11,12 +11,18 @@ avatar on y = 0 facing +Z): a similarity x_world = s R x + t.
    the mannequin) and are left out when at least 50 others remain; when fewer remain (a long
    sleeve hides the mannequin) every point is used and the garment's are aligned the kind's
    looseness off the mannequin surface instead (trimmed to ``world_garment_trim``: where the
-   garment hangs free it lies farther out). Start from the scale that
-   matches the points' height span to the mannequin's and the centres matched, try
-   ``world_yaw_starts`` yaws, and at each step solve the closed-form least-squares similarity
-   restricted to a rotation about up over the ``world_trim`` fraction of points nearest the
-   surface. The start with the smallest trimmed RMS residual wins; the report keeps the best
-   residual of a yaw at least 30° away, to show how clear the choice was.
+   garment hangs free it lies farther out). Around the scale that matches the points'
+   height span to the mannequin's (``world_scale_steps`` scales from 1/``world_scale_range``
+   to ``world_scale_range`` times it, then ``world_scale_refinements`` rounds of as many finer
+   ones around the best) and from
+   ``world_yaw_starts`` yaws, with the centres matched, each step solves the closed-form
+   least-squares rotation about up and translation over the ``world_trim`` fraction of points
+   nearest the surface, at that fixed scale. The start with the smallest trimmed RMS residual
+   *relative to its scale* wins: in metres of the avatar's world a cloud shrunk into the body
+   always sits closer to some surface (an ICP that fits the scale too collapses that way:
+   a video capture once came out at half size, inside the body), relative to its own size it
+   does not. The report keeps the best residual of a yaw at least 30° away, to show how clear
+   the choice was.
 
 Or from the user: ``--height`` (the mannequin's height span in metres: the scale, with the
 automatic yaw and translation) or a full 4×4 ``--transform``.
@@ -186,7 +192,7 @@ def align_to_avatar(points: np.ndarray, cameras: list[Camera], surface, config: 
     the mannequin (the kind's looseness)."""
     points = np.asarray(points, dtype=np.float64)
     gap = np.full(len(points), float(garment_gap)) if on_garment is None else np.where(on_garment, float(garment_gap), 0.0)
-    if on_garment is not None and int((~on_garment).sum()) >= 50:
+    if on_garment is not None and int((~on_garment).sum()) >= max(50, config.world_min_mannequin_fraction * len(points)):
         points, gap = points[~on_garment], gap[~on_garment]
     if len(points) < 50:
         raise SplatwearError(f"only {len(points)} points to align the capture with the avatar (need ≥ 50)")
@@ -205,26 +211,33 @@ def align_to_avatar(points: np.ndarray, cameras: list[Camera], surface, config: 
     source_centre = np.array([np.median(p[:, 0]), 0.5 * (lo + hi), np.median(p[:, 2])])
     mannequin_only = not bool(gap.any())
     keep = max(10, int((config.world_trim if mannequin_only else config.world_garment_trim) * len(p)))
-    results = []
-    for k in range(config.world_yaw_starts):
-        theta = 2 * math.pi * k / config.world_yaw_starts
-        scale = scale0
+
+    def icp(theta: float, scale: float) -> tuple[float, float, float, np.ndarray]:
+        """Trimmed ICP at a fixed scale from yaw ``theta``: (residual relative to the scale, yaw, scale, t)."""
         t = target_centre - scale * source_centre @ _yaw(theta).T
         for _ in range(config.world_iterations):
             x = scale * p @ _yaw(theta).T + t
             q = _targets(projector, x, gap)
             near = np.argsort(np.linalg.norm(x - q, axis=1))[:keep]
-            scale, theta, t = _yaw_similarity(p[near], q[near], None if height is None else scale0)
+            _, theta, t = _yaw_similarity(p[near], q[near], scale)
         x = scale * p @ _yaw(theta).T + t
         d = np.linalg.norm(x - _targets(projector, x, gap), axis=1)
-        rms = float(np.sqrt(np.mean(np.sort(d)[:keep] ** 2)))
-        results.append((rms, theta % (2 * math.pi), scale, t))
-    results.sort(key=lambda r: r[0])
+        return float(np.sqrt(np.mean(np.sort(d)[:keep] ** 2))) / scale, theta % (2 * math.pi), scale, t
+
+    coarse = [scale0] if height is not None else scale0 * np.geomspace(1 / config.world_scale_range, config.world_scale_range,
+                                                                      config.world_scale_steps)  # fmt: skip
+    results = sorted((icp(2 * math.pi * k / config.world_yaw_starts, s) for k in range(config.world_yaw_starts) for s in coarse),
+                     key=lambda r: r[0])  # fmt: skip
+    step = config.world_scale_range ** (2 / max(1, config.world_scale_steps - 1))
+    for _ in range(config.world_scale_refinements if height is None else 0):  # finer scale steps around the best, from its yaw
+        fine = results[0][2] * np.geomspace(1 / step, step, config.world_scale_steps)
+        results = sorted(results + [icp(results[0][1], s) for s in fine], key=lambda r: r[0])
+        step = step ** (2 / max(1, config.world_scale_steps - 1))
     best = results[0]
     other = [r for r in results[1:] if abs((r[1] - best[1] + math.pi) % (2 * math.pi) - math.pi) > math.radians(30)]
     level_sim = Similarity(1.0, level, np.zeros(3))
     sim = level_sim.then(Similarity(best[2], _yaw(best[1]), best[3]))
     report = {"up_in_capture": up.tolist(), "start_scale": scale0, "scale": best[2], "yaw_deg": math.degrees(best[1]),
-              "trimmed_rms_m": best[0], "second_yaw_rms_m": other[0][0] if other else None,
+              "trimmed_rms_m": best[0] * best[2], "second_yaw_rms_m": other[0][0] * best[2] if other else None,
               "points": int(len(points)), "height_given": height}  # fmt: skip
     return sim, report

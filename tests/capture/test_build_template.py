@@ -99,3 +99,26 @@ def test_trim_openings_never_cuts_a_strap_the_points_miss():
     points = v[(v[:, 0] < 0.2) | (v[:, 0] > 0.8)]  # its middle unseen
     tv, tf, removed = trim_openings(v, f, points, 0.012)
     assert removed == 0 and connected_components(len(tv), tf).max() + 1 == 1 and len(tf) == len(f)
+
+
+def test_a_needle_left_by_the_sim_ready_pass_never_reaches_the_garment(monkeypatch):
+    """The last push of the sim-ready pass can leave a triangle the asset checks call degenerate
+    (the build once refused its own template for 7 of them): the guard drops it."""
+    from splatwear.capture import template as template_module
+    from splatwear.config import GarmentConfig
+    from splatwear.garment.geometry import triangle_angles
+    from splatwear.garment.sampling import uniform_surface_sample
+
+    def needle_left(v, f, surface, config, min_angle):
+        v = v.copy()
+        a, b, c = f[0]
+        v[c] = v[a] + (v[b] - v[a]) * 0.5 + 1e-7  # corner c onto the edge ab: angles ~0°, ~0°, ~180°
+        return v, f, {"pushed_out": 0}
+
+    monkeypatch.setattr(template_module, "make_sim_ready", needle_left)
+    v0, f0 = _tube(0.15, 0.12)
+    points = uniform_surface_sample(v0, f0, 1000, np.random.default_rng(0))[0]
+    config = CaptureBuildConfig(template_iterations=2, template_samples=500, weight_outside=0.0)  # the body is only for the pass
+    v, f, report = fit_template(v0, f0, points, None, config, surface=object(), show_progress=False)
+    assert report["dropped_degenerate"] >= 1
+    assert triangle_angles(v, f).min() >= GarmentConfig().min_triangle_angle_deg

@@ -83,3 +83,41 @@ def test_mannequin_points_align_back_onto_the_avatar(garment_only):
     err = np.linalg.norm(true.then(sim).points(mv[np.unique(mf)]) - mv[np.unique(mf)], axis=1)
     assert err.mean() < (0.010 if garment_only else 0.005), (err.mean(), report)  # garment mode measured 7 mm here
     assert abs(report["scale"] * true.scale - 1) < 0.02
+
+
+def test_few_mannequin_points_among_many_garment_points_do_not_set_the_scale():
+    """A video capture of a tee (SfM: 1758 points in the garment masks, 345 outside them, most of
+    those stray points off the textureless mannequin) came out at half size inside the body: the
+    345 were aligned alone, by an ICP that fits the scale and shrinks onto the surface. Now a
+    handful of mannequin points does not outvote the garment's (``world_min_mannequin_fraction``),
+    and the scale is chosen by the residual relative to itself."""
+    from splatwear.body import Body
+    from splatwear.body.parts import part_index
+    from splatwear.capture.synth import orbit_cameras
+    from splatwear.capture.world import align_to_avatar, mannequin_surface
+    from splatwear.config import CaptureBuildConfig, SynthCaptureConfig
+    from splatwear.garment.geometry import triangle_normals
+    from splatwear.garment.procedural import BodySurface
+    from splatwear.garment.sampling import uniform_surface_sample
+
+    surface = BodySurface(Body())
+    mv, mf = mannequin_surface(surface)
+    parts = surface.outer_triangle_part[np.isin(surface.outer_triangle_part, [part_index(p) for p in ("torso", "neck", "upperarm_l", "upperarm_r")])]
+    torso = mf[parts == part_index("torso")]
+    rng = np.random.default_rng(1)
+    garment, tri = uniform_surface_sample(mv, torso, 1500, rng)
+    garment = garment + 0.012 * triangle_normals(mv, torso)[tri] + rng.normal(0, 0.003, (1500, 3))
+    neck_arms = uniform_surface_sample(mv, mf[parts != part_index("torso")], 100, rng)[0]
+    centre = mv[np.unique(mf)].mean(0)
+    strays = centre + rng.uniform(-0.4, 0.4, (245, 3))  # off the mannequin: what SfM made of its plain surface
+    points = np.concatenate([garment, neck_arms, strays])
+    on_garment = np.r_[np.ones(1500, bool), np.zeros(345, bool)]
+    true = _random_similarity(7)
+    cams = [true.camera(c) for c in orbit_cameras(torch.from_numpy(centre).float(), SynthCaptureConfig(views_per_ring=8), rng)]
+    sim, report = align_to_avatar(true.points(points), cams, surface, CaptureBuildConfig(), on_garment=on_garment, garment_gap=0.012)
+    assert abs(report["scale"] * true.scale - 1) < 0.05, report
+    err = np.linalg.norm(true.then(sim).points(mv[np.unique(mf)]) - mv[np.unique(mf)], axis=1)
+    assert err.mean() < 0.02, (err.mean(), report)
+    old_rule = CaptureBuildConfig(world_min_mannequin_fraction=0.0)  # the 345 alone, as before
+    _, before = align_to_avatar(true.points(points), cams, surface, old_rule, on_garment=on_garment, garment_gap=0.012)
+    assert abs(before["scale"] * true.scale - 1) > abs(report["scale"] * true.scale - 1)

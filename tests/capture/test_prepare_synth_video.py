@@ -59,14 +59,19 @@ def test_blur_with_a_still_camera_is_the_sharp_render(toy_scene):
     assert abs(float(blurred_mask.sum() - sharp_mask.sum())) < 0.05 * float(sharp_mask.sum())
 
 
+def _clip(toy_scene, tmp_path, monkeypatch, **options):
+    """A handheld clip of the toy scene (plain backdrop, 48 px renders): (folder, its config, its video truth)."""
+    monkeypatch.setattr(synth, "build_scene", lambda name: toy_scene)
+    config = SynthCaptureConfig(long_side=48, supersample=1, views_per_ring=1, rings=(0.3,), video_render_long_side=48,
+                                backdrop="plain", seed=1, **options)  # fmt: skip
+    folder = synth.synth_capture("ball", tmp_path / "cap", config, video=True, show_progress=False)
+    return folder, config, json.loads((folder / "truth.json").read_text())["video"]
+
+
 def test_handheld_video_files_and_truth(toy_scene, tmp_path, monkeypatch):
     import imageio.v3 as iio
 
-    monkeypatch.setattr(synth, "build_scene", lambda name: toy_scene)
-    config = SynthCaptureConfig(long_side=48, supersample=1, views_per_ring=1, rings=(0.3,), video_frames=6, video_fps=6,
-                                backdrop="plain", seed=1)  # fmt: skip
-    folder = synth.synth_capture("ball", tmp_path / "cap", config, video=True, show_progress=False)
-    video = json.loads((folder / "truth.json").read_text())["video"]
+    folder, _, video = _clip(toy_scene, tmp_path, monkeypatch, video_frames=6, video_fps=6, video_long_side=48)
     assert video["frames"] == 6 and len(video["cameras"]) == 6 and video["orbit_radius"] == 0.9
     frames = iio.imread(folder / "orbit.mp4")
     assert frames.shape == (6, 48, 28, 3)
@@ -81,3 +86,15 @@ def test_handheld_video_files_and_truth(toy_scene, tmp_path, monkeypatch):
     chroma = backdrop / backdrop.sum(1, keepdims=True).clip(1)
     assert chroma.std(0).max() < 0.03
     assert len(list((folder / "images").glob("*.png"))) == 1  # the stills are still written
+
+
+def test_the_clip_is_upscaled_to_the_phone_size_with_its_masks_and_cameras(toy_scene, tmp_path, monkeypatch):
+    import imageio.v3 as iio
+
+    folder, config, video = _clip(toy_scene, tmp_path, monkeypatch, video_frames=3, video_fps=30, video_long_side=96)
+    assert iio.imread(folder / "orbit.mp4").shape == (3, 96, 54, 3) and video["fps"] == 30 and video["rendered_long_side"] == 48
+    assert iio.imread(folder / "video_masks" / "00000.png").shape[:2] == (96, 54)
+    camera = Camera.from_dict(video["cameras"][0])
+    assert (camera.width, camera.height) == (54, 96)
+    small = synth.handheld_orbit(toy_scene.centre, config, np.random.default_rng([config.seed, 1]))(0.0)
+    assert np.allclose(camera.K[1, 1].item(), 2 * small.K[1, 1].item())  # the same view, twice the pixels

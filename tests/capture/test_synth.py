@@ -52,7 +52,8 @@ def test_triangle_rasterizer_matches_ray_casting():
 def tiny_capture(tmp_path_factory):
     from splatwear.capture.synth import synth_capture
 
-    config = SynthCaptureConfig(long_side=48, views_per_ring=3, rings=(-0.1, 0.2), supersample=1, points=200, seed=3)
+    config = SynthCaptureConfig(long_side=48, views_per_ring=3, rings=(-0.1, 0.2), supersample=1, points=200, seed=3,
+                                video_frames=0)  # --video writes the stills as a clip
     return synth_capture("bad_books", tmp_path_factory.mktemp("synth") / "cap", config, video=True, show_progress=False), config
 
 
