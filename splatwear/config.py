@@ -425,6 +425,9 @@ class PrepareConfig:
     key_agreement: float = 0.75  # auto: the key is used when its foreground holds the SfM object points and little else this well (key_agreement())
     object_radius: float = 0.5  # geometry masks: SfM points within this × the mean camera distance of the orbit's centre are the object
     object_min_points: int = 50  # ... and at least this many are needed
+    object_neighbours: int = 8  # ... points whose 8th nearest neighbour is farther than
+    object_stray_factor: float = 6.0  # ... this × the median such distance are strays (dropped)
+    floor_tolerance: float = 0.02  # × the camera distance: a floor among those points is a slab this thick either side (it and below are dropped)
     mannequin_shading_ratio: float = 1.8  # a cluster of the mannequin's chroma up to this × its lightness is the mannequin lit more brightly
     object_point_radius: float = 0.012  # fraction of the long side: each object point's disc in the GrabCut seed
     carve_min_views: float = 0.9  # a voxel stays when it lies inside this fraction of the silhouettes that see it

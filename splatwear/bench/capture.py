@@ -18,7 +18,16 @@ For each garment: a synthetic capture (``capture synth`` defaults; not timed), t
 - the mesh: vertices, triangles, min angle, self-intersections, vertices inside the rest body;
   ``walk``: 10 s of the walk clip with the cloth solver, rollbacks counted;
 - ``minutes``: wall minutes of the build (all stages) on this machine; ``cpu_minutes`` the
-  build process's CPU minutes (what it costs when other work shares the cores).
+  build process's CPU minutes (what it costs when other work shares the cores);
+- ``chamfer_avatar_mm``: the Chamfer of the garment as it is worn — its mesh in the avatar's
+  world, shape and placement together — against the true mesh (the synthetic mannequin is the
+  avatar's torso, so the truth's frame is the avatar's world); ``mannequin`` and ``phone`` say
+  what the capture was.
+
+With ``--videos room,plain`` the bench also films each backdrop as a phone would (``capture
+synth --video`` at its defaults: 300 frames, 30 fps, 720p) and runs ``capture run`` on the clip
+with no other option (automatic masks, automatic placement); those rows add the prepare step's
+registration and mask IoU against the true masks.
 """
 
 from __future__ import annotations
@@ -49,6 +58,8 @@ class CaptureBenchOptions:
     garments: str = "pigeons,longsleeve,singlet"  # sample garments to capture (comma-separated)
     work: str = "bench-capture"  # folder for the captures and builds (reused: finished stages are skipped)
     seconds: float = 10.0  # seconds of the walk
+    videos: str = ""  # backdrops filmed as phone clips and run through capture run (comma-separated: room, plain)
+    video_garment: str = "bad_books"  # sample garment of the clips
 
 
 def add_arguments(parser) -> None:
@@ -56,6 +67,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--garments", default=d.garments, help=f"sample garments to capture (comma-separated; default {d.garments})")
     parser.add_argument("--work", default=d.work, help="folder for the captures and builds (reused: finished stages are skipped)")
     parser.add_argument("--seconds", type=number(float, 0, low_open=True), default=d.seconds, help=f"seconds of the walk (default {d.seconds:g})")
+    parser.add_argument("--videos", default=d.videos, help="also film these backdrops as phone clips and run capture run on them (room,plain)")
+    parser.add_argument("--video-garment", default=d.video_garment, help=f"sample garment of the clips (default {d.video_garment})")
 
 
 def options_from_args(args) -> CaptureBenchOptions:
@@ -85,65 +98,110 @@ def score_capture(capture: Path, report: dict) -> dict:
 
 
 def run(options: CaptureBenchOptions, config) -> dict:
-    from splatwear.bench.garment_import import _walk
+    import copy
+
+    from splatwear.bench.capture_prepare import score_against_truth
     from splatwear.bench.sim import _walk_joints
     from splatwear.body import Body
     from splatwear.capture import build_garment
+    from splatwear.capture.pipeline import run_capture
     from splatwear.capture.synth import synth_capture
     from splatwear.garment import WARDROBE
-    from splatwear.sim import ClothSolver, SimulationWarning
 
     work = Path(options.work)
     work.mkdir(parents=True, exist_ok=True)
     kinds = {item.name: item.kind for item in WARDROBE}
+    backdrops = [b.strip() for b in options.videos.split(",") if b.strip()]
+    names = [n.strip() for n in options.garments.split(",") if n.strip()]
+    for name in names + ([options.video_garment] if backdrops else []):
+        if name not in kinds:
+            raise SplatwearError(f"bench capture: unknown sample garment {name!r} (known: {', '.join(kinds)})")
+    for backdrop in backdrops:
+        if backdrop not in ("room", "plain"):
+            raise SplatwearError(f"bench capture: --videos takes room and plain, got {backdrop!r}")
     body = Body(config.body)
     joints = _walk_joints(body, int(round(options.seconds / config.sim.dt)), config)
     rows = []
-    for name in [n.strip() for n in options.garments.split(",") if n.strip()]:
-        if name not in kinds:
-            raise SplatwearError(f"bench capture: unknown sample garment {name!r} (known: {', '.join(kinds)})")
+    for name in names:
         capture = work / f"{name}-capture"
         if not (capture / "truth.json").is_file():
             synth_capture(name, capture, config.synth, overwrite=True)
         t0 = time.perf_counter()
         report = build_garment(capture, kinds[name], work / f"{name}.garment", config, compare_unconditional=True, device=options.device)
-        wall = (time.perf_counter() - t0) / 60
         score = score_capture(capture, report)
-        garment = score.pop("garment")
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", SimulationWarning)  # counted as rollbacks
-            walk = _walk(ClothSolver([garment], body.capsules, config.sim, options.device, rest_joints=body.rest_joints), joints, body)
-        fit2 = report["stages"]["fit2"]
-        mesh = report["mesh"]
-        template = report["stages"]["template"]
-        rows.append({
-            "name": name, "kind": kinds[name],
-            "chamfer_mm": round(score["chamfer"]["chamfer_mm"], 2),
-            "psnr_heldout": round(fit2["psnr_heldout_conditional"], 2),
-            "psnr_heldout_unconditional": round(fit2.get("psnr_heldout_unconditional", float("nan")), 2),
-            "psnr_heldout_all_drawn": round(fit2["psnr_heldout_all_drawn_conditional"], 2),
-            "psnr_heldout_all_drawn_unconditional": round(fit2.get("psnr_heldout_all_drawn_unconditional", float("nan")), 2),
-            "psnr_visible_conditional": round(fit2["psnr_visible_conditional"], 2),
-            "psnr_visible_unconditional": round(fit2["psnr_visible_unconditional"], 2),
-            # fit #1's own wall time spans its resumes (capture.json of a resumed build counted only the last part)
-            "minutes": round(report["minutes"] + max(0.0, report["stages"]["fit1"]["minutes"] - report["stages"]["fit1"]["stage_minutes"]), 2),
-            "cpu_minutes": round(report["cpu_minutes"], 2),
-            "vertices": mesh["vertices"], "triangles": mesh["triangles"], "gaussians": report["gaussians"],
-            "min_angle_deg": round(mesh["min_angle_deg"], 2),
-            "chamfer_p95_mm": round(max(score["chamfer"]["a_to_b_p95_mm"], score["chamfer"]["b_to_a_p95_mm"]), 2),
-            "placement_mm": round(score["placement_mm"], 2),
-            "self_intersections": mesh["self_intersections"],
-            "vertices_inside_body": mesh["vertices_inside_body"],
-            "min_skin_distance_mm": round(1e3 * mesh["min_skin_distance_m"], 2),
-            "walk_rollbacks": walk["rollbacks"], "walk_finite": walk["finite"],
-            "fit1_iterations": report["stages"]["fit1"]["iterations"], "fit2_iterations": fit2["iterations"],
-            "fit1_psnr_heldout": round(report["stages"]["fit1"]["psnr_heldout"], 2),
-            "template_chamfer_mm": round(score["template_chamfer_mm"], 2),
-            "template_fit_chamfer_to_gaussians_mm": round(10 * template["final"]["chamfer_cm"], 2),
-            "minutes_unconditional_baseline": round(fit2.get("minutes_unconditional", float("nan")), 2),
-            "wall_minutes_this_run": round(wall, 2),
-        })  # fmt: skip
+        synth = config.synth
+        rows.append(_row(name, kinds[name], capture, report, score, (time.perf_counter() - t0) / 60, body, joints, config, options,
+                         phone=f"{len(synth.rings) * synth.views_per_ring} stills, {round(synth.long_side * 9 / 16)}×{synth.long_side} px"))  # fmt: skip
+    for backdrop in backdrops:
+        clip = work / f"video-{backdrop}"
+        synth = copy.deepcopy(config.synth)
+        synth.backdrop = backdrop
+        if not (clip / "truth.json").is_file():
+            synth_capture(options.video_garment, clip, synth, video=True, overwrite=True)
+        t0 = time.perf_counter()
+        report = run_capture(clip / "orbit.mp4", kinds[options.video_garment], work / f"video-{backdrop}.garment", config,
+                             overwrite=True, device=options.device)  # fmt: skip
+        prepared = score_against_truth(report["dataset_folder"], clip)
+        fit1 = report["stages"]["fit1"]
+        row = _row(f"{options.video_garment} ({backdrop} video)", kinds[options.video_garment], clip, report, None,
+                   (time.perf_counter() - t0) / 60, body, joints, config, options,
+                   phone=f"{synth.video_frames} frames, {synth.video_fps} fps, {round(synth.video_long_side * 9 / 16)}×{synth.video_long_side} "
+                         f"(rendered at {synth.video_render_long_side} px), H.264")  # fmt: skip
+        masks = json.loads((Path(report["dataset_folder"]) / "prepare.json").read_text())
+        row.update({"backdrop": backdrop, "masks": masks["masks"]["method"], "registered": masks["sfm"]["registered"],
+                    "frames_prepared": masks["sfm"]["total"], "mask_iou_mean": round(prepared["mask_iou"]["mean"], 4),
+                    "mask_iou_min": round(prepared["mask_iou"]["min"], 4), "fit1_psnr_heldout": round(fit1["psnr_heldout"], 2),
+                    "warnings": report.get("warnings", [])})  # fmt: skip
+        rows.append(row)
     return {"device": machine_summary(options.device), "garments": rows}
+
+
+def _row(name: str, kind: str, truth: Path, report: dict, score: dict | None, wall_minutes: float, body, joints, config, options,
+         phone: str) -> dict:  # fmt: skip
+    """One row of the benchmark: the build's numbers, the walk, the Chamfer of the worn garment
+    against the truth in the synthetic capture folder ``truth`` (``chamfer_avatar_mm``) and,
+    from :func:`score_capture` when given, the shape Chamfer, the template's and the placement's."""
+    from splatwear.bench.garment_import import _walk
+    from splatwear.capture import chamfer_mm
+    from splatwear.garment import load_garment
+    from splatwear.sim import ClothSolver, SimulationWarning
+
+    garment = score.pop("garment") if score else load_garment(report["garment"])
+    with np.load(truth / "truth_mesh.npz") as m:
+        tv, tf = m["vertices"].astype(np.float64), m["triangles"]
+    worn = chamfer_mm(garment.vertices.double().numpy(), garment.triangles.numpy(), tv, tf)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SimulationWarning)  # counted as rollbacks
+        walk = _walk(ClothSolver([garment], body.capsules, config.sim, options.device, rest_joints=body.rest_joints), joints, body)
+    fit2, mesh, fit1 = report["stages"]["fit2"], report["mesh"], report["stages"]["fit1"]
+    row = {
+        "name": name, "kind": kind, "mannequin": "the avatar's torso, neck and upper arms (default phenotype)", "phone": phone,
+        "chamfer_avatar_mm": round(worn["chamfer_mm"], 2),
+        "psnr_heldout": round(fit2["psnr_heldout_conditional"], 2),
+        "psnr_heldout_all_drawn": round(fit2["psnr_heldout_all_drawn_conditional"], 2),
+        "psnr_visible_conditional": round(fit2["psnr_visible_conditional"], 2),
+        # fit #1's own wall time spans its resumes (capture.json of a resumed build counted only the last part)
+        "minutes": round(report["minutes"] + max(0.0, fit1["minutes"] - fit1["stage_minutes"]), 2),
+        "cpu_minutes": round(report["cpu_minutes"], 2),
+        "vertices": mesh["vertices"], "triangles": mesh["triangles"], "gaussians": report["gaussians"],
+        "min_angle_deg": round(mesh["min_angle_deg"], 2), "self_intersections": mesh["self_intersections"],
+        "vertices_inside_body": mesh["vertices_inside_body"], "min_skin_distance_mm": round(1e3 * mesh["min_skin_distance_m"], 2),
+        "walk_rollbacks": walk["rollbacks"], "walk_finite": walk["finite"],
+        "fit1_iterations": fit1["iterations"], "fit2_iterations": fit2["iterations"], "fit1_psnr_heldout": round(fit1["psnr_heldout"], 2),
+        "template_fit_chamfer_to_gaussians_mm": round(10 * report["stages"]["template"]["final"]["chamfer_cm"], 2),
+        "wall_minutes_this_run": round(wall_minutes, 2),
+    }  # fmt: skip
+    if score is not None:
+        row.update({
+            "chamfer_mm": round(score["chamfer"]["chamfer_mm"], 2),
+            "chamfer_p95_mm": round(max(score["chamfer"]["a_to_b_p95_mm"], score["chamfer"]["b_to_a_p95_mm"]), 2),
+            "placement_mm": round(score["placement_mm"], 2), "template_chamfer_mm": round(score["template_chamfer_mm"], 2),
+            "psnr_heldout_unconditional": round(fit2.get("psnr_heldout_unconditional", float("nan")), 2),
+            "psnr_heldout_all_drawn_unconditional": round(fit2.get("psnr_heldout_all_drawn_unconditional", float("nan")), 2),
+            "psnr_visible_unconditional": round(fit2["psnr_visible_unconditional"], 2),
+            "minutes_unconditional_baseline": round(fit2.get("minutes_unconditional", float("nan")), 2),
+        })  # fmt: skip
+    return row
 
 
 def to_markdown(result: dict) -> str:
@@ -157,7 +215,7 @@ def to_markdown(result: dict) -> str:
         "iterations fit #1 / #2 | minutes (CPU) |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in result["garments"]:
+    for r in [r for r in result["garments"] if "chamfer_mm" in r]:
         lines.append(
             f"| {r['name']} | {r['kind']} | {r['chamfer_mm']:.2f} ({r['chamfer_p95_mm']:.1f}) | {r['template_chamfer_mm']:.1f} | "
             f"{r['placement_mm']:.1f} | {r['psnr_heldout']:.2f}, {r['psnr_heldout_all_drawn']:.2f} ({r['fit1_psnr_heldout']:.2f}) | "
@@ -165,7 +223,15 @@ def to_markdown(result: dict) -> str:
             f"{r['min_angle_deg']:.1f} | {r['self_intersections']} | {r['vertices_inside_body']} | {r['walk_rollbacks']} | {r['gaussians']} | "
             f"{r['fit1_iterations']} / {r['fit2_iterations']} | {r['minutes']:.1f} ({r.get('cpu_minutes', float('nan')):.1f}) |"
         )
-    rows = result["garments"]
+    rows = [r for r in result["garments"] if "chamfer_mm" in r]
     if rows:
         lines += ["", f"Mean Chamfer {np.mean([r['chamfer_mm'] for r in rows]):.2f} mm."]
+    lines += ["", "As worn: the garment's mesh in the avatar's world (shape and placement) against the true mesh.", "",
+              "| garment | mannequin | phone | Chamfer as worn mm | masks (IoU mean / min) | posed | held-out PSNR fit #2 (fit #1) dB | "
+              "walk rollbacks | minutes |", "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in result["garments"]:
+        masks = f"{r['masks']} ({r['mask_iou_mean']:.3f} / {r['mask_iou_min']:.3f})" if "masks" in r else "true masks"
+        posed = f"{r['registered']} / {r['frames_prepared']}" if "registered" in r else "true cameras"
+        lines.append(f"| {r['name']} | {r['mannequin']} | {r['phone']} | {r['chamfer_avatar_mm']:.1f} | {masks} | {posed} | "
+                     f"{r['psnr_heldout']:.2f} ({r['fit1_psnr_heldout']:.2f}) | {r['walk_rollbacks']} | {r['minutes']:.1f} |")
     return "\n".join(lines) + "\n"

@@ -250,7 +250,8 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
     The foreground (not backdrop, holes filled; or the given ``foregrounds``, boolean (H, W)
     per frame, whose outside is then the backdrop's sample) is clustered; without an explicit
     mannequin colour, the mannequin's clusters are those concentrated at the top of the
-    silhouettes (its neck): the one with the largest share of its pixels in the top 6 %, any
+    silhouettes (its neck): the one with the largest share of its pixels in the top 6 % (unless it
+    is half the foreground or more: that is the garment), any
     with at least 3× as large a share there as the foreground has, and any cluster that is the
     same material lit more brightly (:func:`_lit_alike`: the neck is often in shade, the arms
     in the light)."""
@@ -290,8 +291,9 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
     nearest = clusters.per_cluster(_quadratic_features(pixels)).argmin(0)
     if key.mannequin is None:
         share = np.array([in_top[nearest == j].mean() if (nearest == j).any() else 0.0 for j in range(len(clusters.means))])
-        is_mannequin = _lit_alike((share >= 3 * in_top.mean()) | (share == share.max()), np.array(clusters.means),
-                                  config.mannequin_shading_ratio)  # fmt: skip
+        size = np.bincount(nearest, minlength=len(clusters.means)) / len(nearest)
+        topmost = (share == share.max()) & (size < 0.5)  # the neck tops the silhouette; the garment is most of it
+        is_mannequin = _lit_alike((share >= 3 * in_top.mean()) | topmost, np.array(clusters.means), config.mannequin_shading_ratio)
     else:
         target = _lab(np.array([[key.mannequin]], np.float32), cv2)[0, 0]
         is_mannequin = np.array([np.linalg.norm(m[1:] - target[1:]) < _CHROMA_MATCH for m in clusters.means])
@@ -488,20 +490,53 @@ def key_agreement(views: list[View], points: torch.Tensor | None, config: Prepar
 
 def _object_points(views: list[View], points: torch.Tensor | None, config: PrepareConfig) -> np.ndarray:
     """(N, 3) float32 SfM points on what the cameras orbit: within ``object_radius`` × the mean
-    camera distance of the point the cameras look at; an error when fewer than ``object_min_points``."""
+    camera distance of the point the cameras look at, less a floor (:func:`_floor_height`) and
+    what lies below it, and less strays: points whose ``object_neighbours``-th nearest neighbour
+    is farther than ``object_stray_factor`` × the median such distance (SfM's mismatches, which
+    would stretch every view's hull of the points); an error when fewer than
+    ``object_min_points`` are left."""
     from splatwear.capture.trainer import _axes_meeting_point
+    from splatwear.capture.world import up_from_cameras
 
     if points is None or len(points) == 0:
         raise SplatwearError("automatic masks need the SfM points, and this capture has none: give --masks DIR")
     centre = _axes_meeting_point(views).double().numpy()
     distance = float(np.mean([np.linalg.norm(v.camera.centre.double().numpy() - centre) for v in views]))
     pts = points.double().numpy()
-    near = pts[np.linalg.norm(pts - centre, axis=1) < config.object_radius * distance].astype(np.float32)
+    near = pts[np.linalg.norm(pts - centre, axis=1) < config.object_radius * distance]
+    if len(near) >= config.object_min_points and len(views) >= 3:
+        up = up_from_cameras([v.camera for v in views])
+        height, radial = (near - centre) @ up, np.linalg.norm(np.cross(near - centre, up), axis=1)
+        floor = _floor_height(height, radial, config.object_radius * distance, config.floor_tolerance * distance)
+        if floor is not None:
+            near = near[height > floor + config.floor_tolerance * distance]
+    if len(near) > config.object_neighbours:  # stray points (SfM's mismatches) would stretch every view's hull
+        from scipy.spatial import cKDTree
+
+        spacing = cKDTree(near).query(near, config.object_neighbours + 1)[0][:, -1]
+        near = near[spacing <= config.object_stray_factor * np.median(spacing)]
     if len(near) < config.object_min_points:
         raise SplatwearError(f"SfM found only {len(near)} points on the object the cameras circle (at least "
                              f"prepare.object_min_points = {config.object_min_points} are needed for automatic masks): "
                              "film closer, with the garment filling more of the frame, or give --masks DIR")  # fmt: skip
-    return near
+    return near.astype(np.float32)
+
+
+def _floor_height(height: np.ndarray, radial: np.ndarray, radius: float, tolerance: float) -> float | None:
+    """The height (along up) of a floor among points at ``height`` (N,) and distance ``radial``
+    (N,) from the orbit's axis, within ``radius`` of its centre: the horizontal slab ±
+    ``tolerance`` below the centre holding the most points, when it holds at least a tenth of
+    them and reaches out past half the radius all round (a floor runs under the object and
+    beyond; a hem or a shoulder line is a ring close to the axis); else None."""
+    below = np.sort(height[height < 0])
+    if len(below) < 10:
+        return None
+    counts = np.searchsorted(below, below + tolerance) - np.searchsorted(below, below - tolerance)
+    level = float(below[int(np.argmax(counts))])
+    slab = np.abs(height - level) <= tolerance
+    if slab.sum() < 0.1 * len(height) or np.percentile(radial[slab], 75) < 0.5 * radius:
+        return None
+    return level
 
 
 def object_silhouettes(views: list[View], points: torch.Tensor | None, config: PrepareConfig,

@@ -369,3 +369,27 @@ def test_all_black_masks_are_refused(tmp_path, capsys):
         Image.fromarray(np.zeros((16, 24), dtype=np.uint8)).save(black / f"v{i}.png")
     assert main(["capture", "prepare", str(source), "--out", str(tmp_path / "o"), "--masks", str(black), "--device", "cpu"]) == 2
     assert "every mask is empty" in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
+def test_object_points_leave_out_the_floor_and_strays():
+    """The automatic masks' object: the SfM points near the orbit's centre, without the floor it
+    stands on (a wide slab below the centre) and without isolated mismatches, which would stretch
+    every view's hull of the points (a full-size room clip's silhouettes took in half the wall)."""
+    from splatwear.capture.masks import _object_points
+    from splatwear.capture.dataset import View
+    from splatwear.core import Camera
+
+    rng = np.random.default_rng(0)
+    cams = [Camera.look_at((3 * math.sin(a), 0.0, 3 * math.cos(a)), (0, 0, 0), 32, 48, fov_y_deg=40.0)
+            for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]  # fmt: skip
+    views = [View(f"v{i}", torch.zeros(48, 32, 3), c, None) for i, c in enumerate(cams)]
+    body = rng.normal(0, [0.15, 0.3, 0.12], (2000, 3))  # the garment on its mannequin, around the centre
+    floor = np.c_[rng.uniform(-1.4, 1.4, 3000), np.full(3000, -0.9) + rng.normal(0, 0.01, 3000), rng.uniform(-1.4, 1.4, 3000)]
+    strays = rng.uniform(-1.2, 1.2, (60, 3))
+    points = torch.from_numpy(np.concatenate([body, floor, strays])).float()
+    kept = _object_points(views, points, PrepareConfig())
+    is_body = np.isin(kept.round(4), body.astype(np.float32).round(4)).all(1)
+    assert is_body.mean() > 0.97 and is_body.sum() > 0.9 * len(body)
+    assert (kept[:, 1] < -0.85).sum() == 0  # no floor
+    hull_before = np.ptp(np.concatenate([body, strays])[np.linalg.norm(np.concatenate([body, strays]), axis=1) < 1.5], 0)
+    assert (np.ptp(kept, 0) < hull_before).all()  # strays no longer stretch the extent
