@@ -114,7 +114,7 @@ def room_albedo(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
         inside = has & (local >= 0).all(1) & (local <= size).all(1)
         rim = inside & ((local < 0.015) | (local > size - 0.015)).any(1)
         colour = np.stack([_cell_random(cell, 6 + k) for k in range(3)], 1) * 0.8 + 0.1
-        detail = 0.75 + 0.25 * value_noise(p * np.array([1.0, 1.0, 1.0]), 45.0, seed=9)
+        detail = 0.75 + 0.25 * value_noise(p, 45.0, seed=9)
         poster = colour * detail[:, None]
         block = np.where(inside[:, None], np.where(rim[:, None], 0.12, poster), out[wall])
         out[wall] = block
