@@ -32,6 +32,7 @@ __all__ = [
     "FromVideoConfig",
     "PrepareConfig",
     "CaptureBuildConfig",
+    "DrapeConfig",
     "Config",
     "load_config",
 ]
@@ -508,6 +509,27 @@ class CaptureBuildConfig:
 
 
 @dataclass
+class DrapeConfig:
+    """A garment made on one body worn on another (splatwear.garment.drape), its fit map
+    (splatwear.garment.fitmap) and size grading (docs/fit.md)."""
+
+    morph_seconds: float = 1.0  # s: the body grows from the garment's own body into the target (smoothstep)
+    settle_seconds: float = 1.0  # s at the target body's rest pose after the morph
+    damping: float = 0.1  # fraction of velocity removed per frame while draping (the walk uses the garment's own)
+    clearance: float = 0.002  # m: vertices inside the target skin after settling go onto nearest point + this
+    band: float = 0.04  # m: half-height of the chest / waist / hips bands of the fit map
+    shoulder_band: float = 0.08  # m: torso cloth within this below the shoulder joints is "shoulders"
+    contact_distance: float = 0.008  # m: cloth this close to the skin counts as in contact (pressure)
+    fabric_modulus: float = 1000.0  # N/m: nominal stretch modulus of the fit map's contact pressure (a knit: ~100–1000)
+    tight_strain: float = 0.02  # mean principal strain of a region above this → "tight by …"
+    too_small_strain: float = 0.12  # … above this in a girth region → the garment is too small for the body
+    snug_ease_cm: float = 2.0  # girth ease below this (and not tight) → "close fit"
+    grade_girth_step_cm: float = 4.0  # grading: chest girth change per size step
+    grade_length_step_cm: float = 1.5  # grading: body length (shoulder → hem) change per size step
+    cache: bool = True  # keep draped rest shapes under $SPLATWEAR_CACHE/drape
+
+
+@dataclass
 class Config:
     """All stages together; ``Config()`` is the paper's setup at CPU scale."""
 
@@ -528,6 +550,7 @@ class Config:
     prepare: PrepareConfig = field(default_factory=PrepareConfig)
     capture_build: CaptureBuildConfig = field(default_factory=CaptureBuildConfig)
     report: CaptureReportConfig = field(default_factory=CaptureReportConfig)
+    drape: DrapeConfig = field(default_factory=DrapeConfig)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -1,4 +1,4 @@
-"""CLI: ``splatwear garment list|build-samples|make|import|show`` and ``splatwear export``."""
+"""CLI: ``splatwear garment list|build-samples|make|import|show|fit|grade`` and ``splatwear export``."""
 
 from __future__ import annotations
 
@@ -70,6 +70,27 @@ def register(subparsers, common) -> None:
     p.add_argument("--no-body", action="store_true", help="the garment(s) alone")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(handler=_show)
+
+    p = inner.add_parser("fit", parents=[common], help="drape garments onto a body: fit map (stretch, pressure, ease per region), size advice",
+                         description="Drape each garment onto the body (--body FILE.toml, or the [body] settings: --set body.weight=0.8) "
+                         "and measure its fit: per-triangle stretch and contact pressure, per region (chest, waist, hips, shoulders, "
+                         "sleeves) mean stretch, ease and a verdict. With several sizes of one garment, recommends the size whose ease "
+                         "is closest to the intended one. See docs/fit.md.")  # fmt: skip
+    p.add_argument("garment", nargs="+", help=".garment directories or sample names (several: sizes to compare)")
+    _body_option(p, common)
+    p.add_argument("--out", default=None, metavar="PNG", help="heat-map picture (stretch and pressure, front and back; one row per garment)")
+    p.add_argument("--json", default=None, metavar="PATH", help="per-region stretch, ease, pressure and verdict, rollbacks, the recommended size")
+    p.add_argument("--size", type=number(int, 16, 4096), default=320, help="pixels per view of --out (16–4096)")
+    p.add_argument("--overwrite", action="store_true", help="replace existing --out / --json files")
+    p.set_defaults(handler=_fit)
+
+    p = inner.add_parser("grade", parents=[common], help="graded size variants of a garment (girths and lengths by a rule, docs/fit.md)")
+    p.add_argument("garment", help="the .garment (or sample name) to grade: it is the --base size")
+    p.add_argument("--sizes", required=True, help="comma-separated sizes, e.g. S,M,L,XL (XXS … 3XL)")
+    p.add_argument("--base", default="M", help="the size the garment is (default M)")
+    p.add_argument("--out", required=True, help="output folder: one NAME-SIZE.garment per size")
+    p.add_argument("--overwrite", action="store_true", help="replace existing graded garments")
+    p.set_defaults(handler=_grade)
 
     p = subparsers.add_parser("export", parents=[common], help="export garment Gaussians as one 3DGS PLY (world space)")
     p.add_argument("garment", nargs="+", help=".garment directories or sample names")
@@ -227,4 +248,97 @@ def _export(args, config) -> int:
     with atomic_file(out) as tmp:
         write_ply(tmp, gaussians, comment="splatwear export: " + ", ".join(g.name for g in garments))
     print(f"wrote {out}: {len(gaussians)} Gaussians")
+    return 0
+
+
+def _body_option(parser, common) -> None:
+    """``--body FILE.toml`` unless the common options carry it already."""
+    if not any("--body" in action.option_strings for action in common._actions):
+        parser.add_argument("--body", default=None, metavar="FILE.toml", help="the wearer's measurements (docs/body.md); default: the [body] settings")
+
+
+def _target_body(args, config):
+    """The Body that ``--body`` (or ``[body]`` / ``--set body.…``) describes."""
+    from splatwear.body import Body
+    from splatwear.body.fit import resolve_body_config
+
+    return Body(resolve_body_config(config, getattr(args, "body", None)))
+
+
+def _fit(args, config) -> int:
+    import json
+
+    import numpy as np
+    from PIL import Image
+
+    from splatwear.garment.drape import body_record, drape_garment, garment_body_config
+    from splatwear.garment.fitmap import fit_map, recommend_size, render_fit_map, too_small
+    from splatwear.garment.grade import SIZES
+    from splatwear.progress import progress
+
+    inputs = list(args.garment) + ([args.body] if getattr(args, "body", None) else [])
+    out = check_output_file(args.out, args.overwrite, inputs, "--out", (".png",)) if args.out else None
+    json_out = check_output_file(args.json, args.overwrite, inputs + ([out] if out else []), "--json", (".json",)) if args.json else None
+    garments = _garments(args.garment, config)
+    body = _target_body(args, config)
+    results, rows, maps = {}, [], {}
+    for garment in progress(garments, "draping"):
+        draped, drape = drape_garment(garment, body, config, args.device or "cpu")
+        fm = fit_map(garment, draped.vertices.numpy(), body, config, rollbacks=drape.rollbacks)
+        problem = too_small(fm, config)
+        maps[garment.name] = fm
+        results[garment.name] = {**fm.to_dict(), "drape": drape.summary(), "made_on": body_record(garment_body_config(garment)), "too_small": problem}
+        print(f"{garment.name}: drape {drape.seconds:.1f} s{' (cached)' if drape.cached else ''}, {drape.rollbacks} rollbacks, "
+              f"mean stretch {fm.to_dict()['stretch_mean'] * 100:.1f} %")  # fmt: skip
+        for name, region in fm.regions.items():
+            print(f"  {name:<9} {region.verdict}")
+        if problem:
+            print(f"  {problem}")
+        if out is not None:
+            rows.append(render_fit_map(fm, draped, body, config, args.size, title=f"{garment.name} on the body ({problem or 'fits'})"))
+    report = {"body": body_record(body.config), "garments": results}
+    if len(garments) > 1:
+        base = next((g for g in garments if (g.meta.get("grade") or {}).get("step") == 0), garments[0])
+        own = Body(garment_body_config(base))
+        own_draped, _ = drape_garment(base, own, config, args.device or "cpu", source=own)
+        intended = fit_map(base, own_draped.vertices.numpy(), own, config)
+        labels = {g.name: g.meta.get("size", g.name) for g in garments}
+        best, scores = recommend_size(maps, intended)
+        report["recommended"] = {"garment": best, "size": labels[best], "scores": scores, "intended_ease_cm": {n: r.ease_cm for n, r in intended.regions.items()}}
+        order = sorted(scores, key=lambda n: SIZES.index(labels[n]) if labels[n] in SIZES else 0)
+        print(f"recommended: {labels[best]} ({best}); ease distance " + ", ".join(f"{labels[n]} {scores[n]:.1f}" for n in order))
+    if out is not None:
+        width = max(r.shape[1] for r in rows)
+        picture = np.concatenate([np.pad(r, ((0, 0), (0, width - r.shape[1]), (0, 0)), constant_values=255) for r in rows], axis=0)
+        with atomic_file(out) as tmp:
+            Image.fromarray(picture).save(tmp, format="PNG")
+        print(f"wrote {out} ({picture.shape[1]}×{picture.shape[0]})")
+    if json_out is not None:
+        with atomic_file(json_out) as tmp:
+            tmp.write_text(json.dumps(report, indent=2, default=float))
+        print(f"wrote {json_out}")
+    return 0
+
+
+def _grade(args, config) -> int:
+    from pathlib import Path
+
+    from splatwear.body import Body
+    from splatwear.garment import save_garment
+    from splatwear.garment.drape import garment_body_config
+    from splatwear.garment.grade import grade_garment, size_steps
+
+    steps = size_steps(args.sizes.split(","), args.base)
+    folder = Path(args.out)
+    if folder.exists() and not folder.is_dir():
+        from splatwear.errors import SplatwearError
+
+        raise SplatwearError(f"--out {folder}: exists and is not a folder")
+    garment = _garments([args.garment], config)[0]
+    paths = {size: check_output_folder(folder / f"{garment.name}-{size}.garment", "garment", args.overwrite, [args.garment]) for size in steps}
+    graded = grade_garment(garment, list(steps), Body(garment_body_config(garment)), config, args.base)
+    for size, variant in graded.items():
+        path = save_garment(variant, paths[size], overwrite=args.overwrite)
+        g = variant.meta["grade"]
+        print(f"{size:<4} {path}: girths ×{g['girth_factor']:.3f} (chest {g['chest_girth_cm']:.1f} cm), lengths ×{g['length_factor']:.3f}")
     return 0

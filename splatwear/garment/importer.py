@@ -58,6 +58,7 @@ from splatwear.core import axis_angle, matrix_to_quat, quat_to_matrix, rotation_
 from splatwear.errors import SplatwearError
 from splatwear.garment.asset import Garment
 from splatwear.garment.binding import bind_gaussians
+from splatwear.garment.drape import body_record
 from splatwear.garment.geometry import SurfaceProjector, boundary_loops, mesh_quality, unique_edges
 from splatwear.garment.mesh_io import UNIT_SCALES, SourceMesh, detect_units, read_garment_mesh
 from splatwear.garment.procedural import KIND_SHAPES, BodySurface, looseness_for
@@ -726,7 +727,7 @@ def import_garment(
     meta = {
         "imported_from": path.name, "objects": source.objects, "import": report.to_dict(), "mesh_quality": report.quality,
         "file_to_world": transform.round(9).tolist(),
-        "looseness_m": looseness, "poisson_radius_m": samples.radius, "seed": seed,
+        "looseness_m": looseness, "poisson_radius_m": samples.radius, "seed": seed, "body": body_record(body.config),
     }  # fmt: skip
     garment = Garment(name or path.stem, report.kind, layer_hint, vertices, triangles, gaussians, binding, material, "imported", meta)
     return garment, report

@@ -47,6 +47,7 @@ from splatwear.garment.geometry import (
 from splatwear.garment.remesh import boundary_vertex_mask, isotropic_remesh, target_edge_length
 from splatwear.garment.asset import Garment
 from splatwear.garment.binding import bind_gaussians
+from splatwear.garment.drape import body_record
 from splatwear.garment.sampling import uniform_surface_sample
 from splatwear.garment.seeding import surface_gaussians
 from splatwear.garment.textures import Pattern, texture
@@ -459,7 +460,7 @@ def make_garment(
     surface = surface or BodySurface(body)
     vertices, triangles, quality = garment_mesh(surface, kind, looseness, config, target_vertices)
     garment = dress_mesh(vertices, triangles, kind, pattern, n_gaussians, name, fur, seed, config)
-    garment.meta.update({"looseness_m": looseness, "mesh_quality": quality})
+    garment.meta.update({"looseness_m": looseness, "mesh_quality": quality, "body": body_record(body.config)})
     return garment
 
 

@@ -226,6 +226,15 @@ class ClothSolver:
         self.frame = 0
         self._publish()
 
+    def set_capsule_radii(self, radius_a, radius_b) -> None:
+        """Replace the capsule radii (C,) m in place (a body that changes shape between frames,
+        e.g. :mod:`splatwear.garment.drape`); the next :meth:`step` collides with them."""
+        for array, values in ((self._rad_a, radius_a), (self._rad_b, radius_b)):
+            values = np.asarray(values.detach().cpu() if isinstance(values, torch.Tensor) else values, dtype=np.float32)
+            if values.shape != (array.shape[0],) or not np.isfinite(values).all() or (values < 0).any():
+                raise SplatwearError(f"capsule radii must be ({array.shape[0]},) finite and ≥ 0, got shape {values.shape}")
+            array.assign(values)
+
     def step(self, joints_start, joints_end):
         """Advance one frame (``config.dt``) in ``config.substeps`` substeps; returns :attr:`positions`.
 

@@ -210,13 +210,18 @@ class Session:
                 self._loaded[key] = (item, _Part(item.name, item.vertices, item.triangles, item.binding, item.gaussians, self.device))
             return self._loaded[key]
         text = str(item).strip()
-        if text in {w.name for w in WARDROBE}:  # the wardrobe built for this session's body settings
+        sample = text in {w.name for w in WARDROBE}
+        if sample:  # the wardrobe built for this session's body settings
             path = sample_wardrobe(self.scale, self.config.garment, self.config.body)[text]
         else:
             path = resolve_garment(text, self.scale, self.config.garment)
         key = str(Path(path).resolve())
         if key not in self._loaded:
             garment = load_garment(path, self.config.garment)
+            if not sample:  # made on another body (its meta["body"]; default: the default body): draped onto this one, cached
+                from splatwear.garment.drape import wear_on
+
+                garment = wear_on(garment, self.body, self.config, str(self.device))
             self._loaded[key] = (garment, _Part(garment.name, garment.vertices, garment.triangles, garment.binding, garment.gaussians, self.device))
         return self._loaded[key]
 
