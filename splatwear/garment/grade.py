@@ -3,10 +3,10 @@
 The garment as it is is the base size (default M). A size k steps above it (``SIZES`` order;
 negative below) is the base mesh mapped by
 
-    x' = cx + g (x − cx),  z' = cz + g (z − cz),  y' = y_top + l (y − y_top)
+    x' = cx + g (x − cx),  z' = cz + g (z − cz),  y' = y_c + l (y − y_c)
 
-with (cx, cz) the body's torso axis at the chest level and y_top the garment's highest point:
-girths grow by g = 1 + k · ``grade_girth_step_cm`` / G (G the garment's chest girth, so each
+with (cx, y_c, cz) the body's torso axis at its chest level (so the chest line stays where it
+is and the garment's section there is the base's, scaled by g): girths grow by g = 1 + k · ``grade_girth_step_cm`` / G (G the garment's chest girth, so each
 step adds that many cm round the chest, and in proportion elsewhere) and lengths hang down by
 l = 1 + k · ``grade_length_step_cm`` / L (L the garment's height, top to hem). The Gaussians
 follow the same affine map (means; covariances A Σ Aᵀ), and are bound again.
@@ -76,7 +76,7 @@ def grade_garment(garment, sizes: list[str], body, config: Config | None = None,
         raise SplatwearError(f"{garment.name}: the garment does not go round the chest: it cannot be graded by chest girth")
     length = float(v[:, 1].max() - v[:, 1].min())
     axis = _torso_axis(surface, chest_y)
-    centre = np.array([axis[0], float(v[:, 1].max()), axis[1]])
+    centre = np.array([axis[0], chest_y, axis[1]])
     out = {}
     for size, k in steps.items():
         g = 1.0 + k * config.drape.grade_girth_step_cm / (girth * 100.0)
