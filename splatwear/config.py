@@ -33,6 +33,7 @@ __all__ = [
     "PrepareConfig",
     "CaptureBuildConfig",
     "DrapeConfig",
+    "BodyFitConfig",
     "Config",
     "load_config",
 ]
@@ -48,9 +49,33 @@ class BodyConfig:
     weight: float = 0.5
     height: float = 0.5  # 0.5 ≈ 1.63 m
     proportions: float = 0.5
+    # anny local changes (splatwear.body.anny_model.LOCAL_CHANGES), each in [-1, 1], 0 = none:
+    # MakeHuman's bust / waist / hips circumference targets (the measurements fit sets them).
+    bust_change: float = 0.0
+    waist_change: float = 0.0
+    hips_change: float = 0.0
     # Body parts whose triangles are always drawn (paper §3.4: head, hands, legs).
     always_visible: tuple[str, ...] = ("head", "hand_l", "hand_r", "thigh_l", "thigh_r", "shin_l", "shin_r", "foot_l", "foot_r")
     capsule_cover_tolerance: float = 0.01  # m: skin vertices should lie within radius + this
+    measurements: str = ""  # a measurements TOML (docs/body.md): its fitted shape replaces the nine above (as --body)
+
+
+@dataclass
+class BodyFitConfig:
+    """Fitting anny's phenotype to a person's measurements (splatwear.body.fit, docs/body.md)."""
+
+    age_range: tuple[float, float] = (0.5, 1.0)  # anny age values searched: adults (0.5 ≈ 25 years … 1 ≈ 90)
+    girth_tolerance_cm: float = 1.5  # a fitted chest / waist / hips this far from the request is reported as missed
+    height_tolerance_cm: float = 0.5  # … and the height
+    girth_scale_cm: float = 0.5  # residual scales: 1 unit of the least-squares cost per this many cm
+    height_scale_cm: float = 0.2
+    length_scale_cm: float = 1.0  # inseam, arm (optional: fitted as well as the six phenotypes allow)
+    weight_scale_kg: float = 1.0
+    prior_weight: float = 0.02  # pull of each phenotype towards 0.5 (keeps unmeasured directions neutral)
+    local_prior_weight: float = 1.0  # pull of each local change (bust / waist / hips) towards 0: used where the phenotype falls short
+    step: float = 0.01  # finite-difference step in phenotype units
+    max_iterations: int = 60  # least-squares iterations per start
+    cache: bool = True  # keep fitted bodies under $SPLATWEAR_CACHE/bodies, keyed by the measurements
 
 
 @dataclass
@@ -551,6 +576,7 @@ class Config:
     capture_build: CaptureBuildConfig = field(default_factory=CaptureBuildConfig)
     report: CaptureReportConfig = field(default_factory=CaptureReportConfig)
     drape: DrapeConfig = field(default_factory=DrapeConfig)
+    body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from splatwear.body.anny_model import LOCAL_CHANGES
 from splatwear.body.capsules import Capsules, cached_fit_capsules, capsule_fit
 from splatwear.body.parts import MASK_PARTS, PART_NAMES, SKIN_EXCLUDED_LABELS, label_parts
 from splatwear.config import BodyConfig
@@ -66,7 +67,9 @@ class Body:
     """anny's default model (13,718 vertices, 27,420 triangles, 104 bones) in our world.
 
     Args:
-        config: phenotype (each in [0, 1]) and the always-visible parts; default BodyConfig().
+        config: phenotype (each in [0, 1]), local changes (each in [-1, 1]) and the always-visible
+            parts; default BodyConfig(). ``config.measurements`` (a measurements TOML) is fitted
+            (:func:`splatwear.body.fit.load_body_file`, cached) and replaces both.
         device: torch device for every tensor and for :meth:`pose`.
 
     Attributes (torch, on ``device``): rest_vertices (V,3), triangles (F,3) int64 (outward
@@ -79,6 +82,10 @@ class Body:
         from splatwear.body.anny_model import load_anny_model
 
         self.config = config if config is not None else BodyConfig()
+        if self.config.measurements:
+            from splatwear.body.fit import load_body_file
+
+            self.config = load_body_file(self.config.measurements, self.config)
         self.device = torch.device(device)
         phenotype = self._phenotype(self.config)
         always_names = tuple(self.config.always_visible)
@@ -87,6 +94,7 @@ class Body:
             raise SplatwearError(f"body.always_visible: unknown part(s) {unknown} (known: {', '.join(PART_NAMES)})")
 
         model = load_anny_model()
+        local = self._local_changes(self.config)
         self.bone_names: list[str] = list(model.bone_labels)
         self.bone_parents: list[int] = [int(p) for p in model.bone_parents]
         self.bone_parents[0] = -1
@@ -96,7 +104,8 @@ class Body:
             dtype = model.dtype
             kwargs = {name: torch.tensor([value], dtype=dtype) for name, value in phenotype.items()}
             identity = torch.eye(4, dtype=dtype).expand(1, self.num_bones, 4, 4)
-            anny_rest = model(pose_parameters=identity, phenotype_kwargs=kwargs)
+            local_kwargs = {LOCAL_CHANGES[name]: torch.tensor([value], dtype=dtype) for name, value in local.items()}
+            anny_rest = model(pose_parameters=identity, phenotype_kwargs=kwargs, local_changes_kwargs=local_kwargs)
         shaped_vertices = anny_rest["rest_vertices"][0].numpy()
         rest_bone_poses = anny_rest["rest_bone_poses"][0]
         identity_vertices = anny_rest["vertices"][0].numpy() @ ANNY_TO_WORLD.T
@@ -163,6 +172,16 @@ class Body:
             value = getattr(config, name)
             if not isinstance(value, (int, float)) or not (0.0 <= float(value) <= 1.0):
                 raise SplatwearError(f"body.{name} must be a number in [0, 1], got {value!r}")
+            values[name] = float(value)
+        return values
+
+    @staticmethod
+    def _local_changes(config: BodyConfig) -> dict[str, float]:
+        values = {}
+        for name in LOCAL_CHANGES:
+            value = getattr(config, name)
+            if not isinstance(value, (int, float)) or not (-1.0 <= float(value) <= 1.0):
+                raise SplatwearError(f"body.{name} must be a number in [-1, 1], got {value!r}")
             values[name] = float(value)
         return values
 
