@@ -260,7 +260,7 @@ def _body_option(parser, common) -> None:
 def _target_body(args, config):
     """The Body that ``--body`` (or ``[body]`` / ``--set body.…``) describes."""
     from splatwear.body import Body
-    from splatwear.body.fit import resolve_body_config
+    from splatwear.body import resolve_body_config
 
     return Body(resolve_body_config(config, getattr(args, "body", None)))
 

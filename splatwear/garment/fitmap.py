@@ -22,11 +22,10 @@ import numpy as np
 from splatwear.config import Config
 from splatwear.core import triangle_areas
 
-__all__ = ["RegionFit", "FitMap", "principal_strains", "section_girth", "body_levels", "fit_map", "too_small", "render_fit_map", "recommend_size", "REGIONS", "GIRTH_REGIONS"]
+__all__ = ["RegionFit", "FitMap", "principal_strains", "section_girth", "fit_map", "too_small", "render_fit_map", "recommend_size", "REGIONS", "GIRTH_REGIONS"]
 
 GIRTH_REGIONS = ("chest", "waist", "hips")
 REGIONS = GIRTH_REGIONS + ("shoulders", "sleeves")
-_LEVEL_RANGES = {"chest": (0.6, 0.8, np.argmax), "waist": (0.3, 0.6, np.argmin), "hips": (0.02, 0.3, np.argmax)}  # crotch → shoulder fractions
 _ARM_PARTS = ("upperarm_l", "upperarm_r", "forearm_l", "forearm_r", "hand_l", "hand_r")
 
 
@@ -50,34 +49,23 @@ def principal_strains(rest_vertices: np.ndarray, vertices: np.ndarray, triangles
 
 def section_girth(vertices: np.ndarray, triangles: np.ndarray, y: float, surface) -> float | None:
     """Girth (m) of a mesh round the body's torso at height ``y``: the convex (tape-measure)
-    perimeter of the section piece that goes round the torso axis, counting only the points
-    whose nearest skin is the torso's or the thighs' (not an arm lying against it); None when
-    no piece goes round it."""
+    perimeter of the mesh's section there, counting only the section points whose nearest skin
+    is the torso's or the thighs' (not an arm or a sleeve beside it; a tape bridges armholes);
+    None when those points do not go round the torso axis."""
     from scipy.spatial import ConvexHull
 
     from splatwear.body import PART_NAMES
     from splatwear.garment.importer import _slices, _surrounds, _torso_axis
 
-    centre = _torso_axis(surface, y)
-    pieces = [p for p in _slices(vertices, triangles, y) if _surrounds(p, centre)]
+    pieces = _slices(vertices, triangles, y)
     if not pieces:
         return None
-    p = max(pieces, key=len)
+    p = np.concatenate(pieces)
     part = surface.signed_distance(np.stack([p[:, 0], np.full(len(p), y), p[:, 1]], axis=1))[3]
-    keep = np.isin(part, [PART_NAMES.index(n) for n in ("torso", "thigh_l", "thigh_r")])
-    return float(ConvexHull(p[keep]).area) if keep.sum() >= 3 else None  # a 2-D hull's "area" is its perimeter
-
-
-def body_levels(surface) -> dict[str, float]:
-    """Heights (m) of the chest (the widest torso section between 60 and 80 % of the way from
-    the crotch to the shoulders), waist (the narrowest, 30–60 %) and hips (the widest, 2–30 %);
-    girths by :func:`section_girth` of the skin."""
-    out = {}
-    for name, (lo, hi, pick) in _LEVEL_RANGES.items():
-        heights = [surface.height(t) for t in np.linspace(lo, hi, 12)]
-        girths = [section_girth(surface.vertices, surface.outer_triangles, y, surface) or 0.0 for y in heights]
-        out[name] = float(heights[int(pick(girths))])
-    return out
+    p = p[np.isin(part, [PART_NAMES.index(n) for n in ("torso", "thigh_l", "thigh_r")])]
+    if len(p) < 3 or not _surrounds(p, _torso_axis(surface, y)):
+        return None
+    return float(ConvexHull(p).area)  # a 2-D hull's "area" is its perimeter
 
 
 @dataclass
@@ -160,7 +148,7 @@ def _verdict(region: str, stretch: float, ease_cm: float, kind: str, config: Con
 def fit_map(garment, draped_vertices, body, config: Config | None = None, rollbacks: int = 0, surface=None) -> FitMap:
     """The fit map of ``garment`` (its rest mesh is the reference) draped to ``draped_vertices``
     (V,3) m on ``body`` (a Body, at rest); see the module docstring and docs/fit.md."""
-    from splatwear.body import PART_NAMES
+    from splatwear.body import PART_NAMES, landmarks
     from splatwear.garment.procedural import BodySurface
 
     config = config or Config()
@@ -176,7 +164,8 @@ def fit_map(garment, draped_vertices, body, config: Config | None = None, rollba
     centroids = v[f].mean(axis=1)
     tri_gap, _, _, tri_part = surface.signed_distance(centroids)
     names = np.array(PART_NAMES)[tri_part]
-    levels = body_levels(surface)
+    marks = landmarks(body)  # the body's bust, waist and fullest hip levels (docs/body.md)
+    levels = {name: marks[name] for name in GIRTH_REGIONS}
     torso = np.isin(names, ("torso", "neck"))
     region = np.full(len(f), "", dtype=object)
     shoulder_y = surface.shoulder_y

@@ -61,7 +61,8 @@ def grade_garment(garment, sizes: list[str], body, config: Config | None = None,
     a Body; the module docstring gives the rule)."""
     from splatwear.garment.asset import Garment
     from splatwear.garment.binding import bind_gaussians
-    from splatwear.garment.fitmap import body_levels, section_girth
+    from splatwear.body import landmarks
+    from splatwear.garment.fitmap import section_girth
     from splatwear.garment.importer import _torso_axis
     from splatwear.garment.procedural import BodySurface
 
@@ -70,7 +71,7 @@ def grade_garment(garment, sizes: list[str], body, config: Config | None = None,
     surface = BodySurface(body)
     v = garment.vertices.detach().cpu().numpy().astype(np.float64)
     f = garment.triangles.detach().cpu().numpy()
-    chest_y = body_levels(surface)["chest"]
+    chest_y = landmarks(body)["chest"]
     girth = section_girth(v, f, chest_y, surface)
     if girth is None:
         raise SplatwearError(f"{garment.name}: the garment does not go round the chest: it cannot be graded by chest girth")

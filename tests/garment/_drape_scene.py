@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-# (weight, muscle) phenotypes: chest girths 83.4, 85.6, 88.8, 95.3 cm (measured, section_girth)
+# (weight, muscle) phenotypes of growing chest girth (the monotonicity test asserts it)
 BODIES = ((0.0, 0.5), (0.5, 0.5), (1.0, 0.5), (1.0, 1.0))
 
 

@@ -22,14 +22,15 @@ def test_size_steps():
 
 def test_graded_sizes_follow_the_rule():
     from splatwear.garment import validate_garment
-    from splatwear.garment.fitmap import body_levels, section_girth
+    from splatwear.body import landmarks
+    from splatwear.garment.fitmap import section_girth
     from splatwear.garment.grade import grade_garment
     from splatwear.garment.procedural import BodySurface
 
     config, g, b = scene.config(), scene.tee(0.012), scene.body(0)
     sizes = grade_garment(g, ["S", "M", "L"], b, config)
     surface = BodySurface(b)
-    chest_y = body_levels(surface)["chest"]
+    chest_y = landmarks(b)["chest"]
     girth = {s: section_girth(x.vertices.numpy().astype(np.float64), x.triangles.numpy(), chest_y, surface) * 100 for s, x in sizes.items()}
     assert girth["L"] - girth["M"] == pytest.approx(config.drape.grade_girth_step_cm, abs=0.5)
     assert girth["M"] - girth["S"] == pytest.approx(config.drape.grade_girth_step_cm, abs=0.5)
