@@ -271,6 +271,7 @@ def _fit(args, config) -> int:
     import numpy as np
     from PIL import Image
 
+    from splatwear.body import Body
     from splatwear.garment.drape import body_record, drape_garment, garment_body_config
     from splatwear.garment.fitmap import fit_map, recommend_size, render_fit_map, too_small
     from splatwear.garment.grade import SIZES

@@ -26,7 +26,7 @@ def tee(looseness: float = 0.003):
     return make_garment(body(0), "tee", looseness=looseness, n_gaussians=3000, target_vertices=500)
 
 
-def config(tmp_cache: bool = True):
+def config():
     """Settings with the drape cache off (tests measure fresh drapes unless they test the cache)."""
     from splatwear.config import Config
 

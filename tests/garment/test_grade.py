@@ -62,3 +62,29 @@ def test_graded_sizes_on_one_body_stretch_less_as_they_grow():
     intended = fit_map(sizes["M"], sizes["M"].vertices.numpy(), scene.body(0), config)
     best, _ = recommend_size(fits, intended)
     assert best == "L"  # the body is larger than the one the M was made for
+
+
+def test_grade_and_fit_commands_recommend_the_larger_size(tmp_path, monkeypatch, capsys):
+    import json
+
+    from splatwear.cli import main
+    from splatwear.garment import load_garment, save_garment
+
+    monkeypatch.setenv("SPLATWEAR_CACHE", str(tmp_path / "cache"))
+    tee = save_garment(scene.tee(), tmp_path / "tee.garment")
+    out = tmp_path / "sizes"
+    assert main(["garment", "grade", str(tee), "--sizes", "S,M,L", "--out", str(out)]) == 0
+    paths = [out / f"tee-{s}.garment" for s in ("S", "M", "L")]
+    assert all(p.is_dir() for p in paths) and load_garment(paths[2]).meta["grade"]["step"] == 1
+    assert main(["garment", "grade", str(tee), "--sizes", "S", "--out", str(out)]) == 2  # exists: needs --overwrite
+    assert "--overwrite" in capsys.readouterr().err
+    report = tmp_path / "fit.json"
+    weight, muscle = scene.BODIES[2]
+    args = ["garment", "fit", *map(str, paths), "--set", f"body.weight={weight}", "--set", f"body.muscle={muscle}", "--json", str(report)]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    result = json.loads(report.read_text())
+    assert result["recommended"]["size"] == "L" and "recommended: L" in printed
+    chest = [result["garments"][f"tee-{s}"]["regions"]["chest"]["stretch_mean"] for s in ("S", "M", "L")]
+    assert chest[0] > chest[1] > chest[2]
+    assert all(result["garments"][f"tee-{s}"]["rollbacks"] == 0 for s in ("S", "M", "L"))
