@@ -70,11 +70,14 @@ class BodyFitConfig:
     girth_scale_cm: float = 0.5  # residual scales: 1 unit of the least-squares cost per this many cm
     height_scale_cm: float = 0.2
     length_scale_cm: float = 1.0  # inseam, arm (optional: fitted as well as the six phenotypes allow)
-    weight_scale_kg: float = 1.0
+    weight_scale_kg: float = 3.0  # anny's mass is volume × 980 kg/m³: the softest of the requests
     prior_weight: float = 0.02  # pull of each phenotype towards 0.5 (keeps unmeasured directions neutral)
     local_prior_weight: float = 1.0  # pull of each local change (bust / waist / hips) towards 0: used where the phenotype falls short
     step: float = 0.01  # finite-difference step in phenotype units
-    max_iterations: int = 60  # least-squares iterations per start
+    max_iterations: int = 60  # least-squares residual evaluations (trust-region steps)
+    start_iterations: int = 6  # … from each of the female and male starts when the gender is not given
+    stop_fraction: float = 0.1  # stop once every requested height / girth is within this × its tolerance
+    ftol: float = 1e-6  # relative cost / step change at which the least squares stops otherwise
     cache: bool = True  # keep fitted bodies under $SPLATWEAR_CACHE/bodies, keyed by the measurements
 
 
@@ -576,6 +579,7 @@ class Config:
     capture_build: CaptureBuildConfig = field(default_factory=CaptureBuildConfig)
     report: CaptureReportConfig = field(default_factory=CaptureReportConfig)
     drape: DrapeConfig = field(default_factory=DrapeConfig)
+    body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
     body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
 
     def to_dict(self) -> dict[str, Any]:

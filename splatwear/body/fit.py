@@ -6,8 +6,8 @@ bounded least squares (scipy's trust-region reflective method) on the residuals
 ``(measured − requested) / scale`` of every requested measurement, with a weak pull of each
 value towards 0.5. The measurements are :mod:`splatwear.body.measure`'s tape definitions on the
 rest pose, evaluated on anny's forward pass for a batch of phenotypes (the Jacobian is a
-forward difference of ``BodyFitConfig.step``). An unknown gender is fitted from both a female
-and a male start and the lower cost wins. The fitted body is then built as a
+forward difference of ``BodyFitConfig.step``). An unknown gender is fitted a few iterations from
+a female and from a male start, and the lower cost goes on. The fitted body is then built as a
 :class:`~splatwear.body.Body` and measured again, independently of the optimiser.
 
 A measurements file is TOML::
@@ -58,17 +58,18 @@ OPTIONAL = ("inseam_cm", "arm_cm", "weight_kg")
 GENDERS = {"female": 0.0, "woman": 0.0, "f": 0.0, "male": 1.0, "man": 1.0, "m": 1.0}
 FIT_VERSION = 1  # bump when the measurement definitions or the fit change (cache key)
 
-# What anny's adult phenotype box reaches (min, max per measurement, from its 2⁶ corners with
-# age in [0.5, 1]: tests/body/test_body_fit.py::test_reach_covers_anny_corners checks it).
-# A request outside is refused; inside, a combination may still be unreachable (reported).
+# What anny's adult bodies reach: per measurement the min and max over the 2⁶ corners of the
+# phenotype box (age in BodyFitConfig.age_range, local changes 0), rounded inwards
+# (tests/body/test_body_fit.py::test_reach_lies_inside_anny_corners checks it). A request
+# outside is refused; inside, a combination may still be out of reach (the fit reports misses).
 REACH: dict[str, tuple[float, float]] = {
-    "height_cm": (118.0, 211.0),
-    "chest_cm": (57.0, 127.0),
-    "waist_cm": (50.0, 124.0),
-    "hips_cm": (68.0, 135.0),
-    "inseam_cm": (47.0, 107.0),
-    "arm_cm": (39.0, 71.0),
-    "weight_kg": (24.0, 135.0),
+    "height_cm": (105.0, 244.0),
+    "chest_cm": (57.0, 156.0),
+    "waist_cm": (39.0, 157.0),
+    "hips_cm": (50.0, 163.0),
+    "inseam_cm": (36.0, 129.0),
+    "arm_cm": (35.0, 80.0),
+    "weight_kg": (12.0, 239.0),
 }
 
 
@@ -225,6 +226,14 @@ class _Shaper:
 _SHAPER: _Shaper | None = None
 
 
+class _Converged(Exception):
+    """Raised inside the optimiser when every request is inside its stop band."""
+
+    def __init__(self, z: np.ndarray, cost: float):
+        super().__init__("converged")
+        self.z, self.cost = z.copy(), cost
+
+
 def _shaper() -> _Shaper:
     global _SHAPER
     if _SHAPER is None:
@@ -290,11 +299,17 @@ def fit_body(
         measured = np.array([[row[n] for n in names] for row in rows])
         return np.concatenate([(measured - target) / scale, prior * (zs - neutral)], axis=1)
 
-    def run(g0: float):
+    # Stop as soon as every request is well inside its tolerance (the optimiser would go on
+    # polishing the weak prior terms); with optional requests (inseam, arm, weight) that may
+    # not all be reachable, run to convergence instead.
+    limits = np.array([settings.height_tolerance_cm if n == "height_cm" else settings.girth_tolerance_cm for n in names])
+    early = all(n in REQUIRED for n in names)
+
+    def run(z0: np.ndarray, g: float, budget: int) -> tuple[np.ndarray, float]:
         cache = {}
 
         def evaluate(zs: np.ndarray) -> np.ndarray:
-            rows = shaper.measure(np.stack([full(z, g0 if gender is None else gender) for z in zs]))
+            rows = shaper.measure(np.stack([full(z, g) for z in zs]))
             if progress is not None:
                 progress(len(zs))
             return residuals_of(rows, zs)
@@ -305,29 +320,38 @@ def fit_body(
                 cache[key] = evaluate(z[None])[0]
             return cache[key]
 
-        def jac(z):
+        def jac(z):  # called once per accepted iterate: the place to stop early
+            r0 = fun(z)
+            if early and np.all(np.abs(r0[: len(names)] * scale) <= settings.stop_fraction * limits):
+                raise _Converged(z, 0.5 * float(r0 @ r0))
             steps = np.where(z + settings.step <= high, settings.step, -settings.step)
-            zs = z[None] + np.diag(steps)
-            r = evaluate(zs)
-            return ((r - fun(z)[None]) / steps[:, None]).T
+            r = evaluate(z[None] + np.diag(steps))
+            return ((r - r0[None]) / steps[:, None]).T
 
-        z0 = np.clip(neutral.copy(), low, high)
-        if gender is None:
-            z0[free.index(0)] = g0
-        result = least_squares(fun, z0, jac=jac, bounds=(low, high), max_nfev=settings.max_iterations, x_scale=1.0)
-        return result
+        try:
+            result = least_squares(fun, z0, jac=jac, bounds=(low, high), max_nfev=budget, x_scale=1.0,
+                                   ftol=settings.ftol, xtol=settings.ftol)
+        except _Converged as done:
+            return done.z, done.cost
+        return result.x, float(result.cost)
 
+    z0 = np.clip(neutral.copy(), low, high)
     if gender is None:
-        # the gender is free: start from a female and a male body, keep the better
-        results = [run(0.15), run(0.85)]
-        best = min(results, key=lambda r: r.cost)
-        x = full(best.x, 0.0)
+        # the gender is free: a few iterations from a female and from a male start, then the better on
+        starts = []
+        for g0 in (0.15, 0.85):
+            z = z0.copy()
+            z[free.index(0)] = g0
+            starts.append(run(z, 0.0, settings.start_iterations))
+        z, cost = min(starts, key=lambda item: item[1])
+        z, cost = run(z, 0.0, settings.max_iterations)
+        x = full(z, 0.0)
     else:
-        best = run(gender)
-        x = full(best.x, gender)
+        z, cost = run(z0, gender, settings.max_iterations)
+        x = full(z, gender)
     config = dataclasses.replace(base, measurements="", **{name: float(v) for name, v in zip(SHAPE, x)})
     fitted = measure_body(Body(config))
-    return BodyFit(config, requested, fitted, time.perf_counter() - start_time, float(best.cost), gender)
+    return BodyFit(config, requested, fitted, time.perf_counter() - start_time, cost, gender)
 
 
 # -- files, the cache and the CLI's --body ----------------------------------------------------
