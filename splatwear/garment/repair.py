@@ -7,8 +7,9 @@ import can place, in this order:
 
 1. **weld** vertices nearer than ``importer.weld_distance`` (m; at least 1e-7 of the extent):
    UV seams, per-face exports and near-duplicates become one surface;
-2. **decimate** a mesh of more than ``importer.working_triangles`` by vertex clustering (a grid
-   sized from the area; positions, colours averaged per cell, corner UVs kept);
+2. **decimate** a mesh of more than ``importer.working_triangles`` by surface clustering (connected
+   patches about a spacing apart, grown along the surface; positions, colours averaged per patch,
+   corner UVs kept);
 3. **drop** zero-area (collinear, repeated-vertex) and duplicate triangles; **split** boundary
    edges at the T-junction vertices lying on them (a crack along a seam);
 4. **split** non-manifold edges (3+ triangles: the two that continue each other most smoothly
@@ -116,26 +117,54 @@ def weld(v: np.ndarray, f: np.ndarray, colours: np.ndarray | None, tolerance: fl
 
 
 # --------------------------------------------------------------------------- decimate
-def cluster_decimate(v: np.ndarray, f: np.ndarray, corner_uv: np.ndarray | None, colours: np.ndarray | None, target: int):
-    """Vertex-clustering decimation to about ``target`` triangles (at most 1.25 × it): vertices
-    in one cell of a cubic grid become one (mean position and colour, of the cell's boundary
-    vertices where it has some, so openings do not shrink); triangles whose corners
-    fall in three cells stay (their corner UVs with them), the rest are dropped. The cell is sized
-    from the area (a surface crosses ~1.5 area / h² cells, two triangles each) and resized until
-    the count lies within 0.6–1.25 × the target (at most eight tries). Returns (vertices, triangles, corner UVs, colours)."""
-    area = float(triangle_areas(v, f).sum())
-    cell = np.sqrt(3.0 * area / max(target, 1))
+def _surface_regions(v: np.ndarray, f: np.ndarray, edges: np.ndarray, spacing: float) -> np.ndarray:
+    """(V,) region of each vertex: seeds about ``spacing`` apart (one per piece of surface in each
+    cube of that side: the vertex nearest the cube's centre), each vertex joining the seed nearest
+    along the surface (Dijkstra over the mesh edges from all seeds at once), so a region is one
+    connected patch and two sheets close together (a sleeve's front and back) never share one."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components as components, dijkstra
+
     origin = v.min(axis=0)
-    for _ in range(8):
-        key = np.floor((v - origin) / cell).astype(np.int64)
-        _, label = np.unique(key, axis=0, return_inverse=True)
-        label = label.ravel()
+    key = np.floor((v - origin) / spacing).astype(np.int64)
+    _, cell = np.unique(key, axis=0, return_inverse=True)
+    cell = cell.ravel()
+    inside = edges[cell[edges[:, 0]] == cell[edges[:, 1]]]  # edges within one cube join its pieces
+    n = len(v)
+    _, piece = components(coo_matrix((np.ones(len(inside)), (inside[:, 0], inside[:, 1])), shape=(n, n)), directed=False)
+    off_centre = np.linalg.norm(v - (origin + (key + 0.5) * spacing), axis=1)
+    order = np.lexsort((off_centre, piece))
+    seeds = order[np.r_[True, piece[order][1:] != piece[order][:-1]]]  # per piece of a cube, the vertex nearest its centre
+    length = np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1)
+    length = np.maximum(length, 1e-9 * spacing)  # a zero weight would be no edge
+    graph = coo_matrix((length, (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
+    _, _, source = dijkstra(graph, directed=False, indices=seeds, min_only=True, return_predecessors=True)
+    rank = np.full(n, -1, dtype=np.int64)
+    rank[seeds] = np.arange(len(seeds))
+    return rank[source]
+
+
+def cluster_decimate(v: np.ndarray, f: np.ndarray, corner_uv: np.ndarray | None, colours: np.ndarray | None, target: int):
+    """Decimation by surface clustering to about ``target`` triangles (at most 1.25 × it), the
+    dual of a Voronoi partition on the surface (as ACVD): vertices are grouped in connected
+    patches about a spacing apart (:func:`_surface_regions`), each patch becomes one vertex (mean
+    position and colour, of its boundary vertices where it has some, so openings do not shrink),
+    and each triangle whose corners lie in three patches becomes one triangle (its winding and
+    corner UVs kept; one per triple of patches). Patches that follow the surface leave no cracks
+    where a cubic grid's cells cut across it. The spacing is sized from the area (~1.5 area / h²
+    seeds, two triangles each) and resized until the count lies within 0.6–1.25 × the target (at
+    most six tries). Returns (vertices, triangles, corner UVs, colours)."""
+    edges, _, _ = unique_edges(f)
+    area = float(triangle_areas(v, f).sum())
+    spacing = np.sqrt(3.0 * area / max(target, 1))
+    for _ in range(6):
+        label = _surface_regions(v, f, edges, spacing)
         g = label[f]
         keep = (g[:, 0] != g[:, 1]) & (g[:, 1] != g[:, 2]) & (g[:, 2] != g[:, 0])
         count = len(np.unique(np.sort(g[keep], axis=1), axis=0))
         if 0.6 * target <= count <= 1.25 * target:
             break
-        cell *= np.sqrt(count / target)  # a noisy scan's area overstates its size: the first cell can be too large
+        spacing *= np.sqrt(count / target)  # a noisy scan's area overstates its size: the first spacing can be too large
     n = label.max() + 1
     on_boundary = np.zeros(len(v), dtype=bool)
     on_boundary[boundary_edges(f).ravel()] = True

@@ -135,6 +135,22 @@ def test_cluster_decimate_keeps_corner_uvs_with_their_triangles():
     assert set(map(tuple, duv.reshape(-1, 2))) <= set(map(tuple, uv.reshape(-1, 2)))
 
 
+def test_decimation_keeps_two_sheets_apart_and_leaves_no_crack():
+    """A tube flattened to 3 mm between its front and back, decimated with patches ~2 cm apart:
+    patches grown along the surface never join the two sheets (a cubic grid of that size merges
+    them), and the result has no crack: one piece, the tube's two openings only, every edge of at
+    most two triangles, the area within 5 % (the two sharp folds are cut across)."""
+    v, f = tube(around=240, along=51)
+    v[:, 2] *= 0.01
+    dv, df, _, _ = cluster_decimate(v, f, None, None, 1_500)
+    _, _, count = unique_edges(df)
+    loops = boundary_loops(df)
+    perimeters = sorted(float(np.linalg.norm(dv[l] - dv[np.roll(l, -1)], axis=1).sum()) for l in loops)
+    assert 900 <= len(df) <= 1_875 and (count <= 2).all() and len(np.unique(connected_components(len(dv), df))) == 1
+    assert len(loops) == 2 and perimeters[0] > 0.55  # the openings (0.60 m round), nothing else open
+    assert np.isclose(triangle_areas(dv, df).sum(), triangle_areas(v, f).sum(), rtol=0.05)
+
+
 def test_nothing_usable_is_refused_with_the_reason(tmp_path):
     v = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.5, 0.0]])
     with pytest.raises(InputError, match="no usable triangles: all 2 are degenerate"):
