@@ -79,3 +79,21 @@ def test_solver_capsule_radii_can_change_between_steps():
     assert inside_at_once > 0.2 and inside_after < inside_at_once / 3  # the cloth moved out of the grown capsules
     with pytest.raises(SplatwearError, match="capsule radii"):
         solver.set_capsule_radii(bigger[0][:-1], bigger[1])
+
+
+@pytest.mark.slow  # the shared tiny scene and a session: ~80 s alone
+def test_a_session_drapes_a_garment_path_made_on_another_body(tiny_scene, tiny_garment_paths, tmp_path, monkeypatch):
+    from splatwear.garment import save_garment
+    from splatwear.garment.drape import body_record
+    from splatwear.tryon import Session
+
+    monkeypatch.setenv("SPLATWEAR_CACHE", str(tmp_path / "cache"))
+    body, _, body_gs = tiny_scene
+    other = save_garment(scene.tee(), tmp_path / "slim_tee.garment")  # made on the slim body(0)
+    session = Session(body, [tiny_garment_paths[0], str(other)], None, scene.config(), "cpu", body_gaussians=body_gs)
+    own, draped = session.garments
+    assert "draped_from" not in own.meta  # made on this body: worn as it is
+    assert draped.meta["draped_from"] == body_record(scene.body(0).config) and draped.meta["body"] == body_record(body.config)
+    assert not np.allclose(draped.vertices.numpy(), scene.tee().vertices.numpy())
+    frame = session.step()
+    assert np.isfinite(frame.image).all()
