@@ -43,7 +43,7 @@ __all__ = [
 class BodyConfig:
     """The avatar: anny phenotype (each in [0, 1], anny's own scale) and visibility."""
 
-    gender: float = 0.5  # 0 female … 1 male
+    gender: float = 0.5  # anny: 0 male … 1 female (its variations are ordered male, female)
     age: float = 0.5  # anny's age axis (0.5 ≈ 25 years)
     muscle: float = 0.5
     weight: float = 0.5
@@ -579,6 +579,7 @@ class Config:
     capture_build: CaptureBuildConfig = field(default_factory=CaptureBuildConfig)
     report: CaptureReportConfig = field(default_factory=CaptureReportConfig)
     drape: DrapeConfig = field(default_factory=DrapeConfig)
+    body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
     body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
     body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
 

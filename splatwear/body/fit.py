@@ -20,7 +20,7 @@ A measurements file is TOML::
     inseam_cm = 81      # optional: crotch to floor
     arm_cm = 60         # optional: shoulder point to wrist, over the elbow
     weight_kg = 75      # optional
-    gender = "male"     # optional: "female", "male" or anny's 0 … 1
+    gender = "male"     # optional: "female", "male" or anny's 0 (male) … 1 (female)
 """
 
 from __future__ import annotations
@@ -55,8 +55,8 @@ LOCAL = ("bust_change", "waist_change", "hips_change")  # anny local changes, [-
 SHAPE = PHENOTYPE + LOCAL  # the fitted BodyConfig fields, in this order
 REQUIRED = ("height_cm", "chest_cm", "waist_cm", "hips_cm")
 OPTIONAL = ("inseam_cm", "arm_cm", "weight_kg")
-GENDERS = {"female": 0.0, "woman": 0.0, "f": 0.0, "male": 1.0, "man": 1.0, "m": 1.0}
-FIT_VERSION = 1  # bump when the measurement definitions or the fit change (cache key)
+GENDERS = {"male": 0.0, "man": 0.0, "m": 0.0, "female": 1.0, "woman": 1.0, "f": 1.0}  # anny: 0 male … 1 female
+FIT_VERSION = 2  # bump when the measurement definitions or the fit change (cache key)
 
 # What anny's adult bodies reach: per measurement the min and max over the 2⁶ corners of the
 # phenotype box (age in BodyFitConfig.age_range, local changes 0), rounded inwards
@@ -155,7 +155,7 @@ def check_measurements(values: dict, source: str = "measurements") -> tuple[dict
         if isinstance(gender, str) and gender.strip().lower() in GENDERS:
             gender = GENDERS[gender.strip().lower()]
         elif isinstance(gender, bool) or not isinstance(gender, (int, float)) or not 0.0 <= gender <= 1.0:
-            raise SplatwearError(f"{source}: gender must be 'female', 'male' or a number in [0, 1] (anny: 0 female … 1 male), got {gender!r}")
+            raise SplatwearError(f"{source}: gender must be 'female', 'male' or a number in [0, 1] (anny: 0 male … 1 female), got {gender!r}")
         gender = float(gender)
     return out, gender
 

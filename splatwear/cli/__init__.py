@@ -30,6 +30,7 @@ COMMAND_MODULES = (
     "splatwear.cli.view",  # view
     "splatwear.cli.capture",  # capture synth|prepare, fit
     "splatwear.cli.webcam",  # webcam
+    "splatwear.cli.body",  # body fit
 )
 
 
