@@ -32,6 +32,7 @@ __all__ = [
     "FromVideoConfig",
     "PrepareConfig",
     "CaptureBuildConfig",
+    "BatchConfig",
     "DrapeConfig",
     "BodyFitConfig",
     "Config",
@@ -485,6 +486,19 @@ class CaptureReportConfig:
     picture_frames: int = 6  # frames shown with their masks in report.png
 
 
+
+@dataclass
+class BatchConfig:
+    """``splatwear capture batch``: a manifest of garments captured as Ray tasks (docs/batch.md)."""
+
+    workers: int = 0  # CPUs of the local Ray started when no --address is given (0: this machine's cores)
+    stage_cpus: int = 1  # CPUs each stage task asks Ray for (its torch threads)
+    fit_gpus: int = 1  # GPUs fit #1 and fit #2 ask for when the cluster has any (0: never)
+    max_retries: int = 3  # a stage whose worker died (killed, node lost) is run again this often
+    thumbnail_size: int = 160  # px: the square thumbnail of each garment in the wardrobe
+    contact_columns: int = 6  # thumbnails per row of the wardrobe's contact sheet
+    poll_seconds: float = 0.5  # how often the batch looks at its running tasks (progress, Ctrl-C)
+
 MANNEQUIN_HEIGHT_M = (0.05, 5.0)  # the range `capture build --height` (the mannequin's height span, m) may take
 
 
@@ -578,6 +592,7 @@ class Config:
     prepare: PrepareConfig = field(default_factory=PrepareConfig)
     capture_build: CaptureBuildConfig = field(default_factory=CaptureBuildConfig)
     report: CaptureReportConfig = field(default_factory=CaptureReportConfig)
+    batch: BatchConfig = field(default_factory=BatchConfig)
     drape: DrapeConfig = field(default_factory=DrapeConfig)
     body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
     body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)

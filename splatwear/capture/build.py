@@ -195,15 +195,19 @@ def _train(trainer, iterations: int, desc: str, show: bool) -> None:
 def build_garment(data: str | Path, kind: str, out: str | Path, config: Config | None = None, work: str | Path | None = None,
                   name: str | None = None, height: float | None = None, transform=None, overwrite: bool = False,
                   compare_unconditional: bool = False, device: str = "cpu", show_progress: bool | None = None,
-                  inputs=None) -> dict:  # fmt: skip
+                  inputs=None, until: str | None = None) -> dict:  # fmt: skip
     """Build ``out`` (``NAME.garment``) from the capture ``data`` (see the module docstring)
     and return its ``capture.json`` content. ``height`` (m) or ``transform`` (4×4) replace the
     automatic placement; ``compare_unconditional`` also trains fit #2 without conditional
     rendering (same seeds and budget) for the comparison it reports. Every option, ``out``
     (refused when it exists unless ``overwrite``) and the work folder are checked before any
     work; ``inputs``: the paths the outputs must keep clear of (default: ``data``; ``capture run``
-    names its video, its dataset being the work folder's own)."""
+    names its video, its dataset being the work folder's own). ``until`` (one of :data:`STAGES`
+    but the last): stop after that stage and return the report so far (``capture batch`` runs
+    each stage as its own task so)."""
     config = config or Config()
+    if until is not None and until not in STAGES[:-1]:
+        raise SplatwearError(f"until must be one of {', '.join(STAGES[:-1])}, got {until!r}")
     if not isinstance(data, PosedImages) and not Path(data).exists():
         raise InputError(data, "dataset path does not exist")
     sources = list(inputs) if inputs is not None else [] if isinstance(data, PosedImages) else [data]
@@ -215,13 +219,13 @@ def build_garment(data: str | Path, kind: str, out: str | Path, config: Config |
             check_masks(dataset.views, config.capture, dataset.source or data)
             keys = stage_keys(dataset.digest(), kind, height, transform, compare_unconditional, config)
             return _run_stages(dataset, data, kind, out, work, name, height, transform, overwrite, compare_unconditional, device,
-                               config, keys, stages)  # fmt: skip
+                               config, keys, stages, until)  # fmt: skip
     finally:
         stages.close()
 
 
 def _run_stages(dataset, data, kind, out, work, name, height, transform, overwrite, compare_unconditional, device, config, keys,
-                stages) -> dict:  # fmt: skip
+                stages, until=None) -> dict:  # fmt: skip
     from splatwear.body import Body
     from splatwear.garment.procedural import BodySurface
 
@@ -229,10 +233,18 @@ def _run_stages(dataset, data, kind, out, work, name, height, transform, overwri
     surface = BodySurface(body)
     report = {"kind": kind, "dataset": str(dataset.source or data), "work": str(work), "keys": keys, "stages": {}}
     report["stages"]["fit1"] = _stage_fit1(dataset, work, config, device, stages, keys["fit1"])
+    if until == "fit1":
+        return report
     sim, report["stages"]["world"] = _stage_world(dataset, work, kind, config, surface, height, transform, stages, keys["world"])
+    if until == "world":
+        return report
     mesh, report["stages"]["template"] = _stage_template(work, kind, config, surface, sim, stages, keys["template"])
+    if until == "template":
+        return report
     gaussians, report["stages"]["fit2"] = _stage_fit2(dataset, work, config, surface, sim, mesh, compare_unconditional, device, stages,
                                                       keys["fit2"])  # fmt: skip
+    if until == "fit2":
+        return report
     report.update(_stage_garment(out, name or out.name.removesuffix(".garment"), kind, config, surface, body, mesh, gaussians,
                                  report, overwrite, stages, dataset))  # fmt: skip
     for line in report.get("warnings", []):

@@ -31,13 +31,15 @@ def is_dataset(path: str | Path) -> bool:
 
 
 def run_capture(source: str | Path, kind: str, out: str | Path, config: Config | None = None, work: str | Path | None = None,
-                prepare_options: dict | None = None, **build_options) -> dict:  # fmt: skip
+                prepare_options: dict | None = None, until: str | None = None, **build_options) -> dict:  # fmt: skip
     """Prepare ``source`` unless it is a dataset (with ``prepare_options``: the mask and frame
     options of :func:`~splatwear.capture.prepare.prepare_capture`; none: automatic masks), then
     :func:`build_garment` into ``out``; returns the build's report (``capture.json``) with the
     dataset folder used. Everything the build checks up front is checked before the prepare step
     too; the prepared dataset is reused only while its key
-    (:func:`~splatwear.capture.prepare.prepare_key`) matches."""
+    (:func:`~splatwear.capture.prepare.prepare_key`) matches. ``until``: "prepare" stops after
+    the prepare step (returning only ``dataset_folder`` and ``skipped``: whether it had nothing
+    to do), a build stage is passed on to :func:`build_garment`."""
     config = config or Config()
     source = Path(source)
     if not source.exists():
@@ -49,7 +51,9 @@ def run_capture(source: str | Path, kind: str, out: str | Path, config: Config |
         if options:
             raise SplatwearError(f"{source} is already a prepared dataset: the prepare options ({', '.join(sorted(options))}) "
                                  "apply to a video or a photo folder")  # fmt: skip
-        return {**build_garment(source, kind, out, config, work=work, **build_options), "dataset_folder": str(source)}
+        if until == "prepare":
+            return {"dataset_folder": str(source), "skipped": True}
+        return {**build_garment(source, kind, out, config, work=work, until=until, **build_options), "dataset_folder": str(source)}
     try:
         from splatwear.capture.prepare import prepare_capture, prepare_key  # imported only for videos
     except ModuleNotFoundError as exc:
@@ -59,10 +63,13 @@ def run_capture(source: str | Path, kind: str, out: str | Path, config: Config |
     dataset = work / "dataset"
     with work_in(work):
         key = prepare_key(source, config.prepare, **{k: v for k, v in options.items() if k != "sam2_config"})
-        if (read_marker(dataset) or {}).get("key") == key:
+        reused = (read_marker(dataset) or {}).get("key") == key
+        if reused:
             stage_line(f"capture run: prepare skipped: {dataset} was prepared from the same video and settings")
         else:
             prepare_capture(source, dataset, config.prepare, overwrite=True, capture=config.capture, report_config=config.report,
                             show_progress=build_options.get("show_progress"), **options)  # fmt: skip
-    report = build_garment(dataset, kind, out, config, work=work, inputs=[source], **build_options)
+    if until == "prepare":
+        return {"dataset_folder": str(dataset), "skipped": reused}
+    report = build_garment(dataset, kind, out, config, work=work, inputs=[source], until=until, **build_options)
     return {**report, "dataset_folder": str(dataset)}

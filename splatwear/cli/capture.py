@@ -1,6 +1,7 @@
 """CLI: ``splatwear capture synth`` (synthetic phone captures), ``capture prepare`` (video/photos →
 posed, masked frames), ``capture build`` (a capture → a ``.garment``), ``capture run`` (a video →
-a ``.garment``) and ``splatwear fit`` (train Gaussians on a posed-image dataset)."""
+a ``.garment``), ``capture batch`` (a manifest → a wardrobe, on Ray) and ``splatwear fit`` (train
+Gaussians on a posed-image dataset)."""
 
 from __future__ import annotations
 
@@ -50,6 +51,16 @@ def register(subparsers, common) -> None:
         if action == "run":
             _add_prepare_options(p)
         p.set_defaults(handler=handler)
+
+    p = inner.add_parser("batch", parents=[common], help="a manifest of garments → a wardrobe folder, each garment as Ray tasks "
+                         "(resumable; needs the batch extra)")  # fmt: skip
+    p.add_argument("manifest", nargs="?", help="CSV (header source,kind,name[,height,transform,settings]) or TOML ([[garment]] tables)")
+    p.add_argument("--out", default=None, metavar="WARDROBE_DIR", help="the wardrobe folder (new, empty, or one an earlier batch made: resumed)")
+    p.add_argument("--status", default=None, metavar="WARDROBE_DIR", help="print the state of the batch writing WARDROBE_DIR and exit")
+    p.add_argument("--address", default=None, help="join a running Ray cluster: auto or HOST:PORT (default: start a local Ray)")
+    p.add_argument("--workers", type=number(int, 1), default=None, help="CPUs of the local Ray (default batch.workers; 0 there: all cores)")
+    p.add_argument("--retry-failed", action="store_true", help="also run again the garments that failed before with the same source and settings")
+    p.set_defaults(handler=_batch)
 
     p = subparsers.add_parser("fit", parents=[common], help="fit 3D Gaussians to a posed-image dataset")
     p.add_argument("data", help="dataset: our folder, transforms.json (or its folder) or a COLMAP project")
@@ -165,6 +176,31 @@ def _run(args, config) -> int:
 
     _print_build(run_capture(args.source, args.kind, args.out, config, prepare_options=_prepare_options(args), **_build_options(args)))
     return 0
+
+
+def _batch(args, config) -> int:
+    from splatwear.errors import SplatwearError
+
+    if args.status is not None:
+        if args.manifest or args.out:
+            raise SplatwearError("--status WARDROBE_DIR takes no manifest and no --out")
+        from splatwear.capture.batch import batch_status
+
+        print("\n".join(batch_status(args.status)))
+        return 0
+    if not args.manifest or not args.out:
+        raise SplatwearError("capture batch needs a MANIFEST and --out WARDROBE_DIR (or --status WARDROBE_DIR)")
+    from splatwear.capture.batch import run_batch
+
+    summary = run_batch(args.manifest, args.out, config, address=args.address, workers=args.workers, retry_failed=args.retry_failed)
+    for r in summary["garments"]:
+        detail = f" ({r['reason']})" if r.get("reason") else ""
+        print(f"  {r['name']}: {r['status']}{detail}")
+    ray = summary["ray"]
+    where = "Ray not started: nothing to do" if ray is None else f"Ray {ray['address']}, {ray['cpus']:g} CPUs, {ray['gpus']:g} GPUs"
+    print(f"wrote {summary['wardrobe']}: {summary['done']} done, {summary['skipped']} skipped, {summary['failed']} failed "
+          f"in {summary['seconds']:.0f} s ({where})")  # fmt: skip
+    return 1 if summary["failed"] else 0
 
 
 def _fit(args, config) -> int:

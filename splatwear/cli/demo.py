@@ -34,7 +34,7 @@ def register(subparsers, common) -> None:
     parser.add_argument("--out", default="splatwear-demo", help="output folder (default: splatwear-demo)")
     parser.add_argument("--overwrite", action="store_true", help="replace the files of an earlier demo in --out")
     parser.add_argument("--scale", default=None, choices=["cpu", "paper"], help="Gaussian counts: cpu (default) or paper (slow to build on a CPU)")
-    parser.add_argument("--wardrobe", action="append", default=[], metavar="DIR", help="also let --garments name every *.garment directory in DIR by its stem (repeatable)")
+    parser.add_argument("--wardrobe", action="append", default=[], metavar="DIR", help="also let --garments name every *.garment directory in DIR by its stem, or the garments of its wardrobe.json (repeatable)")
     parser.set_defaults(handler=_demo)
 
 

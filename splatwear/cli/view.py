@@ -23,7 +23,7 @@ def register(subparsers, common) -> None:
     parser.add_argument("--port", type=number(int, 1, 65535), default=8080, help="port (default: 8080)")
     parser.add_argument("--garments", default=None, help="starting outfit, comma-separated, inner → outer (default: singlet,bad_books,fur_vest)")
     parser.add_argument("--motion", default=None, help="starting clip; join clips with '+' (default: walk+arm_raise)")
-    parser.add_argument("--wardrobe", action="append", default=[], metavar="DIR", help="also offer every *.garment directory in DIR (repeatable)")
+    parser.add_argument("--wardrobe", action="append", default=[], metavar="DIR", help="also offer every *.garment directory in DIR, or the garments of its wardrobe.json (repeatable)")
     parser.add_argument("--out", default="splatwear-view", help="folder for snapshots and recordings (default: splatwear-view)")
     parser.add_argument("--resolution", type=number(int, 16, 4096), default=None, metavar="PX", help="longer image side when the camera is still (default: 512)")
     parser.add_argument("--paused", action="store_true", help="start with the motion paused")
@@ -34,19 +34,23 @@ def register(subparsers, common) -> None:
 def wardrobe_items(scale: str, dirs=()) -> dict[str, str]:
     """Display name → item for :meth:`Session.set_garments`: the sample wardrobe's names, then
     every ``*.garment`` directory in ``dirs`` (named by its stem; a clash with an earlier name
-    gets the folder's name prefixed)."""
+    gets the folder's name prefixed) — in a wardrobe with an index (``wardrobe.json``, written
+    by ``capture batch``) the finished garments it lists, by their names."""
     from splatwear.garment import WARDROBE
+    from splatwear.garment.wardrobe_index import index_garments
 
     items = {w.name: w.name for w in WARDROBE}
     for folder in dirs:
         folder = Path(folder)
         if not folder.is_dir():
             raise SplatwearError(f"--wardrobe {folder}: not a folder")
-        found = sorted(p for p in folder.glob("*.garment") if p.is_dir())
+        indexed = index_garments(folder)
+        found = indexed if indexed is not None else {p.stem: p for p in sorted(folder.glob("*.garment")) if p.is_dir()}
         if not found:
-            raise SplatwearError(f"--wardrobe {folder}: no *.garment directories in it")
-        for path in found:
-            name = path.stem if path.stem not in items else f"{folder.name}/{path.stem}"
+            what = "no finished garments in its wardrobe.json" if indexed is not None else "no *.garment directories in it"
+            raise SplatwearError(f"--wardrobe {folder}: {what}")
+        for stem, path in found.items():
+            name = stem if stem not in items else f"{folder.name}/{stem}"
             items[name] = str(path)
     return items
 

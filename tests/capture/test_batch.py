@@ -1,0 +1,226 @@
+"""``capture batch`` on a local Ray with 2 worker CPUs: three test-sized synthetic captures and
+one broken video → three garments done, one failed with its reason, a wardrobe index of three;
+a worker killed mid-stage (by its pid) is retried; a second run does no work. The manifest's
+checks and the missing-Ray message need no Ray."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import threading
+import time
+
+import pytest
+
+from splatwear.config import Config, SynthCaptureConfig
+
+NAMES = ("alpha", "bravo", "charlie")
+
+
+def _tiny_config() -> Config:
+    """Test-sized stages (as tests/capture/test_build_pipeline.py), fit #1 long enough to be
+    caught running."""
+    config = Config()
+    b = config.capture_build
+    b.fit1_iterations, b.template_iterations, b.fit2_iterations = 60, 15, 20
+    b.template_vertices, b.template_samples, b.fit2_spacing = 1000, 1000, 0.02
+    b.turntable_size, b.template_min_opacity = 64, 0.0
+    b.world_iterations, b.world_yaw_starts, b.world_scale_steps, b.world_scale_refinements = 10, 4, 5, 1
+    config.fit.eval_every = 1000
+    config.batch.workers, config.batch.thumbnail_size, config.batch.poll_seconds = 2, 48, 0.1
+    return config
+
+
+def _manifest(root, rows) -> str:
+    path = root / "catalogue.csv"
+    path.write_text("source,kind,name,height,settings\n" + "".join(",".join(r) + "\n" for r in rows))
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def catalogue(tmp_path_factory):
+    """A folder with three copies of one tiny synthetic capture (the second with its own seed in
+    its settings), a broken video and the manifest naming all four."""
+    from splatwear.capture.synth import synth_capture
+
+    root = tmp_path_factory.mktemp("catalogue")
+    synth = SynthCaptureConfig(long_side=48, views_per_ring=4, rings=(-0.1, 0.2), supersample=1, points=400, seed=1)
+    synth_capture("singlet", root / "alpha", synth, show_progress=False)
+    for name in NAMES[1:]:
+        shutil.copytree(root / "alpha", root / name)
+    (root / "broken.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42" + os.urandom(2000))
+    rows = [("alpha", "singlet", "alpha", "", ""), ("bravo", "singlet", "bravo", "", "capture_build.seed=1"),
+            ("broken.mp4", "tee", "broken", "", ""), ("charlie", "singlet", "charlie", "", "")]  # fmt: skip
+    return root, _manifest(root, rows)
+
+
+@pytest.fixture(scope="module")
+def first_run(catalogue):
+    """The batch in a thread while this one kills the worker running a fit #1 (by the pid in
+    its live state file) once: (summary, the killed garment's name, the wardrobe)."""
+    pytest.importorskip("ray")
+    from splatwear.capture.batch import run_batch
+
+    root, manifest = catalogue
+    out = root / "wardrobe"
+    box = {}
+
+    def work():
+        try:
+            box["summary"] = run_batch(manifest, out, _tiny_config(), show_progress=False)
+        except BaseException as exc:  # noqa: BLE001 - handed to the test
+            box["error"] = exc
+
+    thread = threading.Thread(target=work)
+    thread.start()
+    killed = None
+    deadline = time.time() + 150
+    while thread.is_alive() and killed is None and time.time() < deadline:
+        for name in NAMES:
+            try:
+                live = json.loads((out / ".batch" / f"{name}.json").read_text())
+            except (OSError, ValueError):
+                continue
+            if live["stage"] == "fit1" and live["state"] == "running" and time.time() - live["started"] > 0.5:
+                os.kill(live["pid"], signal.SIGKILL)
+                killed = name
+                break
+        time.sleep(0.05)
+    thread.join(timeout=300)
+    assert not thread.is_alive(), "the batch did not end"
+    if "error" in box:
+        raise box["error"]
+    return box["summary"], killed, out
+
+
+@pytest.mark.slow
+def test_batch_captures_three_and_fails_the_broken_one_alone(first_run):
+    from splatwear.garment import load_garment
+    from splatwear.garment.wardrobe_index import index_garments, read_index
+
+    summary, killed, out = first_run
+    by_name = {r["name"]: r for r in summary["garments"]}
+    assert (summary["done"], summary["failed"], summary["skipped"]) == (3, 1, 0)
+    broken = by_name["broken"]
+    assert broken["status"] == "failed" and broken["failed_stage"] == "prepare"
+    assert broken["reason"] and "\n" not in broken["reason"] and "broken.mp4" in broken["reason"]
+    listed = index_garments(out)
+    assert list(listed) == list(NAMES)
+    for name in NAMES:
+        record = by_name[name]
+        assert set(record["stages"]) == {"prepare", "fit1", "world", "template", "fit2", "garment"}
+        assert record["stages"]["fit1"]["work_seconds"] > 0 and record["stages"]["prepare"]["skipped"]
+        q = record["quality"]
+        assert q["psnr_heldout"] > 10.0 and q["vertices"] == len(load_garment(listed[name]).vertices)
+        assert 0 < q["chamfer_mm"] < 200 and q["min_angle_deg"] > 0
+        assert (out / record["thumbnail"]).is_file()
+    assert read_index(out)["state"] == "finished"
+    assert (out / "contact_sheet.png").is_file()
+    # the per-garment seed reached the stages: bravo's fit differs from alpha's identical data
+    assert by_name["bravo"]["quality"]["gaussians"] != by_name["alpha"]["quality"]["gaussians"] or \
+        by_name["bravo"]["quality"]["psnr_heldout"] != by_name["alpha"]["quality"]["psnr_heldout"]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_a_killed_worker_is_retried_and_its_garment_finishes(first_run):
+    summary, killed, _ = first_run
+    assert killed is not None, "no fit #1 was caught running"
+    record = next(r for r in summary["garments"] if r["name"] == killed)
+    assert record["status"] == "done" and record["stages"]["fit1"]["attempt"] == 2
+
+
+@pytest.mark.slow
+def test_a_second_run_does_no_work(first_run, catalogue, capsys):
+    from splatwear.cli import main
+
+    _, _, out = first_run
+    _, manifest = catalogue
+    before = {n: (out / f"{n}.garment" / "gaussians.ply").stat().st_mtime_ns for n in NAMES}
+    config = out.parent / "tiny.json"
+    config.write_text(json.dumps({"capture_build": {"fit1_iterations": 60, "template_iterations": 15, "fit2_iterations": 20,
+                                                    "template_vertices": 1000, "template_samples": 1000, "fit2_spacing": 0.02,
+                                                    "turntable_size": 64, "template_min_opacity": 0.0, "world_iterations": 10,
+                                                    "world_yaw_starts": 4, "world_scale_steps": 5, "world_scale_refinements": 1},
+                                  "fit": {"eval_every": 1000}, "batch": {"workers": 2, "thumbnail_size": 48}}))  # fmt: skip
+    t0 = time.perf_counter()
+    code = main(["capture", "batch", manifest, "--out", str(out), "--config", str(config)])
+    seconds = time.perf_counter() - t0
+    text = capsys.readouterr().out
+    assert code == 1  # the broken video still fails (alone)
+    assert "3 skipped" in text and "0 done" in text and "Ray not started" in text
+    assert seconds < 15
+    assert {n: (out / f"{n}.garment" / "gaussians.ply").stat().st_mtime_ns for n in NAMES} == before
+    assert main(["capture", "batch", "--status", str(out)]) == 0
+    status = capsys.readouterr().out.splitlines()
+    assert "batch finished" in status[0] and "3 skipped" in status[0] and "1 failed" in status[0]
+    assert any("broken" in line and "failed" in line for line in status)
+
+
+@pytest.mark.slow
+def test_view_and_demo_read_the_wardrobe_index(first_run):
+    from splatwear.cli.view import wardrobe_items
+
+    _, _, out = first_run
+    (out / "stray.garment").mkdir(exist_ok=True)  # not in the index: not offered
+    items = wardrobe_items("cpu", [out])
+    assert [n for n in items if items[n].endswith(".garment")] == list(NAMES)
+
+
+def test_the_manifest_is_checked_before_any_work(tmp_path):
+    from splatwear.capture.batch import read_manifest
+    from splatwear.errors import SplatwearError
+
+    (tmp_path / "a").mkdir()
+    good = tmp_path / "m.csv"
+    good.write_text("source,kind,name,height,settings\na,tee,one,1.2,fit.iterations=5; capture_build.seed=3\nmissing.mp4,vest,two,,\n")
+    jobs = read_manifest(good)
+    assert [j.name for j in jobs] == ["one", "two"] and jobs[0].source == (tmp_path / "a").absolute()
+    assert jobs[0].height == 1.2 and jobs[0].settings == {"fit": {"iterations": 5}, "capture_build": {"seed": 3}}
+    toml = tmp_path / "m.toml"
+    toml.write_text('[[garment]]\nsource = "a"\nkind = "tee"\nname = "one"\ntransform = [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n'
+                    '[garment.settings.fit]\niterations = 7\n')  # fmt: skip
+    (job,) = read_manifest(toml)
+    assert job.transform[3] == [0.0, 0.0, 0.0, 1.0] and job.settings == {"fit": {"iterations": 7}}
+    bad_rows = {
+        "source,kind\na,tee\n": "header",
+        "source,kind,name\na,dress,x\n": "kind",
+        "source,kind,name\na,tee,x\na,tee,x\n": "twice",
+        "source,kind,name\na,tee,../x\n": "name",
+        "source,kind,name,height\na,tee,x,9\n": "height",
+        "source,kind,name,settings\na,tee,x,fit.nonsense=1\n": "unknown field",
+        "source,kind,name,colour\na,tee,x,red\n": "unknown column",
+    }
+    for text, word in bad_rows.items():
+        good.write_text(text)
+        with pytest.raises(SplatwearError, match=word):
+            read_manifest(good)
+
+
+def test_without_ray_the_command_says_how_to_install_it(tmp_path, monkeypatch, capsys):
+    import sys
+
+    from splatwear.cli import main
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray → ImportError
+    (tmp_path / "m.csv").write_text("source,kind,name\na,tee,one\n")
+    assert main(["capture", "batch", str(tmp_path / "m.csv"), "--out", str(tmp_path / "w")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pip install 'splatwear[batch]'" in err[0]
+    assert not (tmp_path / "w").exists()
+
+
+def test_an_unrelated_folder_is_not_taken_for_a_wardrobe(tmp_path):
+    pytest.importorskip("ray")
+    from splatwear.capture.batch import run_batch
+    from splatwear.errors import SplatwearError
+
+    (tmp_path / "a").mkdir()
+    (tmp_path / "m.csv").write_text("source,kind,name\na,tee,one\n")
+    mine = tmp_path / "photos"
+    mine.mkdir()
+    (mine / "holiday.jpg").write_bytes(b"x")
+    with pytest.raises(SplatwearError, match="not a wardrobe"):
+        run_batch(tmp_path / "m.csv", mine, Config())
+    assert sorted(p.name for p in mine.iterdir()) == ["holiday.jpg"]
