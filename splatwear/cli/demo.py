@@ -6,6 +6,7 @@ import statistics
 import time
 from pathlib import Path
 
+from splatwear.cli.body import add_body_option, apply_body_option
 from splatwear.parsing import number
 from splatwear.errors import SplatwearError
 from splatwear.outputs import atomic_file, check_output_file
@@ -35,6 +36,7 @@ def register(subparsers, common) -> None:
     parser.add_argument("--overwrite", action="store_true", help="replace the files of an earlier demo in --out")
     parser.add_argument("--scale", default=None, choices=["cpu", "paper"], help="Gaussian counts: cpu (default) or paper (slow to build on a CPU)")
     parser.add_argument("--wardrobe", action="append", default=[], metavar="DIR", help="also let --garments name every *.garment directory in DIR by its stem, or the garments of its wardrobe.json (repeatable)")
+    add_body_option(parser)
     parser.set_defaults(handler=_demo)
 
 
@@ -143,6 +145,7 @@ def _print_summary(s: dict) -> None:
 
 
 def _demo(args, config) -> int:
+    apply_body_option(args, config)  # before the body and the sample garments are built
     sc = config.session
     if args.scale:
         sc.scale = args.scale

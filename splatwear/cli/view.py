@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from splatwear.cli.body import add_body_option, apply_body_option
 from splatwear.parsing import number
 from splatwear.errors import SplatwearError
 
@@ -28,6 +29,7 @@ def register(subparsers, common) -> None:
     parser.add_argument("--resolution", type=number(int, 16, 4096), default=None, metavar="PX", help="longer image side when the camera is still (default: 512)")
     parser.add_argument("--paused", action="store_true", help="start with the motion paused")
     parser.add_argument("--scale", default=None, choices=["cpu", "paper"], help="Gaussian counts of the sample wardrobe (default: cpu)")
+    add_body_option(parser)
     parser.set_defaults(handler=_view)
 
 
@@ -62,6 +64,7 @@ def build_viewer(args, config):
     from splatwear.parsing import parse_garments
     from splatwear.tryon import session_clip, Session
 
+    apply_body_option(args, config)  # before the body and the sample garments are built
     if args.scale:
         config.session.scale = args.scale
     sc = config.session

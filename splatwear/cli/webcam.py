@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from splatwear.cli.body import add_body_option, apply_body_option
 from splatwear.parsing import number
 from splatwear.errors import SplatwearError
 from splatwear.outputs import check_output_file
@@ -33,6 +34,7 @@ def register(subparsers, common) -> None:
     parser.add_argument("--frames", type=number(int, 0), default=0, help="stop after this many input frames (default 0: all)")
     parser.add_argument("--height", type=number(float, 0.5, 2.5), default=None, help="the person's height in m, 0.5–2.5 (default: from the tracked limb lengths)")
     parser.add_argument("--fov", type=number(float, 10.0, 150.0), default=None, help="the camera's vertical field of view in degrees, 10–150 (default: webcam.fov_y_deg = 55)")
+    add_body_option(parser)
     parser.set_defaults(handler=_webcam)
 
 
@@ -56,6 +58,7 @@ def _webcam(args, config) -> int:
     from splatwear.webcam.live import WebcamTryOn
     from splatwear.webcam.run import run_webcam
 
+    apply_body_option(args, config)  # before the body and the garments are built
     wc = config.webcam
     if args.fov is not None:
         wc.fov_y_deg = args.fov
