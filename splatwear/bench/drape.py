@@ -144,6 +144,7 @@ def run(options: DrapeBenchOptions, config) -> dict:
                 "drape_s": round(result.seconds, 2), "drape_cpu_s": round(cpu, 2), "frames": result.frames, "rollbacks": result.rollbacks,
                 "pushed_out": result.pushed_out, "min_skin_distance_mm": round(1000 * result.min_skin_distance, 3),
                 "stretch_mean": round(float(np.average(fm.stretch, weights=area)), 4), "stretch_max": round(float(fm.stretch.max()), 4),
+                "stretch_p99": round(float(np.percentile(fm.stretch, 99)), 4),
                 "chest_stretch": round(chest.stretch_mean, 4) if chest else None, "chest_ease_cm": round(chest.ease_cm, 1) if chest else None,
                 "too_small": too_small(fm, config), **_walk(draped, body, options.seconds, config, options.device),
             })  # fmt: skip
@@ -158,15 +159,15 @@ def to_markdown(result: dict) -> str:
         f"{result['machine']}. Bodies: {result['bodies']}. Each drape: {result['morph_seconds']:g} s of the garment's own body morphing "
         f"into the target, then {result['settle_seconds']:g} s of settling (30 substeps per 1/40 s frame), then the last pass puts any vertex "
         f"still inside the skin onto it (+2 mm; `pushed`); then {result['seconds_walked']:g} s of the procedural walk with the draped garment. "
-        "Stretch: the largest principal strain per triangle against the garment's own rest shape (area-weighted mean, max); "
+        "Stretch: the largest principal strain per triangle against the garment's own rest shape (area-weighted mean, 99th percentile, max); "
         "chest ease: the garment's girth minus the body's at the chest level (docs/fit.md). Drape time: wall (CPU) seconds of the simulation.", "",
-        "| body | garment | V | drape s (CPU) | rollbacks | pushed | min skin mm | stretch mean | stretch max | chest stretch | chest ease cm | walk rollbacks | walk tunnel max | too small |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+        "| body | garment | V | drape s (CPU) | rollbacks | pushed | min skin mm | stretch mean | stretch p99 | stretch max | chest stretch | chest ease cm | walk rollbacks | walk tunnel max | too small |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]  # fmt: skip
     for r in rows:
         pct = lambda x: "–" if x is None else f"{100 * x:.1f} %"  # noqa: E731
         lines.append(f"| {r['body']} | {r['garment']} | {r['vertices']} | {r['drape_s']:.2f} ({r['drape_cpu_s']:.2f}) | {r['rollbacks']} | {r['pushed_out']} | "
-                     f"{r['min_skin_distance_mm']:.2f} | {pct(r['stretch_mean'])} | {pct(r['stretch_max'])} | {pct(r['chest_stretch'])} | "
+                     f"{r['min_skin_distance_mm']:.2f} | {pct(r['stretch_mean'])} | {pct(r['stretch_p99'])} | {pct(r['stretch_max'])} | {pct(r['chest_stretch'])} | "
                      f"{'–' if r['chest_ease_cm'] is None else r['chest_ease_cm']} | {r['walk_rollbacks']} | {r['walk_tunnel_max']} | {r['too_small'] or ''} |")  # fmt: skip
     total = len(rows)
     clean = sum(r["rollbacks"] == 0 and r["min_skin_distance_mm"] >= 0 and r["walk_rollbacks"] in (0, None) for r in rows)

@@ -34,7 +34,8 @@ from splatwear.errors import SplatwearError
 
 __all__ = ["DrapeResult", "body_record", "garment_body_config", "same_body", "drape", "drape_garment", "wear_on"]
 
-DRAPE_VERSION = 1  # bump when the drape's code changes what it computes (cache key)
+DRAPE_VERSION = 2  # bump when the drape's code changes what it computes (cache key)
+_PUSH_ROUNDS = 10  # at most this many rounds of the last pass (vertices inside the skin onto it)
 _NOT_SHAPE = ("always_visible", "measurements")  # BodyConfig fields that are not the body's shape (a measurements file is fitted into the phenotype)
 
 
@@ -154,7 +155,12 @@ def drape(vertices, triangles, material: dict, source, target, config: Config | 
     if not np.isfinite(out).all():
         raise SplatwearError("draping produced non-finite positions")
     surface = BodySurface(target)
-    out, pushed, min_distance = surface.push_out(out, dc.clearance, below=0.0)
+    pushed = 0
+    for _ in range(_PUSH_ROUNDS):  # a vertex put on one skin point can lie inside another (creases): again
+        out, moved, min_distance = surface.push_out(out, dc.clearance, below=0.0)
+        pushed += moved
+        if min_distance >= 0.0:
+            break
     return DrapeResult(out, int(solver.rollbacks), seconds, morph + settle, pushed, min_distance)
 
 
