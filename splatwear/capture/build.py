@@ -410,6 +410,7 @@ def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, bod
 
     from splatwear.capture.cleanup import clean_gaussians, mesh_checks
     from splatwear.garment import Garment, save_garment, bind_gaussians, body_gaussians
+    from splatwear.garment.drape import body_record
     from splatwear.garment.importer import kind_material
     from splatwear.garment.preview import preview_strip
 
@@ -424,7 +425,8 @@ def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, bod
     checks = mesh_checks(v, f, surface)
     minutes = sum(float(s.get("stage_minutes", 0.0)) for s in report["stages"].values())
     cpu_minutes = sum(float(s.get("stage_cpu_minutes", 0.0)) for s in report["stages"].values())
-    meta = {"capture": {"dataset": report["dataset"], "world": report["stages"]["world"].get("matrix"), "cleanup": counts, "mesh": checks}}
+    meta = {"capture": {"dataset": report["dataset"], "world": report["stages"]["world"].get("matrix"), "cleanup": counts, "mesh": checks},
+            "body": body_record(body.config)}  # the body it was placed on (docs/fit.md)
     garment = Garment(name, kind, hint, vt, ft, kept, binding, material, "captured", meta)
     strip = preview_strip([kept], body_gaussians(body, "cpu", config.garment, config.body)[0], size=config.capture_build.turntable_size)
     fit2 = report["stages"]["fit2"]
