@@ -205,7 +205,9 @@ def _openings(v: np.ndarray, loops: list[np.ndarray]) -> _Openings:
     arms = {}
     for side, sign in (("L", 1.0), ("R", -1.0)):
         cand = [i for i in range(len(loops)) if i not in taken and sign * (centres[i, 0] - centre_x) > 0.1 * width]
-        if cand:
+        if cand:  # the farthest out of the openings at least half the largest's size round (not a hole by the cuff)
+            size = {i: float(np.linalg.norm(v[loops[i]] - v[np.roll(loops[i], -1)], axis=1).sum()) for i in cand}
+            cand = [i for i in cand if size[i] >= 0.5 * max(size.values())]
             k = max(cand, key=lambda i: sign * (centres[i, 0] - centre_x))
             arms[side] = loops[k]
             taken.add(k)
@@ -575,6 +577,8 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
     if fallback is None:
         raise first_error
     placed, trial = fallback
+    if not trial.girth_ratio:  # in no unit does it cover the torso: a file in a unit of its own
+        placed, trial = _place_by_own_girth(source, surface, placed, trial, up, fit_scale, ic, report)
     if trial.units != order[0]:
         trial.units_by_fit = True
         trial.notes.append(f"read in {UNIT_NAMES[trial.units]}: in {UNIT_NAMES[order[0]]}, the unit nearest by size, it did not fit the avatar")
@@ -582,14 +586,43 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
     return placed
 
 
-def _place_in(source, surface, units: str, detected: bool, up: str, fit_scale: bool, ic: ImportConfig, report: ImportReport) -> Placement:
-    """:func:`place_on_avatar` with the file read in ``units`` (``detected`` says whether they were)."""
+def _place_by_own_girth(source, surface, placed: Placement, trial: ImportReport, up: str, fit_scale: bool, ic: ImportConfig,
+                        report: ImportReport) -> tuple[Placement, ImportReport]:  # fmt: skip
+    """A mesh whose torso the avatar's crosses in none of the units (a template in units of its own,
+    DiffAvatar's long-sleeve shirt 21 units across): scaled by its own girth — its section a third
+    of the way up from its lowest point (round the neckline's centre) made ``fit_scale_ease`` × the
+    avatar's mid-torso girth — and placed again. Returns (placement, report); the given ones when
+    that section cannot be measured or the scaled garment still covers no torso height."""
+    v, f = placed.vertices, source.triangles
+    centre = v[placed.openings.neck][:, [0, 2]].mean(axis=0) if placed.openings.neck is not None else 0.5 * (v[:, [0, 2]].min(axis=0) + v[:, [0, 2]].max(axis=0))
+    own = _girth(v, f, float(v[:, 1].min() + np.ptp(v[:, 1]) / 3.0), centre)
+    mid_y = surface.height(0.5)
+    body = _girth(surface.vertices, surface.outer_triangles, mid_y, _torso_axis(surface, mid_y))
+    if own is None or body is None:
+        return placed, trial
+    factor = ic.fit_scale_ease * body[0] / own[0]
+    scaled = dataclasses.replace(report, notes=list(report.notes), girth_ratio={})
+    try:
+        again = _place_in(source, surface, trial.units, True, up, fit_scale, ic, scaled, own_scale=factor)
+    except SplatwearError:
+        return placed, trial
+    if not scaled.girth_ratio:
+        return placed, trial
+    scaled.notes.append(f"in no unit did it cover the avatar's torso: read in {UNIT_NAMES[trial.units]} and scaled {factor:.2f}× by its own girth "
+                        f"({100 * own[0] * factor:.0f} cm a third of the way up, {ic.fit_scale_ease}× the avatar's mid-torso); give --units if that is wrong")  # fmt: skip
+    return again, scaled
+
+
+def _place_in(source, surface, units: str, detected: bool, up: str, fit_scale: bool, ic: ImportConfig, report: ImportReport,
+              own_scale: float = 1.0) -> Placement:  # fmt: skip
+    """:func:`place_on_avatar` with the file read in ``units`` (``detected`` says whether they were)
+    and scaled by ``own_scale`` (:func:`_place_by_own_girth`)."""
     path = source.path
     # units and axes
     report.units_detected, report.up_detected = detected, up == "auto"
     report.units = units
     report.up = detect_up(source.vertices) if up == "auto" else up
-    report.scale = UNIT_SCALES[report.units]
+    report.scale = UNIT_SCALES[report.units] * own_scale
     v = source.vertices * report.scale
     extent = float(np.ptp(v, axis=0).max())
     if not ic.plausible_extent[0] <= extent <= ic.plausible_extent[1]:

@@ -441,3 +441,17 @@ def test_units_nearest_by_size_that_do_not_fit_give_way_to_ones_that_do(tmp_path
     assert report.units == "cm" and report.units_detected and report.girth_ratio
     assert report.lines()[1].startswith("units: cm (detected from the size and the fit)")
     assert "read in centimetres: in inches, the unit nearest by size, it did not fit the avatar" in report.notes
+
+
+def test_template_in_units_of_its_own_is_scaled_by_its_own_girth(avatar):
+    """DiffAvatar's long-sleeve shirt template (tests/data) is 21 units across in units of its own
+    (~5 cm): read in inches, the unit nearest by size, it is a 37 cm shirt whose torso no height of
+    the avatar's crosses, and in the other units it is no garment's size. It is scaled by its own
+    girth instead and measured: the fit is known, both cuffs are the arm openings (not the small
+    hole beside one), the sleeves are long, and it is a shirt's height (0.6–0.9 m)."""
+    _, surface = avatar
+    report = ImportReport()
+    placed = place_on_avatar(read_garment_mesh(TSHIRT.parent / "diffavatar_longsleeve.obj")[0], surface, report=report)
+    assert report.units == "in" and report.girth_ratio and any("by its own girth" in note for note in report.notes), report.notes
+    assert set(placed.openings.arms) == {"L", "R"} and min(placed.sleeves.values()) > Config().importer.long_sleeve_coordinate
+    assert 0.6 < np.ptp(placed.vertices[:, 1]) < 0.9
