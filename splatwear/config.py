@@ -79,6 +79,7 @@ class BodyFitConfig:
     start_iterations: int = 6  # … from each of the female and male starts when the gender is not given
     stop_fraction: float = 0.1  # stop once every requested height / girth is within this × its tolerance
     ftol: float = 1e-6  # relative cost / step change at which the least squares stops otherwise
+    local_changes: bool = True  # also fit anny's bust / waist / hips local changes (False: the six phenotype values only)
     cache: bool = True  # keep fitted bodies under $SPLATWEAR_CACHE/bodies, keyed by the measurements
 
 
@@ -594,6 +595,7 @@ class Config:
     report: CaptureReportConfig = field(default_factory=CaptureReportConfig)
     batch: BatchConfig = field(default_factory=BatchConfig)
     drape: DrapeConfig = field(default_factory=DrapeConfig)
+    body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
     body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
     body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
     body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)

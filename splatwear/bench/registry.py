@@ -21,7 +21,7 @@ from datetime import date
 
 __all__ = ["BENCHMARKS", "machine_summary", "fill_options"]
 
-BENCHMARKS = ("body", "sim", "render", "layers", "fps", "garment_import", "fit", "webcam", "capture_prepare", "capture", "soak", "retarget", "motion_from_video", "drape")
+BENCHMARKS = ("body", "sim", "render", "layers", "fps", "garment_import", "fit", "webcam", "capture_prepare", "capture", "soak", "retarget", "motion_from_video", "drape", "body_fit", "capture_batch")
 
 
 def machine_summary(device: str) -> str:

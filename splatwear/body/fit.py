@@ -284,14 +284,18 @@ def fit_body(
     names = list(requested)
     target = np.array([requested[n] for n in names])
     scale = np.array([_scales(settings)[n] for n in names])
-    free = [i for i, name in enumerate(SHAPE) if not (name == "gender" and gender is not None)]
+    fixed = {"gender"} if gender is not None else set()
+    if not settings.local_changes:
+        fixed |= set(LOCAL)
+    free = [i for i, name in enumerate(SHAPE) if name not in fixed]
     low = np.array([settings.age_range[0] if SHAPE[i] == "age" else -1.0 if SHAPE[i] in LOCAL else 0.0 for i in free])
     high = np.array([settings.age_range[1] if SHAPE[i] == "age" else 1.0 for i in free])
     neutral = np.array([0.0 if SHAPE[i] in LOCAL else 0.5 for i in free])
     prior = np.sqrt([settings.local_prior_weight if SHAPE[i] in LOCAL else settings.prior_weight for i in free])
 
     def full(z: np.ndarray, g: float) -> np.ndarray:
-        x = np.full(len(SHAPE), g)
+        x = np.zeros(len(SHAPE))  # local changes not fitted stay 0
+        x[SHAPE.index("gender")] = g
         x[free] = z
         return x
 
