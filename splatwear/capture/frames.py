@@ -2,14 +2,19 @@
 all photos of a folder, upright and at the working size.
 
 Video frames are decoded with imageio-ffmpeg (ffmpeg applies the file's rotation metadata, so
-portrait phone clips come out portrait). Of ``count`` even slots over the clip, each takes the
+portrait phone clips come out portrait; any codec its ffmpeg decodes: H.264, HEVC, in MP4, MOV,
+…). Every coded frame is read once (``-fps_mode passthrough``): a variable-frame-rate clip is not
+resampled to a constant rate, which would repeat or drop frames; frame times are nominal (index /
+mean rate). Of ``count`` even slots over the clip, each takes the
 sharpest frame (largest variance of the Laplacian of its grey image at 480 px) within
 ``sharpness_window`` of the slot spacing around the slot centre; a frame that barely differs
 from the last kept one (mean absolute difference of 64 px thumbnails below both
 ``duplicate_threshold`` and ``duplicate_fraction`` of the median difference between consecutive
 chosen frames, so that low-contrast views passing by at normal speed are not taken for a camera
-at rest) is dropped. Photos are
-turned upright by their EXIF orientation. Both are downscaled (area) to ``long_side``.
+at rest) is dropped. Photos (JPEG, PNG, …, and HEIC/HEIF with the
+``capture`` extra's pillow-heif) are turned upright by their EXIF orientation; a HEIC's own
+transform properties (rotation, mirror) are applied by libheif, which the HEIF standard makes
+authoritative over its EXIF tag. Both are downscaled (area) to ``long_side``.
 """
 
 from __future__ import annotations
@@ -26,7 +31,8 @@ from splatwear.progress import progress
 __all__ = ["Frame", "IMAGE_SUFFIXES", "VIDEO_SUFFIXES", "read_video_frames", "read_image_folder", "check_resolution", "sharpness",
            "pick_sharp_slots"]
 
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp")
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp", ".heic", ".heif")
+_HEIF_SUFFIXES = (".heic", ".heif")
 VIDEO_SUFFIXES = (".mp4", ".mov", ".m4v", ".avi", ".mkv", ".webm", ".3gp")
 _ANALYSIS_SIDE = 480  # px: sharpness is measured on frames of this long side
 _THUMB_SIDE = 64
@@ -96,7 +102,7 @@ def _open_video(path: Path):
     import imageio_ffmpeg
 
     try:
-        reader = imageio_ffmpeg.read_frames(str(path))
+        reader = imageio_ffmpeg.read_frames(str(path), output_params=["-fps_mode", "passthrough"])
         meta = next(reader)
     except (OSError, RuntimeError, StopIteration) as exc:
         detail = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
@@ -170,6 +176,8 @@ def read_image_folder(folder: str | Path, config: PrepareConfig, show_progress: 
     stems = [p.stem for p in files]
     if len(set(stems)) != len(stems):
         raise InputError(folder, "two images share a file name stem (e.g. a.jpg and a.png); keep one of each")
+    if any(p.suffix.lower() in _HEIF_SUFFIXES for p in files):
+        _register_heif(folder)
     frames = []
     for i, p in enumerate(progress(files, "reading photos", total=len(files), enabled=show_progress)):
         try:
@@ -185,6 +193,16 @@ def read_image_folder(folder: str | Path, config: PrepareConfig, show_progress: 
     if len({f.image.shape for f in frames}) > 1:
         raise InputError(folder, "photos differ in size or orientation after EXIF rotation; use photos from one camera setting")
     return frames
+
+
+def _register_heif(folder: Path) -> None:
+    """Let Pillow open HEIC/HEIF (an iPhone's photos) through pillow-heif."""
+    try:
+        from pillow_heif import register_heif_opener
+    except ImportError:
+        raise InputError(folder, "the folder holds HEIC/HEIF photos, which need pillow-heif: pip install 'splatwear[capture]' "
+                                 "(or convert them to JPEG)") from None  # fmt: skip
+    register_heif_opener()
 
 
 def check_resolution(source: Path, width: int, height: int, config: PrepareConfig) -> None:
