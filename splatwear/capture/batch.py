@@ -34,7 +34,7 @@ from splatwear.garment.wardrobe_index import FINISHED, read_index, write_contact
 from splatwear.outputs import atomic_file, check_not_input, files_digest, is_ours, mark, settings_digest
 from splatwear.progress import progress_bar, stage_line
 
-__all__ = ["STAGES", "Job", "read_manifest", "run_batch", "run_stage", "batch_status", "import_ray", "RAY_MISSING"]
+__all__ = ["STAGES", "Job", "read_manifest", "run_batch", "run_stage", "batch_status", "import_ray", "start_ray", "RAY_MISSING"]
 
 STAGES = ("prepare", *BUILD_STAGES)
 LABELS = {"prepare": "prepare", "fit1": "fit #1", "world": "align", "template": "template", "fit2": "fit #2", "garment": "cleanup"}
@@ -355,7 +355,7 @@ class _Garment:
         return self.refs[self.index]
 
 
-def _start_ray(ray, address: str | None, workers: int) -> dict:
+def start_ray(ray, address: str | None, workers: int) -> dict:
     """``ray.init``: a new local Ray of ``workers`` CPUs, or the cluster at ``address``; Ray's own
     log lines reach the terminal only with ``--verbose``."""
     from splatwear.console import quiet_native_output, verbose
@@ -415,13 +415,14 @@ def run_batch(manifest: str | Path, out: str | Path, config: Config | None = Non
         elif same and before.get("status") == "failed" and not before.get("transient") and not retry_failed:
             records[job.name] = before  # the same inputs would fail the same way
         else:
-            records[job.name] = {**base, "key": key, "status": "queued", "stages": {}}
+            previous = {"previous": before.get("previous", before)} if before.get("status") in FINISHED or "previous" in before else {}
+            records[job.name] = {**base, "key": key, "status": "queued", "stages": {}, **previous}
             todo.append(job)
     run = uuid.uuid4().hex
     driver = {"pid": os.getpid(), "host": socket.gethostname(), "run": run, "manifest": str(manifest.absolute())}
     ray_info = None
     if todo:
-        ray_info = _start_ray(ray, address, workers or config.batch.workers or os.cpu_count() or 1)
+        ray_info = start_ray(ray, address, workers or config.batch.workers or os.cpu_count() or 1)
         try:
             _run_jobs(ray, todo, records, out, config, driver, started, ray_info, show_progress)
         finally:
@@ -465,6 +466,10 @@ def _run_jobs(ray, todo: list[Job], records: dict, out: Path, config: Config, dr
                               "transient": True}  # fmt: skip
                 display.stage_done(g.job.name, result)
                 if _record_stage(g, result):
+                    if g.record["status"] == "done" and not (out / g.record["garment"]).is_dir():
+                        g.record.update(status="failed", failed_stage="garment", transient=True,
+                                        reason=f"written on {result.get('host')}, but {out / g.record['garment']} is not there: "
+                                               "on a cluster the wardrobe must be shared storage")  # fmt: skip
                     del garments[g.job.name]
                     display.finished(g.record)
                     _index(out, "running", records, driver, started, ray_info)
@@ -492,6 +497,7 @@ def _record_stage(g: _Garment, result: dict) -> bool:
         return False
     record.update(status="done", quality=result["quality"], thumbnail=result["thumbnail"], warnings=result["warnings"],
                   finished=time.time())  # fmt: skip
+    record.pop("previous", None)
     return True
 
 

@@ -5,7 +5,8 @@
 the garment (``name``, ``kind``, ``garment``: its folder relative to the wardrobe), its
 ``status`` (``done``, ``skipped`` — done in an earlier run —, ``failed`` with ``reason``, or
 not finished: ``queued``, ``running``, ``interrupted``), stage times and quality numbers, and
-``thumbnail`` (a square PNG under ``thumbnails/``). ``contact_sheet.png`` shows every garment.
+``thumbnail`` (a square PNG under ``thumbnails/``); ``previous``: the record of the version
+finished before, while a garment is made again. ``contact_sheet.png`` shows every garment.
 """
 
 from __future__ import annotations
@@ -50,14 +51,16 @@ def write_index(folder: str | Path, doc: dict) -> None:
 
 def index_garments(folder: str | Path) -> dict[str, Path] | None:
     """Name → ``.garment`` folder of every finished garment the index of ``folder`` lists
-    (in its order; ones whose folder is missing are left out); None when ``folder`` has no index."""
+    (in its order; ones whose folder is missing are left out), a garment being made again
+    (failed, interrupted) by its earlier version; None when ``folder`` has no index."""
     doc = read_index(folder)
     if doc is None:
         return None
     found = {}
     for record in doc["garments"]:
         path = Path(folder) / str(record.get("garment", ""))
-        if record.get("status") in FINISHED and path.name.endswith(".garment") and path.is_dir():
+        finished = record.get("status") in FINISHED or (record.get("previous") or {}).get("status") in FINISHED
+        if finished and path.name.endswith(".garment") and path.is_dir():
             found[str(record["name"])] = path
     return found
 

@@ -9,32 +9,66 @@ import json
 import os
 import shutil
 import signal
+import subprocess
+import sys
 import threading
 import time
+import uuid
+from pathlib import Path
 
 import pytest
 
 from splatwear.config import Config, SynthCaptureConfig
 
 NAMES = ("alpha", "bravo", "charlie")
+ROWS = [("alpha", "singlet", "alpha", "", ""), ("bravo", "singlet", "bravo", "", "capture_build.seed=1"),
+        ("broken.mp4", "tee", "broken", "", ""), ("charlie", "singlet", "charlie", "", "")]  # source,kind,name,height,settings
 
 
 def _tiny_config() -> Config:
-    """Test-sized stages (as tests/capture/test_build_pipeline.py), fit #1 long enough to be
-    caught running."""
-    config = Config()
-    b = config.capture_build
-    b.fit1_iterations, b.template_iterations, b.fit2_iterations = 60, 15, 20
-    b.template_vertices, b.template_samples, b.fit2_spacing = 1000, 1000, 0.02
-    b.turntable_size, b.template_min_opacity = 64, 0.0
-    b.world_iterations, b.world_yaw_starts, b.world_scale_steps, b.world_scale_refinements = 10, 4, 5, 1
-    config.fit.eval_every = 1000
+    """Test-sized stages (the capture-batch bench's), fit #1 long enough to be caught running."""
+    from splatwear.bench.capture_batch import small_stages
+
+    config = small_stages(Config())
     config.batch.workers, config.batch.thumbnail_size, config.batch.poll_seconds = 2, 48, 0.1
     return config
 
 
-def _manifest(root, rows) -> str:
-    path = root / "catalogue.csv"
+def _processes_with(marker: str) -> list[int]:
+    """The pids (this one left out) whose environment holds ``marker``: what a Ray started with
+    it in its environment left running."""
+    found = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit() and int(d.name) != os.getpid():
+            try:
+                if marker.encode() in (d / "environ").read_bytes():
+                    found.append(int(d.name))
+            except OSError:
+                continue
+    return found
+
+
+def _gone(marker: str, seconds: float = 15.0) -> list[int]:
+    """The processes still holding ``marker`` after waiting up to ``seconds`` for them to end."""
+    deadline = time.time() + seconds
+    while _processes_with(marker) and time.time() < deadline:
+        time.sleep(0.2)
+    return _processes_with(marker)
+
+
+def _tiny_json(path) -> str:
+    """The test-sized settings of :func:`_tiny_config` as a --config file."""
+    config = _tiny_config()
+    keys = {"capture_build": ("fit1_iterations", "template_iterations", "fit2_iterations", "template_vertices", "template_samples",
+                              "fit2_spacing", "turntable_size", "template_min_opacity", "world_iterations", "world_yaw_starts",
+                              "world_scale_steps", "world_scale_refinements"),
+            "fit": ("eval_every",), "batch": ("workers", "thumbnail_size", "poll_seconds")}  # fmt: skip
+    path.write_text(json.dumps({section: {k: getattr(getattr(config, section), k) for k in names} for section, names in keys.items()}))
+    return str(path)
+
+
+def _manifest(root, rows, name: str = "catalogue.csv") -> str:
+    path = root / name
     path.write_text("source,kind,name,height,settings\n" + "".join(",".join(r) + "\n" for r in rows))
     return str(path)
 
@@ -51,9 +85,7 @@ def catalogue(tmp_path_factory):
     for name in NAMES[1:]:
         shutil.copytree(root / "alpha", root / name)
     (root / "broken.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42" + os.urandom(2000))
-    rows = [("alpha", "singlet", "alpha", "", ""), ("bravo", "singlet", "bravo", "", "capture_build.seed=1"),
-            ("broken.mp4", "tee", "broken", "", ""), ("charlie", "singlet", "charlie", "", "")]  # fmt: skip
-    return root, _manifest(root, rows)
+    return root, _manifest(root, ROWS)
 
 
 @pytest.fixture(scope="module")
@@ -66,6 +98,8 @@ def first_run(catalogue):
     root, manifest = catalogue
     out = root / "wardrobe"
     box = {}
+    marker = f"SPLATWEAR_BATCH_TEST={uuid.uuid4().hex}"
+    os.environ["SPLATWEAR_BATCH_TEST"] = marker.partition("=")[2]  # Ray's processes inherit it
 
     def work():
         try:
@@ -89,9 +123,13 @@ def first_run(catalogue):
                 break
         time.sleep(0.05)
     thread.join(timeout=300)
+    del os.environ["SPLATWEAR_BATCH_TEST"]
     assert not thread.is_alive(), "the batch did not end"
     if "error" in box:
         raise box["error"]
+    import ray
+
+    assert not ray.is_initialized() and _gone(marker) == []  # Ray shut down, none of its processes left
     return box["summary"], killed, out
 
 
@@ -138,14 +176,9 @@ def test_a_second_run_does_no_work(first_run, catalogue, capsys):
     _, _, out = first_run
     _, manifest = catalogue
     before = {n: (out / f"{n}.garment" / "gaussians.ply").stat().st_mtime_ns for n in NAMES}
-    config = out.parent / "tiny.json"
-    config.write_text(json.dumps({"capture_build": {"fit1_iterations": 60, "template_iterations": 15, "fit2_iterations": 20,
-                                                    "template_vertices": 1000, "template_samples": 1000, "fit2_spacing": 0.02,
-                                                    "turntable_size": 64, "template_min_opacity": 0.0, "world_iterations": 10,
-                                                    "world_yaw_starts": 4, "world_scale_steps": 5, "world_scale_refinements": 1},
-                                  "fit": {"eval_every": 1000}, "batch": {"workers": 2, "thumbnail_size": 48}}))  # fmt: skip
+    config = _tiny_json(out.parent / "tiny.json")
     t0 = time.perf_counter()
-    code = main(["capture", "batch", manifest, "--out", str(out), "--config", str(config)])
+    code = main(["capture", "batch", manifest, "--out", str(out), "--config", config])
     seconds = time.perf_counter() - t0
     text = capsys.readouterr().out
     assert code == 1  # the broken video still fails (alone)
@@ -156,6 +189,47 @@ def test_a_second_run_does_no_work(first_run, catalogue, capsys):
     status = capsys.readouterr().out.splitlines()
     assert "batch finished" in status[0] and "3 skipped" in status[0] and "1 failed" in status[0]
     assert any("broken" in line and "failed" in line for line in status)
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_cleanly_and_loses_no_finished_garment(first_run, catalogue, tmp_path):
+    """Ctrl-C (SIGINT to the command's whole process group, as a terminal sends it) while a new
+    garment's fit #1 runs in a copy of the finished wardrobe: exit 130, the new garment recorded
+    as interrupted, the three finished ones still there and listed, no Ray process left."""
+    from splatwear.garment import load_garment
+    from splatwear.garment.wardrobe_index import index_garments, read_index
+
+    _, _, finished = first_run
+    root, _ = catalogue
+    out = tmp_path / "wardrobe"
+    shutil.copytree(finished, out)
+    rows = [(str(root / source), *rest) for source, *rest in ROWS] + [(str(root / "alpha"), "singlet", "delta", "", "capture_build.seed=2")]
+    manifest = _manifest(tmp_path, rows, "more.csv")
+    marker = uuid.uuid4().hex
+    env = {**os.environ, "SPLATWEAR_BATCH_TEST": marker}
+    command = [sys.executable, "-m", "splatwear", "capture", "batch", manifest, "--out", str(out),
+               "--config", _tiny_json(tmp_path / "tiny.json")]  # fmt: skip
+    process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and process.poll() is None:
+        live = {}
+        try:
+            live = json.loads((out / ".batch" / "delta.json").read_text())
+        except (OSError, ValueError):
+            pass
+        if live.get("stage") == "fit1" and live.get("state") == "running":
+            break
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert _gone(f"SPLATWEAR_BATCH_TEST={marker}") == []
+    records = {r["name"]: r for r in read_index(out)["garments"]}
+    assert read_index(out)["state"] == "interrupted" and records["delta"]["status"] == "interrupted"
+    assert list(index_garments(out)) == list(NAMES)
+    for name in NAMES:
+        load_garment(out / f"{name}.garment")
 
 
 @pytest.mark.slow
