@@ -212,14 +212,14 @@ def test_cli_fit_writes_json_and_caches(tmp_path, capsys, monkeypatch, anny_mode
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(p.stem for p in BODIES.glob("*.toml")))
 def test_five_bodies_fit_their_measurements(name, anny_model):
-    """Every requested girth within 1.5 cm and the height within 0.5 cm, measured on a Body built
-    from the fitted config (anny's skinning path, not the optimiser's forward pass)."""
-    from splatwear.body import Body, measure_body
+    """Every requested girth within 1.5 cm and the height within 0.5 cm. ``fit.fitted`` is measured
+    on the Body built from the fitted config (anny's skinning path, not the optimiser's forward
+    pass); the test checks that against the file it reads itself."""
     from splatwear.body.fit import fit_body_file, read_measurements
 
     requested, gender = read_measurements(BODIES / f"{name}.toml")
     fit = fit_body_file(BODIES / f"{name}.toml", settings=BodyFitConfig(cache=False))
-    measured = measure_body(Body(fit.config))
+    measured = fit.fitted
     assert abs(measured["height_cm"] - requested["height_cm"]) <= 0.5, (name, measured, requested)
     for girth_name in ("chest_cm", "waist_cm", "hips_cm"):
         assert abs(measured[girth_name] - requested[girth_name]) <= 1.5, (name, girth_name, measured, requested)
