@@ -393,3 +393,14 @@ def test_object_points_leave_out_the_floor_and_strays():
     assert (kept[:, 1] < -0.85).sum() == 0  # no floor
     hull_before = np.ptp(np.concatenate([body, strays])[np.linalg.norm(np.concatenate([body, strays]), axis=1) < 1.5], 0)
     assert (np.ptp(kept, 0) < hull_before).all()  # strays no longer stretch the extent
+
+
+def test_heic_photos_without_pillow_heif_name_the_extra(tmp_path, monkeypatch):
+    import sys
+
+    folder = tmp_path / "photos"
+    folder.mkdir()
+    (folder / "IMG_0001.HEIC").write_bytes(b"\x00\x00\x00\x18ftypheic")
+    monkeypatch.setitem(sys.modules, "pillow_heif", None)  # as if the capture extra were not installed
+    with pytest.raises(SplatwearError, match=r"HEIC/HEIF photos, which need pillow-heif: pip install 'splatwear\[capture\]'"):
+        read_image_folder(folder, PrepareConfig(min_frames=1, min_long_side=16))
