@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from splatwear.cli.body import add_body_option, apply_body_option
 from splatwear.parsing import number
 from splatwear.outputs import atomic_file, check_output_file, check_output_folder
 
@@ -77,7 +78,7 @@ def register(subparsers, common) -> None:
                          "sleeves) mean stretch, ease and a verdict. With several sizes of one garment, recommends the size whose ease "
                          "is closest to the intended one. See docs/fit.md.")  # fmt: skip
     p.add_argument("garment", nargs="+", help=".garment directories or sample names (several: sizes to compare)")
-    _body_option(p, common)
+    add_body_option(p)
     p.add_argument("--out", default=None, metavar="PNG", help="heat-map picture (stretch and pressure, front and back; one row per garment)")
     p.add_argument("--json", default=None, metavar="PATH", help="per-region stretch, ease, pressure and verdict, rollbacks, the recommended size")
     p.add_argument("--size", type=number(int, 16, 4096), default=320, help="pixels per view of --out (16–4096)")
@@ -251,20 +252,6 @@ def _export(args, config) -> int:
     return 0
 
 
-def _body_option(parser, common) -> None:
-    """``--body FILE.toml`` unless the common options carry it already."""
-    if not any("--body" in action.option_strings for action in common._actions):
-        parser.add_argument("--body", default=None, metavar="FILE.toml", help="the wearer's measurements (docs/body.md); default: the [body] settings")
-
-
-def _target_body(args, config):
-    """The Body that ``--body`` (or ``[body]`` / ``--set body.…``) describes."""
-    from splatwear.body import Body
-    from splatwear.body import resolve_body_config
-
-    return Body(resolve_body_config(config, getattr(args, "body", None)))
-
-
 def _fit(args, config) -> int:
     import json
 
@@ -280,8 +267,9 @@ def _fit(args, config) -> int:
     inputs = list(args.garment) + ([args.body] if getattr(args, "body", None) else [])
     out = check_output_file(args.out, args.overwrite, inputs, "--out", (".png",)) if args.out else None
     json_out = check_output_file(args.json, args.overwrite, inputs + ([out] if out else []), "--json", (".json",)) if args.json else None
-    garments = _garments(args.garment, config)
-    body = _target_body(args, config)
+    garments = _garments(args.garment, config)  # before the body is fitted: the samples are the default body's
+    apply_body_option(args, config)
+    body = Body(config.body)
     results, rows, maps = {}, [], {}
     for garment in progress(garments, "draping"):
         draped, drape = drape_garment(garment, body, config, args.device or "cpu")
