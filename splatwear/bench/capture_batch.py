@@ -165,7 +165,7 @@ def run(options: CaptureBatchBenchOptions, config: Config) -> dict:
     return {
         "device": machine_summary("cpu"), "garments": options.garments, "ray_overhead": overhead, "runs": runs,
         "wall_ratio": {f"{r['workers']}/{base['workers']}": round(r["wall_seconds"] / base["wall_seconds"], 3) for r in runs[1:]},
-        "estimate": {"per_garment_seconds": round(per_garment, 1), "source": "this machine's CPU stage times at test size (no GPU times)",
+        "estimate": {"per_garment_seconds": round(per_garment, 1), "source": "this machine's CPU stage times at test size; no GPU stage times exist",
                      "garments_per_hour": {str(n): round(n * 3600 / per_garment) for n in (10, 100)} if per_garment else None},
     }  # fmt: skip
 
@@ -197,10 +197,12 @@ def to_markdown(result: dict) -> str:
         lines.append(f"| {r['workers']} | " + " | ".join(cells) + " |")
     e = result["estimate"]
     lines += ["", f"Ray overhead (local, 1 CPU, on its own): start-up {o['init_seconds']:.1f} s, first task {o['first_task_seconds']:.1f} s "
-              f"(a worker process started), a warm no-op task {o['task_ms']:.1f} ms, a chain of 6 (one garment's shape) "
+              f"(Ray starts its worker processes during start-up), a warm no-op task {o['task_ms']:.1f} ms, a chain of 6 (one garment's shape) "
               f"{o['chain_of_6_ms']:.1f} ms (means of {o['samples']}).", ""]  # fmt: skip
     if e["garments_per_hour"]:
         lines.append(f"Estimate, not a measurement: {e['per_garment_seconds']:.0f} s of stages per garment ({e['source']}) → "
                      f"{e['garments_per_hour']['10']} garments/hour on 10 nodes and {e['garments_per_hour']['100']} on 100, "
-                     "one garment at a time per node, scheduling overhead and storage ignored.")  # fmt: skip
+                     "one garment at a time per node, scheduling overhead and storage ignored. A paper-size capture's stages "
+                     "take minutes to hours each, so the real rate is that much lower; GPU stage times would replace these "
+                     "once a GPU is lent.")  # fmt: skip
     return "\n".join(lines) + "\n"
