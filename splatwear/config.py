@@ -332,6 +332,13 @@ class SynthCaptureConfig:
     video_shutter: float = 0.3  # fraction of the frame interval the shutter is open (motion blur)
     video_blur_samples: int = 5  # samples along each pixel's motion within the shutter time
     video_quality: float = 6.0  # H.264 quality, imageio-ffmpeg's 0 (worst) … 10 (best)
+    # harsher phone effects (0 / False: off)
+    video_exposure_jumps: int = 0  # sudden auto-exposure steps over the clip (each holds until the next)
+    video_exposure_jump: float = 0.25  # relative size of each step (gain × 1 ± this)
+    video_defocus_runs: int = 0  # runs of frames where the autofocus hunts (Gaussian defocus blur)
+    video_defocus_frames: int = 8  # frames per defocus run
+    video_defocus_sigma: float = 2.0  # px (at the clip's size): σ of the defocus blur at a run's middle
+    video_rotation_flag: bool = False  # store the portrait clip as landscape pixels + a display rotation, as phones do
     backdrop: str = "room"  # room (textured plaster box) | plain (a uniform studio backdrop, the keying setup)
     backdrop_colour: tuple[float, float, float] = (0.32, 0.5, 0.38)  # albedo of the plain backdrop
 

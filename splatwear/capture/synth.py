@@ -32,7 +32,7 @@ from splatwear.garment.textures import texture, value_noise
 from splatwear.outputs import check_output_folder
 from splatwear.progress import progress
 
-__all__ = ["SceneMeshes", "build_scene", "orbit_cameras", "handheld_orbit", "render_view", "render_blurred_view",
+__all__ = ["SceneMeshes", "PhoneEffects", "build_scene", "orbit_cameras", "handheld_orbit", "render_view", "render_blurred_view",
            "random_similarity", "synth_capture", "room_albedo"]  # fmt: skip
 
 MANNEQUIN_PARTS = ("torso", "neck", "upperarm_l", "upperarm_r")
@@ -358,8 +358,10 @@ def _write_handheld_video(folder: Path, scene: SceneMeshes, config: SynthCapture
     n, fps = config.video_frames, config.video_fps
     phase = rng.uniform(0, 2 * math.pi, 4)
     offsets = (np.arange(config.video_blur_samples) + 0.5) / config.video_blur_samples - 0.5
+    effects = PhoneEffects.draw(config, n, np.random.default_rng([config.seed, 2]))
     cameras, times = [], []
-    with VideoWriter(folder / "orbit.mp4", fps, quality=config.video_quality) as video:
+    stored = folder / ("landscape.mp4" if config.video_rotation_flag else "orbit.mp4")
+    with VideoWriter(stored, fps, quality=config.video_quality) as video:
         for i in progress(range(n), "rendering video", total=n, enabled=show_progress):
             t = i / fps
             exposure = [camera_at(t + o * config.video_shutter / fps) for o in offsets]
@@ -372,13 +374,64 @@ def _write_handheld_video(folder: Path, scene: SceneMeshes, config: SynthCapture
                 both = torch.nn.functional.interpolate(torch.cat([noisy, mask[..., None]], 2).permute(2, 0, 1)[None], size=(out_h, out_w),
                                                        mode="bicubic", antialias=True, align_corners=False)[0].permute(1, 2, 0)  # fmt: skip
                 noisy, mask = both[..., :3], both[..., 3].clamp(0, 1).contiguous()
-            video.write((noisy.clamp(0, 1).numpy() * 255 + 0.5).astype(np.uint8))
+            frame = effects.apply(i, noisy.clamp(0, 1).numpy())
+            video.write(np.rot90(frame, -1) if config.video_rotation_flag else frame)
             write_image(folder / "video_masks" / f"{i:05d}.png", mask)
             cameras.append(camera_at(t).scaled(upscale).to_dict())
             times.append(t)
+    if config.video_rotation_flag:
+        _flag_rotation(stored, folder / "orbit.mp4")
     return {"file": "orbit.mp4", "fps": fps, "frames": n, "times": times, "masks": "video_masks", "cameras": cameras,
+            "phone": effects.record(config),
             "rendered_long_side": _portrait_lens(config, config.video_render_long_side)[1], "backdrop": config.backdrop,
             "orbit_radius": config.distance, "frame": "true (apply scale, rotation, translation for the dataset frame)"}  # fmt: skip
+
+
+class PhoneEffects:
+    """A phone's failings drawn for a clip of ``n`` frames: auto-exposure steps (frame → gain)
+    and autofocus hunts (frame → defocus σ, px), applied to (H, W, 3) float frames in [0, 1]."""
+
+    def __init__(self, gains: np.ndarray, defocus: np.ndarray):
+        self.gains, self.defocus = gains, defocus
+
+    @classmethod
+    def draw(cls, config: SynthCaptureConfig, n: int, rng: np.random.Generator) -> "PhoneEffects":
+        gains, defocus = np.ones(n), np.zeros(n)
+        for start in np.sort(rng.integers(1, max(2, n), config.video_exposure_jumps)):
+            gains[start:] = 1 + config.video_exposure_jump * rng.choice([-1.0, 1.0])  # each step holds until the next
+        length = max(1, config.video_defocus_frames)
+        for start in rng.integers(0, max(1, n - length), config.video_defocus_runs):
+            ramp = np.sin(np.pi * (np.arange(length) + 0.5) / length)  # the lens hunts out of focus and back
+            end = min(n, start + length)
+            defocus[start:end] = np.maximum(defocus[start:end], config.video_defocus_sigma * ramp[: end - start])
+        return cls(gains, defocus)
+
+    def apply(self, i: int, frame: np.ndarray) -> np.ndarray:
+        """Frame ``i`` (H, W, 3) float in [0, 1] → uint8, with its gain and defocus."""
+        out = frame * self.gains[i]
+        if self.defocus[i] > 0.3:
+            from scipy.ndimage import gaussian_filter
+
+            out = gaussian_filter(out, sigma=(self.defocus[i], self.defocus[i], 0), mode="nearest")
+        return (np.clip(out, 0, 1) * 255 + 0.5).astype(np.uint8)
+
+    def record(self, config: SynthCaptureConfig) -> dict:
+        """The truth of the effects: exposure steps (frame, gain) and defocused frames."""
+        steps = np.flatnonzero(np.diff(self.gains) != 0) + 1
+        return {"exposure_steps": [[int(i), float(self.gains[i])] for i in steps],
+                "defocused_frames": np.flatnonzero(self.defocus > 0.3).tolist(), "rotation_flag": config.video_rotation_flag}  # fmt: skip
+
+
+def _flag_rotation(landscape: Path, out: Path) -> None:
+    """Remux ``landscape`` (the portrait clip turned 90° clockwise) into ``out`` with a display
+    rotation of 90° (counter-clockwise), so players — and ffmpeg — show it portrait; as phones store clips."""
+    import subprocess
+
+    import imageio_ffmpeg
+
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-display_rotation", "90", "-i", str(landscape),
+                    "-c", "copy", str(out)], check=True)  # fmt: skip
+    landscape.unlink()
 
 
 def _sfm_points(scene: SceneMeshes, config: SynthCaptureConfig, rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor]:

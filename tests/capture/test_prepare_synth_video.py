@@ -98,3 +98,28 @@ def test_the_clip_is_upscaled_to_the_phone_size_with_its_masks_and_cameras(toy_s
     assert (camera.width, camera.height) == (54, 96)
     small = synth.handheld_orbit(toy_scene.centre, config, np.random.default_rng([config.seed, 1]))(0.0)
     assert np.allclose(camera.K[1, 1].item(), 2 * small.K[1, 1].item())  # the same view, twice the pixels
+
+
+def test_harsher_phone_effects_exposure_steps_defocus_and_a_rotation_flag(toy_scene, tmp_path, monkeypatch):
+    """The phone's failings a real clip has: auto-exposure steps, autofocus hunts, and a portrait
+    clip stored as landscape pixels with a display rotation — each in the file and in the truth."""
+    from splatwear.capture.frames import read_video_frames, sharpness
+    from splatwear.config import PrepareConfig
+
+    options = dict(video_frames=12, video_fps=12, video_long_side=48, noise=0.0, exposure_drift=0.0, white_balance_drift=0.0)
+    plain, _, _ = _clip(toy_scene, tmp_path / "plain", monkeypatch, **options)
+    harsh, _, video = _clip(toy_scene, tmp_path / "harsh", monkeypatch, video_exposure_jumps=1, video_exposure_jump=0.3,
+                            video_defocus_runs=1, video_defocus_frames=4, video_defocus_sigma=2.0, video_rotation_flag=True, **options)  # fmt: skip
+    phone = video["phone"]
+    assert phone["rotation_flag"] and len(phone["exposure_steps"]) == 1 and 1 <= len(phone["defocused_frames"]) <= 4
+    config = PrepareConfig(frames=12, min_frames=1, min_long_side=16)
+    a = {f.index: f for f in read_video_frames(plain / "orbit.mp4", config, show_progress=False)[0]}
+    b = {f.index: f for f in read_video_frames(harsh / "orbit.mp4", config, show_progress=False)[0]}
+    assert all(f.image.shape == (48, 28, 3) for f in b.values())  # read upright, as the plain clip
+    step, gain = phone["exposure_steps"][0]
+    before = [i for i in a if i < step and i in b and i not in phone["defocused_frames"]]
+    after = [i for i in a if i >= step and i in b and i not in phone["defocused_frames"]]
+    ratio = lambda i: b[i].image.astype(float).mean() / a[i].image.astype(float).mean()  # noqa: E731
+    assert all(abs(ratio(i) - 1) < 0.05 for i in before) and all(abs(ratio(i) - gain) < 0.1 * gain for i in after)
+    hunted = [i for i in phone["defocused_frames"] if i in a and i in b]
+    assert hunted and all(sharpness(b[i].image) < 0.8 * sharpness(a[i].image) for i in hunted)
