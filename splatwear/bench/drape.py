@@ -87,25 +87,20 @@ def _garments(options: DrapeBenchOptions, config) -> list:
 
 
 def _walk(garment, body, seconds: float, config, device: str) -> dict:
+    """Rollbacks and the largest tunnel fraction of ``seconds`` of the procedural walk with ``garment`` alone."""
     import warnings
 
+    from splatwear.bench.garment_import import _walk as walk
     from splatwear.bench.sim import _walk_joints
     from splatwear.sim import ClothSolver, SimulationWarning
 
     frames = int(round(seconds / config.sim.dt))
     if frames == 0:
         return {"walk_rollbacks": None, "walk_tunnel_max": None}
-    joints = _walk_joints(body, frames, config)
-    solver = ClothSolver([garment], body.capsules, config.sim, device, rest_joints=body.rest_joints)
-    previous, tunnel = body.rest_joints, []
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SimulationWarning)
-        for k in range(frames):
-            solver.step(previous, joints[k])
-            previous = joints[k]
-            if k % 40 == 39:
-                tunnel.append(solver.tunnel_fraction(joints[k]))
-    return {"walk_rollbacks": int(solver.rollbacks), "walk_tunnel_max": round(max(tunnel), 5) if tunnel else 0.0}
+        warnings.simplefilter("ignore", SimulationWarning)  # counted in the rollbacks
+        out = walk(ClothSolver([garment], body.capsules, config.sim, device, rest_joints=body.rest_joints), _walk_joints(body, frames, config), body)
+    return {"walk_rollbacks": out["rollbacks"], "walk_tunnel_max": out["tunnel_fraction_max"]}
 
 
 def run(options: DrapeBenchOptions, config) -> dict:
