@@ -226,3 +226,30 @@ def test_five_bodies_fit_their_measurements(name, anny_model):
     if gender is not None:
         assert fit.config.gender == gender
     assert fit.seconds < 120.0, (name, fit.seconds)
+
+
+def test_body_option_and_config_section_resolve(monkeypatch, tmp_path):
+    """--body wins over [body] measurements; either replaces the shape and clears the path; neither: unchanged."""
+    import dataclasses
+
+    from splatwear.body import fit as fit_module
+    from splatwear.config import load_config
+
+    seen = []
+
+    def fake_fit(path, base, settings, progress=None):
+        seen.append(str(path))
+        shape = dataclasses.replace(base, measurements="", gender=1.0, hips_change=0.25)
+        return fit_module.BodyFit(shape, {}, {}, 0.0)
+
+    monkeypatch.setattr(fit_module, "fit_body_file", fake_fit)
+    config_file = tmp_path / "c.toml"
+    config_file.write_text('[body]\nmeasurements = "from_config.toml"\nweight = 0.7\n')
+    config = load_config(config_file)
+    resolved = fit_module.resolve_body_config(config)
+    assert seen == ["from_config.toml"] and resolved.measurements == ""
+    assert resolved.gender == 1.0 and resolved.hips_change == 0.25 and resolved.weight == 0.7
+    fit_module.resolve_body_config(config, "from_cli.toml")
+    assert seen[-1] == "from_cli.toml"
+    plain = load_config(None)
+    assert fit_module.resolve_body_config(plain) is plain.body and len(seen) == 2
