@@ -4,7 +4,7 @@ tape measurements and a body fitted to a person's measurements."""
 from splatwear.body.anny_model import load_anny_model
 from splatwear.body.body import ANNY_TO_WORLD, Body, BodyPose
 from splatwear.body.capsules import CAPSULE_SPECS, Capsules, capsule_signed_distance
-from splatwear.body.fit import BodyFit, fit_body, fit_body_file, load_body_file, resolve_body_config
+from splatwear.body.fit import BodyFit, fit_body, fit_body_file, load_body_file, read_measurements, resolve_body_config
 from splatwear.body.measure import MEASUREMENT_NAMES, landmarks, measure_body
 from splatwear.body.parts import PART_NAMES, mirror_part
 
@@ -25,5 +25,6 @@ __all__ = [
     "load_body_file",
     "measure_body",
     "mirror_part",
+    "read_measurements",
     "resolve_body_config",
 ]

@@ -47,8 +47,7 @@ def apply_body_option(args, config) -> None:
 def _fit(args, config) -> int:
     import json
 
-    from splatwear.body import fit_body_file
-    from splatwear.body.fit import read_measurements
+    from splatwear.body import fit_body_file, read_measurements
     from splatwear.outputs import atomic_file, check_output_file
     from splatwear.progress import progress_bar
 
