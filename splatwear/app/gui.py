@@ -68,6 +68,8 @@ class ViewerGui:
             self.snapshot = gui.add_button("Snapshot (PNG)")
             self.record = gui.add_checkbox("Record (MP4)", initial_value=False)
             self.output = gui.add_markdown(f"Output folder: `{viewer.out_dir}`")
+        with gui.add_folder("Body"):
+            self.body = gui.add_markdown(_body_text(session.body))
         with gui.add_folder("Stats"):
             self.stats = gui.add_markdown("waiting for a browser…")
         self._wire()
@@ -199,6 +201,15 @@ class ViewerGui:
     def close(self) -> None:
         """Drop the browsers' queued actions; wait for the one running."""
         self.events.shutdown(wait=True, cancel_futures=True)
+
+
+def _body_text(body) -> str:
+    """The avatar's tape measurements (:func:`splatwear.body.measure_body`) as a markdown table."""
+    from splatwear.body import measure_body
+
+    rows = [f"| {name.rsplit('_', 1)[0]} | {value:.1f} {name.rsplit('_', 1)[1]} |" for name, value in measure_body(body).items()]
+    return "\n".join(["Tape measurements; `--body FILE.toml` fits the avatar to a person's (docs/body.md)", "",
+                      "| | |", "|---|---:|", *rows])  # fmt: skip
 
 
 def _log_failure(future) -> None:

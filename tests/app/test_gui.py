@@ -146,3 +146,12 @@ def test_bad_actions_show_errors(make_viewer):
     viewer.seek(10_000)
     assert "frame must lie" in viewer.error
     assert viewer.session.garment_names == ["singlet"]
+
+
+def test_body_panel_shows_the_avatars_measurements(make_viewer):
+    from splatwear.body import measure_body
+
+    viewer = make_viewer()
+    text = viewer.gui.body.content
+    height = measure_body(viewer.session.body)["height_cm"]
+    assert f"| height | {height:.1f} cm |" in text and "| hips |" in text and "kg |" in text
