@@ -416,4 +416,9 @@ def resolve_body_config(config, body_file: str | None = None) -> BodyConfig:
 
     with progress_bar(None, "fitting the body to the measurements (evaluations)") as bar:
         fit = fit_body_file(path, config.body, config.body_fit, progress=bar.update)
+    misses = fit.misses(config.body_fit)
+    if misses:
+        import warnings
+
+        warnings.warn(f"{path}: anny's body does not reach {', '.join(misses)} (fitted as closely as it goes; splatwear body fit shows all)")
     return fit.config

@@ -253,3 +253,15 @@ def test_body_option_and_config_section_resolve(monkeypatch, tmp_path):
     assert seen[-1] == "from_cli.toml"
     plain = load_config(None)
     assert fit_module.resolve_body_config(plain) is plain.body and len(seen) == 2
+
+
+def test_body_option_warns_when_a_girth_is_out_of_reach(monkeypatch):
+    """An unreachable combination is fitted as closely as it goes and said (a note), not hidden."""
+    from splatwear.body import fit as fit_module
+    from splatwear.config import Config
+
+    requested = dict(height_cm=170.0, chest_cm=90.0, waist_cm=70.0, hips_cm=95.0)
+    fitted = {**requested, "waist_cm": 73.2}
+    monkeypatch.setattr(fit_module, "fit_body_file", lambda path, base, settings, progress=None: fit_module.BodyFit(base, requested, fitted, 0.0))
+    with pytest.warns(UserWarning, match=r"me.toml: anny's body does not reach waist_cm \+3.2 cm"):
+        fit_module.resolve_body_config(Config(), "me.toml")
