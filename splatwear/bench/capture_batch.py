@@ -39,6 +39,7 @@ GARMENTS = (("singlet", "singlet"), ("bad_books", "tee"), ("pigeons", "tee"), ("
 class CaptureBatchBenchOptions:
     """What ``splatwear bench capture-batch`` runs (the command-line options)."""
 
+    device: str = "cpu"  # named in the report; the fits run on CUDA only where the local Ray sees a GPU
     garments: int = 4  # synthetic garments in the manifest (the samples of GARMENTS in turn)
     workers: str = "1,2"  # local Ray worker counts to compare (comma-separated)
     work: str = "bench-capture-batch"  # folder for the captures, the manifest and the wardrobes (wardrobes remade each run)
@@ -163,7 +164,7 @@ def run(options: CaptureBatchBenchOptions, config: Config) -> dict:
     base = runs[0]
     per_garment = sum(s["seconds"] or 0.0 for s in base["stages"].values())
     return {
-        "device": machine_summary("cpu"), "garments": options.garments, "ray_overhead": overhead, "runs": runs,
+        "device": machine_summary(options.device), "garments": options.garments, "ray_overhead": overhead, "runs": runs,
         "wall_ratio": {f"{r['workers']}/{base['workers']}": round(r["wall_seconds"] / base["wall_seconds"], 3) for r in runs[1:]},
         "estimate": {"per_garment_seconds": round(per_garment, 1), "source": "this machine's CPU stage times at test size; no GPU stage times exist",
                      "garments_per_hour": {str(n): round(n * 3600 / per_garment) for n in (10, 100)} if per_garment else None},

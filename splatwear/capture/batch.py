@@ -47,8 +47,9 @@ RAY_MISSING = "capture batch runs on Ray, which is not installed: pip install 's
 @dataclass
 class Job:
     """One manifest row: the garment ``name`` of ``kind`` captured from ``source`` (absolute),
-    placed by ``height`` (m) or ``transform`` (4×4), with ``settings`` ({section: {field: value}})
-    over the command's configuration."""
+    placed by ``height`` (m) or ``transform`` (4×4), with ``settings`` ({section: {field: value}},
+    a TOML row's) and ``overrides`` (``section.field=value`` strings, a CSV row's) over the
+    command's configuration."""
 
     name: str
     kind: str
@@ -56,6 +57,7 @@ class Job:
     height: float | None = None
     transform: list | None = None
     settings: dict = field(default_factory=dict)
+    overrides: list = field(default_factory=list)
     where: str = ""  # "MANIFEST: row N", for messages
 
 
@@ -69,22 +71,6 @@ def import_ray():
 
 
 # --- the manifest ---------------------------------------------------------------------------
-
-
-def _settings_from_text(text: str, where: str) -> dict:
-    """``section.field=value; …`` (values JSON where they parse) → {section: {field: value}}."""
-    settings: dict = {}
-    for item in filter(None, (part.strip() for part in text.split(";"))):
-        key, sep, raw = item.partition("=")
-        section, dot, name = key.strip().partition(".")
-        if not sep or not dot or not name:
-            raise SplatwearError(f"{where}: settings {item!r}: expected section.field=value, e.g. fit.iterations=500")
-        try:
-            value = json.loads(raw)
-        except json.JSONDecodeError:
-            value = raw.strip()
-        settings.setdefault(section, {})[name.strip()] = value
-    return settings
 
 
 def _transform(value, where: str) -> list | None:
@@ -168,12 +154,14 @@ def read_manifest(path: str | Path) -> list[Job]:
         except SplatwearError as exc:
             raise SplatwearError(f"{where}: {exc}") from None
         settings = row.get("settings") or {}
-        settings = _settings_from_text(settings, where) if isinstance(settings, str) else settings
-        if not isinstance(settings, dict):
+        overrides = [part.strip() for part in settings.split(";") if part.strip()] if isinstance(settings, str) else []
+        if not isinstance(settings, (dict, str)):
             raise SplatwearError(f"{where}: settings must be a table {{section: {{field: value}}}}")
-        Config().update(settings, source=f"{where}: settings")  # unknown names and bad types refused here
+        job = Job(name, kind, (path.parent / str(row["source"])).absolute(), height, transform,
+                  settings if isinstance(settings, dict) else {}, overrides, where)  # fmt: skip
+        job_config(Config(), job)  # unknown names and bad types refused here
         names.add(name)
-        jobs.append(Job(name, kind, (path.parent / str(row["source"])).absolute(), height, transform, settings, where))
+        jobs.append(job)
     if not jobs:
         raise InputError(path, "the manifest lists no garments")
     return jobs
@@ -181,7 +169,10 @@ def read_manifest(path: str | Path) -> list[Job]:
 
 def job_config(config: Config, job: Job) -> Config:
     """The command's configuration with the row's own settings over it."""
-    return copy.deepcopy(config).update(job.settings, source=f"{job.where}: settings")
+    try:
+        return copy.deepcopy(config).update(job.settings, source="settings").override(job.overrides)
+    except SplatwearError as exc:
+        raise SplatwearError(f"{job.where}: {exc}") from None
 
 
 def job_key(job: Job, config: Config) -> str:
@@ -309,7 +300,8 @@ class _Display:
     def __init__(self, total: int, show: bool | None):
         self.lines = show is None and not sys.stderr.isatty()
         self.show = False if self.lines else show
-        self.bars: dict[str, tuple] = {}
+        self.bars: dict[str, tuple] = {}  # name → (its progress_bar context, the bar)
+        self.labels: dict[str, str] = {}  # name → the stage its bar shows
         self._overall = progress_bar(total, "capture batch", enabled=self.show)
         self.overall = self._overall.__enter__()
 
@@ -317,14 +309,16 @@ class _Display:
         if name not in self.bars and not self.lines:
             context = progress_bar(len(STAGES), name, initial=STAGES.index(stage), enabled=self.show)
             self.bars[name] = (context, context.__enter__())
-        if name in self.bars:
-            self.bars[name][1].set_postfix_str(LABELS[stage] + (f" (attempt {attempt})" if attempt > 1 else ""))
+        label = LABELS[stage] + (f" (attempt {attempt})" if attempt > 1 else "")
+        if name in self.bars and self.labels.get(name) != label:
+            self.labels[name] = label
+            self.bars[name][1].set_postfix_str(label)
 
     def stage_done(self, name: str, result: dict) -> None:
         if name in self.bars:
             self.bars[name][1].update(1)
         if self.lines:
-            what = "skipped (done before)" if result.get("skipped") else f"done in {result['seconds']:.0f} s"
+            what = "skipped (done before, or nothing to do)" if result.get("skipped") else f"done in {result['seconds']:.0f} s"
             if result["status"] != "ok":
                 what = f"failed: {result['reason']}"
             stage_line(f"capture batch: {name}: {LABELS[result['stage']]} {what}")

@@ -243,7 +243,7 @@ def test_view_and_demo_read_the_wardrobe_index(first_run):
 
 
 def test_the_manifest_is_checked_before_any_work(tmp_path):
-    from splatwear.capture.batch import read_manifest
+    from splatwear.capture.batch import job_config, read_manifest
     from splatwear.errors import SplatwearError
 
     (tmp_path / "a").mkdir()
@@ -251,12 +251,14 @@ def test_the_manifest_is_checked_before_any_work(tmp_path):
     good.write_text("source,kind,name,height,settings\na,tee,one,1.2,fit.iterations=5; capture_build.seed=3\nmissing.mp4,vest,two,,\n")
     jobs = read_manifest(good)
     assert [j.name for j in jobs] == ["one", "two"] and jobs[0].source == (tmp_path / "a").absolute()
-    assert jobs[0].height == 1.2 and jobs[0].settings == {"fit": {"iterations": 5}, "capture_build": {"seed": 3}}
+    mine = job_config(Config(), jobs[0])
+    assert jobs[0].height == 1.2 and (mine.fit.iterations, mine.capture_build.seed) == (5, 3)
+    assert job_config(Config(), jobs[1]).fit.iterations == Config().fit.iterations
     toml = tmp_path / "m.toml"
     toml.write_text('[[garment]]\nsource = "a"\nkind = "tee"\nname = "one"\ntransform = [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n'
                     '[garment.settings.fit]\niterations = 7\n')  # fmt: skip
     (job,) = read_manifest(toml)
-    assert job.transform[3] == [0.0, 0.0, 0.0, 1.0] and job.settings == {"fit": {"iterations": 7}}
+    assert job.transform[3] == [0.0, 0.0, 0.0, 1.0] and job_config(Config(), job).fit.iterations == 7
     bad_rows = {
         "source,kind\na,tee\n": "header",
         "source,kind,name\na,dress,x\n": "kind",
