@@ -603,9 +603,6 @@ class Config:
     batch: BatchConfig = field(default_factory=BatchConfig)
     drape: DrapeConfig = field(default_factory=DrapeConfig)
     body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
-    body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
-    body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
-    body_fit: BodyFitConfig = field(default_factory=BodyFitConfig)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
