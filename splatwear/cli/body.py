@@ -83,18 +83,35 @@ def _fit(args, config) -> int:
     return 0
 
 
+LANDMARK_COLOURS = {"chest": (220, 40, 40), "waist": (40, 140, 40), "hips": (40, 80, 220)}  # RGB of the level lines
+
+
 def _preview(body_config, config, out: Path, views: int) -> None:
-    """A turntable of the fitted body's Gaussians (the garment previews' renderer)."""
+    """A turntable of the fitted body's Gaussians (the garment previews' renderer) with the
+    chest, waist and hips levels drawn across it (red, green, blue)."""
+    import numpy as np
     from PIL import Image
 
-    from splatwear.body import Body
+    from splatwear.body import Body, landmarks
     from splatwear.garment import body_gaussians
     from splatwear.garment.preview import preview_strip
     from splatwear.outputs import atomic_file
 
     body = Body(body_config)
     gaussians, _ = body_gaussians(body, "cpu", config.garment, body_config)
-    image = preview_strip([], gaussians, [360.0 * i / views for i in range(views)], 320)
+    size = 320
+    image = preview_strip([], gaussians, [360.0 * i / views for i in range(views)], size)
+    # preview_strip frames the scene's centre with a half extent of 0.55 × its largest span
+    means = gaussians.means.cpu().numpy()
+    lo, hi = means.min(axis=0), means.max(axis=0)
+    half = 0.55 * max(hi[1] - lo[1], float(np.hypot(hi[0] - lo[0], hi[2] - lo[2])))
+    centre_y = 0.5 * (lo[1] + hi[1])
+    marks = landmarks(body)
+    for name, colour in LANDMARK_COLOURS.items():
+        row = int((centre_y + half - marks[name]) / (2.0 * half) * size)
+        if 0 <= row < size:
+            dashes = (np.arange(image.shape[1]) // 6) % 2 == 0
+            image[row, dashes] = colour
     with atomic_file(out) as tmp:
         Image.fromarray(image).save(tmp, format="PNG")
     print(f"wrote {out} ({image.shape[1]}×{image.shape[0]})")
