@@ -340,15 +340,17 @@ def _corpus_markdown(result: dict) -> str:
         "",
         f"`splatwear bench garment-import --corpus {result['corpus']}` — {result['machine']}; other jobs shared the cores, so times are upper bounds.",
         f"Each mesh in a process of its own: seconds = read + repair + import (the avatar built apart), rollbacks in {result['seconds_walked']:g} s "
-        "of the walk (the garment alone), peak = the process's peak RSS (the ~0.8 GB avatar model included).",
+        "of the walk (the garment alone), CPU s = the process's CPU time for the same (other jobs' load left out), "
+        "peak = the process's peak RSS (the ~0.8 GB avatar model included).",
         "",
-        "| mesh | input triangles | repairs | units | up | kind | vertices | min angle | rollbacks | seconds | peak MB | error |",
-        "|---|---:|---|---|---|---|---:|---:|---:|---:|---:|---|",
+        "| mesh | input triangles | repairs | units | up | kind | vertices | min angle | rollbacks | seconds | CPU s | peak MB | error |",
+        "|---|---:|---|---|---|---|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in result["rows"]:
         cells = [r["name"], f"{r['input_triangles']:,}" if r.get("input_triangles") else "–", r.get("repairs") or "–", r.get("units") or "–",
                  r.get("up") or "–", r.get("kind") or "–", r.get("vertices") or "–", f"{r['min_angle_deg']}°" if r.get("min_angle_deg") else "–",
-                 r["rollbacks"] if r.get("rollbacks") is not None else "–", r.get("seconds") or "–", r.get("peak_mb") or "–", r.get("error") or ""]  # fmt: skip
+                 r["rollbacks"] if r.get("rollbacks") is not None else "–", r.get("seconds") or "–", r.get("cpu_seconds") or "–", r.get("peak_mb") or "–",
+                 r.get("error") or ""]  # fmt: skip
         lines.append("| " + " | ".join(str(c).replace("|", "/") for c in cells) + " |")
     lines += ["", "What else each import reported (relaxation frames, the smaller-body scale, triangles the sliver guard dropped, notes):", "",
               "| mesh | relaxation frames | smaller-body scale | guard dropped | notes |", "|---|---:|---:|---:|---|"]  # fmt: skip
