@@ -270,7 +270,7 @@ class ImportConfig:
     sleeve_min_coordinate: float = 0.3  # arm coordinate (0 shoulder, 1 elbow, 2 wrist) of an opening below which it is an armhole
     long_sleeve_coordinate: float = 1.3  # sleeve ends beyond this are long sleeves
     long_hem_below_crotch: float = 0.02  # m: a hem this far below the crotch makes a dress or coat (a tee's ends above it; DiffAvatar's short dresses 4–8 cm below)
-    hood_above_neck: float = 0.1  # m: cloth this far above the neck joint is a hood
+    hood_above_neck: float = 0.15  # m: cloth this far above the neck joint is a hood (one reaches ~0.25 m up, to the crown; a standing collar ~0.1 m: DiffAvatar's long-sleeve shirt 0.11 m)
     max_arm_angle_deg: float = 60.0  # largest arm re-pose used to match the sleeves
     looseness_dress: float = 0.012  # m kept from the skin by kinds the procedural generator lacks (as a tee)
     looseness_coat: float = 0.032  # (as a hoodie)

@@ -448,10 +448,21 @@ def test_template_in_units_of_its_own_is_scaled_by_its_own_girth(avatar):
     (~5 cm): read in inches, the unit nearest by size, it is a 37 cm shirt whose torso no height of
     the avatar's crosses, and in the other units it is no garment's size. It is scaled by its own
     girth instead and measured: the fit is known, both cuffs are the arm openings (not the small
-    hole beside one), the sleeves are long, and it is a shirt's height (0.6–0.9 m)."""
+    hole beside one), the sleeves are long, it is a shirt's height (0.6–0.9 m), and its standing
+    collar (11 cm above the neck joint) is not taken for a hood."""
     _, surface = avatar
     report = ImportReport()
     placed = place_on_avatar(read_garment_mesh(TSHIRT.parent / "diffavatar_longsleeve.obj")[0], surface, report=report)
     assert report.units == "in" and report.girth_ratio and any("by its own girth" in note for note in report.notes), report.notes
     assert set(placed.openings.arms) == {"L", "R"} and min(placed.sleeves.values()) > Config().importer.long_sleeve_coordinate
-    assert 0.6 < np.ptp(placed.vertices[:, 1]) < 0.9
+    assert 0.6 < np.ptp(placed.vertices[:, 1]) < 0.9 and placed.kind == "longsleeve", placed.kind_reason
+
+
+def test_newton_shirt_is_a_tee_in_centimetres(avatar):
+    """Newton's unisex shirt (tests/data, Apache-2.0; no repair needed): centimetres and Y-up
+    detected, both sleeves found, short sleeves (a tee), its fit measured without a misfit."""
+    _, surface = avatar
+    report = ImportReport()
+    placed = place_on_avatar(read_garment_mesh(TSHIRT.parent / "newton_unisex_shirt.obj")[0], surface, report=report)
+    assert (report.units, report.up, placed.kind) == ("cm", "y", "tee") and set(placed.openings.arms) == {"L", "R"}
+    assert Config().importer.fit_min_ratio <= min(report.girth_ratio.values()) <= Config().importer.fit_max_ratio
