@@ -55,10 +55,6 @@ def _fit(args, config) -> int:
     read_measurements(source)  # a bad file is one line before any work
     json_out = check_output_file(args.json, args.overwrite, [source], "--json", (".json",)) if args.json else None
     preview = check_output_file(args.preview, args.overwrite, [source], "--preview", (".png",)) if args.preview else None
-    if json_out is not None and preview is not None and json_out.resolve() == preview.resolve():
-        from splatwear.errors import SplatwearError
-
-        raise SplatwearError("--json and --preview name the same file")
     with progress_bar(None, "fitting the body (evaluations)") as bar:
         fit = fit_body_file(source, config.body, config.body_fit, progress=bar.update)
     print(f"{'measurement':<12} {'requested':>10} {'fitted':>10} {'error':>8}")

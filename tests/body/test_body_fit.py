@@ -265,3 +265,23 @@ def test_body_option_warns_when_a_girth_is_out_of_reach(monkeypatch):
     monkeypatch.setattr(fit_module, "fit_body_file", lambda path, base, settings, progress=None: fit_module.BodyFit(base, requested, fitted, 0.0))
     with pytest.warns(UserWarning, match=r"me.toml: anny's body does not reach waist_cm \+3.2 cm"):
         fit_module.resolve_body_config(Config(), "me.toml")
+
+
+def test_cli_checks_outputs_before_fitting(tmp_path, capsys, monkeypatch):
+    """An existing --preview (no --overwrite), a wrong suffix or one file for both: one line, exit 2, no fit."""
+    from splatwear.body import fit as fit_module
+    from splatwear.cli import main
+
+    monkeypatch.setattr(fit_module, "fit_body", lambda *a, **k: pytest.fail("fitted before the outputs were checked"))
+    path = _write(tmp_path, "[measurements]\nheight_cm = 170\nchest_cm = 90\nwaist_cm = 70\nhips_cm = 95\n")
+    existing = tmp_path / "old.png"
+    existing.write_bytes(b"mine")
+    for argv, message in (
+        (["--preview", str(existing)], "exists: pass --overwrite"),
+        (["--json", str(tmp_path / "b.txt")], "expected a .json file"),
+        (["--json", str(tmp_path / "x.json"), "--preview", str(tmp_path / "x.json")], "expected a .png file"),
+    ):
+        assert main(["body", "fit", str(path), *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and message in err[0], err
+    assert existing.read_bytes() == b"mine"
