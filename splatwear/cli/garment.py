@@ -106,7 +106,7 @@ def _list(args, config) -> int:
 
     from splatwear.garment.wardrobe import WARDROBE, garment_count, wardrobe_dir
 
-    directory = wardrobe_dir(args.scale)
+    directory = wardrobe_dir(args.scale, config.body)
     print(f"sample wardrobe ({args.scale} scale) in {directory}")
     for item in WARDROBE:
         path = directory / f"{item.name}.garment"
@@ -128,7 +128,7 @@ def _build(args, config) -> int:
 
     start = time.perf_counter()
     paths = sample_wardrobe(args.scale, config.garment, config.body, force=args.force)
-    manifest = json.loads((wardrobe_dir(args.scale) / "wardrobe.json").read_text())
+    manifest = json.loads((wardrobe_dir(args.scale, config.body) / "wardrobe.json").read_text())
     for name, path in paths.items():
         print(f"{name:<11} {path}")
     print(f"wardrobe ready in {time.perf_counter() - start:.1f} s (last full build: {manifest.get('build_seconds')} s)")

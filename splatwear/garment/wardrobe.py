@@ -1,8 +1,11 @@
 """The sample wardrobe: six named procedural garments like the paper's (Table 2), built into
-the cache (``$SPLATWEAR_CACHE/assets/wardrobe-<scale>/``) on first use and reused after.
+the cache on first use and reused after, one folder per body: the default body's in
+``$SPLATWEAR_CACHE/assets/wardrobe-<scale>/``, another body's (``--body``, ``[body]``) in
+``wardrobe-<scale>-body-<digest>/`` (a digest of its shape fields), so two bodies' wardrobes
+coexist and two sessions on different bodies do not rebuild each other's.
 
 A build key (a hash of the garment specs, the garment and body settings and the asset format
-version) is stored beside the garments; a changed key rebuilds the wardrobe.
+version) is stored beside the garments; a changed key rebuilds that body's wardrobe.
 """
 
 from __future__ import annotations
@@ -85,10 +88,17 @@ def garment_count(item: WardrobeItem, scale: str, config: GarmentConfig) -> int:
     return item.paper_gaussians if scale == "paper" else config.gaussians_per_garment_cpu
 
 
-def wardrobe_dir(scale: str = "cpu") -> Path:
+def wardrobe_dir(scale: str = "cpu", body_config: BodyConfig | None = None) -> Path:
+    """The folder of the sample wardrobe at ``scale`` built for ``body_config``'s body shape
+    (None: the default body's, ``wardrobe-<scale>``; another shape: ``wardrobe-<scale>-body-<digest>``)."""
+    from splatwear.garment.drape import body_record
     from splatwear.paths import assets_dir
 
-    return assets_dir() / f"wardrobe-{scale}"
+    record = body_record(body_config or BodyConfig())
+    if record == body_record(BodyConfig()):
+        return assets_dir() / f"wardrobe-{scale}"
+    digest = hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:12]
+    return assets_dir() / f"wardrobe-{scale}-body-{digest}"
 
 
 def _build_key(scale: str, config: GarmentConfig, body_config: BodyConfig) -> str:
@@ -122,7 +132,7 @@ def sample_wardrobe(
 
     config = config or GarmentConfig()
     body_config = body_config or BodyConfig()
-    directory = wardrobe_dir(scale)
+    directory = wardrobe_dir(scale, body_config)
     key = _build_key(scale, config, body_config)
     paths = {item.name: directory / f"{item.name}.garment" for item in WARDROBE}
     manifest = directory / "wardrobe.json"

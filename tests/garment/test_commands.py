@@ -58,3 +58,29 @@ def test_wardrobe_is_built_once_and_reused(tmp_path, monkeypatch):
     assert len(load_garment(paths["singlet"]).gaussians) == 800
     with pytest.raises(Exception, match="unknown wardrobe scale"):
         wardrobe.garment_count(wardrobe.WARDROBE[0], "huge", config)
+
+
+def test_two_bodies_sample_wardrobes_coexist(tmp_path, monkeypatch):
+    """The default body's and another body's sample wardrobes live in two folders: building
+    one leaves the other's files (and key) alone, so neither is rebuilt when asked again."""
+    import splatwear.garment.wardrobe as wardrobe
+    from splatwear.config import BodyConfig, GarmentConfig
+    from splatwear.garment import load_garment
+
+    monkeypatch.setenv("SPLATWEAR_CACHE", str(tmp_path))
+    monkeypatch.setattr(wardrobe, "WARDROBE", wardrobe.WARDROBE[:1])  # the singlet: quick
+    config = GarmentConfig(gaussians_per_garment_cpu=600)
+    heavy = BodyConfig(weight=0.9, muscle=0.3)
+    default_paths = wardrobe.sample_wardrobe("cpu", config, progress_bar=False)
+    heavy_paths = wardrobe.sample_wardrobe("cpu", config, heavy, progress_bar=False)
+    assert default_paths["singlet"].parent == wardrobe.wardrobe_dir("cpu") == tmp_path / "assets" / "wardrobe-cpu"
+    assert heavy_paths["singlet"].parent == wardrobe.wardrobe_dir("cpu", heavy) != wardrobe.wardrobe_dir("cpu")
+    assert wardrobe.wardrobe_dir("cpu", BodyConfig(always_visible=False)) == wardrobe.wardrobe_dir("cpu")  # not a shape field
+    stamps = {name: (p["singlet"] / "gaussians.ply").stat().st_mtime_ns for name, p in (("default", default_paths), ("heavy", heavy_paths))}
+    assert wardrobe.sample_wardrobe("cpu", config, progress_bar=False) == default_paths  # after the heavy build: not rebuilt
+    assert wardrobe.sample_wardrobe("cpu", config, heavy, progress_bar=False) == heavy_paths
+    assert stamps == {name: (p["singlet"] / "gaussians.ply").stat().st_mtime_ns for name, p in (("default", default_paths), ("heavy", heavy_paths))}
+    default_garment, heavy_garment = load_garment(default_paths["singlet"]), load_garment(heavy_paths["singlet"])
+    assert heavy_garment.meta["body"]["weight"] == 0.9 and default_garment.meta["body"]["weight"] == BodyConfig().weight
+    depth = lambda g: float(np.ptp(g.vertices.numpy()[:, 2]))  # noqa: E731 - front-to-back size, m
+    assert depth(heavy_garment) > depth(default_garment) + 0.01  # made on the heavier body: a deeper singlet
