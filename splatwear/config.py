@@ -199,6 +199,11 @@ class LayerConfig:
     skip_always_visible: bool = True  # ours: no view draws the always-visible triangles (shown anyway); they seed the growth ring instead; docs/layers.md
     levelset_offsets: tuple[float, ...] = (0.004, 0.012)  # m per garment layer (inner → outer): levelset_inside (Fig. 8 A)
     levelset_offsets_exact: tuple[float, ...] = (0.004, 0.020)  # m per garment layer: levelset_exact (Fig. 8 B)
+    # Outfits with a bottom (a waist-held garment; garment/layering.py, docs/layers.md "Across the waist"):
+    nest_gap: float = 0.004  # m: where an outer garment covers an inner one at rest, the inner is moved to lie at least this far inside it (the list order says which is tucked)
+    nest_reach: float = 0.15  # m: an outer garment covers an inner vertex when the ray from the skin through it meets the outer one within this
+    nest_clearance: float = 0.002  # m: a vertex moved inwards stays at least this far from the skin
+    cover_reach: float = 0.06  # m: an always-visible body triangle (legs) stops being so where a ray along the skin normal meets a bottom within this
 
     @property
     def normal_cos(self) -> float:

@@ -14,7 +14,7 @@ import numpy as np
 
 from splatwear.garment.geometry import SurfaceProjector
 
-__all__ = ["nesting_report", "first_ray_hits"]
+__all__ = ["nesting_report", "first_ray_hits", "ray_hits_within", "covered_always_visible", "nest_outfit", "held_by_waist", "dress_outfit"]
 
 
 def first_ray_hits(origins: np.ndarray, directions: np.ndarray, vertices: np.ndarray, triangles: np.ndarray, chunk: int = 128) -> np.ndarray:
@@ -67,3 +67,111 @@ def nesting_report(
         "max_penetration_m": float(max(0.0, -gap.min())) if len(gap) else 0.0,
         "min_gap_m": float(gap.min()) if len(gap) else float("inf"),
     }
+
+
+def _near(points: np.ndarray, vertices: np.ndarray, triangles: np.ndarray, reach: float) -> np.ndarray:
+    """(N,) bool: points within ``reach`` plus the mesh's longest edge of one of its vertices —
+    every point whose ray can meet the mesh within ``reach`` (a cheap pre-filter for the rays)."""
+    from scipy.spatial import cKDTree
+
+    corners = vertices[triangles]
+    edge = float(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max()) if len(triangles) else 0.0
+    distance, _ = cKDTree(vertices).query(points, k=1, distance_upper_bound=reach + edge)
+    return np.isfinite(distance)
+
+
+def ray_hits_within(origins: np.ndarray, directions: np.ndarray, vertices: np.ndarray, triangles: np.ndarray, reach: float) -> np.ndarray:
+    """Distance (N,) along each unit ray to the first triangle of the mesh it crosses, ``inf``
+    where it meets none within ``reach`` m (:func:`first_ray_hits` on the rays that can)."""
+    out = np.full(len(origins), np.inf)
+    near = _near(origins, vertices, triangles, reach)
+    if near.any():
+        t = first_ray_hits(origins[near], directions[near], vertices, triangles)
+        out[near] = np.where(t <= reach, t, np.inf)
+    return out
+
+
+def covered_always_visible(body, meshes, reach: float) -> np.ndarray:
+    """The body's always-visible triangles (F,) bool less those a garment covers: a triangle
+    stops being always visible when one of its vertices, cast along the skin's smooth normal,
+    meets one of ``meshes`` (``(vertices (V,3), triangles (F,3))`` rest meshes of the outfit)
+    within ``reach`` m. Trousers over the thighs and shins: the layer rig must see the legs there."""
+    from splatwear.garment.procedural import BodySurface
+
+    always = body.always_visible.detach().cpu().numpy().astype(bool)
+    if not always.any() or not meshes:
+        return always
+    surface = BodySurface(body)
+    triangles = surface.triangles
+    candidates = np.unique(triangles[always])
+    covered = np.zeros(len(surface.vertices), dtype=bool)
+    origins, normals = surface.vertices[candidates], surface.normals[candidates]
+    for vertices, tris in meshes:
+        t = ray_hits_within(origins, normals, np.asarray(vertices, np.float64), np.asarray(tris, np.int64), reach)
+        covered[candidates] |= np.isfinite(t)
+    return always & ~covered[triangles].any(axis=1)
+
+
+def nest_outfit(meshes, body, gap: float, reach: float, clearance: float) -> list[np.ndarray | None]:
+    """Rest meshes of an outfit (``(vertices, triangles)`` inner → outer) made to nest in that
+    order: for every pair inner i < outer j, outermost j first, each vertex of i that j covers
+    (its ray from the nearest skin point through it meets j within ``reach``, as
+    :func:`nesting_report`) and that lies less than ``gap`` inside j is moved along that ray to
+    ``gap`` inside j (no nearer the skin than ``clearance``). The order says which garment is
+    tucked: singlet, tee, jeans pushes the tee's hem inside the jeans' waist; singlet, jeans, tee
+    puts the jeans' waistband inside the tee. Returns per garment its new vertices (V, 3)
+    float64, or None where none moved."""
+    from splatwear.garment.procedural import BodySurface
+
+    surface = BodySurface(body)
+    verts = [np.asarray(v, dtype=np.float64).copy() for v, _ in meshes]
+    tris = [np.asarray(f, dtype=np.int64) for _, f in meshes]
+    anchors, directions, depths = [], [], []
+    for v in verts:
+        b, _, _ = surface.projector.project(v)
+        offset = v - b
+        depth = np.linalg.norm(offset, axis=1)
+        anchors.append(b)
+        directions.append(offset / np.maximum(depth, 1e-12)[:, None])
+        depths.append(depth)
+    moved = [False] * len(verts)
+    for j in range(len(verts) - 1, 0, -1):
+        for i in range(j - 1, -1, -1):
+            t = ray_hits_within(anchors[i], directions[i], verts[j], tris[j], reach)
+            target = np.maximum(t - gap, clearance)
+            push = np.isfinite(t) & (depths[i] > target)
+            if not push.any():
+                continue
+            depths[i][push] = target[push]
+            verts[i][push] = anchors[i][push] + directions[i][push] * depths[i][push, None]
+            moved[i] = True
+    return [v if m else None for v, m in zip(verts, moved)]
+
+
+def held_by_waist(garment) -> bool:
+    """Whether ``garment`` is held up at the waist (a bottom: trousers, shorts, skirt)."""
+    return getattr(garment, "held_by", "shoulders") == "waist"
+
+
+def dress_outfit(garments, body, config):
+    """An outfit (:class:`~splatwear.garment.Garment` objects inner → outer) as worn together:
+    ``(garments, always_visible, moved)``. With a waist-held garment in it, the rest meshes are
+    nested in the list order (:func:`nest_outfit`; a moved garment is a copy with its rest shape
+    changed and its Gaussians carried along) and the body's always-visible triangles lose those
+    the bottoms cover (:func:`covered_always_visible`); an outfit of tops is returned as it is,
+    with ``body.always_visible``. ``always_visible`` (F,) bool torch on the body's device;
+    ``moved`` per garment."""
+    import torch
+
+    from splatwear.garment.drape import carry_to
+
+    garments = list(garments)
+    if not any(held_by_waist(g) for g in garments):
+        return garments, body.always_visible, [False] * len(garments)
+    cfg = config.layers
+    meshes = [(g.vertices.detach().cpu().numpy(), g.triangles.detach().cpu().numpy()) for g in garments]
+    nested = nest_outfit(meshes, body, cfg.nest_gap, cfg.nest_reach, cfg.nest_clearance)
+    out = [g if v is None else carry_to(g, v, {"nested_in_outfit": [x.name for x in garments]}) for g, v in zip(garments, nested)]
+    bottoms = [(g.vertices.numpy(), g.triangles.numpy()) for g in out if held_by_waist(g)]
+    always = covered_always_visible(body, bottoms, cfg.cover_reach)
+    return out, torch.from_numpy(always).to(body.always_visible.device), [v is not None for v in nested]

@@ -1,0 +1,75 @@
+"""Outfits across the waist (garment/layering.py): the rest meshes nest in the list order, and
+the legs a bottom covers stop being always visible."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from splatwear.garment.layering import covered_always_visible, nest_outfit, nesting_report
+
+
+@pytest.fixture(scope="module")
+def surface():
+    from splatwear.body import Body
+    from splatwear.garment.procedural import BodySurface
+
+    body = Body()
+    return body, BodySurface(body)
+
+
+def band(surface, parts, low: float, high: float, offset: float):
+    """(vertices, triangles): the body's skin on ``parts`` between heights ``low`` and ``high``
+    (m) moved ``offset`` m out along the smooth normals — a stand-in garment."""
+    s = surface
+    names = [s.part_names.index(p) for p in parts]
+    centre_y = s.vertices[s.outer_triangles].mean(axis=1)[:, 1]
+    keep = np.isin(s.outer_triangle_part, names) & (centre_y > low) & (centre_y < high)
+    tris = s.outer_triangles[keep]
+    used, inverse = np.unique(tris, return_inverse=True)
+    return s.vertices[used] + offset * s.normals[used], inverse.reshape(-1, 3)
+
+
+def waist_bands(surface):
+    """A top's hem band (2 cm out) and a bottom's waist band (1 cm out) overlapping at the hips."""
+    y = surface.crotch_y
+    top = band(surface, ["torso"], y + 0.12, y + 0.40, 0.020)
+    bottom = band(surface, ["torso", "thigh_l", "thigh_r"], y - 0.10, y + 0.22, 0.010)
+    return top, bottom
+
+
+def test_the_order_says_which_garment_is_pushed_inside(surface):
+    body, s = surface
+    top, bottom = waist_bands(s)
+    # The top over the bottom (untucked): the bottom is already inside where the top covers it.
+    assert nesting_report(bottom[0], top[0], top[1], s.vertices, s.outer_triangles)["penetrating"] == 0
+    assert nest_outfit([bottom, top], body, 0.004, 0.15, 0.002) == [None, None]
+    # The top tucked into the bottom: its hem starts outside and ends inside it, ≥ the gap.
+    before = nesting_report(top[0], bottom[0], bottom[1], s.vertices, s.outer_triangles)
+    assert before["penetrating"] > 100
+    moved_top, moved_bottom = nest_outfit([top, bottom], body, 0.004, 0.15, 0.002)
+    assert moved_bottom is None and moved_top is not None
+    after = nesting_report(moved_top, bottom[0], bottom[1], s.vertices, s.outer_triangles)
+    # (the check re-projects the moved vertices onto the skin: a few rays change)
+    assert abs(after["covered"] - before["covered"]) <= 0.02 * before["covered"] and after["penetrating"] == 0
+    assert after["min_gap_m"] > 0.003
+    # Only the covered part moved, inwards, and no nearer the skin than the clearance.
+    changed = np.linalg.norm(moved_top - top[0], axis=1) > 1e-9
+    assert 0 < changed.sum() < len(top[0])
+    distance = s.signed_distance(moved_top[changed])[0]
+    assert distance.min() > 0.002 - 1e-4 and distance.max() < 0.010
+
+
+def test_a_bottom_over_the_thighs_leaves_them_to_the_layer_rig(surface):
+    body, s = surface
+    _, bottom = waist_bands(s)
+    always = body.always_visible.numpy()
+    kept = covered_always_visible(body, [bottom], 0.06)
+    lost = always & ~kept
+    parts = {s.part_names[p] for p in s.triangle_part[lost]}
+    assert parts == {"thigh_l", "thigh_r"}
+    assert lost.sum() > 200
+    assert not (kept & ~always).any()  # nothing becomes always visible
+    shin = np.isin(s.triangle_part, [s.part_names.index("shin_l"), s.part_names.index("shin_r")])
+    assert kept[shin].all() and kept[np.isin(s.triangle_part, [s.part_names.index("head")])].all()
+    assert (covered_always_visible(body, [], 0.06) == always).all()
