@@ -117,12 +117,6 @@ class GarmentConfig:
     body_gaussians_cpu: int = 60_000
     body_gaussians_paper: int = 1_200_000
     max_binding_distance: float = 0.03  # m: Gaussians farther from their triangle fail validation
-    # Rest-pose looseness per kind (m from the skin); increasing in the usual layer order.
-    looseness_singlet: float = 0.004
-    looseness_tee: float = 0.012
-    looseness_longsleeve: float = 0.020
-    looseness_vest: float = 0.030
-    looseness_hoodie: float = 0.032
     remesh_iterations: int = 6  # Botsch–Kobbelt split/collapse/flip/relax rounds
     offset_remesh_iterations: int = 2  # remesh rounds on the offset surface
     remesh_min_angle_deg: float = 15.0  # the remesher's final pass removes triangles with a smaller angle
@@ -277,8 +271,6 @@ class ImportConfig:
     long_hem_below_crotch: float = 0.02  # m: a hem this far below the crotch makes a dress or coat (a tee's ends above it; DiffAvatar's short dresses 4–8 cm below)
     hood_above_neck: float = 0.15  # m: cloth this far above the neck joint is a hood (one reaches ~0.25 m up, to the crown; a standing collar ~0.1 m: DiffAvatar's long-sleeve shirt 0.11 m)
     max_arm_angle_deg: float = 60.0  # largest arm re-pose used to match the sleeves
-    looseness_dress: float = 0.012  # m kept from the skin by kinds the procedural generator lacks (as a tee)
-    looseness_coat: float = 0.032  # (as a hoodie)
     min_piece_fraction: float = 0.01  # loose pieces under this fraction of the area are dropped
     max_source_triangles: int = 10_000_000  # larger files are refused before they are read (memory: ~1 kB per triangle while reading)
     working_triangles: int = 100_000  # denser meshes (scans) are decimated to about this many before placement

@@ -98,7 +98,7 @@ def _garments(names, wardrobe, config, body):
     out = []
     for name in names:
         kind = items[name].kind
-        v, f, _ = garment_mesh(surface, kind, looseness_for(kind, config.garment), config.garment, target_vertices=items[name].vertices)
+        v, f, _ = garment_mesh(surface, kind, looseness_for(kind), config.garment, target_vertices=items[name].vertices)
         out.append((name, v, f, KIND_SHAPES[kind].material()))
     return out
 

@@ -287,8 +287,8 @@ def _fit1_gaussians(work: Path):
 
 def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height, transform, stages: _Stages, key: str):
     from splatwear.capture.trainer import inside_masks
-    from splatwear.garment.importer import kind_material
     from splatwear.capture.world import Similarity, align_to_avatar
+    from splatwear.garment.kinds import garment_kind
 
     path = work / "world.json"
     t0 = stages.start("into the avatar's world")
@@ -308,9 +308,8 @@ def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height
         else:
             g = _fit1_gaussians(work)
             points, on_garment, source = g.means[g.opacities > 0.5], None, "fit-1 gaussians"
-        _, _, looseness = kind_material(kind, config)
         sim, info = align_to_avatar(points.double().numpy(), cameras, surface, config.capture_build, height=height, on_garment=on_garment,
-                                    garment_gap=looseness)  # fmt: skip
+                                    garment_gap=garment_kind(kind).looseness)  # fmt: skip
         info["source"] = source + (" + height" if height is not None else "")
     stored = {"key": key, "similarity": sim.to_dict(), "matrix": sim.matrix().tolist(), **info, "stage_minutes": (time.perf_counter() - t0) / 60,
               "stage_cpu_minutes": stages.cpu_minutes()}  # fmt: skip
@@ -411,7 +410,7 @@ def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, bod
     from splatwear.capture.cleanup import clean_gaussians, mesh_checks
     from splatwear.garment import Garment, save_garment, bind_gaussians, body_gaussians
     from splatwear.garment.drape import body_record
-    from splatwear.garment.importer import kind_material
+    from splatwear.garment.kinds import garment_kind
     from splatwear.garment.preview import preview_strip
 
     t0 = stages.start("cleanup and garment")
@@ -421,7 +420,8 @@ def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, bod
         raise SplatwearError("cleanup removed every Gaussian: check the masks and the fit")
     vt, ft = torch.from_numpy(v).float(), torch.from_numpy(f).long()
     binding = bind_gaussians(vt, ft, kept)
-    hint, material, _ = kind_material(kind, config)
+    spec = garment_kind(kind)
+    hint, material = spec.layer_hint, spec.material()
     checks = mesh_checks(v, f, surface)
     minutes = sum(float(s.get("stage_minutes", 0.0)) for s in report["stages"].values())
     cpu_minutes = sum(float(s.get("stage_cpu_minutes", 0.0)) for s in report["stages"].values())

@@ -39,12 +39,13 @@ from scipy.spatial import cKDTree
 from splatwear.capture.cleanup import make_sim_ready
 from splatwear.config import CaptureBuildConfig, GarmentConfig
 from splatwear.errors import SplatwearError
+from splatwear.garment.kinds import kind_names
 from splatwear.garment.geometry import SurfaceProjector, boundary_edges, compact, connected_components, mesh_quality, unique_edges
 from splatwear.progress import progress
 
 __all__ = ["template_mesh", "fit_template", "trim_openings", "mesh_losses", "chamfer_mm", "TEMPLATE_KINDS"]
 
-TEMPLATE_KINDS = ("tee", "longsleeve", "singlet", "vest", "hoodie")
+TEMPLATE_KINDS = kind_names(procedural=True)  # a capture's template is the kind's procedural cut
 
 
 def template_mesh(surface, kind: str, config: CaptureBuildConfig, garment: GarmentConfig | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -3,6 +3,7 @@
 from splatwear.garment.asset import FORMAT_VERSION, Garment, load_garment, save_garment, validate_garment
 from splatwear.garment.binding import Binding, bind_gaussians
 from splatwear.garment.body_gaussians import body_gaussians, make_body_gaussians
+from splatwear.garment.kinds import KINDS, GarmentKind, garment_kind
 from splatwear.garment.importer import IMPORT_KINDS, ImportReport, import_garment
 from splatwear.garment.mesh_io import SourceMesh, read_garment_mesh
 from splatwear.garment.procedural import KIND_SHAPES, make_garment
@@ -21,6 +22,9 @@ __all__ = [
     "validate_garment",
     "make_garment",
     "KIND_SHAPES",
+    "KINDS",
+    "GarmentKind",
+    "garment_kind",
     "import_garment",
     "ImportReport",
     "IMPORT_KINDS",

@@ -33,6 +33,7 @@ from splatwear.core import triangle_areas
 from splatwear.errors import InputError, SplatwearError
 from splatwear.garment.binding import Binding
 from splatwear.garment.geometry import triangle_angles, unique_edges
+from splatwear.garment.kinds import held_by
 from splatwear.outputs import check_output_folder, discard_temp, mark, replace_folder, temp_folder
 from splatwear.splat import GaussianSet, read_ply, write_ply
 
@@ -69,6 +70,13 @@ class Garment:
     def __post_init__(self):
         self.vertices = torch.as_tensor(self.vertices).float()
         self.triangles = torch.as_tensor(self.triangles).long()
+
+    @property
+    def held_by(self) -> str:
+        """How the body holds the garment, from its kind (:mod:`splatwear.garment.kinds`):
+        "waist" (a bottom: the topmost boundary loop of its mesh, the waistband, is attached)
+        or "shoulders" (a top, and any unknown or legacy kind: it hangs from them)."""
+        return held_by(self.kind)
 
     def __repr__(self) -> str:
         return (

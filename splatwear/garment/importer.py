@@ -61,7 +61,8 @@ from splatwear.garment.binding import bind_gaussians
 from splatwear.garment.drape import body_record
 from splatwear.garment.geometry import SurfaceProjector, boundary_loops, mesh_quality, unique_edges
 from splatwear.garment.mesh_io import UNIT_SCALES, SourceMesh, detect_units, read_garment_mesh
-from splatwear.garment.procedural import KIND_SHAPES, BodySurface, looseness_for
+from splatwear.garment.kinds import KINDS, garment_kind
+from splatwear.garment.procedural import BodySurface
 from splatwear.garment.remesh import drop_slivers, isotropic_remesh, target_edge_length
 from splatwear.garment.repair import Repairs
 from splatwear.garment.seeding import surface_gaussians
@@ -70,31 +71,12 @@ from splatwear.sim import ClothSolver, SimulationWarning
 from splatwear.skin import GaussianSkinner
 from splatwear.splat import GaussianSet
 
-__all__ = ["UNIT_SCALES", "IMPORT_KINDS", "ImportReport", "Placement", "import_garment", "place_on_avatar", "detect_units", "detect_up", "boundary_loops", "kind_material", "check_import_options"]
+__all__ = ["UNIT_SCALES", "IMPORT_KINDS", "ImportReport", "Placement", "import_garment", "place_on_avatar", "detect_units", "detect_up", "boundary_loops", "check_import_options"]
 
 UNIT_NAMES = {"m": "metres", "dm": "decimetres", "cm": "centimetres", "mm": "millimetres", "in": "inches"}
-# Kinds an imported garment may have: the procedural ones (their layer hint and material) and
-# long garments, which the procedural generator does not make.
-# (layer hint, cloth material): properties of the kind, like the procedural KIND_SHAPES
-_LONG_KINDS = {
-    "dress": ("middle", {"stretch_compliance": 1e-8, "bend_compliance": 2e-5, "mass_per_area": 0.18, "friction": 0.3}),
-    "coat": ("outer", {"stretch_compliance": 1e-8, "bend_compliance": 3e-6, "mass_per_area": 0.40, "friction": 0.45}),
-}
-IMPORT_KINDS = ("singlet", "tee", "longsleeve", "vest", "hoodie", *_LONG_KINDS)
-
-
-def kind_material(kind: str, config: Config) -> tuple[str, dict, float]:
-    """(layer hint, solver material, looseness m) of a garment ``kind`` (:data:`IMPORT_KINDS`):
-    the procedural kinds' own (:data:`~splatwear.garment.procedural.KIND_SHAPES`,
-    ``garment.looseness_<kind>``), dress and coat from this module (``importer.looseness_<kind>``)."""
-
-    if kind in KIND_SHAPES:
-        shape = KIND_SHAPES[kind]
-        return shape.layer_hint, shape.material(), looseness_for(kind, config.garment)
-    if kind in _LONG_KINDS:
-        hint, material = _LONG_KINDS[kind]
-        return hint, dict(material), float(getattr(config.importer, f"looseness_{kind}"))
-    raise SplatwearError(f"unknown garment kind {kind!r} (known: auto, {', '.join(IMPORT_KINDS)})")
+# Kinds an imported garment may have: every kind of the table (its layer hint, material and
+# looseness), the long ones the procedural generator does not make included.
+IMPORT_KINDS = tuple(KINDS)
 
 
 @dataclass
@@ -720,7 +702,8 @@ def import_garment(
     v, f, openings, rotation, sleeves = placed.vertices, source.triangles, placed.openings, placed.rotation, placed.sleeves
     auto_kind, reason = placed.kind, placed.kind_reason
     report.kind, report.kind_reason = (auto_kind, reason) if kind == "auto" else (kind, f"given; the shape says {auto_kind}: {reason}")
-    layer_hint, material, looseness = kind_material(report.kind, config)
+    spec = garment_kind(report.kind)
+    layer_hint, material, looseness = spec.layer_hint, spec.material(), spec.looseness
 
     sim_v, sim_f = _simulation_mesh(v, f, target, surface, config, report, show_progress)
 

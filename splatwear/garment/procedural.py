@@ -28,8 +28,6 @@ orders nest at rest: a looser garment lies outside a tighter one wherever both e
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import torch
 
@@ -48,58 +46,27 @@ from splatwear.garment.remesh import boundary_vertex_mask, isotropic_remesh, tar
 from splatwear.garment.asset import Garment
 from splatwear.garment.binding import bind_gaussians
 from splatwear.garment.drape import body_record
+from splatwear.garment.kinds import KINDS, BottomCut, GarmentKind, TopCut, garment_kind
 from splatwear.garment.sampling import uniform_surface_sample
 from splatwear.garment.seeding import surface_gaussians
 from splatwear.garment.textures import Pattern, texture
 
-__all__ = ["KIND_SHAPES", "KindShape", "make_garment", "dress_mesh", "garment_mesh", "BodySurface", "cut_mesh", "looseness_for"]
+__all__ = ["KIND_SHAPES", "make_garment", "dress_mesh", "garment_mesh", "BodySurface", "cut_mesh", "looseness_for"]
 
 
-@dataclass(frozen=True)
-class KindShape:
-    """The cut of one garment kind (a property of the kind, not a tunable).
+# The kinds the generator makes (tops and bottoms), from the one table of kinds.
+KIND_SHAPES: dict[str, GarmentKind] = {name: kind for name, kind in KINDS.items() if kind.procedural}
 
-    Heights are fractions of the way from the crotch (0) to the shoulder joints (1); sleeve
-    ends are arm coordinates (0 shoulder joint, 1 elbow, 2 wrist); lengths in metres."""
-
-    layer_hint: str
-    hem: float
-    sleeve: float | None  # None: sleeveless (armholes)
-    neck_back: float  # neckline height at the back, relative to the neck joint (m, negative = lower)
-    neck_front_drop: float  # extra drop of the neckline at the front (m)
-    armhole_radius: float = 0.0  # sleeveless kinds: half-height of the armhole ellipsoid (m)
-    drape: float = 1.0  # how much of the torso hangs straight from the chest (0–1)
-    mass_per_area: float = 0.15  # kg/m², solver hint
-    bend_compliance: float = 1e-5  # solver hint (softer cloth: larger)
-    stretch_compliance: float = 1e-8  # m/N, solver hint
-    friction: float = 0.3
-
-    def material(self) -> dict:
-        return {
-            "stretch_compliance": self.stretch_compliance,
-            "bend_compliance": self.bend_compliance,
-            "mass_per_area": self.mass_per_area,
-            "friction": self.friction,
-        }
+_DROP_PARTS = {  # parts never part of a garment of the region, dropped before the cuts
+    "upper": ("head", "hand_l", "hand_r", "foot_l", "foot_r", "shin_l", "shin_r"),
+    "lower": ("head", "neck", "upperarm_l", "upperarm_r", "forearm_l", "forearm_r", "hand_l", "hand_r", "foot_l", "foot_r"),
+}
+_LIMB_PARTS = {"upper": ("upperarm", "forearm", "hand"), "lower": ("thigh", "shin", "foot")}  # cut by sleeve ends / leg hems
 
 
-KIND_SHAPES: dict[str, KindShape] = {
-    "singlet": KindShape("inner", hem=0.17, sleeve=None, neck_back=-0.025, neck_front_drop=0.07, armhole_radius=0.13, drape=0.4,
-                         mass_per_area=0.10, bend_compliance=2e-5),
-    "tee": KindShape("middle", hem=0.15, sleeve=0.55, neck_back=-0.010, neck_front_drop=0.045, drape=0.9),
-    "longsleeve": KindShape("middle", hem=0.13, sleeve=1.90, neck_back=-0.005, neck_front_drop=0.035, drape=0.9, mass_per_area=0.20),
-    "vest": KindShape("outer", hem=0.22, sleeve=None, neck_back=-0.015, neck_front_drop=0.06, armhole_radius=0.14, drape=1.0,
-                      mass_per_area=0.45, bend_compliance=3e-6, friction=0.5),
-    "hoodie": KindShape("outer", hem=0.10, sleeve=1.93, neck_back=0.000, neck_front_drop=0.030, drape=1.0,
-                        mass_per_area=0.30, bend_compliance=5e-6, friction=0.4),
-}  # fmt: skip
-
-_DROP_PARTS = ("head", "hand_l", "hand_r", "foot_l", "foot_r", "shin_l", "shin_r")
-
-
-def looseness_for(kind: str, config: GarmentConfig) -> float:
-    """The kind's default looseness (m) from :class:`GarmentConfig`."""
-    return float(getattr(config, f"looseness_{kind}"))
+def looseness_for(kind: str) -> float:
+    """The kind's rest looseness (m off the skin, :data:`~splatwear.garment.kinds.KINDS`)."""
+    return garment_kind(kind).looseness
 
 
 class BodySurface:
@@ -126,6 +93,9 @@ class BodySurface:
         self.shoulder = {s: joint(f"upperarm01.{s}") for s in "LR"}
         self.elbow = {s: joint(f"lowerarm01.{s}") for s in "LR"}
         self.wrist = {s: joint(f"wrist.{s}") for s in "LR"}
+        self.hip = {s: joint(f"upperleg01.{s}") for s in "LR"}
+        self.knee = {s: joint(f"lowerleg01.{s}") for s in "LR"}
+        self.ankle = {s: joint(f"foot.{s}") for s in "LR"}
         torso = self.vertex_part == PART_NAMES.index("torso")
         self.crotch_y = float(self.vertices[torso, 1].min())
         self.shoulder_y = float(0.5 * (self.shoulder["L"][1] + self.shoulder["R"][1]))
@@ -171,12 +141,26 @@ class BodySurface:
     def arm_coordinate(self, points: np.ndarray, side: str) -> np.ndarray:
         """0 at the shoulder joint, 1 at the elbow, 2 at the wrist, by projection onto the bone
         chain (beyond the wrist it keeps growing at the forearm's rate)."""
-        s, e, w = self.shoulder[side], self.elbow[side], self.wrist[side]
-        t_upper = np.clip((points - s) @ (e - s) / np.dot(e - s, e - s), -np.inf, 1.0)
-        t_fore = np.clip((points - e) @ (w - e) / np.dot(w - e, w - e), 0.0, np.inf)
-        d_upper = np.linalg.norm(points - (s + t_upper[:, None] * (e - s)), axis=1)
-        d_fore = np.linalg.norm(points - (e + t_fore[:, None] * (w - e)), axis=1)
-        return np.where(d_upper <= d_fore, t_upper, 1.0 + t_fore)
+        return _chain_coordinate(points, self.shoulder[side], self.elbow[side], self.wrist[side])
+
+    def leg_coordinate(self, points: np.ndarray, side: str) -> np.ndarray:
+        """0 at the hip joint, 1 at the knee, 2 at the ankle (as :meth:`arm_coordinate`)."""
+        return _chain_coordinate(points, self.hip[side], self.knee[side], self.ankle[side])
+
+    def leg_point(self, coordinate: float, side: str) -> np.ndarray:
+        """The point (3,) at leg ``coordinate`` on the bone chain of ``side``."""
+        h, k, a = self.hip[side], self.knee[side], self.ankle[side]
+        return h + coordinate * (k - h) if coordinate <= 1.0 else k + (coordinate - 1.0) * (a - k)
+
+
+def _chain_coordinate(points: np.ndarray, s: np.ndarray, e: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(N,) coordinate of points (N, 3) along the two-bone chain s → e → w: 0 at s, 1 at e, 2 at
+    w, by projection onto the nearer bone (beyond w it keeps growing at the second bone's rate)."""
+    t_upper = np.clip((points - s) @ (e - s) / np.dot(e - s, e - s), -np.inf, 1.0)
+    t_fore = np.clip((points - e) @ (w - e) / np.dot(w - e, w - e), 0.0, np.inf)
+    d_upper = np.linalg.norm(points - (s + t_upper[:, None] * (e - s)), axis=1)
+    d_fore = np.linalg.norm(points - (e + t_fore[:, None] * (w - e)), axis=1)
+    return np.where(d_upper <= d_fore, t_upper, 1.0 + t_fore)
 
 
 def cut_mesh(vertices: np.ndarray, triangles: np.ndarray, field: np.ndarray, attributes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -239,21 +223,32 @@ def cut_mesh(vertices: np.ndarray, triangles: np.ndarray, field: np.ndarray, att
 
 class _OffsetProjection:
     """Points → the garment's offset surface: nearest body point + looseness · smooth normal,
-    then the torso drape (see the module docstring). Boundary points are treated alike."""
+    then the torso drape (see the module docstring). Boundary points are treated alike.
 
-    def __init__(self, surface: BodySurface, looseness: float, drape: float, hem_y: float):
+    ``skirt``: the hang starts at ``top_y`` (the waistband) instead of the chest, the profile
+    is the hips' and legs' below it, every point hangs (one tube round both legs, never between
+    them) and the radius grows ``flare`` m per m below the crotch (A-line)."""
+
+    def __init__(self, surface: BodySurface, looseness: float, drape: float, hem_y: float, top_y: float | None = None,
+                 flare: float = 0.0, skirt: bool = False):  # fmt: skip
         self.surface = surface
         self.looseness = looseness
         self.drape = drape
-        torso_parts = [surface.part_names.index(p) for p in ("torso", "thigh_l", "thigh_r")]
-        self.torso_parts = np.array(torso_parts)
+        self.flare = flare
+        self.skirt = skirt
+        parts = ("torso", "thigh_l", "thigh_r") + (("shin_l", "shin_r") if skirt else ())
+        self.torso_parts = np.array([surface.part_names.index(p) for p in parts])
         # Radial profile of the torso: max radius per (height bin, direction bin).
         sel = np.isin(surface.outer_triangle_part, self.torso_parts)
         pts, _ = uniform_surface_sample(surface.vertices, surface.outer_triangles[sel], 200_000, np.random.default_rng(0))
-        self.chest_y = surface.height(0.72)
-        self.axis = np.array([0.0, float(np.median(pts[pts[:, 1] > self.chest_y - 0.1, 2]))])  # (x, z) of the vertical axis
+        self.chest_y = surface.height(0.72) if top_y is None else top_y
+        self.axis = np.array([0.0, float(np.median(pts[pts[:, 1] > surface.height(0.72) - 0.1, 2]))])  # (x, z) of the vertical axis
+        if skirt:  # the hips and legs below the waistband (and the band's own bins)
+            pts = pts[pts[:, 1] <= self.chest_y + 0.03]
+        self.hem_y = hem_y
         self.bin_h = 0.01
         self.y0 = min(hem_y, surface.crotch_y) - 0.05
+        self.flare_y = surface.crotch_y
         ny = int(np.ceil((self.chest_y - self.y0) / self.bin_h)) + 1
         self.n_theta = 64
         r, theta = self._polar(pts)
@@ -264,7 +259,7 @@ class _OffsetProjection:
         profile = np.maximum(profile, np.roll(profile, 1, axis=1))  # fill sparse bins
         profile = np.maximum(profile, np.roll(profile, -1, axis=1))
         self.profile = profile
-        # Hang: running max from the chest downward (index ny-1 is the chest).
+        # Hang: running max from the chest (the skirt's waistband) downward (index ny-1 is the top).
         self.hang = np.maximum.accumulate(profile[::-1], axis=0)[::-1]
 
     def _polar(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -286,7 +281,13 @@ class _OffsetProjection:
         # blend the hang in over the 8 cm below the chest so the shoulders keep their shape
         ramp = np.clip((self.chest_y - y) / 0.08, 0.0, 1.0)
         own = bilinear(self.profile)
-        return own + self.drape * ramp * np.maximum(bilinear(self.hang) - own, 0.0) + self.looseness
+        flare = self.flare * np.maximum(self.flare_y - y, 0.0)
+        return own + self.drape * ramp * np.maximum(bilinear(self.hang) - own, 0.0) + self.looseness + flare
+
+    def _hangs(self, part: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(N,) True where a point (nearest body part ``part``) is on the hanging part."""
+        below = points[:, 1] < self.chest_y
+        return below if self.skirt else np.isin(part, self.torso_parts) & below
 
     def _level_set(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(nearest body point + looseness · smooth normal, distance to the body, part label)."""
@@ -303,7 +304,7 @@ class _OffsetProjection:
         q, tri, _ = s.projector.project(points)
         inside = np.linalg.norm(points - q, axis=1) < self.looseness
         if self.drape > 0:
-            torso = np.isin(s.outer_triangle_part[tri], self.torso_parts) & (points[:, 1] < self.chest_y)
+            torso = self._hangs(s.outer_triangle_part[tri], points)
             r, theta = self._polar(points[torso])
             inside[torso] |= r < self._hang_radius(theta, points[torso, 1]) - 1e-9
         return inside
@@ -318,9 +319,14 @@ class _OffsetProjection:
     def __call__(self, points: np.ndarray, on_boundary: np.ndarray | None = None) -> np.ndarray:
         """Project onto the surface {r = max(level-set radius, hang radius)} of the torso below the
         chest, and onto the level set elsewhere. On the hanging part the projection is radial,
-        so a point keeps its height and direction (which keeps relaxation stable)."""
+        so a point keeps its height and direction (which keeps relaxation stable). A skirt's
+        boundary points go to the height of their opening (waistband or hem)."""
+        if self.skirt and on_boundary is not None and on_boundary.any():
+            points = points.copy()
+            y = points[on_boundary, 1]
+            points[on_boundary, 1] = np.where(y > 0.5 * (self.chest_y + self.hem_y), self.chest_y, self.hem_y)
         out, _, part = self._level_set(points)
-        torso = np.isin(part, self.torso_parts) & (points[:, 1] < self.chest_y)
+        torso = self._hangs(part, points)
         if self.drape > 0 and torso.any():
             p = points[torso]
             _, theta = self._polar(p)
@@ -335,13 +341,13 @@ class _OffsetProjection:
         return out
 
 
-def _cut_fields(surface: BodySurface, shape: KindShape) -> list:
-    """The kind's cut fields, each a function of vertex positions (V, 3) and the interpolated
-    arm label (V, 2) (left, right: 1 on arm/hand vertices, 0 elsewhere) → (V,), ≤ 0 kept."""
+def _top_fields(surface: BodySurface, cut: TopCut) -> list:
+    """A top's cut fields, each a function of vertex positions (V, 3) and the interpolated limb
+    label (V, 2) (left, right: 1 on arm/hand vertices, 0 elsewhere) → (V,), ≤ 0 kept."""
     neck = surface.neck
 
     def hem(v, arm):
-        return surface.height(shape.hem) - v[:, 1]
+        return surface.height(cut.hem) - v[:, 1]
 
     def neckline(v, arm):
         # a height that drops towards the front and rises steeply away from the neck sideways
@@ -349,58 +355,111 @@ def _cut_fields(surface: BodySurface, shape: KindShape) -> list:
         t = np.clip((v[:, 2] - neck[2]) / 0.08, 0.0, 1.0)
         front = t * t * (3 - 2 * t)
         side = np.maximum(np.abs(v[:, 0] - neck[0]) - 0.05, 0.0)
-        return v[:, 1] - (neck[1] + shape.neck_back - shape.neck_front_drop * front + 1.5 * side)
+        return v[:, 1] - (neck[1] + cut.neck_back - cut.neck_front_drop * front + 1.5 * side)
 
     def sleeve(side, column):
         def field(v, arm):
             # only the arm is cut by the sleeve end
-            return np.where(arm[:, column] > 0.5, surface.arm_coordinate(v, side) - shape.sleeve, -1.0)
+            return np.where(arm[:, column] > 0.5, surface.arm_coordinate(v, side) - cut.sleeve, -1.0)
 
         return field
 
     def armhole(side, sign):
         # an upright ellipsoid around the shoulder joint, shifted out and down, leaving a strap
         centre = surface.shoulder[side] + np.array([sign * 0.02, -0.035, 0.0])
-        radii = shape.armhole_radius * np.array([0.75, 1.0, 1.0])
+        radii = cut.armhole_radius * np.array([0.75, 1.0, 1.0])
         return lambda v, arm: 1.0 - np.linalg.norm((v - centre) / radii, axis=1)
 
     fields = [hem, neckline]
     for column, (side, sign) in enumerate((("L", 1.0), ("R", -1.0))):
-        fields.append(sleeve(side, column) if shape.sleeve is not None else armhole(side, sign))
+        fields.append(sleeve(side, column) if cut.sleeve is not None else armhole(side, sign))
     return fields
 
 
-def _crop(surface: BodySurface, shape: KindShape) -> tuple[np.ndarray, np.ndarray]:
-    drop = np.isin(surface.outer_triangle_part, [surface.part_names.index(p) for p in _DROP_PARTS])
-    v, f, used = compact(surface.vertices, surface.outer_triangles, ~drop)
+def _bottom_fields(surface: BodySurface, cut: BottomCut) -> list:
+    """A bottom's cut fields (as :func:`_top_fields`, the limb label on the legs): the waistband
+    height and each leg's hem at leg coordinate ``cut.hem`` (only the leg is cut by it)."""
+
+    def waist(v, leg):
+        return v[:, 1] - surface.height(cut.waist)
+
+    def hem(side, column):
+        return lambda v, leg: np.where(leg[:, column] > 0.5, surface.leg_coordinate(v, side) - cut.hem, -1.0)
+
+    return [waist, hem("L", 0), hem("R", 1)]
+
+
+def _crop(surface: BodySurface, kind: GarmentKind) -> tuple[np.ndarray, np.ndarray]:
+    """The body's rest surface cut by the kind's fields; the largest connected piece."""
     names = surface.part_names
+    drop = np.isin(surface.outer_triangle_part, [names.index(p) for p in _DROP_PARTS[kind.region]])
+    v, f, used = compact(surface.vertices, surface.outer_triangles, ~drop)
     part = surface.vertex_part[used]
-    arm = np.stack(
-        [np.isin(part, [names.index(f"{p}_{s}") for p in ("upperarm", "forearm", "hand")]) for s in "lr"], axis=1
+    limb = np.stack(
+        [np.isin(part, [names.index(f"{p}_{s}") for p in _LIMB_PARTS[kind.region]]) for s in "lr"], axis=1
     ).astype(np.float64)
-    for field in _cut_fields(surface, shape):
-        v, f, arm = cut_mesh(v, f, field(v, arm), arm)
+    fields = _top_fields(surface, kind.cut) if kind.region == "upper" else _bottom_fields(surface, kind.cut)
+    for field in fields:
+        v, f, limb = cut_mesh(v, f, field(v, limb), limb)
     labels = connected_components(len(v), f)
     best = np.argmax(np.bincount(labels, weights=triangle_areas(v, f)))
     v, f, _ = compact(v, f, labels == best)
     return v, f
 
 
+def _skirt_hem_y(surface: BodySurface, cut: BottomCut) -> float:
+    """Height (m) of a skirt's hem: where the legs reach leg coordinate ``cut.hem``."""
+    return float(np.mean([surface.leg_point(cut.hem, side)[1] for side in "LR"]))
+
+
+def _tube(axis: np.ndarray, radius: float, top_y: float, bottom_y: float, edge: float) -> tuple[np.ndarray, np.ndarray]:
+    """An open vertical tube (vertices (V, 3), outward triangles) round ``axis`` (x, z) of
+    ``radius`` m from ``top_y`` down to ``bottom_y``, rings staggered by half a step so the
+    triangles are near-equilateral for edge length ``edge``."""
+    segments = max(8, int(round(2 * np.pi * radius / edge)))
+    rings = max(2, int(round((top_y - bottom_y) / (edge * np.sqrt(3) / 2))) + 1)
+    theta = 2 * np.pi * (np.arange(segments)[None, :] + 0.5 * (np.arange(rings)[:, None] % 2)) / segments
+    y = np.linspace(top_y, bottom_y, rings)[:, None].repeat(segments, axis=1)
+    v = np.stack([axis[0] + radius * np.cos(theta), y, axis[1] + radius * np.sin(theta)], axis=-1).reshape(-1, 3)
+    index = np.arange(rings * segments).reshape(rings, segments)
+    a, b = index[:-1], np.roll(index[:-1], -1, axis=1)
+    c, d = index[1:], np.roll(index[1:], -1, axis=1)
+    even = (np.arange(rings - 1) % 2 == 0)[:, None]
+    # even ring i: its vertices sit half a step before ring i+1's; odd: after
+    t1 = np.where(even[..., None], np.stack([a, c, b], -1), np.stack([a, c, d], -1))
+    t2 = np.where(even[..., None], np.stack([b, c, d], -1), np.stack([a, d, b], -1))
+    f = np.concatenate([t1.reshape(-1, 3), t2.reshape(-1, 3)])[:, ::-1]  # (a, c, b) winds inward: reversed
+    return v, np.ascontiguousarray(f)
+
+
 def garment_mesh(body_surface: BodySurface, kind: str, looseness: float, config: GarmentConfig, target_vertices: int | None = None,
                  drape: float | None = None) -> tuple[np.ndarray, np.ndarray, dict]:  # fmt: skip
     """The rest-pose simulation mesh of a ``kind`` (see :data:`KIND_SHAPES`); ``drape``
-    overrides the kind's (0: the torso follows the body, e.g. a capture's template).
+    overrides a top's (0: the torso follows the body, e.g. a capture's template).
 
+    A bottom with legs is cropped like a top (waistband and leg hems); a skirt is one tube from
+    the waistband down, projected onto the hips' and legs' hanging envelope (module docstring).
     Returns vertices (V, 3), triangles (F, 3) and the mesh statistics
     (:func:`~splatwear.garment.geometry.mesh_quality`)."""
     if kind not in KIND_SHAPES:
         raise SplatwearError(f"unknown garment kind {kind!r} (known: {', '.join(KIND_SHAPES)})")
-    shape = KIND_SHAPES[kind]
-    v, f = _crop(body_surface, shape)
+    spec = KIND_SHAPES[kind]
+    cut = spec.cut
     target = target_vertices or config.target_vertices
-    edge = target_edge_length(float(triangle_areas(v, f).sum()), target)
-    v, f = isotropic_remesh(v, f, edge, iterations=config.remesh_iterations, min_angle_deg=config.remesh_min_angle_deg)
-    project = _OffsetProjection(body_surface, looseness, shape.drape if drape is None else drape, body_surface.height(shape.hem))
+    if isinstance(cut, BottomCut) and not cut.legs:
+        top_y, hem_y = body_surface.height(cut.waist), _skirt_hem_y(body_surface, cut)
+        project = _OffsetProjection(body_surface, looseness, 1.0, hem_y, top_y=top_y, flare=cut.flare, skirt=True)
+        radius = float(project.profile.max()) + looseness
+        edge = target_edge_length(2 * np.pi * radius * (top_y - hem_y), target)
+        v, f = _tube(project.axis, radius, top_y, hem_y, edge)
+    else:
+        v, f = _crop(body_surface, spec)
+        edge = target_edge_length(float(triangle_areas(v, f).sum()), target)
+        v, f = isotropic_remesh(v, f, edge, iterations=config.remesh_iterations, min_angle_deg=config.remesh_min_angle_deg)
+        if isinstance(cut, TopCut):
+            project = _OffsetProjection(body_surface, looseness, cut.drape if drape is None else drape, body_surface.height(cut.hem))
+        else:  # trousers, shorts: the cloth follows the hips and legs
+            project = _OffsetProjection(body_surface, looseness, 0.0, float(v[:, 1].min()))
     v = project(v)
     # A short remesh on the offset surface evens out what the offset squeezed (armpits) or
     # stretched (the hanging hem), at the edge length that keeps the vertex count.
@@ -448,13 +507,13 @@ def make_garment(
     """A procedural garment of ``kind`` (:data:`KIND_SHAPES`) for ``body`` (a
     :class:`~splatwear.body.Body`; pass ``surface`` to reuse its :class:`BodySurface`).
 
-    ``looseness`` (m) defaults to the kind's ``GarmentConfig.looseness_<kind>``; ``n_gaussians``
+    ``looseness`` (m) defaults to the kind's (:data:`~splatwear.garment.kinds.KINDS`); ``n_gaussians``
     to ``gaussians_per_garment_cpu``; ``fur`` (Gaussians spread off the surface) to False;
     ``target_vertices`` to ``config.target_vertices``."""
     config = config or GarmentConfig()
     if kind not in KIND_SHAPES:
         raise SplatwearError(f"unknown garment kind {kind!r} (known: {', '.join(KIND_SHAPES)})")
-    looseness = looseness_for(kind, config) if looseness is None else float(looseness)
+    looseness = looseness_for(kind) if looseness is None else float(looseness)
     if not 0.0 <= looseness <= 0.2:
         raise SplatwearError(f"looseness must be in [0, 0.2] m, got {looseness}")
     surface = surface or BodySurface(body)
@@ -483,7 +542,7 @@ def dress_mesh(
     n_gaussians = config.gaussians_per_garment_cpu if n_gaussians is None else int(n_gaussians)
     if n_gaussians < 1:
         raise SplatwearError(f"n_gaussians must be ≥ 1, got {n_gaussians}")
-    shape = KIND_SHAPES[kind]
+    spec = KIND_SHAPES[kind]
     pattern = pattern or Pattern("solid", ((0.45, 0.5, 0.55),))
     fur = bool(fur)
     gaussians, samples = surface_gaussians(
@@ -493,4 +552,4 @@ def dress_mesh(
     f = torch.from_numpy(np.asarray(triangles, dtype=np.int64))
     binding = bind_gaussians(v, f, gaussians)
     meta = {"pattern": pattern.to_dict(), "fur": fur, "seed": seed, "poisson_radius_m": samples.radius}
-    return Garment(name or kind, kind, shape.layer_hint, v, f, gaussians, binding, shape.material(), "procedural", meta)
+    return Garment(name or kind, kind, spec.layer_hint, v, f, gaussians, binding, spec.material(), "procedural", meta)

@@ -12,7 +12,9 @@ and checks wrap round the torso), and, for prints, the front/back projection (x,
   across the chest in the second colour, inside a frame; ``motif="birds"`` repeats a bird
   silhouette (pigeons) over the whole garment in the second and third colours;
 - ``fur``: the first colour with coarse and fine noise (the strand shading comes from the
-  fur Gaussians themselves).
+  fur Gaussians themselves);
+- ``denim``: a twill: the first colour (indigo) crossed by diagonal bands of the second (the
+  light weft showing through), ``period`` m apart, over vertical streaks of noise (a worn fade).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from splatwear.errors import SplatwearError
 
 __all__ = ["Pattern", "PATTERNS", "texture", "value_noise"]
 
-PATTERNS = ("solid", "stripes", "plaid", "print", "fur")
+PATTERNS = ("solid", "stripes", "plaid", "print", "fur", "denim")
 _ARC_RADIUS = 0.15  # m: u = θ · this
 
 
@@ -198,6 +200,11 @@ def texture(pattern: Pattern, points: np.ndarray, normals: np.ndarray, chest: np
         b, h = _sample(body, tu, tv), _sample(head, tu, tv)
         base = base * (1 - b[:, None]) + pattern.colour(1) * b[:, None]
         base = base * (1 - h[:, None]) + pattern.colour(2) * h[:, None]
+    elif pattern.kind == "denim":
+        twill = 0.5 * _bands(y + u, pattern.period, 0.35)
+        fade = 0.5 + 0.5 * value_noise(points * np.array([25.0, 2.0, 25.0]), 1.0, seed + 2)  # streaks along the legs
+        weft = np.clip(twill + 0.35 * fade, 0.0, 1.0)
+        base = base * (1 - weft[:, None]) + pattern.colour(1) * weft[:, None]
     if pattern.noise > 0:
         coarse = value_noise(points, 12.0, seed)
         fine = value_noise(points, 90.0 if pattern.kind == "fur" else 60.0, seed + 1)

@@ -1,4 +1,5 @@
-"""The sample wardrobe: six named procedural garments like the paper's (Table 2), built into
+"""The sample wardrobe: six named procedural tops like the paper's (Table 2) and three bottoms
+(jeans, shorts, a skirt: issue 31), built into
 the cache on first use and reused after, one folder per body: the default body's in
 ``$SPLATWEAR_CACHE/assets/wardrobe-<scale>/``, another body's (``--body``, ``[body]``) in
 ``wardrobe-<scale>-body-<digest>/`` (a digest of its shape fields), so two bodies' wardrobes
@@ -26,7 +27,7 @@ __all__ = ["WardrobeItem", "WARDROBE", "SCALES", "sample_wardrobe", "wardrobe_di
 log = logging.getLogger(__name__)
 
 SCALES = ("cpu", "paper")
-GENERATOR_VERSION = 5  # bump when the procedural generator changes what it builds
+GENERATOR_VERSION = 6  # bump when the procedural generator changes what it builds
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,22 @@ WARDROBE: tuple[WardrobeItem, ...] = (
         "fur_vest", "vest",
         Pattern("fur", ((0.55, 0.38, 0.22),), noise=0.35),
         vertices=1100, paper_gaussians=400_000, fur=True, seed=6,
+    ),
+    # bottoms (beyond the paper, issue 31): paper-scale counts by area, as the tee's density
+    WardrobeItem(
+        "jeans", "trousers",
+        Pattern("denim", ((0.13, 0.21, 0.42), (0.62, 0.68, 0.8)), period=0.012, noise=0.05),
+        vertices=2000, paper_gaussians=400_000, seed=7,
+    ),
+    WardrobeItem(
+        "shorts", "shorts",
+        Pattern("solid", ((0.72, 0.62, 0.42),), noise=0.1),
+        vertices=1500, paper_gaussians=200_000, seed=8,
+    ),
+    WardrobeItem(
+        "skirt", "skirt",
+        Pattern("plaid", ((0.14, 0.18, 0.4), (0.08, 0.3, 0.2), (0.85, 0.85, 0.8)), period=0.08, noise=0.05),
+        vertices=1600, paper_gaussians=300_000, seed=9,
     ),
 )  # fmt: skip
 
@@ -158,7 +175,7 @@ def sample_wardrobe(
             body,
             item.kind,
             item.pattern,
-            looseness=looseness_for(item.kind, config) + item.extra_looseness,
+            looseness=looseness_for(item.kind) + item.extra_looseness,
             n_gaussians=garment_count(item, scale, config),
             name=item.name,
             fur=item.fur,

@@ -32,7 +32,7 @@ def meshes(surface):
     out = {}
     for item in WARDROBE:
         if item.kind not in out:
-            out[item.kind] = garment_mesh(surface, item.kind, looseness_for(item.kind, CONFIG), CONFIG, item.vertices)
+            out[item.kind] = garment_mesh(surface, item.kind, looseness_for(item.kind), CONFIG, item.vertices)
     return out
 
 
@@ -46,7 +46,7 @@ def test_no_slivers_under_rounding_level_perturbation(surface, kind, seed):
     jittered._projector = None
     jittered.vertices = surface.vertices + np.random.default_rng(seed).normal(scale=1e-9, size=surface.vertices.shape)
     item = next(w for w in WARDROBE if w.kind == kind)
-    _, _, q = garment_mesh(jittered, kind, looseness_for(kind, CONFIG), CONFIG, item.vertices)
+    _, _, q = garment_mesh(jittered, kind, looseness_for(kind), CONFIG, item.vertices)
     assert 1000 <= q["vertices"] <= 2500, q
     assert q["min_angle_deg"] >= 10.0 and q["p01_angle_deg"] >= 20.0, q
 
@@ -102,7 +102,7 @@ def test_garments_sit_outside_the_body(meshes, surface):
     for kind, (v, f, _) in meshes.items():
         q, tri, _ = proj.project(v)
         signed = np.einsum("ij,ij->i", v - q, proj.normals[tri])
-        assert np.percentile(signed, 1) > 0.5 * looseness_for(kind, CONFIG), kind
+        assert np.percentile(signed, 1) > 0.5 * looseness_for(kind), kind
 
 
 NESTED = [("singlet", "tee"), ("singlet", "longsleeve"), ("singlet", "hoodie"), ("singlet", "vest"), ("tee", "longsleeve"),
@@ -197,6 +197,7 @@ def test_paper_scale_counts_are_table_2():
     from splatwear.garment.wardrobe import garment_count
 
     counts = {item.name: garment_count(item, "paper", CONFIG) for item in WARDROBE}
-    assert counts == {"singlet": 200_000, "bad_books": 250_000, "pigeons": 500_000, "longsleeve": 250_000, "hoodie": 400_000, "fur_vest": 400_000}
+    table_2 = {"singlet": 200_000, "bad_books": 250_000, "pigeons": 500_000, "longsleeve": 250_000, "hoodie": 400_000, "fur_vest": 400_000}
+    assert counts == {**table_2, "jeans": 400_000, "shorts": 200_000, "skirt": 300_000}  # the bottoms are beyond the paper
     assert all(garment_count(item, "cpu", CONFIG) == CONFIG.gaussians_per_garment_cpu for item in WARDROBE)
     assert CONFIG.body_gaussians_paper == 1_200_000

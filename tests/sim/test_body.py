@@ -18,7 +18,7 @@ skeleton = pytest.importorskip("splatwear.motion.skeleton")
 def test_tee_stays_on_shoulders_while_walking():
     body = body_module.Body()
     config = GarmentConfig()
-    vertices, triangles, _ = procedural.garment_mesh(procedural.BodySurface(body), "tee", procedural.looseness_for("tee", config), config, target_vertices=500)
+    vertices, triangles, _ = procedural.garment_mesh(procedural.BodySurface(body), "tee", procedural.looseness_for("tee"), config, target_vertices=500)
     sk = skeleton.Skeleton.from_rest(body.bone_names, body.bone_parents, body.rest_joints.numpy(), body.rest_vertices.numpy())
     clip = motion.walk(sk).with_blend_in(0.5)
     frames = clip.loop_start + 80  # the blend-in, then 2 s of walking
