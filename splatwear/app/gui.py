@@ -125,11 +125,15 @@ class ViewerGui:
 
     # ------------------------------------------------------------------ readout
     def _layer_text(self) -> str:
+        from splatwear.garment.layering import waist_notes
+
         outfit = self.viewer.outfit
+        worn = self.viewer.session.garments
+        notes = waist_notes(worn) if len(worn) == len(outfit) else [""] * len(outfit)  # bottoms: which top is tucked in
         lines = ["**Layer order, as simulated: inner (next to the skin) → outer**", "", "0. body"]
-        for i, name in enumerate(outfit, start=1):
+        for i, (name, note) in enumerate(zip(outfit, notes), start=1):
             where = " (innermost)" if i == 1 and len(outfit) > 1 else " (outermost)" if i == len(outfit) and len(outfit) > 1 else ""
-            lines.append(f"{i}. {name}{where}")
+            lines.append(f"{i}. {name}{where}" + (f" — {note}" if note else ""))
         if not outfit:
             lines.append("*(no garments: the bare avatar)*")
         return "\n".join(lines)

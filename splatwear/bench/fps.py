@@ -1,6 +1,7 @@
 """``splatwear bench fps``: the paper's Table 1 on this machine.
 
-Outfits B, B+P, B+P+S ("Bad Books" tee, "Pigeons" tee, "Singlet"), SH on/off, ``ours`` vs
+Outfits B, B+P, B+P+S ("Bad Books" tee, "Pigeons" tee, "Singlet") and B+P+S+T (the same over the
+sample "jeans": a bottom, issue 31), SH on/off, ``ours`` vs
 ``naive``, each run by a
 :class:`splatwear.tryon.Session` playing the walk while the camera orbits, 512² output.
 Every row (outfit, SH, pipelined or serial) restarts the session (cloth at rest, empty layer
@@ -45,9 +46,10 @@ import numpy as np
 from splatwear.bench.registry import machine_summary
 from splatwear.parsing import number
 
-DESCRIPTION = "Table 1: fps and stage ms of the try-on session, outfits B, B+P, B+P+S, SH on/off, ours vs naive"
+DESCRIPTION = "Table 1: fps and stage ms of the try-on session, outfits B, B+P, B+P+S (+ jeans: B+P+S+T), SH on/off, ours vs naive"
 
-OUTFITS = {"B": ("bad_books",), "B+P": ("pigeons", "bad_books"), "B+P+S": ("singlet", "pigeons", "bad_books")}  # inner → outer
+OUTFITS = {"B": ("bad_books",), "B+P": ("pigeons", "bad_books"), "B+P+S": ("singlet", "pigeons", "bad_books"),
+           "B+P+S+T": ("singlet", "jeans", "pigeons", "bad_books")}  # inner → outer; T: the jeans (issue 31), the tees over the waistband
 # The paper's Table 1 (RTX 4090, paper-scale Gaussians): fps by (outfit, SH, method).
 PAPER_FPS = {
     ("B", True, "ours"): 21, ("B", True, "naive"): 31, ("B", False, "ours"): 24, ("B", False, "naive"): 45,
@@ -85,7 +87,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--warmup", type=number(int, 0), default=d.warmup, help="untimed frames per row first (default 10)")
     parser.add_argument("--resolution", default="x".join(map(str, d.resolution)), metavar="WxH", help="output size (default 512x512)")
     parser.add_argument("--sh-degree", type=number(int, 0, 3), default=d.sh_degree, help="SH degree of the 'SH on' rows (default 3, zero-padded)")
-    parser.add_argument("--outfits", default=None, help="outfits to run, e.g. 'B,B+P+S' (default: all three)")
+    parser.add_argument("--outfits", default=None, help="outfits to run, e.g. 'B,B+P+S' (default: all four: B, B+P, B+P+S, B+P+S+T)")
     parser.add_argument(
         "--pipeline", choices=["on", "off", "both"], default=d.pipeline,
         help="pipelined session steps (next frame simulated and resolved on a second thread), serial ones, or both (default)",
@@ -153,7 +155,7 @@ def run(options: FpsBenchOptions, config) -> dict:
     wardrobe = sample_wardrobe(options.scale, config.garment, config.body)
     sets, binding = body_gaussians(body, options.scale, config.garment, config.body)
     garments = {}
-    for name in ("bad_books", "pigeons", "singlet"):
+    for name in sorted({n for label in wanted for n in OUTFITS[label]}):
         g = load_garment(wardrobe[name], config.garment)
         garments[name] = dataclasses.replace(g, gaussians=_pad_sh(g.gaussians, options.sh_degree))
     clip = session_clip(config.motion.clip, body, config.motion, 1.0 / config.sim.dt, config.session.transition_seconds)
@@ -308,7 +310,7 @@ def _measure_rows(session, options, config, label: str, sh: bool, pipelined: boo
             "fps_idle_estimate": round(1e3 / idle_ms, 2),
             "gaussians_drawn": int(_median([s.drawn for s in got])),
             "gaussians_total": session.num_gaussians,
-            "paper_fps": PAPER_FPS[(label, sh, method)],
+            "paper_fps": PAPER_FPS.get((label, sh, method)),  # None: the paper has no such row (B+P+S+T)
         }
         if method != REFERENCE:
             row["ratio_spread"] = dict(_spread(_group_ratios(got, samples[REFERENCE])), over="block pairs" if pipelined else "frames")
@@ -402,7 +404,7 @@ def _table_lines(result: dict) -> list[str]:
         lines.append(
             f"| {r['outfit']} | {'Y' if r['sh'] else 'N'} | {'Y' if piped else 'N'} | {r['method']} | {r['timed_frames']} | {r['fps']:.2f} "
             f"| {f'{ratios[key]:.2f}' if ours and key in ratios else ''} | {spread_text} "
-            f"| {r['paper_fps']} | {f'{paper_ratio[key[:2]]:.2f}' if ours else ''} | {ms['sim']:.1f} | {ms['layers']:.1f} | {ms['skin']:.1f} "
+            f"| {r['paper_fps'] if r['paper_fps'] is not None else '–'} | {f'{paper_ratio[key[:2]]:.2f}' if ours and key[:2] in paper_ratio else ''} | {ms['sim']:.1f} | {ms['layers']:.1f} | {ms['skin']:.1f} "
             f"| {ms['splat']:.1f} | {ms['total']:.1f} | {second} | {cpu} | {est} | {est_ratio} "
             f"| {r['gaussians_drawn']:,} / {r['gaussians_total']:,} |"
         )
@@ -439,12 +441,12 @@ def _target_lines(result: dict) -> list[str]:
             + "."
         )
     for r in result["rows"]:
-        if r["outfit"] == "B+P+S" and r["sh"] and r["method"] == "ours" and result["scale"] == "cpu":
+        if r["outfit"] in ("B+P+S", "B+P+S+T") and r["sh"] and r["method"] == "ours" and result["scale"] == "cpu":
             ms = r["ms"]
             limit = max(("sim", "layers", "skin", "splat"), key=lambda k: ms[k])
             estimate = f"; estimated for 2 idle cores: {r['fps_idle_estimate']:.2f} fps" if "fps_idle_estimate" in r else ""
             lines.append(
-                f"- B+P+S with SH at {w}×{h}, CPU scale, ≥ {FPS_TARGET_CPU:g} fps ({'pipelined' if r.get('pipelined') else 'serial'}): "
+                f"- {r['outfit']} with SH at {w}×{h}, CPU scale, ≥ {FPS_TARGET_CPU:g} fps ({'pipelined' if r.get('pipelined') else 'serial'}): "
                 f"**{'met' if r['fps'] >= FPS_TARGET_CPU else 'missed'}** — {r['fps']:.2f} fps measured (largest stage: {limit}, "
                 f"{ms[limit]:.1f} of {ms['total']:.1f} ms){estimate}."
             )

@@ -14,7 +14,7 @@ import numpy as np
 
 from splatwear.garment.geometry import SurfaceProjector
 
-__all__ = ["nesting_report", "first_ray_hits", "ray_hits_within", "covered_always_visible", "nest_outfit", "held_by_waist", "dress_outfit"]
+__all__ = ["nesting_report", "first_ray_hits", "ray_hits_within", "covered_always_visible", "nest_outfit", "held_by_waist", "dress_outfit", "waist_notes"]
 
 
 def first_ray_hits(origins: np.ndarray, directions: np.ndarray, vertices: np.ndarray, triangles: np.ndarray, chunk: int = 128) -> np.ndarray:
@@ -175,3 +175,21 @@ def dress_outfit(garments, body, config):
     bottoms = [(g.vertices.numpy(), g.triangles.numpy()) for g in out if held_by_waist(g)]
     always = covered_always_visible(body, bottoms, cfg.cover_reach)
     return out, torch.from_numpy(always).to(body.always_visible.device), [v is not None for v in nested]
+
+
+def waist_notes(garments) -> list[str]:
+    """Per garment of an outfit (inner → outer) how it sits at the waist, for readouts: a bottom
+    is "held at the waist"; a top listed before a bottom is "tucked into" it (the first such
+    bottom), a top after one is "over" it (the last such bottom); "" for a top in an outfit
+    without a bottom."""
+    garments = list(garments)
+    bottoms = [i for i, g in enumerate(garments) if held_by_waist(g)]
+    notes = []
+    for i, g in enumerate(garments):
+        if i in bottoms:
+            notes.append("held at the waist")
+            continue
+        outer = [j for j in bottoms if j > i]
+        inner = [j for j in bottoms if j < i]
+        notes.append(f"tucked into {garments[outer[0]].name}" if outer else f"over {garments[inner[-1]].name}" if inner else "")
+    return notes

@@ -29,6 +29,11 @@ given outfit (sample names or ``.garment`` paths, e.g. an imported or captured g
 outer), every ablation method and ``ours`` scored on it (no tuning: the level-set baselines,
 whose offsets come from the tuning set, are left out).
 
+``--part lower``: the outfits with a bottom (issue 31; ``scenes.LOWER_BODY``): bumps on
+singlet < jeans < bad_books (the tee over the waistband) and singlet < bad_books < jeans (tucked
+in), jeans < skirt (the sample jeans are cut 1 cm off the skin) and four layers, scored like the held-out bump scenes with every reported
+method (level-set offsets and ``ours``' extensions as configured: no tuning).
+
 ``--scene synthetic``: bumps on the stand-in avatar of :mod:`splatwear.layers.synthetic`
 (tuning and held-out sets differ in seeds and cameras).
 
@@ -48,7 +53,7 @@ from dataclasses import dataclass
 
 from splatwear.bench.layers.report import to_markdown
 from splatwear.bench.layers.scenes import SampleScene, SyntheticScene
-from splatwear.bench.layers.scoring import CANDIDATES, LEVELSETS, REPORTED, RIG_VARIANTS, ChangeRate, cost, flicker, quality, sequence_part
+from splatwear.bench.layers.scoring import CANDIDATES, LEVELSETS, REPORTED, RIG_VARIANTS, ChangeRate, cost, flicker, lower_body_part, quality, sequence_part
 from splatwear.errors import SplatwearError
 from splatwear.bench.registry import machine_summary
 from splatwear.parsing import number
@@ -64,7 +69,7 @@ class LayersBenchOptions:
     """What ``splatwear bench layers`` measures (the command-line options; see ``--help``)."""
 
     device: str | None = None  # None: cuda when available
-    part: str = "all"  # all | quality | cost | sequence
+    part: str = "all"  # all | quality | cost | sequence | lower
     scene: str = "sample"  # sample | synthetic
     resolutions: tuple[int, ...] = (128, 256, 512)  # cost: square layer resolutions
     strategies: tuple[str, ...] = ("kbuffer", "peel")  # cost: rasterizer strategies
@@ -91,8 +96,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--triangles", type=number(int, 1), default=d.triangles, help="synthetic scene size (default 35000)")
     parser.add_argument("--frames", type=number(int, 1), default=d.frames, help="timed frames per setting after 2 warm-up frames")
     parser.add_argument("--threads", type=number(int, 1), default=d.threads, help="CPU threads for the rasterizer (default: layers.cpu_threads)")
-    parser.add_argument("--part", choices=("all", "quality", "cost", "sequence"), default=d.part,
-                        help="what to measure (default all; sequence: one simulated sequence of --sequence-garments)")
+    parser.add_argument("--part", choices=("all", "quality", "cost", "sequence", "lower"), default=d.part,
+                        help="what to measure (default all; sequence: one simulated sequence of --sequence-garments; lower: the outfits with a bottom)")
     parser.add_argument("--sequence-frames", type=number(int, 1), default=d.sequence_frames, help="scored frames per simulated sequence (default 16; the arm raise 16 more)")
     parser.add_argument("--sequence-warmup", type=number(int, 0), default=d.sequence_warmup, help="frames simulated before scoring (default 20; the arm raise 10 more)")
     parser.add_argument("--seeds", type=number(int, 1), default=d.seeds, help="tuning bumps: penetration seeds (default 2; held-out bump scenes use 2 others)")
@@ -143,10 +148,13 @@ def run(options: LayersBenchOptions, config) -> dict:
     cfg = config.layers
     res = options.layer_resolution or (cfg.resolution_cpu if device == "cpu" else cfg.resolution_paper)
     eval_res = options.eval_resolution or 2 * res
-    if options.part == "sequence":
+    if options.part in ("sequence", "lower"):
         from splatwear.body import Body
 
-        result.update(sequence_part(options, config, device, Body(config.body), res, eval_res))
+        if options.scene != "sample":
+            raise SplatwearError(f"--part {options.part} runs on --scene sample")
+        part = sequence_part if options.part == "sequence" else lower_body_part
+        result.update(part(options, config, device, Body(config.body), res, eval_res))
         result["bench_seconds"] = round(time.perf_counter() - start, 1)
         return result
     if options.scene == "sample":

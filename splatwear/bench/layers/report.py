@@ -70,9 +70,44 @@ def to_markdown(result: dict) -> str:
             lines += _picture_lines(result)
     elif result.get("sequence"):
         lines += _sequence_lines(result["sequence"])
+    elif result.get("lower_body"):
+        lines += _lower_body_lines(result["lower_body"])
     if "cost" in result:
         lines += _cost_lines(result)
     return "\n".join(lines)
+
+
+def _lower_body_lines(low: dict) -> list[str]:
+    """``--part lower``: the outfits with a bottom, per method and per scene."""
+    m = low["methods"]
+    ours = m["ours"]
+    mark = lambda ok: "met" if ok else "missed"  # noqa: E731
+    lines = [
+        "## Outfits with a bottom (issue 31): tucked and untucked",
+        "",
+        f"Bump scenes on the anny body at rest: the second-outermost garment pushed out through the outermost (as the held-out bump scenes), "
+        f"seeds {low['seeds']} × {low['cameras']} cameras each; the rest meshes nested in the list order (a top before the jeans is tucked in, "
+        f"after them it hangs over the waistband) and the legs under a bottom left to the layer rig. Layer rig {low['resolution']}², "
+        f"Gaussian renders {low['eval_resolution']}²; level-set offsets as configured {low['levelset_offsets']}; ours = {low['ours_is'] or 'the configured extensions'}. "
+        "Means over the scenes (each weighs the same); percentages.",
+        "",
+        *_method_rows(m, flicker=False),
+        "",
+        f"- ours leak {ours['leak']} % (target ≤ 0.3 %: {mark(ours['leak'] <= 0.3)}), hole {ours['hole']} % (target ≤ 0.5 %: {mark(ours['hole'] <= 0.5)}).",
+        "",
+        "Per scene, leak / hole / spill %:",
+        "",
+        *_scene_table(low["scenes"], list(m)),
+        "",
+        "Body triangles always visible per scene (the rest of the legs under a bottom go through the rig): "
+        + ", ".join(f"{s['name'].split(':')[-1].strip()} {s['always_visible']}" for s in low["scenes"]) + ".",
+        "",
+    ]
+    if low.get("mesh_scoring"):
+        lines += ["Triangle-label renders (the visibility decision alone):", "", *_method_rows(low["mesh_scoring"], flicker=False), ""]
+    if low.get("pngs"):
+        lines += ["Pictures (leak red, holes blue; one frame of each scene): " + ", ".join(f"`{Path(p).name}`" for p in low["pngs"]), ""]
+    return lines
 
 
 def _sequence_lines(seq: dict) -> list[str]:

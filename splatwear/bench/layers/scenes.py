@@ -19,6 +19,13 @@ HELD_OUT = (
     ("walk poses, arms down, four layers: singlet < bad_books < longsleeve < fur_vest", "posed bumps",
      ("singlet", "bad_books", "longsleeve", "fur_vest"), "walk", 30.0),
 )
+# --part lower (issue 31): held-out scenes with a bottom, tucked and untucked; bumps as above (the second-outermost pushed out through the outermost).
+LOWER_BODY = (
+    ("bumps untucked: singlet < jeans < bad_books", "bumps", ("singlet", "jeans", "bad_books"), None, 30.0),
+    ("bumps tucked: singlet < bad_books < jeans", "bumps", ("singlet", "bad_books", "jeans"), None, 30.0),
+    ("bumps: jeans < skirt", "bumps", ("jeans", "skirt"), None, 30.0),  # the sample jeans sit 1 cm off the skin: tight as leggings
+    ("bumps, four layers: singlet < jeans < bad_books < fur_vest", "bumps", ("singlet", "jeans", "bad_books", "fur_vest"), None, 30.0),
+)
 BUMP_MAX_GAP = 0.05  # m: bumps push a garment only where it lies this close under the outer one
 POSED_STEPS = (24, 36)  # walk frames (1/40 s) whose simulated states the posed bump scene uses
 HELD_OUT_SEEDS = (10, 11)
@@ -361,6 +368,15 @@ def sequence_frames(names, clip: str, azimuth: float, warmup: int, count: int, c
         mixed[inner] = off.scene_vertices[inner]
         frames.append(ScoredFrame(f"frame{step}", correct, mixed, user, user_mesh, bool(frames)))
     return frames
+
+
+def lower_body_runs(options, config, device, body, res: int, eval_res: int) -> list:
+    """The :data:`LOWER_BODY` scenes as :class:`SceneRun` (held-out seeds, ``options.cameras`` cameras)."""
+    runs = []
+    for name, kind, garments, _, azimuth in LOWER_BODY:
+        scene = SampleScene(garments, eval_res, device, config, body)
+        runs.append(SceneRun(name, kind, scene, bump_frames(scene, HELD_OUT_SEEDS, options.cameras, azimuth, eval_res, res), False))
+    return runs
 
 
 def scene_sets(options, config, device, body, cost_scene, res: int, eval_res: int):

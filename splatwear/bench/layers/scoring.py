@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-from splatwear.bench.layers.scenes import ARM_RAISE_EXTRA, HELD_OUT_SEEDS, SampleScene, SceneRun, scene_sets, sequence_frames, user_camera
+from splatwear.bench.layers.scenes import ARM_RAISE_EXTRA, HELD_OUT_SEEDS, SampleScene, SceneRun, lower_body_runs, scene_sets, sequence_frames, user_camera
 
 ABLATION = ("naive", "single_view_visible", "single_view_processed", "ours_paper")
 LEVELSETS = ("levelset_inside", "levelset_exact")
@@ -304,15 +304,15 @@ def _tune(tune, cfg, device: str, res: int, ours: _Ours) -> dict:
     }
 
 
-def _held_out(held, cfg, device: str, res: int, offsets: dict, names, ours: _Ours) -> dict:
-    """Held-out set: every method with the tuned level-set offsets; rig layouts and triangle
-    scoring on the bump scenes; strip tiles of the first scenes."""
+def _held_out(held, cfg, device: str, res: int, offsets: dict, names, ours: _Ours, layouts_too: bool = True) -> dict:
+    """Held-out set: every method with the tuned level-set offsets; rig layouts (unless not
+    ``layouts_too``) and triangle scoring on the bump scenes; strip tiles of the first scenes."""
     from splatwear.progress import progress
 
     evaluated = [n for n in names if not (ours.alias and n == "ours")]
     scenes, strips, mesh_rows, layout_rows = [], {}, [], []
     for index, run in enumerate(progress(held, desc="held-out scenes")):
-        layouts = QUALITY_LAYOUTS if run.kind != "sequence" else ()
+        layouts = QUALITY_LAYOUTS if run.kind != "sequence" and layouts_too else ()
         methods = Methods(run.scene, cfg, device, res, offsets, evaluated, layouts)
         mesh = LabelRender(run.scene.triangles, run.scene.triangle_layer, res, device) if run.kind != "sequence" else None
         strip_frame = len(run.frames) // 2 if index < STRIP_FRAMES else None
@@ -326,7 +326,8 @@ def _held_out(held, cfg, device: str, res: int, offsets: dict, names, ours: _Our
                 strips.setdefault(name, []).append(tiles[name])
         if mesh is not None:
             mesh_rows.append({"methods": {n: rows[n]["mesh"] for n in names}})
-            layout_rows.append({"methods": {n: rows[f"layout:{n}"] for n in layouts}, "mesh": {n: rows[f"layout:{n}"]["mesh"] for n in layouts}})
+            if layouts:
+                layout_rows.append({"methods": {n: rows[f"layout:{n}"] for n in layouts}, "mesh": {n: rows[f"layout:{n}"]["mesh"] for n in layouts}})
         table = {n: {k: v for k, v in rows[n].items() if k != "mesh"} for n in names}
         scenes.append(_scene_row(run, table, triangles=int(run.scene.triangles.shape[0])))
     pooled_rows = pooled(scenes, names)
@@ -373,6 +374,31 @@ def quality(options, config, device, body, cost_scene, res: int, eval_res: int) 
         "sequence": next((s for s in out["scenes"] if s["kind"] == "sequence"), None),
         "pngs": write_strips(options.png, out["strips"]) if options.png else [],
     }
+
+
+def lower_body_part(options, config, device, body, res: int, eval_res: int) -> dict:
+    """``--part lower``: the outfits with a bottom (:data:`~splatwear.bench.layers.scenes.LOWER_BODY`,
+    tucked and untucked) scored as held-out bump scenes with every reported method; the level-set
+    baselines take the configured offsets (``layers.levelset_offsets``, ``_exact``: the tuning
+    set's choice), ``ours`` the configured extensions (no tuning here)."""
+    cfg = config.layers
+    ours = _Ours(cfg)
+    runs = lower_body_runs(options, config, device, body, res, eval_res)
+    offsets = {"levelset_inside": tuple(cfg.levelset_offsets), "levelset_exact": tuple(cfg.levelset_offsets_exact)}
+    names = list(REPORTED) + ([ours.alias] if ours.alias else [])
+    out = _held_out(runs, cfg, device, res, offsets, names, ours, layouts_too=False)
+    for scene, run in zip(out["scenes"], runs):
+        scene["always_visible"] = int(run.scene.always_visible.sum()) if run.scene.always_visible is not None else 0
+    return {
+        "lower_body": {
+            "methods": {n: out["pooled"][n] for n in REPORTED},
+            "mesh_scoring": pooled(out["mesh_rows"], REPORTED),
+            "scenes": [{**s, "methods": {n: s["methods"][n] for n in REPORTED}} for s in out["scenes"]],
+            "levelset_offsets": {m: list(v) for m, v in offsets.items()},
+            "ours_is": ours.alias, "resolution": res, "eval_resolution": eval_res, "seeds": list(HELD_OUT_SEEDS), "cameras": options.cameras,
+            "pngs": write_strips(options.png, {n: t for n, t in out["strips"].items()}) if options.png else [],
+        }
+    }  # fmt: skip
 
 
 def sequence_part(options, config, device, body, res: int, eval_res: int) -> dict:
