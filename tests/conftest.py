@@ -54,6 +54,16 @@ def tiny_scene():
 
 
 @pytest.fixture(scope="session")
+def tiny_jeans(tiny_scene):
+    """The sample jeans' cut on :func:`tiny_scene`'s body at tiny scale (1000 vertices,
+    TINY_GAUSSIANS Gaussians): a bottom, held at the waist."""
+    from splatwear.garment import WARDROBE, make_garment
+
+    item = next(i for i in WARDROBE if i.name == "jeans")
+    return make_garment(tiny_scene[0], item.kind, item.pattern, n_gaussians=TINY_GAUSSIANS, name="jeans", target_vertices=1000, seed=item.seed)
+
+
+@pytest.fixture(scope="session")
 def tiny_garment_paths(tiny_scene, tmp_path_factory):
     """The two garments of :func:`tiny_scene` saved as ``.garment`` folders: [singlet, bad_books] paths."""
     from splatwear.garment import save_garment
