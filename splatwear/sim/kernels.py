@@ -8,6 +8,8 @@ are fused into the previous substep's ``collide_capsules``)::
 
     predict            x_prev ← x;  v ← (v + g h)·damp;  x ← x + v h
     solve_distance     XPBD distance constraints (stretch edges and bending pairs), colour order
+    solve_waist        waist attachment: each waistband particle back within its slip allowance of an
+                       anchor moving with the waist capsules (garments held by the waist only)
     solve_layer        one-sided layer springs: outer particle ≥ thickness outside its inner triangle
                        (solve_layer_sweep: the same without λ, for one iteration per substep)
     collide_capsules   capsule push-out + static/kinetic friction, then v ← (x − x_prev)/h, NaN
@@ -30,6 +32,7 @@ __all__ = [
     "DistanceConstraint",
     "solve_distance",
     "solve_distance_sweep",
+    "solve_waist",
     "solve_layer",
     "solve_layer_sweep",
     "collide_capsules",
@@ -197,6 +200,60 @@ def solve_distance_sweep(x: wp.array(dtype=wp.vec3), constraints: wp.array(dtype
     if length < 1.0e-9:
         return
     apply_distance(x, k, d, length, -(length - k.rest) * k.inv_wsum)
+
+
+@wp.kernel
+def solve_waist(
+    x: wp.array(dtype=wp.vec3),
+    inv_mass: wp.array(dtype=float),
+    particles: wp.array(dtype=int),
+    anchors0: wp.array(dtype=wp.vec3),
+    anchors1: wp.array(dtype=wp.vec3),
+    normals0: wp.array(dtype=wp.vec3),
+    normals1: wp.array(dtype=wp.vec3),
+    f: float,
+    slip: float,
+    gap: float,
+    alpha_tilde: float,
+    lam: wp.array(dtype=float),
+    first_iteration: int,
+    offset: int,
+):
+    """Waist attachment of waistband particle i = ``particles[k]``, k = ``offset`` + tid.
+
+    Its anchor A and the body's outward normal n there move from the frame's start (``anchors0``,
+    ``normals0``) to its end (``anchors1``, ``normals1``): A = (1 − f) A₀ + f A₁, n the normalised
+    blend, f = (s + 1)/S at substep s. With d = x − A split into d_n = d·n and d_t = d − d_n n,
+    the allowed point is T = A + min(d_n, gap) n + d_t min(1, slip/|d_t|): the band slides up to
+    ``slip`` along the surface and lifts up to ``gap`` off it for free (inward, the capsules stop
+    it). C = |x − T| ≥ 0 is an XPBD distance constraint to the kinematic T:
+    Δλ = (−C − α̃ λ)/(w + α̃), x += w Δλ (x − T)/C. λ accumulates over a substep's iterations
+    (``first_iteration`` = 1 starts it at 0). Particles are independent: order does not matter."""
+    k = unwrapped(wp.tid() + offset)
+    i = unwrapped(particles[k])
+    w = inv_mass[i]
+    if w <= 0.0:
+        return
+    anchor = anchors0[k] * (1.0 - f) + anchors1[k] * f
+    n = wp.normalize(normals0[k] * (1.0 - f) + normals1[k] * f)
+    p = x[i]
+    d = p - anchor
+    dn = wp.dot(d, n)
+    dt = d - n * dn
+    tl = wp.length(dt)
+    scale = float(1.0)
+    if tl > slip:
+        scale = slip / tl
+    r = d - n * wp.min(dn, gap) - dt * scale
+    c = wp.length(r)
+    lam0 = float(0.0)
+    if first_iteration == 0:
+        lam0 = lam[k]
+    if c < 1.0e-9:
+        return
+    dlam = (-c - alpha_tilde * lam0) / (w + alpha_tilde)
+    lam[k] = lam0 + dlam
+    x[i] = p + r * (w * dlam / c)
 
 
 @wp.func
@@ -519,6 +576,8 @@ def block_capsule_candidates(
     radius_a: wp.array(dtype=float),
     radius_b: wp.array(dtype=float),
     margin: float,
+    v: wp.array(dtype=wp.vec3),
+    travel_dt: wp.array(dtype=float),
     block_capsules: wp.array(dtype=int),
     block_count: wp.array(dtype=int),
 ):
@@ -536,7 +595,9 @@ def block_capsule_candidates(
     + 10 µm (float rounding) fails every particle's test and is dropped — the particles'
     candidates are exactly those of a search over all capsules. Capsules whose bounding sphere
     (``bounds``, radius r_s) is farther than r_s + R + margin + slack from o are dropped first
-    (d ≥ |p − sphere centre| − r_s), without computing d(o)."""
+    (d ≥ |p − sphere centre| − r_s), without computing d(o). Every margin here is widened by the
+    block's largest travel max |v_i| ``travel_dt[i]``, as each particle's own in
+    :func:`find_capsule_candidates`."""
     b = wp.tid()
     start = b * block_size
     stop = wp.min(start + block_size, x.shape[0])
@@ -551,10 +612,14 @@ def block_capsule_candidates(
         off = x[unwrapped(block_order[t])] - centre
         r2 = wp.max(r2, wp.dot(off, off))
     radius = wp.sqrt(r2)
+    travel = float(0.0)
+    for t in range(start, stop):
+        i = unwrapped(block_order[t])
+        travel = wp.max(travel, wp.length(v[i]) * travel_dt[i])
     num_capsules = radius_a.shape[0]
     count = int(0)
     for c in range(num_capsules):
-        limit = margin + slack[c] + 1.0e-5
+        limit = margin + travel + slack[c] + 1.0e-5
         sphere = bounds[c]
         off = centre - wp.vec3(sphere[0], sphere[1], sphere[2])
         reach = sphere[3] + radius + limit
@@ -578,6 +643,8 @@ def find_capsule_candidates(
     radius_a: wp.array(dtype=float),
     radius_b: wp.array(dtype=float),
     margin: float,
+    v: wp.array(dtype=wp.vec3),
+    travel_dt: wp.array(dtype=float),
     block_order: wp.array(dtype=int),
     block_size: int,
     block_capsules: wp.array(dtype=int),
@@ -589,7 +656,10 @@ def find_capsule_candidates(
 ):
     """Per frame: the (at most K = ``max_candidates``) capsules nearest to each particle i, by the
     signed distance d to the mid-frame capsule (:func:`capsule_bounds`), among those with
-    d < margin + slack (ties keep capsule order), in ``candidates[i K : i K + count]`` (flat
+    d < margin + |v_i| ``travel_dt[i]`` + slack (ties keep capsule order; v_i the particle's
+    frame-start velocity, ``travel_dt`` the frame's length dt for garments whose cloth moves fast
+    relative to the body — bottoms, on swinging legs — and 0 for the others, whose candidates are
+    pinned bit for bit: cloth moving fast still finds the capsules it will reach), in ``candidates[i K : i K + count]`` (flat
     (P K,) rows: 1-D arrays let Warp's CPU loop use its contiguous fast path).
     The distance is 1-Lipschitz in the end points, so this keeps every capsule whose surface
     comes within ``margin`` of the particle at any time in the frame. Thread t handles
@@ -598,6 +668,7 @@ def find_capsule_candidates(
     t = wp.tid()
     i = unwrapped(block_order[t])
     p = x[i]
+    travel = wp.length(v[i]) * travel_dt[i]
     kmax = max_candidates
     row = i * kmax
     b = t / block_size
@@ -605,7 +676,7 @@ def find_capsule_candidates(
     count = int(0)
     for n in range(block_count[b]):
         c = unwrapped(block_capsules[block_row + n])
-        limit = margin + slack[c]
+        limit = margin + travel + slack[c]
         d = capsule_surface_distance(p, mid[2 * c], mid[2 * c + 1], radius_a[c], radius_b[c])
         if d < limit:
             # insertion into the sorted list, dropping the farthest when full

@@ -11,6 +11,7 @@ garments' own vertex order to it).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,7 +31,9 @@ from splatwear.sim.prepare import (
     vertex_masses,
 )
 
-__all__ = ["ClothModel", "check_config", "garment_parts"]
+__all__ = ["ClothModel", "HOLDS", "check_config", "garment_hold", "garment_parts", "waistband"]
+
+HOLDS = ("shoulders", "waist")  # how the body holds a garment (splatwear.garment.kinds: a top by its shoulders, a bottom by its waistband)
 
 
 def check_config(config: SimConfig) -> None:
@@ -45,6 +48,33 @@ def check_config(config: SimConfig) -> None:
         raise SplatwearError(f"sim.cpu_threads must be 1 or 2, got {config.cpu_threads}")
     if not 0.5 <= config.split_balance <= 1.0:
         raise SplatwearError(f"sim.split_balance must be in [0.5, 1], got {config.split_balance}")
+    if min(config.waist_compliance, config.waist_slip, config.waist_gap) < 0.0:
+        raise SplatwearError(f"sim.waist_compliance, waist_slip and waist_gap must be ≥ 0, got {config.waist_compliance}, {config.waist_slip}, {config.waist_gap}")
+    if not set(config.capsule_travel_holds) <= set(HOLDS):
+        raise SplatwearError(f"sim.capsule_travel_holds must name holds among {', '.join(HOLDS)}, got {config.capsule_travel_holds}")
+
+
+def garment_hold(garment: Any, name: str) -> str:
+    """How the body holds ``garment``: its ``held_by`` ("shoulders", the default: it hangs on the
+    capsules; "waist": its waistband is attached), or ``material["held_by"]`` of a tuple."""
+    value = getattr(garment, "held_by", None)
+    if value is None and isinstance(garment, (tuple, list)) and len(garment) == 3 and isinstance(garment[2], Mapping):
+        value = garment[2].get("held_by")
+    value = "shoulders" if value is None else value
+    if value not in HOLDS:
+        raise SplatwearError(f"{name}: held_by must be one of {', '.join(HOLDS)}, got {value!r}")
+    return value
+
+
+def waistband(vertices: np.ndarray, triangles: np.ndarray, name: str) -> np.ndarray:
+    """The waistband of a garment held by the waist: its topmost open boundary loop at rest (the
+    highest mean Y), as vertex indices (n,)."""
+    from splatwear.garment.geometry import boundary_loops  # splatwear.garment imports the solver
+
+    loops = boundary_loops(triangles)
+    if not loops:
+        raise SplatwearError(f"{name}: a garment held by the waist needs an open waistband, but its mesh has no boundary")
+    return max(loops, key=lambda loop: float(vertices[loop, 1].mean()))
 
 
 def garment_parts(garment: Any, index: int) -> tuple[Any, Any, Any, str]:
@@ -83,6 +113,11 @@ class ClothModel:
     ``mu_kinetic``. Constraints (M,), sorted by colour: ``pairs`` (M,2), ``rest_length`` m,
     ``alpha_tilde`` = compliance / h²; colour c is ``colour_ranges[c]`` = (start, stop).
     ``stretch_pairs`` / ``stretch_rest``: each garment's stretch edges, for the strain diagnostic.
+    ``holds``: per garment "shoulders" or "waist" (:func:`garment_hold`); ``waist_particles``
+    (W,) int64: the waistband particles of the garments held by the waist (:func:`waistband`),
+    ascending (so each garment's are one run). ``travel_dt`` (P,) s: dt for the particles of
+    garments held in one of the ways ``config.capsule_travel_holds`` names, else 0 (their capsule
+    candidates' margin grows by |v| travel_dt, :func:`~splatwear.sim.kernels.find_capsule_candidates`).
     """
 
     names: list[str]
@@ -104,6 +139,9 @@ class ClothModel:
     colour_ranges: list[tuple[int, int]]
     stretch_pairs: list[np.ndarray]
     stretch_rest: list[np.ndarray]
+    holds: list[str]
+    waist_particles: np.ndarray
+    travel_dt: np.ndarray
 
     @property
     def num_particles(self) -> int:
@@ -126,6 +164,7 @@ class ClothModel:
             validate_mesh(verts, tris, name, config.min_triangle_area)
         check_distinct(rest_meshes, names)
         materials = [resolve_material(p[2], config, n) for p, n in zip(parts, names)]
+        holds = [garment_hold(g, n) for g, n in zip(garments, names)]
         radii = capsule_radii(capsules)
         meshes, to_internal, slices = _locality_layout(rest_meshes)
         offsets = [s.start for s in slices]
@@ -146,6 +185,7 @@ class ClothModel:
         order = np.argsort(colours, kind="stable")
         colours = colours[order]
         bounds = np.searchsorted(colours, np.arange(colours.max() + 2))
+        waist = [to_internal[s.start + waistband(*rest_meshes[g], names[g])] for g, s in enumerate(slices) if holds[g] == "waist"]
         return cls(
             names=names,
             materials=materials,
@@ -166,6 +206,9 @@ class ClothModel:
             colour_ranges=[(int(bounds[c]), int(bounds[c + 1])) for c in range(len(bounds) - 1)],
             stretch_pairs=stretch_pairs,
             stretch_rest=stretch_rest,
+            holds=holds,
+            waist_particles=np.sort(np.concatenate(waist)) if waist else np.zeros(0, dtype=np.int64),
+            travel_dt=per_particle([config.dt if hold in config.capsule_travel_holds else 0.0 for hold in holds]),
         )
 
     def layer_topology(self) -> dict[str, np.ndarray] | None:

@@ -19,6 +19,7 @@ __all__ = [
     "predict",
     "solve_distance",
     "apply_health",
+    "solve_waist",
     "solve_layer",
     "collide_capsules",
     "interpolate_capsule_axes",
@@ -80,6 +81,31 @@ def friction(p, rel, n, push, mu_static, mu_kinetic):
     if tl > 0:
         return p - tang * min(mu_kinetic * push / tl, 1.0)
     return p
+
+
+def solve_waist(x, inv_mass, particles, anchors0, anchors1, normals0, normals1, f, slip, gap, alpha_tilde, lam, first_iteration):
+    """Waist attachment: each waistband particle pulled back within its slip allowance of its
+    anchor (see the kernel). Returns (x, lam)."""
+    x, lam = x.copy(), lam.copy()
+    for k, i in enumerate(particles):
+        w = inv_mass[i]
+        if w <= 0:
+            continue
+        anchor = anchors0[k] * (1 - f) + anchors1[k] * f
+        n = normals0[k] * (1 - f) + normals1[k] * f
+        n = n / np.linalg.norm(n)
+        d = x[i] - anchor
+        dn = d @ n
+        dt = d - n * dn
+        r = d - n * min(dn, gap) - dt * min(1.0, slip / max(np.linalg.norm(dt), 1e-30))
+        c = np.linalg.norm(r)
+        if c < 1e-9:
+            continue
+        lam0 = 0.0 if first_iteration else lam[k]
+        dlam = (-c - alpha_tilde * lam0) / (w + alpha_tilde)
+        lam[k] = lam0 + dlam
+        x[i] = x[i] + r * (w * dlam / c)
+    return x, lam
 
 
 def solve_layer(x, x_prev, inv_mass, particles, tri, bary, contact, mu_static, mu_kinetic, thickness, max_depenetration, alpha_tilde, lam, first_iteration,
@@ -195,29 +221,32 @@ def interpolate_capsule_axes(ends0, ends1, substeps):
     return a, ab, (ab**2).sum(axis=-1)
 
 
-def find_capsule_candidates(x, ends0, ends1, radius_a, radius_b, margin, kmax):
+def find_capsule_candidates(x, ends0, ends1, radius_a, radius_b, margin, kmax, travel=None):
     """Per particle, up to kmax capsule indices, nearest first by the distance d to the mid-frame
-    capsule, among those with d < margin + slack (largest end displacement from mid-frame)."""
+    capsule, among those with d < margin + travel + slack (largest end displacement from
+    mid-frame; ``travel`` (N,) m = |v| dt, default 0)."""
+    travel = np.zeros(len(x)) if travel is None else travel
     mid = 0.5 * (ends0 + ends1)
     slack = np.linalg.norm(ends1 - mid, axis=2).max(axis=1)
     out = []
-    for p in x:
+    for p, extra in zip(x, travel):
         found = []
         for c in range(len(radius_a)):
             d = capsule_surface_distance(p, mid[c, 0], mid[c, 1], radius_a[c], radius_b[c])
-            if d < margin + slack[c]:
+            if d < margin + extra + slack[c]:
                 found.append((d, c))
         found.sort(key=lambda item: item[0])  # stable: ties keep capsule order
         out.append([c for _, c in found[:kmax]])
     return out
 
 
-def block_capsule_candidates(x, block_order, ends0, ends1, radius_a, radius_b, margin, block_size):
+def block_capsule_candidates(x, block_order, ends0, ends1, radius_a, radius_b, margin, block_size, travel=None):
     """Per block of ``block_size`` particles consecutive in ``block_order``, the capsule indices
     (ascending) not ruled out for all of them: o the centre of the block's bounding box, R its
     farthest particle; a capsule stays when its mid-frame bounding sphere (centre s, radius r_s)
-    has |o − s| < r_s + R + limit and d(o) − L R < limit, limit = margin + slack + 1e-5,
-    L = √(1 + (r_b − r_a)²/|b − a|²)."""
+    has |o − s| < r_s + R + limit and d(o) − L R < limit, limit = margin + the block's largest
+    ``travel`` (N,) m (default 0) + slack + 1e-5, L = √(1 + (r_b − r_a)²/|b − a|²)."""
+    travel = np.zeros(len(x)) if travel is None else travel
     mid = 0.5 * (ends0 + ends1)
     slack = np.linalg.norm(ends1 - mid, axis=2).max(axis=1)
     length2 = np.maximum(((mid[:, 1] - mid[:, 0]) ** 2).sum(axis=1), 1e-12)
@@ -229,7 +258,7 @@ def block_capsule_candidates(x, block_order, ends0, ends1, radius_a, radius_b, m
         block = x[block_order[start : start + block_size]]
         centre = 0.5 * (block.min(axis=0) + block.max(axis=0))
         radius = np.linalg.norm(block - centre, axis=1).max()
-        limit = margin + slack + 1e-5
+        limit = margin + travel[block_order[start : start + block_size]].max() + slack + 1e-5
         near = np.linalg.norm(centre - sphere_centre, axis=1) < sphere_radius + radius + limit
         out.append([c for c in range(len(radius_a)) if near[c] and
                     capsule_surface_distance(centre, mid[c, 0], mid[c, 1], radius_a[c], radius_b[c]) - lipschitz[c] * radius < limit[c]])

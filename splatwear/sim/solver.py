@@ -45,12 +45,14 @@ class _Share:
     """The particles, constraints and layer springs one launch sequence steps: [start, stop) ranges
     of the internal particle order, the packed constraints and the layer-spring arrays.
     ``recorded_springs``: springs whose inner garment belongs to the other share of a two-thread
-    frame (they read its per-substep record, before the share's other springs)."""
+    frame (they read its per-substep record, before the share's other springs). ``waist``: the
+    range of its waistband particles (the waist attachment)."""
 
     particles: tuple[int, int]
     constraints: tuple[int, int]
     springs: tuple[int, int]
     recorded_springs: tuple[int, int] = (0, 0)
+    waist: tuple[int, int] = (0, 0)
 
 
 class ClothSolver:
@@ -79,6 +81,7 @@ class ClothSolver:
         self._torch_device = torch.device(device)
         self._capsules = capsules
         self._fit_checked = False
+        self._waist_binding = None  # (capsule (W,), local anchor (W,3), local normal (W,3)) torch, bound at the fit check
         self._num_joints = None if rest_joints is None else int(rest_joints.shape[0])
         if rest_joints is not None:
             self._check_fit(rest_joints)
@@ -94,6 +97,7 @@ class ClothSolver:
         self._upload_particles()
         self._upload_capsules()
         self._upload_layers()
+        self._upload_waist()
         self._upload_health()
         self._graphs: dict = {}  # name → the Warp graph of one part of a frame's launches (graph_capture)
         self.cpu_threads = config.cpu_threads  # CPU: 2 runs parts of a frame on a second thread (same results; see step)
@@ -154,6 +158,7 @@ class ClothSolver:
         self._cand = wp.zeros(P * kmax, dtype=int, device=dev)  # particle i: [i kmax, (i + 1) kmax)
         self._cand_dist = wp.zeros(P * kmax, dtype=float, device=dev)
         self._cand_count = wp.zeros(P, dtype=int, device=dev)
+        self._travel_dt = self._f32(self.model.travel_dt)  # s: each particle's frame-start speed widens its candidate margin by this
         self._block_size = self.config.capsule_block_size
         self._block_order = wp.array(spatial_order(self.model.rest).astype(np.int32), dtype=int, device=dev)
         num_blocks = -(-P // self._block_size)
@@ -182,6 +187,19 @@ class ClothSolver:
         self._layer_bary = wp.zeros(n, dtype=wp.vec2, device=dev)
         self._layer_lam = wp.zeros(n, dtype=float, device=dev)
         self._layer_dist = wp.zeros(n, dtype=float, device=dev)
+
+    def _upload_waist(self) -> None:
+        """The waist attachment's buffers: waistband particles, anchors and body normals at the
+        frame's start and end (torch views, filled by :meth:`_set_capsule_ends`), λ."""
+        wp = self._wp
+        dev, particles = self._wp_device, self.model.waist_particles
+        self._waist_count = len(particles)
+        if not self._waist_count:
+            return
+        self._waist_particles = wp.array(particles.astype(np.int32), dtype=int, device=dev)
+        self._anchors = [wp.zeros(self._waist_count, dtype=wp.vec3, device=dev) for _ in range(4)]  # anchors0, anchors1, normals0, normals1
+        self._anchors_t = [wp.to_torch(a) for a in self._anchors]
+        self._waist_lam = wp.zeros(self._waist_count, dtype=float, device=dev)
 
     def _upload_health(self) -> None:
         """The frame health flags and, on CUDA, the ring of pinned host slots its reports are read from."""
@@ -213,7 +231,45 @@ class ClothSolver:
         capsule_ends = (ends[:, 0], ends[:, 1], *self.model.capsule_radii)
         for (verts, tris), name in zip(self.model.rest_meshes, self.model.names):
             check_fit(verts, tris, capsule_ends, name, self.config)
+        if len(self.model.waist_particles):
+            self._bind_waist(joints)
         self._fit_checked = True
+
+    def _bind_waist(self, joints) -> None:
+        """Anchor each waistband particle to the nearest of the waist capsules
+        (``config.waist_capsules``) at the rest ``joints``: its rest position and the outward
+        direction from that capsule's axis, in the capsule's frame (docs/cloth.md)."""
+        names = list(getattr(self._capsules, "names", ()))
+        waist = [names.index(n) for n in self.config.waist_capsules if n in names]
+        if not waist or not hasattr(self._capsules, "frames"):
+            raise SplatwearError(
+                f"garments held by the waist need the body's waist capsules ({', '.join(self.config.waist_capsules)}; sim.waist_capsules) "
+                f"and capsule frames (capsules.frames(joints)); these capsules have {', '.join(names) or 'no names'}")
+        ends, frames = (v.double() for v in self._capsule_frames(joints))
+        p = torch.as_tensor(self.model.rest[self.model.waist_particles], dtype=torch.float64, device=ends.device)
+        a, ab = ends[waist, 0], ends[waist, 1] - ends[waist, 0]
+        t = (((p[:, None] - a[None]) * ab[None]).sum(-1) / (ab * ab).sum(-1).clamp_min(1e-12)).clamp(0.0, 1.0)  # (W, K)
+        q = a[None] + t[..., None] * ab[None]
+        radius_a, radius_b = (torch.as_tensor(r, device=ends.device)[waist] for r in self.model.capsule_radii)
+        nearest = ((p[:, None] - q).norm(dim=-1) - (radius_a * (1 - t) + radius_b * t)).argmin(dim=1)
+        capsule = torch.as_tensor(waist, device=ends.device)[nearest]
+        outward = torch.nn.functional.normalize(p - q[torch.arange(len(p), device=ends.device), nearest], dim=-1)
+        frame = frames[capsule]  # (W,3,3) rows e1, e2, e3
+        local = torch.einsum("wij,wj->wi", frame, p - ends[capsule, 0])
+        self._waist_binding = (capsule, local.float(), torch.einsum("wij,wj->wi", frame, outward).float())
+
+    def _capsule_frames(self, joints):
+        """(capsule ends (C,2,3), capsule frames (C,3,3)) torch for joints (B,3)."""
+        ends = self._capsule_ends(joints)
+        joints = joints if isinstance(joints, torch.Tensor) else torch.as_tensor(np.asarray(joints, dtype=np.float32))
+        return ends, self._capsules.frames(joints.to(device=ends.device, dtype=torch.float32))
+
+    def _waist_anchors(self, joints):
+        """The waistband's anchors (W,3) and body normals (W,3) at ``joints`` (B,3), torch."""
+        ends, frames = self._capsule_frames(joints)
+        capsule, local, normal = self._waist_binding
+        frame = frames[capsule]
+        return ends[capsule, 0] + torch.einsum("wij,wi->wj", frame, local), torch.einsum("wij,wi->wj", frame, normal)
 
     # ------------------------------------------------------------------ public API
     def reset(self) -> None:
@@ -284,11 +340,22 @@ class ClothSolver:
         """The frame's capsule ends at its start and end (torch ops on the joints) into the fixed buffers."""
         wp = self._wp
         joints_start = torch.as_tensor(joints_start)
-        if self._last_joints is not None and joints_start.shape == self._last_joints.shape and torch.equal(joints_start.to(self._last_joints), self._last_joints):
+        chained = self._last_joints is not None and joints_start.shape == self._last_joints.shape and torch.equal(joints_start.to(self._last_joints), self._last_joints)
+        if chained:
             self._ends0_t.copy_(self._ends1_t)  # the usual chain: this frame starts where the last one ended
         else:
             self._ends0_t.copy_(self._capsule_ends(joints_start).reshape(-1, 3))
         self._ends1_t.copy_(self._capsule_ends(joints_end).reshape(-1, 3))
+        if self._waist_count:
+            anchors0, anchors1, normals0, normals1 = self._anchors_t
+            if chained:
+                anchors0.copy_(anchors1)
+                normals0.copy_(normals1)
+            else:
+                for buffer, value in zip((anchors0, normals0), self._waist_anchors(joints_start)):
+                    buffer.copy_(value)
+            for buffer, value in zip((anchors1, normals1), self._waist_anchors(joints_end)):
+                buffer.copy_(value)
         if self._wp_device.is_cuda:  # the copies ran on torch's stream; Warp's waits for them (no host sync)
             self._poll_reports()
             self._wp_device.stream.wait_stream(wp.stream_from_torch(self._torch_device))
@@ -387,12 +454,12 @@ class ClothSolver:
         wp.launch(K.capsule_bounds, dim=len(self._rad_a), inputs=[self._ends0, self._ends1, self._rad_a, self._rad_b],
                   outputs=[self._ends_mid, self._slack, self._bounds], device=self._wp_device)
         margin = cfg.capsule_margin + cfg.collision_thickness
-        wp.launch(K.block_capsule_candidates, dim=len(self._block_count), inputs=[self._x, self._block_order, self._block_size, self._ends_mid, self._slack, self._bounds, self._rad_a, self._rad_b, margin],
+        wp.launch(K.block_capsule_candidates, dim=len(self._block_count), inputs=[self._x, self._block_order, self._block_size, self._ends_mid, self._slack, self._bounds, self._rad_a, self._rad_b, margin, self._v, self._travel_dt],
                   outputs=[self._block_capsules, self._block_count], device=self._wp_device)
         wp.launch(
             K.find_capsule_candidates,
             dim=self.num_particles,
-            inputs=[self._x, self._ends_mid, self._slack, self._rad_a, self._rad_b, margin,
+            inputs=[self._x, self._ends_mid, self._slack, self._rad_a, self._rad_b, margin, self._v, self._travel_dt,
                     self._block_order, self._block_size, self._block_capsules, self._block_count, self._kmax],
             outputs=[self._cand, self._cand_dist, self._cand_count],
             device=self._wp_device,
@@ -419,7 +486,7 @@ class ClothSolver:
         wp, dev = self._wp, self._wp_device
         P, G = self.num_particles, len(self.garment_slices)
         springs = len(self._layer_tri) if self._layer_enabled else 0
-        self._whole = _Share((0, P), (0, self.num_constraints), (0, springs))
+        self._whole = _Share((0, P), (0, self.num_constraints), (0, springs), waist=(0, self._waist_count))
         self._can_split = False
         if G < 2 or not self._fused_colours or self.config.iterations != 1 or dev.is_cuda:
             return
@@ -432,8 +499,9 @@ class ClothSolver:
         c_cut = self._garment_constraints[cut][0]
         s_cut = split - first_outer if springs else 0  # springs of garments 1…k−1 | k…G−1
         s_rec = self.garment_slices[cut].stop - first_outer if springs else 0  # garment k's springs end here
-        self._inner = _Share((0, split), (0, c_cut), (0, s_cut))
-        self._outer = _Share((split, P), (c_cut, self.num_constraints), (s_rec, springs), recorded_springs=(s_cut, s_rec))
+        w_cut = int(np.searchsorted(self.model.waist_particles, split))
+        self._inner = _Share((0, split), (0, c_cut), (0, s_cut), waist=(0, w_cut))
+        self._outer = _Share((split, P), (c_cut, self.num_constraints), (s_rec, springs), recorded_springs=(s_cut, s_rec), waist=(w_cut, self._waist_count))
         if not self._layer_enabled:
             return
         # Per substep s, garment k − 1's positions (now and at the substep's start) as garment k's springs
@@ -458,6 +526,7 @@ class ClothSolver:
                         wp.launch(K.solve_distance_sweep, dim=stop - start, inputs=[self._x, self._constraints, start], device=dev)
                     else:
                         wp.launch(K.solve_distance, dim=stop - start, inputs=[self._x, self._constraints, self._lam, first, start], device=dev)
+                self._launch_waist(self._whole, s, first)
                 if self._layer_enabled:
                     self._launch_springs(self._whole.springs, self._x, self._x_prev, first)
             self._launch_collide(self._whole, s, self._bad)
@@ -474,6 +543,7 @@ class ClothSolver:
         if s == 0:
             self._launch_predict(share)
         self._launch_sweep(share)
+        self._launch_waist(share, s, 1)
         if share.recorded_springs[1] > share.recorded_springs[0]:
             self._launch_springs(share.recorded_springs, self._record_x[s], self._record_x_prev[s], 1)
         if share.springs[1] > share.springs[0]:
@@ -512,6 +582,16 @@ class ClothSolver:
         """One λ-free sweep over the share's constraints (fused launches: their order is the colours')."""
         start, stop = share.constraints
         self._wp.launch(self._kernels.solve_distance_sweep, dim=stop - start, inputs=[self._x, self._constraints, start], device=self._wp_device)
+
+    def _launch_waist(self, share: _Share, s: int, first_iteration: int) -> None:
+        """Substep ``s``'s waist attachment of the share's waistband particles (anchors at its end)."""
+        start, stop = share.waist
+        if stop <= start:
+            return
+        cfg = self.config
+        self._wp.launch(self._kernels.solve_waist, dim=stop - start,
+                        inputs=[self._x, self._inv_mass, self._waist_particles, *self._anchors, (s + 1) / cfg.substeps, cfg.waist_slip, cfg.waist_gap,
+                                cfg.waist_compliance / (self._h * self._h), self._waist_lam, first_iteration, start], device=self._wp_device)
 
     def _launch_springs(self, springs_range: tuple[int, int], inner_x, inner_x_prev, first_iteration: int) -> None:
         """Layer springs [start, stop), their triangles read from ``inner_x`` and ``inner_x_prev``."""
@@ -623,6 +703,21 @@ class ClothSolver:
         wp.launch(K.capsule_depths, dim=self.num_particles, inputs=[self._x, e, self._rad_a, self._rad_b],
                   outputs=[self._depth], device=self._wp_device)
         return self._depth.numpy()[self._to_internal_np]
+
+    def waist_slip(self) -> tuple[np.ndarray, np.ndarray]:
+        """How far each waistband particle (``model.waist_particles`` order) is from its anchor,
+        the point of the body surface it is tied to, at the end of the last step (0 at rest):
+        (along (W,) m, the slip along the surface; out (W,) m, off the surface, < 0 pressed in)."""
+        if not self._waist_count:
+            return np.zeros(0), np.zeros(0)
+        if self.frame:
+            anchors, normals = self._anchors[1].numpy(), self._anchors[3].numpy()
+            normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+        else:
+            anchors, normals = self.model.rest[self.model.waist_particles], np.zeros((self._waist_count, 3))
+        d = self._x.numpy()[self.model.waist_particles] - anchors
+        out = np.einsum("wj,wj->w", d, normals)
+        return np.linalg.norm(d - normals * out[:, None], axis=1), out
 
     def speeds(self) -> np.ndarray:
         """Particle speeds (P,) m/s at the end of the last substep, garments' vertex order."""

@@ -129,10 +129,48 @@ def test_distance_matches_reference(device, per_color):
     np.testing.assert_array_equal(xs.numpy(), xl.numpy())
 
 
-def _candidates(x, e0, e1, ra, rb, margin, kmax, block_size, device, block_order=None):
+def test_waist_matches_reference(device):
+    """Waistband particles around moving anchors: inside the slip allowance (untouched), sliding
+    past it, lifted past the gap, pressed inward (free), pinned; two λ sweeps over a range."""
+    rng = np.random.default_rng(12)
+    n, w_count = 30, 12
+    x = rng.normal(0, 0.2, (n, 3))
+    inv_mass = rng.uniform(500.0, 2000.0, n)
+    particles = rng.choice(n, w_count, replace=False)
+    inv_mass[particles[0]] = 0.0
+    anchors0 = x[particles] + rng.normal(0, 0.01, (w_count, 3))
+    anchors1 = anchors0 + rng.normal(0, 0.01, (w_count, 3))
+    normals0 = rng.normal(size=(w_count, 3))
+    normals0 /= np.linalg.norm(normals0, axis=1, keepdims=True)
+    normals1 = normals0 + rng.normal(0, 0.1, (w_count, 3))
+    f, slip, gap, alpha = 0.4, 0.01, 0.005, 2.0
+    x[particles[1]] = anchors0[1] * 0.6 + anchors1[1] * 0.4  # at its anchor: nothing to do
+    anchor2 = anchors0[2] * 0.6 + anchors1[2] * 0.4
+    n2 = normals0[2] * 0.6 + normals1[2] * 0.4
+    x[particles[2]] = anchor2 - 0.03 * n2 / np.linalg.norm(n2)  # pressed 3 cm inward: free
+    x_ref, lam_ref = x, np.zeros(w_count)
+    xw, lw = _v3(x, device), _f32(np.zeros(w_count), device)
+    inputs = [_i32(particles, device), _v3(anchors0, device), _v3(anchors1, device), _v3(normals0, device), _v3(normals1, device), f, slip, gap, alpha]
+    for first in (1, 0):
+        wp.launch(K.solve_waist, dim=w_count - 3, inputs=[xw, _f32(inv_mass, device), *inputs, lw, first, 3], device=device)
+        wp.launch(K.solve_waist, dim=3, inputs=[xw, _f32(inv_mass, device), *inputs, lw, first, 0], device=device)
+        x_ref, lam_ref = ref.solve_waist(x_ref, inv_mass, particles, anchors0, anchors1, normals0, normals1, f, slip, gap, alpha, lam_ref, first)
+    np.testing.assert_allclose(xw.numpy(), x_ref, atol=ATOL)
+    np.testing.assert_allclose(lw.numpy(), lam_ref, atol=1e-4, rtol=1e-3)
+    moved = np.linalg.norm(x_ref - x, axis=1)
+    assert moved[particles[:3]].max() == 0.0  # pinned, at its anchor, pressed inward
+    assert (moved[particles[3:]] > 1e-3).sum() >= 6  # most were pulled back
+    others = np.setdiff1d(np.arange(n), particles)
+    np.testing.assert_array_equal(xw.numpy()[others], x[others].astype(np.float32))
+
+
+def _candidates(x, e0, e1, ra, rb, margin, kmax, block_size, device, block_order=None, v=None, travel_dt=None):
     """capsule_bounds → block_capsule_candidates → find_capsule_candidates: (mid, slack, bounds,
-    block lists, per-particle candidate lists) as numpy / lists."""
+    block lists, per-particle candidate lists) as numpy / lists; ``v`` the particles' velocities
+    and ``travel_dt`` their travel times (default 0)."""
     n, num_blocks = len(x), -(-len(x) // block_size)
+    vw = _v3(np.zeros((n, 3)) if v is None else v, device)
+    dt = _f32(np.zeros(n) if travel_dt is None else travel_dt, device)
     order = _i32(np.arange(n) if block_order is None else block_order, device)
     cand, cdist, count = wp.zeros(n * kmax, dtype=int, device=device), wp.zeros(n * kmax, dtype=float, device=device), wp.zeros(n, dtype=int, device=device)
     radii = [_f32(ra, device), _f32(rb, device)]
@@ -141,8 +179,8 @@ def _candidates(x, e0, e1, ra, rb, margin, kmax, block_size, device, block_order
     block_caps, block_count = wp.zeros(num_blocks * len(ra), dtype=int, device=device), wp.zeros(num_blocks, dtype=int, device=device)
     xw = _v3(x, device)
     wp.launch(K.capsule_bounds, dim=len(ra), inputs=[_ends(e0, device), _ends(e1, device), *radii], outputs=[mid, slack, bounds], device=device)
-    wp.launch(K.block_capsule_candidates, dim=num_blocks, inputs=[xw, order, block_size, mid, slack, bounds, *radii, margin], outputs=[block_caps, block_count], device=device)
-    wp.launch(K.find_capsule_candidates, dim=n, inputs=[xw, mid, slack, *radii, margin, order, block_size, block_caps, block_count, kmax],
+    wp.launch(K.block_capsule_candidates, dim=num_blocks, inputs=[xw, order, block_size, mid, slack, bounds, *radii, margin, vw, dt], outputs=[block_caps, block_count], device=device)
+    wp.launch(K.find_capsule_candidates, dim=n, inputs=[xw, mid, slack, *radii, margin, vw, dt, order, block_size, block_caps, block_count, kmax],
               outputs=[cand, cdist, count], device=device)
     blocks = [list(row[:c]) for row, c in zip(block_caps.numpy().reshape(num_blocks, len(ra)), block_count.numpy())]
     got = [list(row[:c]) for row, c in zip(cand.numpy().reshape(n, kmax), count.numpy())]
@@ -167,10 +205,12 @@ def test_capsule_candidates_and_depths_match_reference(device):
     np.testing.assert_allclose(depth.numpy(), capsule_distances(x, e0[:, 0], e0[:, 1], ra, rb), atol=ATOL)
 
 
+@pytest.mark.parametrize("moving", [False, True])
 @pytest.mark.parametrize("block_size", [1, 16, 1000])
-def test_block_preselection_keeps_every_candidate(device, block_size):
+def test_block_preselection_keeps_every_candidate(device, block_size, moving):
     """Along a chain of 12 tapered capsules, blocks of particles in spatial order drop most
-    capsules, and the candidates are exactly those of a search over all capsules."""
+    capsules, and the candidates are exactly those of a search over all capsules — also with
+    the particles moving (up to 3 m/s: each one's margin widened by its travel |v| travel_dt)."""
     rng = np.random.default_rng(11)
     knots = np.stack([np.linspace(0.0, 1.2, 13), 0.05 * np.sin(np.arange(13.0)), np.zeros(13)], axis=1)
     e0 = np.stack([knots[:-1], knots[1:]], axis=1)
@@ -179,10 +219,15 @@ def test_block_preselection_keeps_every_candidate(device, block_size):
     x = rng.uniform([-0.05, -0.12, -0.12], [1.25, 0.12, 0.12], (400, 3))
     order = spatial_order(x)
     assert sorted(order.tolist()) == list(range(len(x)))
-    *_, blocks, got = _candidates(x, e0, e1, ra, rb, 0.02, 4, block_size, device, block_order=order)
-    assert blocks == ref.block_capsule_candidates(x, order, e0, e1, ra, rb, 0.02, block_size)
-    assert got == ref.find_capsule_candidates(x, e0, e1, ra, rb, 0.02, 4)
-    if block_size == 16:
+    v = rng.uniform(-1.7, 1.7, x.shape) * moving
+    travel_dt = np.where(np.arange(len(x)) % 3 == 0, 0.0, 0.025)  # a third of them pinned to the fixed margin
+    travel = np.linalg.norm(v, axis=1) * travel_dt
+    *_, blocks, got = _candidates(x, e0, e1, ra, rb, 0.02, 4, block_size, device, block_order=order, v=v, travel_dt=travel_dt)
+    assert blocks == ref.block_capsule_candidates(x, order, e0, e1, ra, rb, 0.02, block_size, travel)
+    assert got == ref.find_capsule_candidates(x, e0, e1, ra, rb, 0.02, 4, travel)
+    if moving:  # the moving particles find more capsules than resting ones would
+        assert sum(map(len, got)) > sum(map(len, ref.find_capsule_candidates(x, e0, e1, ra, rb, 0.02, 4)))
+    if block_size == 16 and not moving:
         assert np.mean([len(b) for b in blocks]) < 5  # most of the 12 capsules ruled out per block
     for start, members in zip(range(0, len(x), block_size), blocks):  # every particle's candidates are in its block's list
         assert all(set(got[i]) <= set(members) for i in order[start : start + block_size])
