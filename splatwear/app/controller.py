@@ -14,6 +14,7 @@ import logging
 import threading
 from pathlib import Path
 
+from splatwear.app.fitmap_view import FitMapView
 from splatwear.app.recorder import Recorder, write_snapshot
 from splatwear.app.settings import ViewerSettings
 from splatwear.errors import SplatwearError
@@ -54,6 +55,8 @@ class ViewerController:
         self.recorder: Recorder | None = None  # the recording in progress
         self.last_output: Path | None = None
         self._acc = 0.0
+        self.fit_view = FitMapView(session, self.wardrobe)
+        self.fit_map_on = False  # the garments coloured by their fit map's stretch
         session.orbit.mode = "fixed"
 
     # ------------------------------------------------------------------ errors
@@ -87,7 +90,8 @@ class ViewerController:
 
     # ------------------------------------------------------------------ outfit
     def _dress(self, outfit: list[str]) -> None:
-        self.session.set_garments([self.wardrobe[n] for n in outfit])  # raises → old outfit kept
+        worn = [self.fit_view.painted(n) if self.fit_map_on else self.wardrobe[n] for n in outfit]
+        self.session.set_garments(worn)  # raises → old outfit kept
         self.outfit = list(outfit)
         self._restarted()
 
@@ -128,6 +132,28 @@ class ViewerController:
                 self._dress(order)
 
         self._action("move garment", run)
+
+    def set_fit_map(self, on: bool) -> None:
+        """Colour the garments by their fit map's stretch on the body (on) or by their own
+        Gaussians (off); re-dresses the outfit, so the motion restarts."""
+
+        def run():
+            if bool(on) == self.fit_map_on:
+                return
+            self.fit_map_on = bool(on)
+            try:
+                self._dress(self.outfit)
+            except Exception:
+                self.fit_map_on = not self.fit_map_on
+                raise
+
+        self._action("fit map", run)
+
+    def fit_text(self) -> str:
+        """The fit-map panel's markdown (legend and verdicts when on)."""
+        if not self.fit_map_on:
+            return "Colours the garments by their stretch on this body (docs/fit.md); a garment's first map drapes it (seconds), then it is cached."
+        return self.fit_view.summary(self.outfit)
 
     # ------------------------------------------------------------------ layers
     def set_method(self, method: str) -> None:

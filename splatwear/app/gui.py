@@ -4,7 +4,8 @@ Panels, top to bottom: an error box (hidden unless a frame or an action failed),
 (the layer order as simulated, **inner → outer, the first line next to the skin**; select a
 worn garment to move it inward/outward or remove it; add any other wardrobe garment on top),
 Motion (clip, play/pause, frame slider, speed), Layers (method, SH, history length, virtual
-view layout), Output (snapshot PNG, record MP4) and Stats.
+view layout), Output (snapshot PNG, record MP4), Body (tape measurements), Fit map (colour the
+garments by their stretch on the body) and Stats.
 
 Every callback goes through one Viewer method (which takes the session lock), so setting a
 handle's ``value`` from Python drives the app exactly as a click in the page does (at once, in
@@ -70,6 +71,10 @@ class ViewerGui:
             self.output = gui.add_markdown(f"Output folder: `{viewer.out_dir}`")
         with gui.add_folder("Body"):
             self.body = gui.add_markdown(_body_text(session.body))
+        with gui.add_folder("Fit map"):
+            self.fit_map = gui.add_checkbox("Colour by stretch", initial_value=viewer.fit_map_on,
+                                            hint="the garments coloured by their fit map's stretch on this body")  # fmt: skip
+            self.fit_text = gui.add_markdown(viewer.fit_text())
         with gui.add_folder("Stats"):
             self.stats = gui.add_markdown("waiting for a browser…")
         self._wire()
@@ -115,6 +120,7 @@ class ViewerGui:
         on(self.views, lambda value: value != str(v.session.config.layers.views_ours) and v.set_views(value))
         on(self.snapshot, lambda _: v.snapshot(), click=True)
         on(self.record, v.set_recording)
+        on(self.fit_map, v.set_fit_map)
 
     def _run_queued(self, key: int, fn, value) -> None:
         """Run a browser's queued action; from its start, refresh() may write its handle again."""
@@ -191,6 +197,8 @@ class ViewerGui:
                 (self.views, "value", str(v.session.config.layers.views_ours)),
                 (self.clip, "value", v.motion),
                 (self.record, "value", v.recorder is not None),
+                (self.fit_map, "value", v.fit_map_on),
+                (self.fit_text, "content", v.fit_text()),
                 (self.output, "content", f"Output folder: `{v.out_dir}`" + (f" · last written: `{v.last_output.name}`" if v.last_output else "")),
                 (self.stats, "content", self.stats_text()),
             ):

@@ -22,7 +22,7 @@ import numpy as np
 from splatwear.config import Config
 from splatwear.core import triangle_areas
 
-__all__ = ["RegionFit", "FitMap", "principal_strains", "section_girth", "fit_map", "too_small", "render_fit_map", "recommend_size", "REGIONS", "GIRTH_REGIONS"]
+__all__ = ["RegionFit", "FitMap", "principal_strains", "section_girth", "fit_map", "too_small", "render_fit_map", "stretch_colours", "painted_gaussians", "recommend_size", "REGIONS", "GIRTH_REGIONS"]
 
 GIRTH_REGIONS = ("chest", "waist", "hips")
 REGIONS = GIRTH_REGIONS + ("shoulders", "sleeves")
@@ -224,25 +224,37 @@ STRETCH_STOPS = [(-0.05, (0.2, 0.35, 0.85)), (0.0, (0.3, 0.75, 0.35)), (0.03, (0
 PRESSURE_STOPS = [(0.0, (0.85, 0.85, 0.85)), (0.5, (0.95, 0.9, 0.2)), (2.0, (0.95, 0.45, 0.1)), (5.0, (0.8, 0.05, 0.05))]  # kPa
 
 
+def stretch_colours(fm: FitMap) -> np.ndarray:
+    """(F,3) RGB in [0, 1] of each triangle's stretch on the map's scale (:data:`STRETCH_STOPS`)."""
+    return _ramp(fm.stretch, STRETCH_STOPS)
+
+
+def painted_gaussians(garment, triangle_rgb: np.ndarray):
+    """A copy of ``garment``'s Gaussians (CPU, SH degree 0), each the colour ``triangle_rgb``
+    (F,3, in [0, 1]) of the triangle it is bound to."""
+    import torch
+
+    from splatwear.splat import rgb_to_sh0
+
+    g = garment.gaussians.to("cpu").with_sh_degree(0)
+    g.sh = rgb_to_sh0(torch.from_numpy(np.asarray(triangle_rgb)[garment.binding.triangle.cpu().numpy()]).float())[:, None, :]
+    return g
+
+
 def render_fit_map(fm: FitMap, draped, body, config: Config | None = None, size: int = 320, title: str = "") -> np.ndarray:
     """uint8 (H, W, 3): ``draped`` (the Garment on ``body``) coloured by stretch (front, back)
     and by contact pressure (front, back) over the body's Gaussians, with the scales and each
     region's verdict written under the views."""
-    import torch
     from PIL import Image, ImageDraw
 
     from splatwear.garment.body_gaussians import body_gaussians
     from splatwear.garment.preview import preview_strip
-    from splatwear.splat import rgb_to_sh0
 
     config = config or Config()
     body_set, _ = body_gaussians(body, "cpu", config.garment, body.config)
-    tri = draped.binding.triangle.cpu().numpy()
     views = []
-    for colours in (_ramp(fm.stretch, STRETCH_STOPS), _ramp(fm.pressure[draped.triangles.cpu().numpy()].mean(axis=1) / 1000.0, PRESSURE_STOPS)):
-        g = draped.gaussians.to("cpu").with_sh_degree(0)
-        g.sh = rgb_to_sh0(torch.from_numpy(colours[tri]).float())[:, None, :]
-        views.append(preview_strip([g], body_set, (0.0, 180.0), size))
+    for colours in (stretch_colours(fm), _ramp(fm.pressure[draped.triangles.cpu().numpy()].mean(axis=1) / 1000.0, PRESSURE_STOPS)):
+        views.append(preview_strip([painted_gaussians(draped, colours)], body_set, (0.0, 180.0), size))
     strip = np.concatenate(views, axis=1)
     lines = [title] if title else []
     lines.append("stretch (front, back): blue -5 %  green 0  yellow 3 %  orange 8 %  red 15 %+   |   pressure (front, back): grey 0  yellow 0.5  orange 2  red 5+ kPa")

@@ -155,3 +155,43 @@ def test_body_panel_shows_the_avatars_measurements(make_viewer):
     text = viewer.gui.body.content
     height = measure_body(viewer.session.body)["height_cm"]
     assert f"| height | {height:.1f} cm |" in text and "| hips |" in text and "kg |" in text
+
+
+def test_fit_map_toggle_colours_the_garments_by_stretch(make_viewer, tmp_path, monkeypatch):
+    import numpy as np
+    import torch
+
+    from splatwear.garment.drape import drape_garment
+    from splatwear.garment.fitmap import fit_map, stretch_colours
+    from splatwear.splat import rgb_to_sh0
+
+    monkeypatch.setenv("SPLATWEAR_CACHE", str(tmp_path / "cache"))  # the drapes cached here, not in the user's cache
+    viewer = make_viewer()
+    gui, session = viewer.gui, viewer.session
+    session.config.drape.morph_seconds = session.config.drape.settle_seconds = 0.25  # short drapes: test-sized
+    own_sh = session.scene.sh[session.scene.gaussian_slices[1]].clone()
+    before = session.render().image_uint8()
+    assert "Colours the garments" in gui.fit_text.content
+    gui.fit_map.value = True
+    assert viewer.error is None and viewer.fit_map_on and session.garment_names == ["singlet"] and viewer.outfit == ["singlet"]
+    singlet = viewer.wardrobe["singlet"]
+    draped, result = drape_garment(singlet, session.body, session.config)  # the viewer's drape, from the cache
+    assert result.cached
+    fm = fit_map(singlet, draped.vertices.numpy(), session.body, session.config)
+    expected = rgb_to_sh0(torch.from_numpy(stretch_colours(fm)[singlet.binding.triangle.numpy()]).float())
+    painted = session.scene.sh[session.scene.gaussian_slices[1]]
+    assert torch.allclose(painted[:, 0], expected, atol=1e-6) and not torch.allclose(painted[:, 0], own_sh[:, 0])
+    assert (painted[:, 1:] == 0).all()  # no view-dependent colour: the map reads the same from every side
+    worn = session.garments[0]
+    assert worn is not singlet and torch.equal(worn.gaussians.means, singlet.gaussians.means) and torch.equal(worn.vertices, singlet.vertices)  # only the colours change
+    after = session.render().image_uint8()
+    assert np.abs(after.astype(int) - before.astype(int)).max() > 50  # the picture shows it
+    text = gui.fit_text.content
+    assert "**singlet**" in text and "stretch" in text and "chest" in text and "red" in text
+    gui.available.value = "bad_books"
+    gui.add.value = True  # added while the map is on: painted too
+    assert session.garment_names == ["singlet", "bad_books"] and "**bad_books**" in gui.fit_text.content
+    gui.fit_map.value = False
+    assert not viewer.fit_map_on and session.garment_names == ["singlet", "bad_books"]
+    assert torch.equal(session.scene.sh[session.scene.gaussian_slices[1]], own_sh)  # its own colours again
+    assert "Colours the garments" in gui.fit_text.content
