@@ -21,6 +21,8 @@ _DESCRIPTIONS = {
     "wave": "right hand waving (loop)",
     "torso_twist": "upper body turning left and right (loop)",
     "squat": "knees bend, hips back, arms forward (loop)",
+    "deep_squat": "a sitting-like squat, the bottom held (loop)",
+    "leg_raise": "one thigh raised forward and lowered, then the other (loop)",
     "bend": "bending forward from the hips (loop)",
     "idle": "standing, slow weight shift (loop)",
     "mpfb_walk": "anny's bundled MPFB walk cycle, in place (loop)",

@@ -19,7 +19,7 @@ from splatwear.motion.posing import Poser
 from splatwear.core import axis_angle, rot_x, rot_y, rot_z, rotation_between
 from splatwear.motion.skeleton import Skeleton
 
-__all__ = ["PROCEDURAL_CLIPS", "walk", "run", "arm_raise", "wave", "torso_twist", "squat", "bend", "idle"]
+__all__ = ["PROCEDURAL_CLIPS", "walk", "run", "arm_raise", "wave", "torso_twist", "squat", "deep_squat", "leg_raise", "bend", "idle"]
 
 _SPINE = ("spine05", "spine04", "spine03", "spine02", "spine01")
 _FORWARD = np.array([0.0, 0.0, 1.0])
@@ -182,19 +182,55 @@ def torso_twist(skeleton: Skeleton, fps: float = 40.0, period: float = 3.0, angl
     return pose.clip("torso_twist", fps, loop=True)
 
 
-def squat(skeleton: Skeleton, fps: float = 40.0, period: float = 3.0, depth: float = 0.3) -> MotionClip:
-    """Knees bend until the pelvis is ``depth`` lower, hips back, torso leaning, arms forward."""
+def _squat_pose(skeleton: Skeleton, fps: float, period: float, depth: float, back: float, lean: float, hold: float, name: str) -> MotionClip:
+    """Knees bend until the pelvis is ``depth`` lower and ``back`` m back, the torso leaning
+    ``lean`` rad, arms forward; the bottom held for about ``hold`` of the period (smoothly)."""
     phase, n = _phase(period, fps)
     pose = Poser(skeleton, n)
     w = _smooth_cycle(phase)
+    if hold > 0.0:
+        u = np.minimum(1.0, w * (1.0 + hold))
+        w = u * u * (3.0 - 2.0 * u)  # smoothstep: the held bottom is entered and left with zero slope
     pose.translation[:, 1] = -depth * w
-    pose.translation[:, 2] = -0.35 * depth * w
-    pose.rotate("spine05", rot_x(0.5 * w))
-    pose.rotate("neck01", rot_x(-0.3 * w))
+    pose.translation[:, 2] = -back * w
+    pose.rotate("spine05", rot_x(lean * w))
+    pose.rotate("neck01", rot_x(-0.6 * lean * w))
     for side in ("L", "R"):
         pose.rotate(f"upperarm01.{side}", rot_x(-1.2 * w))
     _plant_feet(pose, {s: np.zeros((n, 3)) for s in ("L", "R")})
-    return pose.clip("squat", fps, loop=True)
+    return pose.clip(name, fps, loop=True)
+
+
+def squat(skeleton: Skeleton, fps: float = 40.0, period: float = 3.0, depth: float = 0.3) -> MotionClip:
+    """Knees bend until the pelvis is ``depth`` lower, hips back, torso leaning, arms forward."""
+    return _squat_pose(skeleton, fps, period, depth, back=0.35 * depth, lean=0.5, hold=0.0, name="squat")
+
+
+def deep_squat(skeleton: Skeleton, fps: float = 40.0, period: float = 4.0, depth: float = 0.45, hold: float = 0.6) -> MotionClip:
+    """A sitting-like squat: the pelvis ``depth`` lower and well back (knees bent past 90°), the
+    bottom held for about ``hold`` of the period, as if sitting on a low stool."""
+    return _squat_pose(skeleton, fps, period, depth, back=0.55 * depth, lean=0.6, hold=hold, name="deep_squat")
+
+
+def leg_raise(skeleton: Skeleton, fps: float = 40.0, period: float = 5.0, height: float = np.radians(50.0)) -> MotionClip:
+    """Standing on one leg, the other one's hip–ankle line raised forward ``height`` rad from
+    hanging, the knee bending as it rises (the thigh near horizontal at the top), and lowered: the left leg in the first half of the period, the right in
+    the second; the pelvis shifts over the standing foot."""
+    phase, n = _phase(period, fps)
+    pose = Poser(skeleton, n)
+    sk = skeleton
+    raised = {"L": np.where(phase < 0.5, _smooth_cycle(2.0 * phase), 0.0), "R": np.where(phase >= 0.5, _smooth_cycle(2.0 * phase - 1.0), 0.0)}
+    pose.translation[:, 0] = 0.04 * (raised["R"] - raised["L"])  # over the standing foot (+X the left)
+    _arms_down(pose, np.radians(25.0))
+    offsets = {}
+    for side in ("L", "R"):
+        hip, ankle = (sk.rest_joints[sk.index(f"{b}.{side}")] for b in ("upperleg01", "foot"))
+        w = raised[side]
+        rel = (ankle - hip)[None, :] * (1.0 - 0.25 * w)[:, None]  # shorter: the knee bends
+        lifted = np.einsum("tij,tj->ti", rot_x(-height * w), rel)
+        offsets[side] = hip + lifted - ankle + pose.translation * (w[:, None] > 0)  # the raised ankle moves with the pelvis
+    _plant_feet(pose, offsets)
+    return pose.clip("leg_raise", fps, loop=True)
 
 
 def bend(skeleton: Skeleton, fps: float = 40.0, period: float = 3.5, angle: float = np.radians(75.0)) -> MotionClip:
@@ -233,6 +269,8 @@ PROCEDURAL_CLIPS = {
     "wave": wave,
     "torso_twist": torso_twist,
     "squat": squat,
+    "deep_squat": deep_squat,
+    "leg_raise": leg_raise,
     "bend": bend,
     "idle": idle,
 }

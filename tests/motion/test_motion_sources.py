@@ -122,3 +122,26 @@ def test_playback_clip_follows_motion_config(body, skeleton):
     assert clip.frame_index(10_000) == clip.num_frames - 1
     looping = playback_clip(MotionConfig(clip="squat"), 40.0, body)
     assert looping.loop and looping.frame_index(looping.num_frames) == looping.loop_start
+
+
+def test_leg_raise_lifts_each_leg_in_turn_and_deep_squat_sits(body, skeleton):
+    """leg_raise: the left foot, then the right, rises ≥ 30 cm (the thigh near horizontal) while
+    the other stays on the floor; deep_squat: the pelvis ≥ 40 cm lower, knees bent past 90°, the
+    bottom held (a quarter of the clip within 2 cm of the lowest), the feet on the floor."""
+    clip = load_clip("leg_raise", body).resample(40.0)
+    joints = _joints(clip, skeleton)
+    feet = {s: joints[:, skeleton.index(f"foot.{s}"), 1] - joints[0, skeleton.index(f"foot.{s}"), 1] for s in "LR"}
+    half = clip.num_frames // 2
+    assert feet["L"][:half].max() >= 0.3 and feet["R"][half:].max() >= 0.3
+    assert np.abs(feet["R"][:half]).max() < 0.01 and np.abs(feet["L"][half:]).max() < 0.01
+    for s in "LR":
+        thigh = joints[:, skeleton.index(f"lowerleg01.{s}")] - joints[:, skeleton.index(f"upperleg01.{s}")]
+        assert thigh[:, 1].max() > -0.1 * np.linalg.norm(thigh, axis=1).max()  # up to about horizontal
+    clip = load_clip("deep_squat", body).resample(40.0)
+    joints = _joints(clip, skeleton)
+    pelvis = joints[:, skeleton.index("upperleg01.L"), 1]
+    assert pelvis[0] - pelvis.min() >= 0.4
+    assert np.mean(pelvis < pelvis.min() + 0.02) >= 0.25
+    assert (180.0 - _bend_degrees(joints, skeleton, "upperleg01.L", "lowerleg01.L", "foot.L")).min() < 90.0
+    lowest = body.pose(clip.rotations, clip.root_translation).vertices[..., 1].min(dim=1).values.numpy()
+    assert np.abs(lowest).max() < 0.01
