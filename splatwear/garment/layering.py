@@ -10,11 +10,13 @@ nothing and do not count.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from splatwear.garment.geometry import SurfaceProjector
 
-__all__ = ["nesting_report", "first_ray_hits", "ray_hits_within", "covered_always_visible", "nest_outfit", "held_by_waist", "dress_outfit", "waist_notes"]
+__all__ = ["nesting_report", "first_ray_hits", "ray_hits_within", "covered_always_visible", "nest_outfit", "held_by_waist", "dress_outfit", "WornOutfit", "garment_shells", "waist_notes"]
 
 
 def first_ray_hits(origins: np.ndarray, directions: np.ndarray, vertices: np.ndarray, triangles: np.ndarray, chunk: int = 128) -> np.ndarray:
@@ -112,6 +114,46 @@ def covered_always_visible(body, meshes, reach: float) -> np.ndarray:
     return always & ~covered[triangles].any(axis=1)
 
 
+def _skin_rays(surface, vertex_sets):
+    """Per (V, 3) vertex array: its nearest skin points (V, 3), the unit directions from them
+    through the vertices (V, 3) and the distances (V,) m."""
+    anchors, directions, depths = [], [], []
+    for v in vertex_sets:
+        b, _, _ = surface.projector.project(v)
+        offset = v - b
+        depth = np.linalg.norm(offset, axis=1)
+        anchors.append(b)
+        directions.append(offset / np.maximum(depth, 1e-12)[:, None])
+        depths.append(depth)
+    return anchors, directions, depths
+
+
+def garment_shells(meshes, body, reach: float) -> list[np.ndarray]:
+    """Per garment of an outfit (rest meshes inner → outer) the level-set shell of each vertex
+    (V,) int, 1 = next to the skin: 1 + the shell of the inner garment its ray from the skin
+    crosses before it (the nearest vertex of that garment to the crossing), the largest over
+    the inner garments; 1 where none lies under it. A top worn over jeans is on shell 3 at the
+    hips (singlet, jeans under it) and 2 at the chest (the singlet only)."""
+    from scipy.spatial import cKDTree
+
+    from splatwear.garment.procedural import BodySurface
+
+    verts = [np.asarray(v, dtype=np.float64) for v, _ in meshes]
+    tris = [np.asarray(f, dtype=np.int64) for _, f in meshes]
+    anchors, directions, depths = _skin_rays(BodySurface(body), verts)
+    shells = []
+    for g in range(len(verts)):
+        shell = np.ones(len(verts[g]), dtype=np.int64)
+        for i in range(g):
+            t = ray_hits_within(anchors[g], directions[g], verts[i], tris[i], reach)
+            under = t < depths[g]
+            if under.any():
+                _, nearest = cKDTree(verts[i]).query(anchors[g][under] + directions[g][under] * t[under, None])
+                shell[under] = np.maximum(shell[under], shells[i][nearest] + 1)
+        shells.append(shell)
+    return shells
+
+
 def nest_outfit(meshes, body, gap: float, reach: float, clearance: float) -> list[np.ndarray | None]:
     """Rest meshes of an outfit (``(vertices, triangles)`` inner → outer) made to nest in that
     order: for every pair inner i < outer j, outermost j first, each vertex of i that j covers
@@ -123,17 +165,9 @@ def nest_outfit(meshes, body, gap: float, reach: float, clearance: float) -> lis
     float64, or None where none moved."""
     from splatwear.garment.procedural import BodySurface
 
-    surface = BodySurface(body)
     verts = [np.asarray(v, dtype=np.float64).copy() for v, _ in meshes]
     tris = [np.asarray(f, dtype=np.int64) for _, f in meshes]
-    anchors, directions, depths = [], [], []
-    for v in verts:
-        b, _, _ = surface.projector.project(v)
-        offset = v - b
-        depth = np.linalg.norm(offset, axis=1)
-        anchors.append(b)
-        directions.append(offset / np.maximum(depth, 1e-12)[:, None])
-        depths.append(depth)
+    anchors, directions, depths = _skin_rays(BodySurface(body), verts)
     moved = [False] * len(verts)
     for j in range(len(verts) - 1, 0, -1):
         for i in range(j - 1, -1, -1):
@@ -153,28 +187,42 @@ def held_by_waist(garment) -> bool:
     return getattr(garment, "held_by", "shoulders") == "waist"
 
 
-def dress_outfit(garments, body, config):
-    """An outfit (:class:`~splatwear.garment.Garment` objects inner → outer) as worn together:
-    ``(garments, always_visible, moved)``. With a waist-held garment in it, the rest meshes are
-    nested in the list order (:func:`nest_outfit`; a moved garment is a copy with its rest shape
-    changed and its Gaussians carried along) and the body's always-visible triangles lose those
-    the bottoms cover (:func:`covered_always_visible`); an outfit of tops is returned as it is,
-    with ``body.always_visible``. ``always_visible`` (F,) bool torch on the body's device;
-    ``moved`` per garment."""
+@dataclass
+class WornOutfit:
+    """An outfit as worn together (:func:`dress_outfit`): ``garments`` inner → outer (copies
+    where ``moved``), the body's ``always_visible`` (F,) bool torch mask, and ``shells`` per
+    garment (V,) int level-set shell of each vertex (:func:`garment_shells`), or None (the
+    garment's place in the list)."""
+
+    garments: list
+    always_visible: object
+    moved: list[bool]
+    shells: list[np.ndarray] | None = None
+
+
+def dress_outfit(garments, body, config) -> WornOutfit:
+    """An outfit (:class:`~splatwear.garment.Garment` objects inner → outer) as worn together.
+    With a waist-held garment in it, the rest meshes are nested in the list order
+    (:func:`nest_outfit`; a moved garment is a copy with its rest shape changed and its
+    Gaussians carried along), the body's always-visible triangles lose those the bottoms cover
+    (:func:`covered_always_visible`) and the level-set baselines get per-vertex shells
+    (:func:`garment_shells`: a top's chest is not pushed a shell out for jeans that are not
+    under it); an outfit of tops is returned as it is (``body.always_visible``, no shells)."""
     import torch
 
     from splatwear.garment.drape import carry_to
 
     garments = list(garments)
     if not any(held_by_waist(g) for g in garments):
-        return garments, body.always_visible, [False] * len(garments)
+        return WornOutfit(garments, body.always_visible, [False] * len(garments))
     cfg = config.layers
     meshes = [(g.vertices.detach().cpu().numpy(), g.triangles.detach().cpu().numpy()) for g in garments]
     nested = nest_outfit(meshes, body, cfg.nest_gap, cfg.nest_reach, cfg.nest_clearance)
     out = [g if v is None else carry_to(g, v, {"nested_in_outfit": [x.name for x in garments]}) for g, v in zip(garments, nested)]
-    bottoms = [(g.vertices.numpy(), g.triangles.numpy()) for g in out if held_by_waist(g)]
-    always = covered_always_visible(body, bottoms, cfg.cover_reach)
-    return out, torch.from_numpy(always).to(body.always_visible.device), [v is not None for v in nested]
+    worn = [(g.vertices.numpy(), g.triangles.numpy()) for g in out]
+    always = covered_always_visible(body, [m for m, g in zip(worn, out) if held_by_waist(g)], cfg.cover_reach)
+    shells = garment_shells(worn, body, cfg.nest_reach)
+    return WornOutfit(out, torch.from_numpy(always).to(body.always_visible.device), [v is not None for v in nested], shells)
 
 
 def waist_notes(garments) -> list[str]:

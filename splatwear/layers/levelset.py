@@ -48,11 +48,14 @@ class LevelSetProjector:
 
     ``body_triangles`` (Fb, 3) int index the first ``vertex_counts[0]`` scene vertices (the
     body); ``vertex_counts`` = [body, innermost garment, …] vertices per part in scene order;
-    ``offsets`` (m) per garment layer (see :func:`layer_offsets`); ``mode`` "inside" or "exact".
+    ``offsets`` (m) per garment layer (see :func:`layer_offsets`); ``mode`` "inside" or "exact";
+    ``shells`` (Vg,) int ≥ 1 per garment vertex puts each vertex on the level of its shell
+    instead of its garment's place in the list (:attr:`LayeredScene.garment_shells`).
     :meth:`project` returns an internal (Vt, 3) buffer, overwritten by the next call.
     """
 
-    def __init__(self, body_triangles: torch.Tensor, vertex_counts: Sequence[int], offsets: Sequence[float], mode: str, device: str = "cpu", max_distance: float = 1.0):
+    def __init__(self, body_triangles: torch.Tensor, vertex_counts: Sequence[int], offsets: Sequence[float], mode: str, device: str = "cpu",
+                 max_distance: float = 1.0, shells: torch.Tensor | None = None):  # fmt: skip
         import warp as wp
 
         wp.init()
@@ -72,8 +75,15 @@ class LevelSetProjector:
         self.exact = int(mode == "exact")
         self.max_distance = float(max_distance)
         self.num_body = counts[0]
-        self.offsets = layer_offsets(offsets, len(counts) - 1) if len(counts) > 1 else []
-        self._level = torch.cat([torch.full((c,), o, dtype=torch.float32) for c, o in zip(counts[1:], self.offsets)] or [torch.zeros(0)]).to(device)
+        if shells is None:  # each garment on the shell of its place in the list
+            self.offsets = layer_offsets(offsets, len(counts) - 1) if len(counts) > 1 else []
+            self._level = torch.cat([torch.full((c,), o, dtype=torch.float32) for c, o in zip(counts[1:], self.offsets)] or [torch.zeros(0)]).to(device)
+        else:  # per vertex (an outfit with a bottom: the garments under each vertex at rest)
+            shells = torch.as_tensor(shells).to("cpu", torch.int64).reshape(-1)
+            if shells.shape[0] != sum(counts[1:]) or (shells.numel() and int(shells.min()) < 1):
+                raise SplatwearError(f"LevelSetProjector: shells must be one int ≥ 1 per garment vertex ({sum(counts[1:])})")
+            self.offsets = layer_offsets(offsets, int(shells.max())) if shells.numel() else []
+            self._level = torch.tensor(self.offsets, dtype=torch.float32)[shells - 1].to(device) if shells.numel() else torch.zeros(0, device=device)
         self._body = torch.zeros((counts[0], 3), dtype=torch.float32, device=device)
         self._indices = tris.to(device=device, dtype=torch.int32).reshape(-1).contiguous()
         self._mesh = wp.Mesh(points=wp.from_torch(self._body, dtype=wp.vec3), indices=wp.from_torch(self._indices))

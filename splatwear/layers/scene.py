@@ -58,14 +58,16 @@ class LayeredScene:
       per-frame states are other (Vt, 3) tensors in the same order);
     - ``triangles`` (Ft, 3) int64 scene vertex indices; ``triangle_layer`` (Ft,) int32 layer
       of each triangle; ``always_visible`` (Ft,) bool (the body's always-visible prefix, the
-      rest False) or None;
+      rest False) or None; ``garment_shells`` (Vg,) int32 level-set shell of each garment vertex
+      in scene order (1 = next to the skin; :func:`splatwear.garment.layering.garment_shells`) or
+      None (each garment's place in the list);
     - ``gaussian_triangle`` (N,) int64 scene triangle per Gaussian, ``gaussian_layer`` (N,)
       int64, ``opacities`` (N,) float32, ``sh`` (N, C, 3) float32 zero-padded to the highest
       ``sh_degree`` of the parts;
     - ``vertex_slices`` / ``triangle_slices`` / ``gaussian_slices``: rows of each part.
     """
 
-    def __init__(self, parts: Sequence[ScenePart], always_visible: torch.Tensor | None = None, device: str = "cpu"):
+    def __init__(self, parts: Sequence[ScenePart], always_visible: torch.Tensor | None = None, device: str = "cpu", garment_shells=None):
         parts = list(parts)
         if not parts:
             raise SplatwearError("LayeredScene: at least one part (the body) is needed")
@@ -100,6 +102,12 @@ class LayeredScene:
             full = torch.zeros(f0, dtype=torch.bool)
             full[: mask.shape[0]] = mask
             self.always_visible = full.to(dev)
+        self.garment_shells = None
+        if garment_shells is not None:
+            shells = [torch.as_tensor(sh).to("cpu", torch.int32).reshape(-1) for sh in garment_shells]
+            if [int(sh.shape[0]) for sh in shells] != self.vertex_counts[1:]:
+                raise SplatwearError(f"LayeredScene: garment_shells must give one shell per garment vertex {self.vertex_counts[1:]}")
+            self.garment_shells = torch.cat(shells or [torch.zeros(0, dtype=torch.int32)]).to(dev)
         self.num_gaussians = g0
         if not any(with_gaussians):
             self.gaussian_triangle = self.gaussian_layer = self.opacities = self.sh = None

@@ -179,7 +179,7 @@ class Session:
             body_gaussians = make(body, self.scale, config.garment, config.body)
         self._body_part = _Part("body", body.rest_vertices, body.triangles, body_gaussians[1], body_gaussians[0], self.device)
         self._loaded: dict[str, tuple[object, _Part]] = {}  # garment key → (Garment, _Part), kept across outfits
-        self._outfits: dict[tuple, tuple[list, torch.Tensor]] = {}  # outfits with a bottom, by order: (nested (Garment, _Part)s, always-visible mask)
+        self._outfits: dict[tuple, tuple] = {}  # outfits with a bottom, by order: (nested (Garment, _Part)s, always-visible mask, level-set shells)
         self._resolvers: dict[str, object] = {}
         self._method = config.layers.method
         self.sh = bool(config.render.sh)
@@ -263,7 +263,7 @@ class Session:
         if len(set(keys)) != len(keys):
             raise SplatwearError(f"the layer order {names} lists the same garment twice")
         dev = self.device
-        loaded, always_visible = self._worn_together(loaded)
+        loaded, always_visible, shells = self._worn_together(loaded)
         parts = [self._body_part] + [part for _, part in loaded]
         solver = None
         if loaded:
@@ -272,7 +272,7 @@ class Session:
         self._parts = parts
         self.solver = solver
         self._set_solver_threads()
-        self.scene = scene = LayeredScene([p.scene_part for p in parts], always_visible, dev)
+        self.scene = scene = LayeredScene([p.scene_part for p in parts], always_visible, dev, shells)
         g0 = self.num_gaussians = scene.num_gaussians
         # Per-frame buffers.
         self._scene_vertices = scene.vertices.clone()
@@ -296,20 +296,21 @@ class Session:
         self.restart()
 
     def _worn_together(self, loaded):
-        """``loaded`` ((Garment, _Part) inner → outer) as worn in this order, and the body's
-        always-visible mask (:func:`splatwear.garment.layering.dress_outfit`: an outfit with a
-        bottom has its rest meshes nested in the order, and the legs a bottom covers are left to
-        the layer resolution). Cached per order."""
+        """``loaded`` ((Garment, _Part) inner → outer) as worn in this order, the body's
+        always-visible mask and the level-set shells (:func:`splatwear.garment.layering.dress_outfit`:
+        an outfit with a bottom has its rest meshes nested in the order, the legs a bottom covers
+        are left to the layer resolution, each vertex gets the shell of the garments under it).
+        Cached per order."""
         from splatwear.garment.layering import dress_outfit, held_by_waist
 
         if not any(held_by_waist(g) for g, _ in loaded):
-            return loaded, self.body.always_visible
+            return loaded, self.body.always_visible, None
         key = tuple(id(part) for _, part in loaded)
         if key not in self._outfits:
-            garments, always_visible, moved = dress_outfit([g for g, _ in loaded], self.body, self.config)
+            outfit = dress_outfit([g for g, _ in loaded], self.body, self.config)
             worn = [(g, _Part(g.name, g.vertices, g.triangles, g.binding, g.gaussians, self.device)) if m else item
-                    for g, m, item in zip(garments, moved, loaded)]  # fmt: skip
-            self._outfits[key] = (worn, always_visible)
+                    for g, m, item in zip(outfit.garments, outfit.moved, loaded)]  # fmt: skip
+            self._outfits[key] = (worn, outfit.always_visible, outfit.shells)
         return self._outfits[key]
 
     def restart(self) -> None:
@@ -382,7 +383,7 @@ class Session:
             counts = self.scene.vertex_counts
             mode, cfg = LEVELSET_METHODS[method], self.config.layers
             offsets = cfg.levelset_offsets_exact if mode == "exact" else cfg.levelset_offsets
-            projector = self._projectors[method] = LevelSetProjector(self.body.triangles, counts, offsets, mode, self.device)
+            projector = self._projectors[method] = LevelSetProjector(self.body.triangles, counts, offsets, mode, self.device, shells=self.scene.garment_shells)
         return projector
 
     @property

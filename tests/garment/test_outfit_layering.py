@@ -73,3 +73,27 @@ def test_a_bottom_over_the_thighs_leaves_them_to_the_layer_rig(surface):
     shin = np.isin(s.triangle_part, [s.part_names.index("shin_l"), s.part_names.index("shin_r")])
     assert kept[shin].all() and kept[np.isin(s.triangle_part, [s.part_names.index("head")])].all()
     assert (covered_always_visible(body, [], 0.06) == always).all()
+
+
+def test_level_set_shells_count_the_garments_under_each_vertex(surface):
+    import torch
+
+    from splatwear.garment.layering import garment_shells
+    from splatwear.layers import LevelSetProjector
+
+    body, s = surface
+    top, bottom = waist_bands(s)
+    y = s.crotch_y
+    inner = band(s, ["torso", "thigh_l", "thigh_r"], y - 0.12, y + 0.45, 0.005)  # a band under both
+    shells = garment_shells([inner, bottom, top], body, 0.15)
+    assert (shells[0] == 1).all()
+    assert (shells[1] == 2).mean() > 0.9  # the bottom over the inner band
+    assert (garment_shells([bottom], body, 0.15)[0] == 1).all()  # on the skin
+    # the top: 3 where the bottom is under it (the hips), 2 above (the singlet only)
+    assert (shells[2][top[0][:, 1] < y + 0.18] == 3).mean() > 0.9
+    assert (shells[2][top[0][:, 1] > y + 0.30] == 2).mean() > 0.9
+    counts = [len(body.rest_vertices), len(inner[0]), len(bottom[0]), len(top[0])]
+    projector = LevelSetProjector(body.triangles, counts, (0.004, 0.012), "exact", shells=torch.from_numpy(np.concatenate(shells)))
+    assert projector.offsets == pytest.approx([0.004, 0.012, 0.020])
+    expected = np.array([0.004, 0.012, 0.020])[np.concatenate(shells) - 1]
+    assert np.allclose(projector._level.numpy(), expected)

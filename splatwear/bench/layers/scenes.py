@@ -227,11 +227,12 @@ class SampleScene(BenchScene):
 
         self._device = device
         garments = [load_garment(resolve_garment(n, "cpu", config.garment, config.body), config.garment) for n in names]
-        garments, always_visible, _ = dress_outfit(garments, body, config)  # as the session wears them (a bottom: nested in this order)
+        outfit = dress_outfit(garments, body, config)  # as the session wears them (a bottom: nested in this order)
+        garments = outfit.garments
         body_set, body_binding = body_gaussians(body, "cpu", config.garment, config.body)
         parts = [ScenePart.from_asset("body", body.rest_vertices.cpu().float(), body.triangles.cpu(), body_binding, body_set)]
         parts += [ScenePart.from_asset(n, g.vertices, g.triangles, g.binding, g.gaussians) for n, g in zip(names, garments)]
-        super().__init__(LayeredScene(parts, always_visible.cpu(), device), names)
+        super().__init__(LayeredScene(parts, outfit.always_visible.cpu(), device, outfit.shells), names)
         assets = [(body_binding, body_set)] + [(g.binding, g.gaussians) for g in garments]
         self.splat = SkinnedSplatRender(self.layered, assets, eval_res, device)
         # Bumps on the second-outermost garment, scaled by its local gap to the outermost.

@@ -129,7 +129,8 @@ class Methods:
         self.resolvers, self.projectors = {}, {}
         for name in names:
             if name in LEVELSET_METHODS:
-                self.projectors[name] = LevelSetProjector(scene.body_triangles, scene.vertex_counts, offsets[name], LEVELSET_METHODS[name], device)
+                self.projectors[name] = LevelSetProjector(scene.body_triangles, scene.vertex_counts, offsets[name], LEVELSET_METHODS[name], device,
+                                                          shells=getattr(scene.layered, "garment_shells", None))  # fmt: skip
             elif name in CANDIDATES:
                 self.resolvers[name] = resolver("ours", **CANDIDATES[name])
             elif name in RIG_VARIANTS:
