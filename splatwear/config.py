@@ -247,7 +247,7 @@ class SessionConfig:
     torch_threads: int = 1  # torch intra-op threads while stepping (0: leave torch's setting)
     video_fps: int = 40  # 40 with render_every 1 plays in real time (1/40 s per simulation step)
     render_every: int = 1  # demo: simulation steps (1/40 s) per rendered video frame
-    demo_garments: str = "singlet,bad_books,fur_vest"  # inner → outer
+    demo_garments: str = "singlet,jeans,bad_books,fur_vest"  # inner → outer: a full outfit (the tee over the jeans' waistband; issue 31)
     demo_motion: str = "walk+arm_raise"  # clips joined with '+' play one after another
     demo_frames: int = 0  # rendered frames (× render_every simulation steps); 0: one pass of the motion
     demo_resolution: tuple[int, int] = (512, 512)  # W, H of the demo video

@@ -1,4 +1,4 @@
-"""``splatwear demo``: dress the default avatar in three layers, play a motion, write the videos."""
+"""``splatwear demo``: dress the default avatar in a full outfit, play a motion, write the videos."""
 
 from __future__ import annotations
 
@@ -21,12 +21,12 @@ def register(subparsers, common) -> None:
     parser = subparsers.add_parser(
         "demo",
         parents=[common],
-        help="dress the default avatar in three layers and write demo.mp4, compare.mp4 (naive | ours), contact.png",
+        help="dress the default avatar in a full outfit and write demo.mp4, compare.mp4 (naive | ours), contact.png",
         description="Dress the default avatar in layered sample garments, play a motion while the camera orbits, "
         "and write OUT/demo.mp4, OUT/compare.mp4 (naive | ours side by side) and OUT/contact.png. "
         "Defaults come from the [session] settings (session.demo_*).",
     )
-    parser.add_argument("--garments", default=None, help="comma-separated garments, inner → outer: sample names or .garment paths (default: singlet,bad_books,fur_vest)")
+    parser.add_argument("--garments", default=None, help="comma-separated garments, inner → outer: sample names or .garment paths (default: singlet,jeans,bad_books,fur_vest: the tee over the jeans' waistband)")
     parser.add_argument("--motion", default=None, help="built-in clip or motion file; join clips with '+' (default: walk+arm_raise)")
     parser.add_argument("--joint-map", default=None, metavar="FILE.json", help="BVH only: JSON file of role → joint name, for joints not recognised by name (e.g. {\"thigh.L\": \"Bone_07\"})")
     parser.add_argument("--frames", type=number(int, 1), default=None, help="rendered video frames (default: one pass of the motion)")

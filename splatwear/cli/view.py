@@ -22,7 +22,7 @@ def register(subparsers, common) -> None:
     )
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on (default: 127.0.0.1, this machine only)")
     parser.add_argument("--port", type=number(int, 1, 65535), default=8080, help="port (default: 8080)")
-    parser.add_argument("--garments", default=None, help="starting outfit, comma-separated, inner → outer (default: singlet,bad_books,fur_vest)")
+    parser.add_argument("--garments", default=None, help="starting outfit, comma-separated, inner → outer (default: singlet,jeans,bad_books,fur_vest)")
     parser.add_argument("--motion", default=None, help="starting clip; join clips with '+' (default: walk+arm_raise)")
     parser.add_argument("--wardrobe", action="append", default=[], metavar="DIR", help="also offer every *.garment directory in DIR, or the garments of its wardrobe.json (repeatable)")
     parser.add_argument("--out", default="splatwear-view", help="folder for snapshots and recordings (default: splatwear-view)")
