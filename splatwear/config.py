@@ -263,6 +263,7 @@ class ImportConfig:
     reference_extent: float = 0.8  # m: largest extent of a typical garment; units are picked to come closest
     plausible_extent: tuple[float, float] = (0.25, 2.5)  # m: a garment's largest extent outside this is an error
     neck_drop: float = 0.01  # m: the back neckline sits this far below the neck joint (as the procedural tee)
+    waistband_height: float = 0.33  # a bottom's waistband (its mean height) goes here, crotch (0) → shoulder joints (1), as the procedural bottoms' (garment/kinds.py)
     placement_range: float = 0.25  # m: the vertical search moves the garment at most this far from the neckline placement
     placement_step: float = 0.005  # m
     placement_penetration: float = 0.005  # fraction of torso vertices allowed inside the skin when resting on the shoulders

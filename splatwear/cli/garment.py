@@ -10,6 +10,9 @@ __all__ = ["register"]
 
 
 def register(subparsers, common) -> None:
+    from splatwear.garment.kinds import KINDS, kind_names
+    from splatwear.garment.textures import PATTERNS
+
     parser = subparsers.add_parser("garment", help="garment assets: list, build the sample wardrobe, make, import, show")
     inner = parser.add_subparsers(dest="garment_command", metavar="ACTION")
 
@@ -23,13 +26,13 @@ def register(subparsers, common) -> None:
     p.set_defaults(handler=_build)
 
     p = inner.add_parser("make", parents=[common], help="make one procedural garment")
-    p.add_argument("--kind", required=True, choices=["singlet", "tee", "longsleeve", "vest", "hoodie"])
-    p.add_argument("--pattern", default="solid", choices=["solid", "stripes", "plaid", "print", "fur"])
+    p.add_argument("--kind", required=True, choices=kind_names(procedural=True))
+    p.add_argument("--pattern", default="solid", choices=PATTERNS)
     p.add_argument("--motif", default="", choices=["", "text", "birds"], help="print patterns: text or birds")
     p.add_argument("--text", default="", help="text of a text print")
     p.add_argument("--color", action="append", default=[], metavar="R,G,B", help="pattern colour in [0,1] (repeat for 2nd/3rd)")
     p.add_argument("--period", type=number(float, 0, low_open=True), default=0.06, help="pattern length scale in metres (> 0)")
-    p.add_argument("--looseness", type=number(float, 0.0, 0.2), default=None, help="metres from the skin, 0–0.2 (default: per kind, see config)")
+    p.add_argument("--looseness", type=number(float, 0.0, 0.2), default=None, help="metres from the skin, 0–0.2 (default: per kind, docs/garments.md)")
     p.add_argument("--gaussians", type=number(int, 1), default=None, help="number of Gaussians (default: by --scale)")
     p.add_argument("--scale", choices=["cpu", "paper"], default="cpu", help="default Gaussian count: garment.gaussians_per_garment_cpu or _paper")
     p.add_argument("--vertices", type=number(int, 1), default=None, help="target simulation-mesh vertices (default: garment.target_vertices)")
@@ -46,8 +49,8 @@ def register(subparsers, common) -> None:
                          "See docs/garment-import.md.")  # fmt: skip
     p.add_argument("mesh", help="the garment mesh: .obj (+ .mtl, texture), .glb, .gltf or .ply")
     p.add_argument("--out", required=True, help="output NAME.garment directory")
-    p.add_argument("--kind", default="auto", choices=["auto", "singlet", "tee", "longsleeve", "vest", "hoodie", "dress", "coat"],
-                   help="garment kind: layer hint and cloth material (default: auto, from the shape)")
+    p.add_argument("--kind", default="auto", choices=["auto", *KINDS],
+                   help="garment kind: layer hint, cloth material, held at the shoulders or the waist (default: auto, from the shape)")
     p.add_argument("--texture", default=None, metavar="IMG", help="texture image for the mesh's UVs (overrides the file's own)")
     p.add_argument("--units", default="auto", choices=["auto", "m", "dm", "cm", "mm", "in"], help="units of the file (default: auto, from the size)")
     p.add_argument("--up", default="auto", choices=["auto", "y", "z"], help="up axis of the file (default: auto, from the shape)")

@@ -11,14 +11,17 @@
    thinnest front to back), converted as anny is (x, y, z) → (x, z, −y); the thinnest
    horizontal direction is turned onto Z, the front (the neckline's lowest point) onto +Z.
 3. **Openings**: the boundary loops — the neck (highest, central), the hem (lowest) and the
-   arm openings (left and right of the middle).
+   arm openings (left and right of the middle); or, a lower-body garment, the waistband above
+   two leg openings side by side at the bottom (trousers, shorts) or above a wider hem (a skirt).
 4. **Rigid placement**: x centred between the arm openings; the back of the neckline
    ``neck_drop`` below the neck joint; z so that the torso cross-section at mid-torso is
    centred on the avatar's; then onto the shoulders: from there down while at most
    ``placement_penetration`` of the torso-region vertices are inside the skin (when more are:
    up while that lowers their number), within ``placement_range``. ``fit_scale`` adds a
    uniform scale (about the back of the neckline) that makes the tightest girth ratio
-   ``fit_scale_ease``.
+   ``fit_scale_ease``. A bottom goes to the waist instead: x centred between its leg openings,
+   the waistband's mean height at ``waistband_height``, its centre over the torso's, then up
+   while that lowers the hip and leg vertices inside the skin.
 5. **Fit**: convex girths of the garment and the avatar at torso heights from the crotch to
    below the armpits; the smallest ratio (the garment's tightest place) below ``fit_min_ratio``
    is a garment made for a smaller body, scaled uniformly to ``fit_scale_ease`` and reported
@@ -26,14 +29,17 @@
    ``max_fit_stretch``; above ``fit_max_ratio`` (too large) it is an error.
 6. **Kind** (``auto``): hem below the crotch → dress (coat with long sleeves); cloth above the
    neck → hoodie; arm openings at the shoulder → sleeveless (singlet, or vest when loose or
-   open at the front); else tee or longsleeve by the sleeve end's arm coordinate.
+   open at the front); else tee or longsleeve by the sleeve end's arm coordinate. A bottom: the
+   kind of :data:`~splatwear.garment.kinds.KINDS` whose import signature matches its number of
+   tubes and its hem's leg coordinate (trousers, shorts, skirt).
 7. **Simulation mesh**: :func:`~splatwear.garment.remesh.isotropic_remesh` of the placed
    source to ``GarmentConfig.target_vertices``, projected onto the source surface; then the
    sliver guard (:func:`~splatwear.garment.remesh.drop_slivers`, also after the relaxation).
 8. **Relaxation** with the cloth solver against the body capsules: the avatar's upper arms
    start turned to the sleeves' direction (the garment's own arm pose) and return to the rest
    pose over ``relax_blend_frames``, then ``relax_settle_frames`` at rest, the cloth kept the
-   kind's looseness away from the capsules; finally vertices nearer the skin than that
+   kind's looseness away from the capsules (a bottom with its waistband attached: held by the
+   waist); finally vertices nearer the skin than that
    looseness are put on it (nearest skin point + looseness · normal).
 9. **Gaussians**: Poisson-disc samples of the placed *source* surface, coloured from the
    texture (UV of the triangle corners, bilinear, wrapping), the vertex colours, or a default
@@ -150,10 +156,23 @@ _Z_UP_TO_WORLD = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]) 
 @dataclass
 class _Openings:
     neck: np.ndarray | None
-    hem: np.ndarray | None
+    hem: np.ndarray | None  # a skirt's: its hem
     arms: dict  # "L"/"R" → loop (the avatar's left is +X)
     open_front: bool
     other: int
+    waist: np.ndarray | None = None  # a bottom's waistband (its topmost opening)
+    legs: dict = field(default_factory=dict)  # trousers, shorts: "L"/"R" → leg opening
+
+    @property
+    def lower(self) -> bool:
+        """A lower-body garment: held at its waistband."""
+        return self.waist is not None
+
+    def pivot(self, v: np.ndarray) -> np.ndarray:
+        """The point (3,) a uniform scale keeps: the top of the waistband or of the neckline,
+        else the garment's highest point."""
+        loop = self.waist if self.lower else self.neck
+        return v[loop][np.argmax(v[loop, 1])] if loop is not None else v[np.argmax(v[:, 1])]
 
 
 def _openings(v: np.ndarray, loops: list[np.ndarray]) -> _Openings:
@@ -208,19 +227,34 @@ def _orient(v: np.ndarray, up: str, notes: list[str]) -> np.ndarray:
     return rotation
 
 
-def _leg_openings(v: np.ndarray, loops: list[np.ndarray]) -> bool:
-    """Two openings side by side (left and right of the middle) at the bottom of the garment (their
-    centres in its lowest 15 %), no other there (a long-sleeved top's hem lies between its cuffs)
-    and one higher up (the waist): trouser legs."""
-    if len(loops) < 3:
-        return False
+def _loop_length(v: np.ndarray, loop: np.ndarray) -> float:
+    return float(np.linalg.norm(v[loop] - v[np.roll(loop, -1)], axis=1).sum())
+
+
+def _bottom_openings(v: np.ndarray, loops: list[np.ndarray]) -> _Openings | None:
+    """The openings of a lower-body garment, or None when the shape is not one: two openings side
+    by side (left and right of the middle) at the bottom of the garment (their centres in its lowest
+    15 %), no other there (a long-sleeved top's hem lies between its cuffs) and one higher up, the
+    waistband: trouser legs; or exactly two central openings, the lower one (the hem) the larger
+    and well below the upper one (the waistband): one tube, a skirt."""
+    if len(loops) < 2:
+        return None
     low, height = v[:, 1].min(), float(np.ptp(v[:, 1]))
     centre_x, width = 0.5 * (v[:, 0].min() + v[:, 0].max()), float(np.ptp(v[:, 0]))
     centres = np.array([v[loop].mean(axis=0) for loop in loops])
-    bottom = centres[:, 1] < low + 0.15 * height
     side = centres[:, 0] - centre_x
-    legs = bottom & (np.abs(side) > 0.05 * width)
-    return bool(legs.sum() == 2 and bottom.sum() == 2 and (side[legs] > 0).any() and (side[legs] < 0).any() and (~bottom).sum() == 1)
+    if len(loops) == 3:
+        bottom = centres[:, 1] < low + 0.15 * height
+        legs = bottom & (np.abs(side) > 0.05 * width)
+        if legs.sum() == 2 and bottom.sum() == 2 and (side[legs] > 0).any() and (side[legs] < 0).any():
+            left, right = (int(k) for k in sorted(np.flatnonzero(legs), key=lambda k: -side[k]))
+            waist = loops[int(np.flatnonzero(~bottom)[0])]
+            return _Openings(None, None, {}, False, 0, waist=waist, legs={"L": loops[left], "R": loops[right]})
+    if len(loops) == 2 and (np.abs(side) < 0.2 * width).all():
+        top, hem = sorted(loops, key=lambda loop: -v[loop, 1].mean())
+        if _loop_length(v, hem) > _loop_length(v, top) and v[top, 1].mean() - v[hem, 1].mean() > 0.6 * height:
+            return _Openings(None, hem, {}, False, 0, waist=top)
+    return None
 
 
 def _front_turn(v: np.ndarray, neck: np.ndarray | None) -> bool:
@@ -298,14 +332,15 @@ def _region(surface, y: float) -> str:
 
 
 def _scale_to_ease(v, f, openings, surface, ic: ImportConfig, report: "ImportReport", path, why: str) -> tuple[np.ndarray, float]:
-    """Scale the placed garment uniformly about the back of its neckline until its tightest girth
+    """Scale the placed garment uniformly about the back of its neckline (a bottom: the top of its
+    waistband) until its tightest girth
     ratio is ``fit_scale_ease``, placing it again after each scale (the tight place can move to
     another height: a few rounds). Updates ``report.scale`` and ``report.girth_ratio``; returns
     (vertices, the factor)."""
     factor = 1.0
     for _ in range(4):
         s = ic.fit_scale_ease / min(report.girth_ratio.values())
-        pivot = v[openings.neck][np.argmax(v[openings.neck, 1])] if openings.neck is not None else v[np.argmax(v[:, 1])]
+        pivot = openings.pivot(v)
         v = pivot + s * (v - pivot)
         v = v + _place(v, f, openings, surface, ic)
         factor, report.scale = factor * s, report.scale * s
@@ -319,8 +354,10 @@ def _scale_to_ease(v, f, openings, surface, ic: ImportConfig, report: "ImportRep
 
 
 def _place(v: np.ndarray, f: np.ndarray, openings: _Openings, surface, config: ImportConfig) -> np.ndarray:
-    """The translation (3,) that puts the (oriented, metric) garment on the rest torso."""
-
+    """The translation (3,) that puts the (oriented, metric) garment on the rest torso (a
+    bottom: :func:`_place_bottom`)."""
+    if openings.lower:
+        return _place_bottom(v, openings, surface, config)
     t = np.zeros(3)
     if len(openings.arms) == 2:
         t[0] = -0.5 * (v[openings.arms["L"]].mean(axis=0)[0] + v[openings.arms["R"]].mean(axis=0)[0])
@@ -341,22 +378,48 @@ def _place(v: np.ndarray, f: np.ndarray, openings: _Openings, surface, config: I
         t[2] += surface.neck[2] - (moved[openings.neck, 2].mean() if openings.neck is not None else moved[:, 2].mean())
     # Onto the shoulders: from the neckline placement, down while few torso-region vertices are
     # inside the skin (or, when many are, up until few are): the lowest such height near it.
+    t[1] += _rest_height(v + t, surface, ("torso", "neck"), config, settle=True)
+    return t
+
+
+def _place_bottom(v: np.ndarray, openings: _Openings, surface, config: ImportConfig) -> np.ndarray:
+    """The translation (3,) that puts a lower-body garment on the rest hips: x centred between
+    the leg openings (a skirt: on its waistband), the waistband's mean height at
+    ``waistband_height`` and its centre over the torso's there; then up while that lowers the
+    number of hip and leg vertices inside the skin (a garment whose waistband would sit below
+    the hips)."""
+    t = np.zeros(3)
+    waist = v[openings.waist]
+    t[0] = -(0.5 * (v[openings.legs["L"]].mean(axis=0)[0] + v[openings.legs["R"]].mean(axis=0)[0]) if openings.legs else waist[:, 0].mean())
+    y = surface.height(config.waistband_height)
+    t[1] = y - waist[:, 1].mean()
+    t[2] = _torso_axis(surface, y)[1] - 0.5 * (waist[:, 2].min() + waist[:, 2].max())
+    t[1] += _rest_height(v + t, surface, ("torso", "thigh_l", "thigh_r", "shin_l", "shin_r"), config, settle=False)
+    return t
+
+
+def _rest_height(v: np.ndarray, surface, parts: tuple[str, ...], config: ImportConfig, settle: bool) -> float:
+    """The vertical move (m) of the placed garment ``v`` to where it rests: at most
+    ``placement_penetration`` of its vertices nearest the body ``parts`` inside the skin.
+    ``settle``: first down while that holds (onto the shoulders); always: up while that lowers
+    the inside fraction when it is above the threshold; within ``placement_range``."""
     rng = np.random.default_rng(0)
-    sample = v[rng.choice(len(v), size=min(len(v), 3000), replace=False)] + t
-    torso_parts = [PART_NAMES.index(p) for p in ("torso", "neck")]
+    sample = v[rng.choice(len(v), size=min(len(v), 3000), replace=False)]
+    indices = [PART_NAMES.index(p) for p in parts]
 
     def inside(dy: float) -> float:
         d, _, _, part = surface.signed_distance(sample + np.array([0.0, dy, 0.0]))
-        torso = np.isin(part, torso_parts)
-        return float(np.mean(d[torso] < 0.0)) if torso.any() else 0.0
+        near = np.isin(part, indices)
+        return float(np.mean(d[near] < 0.0)) if near.any() else 0.0
 
     steps = np.arange(config.placement_step, config.placement_range + 1e-9, config.placement_step)
     best, previous = 0.0, inside(0.0)
     if previous <= config.placement_penetration:
-        for dy in -steps:
-            if inside(dy) > config.placement_penetration:
-                break
-            best = dy
+        if settle:
+            for dy in -steps:
+                if inside(dy) > config.placement_penetration:
+                    break
+                best = dy
     else:  # up while that helps (a tight garment may never get below the threshold)
         for dy in steps:
             current = inside(dy)
@@ -365,8 +428,7 @@ def _place(v: np.ndarray, f: np.ndarray, openings: _Openings, surface, config: I
             best, previous = dy, current
             if current <= config.placement_penetration:
                 break
-    t[1] += best
-    return t
+    return best
 
 
 _FIT_HEIGHTS = np.arange(0.1, 0.71, 0.05)  # crotch (0) → shoulder joints (1), below the armpits
@@ -391,6 +453,8 @@ def _fit(v: np.ndarray, f: np.ndarray, surface) -> dict:
 
 def _kind(v: np.ndarray, openings: _Openings, surface, girth: dict, config: ImportConfig) -> tuple[str, str, dict]:
     """(kind, why, {side: sleeve-end arm coordinate})."""
+    if openings.lower:
+        return (*_bottom_kind(v, openings, surface), {})
     sleeves = {side: float(surface.arm_coordinate(v[loop].mean(axis=0)[None], side)[0]) for side, loop in openings.arms.items()}
     longest = max(sleeves.values()) if sleeves else 0.0
     hem = v[openings.hem, 1].mean() if openings.hem is not None else v[:, 1].min()
@@ -408,6 +472,23 @@ def _kind(v: np.ndarray, openings: _Openings, surface, girth: dict, config: Impo
             return "vest", sleeve_text + (", open front" if openings.open_front else ", loose"), sleeves
         return "singlet", sleeve_text + ", close-fitting", sleeves
     return ("longsleeve" if long_sleeves else "tee"), sleeve_text, sleeves
+
+
+def _bottom_kind(v: np.ndarray, openings: _Openings, surface) -> tuple[str, str]:
+    """(kind, why) of a lower-body garment: the kind of the table (:data:`KINDS`) whose import
+    signature has its number of tubes and the leg coordinate of its hem (0 hip, 1 knee, 2
+    ankle; a skirt's hem: the legs' coordinate at its height)."""
+    if openings.legs:
+        tubes = 2
+        hem = float(np.mean([surface.leg_coordinate(v[loop].mean(axis=0)[None], side)[0] for side, loop in openings.legs.items()]))
+    else:
+        tubes, y = 1, float(v[openings.hem, 1].mean())
+        hem = float(np.mean([surface.leg_coordinate(np.array([[*surface.hip[s][[0]], y, surface.hip[s][2]]]), s)[0] for s in "LR"]))
+    shape = "two leg tubes" if tubes == 2 else "one tube round both legs"
+    for kind in KINDS.values():
+        if kind.signature is not None and kind.signature.tubes == tubes and kind.signature.hem[0] <= hem < kind.signature.hem[1]:
+            return kind.name, f"{shape}, hem at leg coordinate {hem:.2f} (0 hip, 1 knee, 2 ankle)"
+    raise SplatwearError(f"a lower-body garment ({shape}, hem at leg coordinate {hem:.2f}) that no kind describes; give --kind")
 
 
 # --------------------------------------------------------------------------- relaxation
@@ -616,16 +697,16 @@ def _place_in(source, surface, units: str, detected: bool, up: str, fit_scale: b
     v = v @ rotation.T
     f = source.triangles
     loops = boundary_loops(f)
-    openings = _openings(v, loops)
+    openings = _bottom_openings(v, loops) or _openings(v, loops)
     if _front_turn(v, openings.neck):
         half = np.diag([-1.0, 1.0, -1.0])
         v, rotation = v @ half.T, half @ rotation
         openings = _openings(v, loops)  # left and right swap
         report.notes.append("the front (lowest neckline point) was at −Z: turned half a turn about the vertical")
-    if _leg_openings(v, loops):
-        raise SplatwearError(f"{path}: looks like a lower-body garment (trousers or shorts: two leg openings side by side at its bottom); "
-                             "garment import takes upper-body garments and dresses, lower-body ones are not supported yet (issue 31)")  # fmt: skip
-    if openings.neck is None:
+    if openings.lower:
+        report.notes.append("a lower-body garment (" + ("two leg openings side by side at its bottom" if openings.legs else
+                            "one open tube, its hem wider than its waistband") + "): placed at the avatar's waist, its front taken as +Z")  # fmt: skip
+    elif openings.neck is None:
         report.notes.append("no neck opening found: placed by the garment's top")
     if openings.other:
         report.notes.append(f"{openings.other} opening(s) besides neck, hem and arms")
@@ -703,6 +784,10 @@ def import_garment(
     auto_kind, reason = placed.kind, placed.kind_reason
     report.kind, report.kind_reason = (auto_kind, reason) if kind == "auto" else (kind, f"given; the shape says {auto_kind}: {reason}")
     spec = garment_kind(report.kind)
+    if (spec.region == "lower") != openings.lower:
+        shape = "a lower-body garment (waistband and leg openings or a hem)" if openings.lower else "not a lower-body garment (no waistband above leg openings or a wider hem)"
+        raise SplatwearError(f"{path}: --kind {kind} is a {'bottom' if spec.region == 'lower' else 'top'}, but the shape is {shape}; "
+                             f"the shape says {auto_kind}: {reason}")  # fmt: skip
     layer_hint, material, looseness = spec.layer_hint, spec.material(), spec.looseness
 
     sim_v, sim_f = _simulation_mesh(v, f, target, surface, config, report, show_progress)
@@ -710,7 +795,7 @@ def import_garment(
     # relaxation
     arms = _arm_rotations(v, openings, surface, sleeves, ic)
     report.arm_angles_deg = {side: angle for side, (_, angle) in arms.items()}
-    relaxed, rollbacks, frames = _relax(sim_v, sim_f, material, looseness, arms, body, config, device)
+    relaxed, rollbacks, frames = _relax(sim_v, sim_f, {**material, "held_by": spec.held_by}, looseness, arms, body, config, device)
     relaxed, pushed, closest = surface.push_out(relaxed, looseness)  # vertices nearer the skin than the looseness
     report.relax = {
         "frames": frames, "rollbacks": int(rollbacks), "pushed_out": pushed, "min_skin_distance_m": closest,

@@ -126,3 +126,64 @@ def test_skirt_hangs_round_both_legs(meshes, surface):
     waist = max(boundary_loops(f), key=lambda loop: v[loop, 1].mean())
     hip = v[np.abs(v[:, 1] - surface.crotch_y) < 0.02]
     assert np.ptp(v[hem, 0]) > np.ptp(hip[:, 0]) + 0.05 > np.ptp(v[waist, 0])
+
+
+def _write_obj(path, v, f):
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in v] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in f]
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.mark.parametrize("kind", BOTTOMS)
+def test_import_detects_a_bottom_and_places_it_at_the_waist(tmp_path, meshes, surface, kind):
+    """A bottom written in centimetres somewhere else in space: read in cm, detected by its shape
+    (two leg tubes by their hem's leg coordinate, one tube a skirt) and put back with its
+    waistband at the avatar's waist."""
+    from splatwear.config import ImportConfig
+    from splatwear.garment.importer import ImportReport, place_on_avatar
+    from splatwear.garment.mesh_io import read_garment_mesh
+
+    v, f, _ = meshes[kind]
+    _write_obj(tmp_path / "bottom.obj", (v + np.array([0.4, 0.9, -0.3])) * 100.0, f)
+    report = ImportReport()
+    placed = place_on_avatar(read_garment_mesh(tmp_path / "bottom.obj")[0], surface, report=report)
+    assert report.units == "cm" and placed.kind == kind, (placed.kind, placed.kind_reason)
+    assert placed.openings.lower and len(placed.openings.legs) == (0 if kind == "skirt" else 2)
+    waist = placed.vertices[placed.openings.waist]
+    assert abs(waist[:, 1].mean() - surface.height(ImportConfig().waistband_height)) < 0.02
+    # back where it was made: each placed vertex near the made mesh (the reader reorders vertices)
+    assert cKDTree(v).query(placed.vertices)[0].mean() < 0.02
+    assert report.girth_ratio and min(report.girth_ratio.values()) > 1.0  # measured at the hips
+
+
+def test_import_tells_tops_from_bottoms(tmp_path, surface):
+    """A tee and a singlet stay tops (their neck and arm openings); a given bottom kind on a top's
+    shape is refused before any simulation, naming what the shape says."""
+    from splatwear.body import Body
+    from splatwear.errors import SplatwearError
+    from splatwear.garment.importer import import_garment, place_on_avatar
+    from splatwear.garment.mesh_io import read_garment_mesh
+
+    for kind in ("tee", "singlet"):
+        v, f, _ = garment_mesh(surface, kind, looseness_for(kind), CONFIG, 1000)
+        _write_obj(tmp_path / f"{kind}.obj", v, f)
+        placed = place_on_avatar(read_garment_mesh(tmp_path / f"{kind}.obj")[0], surface)
+        assert placed.kind == kind and not placed.openings.lower
+    with pytest.raises(SplatwearError, match="--kind trousers is a bottom, but the shape is not a lower-body garment.*says tee"):
+        import_garment(tmp_path / "tee.obj", Body(), kind="trousers", surface=surface)
+
+
+def test_imported_shorts_are_held_at_the_waist(tmp_path, meshes, surface):
+    """A whole import of the shorts: relaxed with the waistband attached (no rollbacks), outside
+    the skin by the kind's looseness, its waistband still at the waist."""
+    from splatwear.body import Body
+    from splatwear.garment.importer import import_garment
+
+    v, f, _ = meshes["shorts"]
+    _write_obj(tmp_path / "shorts.obj", v, f)
+    garment, report = import_garment(tmp_path / "shorts.obj", Body(), n_gaussians=1000, target_vertices=1100, surface=surface)
+    assert garment.kind == "shorts" and garment.held_by == "waist" and report.relax["rollbacks"] == 0
+    g = garment.vertices.double().numpy()
+    assert surface.signed_distance(g)[0].min() > 0.5 * looseness_for("shorts")
+    top = max(boundary_loops(garment.triangles.numpy()), key=lambda loop: g[loop, 1].mean())
+    assert abs(g[top, 1].mean() - v[max(boundary_loops(f), key=lambda loop: v[loop, 1].mean()), 1].mean()) < 0.02
+    validate_garment(garment)

@@ -413,17 +413,20 @@ def test_long_dress_imports_and_walks_with_the_legs(tmp_path, avatar):
     assert torch.isfinite(solver.positions).all()
 
 
-def test_makehuman_shirt_in_decimetres_imports_and_its_trousers_are_refused(avatar):
+def test_makehuman_shirt_in_decimetres_imports_and_its_trousers_are_trousers(avatar):
     """MakeHuman's CC0 casual suit (tests/data: cut into shirt and trousers; decimetres, panels
     meeting at coincident unwelded vertices): the shirt's panels are welded into one tee, read in
-    dm (detected); the trousers are a lower-body garment, refused naming issue 31."""
+    dm (detected); the trousers are detected as trousers and placed at the avatar's waist."""
     body, surface = avatar
     folder = TSHIRT.parent
     garment, report = import_garment(folder / "makehuman_casualsuit04_shirt.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, surface=surface)
     assert report.units == "dm" and report.units_detected and garment.kind == "tee"
     assert report.repairs.merged_vertices > 0 and report.relax["rollbacks"] == 0 and report.quality["min_angle_deg"] >= 10.0
-    with pytest.raises(SplatwearError, match=r"lower-body garment \(trousers or shorts.*issue 31"):
-        place_on_avatar(read_garment_mesh(folder / "makehuman_casualsuit04_trousers.obj")[0], surface)
+    report = ImportReport()
+    placed = place_on_avatar(read_garment_mesh(folder / "makehuman_casualsuit04_trousers.obj")[0], surface, report=report)
+    assert report.units == "dm" and placed.kind == "trousers" and placed.openings.lower and len(placed.openings.legs) == 2
+    waist = placed.vertices[placed.openings.waist, 1].mean()
+    assert abs(waist - surface.height(ImportConfig().waistband_height)) < 0.03  # (measured: at it, 0 cm moved up)
 
 
 def test_units_nearest_by_size_that_do_not_fit_give_way_to_ones_that_do(tmp_path, avatar):
