@@ -13,6 +13,14 @@ run: 1 minute of 10); growth = (last sample − baseline) ÷ baseline, against t
 also the maximum sample, the kernel's peak (``VmHWM``, setup included) and the slope of a line
 fitted to the samples after the warm-up. With ``--md PATH`` the RSS over time is plotted beside
 it (``PATH`` with ``.png``).
+
+Cloth (``--cloth-every N``, serial steps): every N frames the cloth is measured against the body
+— the waistband slip of each garment held by the waist (its particles' largest distance along the
+body surface from their anchors, :meth:`~splatwear.sim.ClothSolver.waist_slip`; target ≤ 3 cm
+over the soak), the tunnel fraction (particles inside a capsule, deeper than the collision
+thickness; target ≤ 0.1 % over the soak's samples) and each adjacent garment pair's layer
+penetration (outer particles inside the inner garment). ``--render off`` steps the cloth
+without drawing (a long soak of the simulation; no image is checked).
 """
 
 from __future__ import annotations
@@ -31,6 +39,8 @@ from splatwear.parsing import number
 DESCRIPTION = "soak: a long session of four garments on fast looping clips — NaN, cloth rollbacks, RSS growth"
 
 RSS_GROWTH_TARGET = 5.0  # issue 32: % growth of resident memory from the warm-up's end to the end of the run
+WAIST_SLIP_TARGET = 3.0  # issue 31: cm, the waistband's largest slip along the body surface over the soak
+TUNNEL_TARGET = 0.1  # issue 31: % of the cloth particles inside capsules, over the soak's samples
 PLOT_SIZE = (720, 360)  # px, the RSS plot
 
 
@@ -47,6 +57,8 @@ class SoakBenchOptions:
     sample_seconds: float = 5.0  # s between RSS samples
     warmup_fraction: float = 0.1  # the RSS baseline: the first sample after this fraction of the run
     max_frames: int = 0  # stop after this many frames too (0: only --minutes)
+    render: str = "on"  # off: the steps only simulate (no drawing)
+    cloth_every: int = 0  # measure the cloth against the body every this many frames (0: never; needs --pipeline off)
     md: str | None = None  # the command's --md: the RSS plot is written beside it
     overwrite: bool = False  # the command's --overwrite: replace an existing plot
 
@@ -62,6 +74,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--warmup-fraction", type=number(float, 0.0, 0.9), default=d.warmup_fraction,
                         help="RSS baseline: the first sample after this fraction of the run (default 0.1)")  # fmt: skip
     parser.add_argument("--max-frames", type=number(int, 0), default=d.max_frames, help="stop after this many frames too (default 0: only --minutes)")
+    parser.add_argument("--render", choices=["on", "off"], default=d.render, help="draw every step (default) or only simulate")
+    parser.add_argument("--cloth-every", type=number(int, 0), default=d.cloth_every,
+                        help="every N frames measure waistband slip, tunnel and layer penetration (default 0: never; needs --pipeline off)")  # fmt: skip
 
 
 def options_from_args(args) -> SoakBenchOptions:
@@ -98,6 +113,8 @@ def run(options: SoakBenchOptions, config) -> dict:
 
     if options.minutes <= 0 or options.sample_seconds <= 0 or not 0 <= options.warmup_fraction < 1 or options.max_frames < 0:
         raise SplatwearError("--minutes and --sample-seconds must be > 0, --warmup-fraction in [0, 1), --max-frames ≥ 0")
+    if options.cloth_every and options.pipeline == "on":
+        raise SplatwearError("--cloth-every reads the cloth between steps: it needs --pipeline off (serial steps)")
     plot = Path(options.md).with_suffix(".png") if options.md else None
     if plot is not None and plot.exists() and not options.overwrite:  # before the work, as the command's own outputs
         raise SplatwearError(f"{plot} (the RSS plot beside --md) exists; pass --overwrite to replace it")
@@ -132,6 +149,8 @@ def soak(session, options: SoakBenchOptions) -> dict:
     interval_ms = []  # median step ms per sample interval
     start = time.perf_counter()
     next_sample = 0.0
+    render = options.render == "on"
+    cloth = []  # per measured frame: cloth_sample(...)
     while True:
         now = time.perf_counter() - start
         done = now >= seconds or (options.max_frames and frames >= options.max_frames)
@@ -142,15 +161,18 @@ def soak(session, options: SoakBenchOptions) -> dict:
             next_sample = options.sample_seconds * (int(now / options.sample_seconds) + 1)
         if done:
             break
-        frame = session.step()
+        frame = session.step(render)
         frames += 1
         frame_ms.append(frame.timings["total"])
-        bad_images += not bool(torch.isfinite(frame.image).all())
+        bad_images += render and not bool(torch.isfinite(frame.image).all())
         bad_vertices += not bool(torch.isfinite(session.scene_vertices).all())
+        if options.cloth_every and session.solver is not None and frames % options.cloth_every == 0:
+            cloth.append(cloth_sample(session.solver))
     elapsed = time.perf_counter() - start
     session.wait()  # the frames simulated ahead count too
     rollbacks = session.solver.rollbacks if session.solver else 0
     memory = rss_summary(samples, options.warmup_fraction * elapsed)
+    cloth_result = cloth_summary(cloth, session.solver) if cloth else None
     return {
         "minutes": options.minutes,
         "max_frames": options.max_frames,
@@ -175,10 +197,57 @@ def soak(session, options: SoakBenchOptions) -> dict:
         "rss_samples": samples,
         **memory,
         "rss_peak_hwm_mb": round(rss_mb("VmHWM"), 1),
+        "rendered": render,
+        "cloth_every": options.cloth_every,
+        "cloth": cloth_result,
         "passed": {
             "non_finite": bad_images == 0 and bad_vertices == 0,
             "rollbacks": rollbacks == 0,
             "rss_growth": memory["rss_growth_pct"] <= RSS_GROWTH_TARGET,
+            **(cloth_result["passed"] if cloth_result else {}),
+        },
+    }
+
+
+def cloth_sample(solver) -> dict:
+    """The cloth against the body now: per garment held by the waist its waistband's largest
+    slip along the body surface (m), per garment its fraction of particles inside a capsule, and
+    per adjacent pair (inner, outer) the fraction of the outer garment's particles inside the inner."""
+    names, slices = solver.names, solver.garment_slices
+    along, _ = solver.waist_slip()
+    owner = np.searchsorted([g.start for g in slices], solver.model.waist_particles, side="right") - 1
+    inside = solver.capsule_depths(solver.last_joints) < 0.0  # vertex order: garment g's vertices are slices[g] too
+    layers = solver.layer_signed_distances() if len(slices) > 1 else np.zeros(0)
+    first = slices[1].start if len(slices) > 1 else 0
+    return {
+        "slip": {names[g]: float(along[owner == g].max()) for g in sorted(set(owner.tolist()))},
+        "tunnel": {names[g]: int(inside[s].sum()) for g, s in enumerate(slices)},
+        "particles": int(len(inside)),
+        "layers": {f"{names[g - 1]} < {names[g]}": float(np.mean(layers[slices[g].start - first : slices[g].stop - first] < 0.0)) for g in range(1, len(slices))},
+    }
+
+
+def cloth_summary(samples: list[dict], solver) -> dict:
+    """Over the soak's cloth samples: each waistband's largest slip (cm), the tunnel fraction (mean and
+    largest, %, all garments and per garment) and each pair's layer penetration (mean and largest, %)."""
+    sizes = {name: s.stop - s.start for name, s in zip(solver.names, solver.garment_slices)}
+    slip = {name: round(100.0 * max(s["slip"][name] for s in samples), 2) for name in samples[0]["slip"]}
+    total = [100.0 * sum(s["tunnel"].values()) / s["particles"] for s in samples]
+    tunnel = {name: {"mean_pct": round(100.0 * float(np.mean([s["tunnel"][name] for s in samples])) / sizes[name], 4),
+                     "max_pct": round(100.0 * max(s["tunnel"][name] for s in samples) / sizes[name], 3)} for name in sizes}  # fmt: skip
+    layers = {pair: {"mean_pct": round(100.0 * float(np.mean([s["layers"][pair] for s in samples])), 3),
+                     "max_pct": round(100.0 * max(s["layers"][pair] for s in samples), 3)} for pair in samples[0]["layers"]}  # fmt: skip
+    tunnel_mean = float(np.mean(total))
+    return {
+        "samples": len(samples),
+        "waist_slip_max_cm": slip,
+        "tunnel_mean_pct": round(tunnel_mean, 4),
+        "tunnel_max_pct": round(max(total), 3),
+        "tunnel_by_garment": tunnel,
+        "layer_penetration": layers,
+        "passed": {
+            "waist_slip": all(v <= WAIST_SLIP_TARGET for v in slip.values()),
+            "tunnel": tunnel_mean <= TUNNEL_TARGET,
         },
     }
 
@@ -242,6 +311,28 @@ def write_plot(result: dict, path: Path) -> None:
     image.save(path)
 
 
+def _cloth_markdown(result: dict, cloth: dict) -> list[str]:
+    """The cloth section of the page: targets, then per garment and per pair."""
+    passed = result["passed"]
+    slips = ", ".join(f"{name} {cm:.2f} cm" for name, cm in cloth["waist_slip_max_cm"].items()) or "no garment held by the waist"
+    lines = [
+        f"Cloth against the body, every {result['cloth_every']} frames ({cloth['samples']} samples):",
+        "",
+        "| target | measured | |",
+        "|---|---|---|",
+        f"| waistband slip along the body surface ≤ {WAIST_SLIP_TARGET:g} cm (max over the soak) | {slips} | {_verdict(passed['waist_slip'])} |",
+        f"| tunnel (particles inside capsules) ≤ {TUNNEL_TARGET:g} % (mean over the samples) | {cloth['tunnel_mean_pct']:.4f} % "
+        f"(largest in one sample {cloth['tunnel_max_pct']:.3f} %) | {_verdict(passed['tunnel'])} |",
+        "",
+        "| garment | tunnel mean % | tunnel max % |",
+        "|---|---:|---:|",
+    ]
+    lines += [f"| {name} | {t['mean_pct']:.4f} | {t['max_pct']:.3f} |" for name, t in cloth["tunnel_by_garment"].items()]
+    lines += ["", "| layer pair (inner < outer) | penetration mean % | max % |", "|---|---:|---:|"]
+    lines += [f"| {pair} | {p['mean_pct']:.3f} | {p['max_pct']:.3f} |" for pair, p in cloth["layer_penetration"].items()]
+    return lines
+
+
 def _verdict(ok: bool) -> str:
     return "**met**" if ok else "**missed**"
 
@@ -259,7 +350,7 @@ def to_markdown(result: dict) -> str:
         f"{'Pipelined' if result['pipelined'] else 'Serial'} session, inner → outer {' < '.join(result['garments'])} "
         f"({result['particles']:,} cloth particles, {result['gaussians_total']:,} Gaussians with the body), motion "
         f"`{result['motion']}` ({result['clip_frames']} frames, looping: played {result['clip_loops']}×), orbit camera, {w}×{h}, "
-        f"method `{result['method']}`, every step rendered. {result['frames']:,} frames in {result['seconds'] / 60.0:.1f} min: "
+        f"method `{result['method']}`, {'every step rendered' if result.get('rendered', True) else 'cloth simulated only (no drawing)'}. {result['frames']:,} frames in {result['seconds'] / 60.0:.1f} min: "
         f"{result['fps']:.2f} fps on this machine.",
         "",
         "| target | measured | |",
@@ -275,6 +366,9 @@ def to_markdown(result: dict) -> str:
         f"{100 * result['warmup_fraction']:.0f} % of the run. Peak resident memory of the process, setup included (`VmHWM`): "
         f"{result['rss_peak_hwm_mb']:.0f} MB.",
     ]
+    cloth = result.get("cloth")
+    if cloth:
+        lines += [""] + _cloth_markdown(result, cloth)
     if result.get("plot"):
         lines += ["", f"![RSS over the soak]({result['plot']})"]
     lines += ["", "| min | RSS MB | frames | fps in the minute before | rollbacks |", "|---:|---:|---:|---:|---:|"]

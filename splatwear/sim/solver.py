@@ -627,6 +627,11 @@ class ClothSolver:
         return list(self.names[: self._cut]), list(self.names[self._cut :])
 
     @property
+    def last_joints(self) -> torch.Tensor | None:
+        """The joints (B,3) the last :meth:`step` ended at (its capsules: the diagnostics' body), or None before any."""
+        return self._last_joints
+
+    @property
     def rollbacks(self) -> int:
         """Frames rolled back so far (on CUDA this waits for the last frames' reports)."""
         self._poll_reports(wait=True)

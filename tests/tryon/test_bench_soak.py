@@ -87,3 +87,30 @@ def test_rss_growth_against_the_baseline_after_the_warmup():
     assert (summary["rss_baseline_mb"], summary["rss_baseline_s"], summary["rss_end_mb"], summary["rss_max_mb"]) == (1000.0, 60.0, 1060.0, 1060.0)
     assert summary["rss_growth_pct"] == 6.0 and summary["rss_slope_mb_per_min"] == pytest.approx(20.0)
     assert 10.0 < rss_mb() <= rss_mb("VmHWM")
+
+
+def test_soak_measures_the_cloth_against_the_body(tiny_scene, tiny_jeans, tiny_config):
+    """--cloth-every on the tiny singlet < jeans outfit, steps not drawn: the waistband's slip, the
+    tunnel fraction per garment and the pair's layer penetration are sampled, summarised against
+    their targets and put on the page; a pipelined session is refused before any work."""
+    from splatwear.bench.soak import SoakBenchOptions, run, soak, to_markdown
+    from splatwear.errors import SplatwearError
+    from splatwear.tryon import OrbitController, Session
+
+    body, garments, body_gs = tiny_scene
+    cfg = dataclasses.replace(tiny_config, session=dataclasses.replace(tiny_config.session, pipeline=False))
+    session = Session(body, [garments["singlet"], tiny_jeans], "squat", cfg, "cpu", orbit=OrbitController(width=48, height=48), body_gaussians=body_gs)
+    result = soak(session, SoakBenchOptions(minutes=5.0, max_frames=24, sample_seconds=1.0, render="off", cloth_every=4, pipeline="off"))
+    session.close()
+    cloth = result["cloth"]
+    assert result["frames"] == 24 and not result["rendered"] and cloth["samples"] == 6
+    assert list(cloth["waist_slip_max_cm"]) == ["jeans"] and 0.0 < cloth["waist_slip_max_cm"]["jeans"] < 10.0
+    assert set(cloth["tunnel_by_garment"]) == {"singlet", "jeans"} and list(cloth["layer_penetration"]) == ["singlet < jeans"]
+    assert result["passed"]["waist_slip"] == (cloth["waist_slip_max_cm"]["jeans"] <= 3.0)
+    assert result["passed"]["tunnel"] == (cloth["tunnel_mean_pct"] <= 0.1) and cloth["tunnel_max_pct"] >= cloth["tunnel_mean_pct"]
+    result.update(machine="test", load_average_1min_after=0.0)
+    page = to_markdown(result)
+    assert "| waistband slip along the body surface ≤ 3 cm (max over the soak) | jeans " in page and "| singlet < jeans |" in page
+    assert "cloth simulated only (no drawing)" in page
+    with pytest.raises(SplatwearError, match="needs --pipeline off"):
+        run(SoakBenchOptions(cloth_every=4, pipeline="on"), cfg)
