@@ -227,16 +227,38 @@ def _orient(v: np.ndarray, up: str, notes: list[str]) -> np.ndarray:
     return rotation
 
 
+_SKIRT_NARROWING = 0.9  # a skirt's sections are at least this × its waistband's girth (a dress's waist is far narrower than its top)
+
+
+def _convex_girth(points: np.ndarray) -> float:
+    """Perimeter (m) of the convex hull of (n, 2) points."""
+    from scipy.spatial import ConvexHull
+
+    return float(ConvexHull(points).area)  # 2-D hull "area" is its perimeter
+
+
+def _section_girths(v: np.ndarray, f: np.ndarray, top: float, bottom: float, count: int = 8) -> list[float]:
+    """Convex girths (m) of the largest section piece at ``count`` heights strictly between
+    ``top`` and ``bottom``."""
+    out = []
+    for y in np.linspace(top, bottom, count + 2)[1:-1]:
+        pieces = [p for p in _slices(v, f, float(y)) if len(p) >= 3]
+        if pieces:
+            out.append(_convex_girth(max(pieces, key=len)))
+    return out or [np.inf]
+
+
 def _loop_length(v: np.ndarray, loop: np.ndarray) -> float:
     return float(np.linalg.norm(v[loop] - v[np.roll(loop, -1)], axis=1).sum())
 
 
-def _bottom_openings(v: np.ndarray, loops: list[np.ndarray]) -> _Openings | None:
+def _bottom_openings(v: np.ndarray, f: np.ndarray, loops: list[np.ndarray]) -> _Openings | None:
     """The openings of a lower-body garment, or None when the shape is not one: two openings side
     by side (left and right of the middle) at the bottom of the garment (their centres in its lowest
     15 %), no other there (a long-sleeved top's hem lies between its cuffs) and one higher up, the
     waistband: trouser legs; or exactly two central openings, the lower one (the hem) the larger
-    and well below the upper one (the waistband): one tube, a skirt."""
+    and well below the upper one (the waistband), and no section between them narrower than the
+    waistband (a strapless dress narrows at the waist below its top opening): one tube, a skirt."""
     if len(loops) < 2:
         return None
     low, height = v[:, 1].min(), float(np.ptp(v[:, 1]))
@@ -253,7 +275,8 @@ def _bottom_openings(v: np.ndarray, loops: list[np.ndarray]) -> _Openings | None
     if len(loops) == 2 and (np.abs(side) < 0.2 * width).all():
         top, hem = sorted(loops, key=lambda loop: -v[loop, 1].mean())
         if _loop_length(v, hem) > _loop_length(v, top) and v[top, 1].mean() - v[hem, 1].mean() > 0.6 * height:
-            return _Openings(None, hem, {}, False, 0, waist=top)
+            if min(_section_girths(v, f, v[top, 1].min(), v[hem, 1].max())) >= _SKIRT_NARROWING * _convex_girth(v[top][:, [0, 2]]):
+                return _Openings(None, hem, {}, False, 0, waist=top)
     return None
 
 
@@ -609,7 +632,7 @@ class Placement:
 
 
 def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_scale: bool = False,
-                    config: ImportConfig | None = None, report: ImportReport | None = None) -> Placement:  # fmt: skip
+                    config: ImportConfig | None = None, report: ImportReport | None = None, region: str | None = None) -> Placement:  # fmt: skip
     """Steps 2–6 of the module docstring for a :class:`~splatwear.garment.mesh_io.SourceMesh` on
     a :class:`~splatwear.garment.procedural.BodySurface`: units, axes, openings, rigid
     placement (and ``fit_scale``), the fit check (raises for a misfit) and the kind. Fills
@@ -618,18 +641,22 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
     ``units`` auto: the units of :data:`UNIT_SCALES` by closeness of the size to
     ``reference_extent`` (:func:`detect_units`), the first in which the garment is placed and its
     girth measured without a misfit (a 38 cm crop top is centimetres, not 97 cm of inches); when
-    none is, the first that places at all; when none does, the closest one's error."""
+    none is, the first that places at all; when none does, the closest one's error.
+
+    ``region`` "upper" or "lower" (a given kind's) takes the garment as a top or as a bottom
+    (a bottom kind on a shape with no waistband is an error); None: as its shape says
+    (:func:`_bottom_openings`)."""
     ic = config or ImportConfig()
     report = report if report is not None else ImportReport()
     if units != "auto":
-        return _place_in(source, surface, units, False, up, fit_scale, ic, report)
+        return _place_in(source, surface, units, False, up, fit_scale, ic, report, region=region)
     extent = max(float(np.ptp(source.vertices, axis=0).max()), 1e-300)
     order = sorted(UNIT_SCALES, key=lambda u: abs(np.log(extent * UNIT_SCALES[u] / ic.reference_extent)))
     fallback, first_error = None, None
     for unit in order:
         trial = dataclasses.replace(report, notes=list(report.notes), girth_ratio={})
         try:
-            placed = _place_in(source, surface, unit, True, up, fit_scale, ic, trial)
+            placed = _place_in(source, surface, unit, True, up, fit_scale, ic, trial, region=region)
         except SplatwearError as exc:
             first_error = first_error or exc
             continue
@@ -641,7 +668,7 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
         raise first_error
     placed, trial = fallback
     if not trial.girth_ratio:  # in no unit does it cover the torso: a file in a unit of its own
-        placed, trial = _place_by_own_girth(source, surface, placed, trial, up, fit_scale, ic, report)
+        placed, trial = _place_by_own_girth(source, surface, placed, trial, up, fit_scale, ic, report, region)
     if trial.units != order[0]:
         trial.units_by_fit = True
         trial.notes.append(f"read in {UNIT_NAMES[trial.units]}: in {UNIT_NAMES[order[0]]}, the unit nearest by size, it did not fit the avatar")
@@ -650,7 +677,7 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
 
 
 def _place_by_own_girth(source, surface, placed: Placement, trial: ImportReport, up: str, fit_scale: bool, ic: ImportConfig,
-                        report: ImportReport) -> tuple[Placement, ImportReport]:  # fmt: skip
+                        report: ImportReport, region: str | None) -> tuple[Placement, ImportReport]:  # fmt: skip
     """A mesh whose torso the avatar's crosses in none of the units (a template in units of its own,
     DiffAvatar's long-sleeve shirt 21 units across): scaled by its own girth — its section a third
     of the way up from its lowest point (round the neckline's centre) made ``fit_scale_ease`` × the
@@ -666,7 +693,7 @@ def _place_by_own_girth(source, surface, placed: Placement, trial: ImportReport,
     factor = ic.fit_scale_ease * body[0] / own[0]
     scaled = dataclasses.replace(report, notes=list(report.notes), girth_ratio={})
     try:
-        again = _place_in(source, surface, trial.units, True, up, fit_scale, ic, scaled, own_scale=factor)
+        again = _place_in(source, surface, trial.units, True, up, fit_scale, ic, scaled, own_scale=factor, region=region)
     except SplatwearError:
         return placed, trial
     if not scaled.girth_ratio:
@@ -677,7 +704,7 @@ def _place_by_own_girth(source, surface, placed: Placement, trial: ImportReport,
 
 
 def _place_in(source, surface, units: str, detected: bool, up: str, fit_scale: bool, ic: ImportConfig, report: ImportReport,
-              own_scale: float = 1.0) -> Placement:  # fmt: skip
+              own_scale: float = 1.0, region: str | None = None) -> Placement:  # fmt: skip
     """:func:`place_on_avatar` with the file read in ``units`` (``detected`` says whether they were)
     and scaled by ``own_scale`` (:func:`_place_by_own_girth`)."""
     path = source.path
@@ -697,7 +724,11 @@ def _place_in(source, surface, units: str, detected: bool, up: str, fit_scale: b
     v = v @ rotation.T
     f = source.triangles
     loops = boundary_loops(f)
-    openings = _bottom_openings(v, loops) or _openings(v, loops)
+    bottom = None if region == "upper" else _bottom_openings(v, f, loops)
+    if region == "lower" and bottom is None:
+        raise SplatwearError(f"{path}: given a lower-body kind, but the shape is not a lower-body garment: no waistband above two leg "
+                             "openings side by side at its bottom, nor one tube whose hem is wider than its waistband")  # fmt: skip
+    openings = bottom or _openings(v, loops)
     if _front_turn(v, openings.neck):
         half = np.diag([-1.0, 1.0, -1.0])
         v, rotation = v @ half.T, half @ rotation
@@ -779,15 +810,11 @@ def import_garment(
     report = ImportReport(input_triangles=source.input_triangles, repairs=repairs, notes=list(source.notes))
     surface = surface or BodySurface(body)
 
-    placed = place_on_avatar(source, surface, units, up, fit_scale, ic, report)
+    placed = place_on_avatar(source, surface, units, up, fit_scale, ic, report, region=None if kind == "auto" else garment_kind(kind).region)
     v, f, openings, rotation, sleeves = placed.vertices, source.triangles, placed.openings, placed.rotation, placed.sleeves
     auto_kind, reason = placed.kind, placed.kind_reason
     report.kind, report.kind_reason = (auto_kind, reason) if kind == "auto" else (kind, f"given; the shape says {auto_kind}: {reason}")
     spec = garment_kind(report.kind)
-    if (spec.region == "lower") != openings.lower:
-        shape = "a lower-body garment (waistband and leg openings or a hem)" if openings.lower else "not a lower-body garment (no waistband above leg openings or a wider hem)"
-        raise SplatwearError(f"{path}: --kind {kind} is a {'bottom' if spec.region == 'lower' else 'top'}, but the shape is {shape}; "
-                             f"the shape says {auto_kind}: {reason}")  # fmt: skip
     layer_hint, material, looseness = spec.layer_hint, spec.material(), spec.looseness
 
     sim_v, sim_f = _simulation_mesh(v, f, target, surface, config, report, show_progress)

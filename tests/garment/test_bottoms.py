@@ -157,7 +157,8 @@ def test_import_detects_a_bottom_and_places_it_at_the_waist(tmp_path, meshes, su
 
 def test_import_tells_tops_from_bottoms(tmp_path, surface):
     """A tee and a singlet stay tops (their neck and arm openings); a given bottom kind on a top's
-    shape is refused before any simulation, naming what the shape says."""
+    shape is refused before any simulation, a given top kind makes a tube a top (a strapless
+    dress a skirt's shape would be taken for)."""
     from splatwear.body import Body
     from splatwear.errors import SplatwearError
     from splatwear.garment.importer import import_garment, place_on_avatar
@@ -168,8 +169,13 @@ def test_import_tells_tops_from_bottoms(tmp_path, surface):
         _write_obj(tmp_path / f"{kind}.obj", v, f)
         placed = place_on_avatar(read_garment_mesh(tmp_path / f"{kind}.obj")[0], surface)
         assert placed.kind == kind and not placed.openings.lower
-    with pytest.raises(SplatwearError, match="--kind trousers is a bottom, but the shape is not a lower-body garment.*says tee"):
+    with pytest.raises(SplatwearError, match="given a lower-body kind, but the shape is not a lower-body garment"):
         import_garment(tmp_path / "tee.obj", Body(), kind="trousers", surface=surface)
+    v, f, _ = garment_mesh(surface, "skirt", looseness_for("skirt"), CONFIG, 1000)
+    _write_obj(tmp_path / "tube.obj", v, f)
+    assert place_on_avatar(read_garment_mesh(tmp_path / "tube.obj")[0], surface).kind == "skirt"
+    placed = place_on_avatar(read_garment_mesh(tmp_path / "tube.obj")[0], surface, region="upper")
+    assert not placed.openings.lower and placed.kind in ("tee", "singlet", "vest", "dress")
 
 
 def test_imported_shorts_are_held_at_the_waist(tmp_path, meshes, surface):
