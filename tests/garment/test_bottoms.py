@@ -35,6 +35,9 @@ def test_kinds_table_is_consistent():
         assert set(kind.material()) == {"stretch_compliance", "bend_compliance", "mass_per_area", "friction"}
         if kind.region == "lower":
             assert isinstance(kind.cut, BottomCut) and kind.signature is not None and kind.held_by == "waist"
+            # import would detect the kind's own procedural cut as that kind
+            assert kind.signature.tubes == (2 if kind.cut.legs else 1)
+            assert kind.signature.hem[0] <= kind.cut.hem < kind.signature.hem[1]
         else:
             assert kind.cut is None or isinstance(kind.cut, TopCut)
             assert kind.signature is None and kind.held_by == "shoulders"
