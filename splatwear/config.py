@@ -203,6 +203,7 @@ class LayerConfig:
     nest_gap: float = 0.004  # m: where an outer garment covers an inner one at rest, the inner is moved to lie at least this far inside it (the list order says which is tucked)
     nest_reach: float = 0.15  # m: an outer garment covers an inner vertex when the ray from the skin through it meets the outer one within this
     nest_clearance: float = 0.002  # m: a vertex moved inwards stays at least this far from the skin
+    nest_taper: float = 0.03  # m: uncovered vertices this close to moved ones follow part of the way (the cloth runs into the waistband, no edge-on step)
     cover_reach: float = 0.06  # m: an always-visible body triangle (legs) stops being so where a ray along the skin normal meets a bottom within this
 
     @property

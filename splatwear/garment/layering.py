@@ -154,15 +154,20 @@ def garment_shells(meshes, body, reach: float) -> list[np.ndarray]:
     return shells
 
 
-def nest_outfit(meshes, body, gap: float, reach: float, clearance: float) -> list[np.ndarray | None]:
+def nest_outfit(meshes, body, gap: float, reach: float, clearance: float, taper: float = 0.0) -> list[np.ndarray | None]:
     """Rest meshes of an outfit (``(vertices, triangles)`` inner → outer) made to nest in that
     order: for every pair inner i < outer j, outermost j first, each vertex of i that j covers
     (its ray from the nearest skin point through it meets j within ``reach``, as
     :func:`nesting_report`) and that lies less than ``gap`` inside j is moved along that ray to
-    ``gap`` inside j (no nearer the skin than ``clearance``). The order says which garment is
-    tucked: singlet, tee, jeans pushes the tee's hem inside the jeans' waist; singlet, jeans, tee
-    puts the jeans' waistband inside the tee. Returns per garment its new vertices (V, 3)
-    float64, or None where none moved."""
+    ``gap`` inside j (no nearer the skin than ``clearance``). The vertices of i near a moved one
+    (but not covered) follow: all the way within one median edge of i (so no triangle of i
+    crosses j's rim outside it), then less, smoothstep-weighted, to none ``taper`` m further, so
+    the cloth runs into the waistband instead of stepping in edge-on there. The
+    order says which garment is tucked: singlet, tee, jeans pushes the tee's hem inside the
+    jeans' waist; singlet, jeans, tee puts the jeans' waistband inside the tee. Returns per
+    garment its new vertices (V, 3) float64, or None where none moved."""
+    from scipy.spatial import cKDTree
+
     from splatwear.garment.procedural import BodySurface
 
     verts = [np.asarray(v, dtype=np.float64).copy() for v, _ in meshes]
@@ -176,8 +181,21 @@ def nest_outfit(meshes, body, gap: float, reach: float, clearance: float) -> lis
             push = np.isfinite(t) & (depths[i] > target)
             if not push.any():
                 continue
-            depths[i][push] = target[push]
-            verts[i][push] = anchors[i][push] + directions[i][push] * depths[i][push, None]
+            new_depth = depths[i].copy()
+            new_depth[push] = target[push]
+            if taper > 0.0:  # the uncovered neighbours run into the moved ones
+                corners = verts[i][tris[i]]
+                hold = float(np.median(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2)))
+                free = np.nonzero(~np.isfinite(t))[0]
+                distance, nearest = cKDTree(verts[i][push]).query(verts[i][free], distance_upper_bound=hold + taper)
+                near = np.isfinite(distance)
+                x = np.clip((distance[near] - hold) / taper, 0.0, 1.0)
+                weight = 1.0 - x * x * (3.0 - 2.0 * x)  # 1 at a moved vertex, 0 at the taper's end
+                rows = free[near]
+                new_depth[rows] = np.minimum(depths[i][rows], depths[i][rows] + weight * (target[push][nearest[near]] - depths[i][rows]))
+            change = new_depth < depths[i]
+            depths[i][change] = new_depth[change]
+            verts[i][change] = anchors[i][change] + directions[i][change] * depths[i][change, None]
             moved[i] = True
     return [v if m else None for v, m in zip(verts, moved)]
 
@@ -217,7 +235,7 @@ def dress_outfit(garments, body, config) -> WornOutfit:
         return WornOutfit(garments, body.always_visible, [False] * len(garments))
     cfg = config.layers
     meshes = [(g.vertices.detach().cpu().numpy(), g.triangles.detach().cpu().numpy()) for g in garments]
-    nested = nest_outfit(meshes, body, cfg.nest_gap, cfg.nest_reach, cfg.nest_clearance)
+    nested = nest_outfit(meshes, body, cfg.nest_gap, cfg.nest_reach, cfg.nest_clearance, cfg.nest_taper)
     out = [g if v is None else carry_to(g, v, {"nested_in_outfit": [x.name for x in garments]}) for g, v in zip(garments, nested)]
     worn = [(g.vertices.numpy(), g.triangles.numpy()) for g in out]
     always = covered_always_visible(body, [m for m, g in zip(worn, out) if held_by_waist(g)], cfg.cover_reach)

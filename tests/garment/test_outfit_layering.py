@@ -58,6 +58,13 @@ def test_the_order_says_which_garment_is_pushed_inside(surface):
     assert 0 < changed.sum() < len(top[0])
     distance = s.signed_distance(moved_top[changed])[0]
     assert distance.min() > 0.002 - 1e-4 and distance.max() < 0.010
+    # With a taper the uncovered hem just above the bottom's rim follows part of the way, still nested.
+    tapered = nest_outfit([top, bottom], body, 0.004, 0.15, 0.002, taper=0.03)[0]
+    more = np.linalg.norm(tapered - top[0], axis=1) > 1e-9
+    assert (more >= changed).all() and more.sum() > changed.sum()
+    assert np.allclose(tapered[changed], moved_top[changed])
+    assert nesting_report(tapered, bottom[0], bottom[1], s.vertices, s.outer_triangles)["penetrating"] == 0
+    assert (s.signed_distance(tapered)[0] <= s.signed_distance(top[0])[0] + 1e-9).all()  # only inwards
 
 
 def test_a_bottom_over_the_thighs_leaves_them_to_the_layer_rig(surface):
