@@ -21,7 +21,8 @@
    uniform scale (about the back of the neckline) that makes the tightest girth ratio
    ``fit_scale_ease``. A bottom goes to the waist instead: x centred between its leg openings,
    the waistband's mean height at ``waistband_height``, its centre over the torso's, then up
-   while that lowers the hip and leg vertices inside the skin.
+   while that lowers the hip and leg vertices inside the skin; turned half a turn when that puts
+   far fewer of its vertices inside the skin (it has no neckline to find its front by).
 5. **Fit**: convex girths of the garment and the avatar at torso heights from the crotch to
    below the armpits; the smallest ratio (the garment's tightest place) below ``fit_min_ratio``
    is a garment made for a smaller body, scaled uniformly to ``fit_scale_ease`` and reported
@@ -278,6 +279,23 @@ def _bottom_openings(v: np.ndarray, f: np.ndarray, loops: list[np.ndarray]) -> _
             if min(_section_girths(v, f, v[top, 1].min(), v[hem, 1].max())) >= _SKIRT_NARROWING * _convex_girth(v[top][:, [0, 2]]):
                 return _Openings(None, hem, {}, False, 0, waist=top)
     return None
+
+
+def _bottom_faces_back(v: np.ndarray, f: np.ndarray, openings: _Openings, surface, config: ImportConfig) -> bool:
+    """True when a bottom fits the hips better turned half a turn: placed both ways, the share of
+    its vertices inside the skin is under half, and 1 point below, what it is as it comes (a
+    seat over the belly pokes into it; measured on the procedural trousers 0 % against 24 %,
+    MakeHuman's trousers 4.5 % against 17.9 %)."""
+    half = np.diag([-1.0, 1.0, -1.0])
+    turned = v @ half.T
+    shares = []
+    for w, op in ((v, openings), (turned, _bottom_openings(turned, f, boundary_loops(f)))):
+        if op is None:
+            return False
+        placed = w + _place(w, f, op, surface, config)
+        sample = placed[np.random.default_rng(0).choice(len(placed), size=min(len(placed), 3000), replace=False)]
+        shares.append(float(np.mean(surface.signed_distance(sample)[0] < 0.0)))
+    return shares[1] < 0.5 * shares[0] and shares[1] < shares[0] - 0.01
 
 
 def _front_turn(v: np.ndarray, neck: np.ndarray | None) -> bool:
@@ -729,6 +747,11 @@ def _place_in(source, surface, units: str, detected: bool, up: str, fit_scale: b
         raise SplatwearError(f"{path}: given a lower-body kind, but the shape is not a lower-body garment: no waistband above two leg "
                              "openings side by side at its bottom, nor one tube whose hem is wider than its waistband")  # fmt: skip
     openings = bottom or _openings(v, loops)
+    if bottom is not None and _bottom_faces_back(v, f, bottom, surface, ic):
+        half = np.diag([-1.0, 1.0, -1.0])
+        v, rotation = v @ half.T, half @ rotation
+        openings = _bottom_openings(v, f, loops)  # left and right swap
+        report.notes.append("the front was at −Z (turned round, fewer of its vertices are inside the skin at the hips): turned half a turn about the vertical")
     if _front_turn(v, openings.neck):
         half = np.diag([-1.0, 1.0, -1.0])
         v, rotation = v @ half.T, half @ rotation
@@ -736,7 +759,7 @@ def _place_in(source, surface, units: str, detected: bool, up: str, fit_scale: b
         report.notes.append("the front (lowest neckline point) was at −Z: turned half a turn about the vertical")
     if openings.lower:
         report.notes.append("a lower-body garment (" + ("two leg openings side by side at its bottom" if openings.legs else
-                            "one open tube, its hem wider than its waistband") + "): placed at the avatar's waist, its front taken as +Z")  # fmt: skip
+                            "one open tube, its hem wider than its waistband") + "): placed at the avatar's waist")  # fmt: skip
     elif openings.neck is None:
         report.notes.append("no neck opening found: placed by the garment's top")
     if openings.other:

@@ -138,15 +138,17 @@ def _write_obj(path, v, f):
 
 @pytest.mark.parametrize("kind", BOTTOMS)
 def test_import_detects_a_bottom_and_places_it_at_the_waist(tmp_path, meshes, surface, kind):
-    """A bottom written in centimetres somewhere else in space: read in cm, detected by its shape
-    (two leg tubes by their hem's leg coordinate, one tube a skirt) and put back with its
-    waistband at the avatar's waist."""
+    """A bottom written in centimetres somewhere else in space (trousers and shorts facing −Z):
+    read in cm, detected by its shape (two leg tubes by their hem's leg coordinate, one tube a
+    skirt), turned to face +Z and put back with its waistband at the avatar's waist."""
     from splatwear.config import ImportConfig
     from splatwear.garment.importer import ImportReport, place_on_avatar
     from splatwear.garment.mesh_io import read_garment_mesh
 
     v, f, _ = meshes[kind]
-    _write_obj(tmp_path / "bottom.obj", (v + np.array([0.4, 0.9, -0.3])) * 100.0, f)
+    turned = kind != "skirt"  # written facing −Z (the skirt is as made): turned back by its fit at the hips
+    made = v * np.array([-1.0, 1.0, -1.0]) if turned else v
+    _write_obj(tmp_path / "bottom.obj", (made + np.array([0.4, 0.9, -0.3])) * 100.0, f)
     report = ImportReport()
     placed = place_on_avatar(read_garment_mesh(tmp_path / "bottom.obj")[0], surface, report=report)
     assert report.units == "cm" and placed.kind == kind, (placed.kind, placed.kind_reason)
@@ -156,6 +158,7 @@ def test_import_detects_a_bottom_and_places_it_at_the_waist(tmp_path, meshes, su
     # back where it was made: each placed vertex near the made mesh (the reader reorders vertices)
     assert cKDTree(v).query(placed.vertices)[0].mean() < 0.02
     assert report.girth_ratio and min(report.girth_ratio.values()) > 1.0  # measured at the hips
+    assert any(n.startswith("the front was at −Z") for n in report.notes) == turned
 
 
 def test_import_tells_tops_from_bottoms(tmp_path, surface):
