@@ -344,8 +344,16 @@ class SynthCaptureConfig:
     video_defocus_frames: int = 8  # frames per defocus run
     video_defocus_sigma: float = 2.0  # px (at the clip's size): σ of the defocus blur at a run's middle
     video_rotation_flag: bool = False  # store the portrait clip as landscape pixels + a display rotation, as phones do
+    video_rolling_shutter: float = 0.0  # s: sensor readout time across the frame (rolling shutter; phones ~0.01–0.03); 0: global shutter
+    video_rolling_samples: int = 5  # camera poses along the readout (columns in between interpolated)
     backdrop: str = "room"  # room (textured plaster box) | plain (a uniform studio backdrop, the keying setup)
     backdrop_colour: tuple[float, float, float] = (0.32, 0.5, 0.38)  # albedo of the plain backdrop
+    # the mannequin (docs/capture.md, "Mannequins"): its body, form, stand and finish
+    mannequin_body: str = ""  # its anny shape, "field=value,…" of [body] shape fields (e.g. "gender=0.1,weight=0.7"); "": the avatar's (default) body
+    mannequin_form: str = "torso"  # torso (neck, upper arms, no head) | head (torso with a head) | dress_form (torso and neck: armless)
+    mannequin_pole: bool = False  # a stand: a steel pole from under the torso to the floor, on a round base
+    mannequin_gloss: float = 0.0  # strength of the finish's highlight (Blinn-Phong, white): 0 matte … ~0.6 a glossy shop mannequin
+    mannequin_shininess: float = 60.0  # Blinn-Phong exponent of that highlight (higher: smaller, sharper)
 
 
 @dataclass

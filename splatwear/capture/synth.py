@@ -2,8 +2,10 @@
 mesh with Lambert shading (not from Gaussians), for tests and benchmarks.
 
 A capture is an orbit of ``len(rings) × views_per_ring`` portrait (9:16) views at a 26 mm-
-equivalent focal length around the garment, worn by a mannequin (the avatar's torso, neck and
-upper arms in a plain colour), inside a textured room; each view has handheld jitter and roll,
+equivalent focal length around the garment, worn by a mannequin (by default the avatar's torso,
+neck and upper arms in a plain colour; ``mannequin_*`` settings give it another anny body, a
+head, an armless dress form, a stand pole, a white / black / glossy finish — the garment is then
+made on, or draped onto, that body), inside a textured room; each view has handheld jitter and roll,
 a slowly drifting exposure and white balance and sensor noise. It is written in our dataset
 format with cameras in a random similarity frame (as SfM would return them); the true
 transform and the ground-truth mesh are kept aside in ``truth.json`` / ``truth_mesh.npz``.
@@ -33,9 +35,25 @@ from splatwear.outputs import check_output_folder
 from splatwear.progress import progress
 
 __all__ = ["SceneMeshes", "PhoneEffects", "build_scene", "orbit_cameras", "handheld_orbit", "render_view", "render_blurred_view",
-           "random_similarity", "synth_capture", "room_albedo"]  # fmt: skip
+           "random_similarity", "synth_capture", "room_albedo", "mannequin_body_config", "MANNEQUIN_FORMS", "MANNEQUIN_MATERIALS"]  # fmt: skip
 
 MANNEQUIN_PARTS = ("torso", "neck", "upperarm_l", "upperarm_r")
+MANNEQUIN_FORMS = {  # mannequin_form → the body parts it keeps
+    "torso": MANNEQUIN_PARTS,  # headless, arms cut above the elbows
+    "head": ("head",) + MANNEQUIN_PARTS,
+    "dress_form": ("torso", "neck"),  # armless
+}
+MANNEQUIN_MATERIALS = {  # capture synth --mannequin-material: (mannequin_colour, mannequin_gloss)
+    "matte": ((0.82, 0.8, 0.76), 0.0),
+    "white": ((0.93, 0.93, 0.91), 0.0),
+    "black": ((0.05, 0.05, 0.055), 0.0),
+    "glossy-white": ((0.93, 0.93, 0.91), 0.5),
+    "glossy-black": ((0.05, 0.05, 0.055), 0.6),
+}
+STAND = 3  # scene part of the stand pole and its base
+_STAND_ALBEDO = (0.4, 0.41, 0.43)  # brushed steel
+_STAND_GLOSS = 0.3
+_POLE_RADIUS, _BASE_RADIUS, _BASE_HEIGHT = 0.015, 0.2, 0.02  # m
 _LIGHT = np.array([0.35, 0.75, 0.55]) / np.linalg.norm([0.35, 0.75, 0.55])
 _AMBIENT = 0.35
 _ROOM_HALF = 2.5  # m
@@ -44,21 +62,33 @@ _ROOM_HALF = 2.5  # m
 class SceneMeshes:
     """Garment and mannequin as one triangle soup (world metres, Y up) inside a box room (drawn
     by ray casting), with an albedo function per part: 0 = garment (its procedural
-    texture), 1 = mannequin, 2 = room."""
+    texture), 1 = mannequin, 2 = room, 3 = the stand (``mannequin_pole``). ``config`` (a
+    :class:`SynthCaptureConfig`) picks the mannequin's form and stand."""
 
-    def __init__(self, garment, body):
+    def __init__(self, garment, body, config: SynthCaptureConfig | None = None):
+        config = config or SynthCaptureConfig()
+        if config.mannequin_form not in MANNEQUIN_FORMS:
+            raise SplatwearError(f"synth: mannequin_form must be one of {', '.join(MANNEQUIN_FORMS)}, got {config.mannequin_form!r}")
         self.garment_name = garment.name
         gv, gf = garment.vertices.double(), garment.triangles
-        parts = torch.tensor([part_index(p) for p in MANNEQUIN_PARTS])
+        parts = torch.tensor([part_index(p) for p in MANNEQUIN_FORMS[config.mannequin_form]])
         keep = torch.isin(body.triangle_part.cpu(), parts)
         bv, bf = body.rest_vertices.detach().cpu().double(), body.triangles.cpu()[keep]
         self.centre = 0.5 * (gv.min(0).values + gv.max(0).values)
         floor = float(bv[:, 1].min())
+        self.body_height = float(bv[:, 1].max()) - floor  # m: the whole anny body's, head to floor, whatever the form keeps
         self.room_lo = torch.tensor([self.centre[0] - _ROOM_HALF, floor, self.centre[2] - _ROOM_HALF], dtype=torch.float64)
         self.room_hi = self.room_lo + torch.tensor([2 * _ROOM_HALF, 2 * _ROOM_HALF, 2 * _ROOM_HALF], dtype=torch.float64)
-        self.vertices = torch.cat([gv, bv])
-        self.triangles = torch.cat([gf, bf + len(gv)])
-        self.part = torch.cat([torch.zeros(len(gf)), torch.ones(len(bf))]).long()
+        pieces = [(gv, gf, 0), (bv, bf, 1)]
+        if config.mannequin_pole:
+            used = bv[bf.unique()]
+            bottom = used[used[:, 1] < float(used[:, 1].min()) + 0.03]  # the torso's lowest ring: the pole's socket
+            pieces.append((*_stand(float(bottom[:, 0].mean()), float(bottom[:, 2].mean()), floor, float(used[:, 1].min()) + 0.02), STAND))
+        offsets = np.cumsum([0] + [len(v) for v, _, _ in pieces])
+        self.vertices = torch.cat([v for v, _, _ in pieces])
+        self.triangles = torch.cat([f + int(o) for (_, f, _), o in zip(pieces, offsets)])
+        self.part = torch.cat([torch.full((len(f),), k) for _, f, k in pieces]).long()
+        self.gloss, self.shininess = float(config.mannequin_gloss), float(config.mannequin_shininess)
         self.normals = torch.from_numpy(vertex_normals(self.vertices.numpy(), self.triangles.numpy()))
         self.pattern = Pattern.from_dict(garment.meta.get("pattern", {"kind": "solid", "colors": [[0.45, 0.5, 0.55]]}))
         self.seed = int(garment.meta.get("seed", 0))
@@ -74,6 +104,7 @@ class SceneMeshes:
         if g.any():
             out[g] = texture(self.pattern, points[g], normals[g], chest=self.chest, seed=self.seed)
         out[part == 1] = mannequin
+        out[part == STAND] = _STAND_ALBEDO
         r = part == 2
         if r.any() and backdrop is not None:
             out[r] = backdrop
@@ -141,11 +172,60 @@ def _room_hits(origin: torch.Tensor, dirs: torch.Tensor, lo: torch.Tensor, hi: t
     return origin + t[:, None] * dirs, normals
 
 
-def build_scene(garment_name: str) -> SceneMeshes:
-    """The scene of a sample garment name or ``.garment`` path, on the default avatar's mannequin."""
-    from splatwear.body import Body  # builds anny's model: only when a scene is made
+def _stand(x: float, z: float, floor: float, top: float, segments: int = 16) -> tuple[torch.Tensor, torch.Tensor]:
+    """A mannequin stand: a closed pole (radius ``_POLE_RADIUS``) from the floor up to ``top`` at
+    (``x``, ``z``), on a round base (``_BASE_RADIUS`` × ``_BASE_HEIGHT``). (V, 3) float64, (F, 3)."""
+    angle = 2 * math.pi * np.arange(segments) / segments
+    ring = np.stack([np.cos(angle), np.zeros(segments), np.sin(angle)], 1)
+    verts, tris = [], []
 
-    return SceneMeshes(load_garment(resolve_garment(garment_name)), Body())
+    def cylinder(radius: float, y0: float, y1: float) -> None:
+        base = sum(len(v) for v in verts)
+        verts.append(np.concatenate([radius * ring + [x, y0, z], radius * ring + [x, y1, z], [[x, y0, z], [x, y1, z]]]))
+        for k in range(segments):
+            a, b = k, (k + 1) % segments
+            tris.extend([[base + a, base + segments + a, base + b], [base + b, base + segments + a, base + segments + b],  # outward
+                         [base + 2 * segments, base + a, base + b], [base + 2 * segments + 1, base + segments + b, base + segments + a]])  # fmt: skip
+
+    cylinder(_BASE_RADIUS, floor, floor + _BASE_HEIGHT)
+    cylinder(_POLE_RADIUS, floor + _BASE_HEIGHT, top)
+    return torch.from_numpy(np.concatenate(verts)), torch.tensor(tris, dtype=torch.int64)
+
+
+def mannequin_body_config(config: SynthCaptureConfig):
+    """The :class:`~splatwear.config.BodyConfig` of the mannequin: the default body with the
+    ``mannequin_body`` shape fields ("field=value,…") set."""
+    import dataclasses
+
+    from splatwear.config import BodyConfig
+    from splatwear.garment.drape import body_record
+
+    shape = set(body_record(BodyConfig()))
+    values = {}
+    for item in filter(None, (part.strip() for part in config.mannequin_body.split(","))):
+        name, sep, raw = item.partition("=")
+        name = name.strip()
+        if not sep or name not in shape or isinstance(getattr(BodyConfig(), name), (tuple, str)):
+            numeric = sorted(n for n in shape if isinstance(getattr(BodyConfig(), n), float))
+            raise SplatwearError(f"synth: mannequin_body {item!r}: expected field=value with a field of {', '.join(numeric)}")
+        try:
+            values[name] = float(raw)
+        except ValueError:
+            raise SplatwearError(f"synth: mannequin_body {item!r}: {raw!r} is not a number") from None
+    return dataclasses.replace(BodyConfig(), **values)
+
+
+def build_scene(garment_name: str, config: SynthCaptureConfig | None = None) -> SceneMeshes:
+    """The scene of a sample garment name or ``.garment`` path on the mannequin of ``config``: a
+    sample is made on the mannequin's body; a ``.garment`` made on another body is draped onto it."""
+    from splatwear.body import Body  # builds anny's model: only when a scene is made
+    from splatwear.garment.drape import wear_on
+
+    config = config or SynthCaptureConfig()
+    body_config = mannequin_body_config(config)
+    body = Body(body_config)
+    garment = wear_on(load_garment(resolve_garment(garment_name, body_config=body_config)), body)
+    return SceneMeshes(garment, body, config)
 
 
 def _portrait_lens(config: SynthCaptureConfig, long_side: int | None = None) -> tuple[int, int, float]:
@@ -226,7 +306,11 @@ def _render_full(scene: SceneMeshes, camera: Camera, config: SynthCaptureConfig)
     part = np.concatenate([scene.part[t].numpy(), np.full(len(room_x), 2)])
     backdrop = tuple(config.backdrop_colour) if config.backdrop == "plain" else None
     albedo = scene.albedo(pts, nrm, part, config.mannequin_colour, backdrop)
-    colour = lambert(albedo, nrm, pts - camera.centre.double().numpy(), _LIGHT, _AMBIENT)
+    view = pts - camera.centre.double().numpy()
+    colour = lambert(albedo, nrm, view, _LIGHT, _AMBIENT)
+    gloss = np.where(part == 1, scene.gloss, np.where(part == STAND, _STAND_GLOSS, 0.0))
+    if gloss.any():
+        colour += gloss[:, None] * _highlight(nrm, view, scene.shininess)[:, None]
     image = torch.zeros(camera.height, camera.width, 3, dtype=torch.float64)
     mask = torch.zeros(camera.height, camera.width, dtype=torch.float64)
     world = torch.zeros(camera.height, camera.width, 3, dtype=torch.float64)
@@ -234,6 +318,15 @@ def _render_full(scene: SceneMeshes, camera: Camera, config: SynthCaptureConfig)
     world[hit], world[~hit] = x, room_x
     mask[hit] = torch.from_numpy((part[: len(x)] == 0).astype(np.float64))
     return image, mask, world
+
+
+def _highlight(normals: np.ndarray, view_dirs: np.ndarray, shininess: float) -> np.ndarray:
+    """(P,) Blinn-Phong highlight max(0, n·h)^shininess of the light ``_LIGHT`` (two-sided, as
+    :func:`lambert`; ``view_dirs`` from the camera to the surface)."""
+    v = -view_dirs / np.linalg.norm(view_dirs, axis=1, keepdims=True)
+    n = np.where(((normals * v).sum(1) < 0)[:, None], -normals, normals)
+    h = (v + _LIGHT) / np.linalg.norm(v + _LIGHT, axis=1, keepdims=True)
+    return np.clip((n * h).sum(1), 0.0, None) ** shininess
 
 
 def render_view(scene: SceneMeshes, camera: Camera, config: SynthCaptureConfig) -> tuple[torch.Tensor, torch.Tensor]:
@@ -244,26 +337,47 @@ def render_view(scene: SceneMeshes, camera: Camera, config: SynthCaptureConfig) 
     return small[..., :3].contiguous(), small[..., 3].contiguous()
 
 
-def render_blurred_view(scene: SceneMeshes, cameras: list[Camera], config: SynthCaptureConfig) -> tuple[torch.Tensor, torch.Tensor]:
+def render_blurred_view(scene: SceneMeshes, cameras: list, config: SynthCaptureConfig) -> tuple[torch.Tensor, torch.Tensor]:
     """Image (H, W, 3) and soft garment mask (H, W) of a moving camera with the shutter open:
     rendered once at the middle camera of ``cameras`` (the poses along the exposure, in time
     order), then each pixel averages the sharp image where its scene point lay at the other
-    times (the scene is static, so the blur is the camera's motion field)."""
+    times (the scene is static, so the blur is the camera's motion field).
+
+    Rolling shutter: an entry of ``cameras`` may be a list of poses instead of one — the camera
+    as the sensor's readout sweeps the image's columns, left to right (a phone held upright reads
+    its landscape sensor's rows across the portrait frame); a column between two poses takes
+    the motion field interpolated linearly between theirs."""
     s = max(1, int(config.supersample))
-    mid = cameras[len(cameras) // 2]
+    sweeps = [list(c) if isinstance(c, (list, tuple)) else [c] for c in cameras]
+    middle = sweeps[len(sweeps) // 2]
+    mid = middle[len(middle) // 2]
     big = mid.scaled(s)
     image, mask, world = _render_full(scene, big, config)
     stack = torch.cat([image, mask[..., None]], 2).permute(2, 0, 1)[None].float()  # (1, 4, H, W)
     h, w = big.height, big.width
     cols, rows = torch.meshgrid(torch.arange(w, dtype=torch.float64) + 0.5, torch.arange(h, dtype=torch.float64) + 0.5, indexing="xy")
+    pixel = torch.stack([cols, rows], -1)
+    points = world.reshape(-1, 3).float()
+
+    def flow(cam) -> torch.Tensor:  # (H, W, 2): where each pixel's point is in ``cam``'s view, minus the pixel
+        uv, _ = cam.scaled(s).project(points)
+        return uv.double().reshape(h, w, 2) - pixel
+
     total = torch.zeros_like(stack)
-    for cam in cameras:
-        uv, _ = cam.scaled(s).project(world.reshape(-1, 3).float())
-        flow = uv.double().reshape(h, w, 2) - torch.stack([cols, rows], -1)  # where each pixel's point is at that time
-        src = torch.stack([cols, rows], -1) - flow  # first order: the point seen at p then is the one at p − flow now
+    for sweep in sweeps:
+        flows = torch.stack([flow(cam) for cam in sweep])  # (K, H, W, 2)
+        if len(sweep) > 1:  # the column's readout time, as a fractional index into the sweep's poses
+            at = (cols / w * (len(sweep) - 1)).clamp(0, len(sweep) - 1)
+            lo = at.floor().long().clamp(max=len(sweep) - 2)
+            frac = (at - lo)[..., None]
+            pick = lambda k: flows.gather(0, k[None, ..., None].expand(1, h, w, 2))[0]  # noqa: E731
+            motion = (1 - frac) * pick(lo) + frac * pick(lo + 1)
+        else:
+            motion = flows[0]
+        src = pixel - motion  # first order: the point seen at p then is the one at p − flow now
         grid = torch.stack([2 * src[..., 0] / w - 1, 2 * src[..., 1] / h - 1], -1)[None].float()
         total += torch.nn.functional.grid_sample(stack, grid, mode="bilinear", padding_mode="border", align_corners=False)
-    out = (total / len(cameras))[0].permute(1, 2, 0)
+    out = (total / len(sweeps))[0].permute(1, 2, 0)
     small = resize_image(out.contiguous(), mid.width, mid.height)
     return small[..., :3].contiguous(), small[..., 3].contiguous()
 
@@ -299,10 +413,11 @@ def synth_capture(garment: str, out: str | Path, config: SynthCaptureConfig | No
     to the folder ``out`` (our dataset format + ``truth.json`` + ``truth_mesh.npz`` and, with
     ``video``, ``orbit.mp4``). Returns the folder."""
     config = config or SynthCaptureConfig()
+    _check_settings(config)
     inputs = [garment] if Path(garment).exists() else []
     check_output_folder(out, "dataset", overwrite, inputs)
     rng = np.random.default_rng(config.seed)
-    scene = build_scene(garment)
+    scene = build_scene(garment, config)
     cams = orbit_cameras(scene.centre, config, rng)
     scale, rot, trans = random_similarity(rng)
     n = len(cams)
@@ -322,7 +437,7 @@ def synth_capture(garment: str, out: str | Path, config: SynthCaptureConfig | No
             "focal_35mm": config.focal_35mm}  # fmt: skip
     truth = {"transform": "x_dataset = scale * rotation @ x_true + translation", "scale": scale, "rotation": rot.tolist(),
              "translation": trans.tolist(), "mesh": "truth_mesh.npz", "garment": scene.garment_name,
-             "true_cameras": [c.to_dict() for c in cams]}  # fmt: skip
+             "true_cameras": [c.to_dict() for c in cams], "mannequin": _mannequin_record(config, scene)}  # fmt: skip
 
     def extras(folder: Path) -> None:  # the truth and the clip, inside the dataset before it is published
         np.savez(folder / "truth_mesh.npz", vertices=scene.garment_vertices.numpy(), triangles=scene.garment_triangles.numpy())
@@ -333,6 +448,25 @@ def synth_capture(garment: str, out: str | Path, config: SynthCaptureConfig | No
         (folder / "truth.json").write_text(json.dumps(truth, indent=1))
 
     return save_dataset(data, out, metadata=meta, overwrite=overwrite, inputs=inputs, extras=extras)
+
+
+def _check_settings(config: SynthCaptureConfig) -> None:
+    """The mannequin and rolling-shutter settings, checked before anything is built."""
+    if config.mannequin_form not in MANNEQUIN_FORMS:
+        raise SplatwearError(f"synth: mannequin_form must be one of {', '.join(MANNEQUIN_FORMS)}, got {config.mannequin_form!r}")
+    mannequin_body_config(config)  # raises for a bad mannequin_body
+    if not 0 <= config.mannequin_gloss <= 1 or config.mannequin_shininess <= 0:
+        raise SplatwearError("synth: 0 ≤ mannequin_gloss ≤ 1 and mannequin_shininess > 0 are required")
+    if config.video_rolling_shutter < 0 or config.video_rolling_shutter * config.video_fps > 1 or config.video_rolling_samples < 2:
+        raise SplatwearError("synth: 0 ≤ video_rolling_shutter ≤ 1 / video_fps (the readout fits in a frame) and video_rolling_samples ≥ 2 are required")
+
+
+def _mannequin_record(config: SynthCaptureConfig, scene: SceneMeshes) -> dict:
+    """The truth about the mannequin: its anny shape fields and height (m), form, stand and finish."""
+    from splatwear.garment.drape import body_record
+
+    return {"body": body_record(mannequin_body_config(config)), "height_m": round(scene.body_height, 4), "form": config.mannequin_form, "pole": config.mannequin_pole,
+            "colour": list(config.mannequin_colour), "gloss": config.mannequin_gloss}  # fmt: skip
 
 
 def _write_handheld_video(folder: Path, scene: SceneMeshes, config: SynthCaptureConfig,
@@ -358,13 +492,14 @@ def _write_handheld_video(folder: Path, scene: SceneMeshes, config: SynthCapture
     n, fps = config.video_frames, config.video_fps
     phase = rng.uniform(0, 2 * math.pi, 4)
     offsets = (np.arange(config.video_blur_samples) + 0.5) / config.video_blur_samples - 0.5
+    readout = np.linspace(-0.5, 0.5, config.video_rolling_samples) if config.video_rolling_shutter > 0 else np.zeros(1)  # × readout time
     effects = PhoneEffects.draw(config, n, np.random.default_rng([config.seed, 2]))
     cameras, times = [], []
     stored = folder / ("landscape.mp4" if config.video_rotation_flag else "orbit.mp4")
     with VideoWriter(stored, fps, quality=config.video_quality) as video:
         for i in progress(range(n), "rendering video", total=n, enabled=show_progress):
             t = i / fps
-            exposure = [camera_at(t + o * config.video_shutter / fps) for o in offsets]
+            exposure = [[camera_at(t + o * config.video_shutter / fps + r * config.video_rolling_shutter) for r in readout] for o in offsets]
             image, mask = render_blurred_view(scene, exposure, render_config)
             s = t / (n / fps) * 2 * math.pi
             gain = 1 + config.exposure_drift * math.sin(s + phase[0])
@@ -416,10 +551,14 @@ class PhoneEffects:
         return (np.clip(out, 0, 1) * 255 + 0.5).astype(np.uint8)
 
     def record(self, config: SynthCaptureConfig) -> dict:
-        """The truth of the effects: exposure steps (frame, gain) and defocused frames."""
+        """The truth of the effects: exposure steps (frame, gain), defocused frames, the rotation
+        flag, the rolling shutter's readout time (s), the shutter fraction (motion blur) and the
+        white-balance drift's amplitude."""
         steps = np.flatnonzero(np.diff(self.gains) != 0) + 1
         return {"exposure_steps": [[int(i), float(self.gains[i])] for i in steps],
-                "defocused_frames": np.flatnonzero(self.defocus > 0.3).tolist(), "rotation_flag": config.video_rotation_flag}  # fmt: skip
+                "defocused_frames": np.flatnonzero(self.defocus > 0.3).tolist(), "rotation_flag": config.video_rotation_flag,
+                "rolling_shutter_s": config.video_rolling_shutter, "shutter": config.video_shutter,
+                "white_balance_drift": config.white_balance_drift}  # fmt: skip
 
 
 def _flag_rotation(landscape: Path, out: Path) -> None:
@@ -437,7 +576,7 @@ def _flag_rotation(landscape: Path, out: Path) -> None:
 def _sfm_points(scene: SceneMeshes, config: SynthCaptureConfig, rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor]:
     """``config.points`` points on the garment and mannequin (area-uniform, with noise) and their
     albedo: a stand-in for the sparse SfM cloud."""
-    keep = scene.part < 2
+    keep = scene.part != 2  # every triangle: garment, mannequin, stand
     tri = scene.triangles[keep]
     v = scene.vertices[tri]  # (T, 3, 3)
     area = torch.linalg.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]).norm(dim=1).numpy()

@@ -21,6 +21,11 @@ def register(subparsers, common) -> None:
     p.add_argument("--video-frames", type=number(int, 0), default=None,
                    help="orbit.mp4 is a continuous handheld orbit of this many frames (motion blur, H.264) with true masks")
     p.add_argument("--backdrop", choices=("room", "plain"), default=None, help="textured room or a plain studio backdrop")
+    p.add_argument("--mannequin", default=None, metavar="FORM", help="torso (default: no head, upper arms), head (with a head) or dress_form (armless)")
+    p.add_argument("--mannequin-body", default=None, metavar="FIELD=VALUE,...",
+                   help="the mannequin's anny shape, [body] fields, e.g. gender=0.1,weight=0.7 (default: the avatar's); the garment is made on, or draped onto, it")
+    p.add_argument("--mannequin-material", default=None, metavar="NAME", help="matte (default), white, black, glossy-white or glossy-black")
+    p.add_argument("--pole", action="store_true", help="the mannequin stands on a pole and a round base")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     p.set_defaults(handler=_synth)
 
@@ -101,6 +106,18 @@ def _synth(args, config) -> int:
         config.synth.video_frames = args.video_frames
     if args.backdrop is not None:
         config.synth.backdrop = args.backdrop
+    if args.mannequin is not None:
+        config.synth.mannequin_form = args.mannequin
+    if args.mannequin_body is not None:
+        config.synth.mannequin_body = args.mannequin_body
+    if args.mannequin_material is not None:
+        from splatwear.capture.synth import MANNEQUIN_MATERIALS
+        from splatwear.errors import SplatwearError
+
+        if args.mannequin_material not in MANNEQUIN_MATERIALS:
+            raise SplatwearError(f"--mannequin-material must be one of {', '.join(MANNEQUIN_MATERIALS)}, got {args.mannequin_material!r}")
+        config.synth.mannequin_colour, config.synth.mannequin_gloss = MANNEQUIN_MATERIALS[args.mannequin_material]
+    config.synth.mannequin_pole |= args.pole
     folder = synth_capture(args.garment, args.out, config.synth, video=args.video, overwrite=args.overwrite)
     print(f"wrote {folder} ({len(config.synth.rings) * config.synth.views_per_ring} views)")
     return 0

@@ -61,7 +61,7 @@ def test_blur_with_a_still_camera_is_the_sharp_render(toy_scene):
 
 def _clip(toy_scene, tmp_path, monkeypatch, **options):
     """A handheld clip of the toy scene (plain backdrop, 48 px renders): (folder, its config, its video truth)."""
-    monkeypatch.setattr(synth, "build_scene", lambda name: toy_scene)
+    monkeypatch.setattr(synth, "build_scene", lambda name, config=None: toy_scene)
     config = SynthCaptureConfig(long_side=48, supersample=1, views_per_ring=1, rings=(0.3,), video_render_long_side=48,
                                 backdrop="plain", seed=1, **options)  # fmt: skip
     folder = synth.synth_capture("ball", tmp_path / "cap", config, video=True, show_progress=False)
