@@ -16,7 +16,7 @@ import numpy as np
 
 from splatwear.garment.geometry import SurfaceProjector
 
-__all__ = ["nesting_report", "first_ray_hits", "ray_hits_within", "covered_always_visible", "nest_outfit", "held_by_waist", "dress_outfit", "WornOutfit", "garment_shells", "waist_notes"]
+__all__ = ["nesting_report", "first_ray_hits", "ray_hits_within", "covered_by", "covered_always_visible", "nest_outfit", "held_by_waist", "dress_outfit", "WornOutfit", "garment_shells", "waist_notes"]
 
 
 def first_ray_hits(origins: np.ndarray, directions: np.ndarray, vertices: np.ndarray, triangles: np.ndarray, chunk: int = 128) -> np.ndarray:
@@ -91,6 +91,16 @@ def ray_hits_within(origins: np.ndarray, directions: np.ndarray, vertices: np.nd
         t = first_ray_hits(origins[near], directions[near], vertices, triangles)
         out[near] = np.where(t <= reach, t, np.inf)
     return out
+
+
+def covered_by(points: np.ndarray, vertices: np.ndarray, triangles: np.ndarray, body, within: float) -> np.ndarray:
+    """(N,) bool: ``points`` (N, 3) that the mesh covers — the ray from each point's nearest skin
+    point through it meets the mesh beyond it, less than ``within`` m further out."""
+    from splatwear.garment.procedural import BodySurface
+
+    anchors, directions, depths = _skin_rays(BodySurface(body), [np.asarray(points, dtype=np.float64)])
+    t = ray_hits_within(anchors[0], directions[0], np.asarray(vertices, np.float64), np.asarray(triangles, np.int64), float(depths[0].max(initial=0.0)) + within)
+    return np.isfinite(t) & (t > depths[0]) & (t - depths[0] < within)
 
 
 def covered_always_visible(body, meshes, reach: float) -> np.ndarray:

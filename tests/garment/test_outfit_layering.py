@@ -41,6 +41,7 @@ def waist_bands(surface):
 def test_the_order_says_which_garment_is_pushed_inside(surface):
     body, s = surface
     top, bottom = waist_bands(s)
+    y = s.crotch_y
     # The top over the bottom (untucked): the bottom is already inside where the top covers it.
     assert nesting_report(bottom[0], top[0], top[1], s.vertices, s.outer_triangles)["penetrating"] == 0
     assert nest_outfit([bottom, top], body, 0.004, 0.15, 0.002) == [None, None]
@@ -53,6 +54,12 @@ def test_the_order_says_which_garment_is_pushed_inside(surface):
     # (the check re-projects the moved vertices onto the skin: a few rays change)
     assert abs(after["covered"] - before["covered"]) <= 0.02 * before["covered"] and after["penetrating"] == 0
     assert after["min_gap_m"] > 0.003
+    # covered_by: the same coverage as the check (the moved hem lies under the bottom, the rest not)
+    from splatwear.garment.layering import covered_by
+
+    under = covered_by(moved_top, bottom[0], bottom[1], body, 0.05)
+    assert abs(int(under.sum()) - after["covered"]) <= 0.02 * after["covered"]
+    assert not covered_by(bottom[0], top[0], top[1], body, 0.05)[bottom[0][:, 1] < y - 0.02].any()  # legs below the top's hem
     # Only the covered part moved, inwards, and no nearer the skin than the clearance.
     changed = np.linalg.norm(moved_top - top[0], axis=1) > 1e-9
     assert 0 < changed.sum() < len(top[0])

@@ -87,6 +87,7 @@ class LayersBenchOptions:
     sequence_garments: tuple[str, ...] = ()  # --part sequence: the outfit, inner → outer (names or .garment paths)
     sequence_clip: str = "walk"  # --part sequence: the motion clip
     sequence_azimuth: float = 30.0  # --part sequence: the fixed camera's azimuth, degrees
+    lower_bumps: str = "near"  # --part lower: bumps where the inner garment is near the outer one (as the held-out scenes) or only where it covers it
 
 
 def add_arguments(parser) -> None:
@@ -112,6 +113,8 @@ def add_arguments(parser) -> None:
                         help="--part sequence: the outfit inner → outer, sample names or .garment paths (e.g. singlet,mine.garment,fur_vest)")
     parser.add_argument("--sequence-clip", default=d.sequence_clip, help="--part sequence: motion clip (default walk)")
     parser.add_argument("--sequence-azimuth", type=float, default=d.sequence_azimuth, help="--part sequence: camera azimuth in degrees (default 30)")
+    parser.add_argument("--lower-bumps", choices=("near", "covered"), default=d.lower_bumps,
+                        help="--part lower: bump the inner garment where it lies within 5 cm of the outer one (near, as the held-out scenes) or only where the outer covers it (covered)")
 
 
 def options_from_args(args) -> LayersBenchOptions:
@@ -129,6 +132,7 @@ def options_from_args(args) -> LayersBenchOptions:
         sequence_warmup=args.sequence_warmup, seeds=args.seeds, cameras=args.cameras, layer_resolution=args.layer_resolution,
         eval_resolution=args.eval_resolution, gaussians=args.gaussians, png=args.png,
         sequence_garments=garments, sequence_clip=args.sequence_clip, sequence_azimuth=args.sequence_azimuth,
+        lower_bumps=getattr(args, "lower_bumps", d.lower_bumps),
     )  # fmt: skip
 
 

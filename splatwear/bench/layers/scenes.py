@@ -217,7 +217,7 @@ class SampleScene(BenchScene):
 
     kind = "sample"
 
-    def __init__(self, names, eval_res: int, device: str, config, body):
+    def __init__(self, names, eval_res: int, device: str, config, body, bumps_where: str = "near"):
         import numpy as np
 
         from splatwear.garment import body_gaussians, load_garment, resolve_garment
@@ -241,6 +241,13 @@ class SampleScene(BenchScene):
         self._inner_triangles = inner.triangles.numpy()
         _, closest = closest_triangles(outer.vertices, outer.triangles, inner.vertices)
         self._gap = np.linalg.norm(closest.double().numpy() - iv, axis=1)
+        self._under = self._gap < BUMP_MAX_GAP  # "near": within reach of the outer garment
+        if bumps_where == "covered":  # only where the outer garment covers it (its skin ray meets it), as garment.layering does
+            from splatwear.garment.layering import covered_by
+
+            self._under &= covered_by(iv, outer.vertices.numpy(), outer.triangles.numpy(), body, BUMP_MAX_GAP)
+        elif bumps_where != "near":
+            raise ValueError(f"bumps_where must be near or covered, got {bumps_where!r}")
         self._inner_rest = iv
         self._inner_slice = self.layered.vertex_slices[-2]
         self.description = (
@@ -271,7 +278,7 @@ class SampleScene(BenchScene):
 
         rng = np.random.default_rng(seed)
         v = self._inner_rest
-        under = self._gap < BUMP_MAX_GAP
+        under = self._under
         push = np.zeros(len(v))
         for radius, count in ((0.05, 6), (0.02, 3)):
             for centre in v[under][rng.choice(int(under.sum()), size=count, replace=False)]:
@@ -375,7 +382,7 @@ def lower_body_runs(options, config, device, body, res: int, eval_res: int) -> l
     """The :data:`LOWER_BODY` scenes as :class:`SceneRun` (held-out seeds, ``options.cameras`` cameras)."""
     runs = []
     for name, kind, garments, _, azimuth in LOWER_BODY:
-        scene = SampleScene(garments, eval_res, device, config, body)
+        scene = SampleScene(garments, eval_res, device, config, body, bumps_where=options.lower_bumps)
         runs.append(SceneRun(name, kind, scene, bump_frames(scene, HELD_OUT_SEEDS, options.cameras, azimuth, eval_res, res), False))
     return runs
 

@@ -396,7 +396,7 @@ def lower_body_part(options, config, device, body, res: int, eval_res: int) -> d
             "mesh_scoring": pooled(out["mesh_rows"], REPORTED),
             "scenes": [{**s, "methods": {n: s["methods"][n] for n in REPORTED}} for s in out["scenes"]],
             "levelset_offsets": {m: list(v) for m, v in offsets.items()},
-            "ours_is": ours.alias, "resolution": res, "eval_resolution": eval_res, "seeds": list(HELD_OUT_SEEDS), "cameras": options.cameras,
+            "bumps_where": options.lower_bumps, "ours_is": ours.alias, "resolution": res, "eval_resolution": eval_res, "seeds": list(HELD_OUT_SEEDS), "cameras": options.cameras,
             "pngs": write_strips(options.png, {n: t for n, t in out["strips"].items()}) if options.png else [],
         }
     }  # fmt: skip
