@@ -132,7 +132,7 @@ def options_from_args(args) -> LayersBenchOptions:
         sequence_warmup=args.sequence_warmup, seeds=args.seeds, cameras=args.cameras, layer_resolution=args.layer_resolution,
         eval_resolution=args.eval_resolution, gaussians=args.gaussians, png=args.png,
         sequence_garments=garments, sequence_clip=args.sequence_clip, sequence_azimuth=args.sequence_azimuth,
-        lower_bumps=getattr(args, "lower_bumps", d.lower_bumps),
+        lower_bumps=args.lower_bumps,
     )  # fmt: skip
 
 
