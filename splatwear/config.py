@@ -162,8 +162,9 @@ class SimConfig:
     split_balance: float = 0.65  # cpu_threads 2: the substeps are split only if the larger share holds ≤ this fraction of the particles (73 % was slower than one thread; docs/cloth.md)
     color_launches: str = "auto"  # auto | per_color | fused (CPU: one serial launch in colour order)
     capsule_block_size: int = 16  # particles per block of the exact capsule pre-selection (speed only, same candidates)
-    # A garment held by the waist (kind trousers, shorts, skirt): its waistband ring is tied to anchors that move with the waist capsules (docs/cloth.md, "Waist attachment")
-    waist_capsules: tuple[str, ...] = ("spine_lower", "spine_belly", "buttock_l", "buttock_r", "belly_l", "belly_r", "flank_l", "flank_r")  # capsules a waistband vertex may be anchored to (the nearest of them at rest)
+    # A garment held by the waist (kind trousers, shorts, skirt): its waistband ring is tied to anchors that move with the pelvis (docs/cloth.md, "Waist attachment")
+    waist_capsules: tuple[str, ...] = ("spine_lower", "spine_belly", "buttock_l", "buttock_r", "belly_l", "belly_r", "flank_l", "flank_r")  # the body's surface normal at a waistband vertex: the nearest of these at rest
+    waist_frame_capsules: tuple[str, str, str] = ("spine_lower", "thigh_l", "thigh_r")  # their first joints (lower spine's root, left and right hip) carry the pelvis frame the anchors move with
     waist_compliance: float = 1e-4  # m/N: XPBD compliance of the band's elastic pull back to its allowance
     waist_slip: float = 0.01  # m: a waistband vertex moves freely this far along the body surface from its anchor
     waist_gap: float = 0.005  # m: and this far out from the body (inward the capsules stop it)

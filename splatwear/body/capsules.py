@@ -115,11 +115,6 @@ class Capsules:
         """Capsule end points for joint positions ``joints`` (…,B,3) → (…,C,2,3) (module docstring)."""
         return _endpoints(joints, self.joint_a, self.joint_b, self.lateral_from, self.lateral_to, self.offsets)
 
-    def frames(self, joints: torch.Tensor) -> torch.Tensor:
-        """Each capsule's orthonormal frame (…,C,3,3), rows e1 (along it), e2 (sideways), e3 (module
-        docstring), for joint positions ``joints`` (…,B,3): it turns with the bones the capsule follows."""
-        return torch.stack(_frames(joints, self.joint_a, self.joint_b, self.lateral_from, self.lateral_to), dim=-2)
-
     def signed_distance(self, points: torch.Tensor, joints: torch.Tensor) -> torch.Tensor:
         """Signed distance (N,C) in metres of points (N,3) to every capsule, for joints (B,3)."""
         return capsule_signed_distance(points, self.endpoints(joints), self.radius_a, self.radius_b)
@@ -132,18 +127,15 @@ class Capsules:
 _TENSOR_FIELDS = ("joint_a", "joint_b", "lateral_from", "lateral_to", "offsets", "radius_a", "radius_b", "part")
 
 
-def _frames(joints, joint_a, joint_b, lateral_from, lateral_to):
-    """(e1, e2, e3) (…,C,3) each of the module docstring's capsule frames."""
-    e1 = torch.nn.functional.normalize(joints[..., joint_b, :] - joints[..., joint_a, :], dim=-1)
+def _endpoints(joints, joint_a, joint_b, lateral_from, lateral_to, offsets):
+    a = joints[..., joint_a, :]
+    b = joints[..., joint_b, :]
+    e1 = torch.nn.functional.normalize(b - a, dim=-1)
     lateral = joints[..., lateral_to, :] - joints[..., lateral_from, :]
     e2 = torch.nn.functional.normalize(lateral - (lateral * e1).sum(-1, keepdim=True) * e1, dim=-1)
-    return e1, e2, torch.linalg.cross(e1, e2, dim=-1)
-
-
-def _endpoints(joints, joint_a, joint_b, lateral_from, lateral_to, offsets):
-    _, e2, e3 = _frames(joints, joint_a, joint_b, lateral_from, lateral_to)
+    e3 = torch.linalg.cross(e1, e2, dim=-1)
     shift = offsets[..., 0, None] * e2[..., None, :] + offsets[..., 1, None] * e3[..., None, :]  # (…,C,2,3)
-    return torch.stack((joints[..., joint_a, :], joints[..., joint_b, :]), dim=-2) + shift
+    return torch.stack((a, b), dim=-2) + shift
 
 
 def capsule_signed_distance(points: torch.Tensor, ends: torch.Tensor, radius_a: torch.Tensor, radius_b: torch.Tensor) -> torch.Tensor:

@@ -206,10 +206,11 @@ def squat(skeleton: Skeleton, fps: float = 40.0, period: float = 3.0, depth: flo
     return _squat_pose(skeleton, fps, period, depth, back=0.35 * depth, lean=0.5, hold=0.0, name="squat")
 
 
-def deep_squat(skeleton: Skeleton, fps: float = 40.0, period: float = 4.0, depth: float = 0.45, hold: float = 0.6) -> MotionClip:
-    """A sitting-like squat: the pelvis ``depth`` lower and well back (knees bent past 90°), the
-    bottom held for about ``hold`` of the period, as if sitting on a low stool."""
-    return _squat_pose(skeleton, fps, period, depth, back=0.55 * depth, lean=0.6, hold=hold, name="deep_squat")
+def deep_squat(skeleton: Skeleton, fps: float = 40.0, period: float = 4.0, depth: float = 0.4, hold: float = 0.6) -> MotionClip:
+    """A sitting-like squat: the pelvis ``depth`` lower and back (knees bent past 90°), the torso
+    fairly upright (0.3 rad), the bottom held for about ``hold`` of the period, as if sitting on
+    a low stool."""
+    return _squat_pose(skeleton, fps, period, depth, back=0.5 * depth, lean=0.3, hold=hold, name="deep_squat")
 
 
 def leg_raise(skeleton: Skeleton, fps: float = 40.0, period: float = 5.0, height: float = np.radians(50.0)) -> MotionClip:

@@ -81,7 +81,7 @@ class ClothSolver:
         self._torch_device = torch.device(device)
         self._capsules = capsules
         self._fit_checked = False
-        self._waist_binding = None  # (capsule (W,), local anchor (W,3), local normal (W,3)) torch, bound at the fit check
+        self._waist_binding = None  # (anchor (W,3), outward normal (W,3)) in the pelvis frame, torch, bound at the fit check
         self._num_joints = None if rest_joints is None else int(rest_joints.shape[0])
         if rest_joints is not None:
             self._check_fit(rest_joints)
@@ -236,40 +236,49 @@ class ClothSolver:
         self._fit_checked = True
 
     def _bind_waist(self, joints) -> None:
-        """Anchor each waistband particle to the nearest of the waist capsules
-        (``config.waist_capsules``) at the rest ``joints``: its rest position and the outward
-        direction from that capsule's axis, in the capsule's frame (docs/cloth.md)."""
+        """Anchor the waistband at the rest ``joints``: each particle's rest position and the
+        outward normal of the nearest waist capsule (``config.waist_capsules``) there, both in the
+        pelvis frame (:meth:`_pelvis_frame`; docs/cloth.md)."""
         names = list(getattr(self._capsules, "names", ()))
         waist = [names.index(n) for n in self.config.waist_capsules if n in names]
-        if not waist or not hasattr(self._capsules, "frames"):
+        missing = [n for n in self.config.waist_frame_capsules if n not in names]
+        if not waist or missing or not hasattr(self._capsules, "joint_a"):
             raise SplatwearError(
                 f"garments held by the waist need the body's waist capsules ({', '.join(self.config.waist_capsules)}; sim.waist_capsules) "
-                f"and capsule frames (capsules.frames(joints)); these capsules have {', '.join(names) or 'no names'}")
-        ends, frames = (v.double() for v in self._capsule_frames(joints))
+                f"and the pelvis frame's ({', '.join(self.config.waist_frame_capsules)}; sim.waist_frame_capsules) with their joints (joint_a); "
+                f"these capsules have {', '.join(names) or 'no names'}")
+        self._pelvis_joints = [int(self._capsules.joint_a[names.index(n)]) for n in self.config.waist_frame_capsules]
+        ends = self._capsule_ends(joints).double()
         p = torch.as_tensor(self.model.rest[self.model.waist_particles], dtype=torch.float64, device=ends.device)
         a, ab = ends[waist, 0], ends[waist, 1] - ends[waist, 0]
         t = (((p[:, None] - a[None]) * ab[None]).sum(-1) / (ab * ab).sum(-1).clamp_min(1e-12)).clamp(0.0, 1.0)  # (W, K)
         q = a[None] + t[..., None] * ab[None]
         radius_a, radius_b = (torch.as_tensor(r, device=ends.device)[waist] for r in self.model.capsule_radii)
         nearest = ((p[:, None] - q).norm(dim=-1) - (radius_a * (1 - t) + radius_b * t)).argmin(dim=1)
-        capsule = torch.as_tensor(waist, device=ends.device)[nearest]
         outward = torch.nn.functional.normalize(p - q[torch.arange(len(p), device=ends.device), nearest], dim=-1)
-        frame = frames[capsule]  # (W,3,3) rows e1, e2, e3
-        local = torch.einsum("wij,wj->wi", frame, p - ends[capsule, 0])
-        self._waist_binding = (capsule, local.float(), torch.einsum("wij,wj->wi", frame, outward).float())
+        origin, frame = (v.double() for v in self._pelvis_frame(joints, ends.device))
+        if not bool(torch.isfinite(frame).all()):
+            raise SplatwearError(f"sim.waist_frame_capsules {self.config.waist_frame_capsules}: their first joints are in a line; the pelvis frame needs a third point off the hips' line")
+        self._waist_binding = (((p - origin) @ frame.T).float(), (outward @ frame.T).float())
 
-    def _capsule_frames(self, joints):
-        """(capsule ends (C,2,3), capsule frames (C,3,3)) torch for joints (B,3)."""
-        ends = self._capsule_ends(joints)
-        joints = joints if isinstance(joints, torch.Tensor) else torch.as_tensor(np.asarray(joints, dtype=np.float32))
-        return ends, self._capsules.frames(joints.to(device=ends.device, dtype=torch.float32))
+    def _pelvis_frame(self, joints, device):
+        """(origin (3,), frame (3,3) rows: sideways, up, forward) of the pelvis at ``joints``
+        (B,3): the first joints of ``config.waist_frame_capsules`` — the lower spine's root o and
+        the hips l, r (all three move rigidly with the pelvis): sideways = unit(l − r), up = the
+        unit part of o − (l + r)/2 across it, forward = sideways × up."""
+        joints = torch.as_tensor(joints if isinstance(joints, torch.Tensor) else np.asarray(joints, dtype=np.float32)).to(device=device, dtype=torch.float32)
+        origin, left, right = (joints[j] for j in self._pelvis_joints)
+        side = torch.nn.functional.normalize(left - right, dim=0)
+        up = origin - 0.5 * (left + right)
+        up = up - (up @ side) * side
+        up = up / torch.where(up.norm() > 1e-4, up.norm(), torch.nan)  # NaN (refused at binding) where o is on the hips' line
+        return origin, torch.stack((side, up, torch.linalg.cross(side, up)))
 
     def _waist_anchors(self, joints):
         """The waistband's anchors (W,3) and body normals (W,3) at ``joints`` (B,3), torch."""
-        ends, frames = self._capsule_frames(joints)
-        capsule, local, normal = self._waist_binding
-        frame = frames[capsule]
-        return ends[capsule, 0] + torch.einsum("wij,wi->wj", frame, local), torch.einsum("wij,wi->wj", frame, normal)
+        local, normal = self._waist_binding
+        origin, frame = self._pelvis_frame(joints, self._ends1_t.device)
+        return origin + local @ frame, normal @ frame
 
     # ------------------------------------------------------------------ public API
     def reset(self) -> None:
