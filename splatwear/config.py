@@ -121,6 +121,7 @@ class GarmentConfig:
     offset_remesh_iterations: int = 2  # remesh rounds on the offset surface
     remesh_min_angle_deg: float = 15.0  # the remesher's final pass removes triangles with a smaller angle
     bridge_steps: int = 10  # smoothing steps that let the cloth span concave creases (armpits); 0: off
+    crotch_bridge_steps: int = 20  # the same for trousers and shorts, whose crotch crease is sharper (shorts: largest dihedral 102° at 10 steps, 77° at 20)
     poisson_candidates: int = 20  # Bridson's k
     disc_sigma: float = 1.1  # Gaussian std in the tangent plane, × the mean spacing √(area / N)
     disc_flatness: float = 0.12  # normal std / tangent std of a surface Gaussian

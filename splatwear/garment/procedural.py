@@ -24,6 +24,12 @@ A garment of a given *kind* is made in five steps (units metres, our Y-up world)
 
 Steps 3–4 are monotone in the looseness (and ``drape``), which is what makes the usual layer
 orders nest at rest: a looser garment lies outside a tighter one wherever both exist.
+
+Bottoms (:class:`~splatwear.garment.kinds.BottomCut`): trousers and shorts are cropped the same
+way from the hips and legs (the waistband height, each leg's hem at a leg coordinate: 0 hip
+joint, 1 knee, 2 ankle), offset without drape and bridged with ``crotch_bridge_steps``; a skirt
+is one tube from the waistband down, projected radially onto the hang of the hips and legs from
+the waistband (plus an A-line flare below the crotch), so it never goes between the legs.
 """
 
 from __future__ import annotations
@@ -465,8 +471,9 @@ def garment_mesh(body_surface: BodySurface, kind: str, looseness: float, config:
     # stretched (the hanging hem), at the edge length that keeps the vertex count.
     edge = target_edge_length(float(triangle_areas(v, f).sum()), target)
     v, f = isotropic_remesh(v, f, edge, iterations=config.offset_remesh_iterations, project=project, min_angle_deg=config.remesh_min_angle_deg)
-    if config.bridge_steps:
-        v = _bridge_creases(v, f, project, config.bridge_steps)
+    steps = config.crotch_bridge_steps if isinstance(cut, BottomCut) and cut.legs else config.bridge_steps
+    if steps:
+        v = _bridge_creases(v, f, project, steps)
         v, f = isotropic_remesh(v, f, edge, iterations=1, project=project.outside, min_angle_deg=config.remesh_min_angle_deg)
     return v, f, mesh_quality(v, f)
 

@@ -72,7 +72,7 @@ def test_bottom_mesh_size_quality_and_openings(meshes, surface, kind):
     top = max(loops, key=lambda loop: v[loop, 1].mean())
     cut = KINDS[kind].cut
     # the waistband is the topmost opening, a ring round the waist at the cut's height (measured:
-    # within 10 mm, the offset along the normal of the sloping belly and back moves it)
+    # within 14 mm, the offset along the normal of the sloping belly and back moves it)
     assert np.abs(v[top, 1] - surface.height(cut.waist)).max() < 0.02
     assert v[top, 1].min() > max(v[loop, 1].max() for loop in loops if loop is not top)
     validate_garment(dress_mesh(v, f, kind, n_gaussians=500, config=CONFIG))
@@ -84,8 +84,8 @@ def test_bottoms_sit_outside_the_body_and_do_not_cross_themselves(meshes, surfac
 
     v, f, _ = meshes[kind]
     d = surface.signed_distance(v)[0]
-    # every vertex at least 80 % of the looseness off the skin (measured minima 9.3 of 10 mm
-    # trousers, 11.6 of 12 shorts, 11.2 of 12 skirt)
+    # every vertex at least 80 % of the looseness off the skin (measured minima 8.8 of 10 mm
+    # trousers, 11.5 of 12 shorts, 11.9 of 12 skirt)
     assert d.min() >= 0.8 * looseness_for(kind), (kind, d.min())
     assert self_intersections(v, f) == 0
 
@@ -93,7 +93,7 @@ def test_bottoms_sit_outside_the_body_and_do_not_cross_themselves(meshes, surfac
 @pytest.mark.parametrize("kind", ["trousers", "shorts"])
 def test_leg_tubes_are_apart(meshes, surface, kind):
     """Below the crotch the two leg tubes are separate: each follows its own leg, and no left
-    vertex comes near a right one (measured gaps 19 mm trousers, 11 mm shorts; the thighs
+    vertex comes near a right one (measured gaps 15 mm trousers, 11 mm shorts; the thighs
     38 mm apart there)."""
     from splatwear.body import PART_NAMES
 
