@@ -311,6 +311,16 @@ def write_plot(result: dict, path: Path) -> None:
     image.save(path)
 
 
+def _extra_options(result: dict) -> str:
+    """The page's command line beyond --minutes: the frame cap, the outfit and motion, the cloth options."""
+    parts = [f" --max-frames {result['max_frames']}"] if result.get("max_frames") else []
+    if result.get("cloth_every"):
+        parts += [f" --garments {','.join(result['garments'])} --motion {result['motion']} --pipeline off", f" --cloth-every {result['cloth_every']}"]
+    if not result.get("rendered", True):
+        parts.append(" --render off")
+    return "".join(parts)
+
+
 def _cloth_markdown(result: dict, cloth: dict) -> list[str]:
     """The cloth section of the page: targets, then per garment and per pair."""
     passed = result["passed"]
@@ -344,7 +354,7 @@ def to_markdown(result: dict) -> str:
     lines = [
         "# Soak: a long try-on session",
         "",
-        f"`splatwear bench soak --minutes {result['minutes']:g}` · {result['machine']} · load average (1 min) at the end: "
+        f"`splatwear bench soak --minutes {result['minutes']:g}{_extra_options(result)}` · {result['machine']} · load average (1 min) at the end: "
         f"{result['load_average_1min_after']}",
         "",
         f"{'Pipelined' if result['pipelined'] else 'Serial'} session, inner → outer {' < '.join(result['garments'])} "

@@ -111,6 +111,6 @@ def test_soak_measures_the_cloth_against_the_body(tiny_scene, tiny_jeans, tiny_c
     result.update(machine="test", load_average_1min_after=0.0)
     page = to_markdown(result)
     assert "| waistband slip along the body surface ≤ 3 cm (max over the soak) | jeans " in page and "| singlet < jeans |" in page
-    assert "cloth simulated only (no drawing)" in page
+    assert "cloth simulated only (no drawing)" in page and "--pipeline off --cloth-every 4 --render off`" in page
     with pytest.raises(SplatwearError, match="needs --pipeline off"):
         run(SoakBenchOptions(cloth_every=4, pipeline="on"), cfg)
