@@ -34,7 +34,7 @@ from splatwear.errors import SplatwearError
 
 __all__ = ["DrapeResult", "body_record", "garment_body_config", "same_body", "drape", "drape_garment", "wear_on"]
 
-DRAPE_VERSION = 2  # bump when the drape's code changes what it computes (cache key)
+DRAPE_VERSION = 3  # bump when the drape's code changes what it computes (cache key)
 _PUSH_ROUNDS = 10  # at most this many rounds of the last pass (vertices inside the skin onto it)
 _NOT_SHAPE = ("always_visible", "measurements")  # BodyConfig fields that are not the body's shape (a measurements file is fitted into the phenotype)
 
@@ -97,6 +97,7 @@ class _MorphingCapsules:
             raise SplatwearError("the two bodies' capsules differ: cannot morph one into the other")
         self._source, self._target = source, target
         self._current = source
+        self.names, self.joint_a = source.names, source.joint_a  # the same specs: the waist attachment finds its capsules and joints
 
     def at(self, weight: float) -> None:
         s, t = self._source, self._target
@@ -120,9 +121,12 @@ def _smoothstep(x: float) -> float:
     return x * x * (3.0 - 2.0 * x)
 
 
-def drape(vertices, triangles, material: dict, source, target, config: Config | None = None, device: str = "cpu") -> DrapeResult:
+def drape(vertices, triangles, material: dict, source, target, config: Config | None = None, device: str = "cpu",
+          held_by: str = "shoulders") -> DrapeResult:  # fmt: skip
     """Drape the rest mesh (``vertices`` (V,3) m, ``triangles`` (F,3)) made on ``source`` onto
-    ``target`` (both :class:`~splatwear.body.Body`); see the module docstring."""
+    ``target`` (both :class:`~splatwear.body.Body`); see the module docstring. ``held_by``
+    "waist" (a bottom): its waistband is attached as in the walk (docs/cloth.md), its anchors
+    riding with the pelvis of the morphing body."""
     from splatwear.garment.procedural import BodySurface
     from splatwear.sim import ClothSolver, SimulationWarning
 
@@ -137,7 +141,7 @@ def drape(vertices, triangles, material: dict, source, target, config: Config | 
     j1 = target.rest_joints.detach().cpu().float()
     start = time.perf_counter()
     try:
-        solver = ClothSolver([(v, f, {**(material or {}), "damping": dc.damping})], capsules, sim, device, rest_joints=j0)
+        solver = ClothSolver([(v, f, {**(material or {}), "damping": dc.damping, "held_by": held_by})], capsules, sim, device, rest_joints=j0)
     except SplatwearError as exc:
         raise SplatwearError(f"the garment does not fit the body it was made on: {str(exc).removeprefix('garment 0: ')}") from None
     previous = j0
@@ -168,7 +172,7 @@ def _cache_key(garment, source_config: BodyConfig, target_config: BodyConfig, co
     digest = hashlib.sha256()
     digest.update(np.ascontiguousarray(garment.vertices.detach().cpu().numpy(), dtype=np.float32).tobytes())
     digest.update(np.ascontiguousarray(garment.triangles.detach().cpu().numpy(), dtype=np.int64).tobytes())
-    settings = {"version": DRAPE_VERSION, "material": garment.material, "source": body_record(source_config), "target": body_record(target_config),
+    settings = {"version": DRAPE_VERSION, "material": garment.material, "held_by": garment.held_by, "source": body_record(source_config), "target": body_record(target_config),
                 "drape": dataclasses.asdict(config.drape), "sim": dataclasses.asdict(config.sim)}  # fmt: skip
     digest.update(json.dumps(settings, sort_keys=True, default=str).encode())
     return digest.hexdigest()[:24]
@@ -209,7 +213,7 @@ def drape_garment(garment, target, config: Config | None = None, device: str = "
     rest_f = garment.triangles.detach().cpu().numpy()
 
     def compute():
-        return drape(rest_v, rest_f, garment.material, source, target, config, device)
+        return drape(rest_v, rest_f, garment.material, source, target, config, device, garment.held_by)
 
     if config.drape.cache:
         result = _cached(_cache_key(garment, source_config, target.config, config), compute)

@@ -38,6 +38,25 @@ def test_drape_onto_a_larger_body_leaves_no_vertex_inside_and_no_rollback():
     assert draped.meta["body"] == body_record(target.config) and draped.meta["draped_from"] == body_record(scene.body(0).config)
 
 
+def test_a_bottom_is_held_by_its_waistband_while_draped():
+    """Trousers (held by the waist) draped onto a larger body stay at the waist, as in the walk:
+    unheld, the 2 s of draping let them slide down the legs and off the feet."""
+    from splatwear.garment import make_garment
+    from splatwear.garment.drape import drape_garment
+    from splatwear.garment.fitmap import fit_map
+    from splatwear.garment.procedural import BodySurface
+
+    trousers = make_garment(scene.body(0), "trousers", n_gaussians=500, target_vertices=600)
+    assert trousers.held_by == "waist"
+    target = scene.body(1)
+    draped, result = drape_garment(trousers, target, scene.config(), source=scene.body(0))
+    assert result.rollbacks == 0
+    top = lambda v: float(np.asarray(v)[:, 1].max())  # noqa: E731 - the waistband's height, m
+    assert abs(top(draped.vertices) - top(trousers.vertices)) < 0.03
+    assert BodySurface(target).signed_distance(draped.vertices.numpy().astype(np.float64))[0].min() >= 0.0
+    assert "hips" in fit_map(trousers, draped.vertices.numpy(), target, scene.config()).regions  # still round the hips
+
+
 def test_draped_rest_shape_is_cached_per_body(tmp_path, monkeypatch):
     from splatwear.garment.drape import drape_garment
 
