@@ -358,8 +358,8 @@ def _table_lines(result: dict) -> list[str]:
         f"--block-warmup {result['block_warmup']}` · {result['machine']} · load average (1 min) at the end: {result['load_average_1min_after']}",
         "",
         f"Session per row (`splatwear.tryon.Session`): motion `{result['motion']}`, orbit camera, {w}×{h} output, "
-        f"layer rig {result['layer_resolution']}², B = bad_books, P = pigeons, S = singlet, layered inner → outer "
-        f"{result['layer_order']} (the paper's B, P, S read outer → inner). Medians of ≥ {result['frames']} timed frames per method ('frames' column) after {result['warmup']} warm-up frames per method; fps = 1000 / median total. "
+        f"layer rig {result['layer_resolution']}², B = bad_books, P = pigeons, S = singlet, T = jeans (a bottom, beyond the paper), layered inner → outer "
+        f"{result['layer_order']} (the paper's B, P, S read outer → inner; B+P+S+T: singlet < jeans < pigeons < bad_books, the tees over the waistband). Medians of ≥ {result['frames']} timed frames per method ('frames' column) after {result['warmup']} warm-up frames per method; fps = 1000 / median total. "
         f"'SH on' = degree {result['sh_degree_on']} (the CPU-scale assets' colours are degree 0; their SH is zero-padded, so the cost is "
         "the paper's and the image unchanged). The paper's numbers are an RTX 4090 at paper scale (1.2M body + 250k–500k per "
         "garment); compare ratios, not absolute fps.",
