@@ -38,4 +38,4 @@ def test_captured_shorts_are_a_waist_held_garment_where_the_truth_is(tmp_path):
     assert heights[2] - heights[1] > 0.15  # the waistband well above both hems
     with np.load(capture / "truth_mesh.npz") as m:  # the truth, in the avatar's world
         worn = chamfer_mm(v, f, m["vertices"].astype(np.float64), m["triangles"])
-    assert worn["chamfer_mm"] < 10.0, worn  # measured 5.1 mm at this size
+    assert worn["chamfer_mm"] < 10.0, worn  # measured 5.4 mm at this size
