@@ -211,18 +211,35 @@ class ClothModel:
             travel_dt=per_particle([config.dt if hold in config.capsule_travel_holds else 0.0 for hold in holds]),
         )
 
-    def layer_topology(self) -> dict[str, np.ndarray] | None:
+    def layer_topology(self, radius: float) -> dict[str, np.ndarray] | None:
         """The layer springs' index arrays (None for one garment): every particle of garment
-        g ≥ 1 (``particles``, internal indices) against garment g − 1 (``slot`` = g − 1);
+        g ≥ 1 (``particles``, internal indices) against one inner garment (``slot``) — the
+        garment just inside it *there*: g − 1 where one of g − 1's rest vertices lies within
+        ``radius`` (m) of the particle's rest position, else the nearest inner garment that has
+        one (a tee over jeans over a singlet: its hips against the jeans, its chest against the
+        singlet, which the jeans do not reach), else g − 1 (whose query then finds no triangle).
+        A nested outfit of tops alone keeps g − 1 everywhere the garment below reaches.
         ``inner_triangles`` the garments 0…G−2's triangles in particle indices, garment g's
         starting at ``triangle_offset[g]``."""
         if len(self.meshes) < 2:
             return None
+        from scipy.spatial import cKDTree
+
+        trees = [cKDTree(v) for v, _ in self.meshes[:-1]]
+        slots = []
+        for g in range(1, len(self.meshes)):
+            rest = self.meshes[g][0]
+            near = np.stack([trees[i].query(rest, distance_upper_bound=radius)[0] for i in range(g)], axis=1)  # (n, g), inf: none near
+            slot = np.full(len(rest), g - 1)
+            other = np.argmin(near, axis=1)
+            elsewhere = ~np.isfinite(near[:, g - 1]) & np.isfinite(near.min(axis=1))
+            slot[elsewhere] = other[elsewhere]
+            slots.append(slot)
         inner = [self.meshes[g][1] + self.garment_slices[g].start for g in range(len(self.meshes) - 1)]
         counts = [len(t) for t in inner]
         return {
             "particles": np.arange(self.garment_slices[1].start, self.num_particles),
-            "slot": np.concatenate([np.full(len(self.meshes[g][0]), g - 1) for g in range(1, len(self.meshes))]),
+            "slot": np.concatenate(slots),
             "inner_triangles": np.concatenate(inner),
             "triangle_offset": np.cumsum([0] + counts[:-1]),
         }

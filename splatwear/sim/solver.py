@@ -168,7 +168,7 @@ class ClothSolver:
     def _upload_layers(self) -> None:
         """Layer springs: a Warp BVH per inner garment over its slice of the positions, and the spring state."""
         wp = self._wp
-        dev, layers = self._wp_device, self.model.layer_topology()
+        dev, layers = self._wp_device, self.model.layer_topology(self.config.layer_search_radius)
         self._layer_enabled = self.config.layer_springs and layers is not None
         self._meshes = []
         if layers is None:
@@ -180,6 +180,7 @@ class ClothSolver:
         n = len(layers["particles"])
         self._layer_particles = wp.array(layers["particles"].astype(np.int32), dtype=int, device=dev)
         self._layer_slot = wp.array(layers["slot"].astype(np.int32), dtype=int, device=dev)
+        self._layer_slots = layers["slot"]  # host copy: which garment each spring reads (the two-thread plan)
         self._mesh_ids = wp.array(np.array([m.id for m in self._meshes], dtype=np.uint64), dtype=wp.uint64, device=dev)
         self._inner_tris = wp.array(layers["inner_triangles"].astype(np.int32), dtype=wp.vec3i, device=dev)
         self._inner_tri_offset = wp.array(layers["triangle_offset"].astype(np.int32), dtype=int, device=dev)
@@ -488,10 +489,12 @@ class ClothSolver:
     def _plan_shares(self) -> None:
         """The whole outfit as one share, and the two shares of the two-thread frame: garments
         0…k−1 (``_inner``) and k…G−1 (``_outer``), the cut k the one that balances their
-        particles best. Garment k's layer springs read garment k − 1 from the record the inner
-        share writes at every substep. No split (``_can_split`` False) where the larger share
-        would hold more than ``config.split_balance`` of the particles: a thread then mostly waits
-        for the other, and the split costs more than it saves."""
+        particles best. Garment k's layer springs read their inner garments (k − 1, or one below
+        it where k − 1 does not reach) from the record the inner share writes at every substep.
+        No split (``_can_split`` False) where the larger share would hold more than
+        ``config.split_balance`` of the particles (a thread then mostly waits for the other, and
+        the split costs more than it saves), nor where a spring of a garment past k reads a
+        garment before k (it would read the other thread's garments while they move)."""
         wp, dev = self._wp, self._wp_device
         P, G = self.num_particles, len(self.garment_slices)
         springs = len(self._layer_tri) if self._layer_enabled else 0
@@ -503,19 +506,22 @@ class ClothSolver:
         cut = min(range(1, G), key=lambda k: max(starts[k], P - starts[k]))
         if max(starts[cut], P - starts[cut]) > self.config.split_balance * P:
             return
-        self._can_split, self._cut = True, cut
         split, first_outer = starts[cut], starts[1]  # layer spring j is particle first_outer + j
         c_cut = self._garment_constraints[cut][0]
         s_cut = split - first_outer if springs else 0  # springs of garments 1…k−1 | k…G−1
         s_rec = self.garment_slices[cut].stop - first_outer if springs else 0  # garment k's springs end here
+        if springs and (self._layer_slots[s_rec:] < cut).any():
+            return  # a spring of a garment past k reads the inner share (a top over a bottom over a top): one thread
+        self._can_split, self._cut = True, cut
         w_cut = int(np.searchsorted(self.model.waist_particles, split))
         self._inner = _Share((0, split), (0, c_cut), (0, s_cut), waist=(0, w_cut))
         self._outer = _Share((split, P), (c_cut, self.num_constraints), (s_rec, springs), recorded_springs=(s_cut, s_rec), waist=(w_cut, self._waist_count))
         if not self._layer_enabled:
             return
-        # Per substep s, garment k − 1's positions (now and at the substep's start) as garment k's springs
-        # read them in the one-thread frame; rows indexed like the particles.
-        self._record_range = (starts[cut - 1], split)
+        # Per substep s, the inner garments garment k's springs read (k − 1, and any below it that k
+        # lies on directly), now and at the substep's start, as the one-thread frame's springs see them;
+        # rows indexed like the particles.
+        self._record_range = (starts[int(self._layer_slots[s_cut:s_rec].min())], split)
         self._record_x = wp.zeros((self.config.substeps, split), dtype=wp.vec3, device=dev)
         self._record_x_prev = wp.zeros((self.config.substeps, split), dtype=wp.vec3, device=dev)
 
