@@ -540,6 +540,12 @@ class CaptureBuildConfig:
     world_scale_range: float = 1.6  # without --height: scales from 1/this to this × the height-span guess are tried
     world_scale_steps: int = 9  # ... at this many steps
     world_scale_refinements: int = 2  # then rounds of as many finer steps (each spanning the last step either side) around the best
+    world_body: bool = True  # estimate the mannequin's own anny body from its points after the alignment (splatwear/capture/mannequin.py)
+    world_body_trim: float = 0.9  # fraction of the mannequin's points (nearest the surface) each round of the body fit uses
+    world_body_prior: float = 0.02  # weak pull of each phenotype value towards 0.5 (per squared unit, against the data's RMS in cm²)
+    world_body_rounds: int = 12  # Gauss-Newton ICP rounds of the body fit
+    world_body_damping: float = 0.1  # Levenberg-Marquardt damping of each round's normal equations (× their diagonal)
+    world_body_margin: float = 0.1  # the fitted body replaces the avatar's only when its trimmed RMS residual is this fraction below the avatar's
     template_clearance: float = 0.01  # m: the body crop is offset this far from the skin before the fit
     template_drape: float = 0.0  # how much of the template's torso hangs straight (0: follows the body)
     template_vertices: int = 1800  # remeshed template size (1000–2500)

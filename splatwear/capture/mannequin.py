@@ -1,0 +1,188 @@
+"""The mannequin's own body from a capture: anny's phenotype fitted to the mannequin's points.
+
+After :func:`~splatwear.capture.world.align_to_avatar` the capture's mannequin points (those
+outside the garment masks) lie in the avatar's world, roughly on the avatar's mannequin. A shop's
+mannequin is another body: :func:`estimate_mannequin` fits anny's phenotype z (gender, age,
+muscle, weight, height, proportions; age inside ``BodyFitConfig.age_range``) and refines the
+alignment's yaw, translation and scale (see below) by minimising the trimmed
+point-to-surface distance to that phenotype's rest mannequin (torso, neck, upper arms:
+``MANNEQUIN_PARTS``; the distance is one-sided, points → surface, so a headless or armless form
+simply has no points on the parts it lacks), with a weak pull of each value towards 0.5.
+
+The maths (Gauss-Newton ICP): each round projects the points x_i onto the current surface
+(closest point q_i on triangle T_i with barycentrics b_i, unit normal n_i) and keeps the
+``world_body_trim`` fraction nearest. The residual r_i = n_i · (x_i − q_i(z)) with q_i(z) =
+Σ_k b_ik V_{T_ik}(z) is linear in a small yaw ω about the points' centre c and translation δ,
+x_i ← x_i + ω ŷ × (x_i − c) + δ, and its derivative in z is a forward difference of anny's rest
+vertices (one batched forward pass). The step solves the damped normal equations of
+[r_i / (σ √n); √w (z − 0.5)] (σ = 1 cm, w = ``world_body_prior``), clipped to the phenotype box.
+
+What the data fixes: the points give the body's shape *relative to its size*. Scale and anny's
+height are nearly degenerate (a taller body farther away looks the same), so the similarity's
+scale is the alignment's own (matched to the avatar's mannequin, or ``--height``) and anny's
+height is fitted at that scale: without ``--height`` the estimated height is about the
+avatar's, whatever the mannequin's true height (docs/capture.md, "The mannequin's body").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from splatwear.capture.world import MANNEQUIN_PARTS, Similarity
+from splatwear.config import BodyConfig, BodyFitConfig, CaptureBuildConfig
+
+__all__ = ["MannequinEstimate", "estimate_mannequin", "PHENOTYPE"]
+
+PHENOTYPE = ("gender", "age", "muscle", "weight", "height", "proportions")
+_SIGMA_M = 0.01  # residual unit of the normal equations (m)
+
+
+@dataclasses.dataclass
+class MannequinEstimate:
+    """The fitted mannequin: ``body`` (the BodyConfig with the fitted phenotype), ``refine``
+    (the world-frame similarity applied after the alignment's), the trimmed RMS point-to-surface
+    distance (m) on the starting body ``rms_before`` and on the fitted one ``rms_after``, the
+    fitted body's height (m) and ``accepted`` (the fit beat the starting body by the margin)."""
+
+    body: BodyConfig
+    refine: Similarity
+    rms_before: float
+    rms_after: float
+    height_m: float
+    accepted: bool
+    rounds: int
+
+    def report(self) -> dict:
+        """JSON values for the world stage's report."""
+        return {"phenotype": {n: round(float(getattr(self.body, n)), 4) for n in PHENOTYPE}, "trimmed_rms_before_m": self.rms_before,
+                "trimmed_rms_after_m": self.rms_after, "height_m": round(self.height_m, 4), "accepted": self.accepted,
+                "rounds": self.rounds, "refine": self.refine.to_dict()}  # fmt: skip
+
+
+class _RestMannequin:
+    """anny's rest mannequin surface (our world, feet on y = 0) for a batch of phenotypes."""
+
+    def __init__(self):
+        import torch
+
+        from splatwear.body import Body
+        from splatwear.body.parts import part_index
+        from splatwear.body.fit import _shaper
+        from splatwear.garment.procedural import BodySurface
+
+        self.shaper = _shaper()
+        self.torch = torch
+        surface = BodySurface(Body())  # anny's bodies share one topology
+        keep = np.isin(surface.outer_triangle_part, [part_index(p) for p in MANNEQUIN_PARTS])
+        self.triangles = surface.outer_triangles[keep]
+
+    def vertices(self, z: np.ndarray) -> np.ndarray:
+        """z (B, 6) phenotypes in PHENOTYPE order → rest vertices (B, V, 3), m."""
+        torch, model = self.torch, self.shaper.model
+        z = np.atleast_2d(z)
+        phenotype = {n: torch.tensor(z[:, i], dtype=model.dtype) for i, n in enumerate(PHENOTYPE)}
+        with torch.no_grad():
+            out = model(pose_parameters=torch.eye(4, dtype=model.dtype).expand(len(z), len(model.bone_labels), 4, 4),
+                        phenotype_kwargs=phenotype)  # fmt: skip
+        v = out["vertices"].double().numpy() @ self.shaper.C.T
+        v[:, :, 1] -= v[:, :, 1].min(axis=1, keepdims=True)
+        return v
+
+
+_REST: _RestMannequin | None = None
+
+
+def _rest() -> _RestMannequin:
+    global _REST
+    if _REST is None:
+        _REST = _RestMannequin()
+    return _REST
+
+
+def _yaw(theta: float) -> np.ndarray:
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _trimmed(d: np.ndarray, trim: float) -> np.ndarray:
+    """Indices of the ``trim`` fraction of |d| smallest."""
+    return np.argsort(np.abs(d))[: max(10, int(trim * len(d)))]
+
+
+def estimate_mannequin(points: np.ndarray, start: BodyConfig | None = None, config: CaptureBuildConfig | None = None,
+                       fit: BodyFitConfig | None = None, free_scale: bool = True) -> MannequinEstimate:  # fmt: skip
+    """Fit anny's phenotype and a yaw + translation to mannequin ``points`` (N, 3) in the
+    avatar's world (see the module docstring). ``start``: the body the points were aligned to
+    (its phenotype is the start and the "before"); its other fields are kept in the result.
+    ``free_scale``: refine the scale too (about the points' centre; False when ``--height``
+    fixed it), its degeneracy with anny's height left to the prior on the height."""
+    from splatwear.garment.geometry import SurfaceProjector, triangle_normals
+
+    config = config or CaptureBuildConfig()
+    fit = fit or BodyFitConfig()
+    start = start or BodyConfig()
+    points = np.asarray(points, dtype=np.float64)
+    rest = _rest()
+    low = np.array([fit.age_range[0] if n == "age" else 0.0 for n in PHENOTYPE])
+    high = np.array([fit.age_range[1] if n == "age" else 1.0 for n in PHENOTYPE])
+    z = np.clip([float(getattr(start, n)) for n in PHENOTYPE], low, high)
+    prior = math.sqrt(config.world_body_prior)
+    centre = points.mean(0)
+    theta, shift, log_scale = 0.0, np.zeros(3), 0.0
+    up = np.array([0.0, 1.0, 0.0])
+
+    def placed() -> np.ndarray:
+        return math.exp(log_scale) * (points - centre) @ _yaw(theta).T + centre + shift
+
+    def distances(v: np.ndarray, x: np.ndarray):
+        projector = SurfaceProjector(v, rest.triangles, k=10)
+        q, tri, bary = projector.project(x)
+        n = triangle_normals(v, rest.triangles)[tri]
+        return np.einsum("ij,ij->i", n, x - q), tri, bary, n
+
+    def rms(v: np.ndarray, x: np.ndarray) -> float:
+        d = distances(v, x)[0]
+        return float(np.sqrt(np.mean(d[_trimmed(d, config.world_body_trim)] ** 2)))
+
+    v0 = rest.vertices(z[None])[0]
+    rms_before = rms(v0, points)
+    best = (rms_before, z.copy(), theta, shift.copy(), log_scale)
+    rounds = 0
+    for rounds in range(1, config.world_body_rounds + 1):
+        steps = np.where(z + fit.step <= high, fit.step, -fit.step)
+        batch = rest.vertices(np.vstack([z, z + np.diag(steps)]))
+        x = placed()
+        d, tri, bary, n = distances(batch[0], x)
+        keep = _trimmed(d, config.world_body_trim)
+        d, tri, bary, n, x = d[keep], tri[keep], bary[keep], n[keep], x[keep]
+        corners = rest.triangles[tri]  # (K, 3)
+        q = np.einsum("kc,bkcd->bkd", bary, batch[:, corners])  # (1 + 6, K, 3)
+        j_shape = -np.einsum("kd,bkd->kb", n, (q[1:] - q[:1])) / steps  # ∂r/∂z (K, 6)
+        j_yaw = np.einsum("kd,kd->k", n, np.cross(up, x - centre - shift))[:, None]
+        j_scale = np.einsum("kd,kd->k", n, x - centre - shift)[:, None] * float(free_scale)
+        j = np.hstack([j_shape, j_yaw, n, j_scale])  # (K, 6 + 1 + 3 + 1)
+        w = 1.0 / (_SIGMA_M * math.sqrt(len(d)))
+        a = (w * j).T @ (w * j)
+        g = (w * j).T @ (w * d)
+        a[:6, :6] += prior**2 * np.eye(6)
+        g[:6] += prior**2 * (z - 0.5)
+        a += config.world_body_damping * np.diag(np.diag(a)) + 1e-9 * np.eye(len(a))
+        delta = -np.linalg.solve(a, g)
+        z = np.clip(z + delta[:6], low, high)
+        theta += float(delta[6])
+        shift, log_scale = shift + delta[7:10], log_scale + float(delta[10])
+        now = rms(rest.vertices(z[None])[0], placed())
+        if now < best[0]:
+            best = (now, z.copy(), theta, shift.copy(), log_scale)
+        if np.abs(delta[:6]).max() < 1e-3 and np.abs(delta[7:]).max() < 1e-4:
+            break
+    rms_after, z, theta, shift, log_scale = best
+    body = dataclasses.replace(start, measurements="", **{n: float(v) for n, v in zip(PHENOTYPE, z)})
+    scale = math.exp(log_scale)
+    refine = Similarity(scale, _yaw(theta), centre + shift - scale * _yaw(theta) @ centre)
+    height = float(rest.vertices(z[None])[0][:, 1].max())
+    accepted = rms_after < (1.0 - config.world_body_margin) * rms_before
+    return MannequinEstimate(body, refine, rms_before, rms_after, height, accepted, rounds)
