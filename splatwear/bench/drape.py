@@ -5,8 +5,8 @@ Per (garment, body): the drape (the garment's own body morphing into the target 
 ``drape.morph_seconds``, then ``settle_seconds``; the cache off) — CPU wall seconds, solver
 rollbacks, vertices the last pass moved out of the skin, the smallest signed skin distance
 after it — the fit map's area-weighted mean and max principal strain over the whole garment
-and its chest stretch and ease, then ``--seconds`` of the procedural walk with the draped
-garment (rollbacks, max tunnel fraction). Bodies: the measurement files of
+and its chest and hips stretch and ease (a bottom has no chest region), then ``--seconds`` of
+the procedural walk with the draped garment (rollbacks, max tunnel fraction). Bodies: the measurement files of
 ``tests/data/bodies/*.toml`` when present (fitted by :mod:`splatwear.body.fit`), else
 phenotype variants of the default body (named as such in the report).
 """
@@ -30,8 +30,8 @@ PHENOTYPE_BODIES = {
     "slim (weight 0)": {"weight": 0.0},
     "heavy (weight 1)": {"weight": 1.0},
     "heavy, muscular (weight 1, muscle 1)": {"weight": 1.0, "muscle": 1.0},
-    "tall man (gender 1, height 1)": {"gender": 1.0, "height": 1.0},
-    "petite woman (gender 0, height 0)": {"gender": 0.0, "height": 0.0},
+    "tall man (gender 0, height 1)": {"gender": 0.0, "height": 1.0},  # anny's gender: 0 male … 1 female (docs/body.md)
+    "petite woman (gender 1, height 0)": {"gender": 1.0, "height": 0.0},
 }
 BODY_FILES = "tests/data/bodies"
 
@@ -133,7 +133,7 @@ def run(options: DrapeBenchOptions, config) -> dict:
             cpu = time.process_time() - cpu
             fm = fit_map(garment, draped.vertices.numpy(), body, config, rollbacks=result.rollbacks)
             area = fm.extra["area"]
-            chest = fm.regions.get("chest")
+            chest, hips = fm.regions.get("chest"), fm.regions.get("hips")
             rows.append({
                 "body": body_name, "garment": garment.name, "vertices": len(garment.vertices), "body_build_s": round(build, 2),
                 "drape_s": round(result.seconds, 2), "drape_cpu_s": round(cpu, 2), "frames": result.frames, "rollbacks": result.rollbacks,
@@ -141,6 +141,7 @@ def run(options: DrapeBenchOptions, config) -> dict:
                 "stretch_mean": round(float(np.average(fm.stretch, weights=area)), 4), "stretch_max": round(float(fm.stretch.max()), 4),
                 "stretch_p99": round(float(np.percentile(fm.stretch, 99)), 4),
                 "chest_stretch": round(chest.stretch_mean, 4) if chest else None, "chest_ease_cm": round(chest.ease_cm, 1) if chest else None,
+                "hips_stretch": round(hips.stretch_mean, 4) if hips else None, "hips_ease_cm": round(hips.ease_cm, 1) if hips else None,
                 "too_small": too_small(fm, config), **_walk(draped, body, options.seconds, config, options.device),
             })  # fmt: skip
     return {"machine": machine_summary(options.device), "bodies": what, "body_configs": {k: dataclasses.asdict(v) for k, v in bodies.items()},
@@ -155,15 +156,16 @@ def to_markdown(result: dict) -> str:
         f"into the target, then {result['settle_seconds']:g} s of settling (30 substeps per 1/40 s frame), then the last pass puts any vertex "
         f"still inside the skin onto it (+2 mm; `pushed`); then {result['seconds_walked']:g} s of the procedural walk with the draped garment. "
         "Stretch: the largest principal strain per triangle against the garment's own rest shape (area-weighted mean, 99th percentile, max); "
-        "chest ease: the garment's girth minus the body's at the chest level (docs/fit.md). Drape time: wall (CPU) seconds of the simulation.", "",
-        "| body | garment | V | drape s (CPU) | rollbacks | pushed | min skin mm | stretch mean | stretch p99 | stretch max | chest stretch | chest ease cm | walk rollbacks | walk tunnel max | too small |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+        "chest / hips ease: the garment's girth minus the body's at the chest / fullest-hips level, – where the garment has no such region (docs/fit.md). Drape time: wall (CPU) seconds of the simulation.", "",
+        "| body | garment | V | drape s (CPU) | rollbacks | pushed | min skin mm | stretch mean | stretch p99 | stretch max | chest stretch | chest ease cm | hips stretch | hips ease cm | walk rollbacks | walk tunnel max | too small |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]  # fmt: skip
     for r in rows:
         pct = lambda x: "–" if x is None else f"{100 * x:.1f} %"  # noqa: E731
+        cm = lambda x: "–" if x is None else x  # noqa: E731
         lines.append(f"| {r['body']} | {r['garment']} | {r['vertices']} | {r['drape_s']:.2f} ({r['drape_cpu_s']:.2f}) | {r['rollbacks']} | {r['pushed_out']} | "
                      f"{r['min_skin_distance_mm']:.2f} | {pct(r['stretch_mean'])} | {pct(r['stretch_p99'])} | {pct(r['stretch_max'])} | {pct(r['chest_stretch'])} | "
-                     f"{'–' if r['chest_ease_cm'] is None else r['chest_ease_cm']} | {r['walk_rollbacks']} | {r['walk_tunnel_max']} | {r['too_small'] or ''} |")  # fmt: skip
+                     f"{cm(r['chest_ease_cm'])} | {pct(r['hips_stretch'])} | {cm(r['hips_ease_cm'])} | {r['walk_rollbacks']} | {r['walk_tunnel_max']} | {r['too_small'] or ''} |")  # fmt: skip
     total = len(rows)
     clean = sum(r["rollbacks"] == 0 and r["min_skin_distance_mm"] >= 0 and r["walk_rollbacks"] in (0, None) for r in rows)
     lines += ["", f"{clean} of {total} pairs: 0 drape rollbacks, every vertex outside the skin, 0 walk rollbacks."]
