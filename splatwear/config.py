@@ -169,6 +169,7 @@ class SimConfig:
     waist_compliance: float = 1e-4  # m/N: XPBD compliance of the band's elastic pull back to its allowance
     waist_slip: float = 0.01  # m: a waistband vertex moves freely this far along the body surface from its anchor
     waist_gap: float = 0.005  # m: and this far out from the body (inward the capsules stop it)
+    waist_spring_free: float = 0.0  # m: a waist-held garment's particles this close to its waistband at rest get no layer spring (0: the band's own; < 0: none) — the garment beneath no longer pushes the band off its anchors
     capsule_travel_holds: tuple[str, ...] = ("waist",)  # garments held so (bottoms, on swinging legs) widen each particle's capsule margin by its own travel |v| dt; tops keep the fixed margin (results pinned bit for bit)
 
 

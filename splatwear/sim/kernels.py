@@ -702,6 +702,7 @@ def query_layer_triangles(
     x: wp.array(dtype=wp.vec3),
     particles: wp.array(dtype=int),
     layer_slot: wp.array(dtype=int),
+    spared: wp.array(dtype=int),
     mesh_ids: wp.array(dtype=wp.uint64),
     inner_triangles: wp.array(dtype=wp.vec3i),
     inner_triangle_offset: wp.array(dtype=int),
@@ -715,13 +716,17 @@ def query_layer_triangles(
     refit beforehand); ``inner_triangles`` holds every inner garment's triangles in global
     particle indices, garment g's starting at ``inner_triangle_offset[g]``. Writes the global
     vertex indices of the triangle and (u, v) with q = u a + v b + (1 − u − v) c, or
-    tri = (−1, −1, −1) when no triangle is closer than ``max_distance``.
+    tri = (−1, −1, −1) when no triangle is closer than ``max_distance`` or ``spared[k]`` ≠ 0
+    (a particle the layer springs leave alone: a bottom's waistband).
     ``tri``/``bary`` on entry (the last frame's answer, or −1) bound the search: the distance to
     that triangle's point at those barycentrics, at today's positions, is at least the nearest
     distance, so the BVH is searched only that far (padded; the full radius if that finds
     nothing) — the same triangle as a search to ``max_distance``, for less traversal.
     """
     k = wp.tid()
+    if spared[k] != 0:
+        tri[k] = wp.vec3i(-1, -1, -1)
+        return
     slot = layer_slot[k]
     p = x[particles[k]]
     radius = max_distance

@@ -211,7 +211,7 @@ class ClothModel:
             travel_dt=per_particle([config.dt if hold in config.capsule_travel_holds else 0.0 for hold in holds]),
         )
 
-    def layer_topology(self, radius: float) -> dict[str, np.ndarray] | None:
+    def layer_topology(self, radius: float, waist_free: float = -1.0) -> dict[str, np.ndarray] | None:
         """The layer springs' index arrays (None for one garment): every particle of garment
         g ≥ 1 (``particles``, internal indices) against one inner garment (``slot``) — the
         garment just inside it *there*: g − 1 where one of g − 1's rest vertices lies within
@@ -220,7 +220,9 @@ class ClothModel:
         singlet, which the jeans do not reach), else g − 1 (whose query then finds no triangle).
         A nested outfit of tops alone keeps g − 1 everywhere the garment below reaches.
         ``inner_triangles`` the garments 0…G−2's triangles in particle indices, garment g's
-        starting at ``triangle_offset[g]``."""
+        starting at ``triangle_offset[g]``. ``spared`` (per spring, bool): the particles of a garment
+        held by the waist within ``waist_free`` (m) of its waistband at rest (0: the band's own;
+        < 0: none), which get no layer spring."""
         if len(self.meshes) < 2:
             return None
         from scipy.spatial import cKDTree
@@ -235,10 +237,20 @@ class ClothModel:
             elsewhere = ~np.isfinite(near[:, g - 1]) & np.isfinite(near.min(axis=1))
             slot[elsewhere] = other[elsewhere]
             slots.append(slot)
+        first = self.garment_slices[1].start
+        spared = np.zeros(self.num_particles - first, dtype=bool)
+        if waist_free >= 0.0:
+            for g in range(1, len(self.meshes)):
+                part = self.garment_slices[g]
+                band = self.waist_particles[(self.waist_particles >= part.start) & (self.waist_particles < part.stop)]
+                if self.holds[g] == "waist" and len(band):
+                    near = cKDTree(self.rest[band].astype(np.float64)).query(self.rest[part].astype(np.float64))[0] <= waist_free
+                    spared[part.start - first : part.stop - first] = near
         inner = [self.meshes[g][1] + self.garment_slices[g].start for g in range(len(self.meshes) - 1)]
         counts = [len(t) for t in inner]
         return {
-            "particles": np.arange(self.garment_slices[1].start, self.num_particles),
+            "particles": np.arange(first, self.num_particles),
+            "spared": spared,
             "slot": np.concatenate(slots),
             "inner_triangles": np.concatenate(inner),
             "triangle_offset": np.cumsum([0] + counts[:-1]),

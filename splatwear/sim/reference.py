@@ -265,8 +265,9 @@ def block_capsule_candidates(x, block_order, ends0, ends1, radius_a, radius_b, m
     return out
 
 
-def query_layer_triangles(points, vertices, triangles, max_distance):
-    """Brute-force nearest triangle of each point: (distance (N,), closest point (N,3)); inf where none within max_distance."""
+def query_layer_triangles(points, vertices, triangles, max_distance, spared=None):
+    """Brute-force nearest triangle of each point: (distance (N,), closest point (N,3)); inf where
+    none within max_distance or where ``spared`` (N,) bool is set."""
     tri = np.asarray(vertices, dtype=np.float64)[np.asarray(triangles, dtype=np.int64)]
     p = np.asarray(points, dtype=np.float64)
     q, _ = closest_points_on_triangles(p[:, None, :], tri[None, :, 0], tri[None, :, 1], tri[None, :, 2])
@@ -275,6 +276,8 @@ def query_layer_triangles(points, vertices, triangles, max_distance):
     rows = np.arange(len(p))
     dist, closest = d[rows, best], q[rows, best]
     far = dist >= max_distance
+    if spared is not None:
+        far = far | np.asarray(spared, dtype=bool)
     return np.where(far, np.inf, dist), np.where(far[:, None], 0.0, closest)
 
 

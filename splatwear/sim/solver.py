@@ -168,7 +168,7 @@ class ClothSolver:
     def _upload_layers(self) -> None:
         """Layer springs: a Warp BVH per inner garment over its slice of the positions, and the spring state."""
         wp = self._wp
-        dev, layers = self._wp_device, self.model.layer_topology(self.config.layer_search_radius)
+        dev, layers = self._wp_device, self.model.layer_topology(self.config.layer_search_radius, self.config.waist_spring_free)
         self._layer_enabled = self.config.layer_springs and layers is not None
         self._meshes = []
         if layers is None:
@@ -180,6 +180,7 @@ class ClothSolver:
         n = len(layers["particles"])
         self._layer_particles = wp.array(layers["particles"].astype(np.int32), dtype=int, device=dev)
         self._layer_slot = wp.array(layers["slot"].astype(np.int32), dtype=int, device=dev)
+        self._layer_spared = wp.array(layers["spared"].astype(np.int32), dtype=int, device=dev)
         self._layer_slots = layers["slot"]  # host copy: which garment each spring reads (the two-thread plan)
         self._mesh_ids = wp.array(np.array([m.id for m in self._meshes], dtype=np.uint64), dtype=wp.uint64, device=dev)
         self._inner_tris = wp.array(layers["inner_triangles"].astype(np.int32), dtype=wp.vec3i, device=dev)
@@ -481,7 +482,8 @@ class ClothSolver:
         wp.launch(
             K.query_layer_triangles,
             dim=len(self._layer_tri),
-            inputs=[self._x, self._layer_particles, self._layer_slot, self._mesh_ids, self._inner_tris, self._inner_tri_offset, self.config.layer_search_radius],
+            inputs=[self._x, self._layer_particles, self._layer_slot, self._layer_spared, self._mesh_ids, self._inner_tris, self._inner_tri_offset,
+                    self.config.layer_search_radius],
             outputs=[self._layer_tri, self._layer_bary],
             device=self._wp_device,
         )

@@ -293,18 +293,22 @@ def test_layer_query_matches_brute_force(device):
     xw = _v3(x, device)
     mesh = wp.Mesh(points=xw[:n_inner], indices=_i32(fi.ravel(), device))
     outer = np.arange(n_inner, len(x))
+    spared = np.arange(len(outer)) % 7 == 3  # these get no triangle (a bottom's waistband)
     tri = wp.zeros(len(outer), dtype=wp.vec3i, device=device)
     bary = wp.zeros(len(outer), dtype=wp.vec2, device=device)
     wp.launch(
         K.query_layer_triangles, dim=len(outer),
-        inputs=[xw, _i32(outer, device), _i32(np.zeros(len(outer)), device), _arr(np.array([mesh.id], dtype=np.uint64), wp.uint64, device),
+        inputs=[xw, _i32(outer, device), _i32(np.zeros(len(outer)), device), _i32(spared, device), _arr(np.array([mesh.id], dtype=np.uint64), wp.uint64, device),
                 _arr(fi.astype(np.int32), wp.vec3i, device), _i32([0], device), 0.05],
         outputs=[tri, bary], device=device,
     )
     t, b = tri.numpy().copy(), bary.numpy().copy()
+    dist_ref, _ = ref.query_layer_triangles(x[outer], x[:n_inner], fi, 0.05, spared)
+    np.testing.assert_array_equal(t[spared], -1)
+    np.testing.assert_array_equal(np.isinf(dist_ref), spared)
+    kept = ~spared
     q = b[:, :1] * x[t[:, 0]] + b[:, 1:] * x[t[:, 1]] + (1 - b.sum(1, keepdims=True)) * x[t[:, 2]]
-    dist_ref, _ = ref.query_layer_triangles(x[outer], x[:n_inner], fi, 0.05)
-    np.testing.assert_allclose(np.linalg.norm(x[outer] - q, axis=1), dist_ref, atol=ATOL)
+    np.testing.assert_allclose(np.linalg.norm(x[outer] - q, axis=1)[kept], dist_ref[kept], atol=ATOL)
     # Next frame: the answer above bounds the search; moved particles get the same triangles as
     # a fresh unbounded search.
     x2 = x + rng.normal(0, 0.003, x.shape)
@@ -315,7 +319,7 @@ def test_layer_query_matches_brute_force(device):
     for out_tri, out_bary in ((tri, bary), (fresh_tri, fresh_bary)):
         wp.launch(
             K.query_layer_triangles, dim=len(outer),
-            inputs=[xw, _i32(outer, device), _i32(np.zeros(len(outer)), device), _arr(np.array([mesh.id], dtype=np.uint64), wp.uint64, device),
+            inputs=[xw, _i32(outer, device), _i32(np.zeros(len(outer)), device), _i32(spared, device), _arr(np.array([mesh.id], dtype=np.uint64), wp.uint64, device),
                     _arr(fi.astype(np.int32), wp.vec3i, device), _i32([0], device), 0.05],
             outputs=[out_tri, out_bary], device=device,
         )

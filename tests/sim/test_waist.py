@@ -131,6 +131,21 @@ def test_launch_modes_agree_with_two_waist_garments():
         assert torch.equal(positions, results[0][0])
 
 
+def test_layer_springs_spare_the_outer_waistband():
+    """The garment beneath does not push a bottom's waistband off its anchors: the band's own
+    particles (``waist_spring_free`` 0), or those within a distance of it, get no layer spring;
+    < 0 spares none. An inner garment's band has no spring anyway (garment 0)."""
+    inner, outer = trousers_mesh(ease=0.008), trousers_mesh(ease=0.02)
+    model = ClothSolver([(*inner, {"held_by": "waist"}), (*outer, {"held_by": "waist"})], leg_capsules(), SimConfig(), "cpu", rest_joints=REST).model
+    radius, first = SimConfig().layer_search_radius, model.garment_slices[1].start
+    band = model.waist_particles[model.waist_particles >= first] - first
+    spared = model.layer_topology(radius, 0.0)["spared"]
+    assert len(band) == 32 and np.flatnonzero(spared).tolist() == band.tolist()
+    wider = model.layer_topology(radius, 0.04)["spared"]  # and the next ring (3.2 cm below)
+    assert (wider >= spared).all() and wider.sum() == 2 * spared.sum()
+    assert not model.layer_topology(radius, -1.0)["spared"].any()
+
+
 def test_waist_input_checks():
     vertices, triangles = trousers_mesh()
     with pytest.raises(SplatwearError, match="held_by must be one of"):
