@@ -311,11 +311,24 @@ def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height
         sim, info = align_to_avatar(points.double().numpy(), cameras, surface, config.capture_build, height=height, on_garment=on_garment,
                                     garment_gap=garment_kind(kind).looseness)  # fmt: skip
         info["source"] = source + (" + height" if height is not None else "")
+        if config.capture_build.world_body and on_garment is not None and int((~on_garment).sum()) >= 50:
+            sim, info["mannequin"] = _mannequin_body(sim, points.double().numpy()[~on_garment], config, height)
     stored = {"key": key, "similarity": sim.to_dict(), "matrix": sim.matrix().tolist(), **info, "stage_minutes": (time.perf_counter() - t0) / 60,
               "stage_cpu_minutes": stages.cpu_minutes()}  # fmt: skip
     _write_json(path, stored)
     stages.done()
     return sim, stored
+
+
+def _mannequin_body(sim, points, config: Config, height):
+    """The mannequin's own anny body fitted to its points (splatwear/capture/mannequin.py): the
+    similarity refined by it when it beats the avatar's body by ``world_body_margin``, and its report."""
+    from splatwear.capture.mannequin import estimate_mannequin
+    from splatwear.garment.drape import body_record
+
+    estimate = estimate_mannequin(sim.points(points), config.body, config.capture_build, config.body_fit, free_scale=height is None)
+    record = estimate.report() | {"body": body_record(estimate.body)}
+    return (sim.then(estimate.refine) if estimate.accepted else sim), record
 
 
 def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages: _Stages, key: str):
@@ -403,6 +416,15 @@ def _stage_fit2(dataset, work: Path, config: Config, surface, sim, mesh, compare
     return result, info
 
 
+def _made_on(world: dict, body) -> dict:
+    """The body the garment was reconstructed on: the mannequin's estimated one when the world
+    stage accepted it, else the avatar's (``meta["body"]``, which the session drapes from)."""
+    from splatwear.garment.drape import body_record
+
+    mannequin = world.get("mannequin") or {}
+    return mannequin["body"] if mannequin.get("accepted") else body_record(body.config)
+
+
 def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, body, mesh, gaussians, report: dict,
                    overwrite: bool, stages: _Stages, dataset: PosedImages) -> dict:  # fmt: skip
     from PIL import Image
@@ -426,7 +448,7 @@ def _stage_garment(out: Path, name: str, kind: str, config: Config, surface, bod
     minutes = sum(float(s.get("stage_minutes", 0.0)) for s in report["stages"].values())
     cpu_minutes = sum(float(s.get("stage_cpu_minutes", 0.0)) for s in report["stages"].values())
     meta = {"capture": {"dataset": report["dataset"], "world": report["stages"]["world"].get("matrix"), "cleanup": counts, "mesh": checks},
-            "body": body_record(body.config)}  # the body it was placed on (docs/fit.md)
+            "body": _made_on(report["stages"]["world"], body)}  # the body it was placed on (docs/fit.md)
     garment = Garment(name, kind, hint, vt, ft, kept, binding, material, "captured", meta)
     strip = preview_strip([kept], body_gaussians(body, "cpu", config.garment, config.body)[0], size=config.capture_build.turntable_size)
     fit2 = report["stages"]["fit2"]

@@ -44,12 +44,15 @@ _SIGMA_M = 0.01  # residual unit of the normal equations (m)
 class MannequinEstimate:
     """The fitted mannequin: ``body`` (the BodyConfig with the fitted phenotype), ``refine``
     (the world-frame similarity applied after the alignment's), the trimmed RMS point-to-surface
-    distance (m) on the starting body ``rms_before`` and on the fitted one ``rms_after``, the
-    fitted body's height (m) and ``accepted`` (the fit beat the starting body by the margin)."""
+    distance (m) on the starting body as aligned ``rms_before``, on it with the similarity refined
+    ``rms_start`` and on the fitted body ``rms_after``, the fitted body's height (m) and
+    ``accepted`` (the fitted body beat the refined start by ``world_body_margin``; ``refine`` is
+    the fitted body's similarity when accepted, else the start's)."""
 
     body: BodyConfig
     refine: Similarity
     rms_before: float
+    rms_start: float
     rms_after: float
     height_m: float
     accepted: bool
@@ -58,7 +61,7 @@ class MannequinEstimate:
     def report(self) -> dict:
         """JSON values for the world stage's report."""
         return {"phenotype": {n: round(float(getattr(self.body, n)), 4) for n in PHENOTYPE}, "trimmed_rms_before_m": self.rms_before,
-                "trimmed_rms_after_m": self.rms_after, "height_m": round(self.height_m, 4), "accepted": self.accepted,
+                "trimmed_rms_start_refined_m": self.rms_start, "trimmed_rms_after_m": self.rms_after, "height_m": round(self.height_m, 4), "accepted": self.accepted,
                 "rounds": self.rounds, "refine": self.refine.to_dict()}  # fmt: skip
 
 
@@ -112,27 +115,19 @@ def _trimmed(d: np.ndarray, trim: float) -> np.ndarray:
     return np.argsort(np.abs(d))[: max(10, int(trim * len(d)))]
 
 
-def estimate_mannequin(points: np.ndarray, start: BodyConfig | None = None, config: CaptureBuildConfig | None = None,
-                       fit: BodyFitConfig | None = None, free_scale: bool = True) -> MannequinEstimate:  # fmt: skip
-    """Fit anny's phenotype and a yaw + translation to mannequin ``points`` (N, 3) in the
-    avatar's world (see the module docstring). ``start``: the body the points were aligned to
-    (its phenotype is the start and the "before"); its other fields are kept in the result.
-    ``free_scale``: refine the scale too (about the points' centre; False when ``--height``
-    fixed it), its degeneracy with anny's height left to the prior on the height."""
+def _fit(points: np.ndarray, z: np.ndarray, low: np.ndarray, high: np.ndarray, free_shape: bool, free_scale: bool,
+         config: CaptureBuildConfig, step: float) -> tuple[float, float, np.ndarray, Similarity, int]:  # fmt: skip
+    """Gauss-Newton ICP (module docstring) from phenotype ``z`` (6,): (trimmed RMS at the start,
+    the best trimmed RMS, its phenotype, its refining similarity, rounds run). ``free_shape``
+    False keeps the phenotype and refines the similarity only."""
     from splatwear.garment.geometry import SurfaceProjector, triangle_normals
 
-    config = config or CaptureBuildConfig()
-    fit = fit or BodyFitConfig()
-    start = start or BodyConfig()
-    points = np.asarray(points, dtype=np.float64)
     rest = _rest()
-    low = np.array([fit.age_range[0] if n == "age" else 0.0 for n in PHENOTYPE])
-    high = np.array([fit.age_range[1] if n == "age" else 1.0 for n in PHENOTYPE])
-    z = np.clip([float(getattr(start, n)) for n in PHENOTYPE], low, high)
     prior = math.sqrt(config.world_body_prior)
     centre = points.mean(0)
     theta, shift, log_scale = 0.0, np.zeros(3), 0.0
     up = np.array([0.0, 1.0, 0.0])
+    free = np.array([free_shape] * 6 + [True] * 4 + [free_scale])
 
     def placed() -> np.ndarray:
         return math.exp(log_scale) * (points - centre) @ _yaw(theta).T + centre + shift
@@ -147,42 +142,66 @@ def estimate_mannequin(points: np.ndarray, start: BodyConfig | None = None, conf
         d = distances(v, x)[0]
         return float(np.sqrt(np.mean(d[_trimmed(d, config.world_body_trim)] ** 2)))
 
-    v0 = rest.vertices(z[None])[0]
-    rms_before = rms(v0, points)
-    best = (rms_before, z.copy(), theta, shift.copy(), log_scale)
+    rms_start = rms(rest.vertices(z[None])[0], points)
+    best = (rms_start, z.copy(), theta, shift.copy(), log_scale)
     rounds = 0
     for rounds in range(1, config.world_body_rounds + 1):
-        steps = np.where(z + fit.step <= high, fit.step, -fit.step)
-        batch = rest.vertices(np.vstack([z, z + np.diag(steps)]))
+        steps = np.where(z + step <= high, step, -step)
+        batch = rest.vertices(np.vstack([z, z + np.diag(steps)]) if free_shape else z[None])
         x = placed()
         d, tri, bary, n = distances(batch[0], x)
         keep = _trimmed(d, config.world_body_trim)
         d, tri, bary, n, x = d[keep], tri[keep], bary[keep], n[keep], x[keep]
-        corners = rest.triangles[tri]  # (K, 3)
-        q = np.einsum("kc,bkcd->bkd", bary, batch[:, corners])  # (1 + 6, K, 3)
-        j_shape = -np.einsum("kd,bkd->kb", n, (q[1:] - q[:1])) / steps  # ∂r/∂z (K, 6)
+        j_shape = np.zeros((len(d), 6))
+        if free_shape:
+            q = np.einsum("kc,bkcd->bkd", bary, batch[:, rest.triangles[tri]])  # (1 + 6, K, 3)
+            j_shape = -np.einsum("kd,bkd->kb", n, (q[1:] - q[:1])) / steps  # ∂r/∂z (K, 6)
         j_yaw = np.einsum("kd,kd->k", n, np.cross(up, x - centre - shift))[:, None]
-        j_scale = np.einsum("kd,kd->k", n, x - centre - shift)[:, None] * float(free_scale)
-        j = np.hstack([j_shape, j_yaw, n, j_scale])  # (K, 6 + 1 + 3 + 1)
+        j_scale = np.einsum("kd,kd->k", n, x - centre - shift)[:, None]
+        j = np.hstack([j_shape, j_yaw, n, j_scale])[:, free]  # (K, free of 6 + 1 + 3 + 1)
         w = 1.0 / (_SIGMA_M * math.sqrt(len(d)))
         a = (w * j).T @ (w * j)
         g = (w * j).T @ (w * d)
-        a[:6, :6] += prior**2 * np.eye(6)
-        g[:6] += prior**2 * (z - 0.5)
+        if free_shape:
+            a[:6, :6] += prior**2 * np.eye(6)
+            g[:6] += prior**2 * (z - 0.5)
         a += config.world_body_damping * np.diag(np.diag(a)) + 1e-9 * np.eye(len(a))
-        delta = -np.linalg.solve(a, g)
+        delta = np.zeros(11)
+        delta[free] = -np.linalg.solve(a, g)
         z = np.clip(z + delta[:6], low, high)
         theta += float(delta[6])
         shift, log_scale = shift + delta[7:10], log_scale + float(delta[10])
         now = rms(rest.vertices(z[None])[0], placed())
         if now < best[0]:
             best = (now, z.copy(), theta, shift.copy(), log_scale)
-        if np.abs(delta[:6]).max() < 1e-3 and np.abs(delta[7:]).max() < 1e-4:
+        if np.abs(delta[:6]).max() < 1e-3 and np.abs(delta[6:]).max() < 1e-4:
             break
-    rms_after, z, theta, shift, log_scale = best
-    body = dataclasses.replace(start, measurements="", **{n: float(v) for n, v in zip(PHENOTYPE, z)})
+    rms_best, z, theta, shift, log_scale = best
     scale = math.exp(log_scale)
-    refine = Similarity(scale, _yaw(theta), centre + shift - scale * _yaw(theta) @ centre)
-    height = float(rest.vertices(z[None])[0][:, 1].max())
-    accepted = rms_after < (1.0 - config.world_body_margin) * rms_before
-    return MannequinEstimate(body, refine, rms_before, rms_after, height, accepted, rounds)
+    return rms_start, rms_best, z, Similarity(scale, _yaw(theta), centre + shift - scale * _yaw(theta) @ centre), rounds
+
+
+def estimate_mannequin(points: np.ndarray, start: BodyConfig | None = None, config: CaptureBuildConfig | None = None,
+                       fit: BodyFitConfig | None = None, free_scale: bool = True) -> MannequinEstimate:  # fmt: skip
+    """Fit anny's phenotype and a yaw + translation (+ scale) to mannequin ``points`` (N, 3) in
+    the avatar's world (see the module docstring). ``start``: the body the points were aligned
+    to (its phenotype is the start); its other fields are kept in the result. ``free_scale``:
+    refine the scale too (about the points' centre; False when ``--height`` fixed it), its
+    degeneracy with anny's height left to the prior on the height.
+
+    The similarity alone is first refined on ``start`` (``rms_start``); the fitted phenotype is
+    accepted when its residual is ``world_body_margin`` below that one, else ``start`` is kept
+    with the similarity-only refinement."""
+    config = config or CaptureBuildConfig()
+    fit = fit or BodyFitConfig()
+    start = start or BodyConfig()
+    points = np.asarray(points, dtype=np.float64)
+    low = np.array([fit.age_range[0] if n == "age" else 0.0 for n in PHENOTYPE])
+    high = np.array([fit.age_range[1] if n == "age" else 1.0 for n in PHENOTYPE])
+    z0 = np.clip([float(getattr(start, n)) for n in PHENOTYPE], low, high)
+    rms_before, rms_start, _, refine_start, _ = _fit(points, z0, low, high, False, free_scale, config, fit.step)
+    _, rms_after, z, refine, rounds = _fit(points, z0, low, high, True, free_scale, config, fit.step)
+    accepted = rms_after < (1.0 - config.world_body_margin) * rms_start
+    body = dataclasses.replace(start, measurements="", **{n: float(v) for n, v in zip(PHENOTYPE, z)})
+    height = float(_rest().vertices(z[None])[0][:, 1].max())
+    return MannequinEstimate(body, refine if accepted else refine_start, rms_before, rms_start, rms_after, height, accepted, rounds)

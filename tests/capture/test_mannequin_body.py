@@ -7,11 +7,17 @@ import dataclasses
 import json
 
 import numpy as np
+import pytest
 
 
-def test_heavier_mannequin_body_is_recovered(tmp_path):
+@pytest.fixture(scope="module")
+def estimates(tmp_path_factory):
+    """mannequin_body → (estimate, the alignment's similarity, truth.json) on a test-size capture."""
+    return {body: _estimate(tmp_path_factory.mktemp("mannequin"), body) for body in ("weight=0.9", "")}
+
+
+def _estimate(root, mannequin_body: str):
     from splatwear.body import Body
-    from splatwear.body.measure import measure_body
     from splatwear.capture.dataset import load_dataset
     from splatwear.capture.mannequin import estimate_mannequin
     from splatwear.capture.synth import synth_capture
@@ -21,17 +27,24 @@ def test_heavier_mannequin_body_is_recovered(tmp_path):
     from splatwear.garment.procedural import BodySurface
 
     synth = SynthCaptureConfig(long_side=48, views_per_ring=4, rings=(-0.1, 0.2), supersample=1, points=1500, seed=1,
-                               mannequin_body="weight=0.9")  # fmt: skip
-    folder = synth_capture("singlet", tmp_path / "cap", synth, show_progress=False)
+                               mannequin_body=mannequin_body)  # fmt: skip
+    folder = synth_capture("singlet", root / "cap", synth, show_progress=False)
     data, truth = load_dataset(folder), json.loads((folder / "truth.json").read_text())
     points = data.points.float()
     on_garment = inside_masks(points, data.views, 0.5).numpy()
     config = CaptureBuildConfig()
     sim, _ = align_to_avatar(points.double().numpy(), [v.camera for v in data.views], BodySurface(Body()), config,
                              on_garment=on_garment, garment_gap=0.02)  # fmt: skip
-    estimate = estimate_mannequin(sim.points(points.double().numpy())[~on_garment], BodyConfig(), config)
+    return estimate_mannequin(sim.points(points.double().numpy())[~on_garment], BodyConfig(), config), sim, truth
 
-    assert estimate.accepted and estimate.rms_after < 0.5 * estimate.rms_before
+
+def test_heavier_mannequin_body_is_recovered(estimates):
+    from splatwear.body import Body
+    from splatwear.body.measure import measure_body
+    from splatwear.config import BodyConfig
+
+    estimate, sim, truth = estimates["weight=0.9"]
+    assert estimate.accepted and estimate.rms_after < 0.85 * estimate.rms_start < 0.5 * estimate.rms_before  # measured 2.6, 3.4, 16.3 mm
     assert estimate.body.weight > 0.65  # the truth 0.9, the start 0.5
     true_body = dataclasses.replace(BodyConfig(), **{k: v for k, v in truth["mannequin"]["body"].items() if hasattr(BodyConfig, k)})
     chest = {name: measure_body(Body(c))["chest_cm"] for name, c in (("default", BodyConfig()), ("fit", estimate.body), ("truth", true_body))}
@@ -40,3 +53,32 @@ def test_heavier_mannequin_body_is_recovered(tmp_path):
     world_scale = estimate.refine.scale * sim.scale  # the true one: 1 / truth's dataset scale
     assert abs(world_scale * truth["scale"] - 1) < 0.02
     assert np.allclose(estimate.refine.rotation @ estimate.refine.rotation.T, np.eye(3))
+
+
+def test_the_avatars_own_body_is_kept_and_the_scale_refined(estimates):
+    """A mannequin of the avatar's body: the fitted phenotype is no better than the avatar's by
+    the margin (not accepted, so no drape), while the refined similarity still corrects the
+    alignment's scale (measured 1.147 → 1.025, truth 1.025)."""
+    from splatwear.config import BodyConfig
+
+    estimate, sim, truth = estimates[""]
+    assert not estimate.accepted and estimate.rms_start < 0.5 * estimate.rms_before
+    assert abs(estimate.refine.scale * sim.scale * truth["scale"] - 1) < 0.02
+    assert abs(sim.scale * truth["scale"] - 1) > abs(estimate.refine.scale * sim.scale * truth["scale"] - 1)
+    assert estimate.body.weight == pytest.approx(BodyConfig().weight, abs=0.05)
+
+
+def test_the_garment_records_the_accepted_body(estimates):
+    """capture build's meta["body"]: the mannequin's fitted body when accepted (the session
+    drapes from it, garment_body_config reads it back), else the avatar's."""
+    from types import SimpleNamespace
+
+    from splatwear.capture.build import _made_on
+    from splatwear.config import BodyConfig
+    from splatwear.garment.drape import body_record, garment_body_config, same_body
+
+    for name, estimate in ((name, e[0]) for name, e in estimates.items()):
+        world = {"mannequin": estimate.report() | {"body": body_record(estimate.body)}}
+        made_on = garment_body_config(SimpleNamespace(meta={"body": _made_on(world, SimpleNamespace(config=BodyConfig()))}))
+        assert same_body(made_on, estimate.body if estimate.accepted else BodyConfig()), name
+    assert not same_body(garment_body_config(SimpleNamespace(meta={"body": body_record(estimates["weight=0.9"][0].body)})), BodyConfig())
