@@ -311,7 +311,8 @@ def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height
         sim, info = align_to_avatar(points.double().numpy(), cameras, surface, config.capture_build, height=height, on_garment=on_garment,
                                     garment_gap=garment_kind(kind).looseness)  # fmt: skip
         info["source"] = source + (" + height" if height is not None else "")
-        if config.capture_build.world_body and on_garment is not None and int((~on_garment).sum()) >= 50:
+        if config.capture_build.world_body and on_garment is not None and \
+                int((~on_garment).sum()) >= max(50, config.capture_build.world_min_mannequin_fraction * len(on_garment)):  # as align_to_avatar's
             sim, info["mannequin"] = _mannequin_body(sim, points.double().numpy()[~on_garment], config, height)
     stored = {"key": key, "similarity": sim.to_dict(), "matrix": sim.matrix().tolist(), **info, "stage_minutes": (time.perf_counter() - t0) / 60,
               "stage_cpu_minutes": stages.cpu_minutes()}  # fmt: skip
