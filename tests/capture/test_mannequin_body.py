@@ -32,7 +32,7 @@ def _estimate(root, mannequin_body: str):
     data, truth = load_dataset(folder), json.loads((folder / "truth.json").read_text())
     points = data.points.float()
     on_garment = inside_masks(points, data.views, 0.5).numpy()
-    config = CaptureBuildConfig()
+    config = CaptureBuildConfig(world_yaw_starts=4, world_scale_refinements=1)  # fewer ICP starts: the test's time
     sim, _ = align_to_avatar(points.double().numpy(), [v.camera for v in data.views], BodySurface(Body()), config,
                              on_garment=on_garment, garment_gap=0.02)  # fmt: skip
     return estimate_mannequin(sim.points(points.double().numpy())[~on_garment], BodyConfig(), config), sim, truth
@@ -58,7 +58,7 @@ def test_heavier_mannequin_body_is_recovered(estimates):
 def test_the_avatars_own_body_is_kept_and_the_scale_refined(estimates):
     """A mannequin of the avatar's body: the fitted phenotype is no better than the avatar's by
     the margin (not accepted, so no drape), while the refined similarity still corrects the
-    alignment's scale (measured 1.147 → 1.025, truth 1.025)."""
+    alignment's scale (measured, over the truth's: 1.136 → 1.000 with the test's 4 ICP starts)."""
     from splatwear.config import BodyConfig
 
     estimate, sim, truth = estimates[""]
