@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from splatwear.capture.world import MANNEQUIN_PARTS, Similarity
+from splatwear.capture.world import MANNEQUIN_PARTS, Similarity, _yaw
 from splatwear.config import BodyConfig, BodyFitConfig, CaptureBuildConfig
 
 __all__ = ["MannequinEstimate", "estimate_mannequin", "PHENOTYPE"]
@@ -103,11 +103,6 @@ def _rest() -> _RestMannequin:
     if _REST is None:
         _REST = _RestMannequin()
     return _REST
-
-
-def _yaw(theta: float) -> np.ndarray:
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
 
 def _trimmed(d: np.ndarray, trim: float) -> np.ndarray:
