@@ -109,7 +109,7 @@ def stage_keys(dataset_digest: str, kind: str, height: float | None, transform, 
         return {f.name: getattr(build, f.name) for f in dataclasses.fields(build) if f.name.startswith(prefix)}
 
     fit1 = settings_digest("fit1", dataset_digest, config.fit, config.capture, fields("fit1_"))
-    world = settings_digest("world", fit1, kind, height, transform, fields("world_"), config.body, config.garment)
+    world = settings_digest("world", fit1, kind, height, transform, fields("world_"), config.body, config.body_fit, config.garment)
     template = settings_digest("template", world, build, config.garment)  # the later stages: all of capture_build
     fit2 = settings_digest("fit2", template, config.fit, config.render, compare_unconditional)
     return {"fit1": fit1, "world": world, "template": template, "fit2": fit2}
