@@ -25,10 +25,11 @@ from splatwear.body.parts import part_index
 from splatwear.capture.dataset import PosedImages, View, save_dataset
 from splatwear.capture.images import resize_image
 from splatwear.capture.mesh_render import lambert, rasterize_triangles, surface_points
-from splatwear.config import SynthCaptureConfig
+from splatwear.config import BodyConfig, SynthCaptureConfig
 from splatwear.core import Camera
 from splatwear.errors import SplatwearError
 from splatwear.garment import Pattern, load_garment, resolve_garment
+from splatwear.garment.wardrobe import make_sample, sample_item
 from splatwear.core import vertex_normals
 from splatwear.garment.textures import texture, value_noise
 from splatwear.outputs import check_output_folder
@@ -197,7 +198,6 @@ def mannequin_body_config(config: SynthCaptureConfig):
     ``mannequin_body`` shape fields ("field=value,…") set."""
     import dataclasses
 
-    from splatwear.config import BodyConfig
     from splatwear.garment.drape import body_record
 
     shape = set(body_record(BodyConfig()))
@@ -224,7 +224,11 @@ def build_scene(garment_name: str, config: SynthCaptureConfig | None = None) -> 
     config = config or SynthCaptureConfig()
     body_config = mannequin_body_config(config)
     body = Body(body_config)
-    garment = wear_on(load_garment(resolve_garment(garment_name, body_config=body_config)), body)
+    item = sample_item(garment_name)
+    if item is not None and body_config != BodyConfig():  # a body only this clip uses: make the one sample, not its whole wardrobe
+        garment = make_sample(item, body)
+    else:
+        garment = wear_on(load_garment(resolve_garment(garment_name, body_config=body_config)), body)
     return SceneMeshes(garment, body, config)
 
 

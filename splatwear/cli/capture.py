@@ -45,8 +45,8 @@ def register(subparsers, common) -> None:
             help_text = "prepare → fit → build in one go, resuming finished stages"
         p = inner.add_parser(action, parents=[common], help=help_text)
         p.add_argument("source", help=source_help)
-        p.add_argument("--kind", required=True, choices=kind_names(procedural=True),
-                       help="the garment kind: its template body crop and material (bottoms: a mannequin with legs)")
+        p.add_argument("--kind", required=True, help=f"{', '.join(kind_names(procedural=True))}: the template body crop and material "
+                                                       "(bottoms: a mannequin with legs)")
         p.add_argument("--out", required=True, help="output NAME.garment")
         p.add_argument("--name", default=None, help="garment name (default: from --out)")
         p.add_argument("--work", default=None, help="folder for the stages' results (default: NAME.capture beside --out)")

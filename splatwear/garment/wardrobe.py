@@ -22,7 +22,7 @@ from splatwear.config import BodyConfig, GarmentConfig
 from splatwear.errors import SplatwearError
 from splatwear.garment.textures import Pattern
 
-__all__ = ["WardrobeItem", "WARDROBE", "SCALES", "sample_wardrobe", "wardrobe_dir", "garment_count", "resolve_garment"]
+__all__ = ["WardrobeItem", "WARDROBE", "SCALES", "sample_wardrobe", "wardrobe_dir", "garment_count", "resolve_garment", "make_sample", "sample_item"]
 
 log = logging.getLogger(__name__)
 
@@ -162,7 +162,7 @@ def sample_wardrobe(
             return paths
     from splatwear.body import Body
     from splatwear.garment.asset import save_garment
-    from splatwear.garment.procedural import BodySurface, looseness_for, make_garment
+    from splatwear.garment.procedural import BodySurface
 
     directory.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -171,25 +171,40 @@ def sample_wardrobe(
     timings = {}
     for item in progress(WARDROBE, desc=f"building the {scale} wardrobe", enabled=progress_bar):
         t0 = time.perf_counter()
-        garment = make_garment(
-            body,
-            item.kind,
-            item.pattern,
-            looseness=looseness_for(item.kind) + item.extra_looseness,
-            n_gaussians=garment_count(item, scale, config),
-            name=item.name,
-            fur=item.fur,
-            target_vertices=item.vertices,
-            seed=item.seed,
-            config=config,
-            surface=surface,
-        )
+        garment = make_sample(item, body, scale, config, surface)
         save_garment(garment, paths[item.name], overwrite=True)
         timings[item.name] = round(time.perf_counter() - t0, 2)
         log.info("built %s: %s (%.1f s)", item.name, garment, timings[item.name])
     total = time.perf_counter() - start
     manifest.write_text(json.dumps({"key": key, "scale": scale, "build_seconds": round(total, 1), "garment_seconds": timings}, indent=2) + "\n")
     return paths
+
+
+def make_sample(item: WardrobeItem, body, scale: str = "cpu", config: GarmentConfig | None = None, surface=None):
+    """The sample garment ``item`` made on ``body`` (a :class:`~splatwear.body.Body`) at ``scale``,
+    not saved (:func:`sample_wardrobe` builds and caches them all; this makes one, e.g. on a body
+    that only one capture uses). ``surface``: that body's BodySurface when already made."""
+    from splatwear.garment.procedural import looseness_for, make_garment
+
+    config = config or GarmentConfig()
+    return make_garment(
+        body,
+        item.kind,
+        item.pattern,
+        looseness=looseness_for(item.kind) + item.extra_looseness,
+        n_gaussians=garment_count(item, scale, config),
+        name=item.name,
+        fur=item.fur,
+        target_vertices=item.vertices,
+        seed=item.seed,
+        config=config,
+        surface=surface,
+    )
+
+
+def sample_item(name: str) -> WardrobeItem | None:
+    """The sample wardrobe's item called ``name`` (None: no such sample)."""
+    return next((item for item in WARDROBE if item.name == name), None)
 
 
 def resolve_garment(name_or_path: str | Path, scale: str = "cpu", config: GarmentConfig | None = None,
