@@ -271,7 +271,7 @@ class ImportConfig:
     placement_range: float = 0.25  # m: the vertical search moves the garment at most this far from the neckline placement
     placement_step: float = 0.005  # m
     placement_penetration: float = 0.005  # fraction of torso vertices allowed inside the skin when resting on the shoulders
-    fit_min_ratio: float = 1.02  # garment / avatar girth at the garment's tightest torso height below this: made for a smaller body, scaled up uniformly (or too small: max_fit_stretch)
+    fit_min_ratio: float = 1.02  # garment / avatar girth at the garment's tightest torso height below this: made for a smaller body, put on one estimated from its girths and draped (garment/made_for.py)
     fit_max_ratio: float = 1.8  # above this even at its tightest: too large
     fit_scale_ease: float = 1.12  # --fit-scale: the tightest girth ratio becomes this
     relax_blend_frames: int = 40  # cloth frames (1/40 s) from the garment's arm pose to the rest pose
@@ -288,7 +288,7 @@ class ImportConfig:
     weld_distance: float = 1e-5  # m: vertices nearer than this are one (duplicates, near-duplicates)
     inner_shell_distance: float = 0.01  # m: a piece within this of a larger one (90 % of its vertices) is an inner shell, dropped
     max_hole_perimeter: float = 0.1  # m: holes shorter round than this (and than half the longest opening) are closed
-    max_fit_stretch: float = 1.5  # a garment made for a smaller body that must be scaled up more than this cannot go on (too small, refused)
+    max_fit_stretch: float = 1.5  # a garment made for a smaller body that would need scaling up more than this to reach fit_scale_ease: refused at once (a child's, or wrong units)
     min_sim_vertices: int = 1000
     max_sim_vertices: int = 2500
     min_angle_deg: float = 10.0  # simulation-mesh quality target (reported when missed)

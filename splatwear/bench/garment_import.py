@@ -285,6 +285,12 @@ def corpus_row(mesh: Path, config, gaussians: int, seconds: float, device: str, 
         row.update(units=report.units, up=report.up, kind=report.kind, vertices=len(garment.vertices), min_angle_deg=round(report.quality["min_angle_deg"], 2),
                    relax_frames=report.relax["frames"], relax_rollbacks=report.relax["rollbacks"], body_scale=round(report.body_scale, 3),
                    sliver_guard_dropped=report.sliver_guard_dropped, notes=[n for n in report.notes if "mtl" not in n.lower()])  # fmt: skip
+        if report.drape:  # made for a smaller body: worn as the session wears it, draped onto the avatar (cached by the import)
+            from splatwear.garment.drape import wear_on
+
+            garment = wear_on(garment, body, config, device)
+            row["made_for"] = report.made_for["fitted"]
+            row["drape"] = {k: report.drape[k] for k in ("rollbacks", "frames", "seconds", "stretch_mean_by_region")}
         joints = _walk_joints(body, int(round(seconds / config.sim.dt)), config)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SimulationWarning)  # counted as rollbacks
@@ -352,11 +358,19 @@ def _corpus_markdown(result: dict) -> str:
                  r["rollbacks"] if r.get("rollbacks") is not None else "–", r.get("seconds") or "–", r.get("cpu_seconds") or "–", r.get("peak_mb") or "–",
                  r.get("error") or ""]  # fmt: skip
         lines.append("| " + " | ".join(str(c).replace("|", "/") for c in cells) + " |")
-    lines += ["", "What else each import reported (relaxation frames, the smaller-body scale, triangles the sliver guard dropped, notes):", "",
-              "| mesh | relaxation frames | smaller-body scale | guard dropped | notes |", "|---|---:|---:|---:|---|"]  # fmt: skip
+    lines += ["", "What else each import reported (relaxation frames; a garment made for a smaller body: the body estimated from its girths "
+              "(chest / waist / hips cm, the avatar's height), the drape onto the avatar (rollbacks, mean stretch of chest / waist / hips) and "
+              "any uniform scale left; triangles the sliver guard dropped; notes):", "",
+              "| mesh | relaxation frames | made for | drape | uniform scale | guard dropped | notes |", "|---|---:|---|---|---:|---:|---|"]  # fmt: skip
     for r in result["rows"]:
         if r.get("error") is None:
-            lines.append(f"| {r['name']} | {r['relax_frames']} | {r['body_scale']:g} | {r['sliver_guard_dropped']} | " + "; ".join(r["notes"]).replace("|", "/") + " |")
+            made = r.get("made_for")
+            made = f"{made['chest_cm']:.0f} / {made['waist_cm']:.0f} / {made['hips_cm']:.0f}" if made else "the avatar"
+            drape = r.get("drape")
+            drape = (f"{drape['rollbacks']} rollbacks; " + " / ".join(f"{100 * drape['stretch_mean_by_region'][k]:+.1f} %" for k in ("chest", "waist", "hips")
+                                                                      if k in drape["stretch_mean_by_region"])) if drape else "–"  # fmt: skip
+            lines.append(f"| {r['name']} | {r['relax_frames']} | {made} | {drape} | {r['body_scale']:g} | {r['sliver_guard_dropped']} | "
+                         + "; ".join(r["notes"]).replace("|", "/") + " |")  # fmt: skip
     if result.get("contact_sheet"):
         lines += ["", f"Contact sheet of the turntables (front, side, back, side): ![corpus]({result['contact_sheet']})"]
     return "\n".join(lines) + "\n"

@@ -40,6 +40,7 @@ from splatwear.errors import InputError, SplatwearError
 __all__ = [
     "BodyFit",
     "fit_body",
+    "fit_body_cached",
     "fit_body_file",
     "load_body_file",
     "read_measurements",
@@ -372,30 +373,36 @@ def _cache_path(requested: dict[str, float], gender: float | None, settings: Bod
     return folder / f"fit-{hashlib.sha256(blob.encode()).hexdigest()[:16]}.json"
 
 
-def fit_body_file(path: str | Path, base: BodyConfig | None = None, settings: BodyFitConfig | None = None,
-                  progress=None) -> BodyFit:
-    """:func:`fit_body` on a measurements TOML, cached under ``$SPLATWEAR_CACHE/bodies`` keyed by
-    the measurements and the fit settings (a cached fit returns at once, its ``seconds`` those
-    of the original fit)."""
+def fit_body_cached(values: dict, base: BodyConfig | None = None, settings: BodyFitConfig | None = None,
+                    progress=None) -> BodyFit:
+    """:func:`fit_body` cached under ``$SPLATWEAR_CACHE/bodies``, keyed by the measurements and
+    the fit settings (a cached fit returns at once, its ``seconds`` those of the original fit)."""
     from splatwear.outputs import atomic_file
 
     settings = settings or BodyFitConfig()
     base = base or BodyConfig()
-    requested, gender = read_measurements(path)
+    requested, gender = check_measurements(dict(values))
     cached = _cache_path(requested, gender, settings)
     if settings.cache and cached.is_file():
         try:
             return BodyFit.from_json(json.loads(cached.read_text()), base)
         except (json.JSONDecodeError, KeyError, TypeError, ValueError):
             pass  # a damaged cache entry is refitted and replaced
-    values = dict(requested)
-    if gender is not None:
-        values["gender"] = gender
     fit = fit_body(values, base, settings, progress)
     if settings.cache:
         with atomic_file(cached) as tmp:
             Path(tmp).write_text(json.dumps(fit.to_json(), indent=1))
     return fit
+
+
+def fit_body_file(path: str | Path, base: BodyConfig | None = None, settings: BodyFitConfig | None = None,
+                  progress=None) -> BodyFit:
+    """:func:`fit_body_cached` on a measurements TOML."""
+    requested, gender = read_measurements(path)
+    values = dict(requested)
+    if gender is not None:
+        values["gender"] = gender
+    return fit_body_cached(values, base, settings, progress)
 
 
 def load_body_file(path: str | Path, base: BodyConfig | None = None, settings: BodyFitConfig | None = None) -> BodyConfig:

@@ -194,8 +194,10 @@ def _import(args, config) -> int:
         print(line)
     path = save_garment(garment, out, overwrite=args.overwrite)
     print(f"wrote {path}: {len(garment.vertices)} vertices, {len(garment.triangles)} triangles, {len(garment.gaussians)} Gaussians ({garment.kind}, {garment.layer_hint} layer)")
-    if preview is not None:
-        _turntable([garment], config, preview, size=320, views=6, with_body=True, body=body)
+    if preview is not None:  # as worn on the avatar (draped from the body it was made for, when not the avatar's)
+        from splatwear.garment.drape import wear_on
+
+        _turntable([wear_on(garment, body, config, args.device or "cpu")], config, preview, size=320, views=6, with_body=True, body=body)
     return 0
 
 

@@ -32,7 +32,7 @@ import torch
 from splatwear.config import BodyConfig, Config
 from splatwear.errors import SplatwearError
 
-__all__ = ["DrapeResult", "body_record", "garment_body_config", "same_body", "drape", "drape_garment", "wear_on"]
+__all__ = ["DrapeResult", "body_record", "garment_body_config", "same_body", "drape", "drape_garment", "drape_checked", "wear_on"]
 
 DRAPE_VERSION = 3  # bump when the drape's code changes what it computes (cache key)
 _PUSH_ROUNDS = 10  # at most this many rounds of the last pass (vertices inside the skin onto it)
@@ -239,17 +239,24 @@ def carry_to(garment, vertices: np.ndarray, meta: dict):
                    dict(garment.material), garment.source, {**garment.meta, **meta})  # fmt: skip
 
 
-def wear_on(garment, body, config: Config | None = None, device: str = "cpu"):
-    """``garment`` as worn on ``body``: itself when it was made on that body, else draped
-    (cached). A garment far too small for the body is refused with the girth that is too small
-    (:func:`splatwear.garment.fitmap.too_small`)."""
+def drape_checked(garment, body, config: Config | None = None, device: str = "cpu"):
+    """``garment`` draped onto ``body`` (:func:`drape_garment`, cached) and its fit measured:
+    ``(draped Garment, DrapeResult, FitMap)``. A garment far too small for the body is refused
+    with the girth that is too small (:func:`splatwear.garment.fitmap.too_small`)."""
     from splatwear.garment.fitmap import fit_map, too_small
 
     config = config or Config()
-    if same_body(garment_body_config(garment), body.config):
-        return garment
     draped, result = drape_garment(garment, body, config, device)
-    problem = too_small(fit_map(garment, draped.vertices.numpy(), body, config, rollbacks=result.rollbacks), config)
+    fm = fit_map(garment, draped.vertices.numpy(), body, config, rollbacks=result.rollbacks)
+    problem = too_small(fm, config)
     if problem:
         raise SplatwearError(f"{garment.name}: {problem} (splatwear garment fit shows the map)")
-    return draped
+    return draped, result, fm
+
+
+def wear_on(garment, body, config: Config | None = None, device: str = "cpu"):
+    """``garment`` as worn on ``body``: itself when it was made on that body, else draped
+    (cached; refused when far too small, :func:`drape_checked`)."""
+    if same_body(garment_body_config(garment), body.config):
+        return garment
+    return drape_checked(garment, body, config, device)[0]

@@ -25,9 +25,12 @@
    far fewer of its vertices inside the skin (it has no neckline to find its front by).
 5. **Fit**: convex girths of the garment and the avatar at torso heights from the crotch to
    below the armpits; the smallest ratio (the garment's tightest place) below ``fit_min_ratio``
-   is a garment made for a smaller body, scaled uniformly to ``fit_scale_ease`` and reported
-   (the fallback while body-morph draping is not there), too small only beyond
-   ``max_fit_stretch``; above ``fit_max_ratio`` (too large) it is an error.
+   is a garment made for a smaller body: the body it was made for is estimated from its girths
+   (:mod:`splatwear.garment.made_for`), the garment placed again on that body (steps 4–9 run on
+   it; ``meta["body"]`` records it) and finally draped onto the avatar
+   (:func:`~splatwear.garment.drape.drape_checked`), refused only where a girth region would be
+   stretched beyond ``drape.too_small_strain``, or at once beyond ``max_fit_stretch``; above
+   ``fit_max_ratio`` (too large) it is an error.
 6. **Kind** (``auto``): hem below the crotch → dress (coat with long sleeves); cloth above the
    neck → hoodie; arm openings at the shoulder → sleeveless (singlet, or vest when loose or
    open at the front); else tee or longsleeve by the sleeve end's arm coordinate. A bottom: the
@@ -69,6 +72,7 @@ from splatwear.garment.drape import body_record
 from splatwear.garment.geometry import SurfaceProjector, boundary_loops, mesh_quality, unique_edges
 from splatwear.garment.mesh_io import UNIT_SCALES, SourceMesh, detect_units, read_garment_mesh
 from splatwear.garment.kinds import KINDS, garment_kind
+from splatwear.garment.made_for import estimate_wearer, torso_region
 from splatwear.garment.procedural import BodySurface
 from splatwear.garment.remesh import drop_slivers, isotropic_remesh, target_edge_length
 from splatwear.garment.repair import Repairs
@@ -107,7 +111,10 @@ class ImportReport:
     input_triangles: int = 0  # as read, before repair
     repairs: Repairs = field(default_factory=Repairs)
     sliver_guard_dropped: int = 0  # simulation-mesh triangles dropped for an angle under importer.min_angle_deg
-    body_scale: float = 1.0  # the uniform scale given to a garment made for a smaller body (1: none)
+    body_scale: float = 1.0  # the uniform scale given to a garment made for a smaller body beyond its estimated body (1: none)
+    made_for: dict = field(default_factory=dict)  # a garment made for a smaller body: its estimated wearer (made_for.MadeFor.to_dict)
+    avatar_girth_ratio: dict = field(default_factory=dict)  # … its girth ratios on the avatar (girth_ratio: on its wearer)
+    drape: dict = field(default_factory=dict)  # … draped onto the avatar: the drape's summary, mean stretch per region
     notes: list[str] = field(default_factory=list)
 
     def lines(self) -> list[str]:
@@ -119,11 +126,19 @@ class ImportReport:
         ]
         if self.girth_ratio:
             tight = min(self.girth_ratio, key=self.girth_ratio.get)
-            out.append(f"fit: girth {self.girth_ratio[tight]:.2f}× the avatar's at its tightest ({tight:.2f} m), "
+            out.append(f"fit: girth {self.girth_ratio[tight]:.2f}× the {'estimated body' if self.made_for else 'avatar'}'s at its tightest ({tight:.2f} m), "
                        f"up to {max(self.girth_ratio.values()):.2f}×" + (f"; scaled {self.fit_scale:.3f}× (--fit-scale)" if self.fit_scale != 1.0 else ""))  # fmt: skip
+        if self.made_for:
+            tight = min(self.avatar_girth_ratio.values())
+            out.append(f"{self.made_for['line']}: on the avatar its girth is {tight:.2f}× the avatar's at its tightest; placed and relaxed on that body "
+                       "(meta.body), draped onto the avatar when worn")  # fmt: skip
         if self.body_scale != 1.0:
-            out.append(f"made for a smaller body: scaled uniformly {self.body_scale:.3f}× about the back of the neckline (a fallback: draping "
-                       "onto the avatar by a body morph is issue 29, not done)")  # fmt: skip
+            out.append(f"scaled uniformly {self.body_scale:.3f}× about the back of the neckline: its tightest girth is still under "
+                       f"{ImportConfig().fit_min_ratio}× on " + ("the estimated body" if self.made_for else "the avatar"))  # fmt: skip
+        if self.drape:
+            d = self.drape
+            stretch = ", ".join(f"{k} {100 * v:+.1f} %" for k, v in d["stretch_mean_by_region"].items() if k in ("chest", "waist", "hips"))
+            out.append(f"draped onto the avatar: {d['frames']} frames, {d['rollbacks']} rollbacks" + (f"; mean stretch {stretch}" if stretch else ""))
         if self.arm_angles_deg:
             out.append("sleeves: " + ", ".join(f"{side} {a:.0f}° from the avatar's arm" for side, a in self.arm_angles_deg.items()))
         if self.relax:
@@ -141,6 +156,7 @@ class ImportReport:
         d = dict(self.__dict__)
         d["repairs"] = self.repairs.to_dict()
         d["girth_ratio"] = {f"{y:.3f}": r for y, r in self.girth_ratio.items()}
+        d["avatar_girth_ratio"] = {f"{y:.3f}": r for y, r in self.avatar_girth_ratio.items()}
         return d
 
 
@@ -364,12 +380,6 @@ def _torso_axis(surface, y: float) -> np.ndarray:
     near = np.abs(p[:, 1] - y) < 0.03
     p = p[near] if near.sum() > 10 else p
     return 0.5 * (p[:, [0, 2]].min(axis=0) + p[:, [0, 2]].max(axis=0))
-
-
-def _region(surface, y: float) -> str:
-    """The torso region at height ``y`` (m): hips, waist or chest (by the crotch → shoulder fraction)."""
-    fraction = (y - surface.crotch_y) / (surface.shoulder_y - surface.crotch_y)
-    return "hips" if fraction < 0.3 else ("waist" if fraction < 0.5 else "chest")
 
 
 def _scale_to_ease(v, f, openings, surface, ic: ImportConfig, report: "ImportReport", path, why: str) -> tuple[np.ndarray, float]:
@@ -650,7 +660,8 @@ class Placement:
 
 
 def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_scale: bool = False,
-                    config: ImportConfig | None = None, report: ImportReport | None = None, region: str | None = None) -> Placement:  # fmt: skip
+                    config: ImportConfig | None = None, report: ImportReport | None = None, region: str | None = None,
+                    scale_smaller: bool = True) -> Placement:  # fmt: skip
     """Steps 2–6 of the module docstring for a :class:`~splatwear.garment.mesh_io.SourceMesh` on
     a :class:`~splatwear.garment.procedural.BodySurface`: units, axes, openings, rigid
     placement (and ``fit_scale``), the fit check (raises for a misfit) and the kind. Fills
@@ -663,18 +674,21 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
 
     ``region`` "upper" or "lower" (a given kind's) takes the garment as a top or as a bottom
     (a bottom kind on a shape with no waistband is an error); None: as its shape says
-    (:func:`_bottom_openings`)."""
+    (:func:`_bottom_openings`). ``scale_smaller`` False: a garment made for a smaller body is left
+    as placed (its tightest girth ratio under ``fit_min_ratio``), for the caller to put on the body
+    it was made for (:mod:`splatwear.garment.made_for`); True: scaled uniformly to
+    ``fit_scale_ease`` and reported (``report.body_scale``)."""
     ic = config or ImportConfig()
     report = report if report is not None else ImportReport()
     if units != "auto":
-        return _place_in(source, surface, units, False, up, fit_scale, ic, report, region=region)
+        return _place_in(source, surface, units, False, up, fit_scale, ic, report, region=region, scale_smaller=scale_smaller)
     extent = max(float(np.ptp(source.vertices, axis=0).max()), 1e-300)
     order = sorted(UNIT_SCALES, key=lambda u: abs(np.log(extent * UNIT_SCALES[u] / ic.reference_extent)))
     fallback, first_error = None, None
     for unit in order:
         trial = dataclasses.replace(report, notes=list(report.notes), girth_ratio={})
         try:
-            placed = _place_in(source, surface, unit, True, up, fit_scale, ic, trial, region=region)
+            placed = _place_in(source, surface, unit, True, up, fit_scale, ic, trial, region=region, scale_smaller=scale_smaller)
         except SplatwearError as exc:
             first_error = first_error or exc
             continue
@@ -686,7 +700,7 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
         raise first_error
     placed, trial = fallback
     if not trial.girth_ratio:  # in no unit does it cover the torso: a file in a unit of its own
-        placed, trial = _place_by_own_girth(source, surface, placed, trial, up, fit_scale, ic, report, region)
+        placed, trial = _place_by_own_girth(source, surface, placed, trial, up, fit_scale, ic, report, region, scale_smaller)
     if trial.units != order[0]:
         trial.units_by_fit = True
         trial.notes.append(f"read in {UNIT_NAMES[trial.units]}: in {UNIT_NAMES[order[0]]}, the unit nearest by size, it did not fit the avatar")
@@ -695,7 +709,7 @@ def place_on_avatar(source, surface, units: str = "auto", up: str = "auto", fit_
 
 
 def _place_by_own_girth(source, surface, placed: Placement, trial: ImportReport, up: str, fit_scale: bool, ic: ImportConfig,
-                        report: ImportReport, region: str | None) -> tuple[Placement, ImportReport]:  # fmt: skip
+                        report: ImportReport, region: str | None, scale_smaller: bool) -> tuple[Placement, ImportReport]:  # fmt: skip
     """A mesh whose torso the avatar's crosses in none of the units (a template in units of its own,
     DiffAvatar's long-sleeve shirt 21 units across): scaled by its own girth — its section a third
     of the way up from its lowest point (round the neckline's centre) made ``fit_scale_ease`` × the
@@ -711,7 +725,7 @@ def _place_by_own_girth(source, surface, placed: Placement, trial: ImportReport,
     factor = ic.fit_scale_ease * body[0] / own[0]
     scaled = dataclasses.replace(report, notes=list(report.notes), girth_ratio={})
     try:
-        again = _place_in(source, surface, trial.units, True, up, fit_scale, ic, scaled, own_scale=factor, region=region)
+        again = _place_in(source, surface, trial.units, True, up, fit_scale, ic, scaled, own_scale=factor, region=region, scale_smaller=scale_smaller)
     except SplatwearError:
         return placed, trial
     if not scaled.girth_ratio:
@@ -722,7 +736,7 @@ def _place_by_own_girth(source, surface, placed: Placement, trial: ImportReport,
 
 
 def _place_in(source, surface, units: str, detected: bool, up: str, fit_scale: bool, ic: ImportConfig, report: ImportReport,
-              own_scale: float = 1.0, region: str | None = None) -> Placement:  # fmt: skip
+              own_scale: float = 1.0, region: str | None = None, scale_smaller: bool = True) -> Placement:  # fmt: skip
     """:func:`place_on_avatar` with the file read in ``units`` (``detected`` says whether they were)
     and scaled by ``own_scale`` (:func:`_place_by_own_girth`)."""
     path = source.path
@@ -778,11 +792,13 @@ def _place_in(source, surface, units: str, detected: bool, up: str, fit_scale: b
         height = min(report.girth_ratio, key=report.girth_ratio.get)
         tight = report.girth_ratio[height]
         if tight < ic.fit_min_ratio:
-            v, report.body_scale = _scale_to_ease(v, f, openings, surface, ic, report, path, "a garment made for a smaller body")
-            if report.body_scale > ic.max_fit_stretch:
+            if scale_smaller:
+                v, report.body_scale = _scale_to_ease(v, f, openings, surface, ic, report, path, "a garment made for a smaller body")
+            needed = report.body_scale if scale_smaller else ic.fit_scale_ease / tight
+            if needed > ic.max_fit_stretch:  # a child's garment, or the wrong units (detect_units goes on to the next)
                 raise SplatwearError(
-                    f"{path}: too small for the avatar: at the {_region(surface, height)} its girth is {tight:.2f}× the avatar's, and it would "
-                    f"have to be scaled {report.body_scale:.2f}× to go on (at most {ic.max_fit_stretch}×, importer.max_fit_stretch): "
+                    f"{path}: too small for the avatar: at the {torso_region(surface, height)} its girth is {tight:.2f}× the avatar's, and it would "
+                    f"have to be scaled {needed:.2f}× to go on (at most {ic.max_fit_stretch}×, importer.max_fit_stretch): "
                     "made for a child's body? check --units, or pass --fit-scale to scale it anyway"
                 )  # fmt: skip
         if min(report.girth_ratio.values()) > ic.fit_max_ratio:
@@ -832,8 +848,12 @@ def import_garment(
     source, repairs = source or read_garment_mesh(path, object_name, texture, ic, units)
     report = ImportReport(input_triangles=source.input_triangles, repairs=repairs, notes=list(source.notes))
     surface = surface or BodySurface(body)
+    avatar = body
 
-    placed = place_on_avatar(source, surface, units, up, fit_scale, ic, report, region=None if kind == "auto" else garment_kind(kind).region)
+    region = None if kind == "auto" else garment_kind(kind).region
+    placed = place_on_avatar(source, surface, units, up, fit_scale, ic, report, region=region, scale_smaller=False)
+    if report.girth_ratio and min(report.girth_ratio.values()) < ic.fit_min_ratio:  # made for a smaller body: onto its own
+        placed, body, surface = _place_on_wearer(source, placed, surface, body, config, report, region, show_progress)
     v, f, openings, rotation, sleeves = placed.vertices, source.triangles, placed.openings, placed.rotation, placed.sleeves
     auto_kind, reason = placed.kind, placed.kind_reason
     report.kind, report.kind_reason = (auto_kind, reason) if kind == "auto" else (kind, f"given; the shape says {auto_kind}: {reason}")
@@ -881,7 +901,38 @@ def import_garment(
         "looseness_m": looseness, "poisson_radius_m": samples.radius, "seed": seed, "body": body_record(body.config),
     }  # fmt: skip
     garment = Garment(name or path.stem, report.kind, layer_hint, vertices, triangles, gaussians, binding, material, "imported", meta)
+    if body is not avatar:  # onto the avatar by the body-morph drape: refused only where it would tear
+        from splatwear.garment.drape import drape_checked
+
+        try:
+            _, result, fm = drape_checked(garment, avatar, config, device)
+        except SplatwearError as exc:
+            raise SplatwearError(f"{path}: {str(exc).removeprefix(garment.name + ': ')}") from None
+        report.drape = {**result.summary(), "stretch_mean_by_region": {name: round(r.stretch_mean, 4) for name, r in fm.regions.items()}}
     return garment, report
+
+
+def _place_on_wearer(source, placed: Placement, surface, avatar, config: Config, report: ImportReport, region: str | None,
+                     show_progress: bool | None) -> tuple[Placement, object, BodySurface]:  # fmt: skip
+    """A garment made for a smaller body (placed on the avatar, ``report`` filled): the body it was
+    made for (:func:`~splatwear.garment.made_for.estimate_wearer`), the garment placed on it again
+    (same units, axes and own scale; scaled uniformly only by what the estimate falls short, e.g.
+    below what anny reaches) — ``(placement, wearer Body, its surface)``; the kind stays the one the
+    avatar's placement found."""
+    from splatwear.body import Body
+    from splatwear.progress import progress_bar
+
+    with progress_bar(None, "fitting the body the garment was made for (evaluations)", enabled=show_progress) as bar:
+        made_for = estimate_wearer(report.girth_ratio, surface, avatar, config, progress=bar.update)
+    wearer = Body(made_for.config)
+    own_surface = BodySurface(wearer)
+    again = ImportReport()
+    own_scale = report.scale / UNIT_SCALES[report.units]
+    region = region or ("lower" if placed.openings.lower else "upper")
+    on_wearer = _place_in(source, own_surface, report.units, report.units_detected, report.up, False, config.importer, again, own_scale=own_scale, region=region)
+    report.made_for, report.avatar_girth_ratio = made_for.to_dict() | {"line": made_for.line()}, report.girth_ratio
+    report.girth_ratio, report.scale, report.body_scale = again.girth_ratio, again.scale, again.body_scale
+    return dataclasses.replace(on_wearer, kind=placed.kind, kind_reason=placed.kind_reason), wearer, own_surface
 
 
 def check_import_options(kind: str, units: str, up: str, target_vertices, n_gaussians, config: Config) -> tuple[int, int]:

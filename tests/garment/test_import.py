@@ -207,21 +207,38 @@ def test_ply_vertex_colours_and_untextured_obj(tmp_path, avatar, tee):
     assert np.abs(np.median(_colours(garment), axis=0) - [0.2, 0.6, 0.3]).max() < 0.05
 
 
-def test_garment_for_a_smaller_body_is_scaled_and_one_that_cannot_go_on_is_refused(tmp_path, avatar, tee):
-    """At 0.75 of its size the tee is a garment made for a smaller body: put on with a uniform
-    scale (the fallback while body-morph draping, issue 29, has not landed), reported; at 0.5 it
-    would have to be scaled beyond importer.max_fit_stretch: refused, naming the region. Too large
-    stays an error unless --fit-scale, which scales it uniformly."""
+def test_garment_for_a_smaller_body_is_draped_and_one_that_would_tear_is_refused(tmp_path, avatar, tee):
+    """At 0.75 of its size the tee is a garment made for a smaller body: the body it was made for
+    is estimated from its girths (smaller than the avatar where the tee is tight), the tee is
+    placed and relaxed on that body (meta.body), and it is draped onto the avatar (no uniform
+    scale): outside the avatar's skin, 0 rollbacks. At 0.5 it would tear: refused, naming the
+    girth region. Too large stays an error unless --fit-scale, which scales it uniformly."""
+    from splatwear.body import Body, measure_body
+    from splatwear.garment.drape import garment_body_config, same_body, wear_on
+    from splatwear.garment.procedural import BodySurface
+
     body, surface = avatar
     v, f, _ = tee
     top = v[np.argmax(v[:, 1])]
     _write_obj(tmp_path / "small.obj", (top + 0.75 * (v - top)) * 100.0, f)
     garment, report = import_garment(tmp_path / "small.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, units="cm", surface=surface)
-    assert 1.1 < report.body_scale < 1.6 and report.fit_scale == 1.0
-    assert abs(min(report.girth_ratio.values()) - Config().importer.fit_scale_ease) < 0.03
-    assert any(line.startswith(f"made for a smaller body: scaled uniformly {report.body_scale:.3f}×") and "issue 29" in line for line in report.lines())
-    assert _skin_distances(surface, garment).min() > 0.0
-    _write_obj(tmp_path / "child.obj", (top + 0.5 * (v - top)) * 100.0, f)
+    assert min(report.avatar_girth_ratio.values()) < Config().importer.fit_min_ratio  # too small for the avatar as it is
+    assert report.body_scale == 1.0 and report.fit_scale == 1.0  # no uniform scale
+    wearer = Body(garment_body_config(garment))
+    assert not same_body(wearer.config, body.config)
+    own, theirs = measure_body(wearer), measure_body(body)
+    assert own["chest_cm"] < theirs["chest_cm"] - 5.0 and abs(own["height_cm"] - theirs["height_cm"]) < 1.0
+    assert min(report.girth_ratio.values()) >= Config().importer.fit_min_ratio  # it fits the body it was made for
+    assert _skin_distances(BodySurface(wearer), garment).min() > 0.0
+    assert any(line.startswith("made for a smaller body: estimated from its girths") for line in report.lines())
+    assert report.drape["rollbacks"] == 0
+    worn = wear_on(garment, body)
+    assert same_body(garment_body_config(worn), body.config)
+    assert _skin_distances(surface, worn).min() >= 0.0
+    _write_obj(tmp_path / "tight.obj", (top + 0.65 * (v - top)) * 100.0, f)
+    with pytest.raises(SplatwearError, match=r"tight.obj: far too small for this body: the (hips|waist|chest) girth is too small \(stretched by \d+ %"):
+        import_garment(tmp_path / "tight.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, units="cm", surface=surface)
+    _write_obj(tmp_path / "child.obj", (top + 0.5 * (v - top)) * 100.0, f)  # beyond importer.max_fit_stretch: refused before any fit
     with pytest.raises(SplatwearError, match=r"too small for the avatar: at the (hips|waist|chest) its girth is 0\.\d\d× the avatar's, and it would have to be scaled 1\.\d\d×"):
         import_garment(tmp_path / "child.obj", body, n_gaussians=FEW, target_vertices=SIM_VERTICES, units="cm", surface=surface)
     _write_obj(tmp_path / "tent.obj", (top + 2.0 * (v - top)) * 100.0, f)
