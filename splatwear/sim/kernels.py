@@ -707,10 +707,12 @@ def query_layer_triangles(
     inner_triangles: wp.array(dtype=wp.vec3i),
     inner_triangle_offset: wp.array(dtype=int),
     max_distance: float,
+    offset: int,
     tri: wp.array(dtype=wp.vec3i),
     bary: wp.array(dtype=wp.vec2),
 ):
-    """Per frame: nearest triangle of the garment just inside, for each outer particle k.
+    """Per frame: nearest triangle of the garment just inside, for each outer particle k =
+    ``offset`` + tid (a launch covers a range of them; particles are independent).
 
     ``mesh_ids[layer_slot[k]]`` is the BVH of that inner garment (points = its slice of x,
     refit beforehand); ``inner_triangles`` holds every inner garment's triangles in global
@@ -723,7 +725,7 @@ def query_layer_triangles(
     distance, so the BVH is searched only that far (padded; the full radius if that finds
     nothing) — the same triangle as a search to ``max_distance``, for less traversal.
     """
-    k = wp.tid()
+    k = unwrapped(wp.tid() + offset)
     if spared[k] != 0:
         tri[k] = wp.vec3i(-1, -1, -1)
         return

@@ -312,8 +312,9 @@ class ClothSolver:
         keep the cores busy already sets 1 between steps) two parts of the frame run on a second
         thread, with the same results bit for bit (tested):
 
-        * the set-up: the layer query (:meth:`_start_layer_setup`) beside the capsule ends and
-          candidates — both only read the frame-start positions and write their own buffers;
+        * the set-up: ``layer_query_second_share`` of the layer query (:meth:`_start_layer_setup`)
+          beside the capsule ends and candidates, then the rest of the query here — they only read
+          the frame-start positions, and each writes its own buffers or its own range of them;
         * the substeps (:meth:`_split_substeps`), where the outfit can be cut into two balanced
           shares (:meth:`_plan_shares`): the inner garments on the second thread, the outer ones
           here. Nothing of the outer garments acts on the inner ones; the first outer garment's
@@ -333,6 +334,8 @@ class ClothSolver:
         try:
             self._set_capsule_ends(joints_start, joints_end)
             self._replay("capsules")
+            if layers is not None:  # this thread's share of the layer query
+                self._replay("layers_first")
         finally:
             if layers is not None:  # the layer query ran on the second thread: wait for it (and see its errors)
                 layers.result()
@@ -382,7 +385,11 @@ class ClothSolver:
         and the two-thread frame's substeps of each share and its end."""
         parts = {"capsules": self._capsule_setup, "substeps": self._frame_launches}
         if self._layer_enabled:
-            parts["layers"] = self._query_layers
+            springs = len(self._layer_tri)
+            cut = round(self.config.layer_query_second_share * springs)
+            parts["layers"] = lambda: self._query_layers(0, springs)
+            parts["layers_second"] = lambda: self._query_layers(0, cut)
+            parts["layers_first"] = lambda: self._query_layers(cut, springs)
         if self._can_split:
             for s in range(self.config.substeps):
                 parts["inner", s] = lambda s=s: self._share_substep(self._inner, s)
@@ -415,13 +422,17 @@ class ClothSolver:
 
     def _start_layer_setup(self):
         """Start the frame's layer query (each outer particle's nearest inner triangle at the
-        frame-start positions): on the second thread (see :meth:`step`), returning its future, or
-        at once, returning None."""
+        frame-start positions), the inner garments' BVHs refit to them first (Mesh.refit is not
+        captured in a graph): with two threads (see :meth:`step`) ``layer_query_second_share`` of
+        it on the second thread, returning its future (the caller runs the rest, "layers_first",
+        after the capsule set-up); else all of it at once, returning None."""
         if not self._layer_enabled:
             return None
+        for mesh in self._meshes:
+            mesh.refit()
         if self.cpu_threads >= 2 and not self._wp_device.is_cuda:
-            return self._submit(self._layer_setup)
-        self._layer_setup()
+            return self._submit(lambda: self._replay("layers_second"))
+        self._replay("layers")
         return None
 
     def _split_substeps(self) -> None:
@@ -433,13 +444,6 @@ class ClothSolver:
             self._run_share(self._outer, "outer", needs=recorded)
         finally:
             inner.result()
-
-    def _layer_setup(self) -> None:
-        """Refit the inner garments' BVHs to the frame-start positions (Mesh.refit is not captured
-        in a graph), then the layer query."""
-        for mesh in self._meshes:
-            mesh.refit()
-        self._replay("layers")
 
     def _frame_launches(self) -> None:
         """Every launch of a one-thread frame after its set-up: the substeps, then :meth:`_finish`."""
@@ -476,14 +480,16 @@ class ClothSolver:
             device=self._wp_device,
         )
 
-    def _query_layers(self) -> None:
-        """Each outer particle's nearest inner triangle (the inner meshes refit beforehand)."""
+    def _query_layers(self, start: int, stop: int) -> None:
+        """Layer springs [start, stop): each one's nearest inner triangle (the inner meshes refit beforehand)."""
+        if stop <= start:
+            return
         wp, K = self._wp, self._kernels
         wp.launch(
             K.query_layer_triangles,
-            dim=len(self._layer_tri),
+            dim=stop - start,
             inputs=[self._x, self._layer_particles, self._layer_slot, self._layer_spared, self._mesh_ids, self._inner_tris, self._inner_tri_offset,
-                    self.config.layer_search_radius],
+                    self.config.layer_search_radius, start],
             outputs=[self._layer_tri, self._layer_bary],
             device=self._wp_device,
         )

@@ -299,7 +299,7 @@ def test_layer_query_matches_brute_force(device):
     wp.launch(
         K.query_layer_triangles, dim=len(outer),
         inputs=[xw, _i32(outer, device), _i32(np.zeros(len(outer)), device), _i32(spared, device), _arr(np.array([mesh.id], dtype=np.uint64), wp.uint64, device),
-                _arr(fi.astype(np.int32), wp.vec3i, device), _i32([0], device), 0.05],
+                _arr(fi.astype(np.int32), wp.vec3i, device), _i32([0], device), 0.05, 0],
         outputs=[tri, bary], device=device,
     )
     t, b = tri.numpy().copy(), bary.numpy().copy()
@@ -320,12 +320,25 @@ def test_layer_query_matches_brute_force(device):
         wp.launch(
             K.query_layer_triangles, dim=len(outer),
             inputs=[xw, _i32(outer, device), _i32(np.zeros(len(outer)), device), _i32(spared, device), _arr(np.array([mesh.id], dtype=np.uint64), wp.uint64, device),
-                    _arr(fi.astype(np.int32), wp.vec3i, device), _i32([0], device), 0.05],
+                    _arr(fi.astype(np.int32), wp.vec3i, device), _i32([0], device), 0.05, 0],
             outputs=[out_tri, out_bary], device=device,
         )
     np.testing.assert_array_equal(tri.numpy(), fresh_tri.numpy())
     np.testing.assert_array_equal(bary.numpy(), fresh_bary.numpy())
     assert (t != tri.numpy()).any()  # some particles changed triangle
+    # Two launches over ranges (the solver's two threads share the query) = one over all.
+    split_tri = wp.full(len(outer), wp.vec3i(-1, -1, -1), dtype=wp.vec3i, device=device)
+    split_bary = wp.zeros(len(outer), dtype=wp.vec2, device=device)
+    cut = len(outer) // 3
+    for start, stop in ((cut, len(outer)), (0, cut)):
+        wp.launch(
+            K.query_layer_triangles, dim=stop - start,
+            inputs=[xw, _i32(outer, device), _i32(np.zeros(len(outer)), device), _i32(spared, device), _arr(np.array([mesh.id], dtype=np.uint64), wp.uint64, device),
+                    _arr(fi.astype(np.int32), wp.vec3i, device), _i32([0], device), 0.05, start],
+            outputs=[split_tri, split_bary], device=device,
+        )
+    np.testing.assert_array_equal(split_tri.numpy(), fresh_tri.numpy())
+    np.testing.assert_array_equal(split_bary.numpy(), fresh_bary.numpy())
 
 
 def test_layer_projection_matches_reference(device):
