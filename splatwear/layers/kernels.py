@@ -85,6 +85,8 @@ __all__ = [
     "algorithm1_step_kernel",
     "mark_visible_kernel",
     "grow_kernel",
+    "in_front_kernel",
+    "flood_kernel",
     "history_kernel",
     "levelset_project_kernel",
     "face_normals_kernel",
@@ -589,6 +591,78 @@ def grow_kernel(
                 if visible_in[n] != wp.uint8(0) and triangle_layer[n] == triangle_layer[t]:
                     seen = wp.uint8(1)
     visible_out[t] = seen
+
+
+@wp.kernel
+def in_front_kernel(
+    keys: wp.array4d(dtype=wp.uint64),
+    view: int,
+    viewmats: wp.array(dtype=wp.mat44),
+    proj: wp.array(dtype=wp.vec4),
+    ortho: wp.array(dtype=wp.int32),
+    triangle_layer: wp.array(dtype=wp.int32),
+    normals: wp.array(dtype=wp.vec3),
+    reach_q: wp.int64,
+    cos_max: float,
+    front: wp.array(dtype=wp.uint8),
+    run: int,
+    touched: wp.array3d(dtype=wp.uint8),
+):
+    """Per (y, run of ``run`` pixels from x = ``run`` · c) of one view, the pixels of the touched
+    tiles: the triangle of a slot j (slot 0 the processed top, the others raw) lies in front of an
+    outer layer when a later slot holds a higher layer, deeper by less than ``reach_q`` depth
+    units, that faces the camera (front ← 1; every writer stores the same 1)."""
+    y, c = wp.tid()
+    begin = c * run
+    end = wp.min(begin + run, keys.shape[3])
+    k = keys.shape[1]
+    for tile in range(begin / TILE_WIDTH, (end - 1) / TILE_WIDTH + 1):
+        if touched[view, y, tile] == wp.uint8(0):
+            continue
+        for x in range(wp.max(begin, tile * TILE_WIDTH), wp.min(end, tile * TILE_WIDTH + TILE_WIDTH)):
+            for j in range(k - 1):
+                kj = keys[view, j, y, x]
+                if kj == EMPTY_KEY_U64:
+                    break
+                tj = wp.int32(kj & ID_MASK_U64)
+                for m in range(j + 1, k):
+                    km = keys[view, m, y, x]
+                    if km == EMPTY_KEY_U64:
+                        break
+                    tm = wp.int32(km & ID_MASK_U64)
+                    if km > kj and triangle_layer[tm] > triangle_layer[tj]:
+                        gap = wp.int64(km >> wp.uint64(32)) - wp.int64(kj >> wp.uint64(32))
+                        if gap < reach_q:
+                            if _faces_camera(normals[tm], viewmats[view], proj[view], ortho[view], x, y, cos_max):
+                                front[tj] = wp.uint8(1)
+                                break
+
+
+@wp.kernel
+def flood_kernel(
+    bad_in: wp.array(dtype=wp.int32),
+    neighbours: wp.array2d(dtype=wp.int32),
+    triangle_layer: wp.array(dtype=wp.int32),
+    front: wp.array(dtype=wp.uint8),
+    never: int,
+    bad_out: wp.array(dtype=wp.int32),
+    triangle_ids: wp.array(dtype=wp.int32),
+):
+    """One ring of the flood per triangle ``triangle_ids[n]`` (an empty list: triangle n): a
+    triangle not in ``bad`` (``bad_in ≥ never``) that lies in front of an outer layer
+    (``front``) and shares an edge with a bad triangle of its layer joins ``bad`` (0, as a held
+    mark); the others keep their entry."""
+    t = wp.tid()
+    if triangle_ids.shape[0] > 0:
+        t = triangle_ids[t]
+    out = bad_in[t]
+    if out >= never and front[t] != wp.uint8(0):
+        for j in range(3):
+            n = neighbours[t, j]
+            if n >= 0:
+                if bad_in[n] < never and triangle_layer[n] == triangle_layer[t]:
+                    out = 0
+    bad_out[t] = out
 
 
 @wp.kernel

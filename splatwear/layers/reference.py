@@ -11,6 +11,8 @@ each has the name of the kernel in :mod:`splatwear.layers.kernels` it checks, le
 - :func:`algorithm1`: Algorithm 1 as docs/design.md reads it, with an explicit Python
   set ``bad`` and one step per line of the paper's pseudo-code.
 - :func:`grow`: rings of same-layer, non-bad edge neighbours of visible triangles.
+- :func:`in_front` / :func:`flood`: the triangles lying in front of a higher layer in one view,
+  and ``bad`` spread over rings of such same-layer edge neighbours.
 - :func:`levelset_project`: the level-set projection with brute-force closest points and
   the sign from the generalized winding number (exact for a closed mesh).
 """
@@ -21,7 +23,7 @@ import numpy as np
 
 from splatwear.core import closest_points_on_triangles, triangle_normals
 
-__all__ = ["project_vertices", "rasterize", "touched_tiles", "clear_tiles", "mark_cells", "rig_triangles", "algorithm1", "mark_visible", "winding_number", "levelset_project", "grow"]
+__all__ = ["project_vertices", "rasterize", "touched_tiles", "clear_tiles", "mark_cells", "rig_triangles", "algorithm1", "mark_visible", "winding_number", "levelset_project", "grow", "in_front", "flood"]
 
 _SUB = 256
 _DEPTH_SCALE = float(1 << 20)
@@ -259,18 +261,67 @@ def grow(visible, triangles, triangle_layer, bad, rings: int) -> np.ndarray:
     """(F,) bool: ``rings`` times, a triangle not in ``bad`` (a set) becomes visible when a
     triangle of the same layer sharing an edge with it was visible (edges from a dict of all
     triangles' vertex pairs)."""
+    neighbours = _edge_neighbours(triangles)
+    layer = np.asarray(triangle_layer)
+    out = np.asarray(visible, dtype=bool).copy()
+    for _ in range(rings):
+        grown = out.copy()
+        for t, others in enumerate(neighbours):
+            if out[t] or t in bad:
+                continue
+            grown[t] = any(out[n] and layer[n] == layer[t] for n in others)
+        out = grown
+    return out
+
+
+def _edge_neighbours(triangles) -> list[list[int]]:
+    """Per triangle, every other triangle sharing one of its edges (a dict of vertex pairs)."""
     tris = np.asarray(triangles, dtype=np.int64).tolist()
     by_edge: dict = {}
     for t, (a, b, c) in enumerate(tris):
         for edge in ((a, b), (b, c), (c, a)):
             by_edge.setdefault(frozenset(edge), []).append(t)
+    return [[n for e in ((a, b), (b, c), (c, a)) for n in by_edge[frozenset(e)] if n != t] for t, (a, b, c) in enumerate(tris)]
+
+
+def in_front(keys, vertices, triangles, triangle_layer, viewmat, proj, ortho: bool, reach: float, normal_cos: float) -> np.ndarray:
+    """(F,) bool: triangles that, in one view's keys (k, R, R) (slot 0 as given: the processed
+    top), lie in front of a triangle of a higher layer in a later slot that is less than
+    ``reach`` m deeper and faces the camera (every pair of slots, pixel by pixel)."""
+    keys = np.asarray(keys, dtype=np.int64)
+    k, res, _ = keys.shape
+    layer = np.asarray(triangle_layer, dtype=np.int64)
+    normals = triangle_normals(np.asarray(vertices, dtype=np.float32).astype(np.float64), np.asarray(triangles, dtype=np.int64))
+    to_camera = _to_camera_dirs(viewmat, proj, ortho, res)
+    reach_q = int(np.floor(reach * _DEPTH_SCALE + 0.5))
+    out = np.zeros(len(layer), dtype=bool)
+    for y in range(res):
+        for x in range(res):
+            column = [int(key) for key in keys[:, y, x]]
+            for j, kj in enumerate(column):
+                if kj == -1:
+                    break
+                tj = kj & 0xFFFFFFFF
+                for km in column[j + 1 :]:
+                    if km == -1:
+                        break
+                    tm = km & 0xFFFFFFFF
+                    if km > kj and layer[tm] > layer[tj] and (km >> 32) - (kj >> 32) < reach_q and normals[tm] @ to_camera[y, x] > normal_cos:
+                        out[tj] = True
+                        break
+    return out
+
+
+def flood(bad_iter, triangles, triangle_layer, front, never: int, rings: int) -> np.ndarray:
+    """(F,) int: ``rings`` times, a triangle not in ``bad`` (entry ≥ ``never``) with ``front``
+    set joins it (entry 0) when a bad triangle of its layer shares an edge with it."""
+    neighbours = _edge_neighbours(triangles)
     layer = np.asarray(triangle_layer)
-    out = np.asarray(visible, dtype=bool).copy()
+    out = np.asarray(bad_iter).copy()
     for _ in range(rings):
-        grown = out.copy()
-        for t, (a, b, c) in enumerate(tris):
-            if out[t] or t in bad:
-                continue
-            grown[t] = any(out[n] and layer[n] == layer[t] for e in ((a, b), (b, c), (c, a)) for n in by_edge[frozenset(e)] if n != t)
-        out = grown
+        ring = out.copy()
+        for t, others in enumerate(neighbours):
+            if out[t] >= never and front[t] and any(out[n] < never and layer[n] == layer[t] for n in others):
+                ring[t] = 0
+        out = ring
     return out

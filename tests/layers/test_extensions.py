@@ -1,5 +1,5 @@
 """The extensions of method ``ours`` over ``ours_paper`` (LayerConfig.fall_through_bad,
-history_drops_bad, bad_hold, grow_visible): kernels vs references and their effect over frames."""
+history_drops_bad, bad_hold, grow_visible, flood_rings): kernels vs references and their effect over frames."""
 
 import numpy as np
 import pytest
@@ -12,7 +12,7 @@ from splatwear.layers import reference
 from splatwear.layers.synthetic import concat_meshes, grid_sheet, tube
 
 RES = 64
-OFF = {"fall_through_bad": False, "history_drops_bad": False, "bad_hold": 0, "grow_visible": 0, "rig_proximity": 0.0, "rig_refresh": 1}
+OFF = {"fall_through_bad": False, "history_drops_bad": False, "bad_hold": 0, "grow_visible": 0, "flood_rings": 0, "rig_proximity": 0.0, "rig_refresh": 1}
 
 
 def _user(eye=(0.0, 0.0, 1.5)):
@@ -216,3 +216,68 @@ def test_ours_and_ours_paper_rigs_by_default():
     layer = torch.zeros(len(tris), dtype=torch.int32)
     assert LayerResolver(torch.from_numpy(tris), layer, config=LayerConfig(), method="ours").rig.num_virtual == 9
     assert LayerResolver(torch.from_numpy(tris), layer, config=LayerConfig(), method="ours_paper").rig.num_virtual == 17
+
+
+def _tall_bump_tubes(device, height: float = 0.14):
+    """Body tube (capped), a shirt tube with one bump ``height`` m high standing out through the
+    jacket tube (r = 0.19) towards +Z, its top farther than ε_d (5 cm) in front of the jacket."""
+    def shirt(a, y):
+        return 0.17 + height * np.exp(-((np.angle(np.exp(1j * a)) / 0.35) ** 2) - ((y - 0.2) / 0.07) ** 2)
+
+    verts_np, tris_np, counts = concat_meshes([tube(0.15, (0.0, 0.4), 48, 16, caps=True), tube(shirt, (0.05, 0.35), 48, 16), tube(0.19, (0.03, 0.37), 48, 16)])
+    return verts_np, tris_np, counts, torch.from_numpy(verts_np).to(device), triangle_layers(counts), torch.from_numpy(tris_np)
+
+
+def _shirt_outside(verts_np, tris_np, counts, beyond: float):
+    """(F,) bool: the shirt triangles whose centroid lies more than ``beyond`` m outside the jacket (r = 0.19)."""
+    centroid = verts_np[tris_np].mean(axis=1)
+    shirt = np.zeros(len(tris_np), dtype=bool)
+    shirt[counts[0] : counts[0] + counts[1]] = True
+    return shirt & (np.hypot(centroid[:, 0], centroid[:, 2]) > 0.19 + beyond)
+
+
+def test_flood_hides_a_protrusion_standing_out_farther_than_the_depth_tolerance(device):
+    """A bump 12 cm out of the jacket, seen head-on: Algorithm 1 marks its flanks (within ε_d of
+    the jacket) but not its top, which the fall-through then leaves visible; the flood spreads
+    ``bad`` from the flanks over the top (in front of the jacket, within flood_reach)."""
+    verts_np, tris_np, counts, verts, layer, tris = _tall_bump_tubes(device)
+    user = Camera.look_at((0.0, 0.2, 1.5), (0.0, 0.2, 0.0), RES, RES, 30.0)
+    far = _shirt_outside(verts_np, tris_np, counts, 0.06)
+    assert far.sum() >= 4
+    shown = {}
+    for rings in (0, 4):
+        r = _resolver(tris, layer, device=device, views="A", fall_through_bad=True, flood_rings=rings, flood_reach=0.2)
+        shown[rings] = r.resolve(verts, user).cpu().numpy()
+    assert shown[0][far].any()  # without the flood the top of the bump shows
+    assert not shown[4][far].any()
+    assert shown[4][counts[0] + counts[1] :].sum() >= shown[0][counts[0] + counts[1] :].sum()  # the jacket behind it is shown instead
+
+
+@pytest.mark.parametrize("rings", [1, 3])
+def test_in_front_and_flood_kernels_match_references(device, rings):
+    """The tall bump: the user view's in-front flags = reference.in_front on its processed keys;
+    the visibility = the reference pipeline (Algorithm 1, the flood of its bad set, the
+    fall-through and one ring of growth, both with the flooded set)."""
+    from splatwear.layers import KLayerRasterizer
+
+    verts_np, tris_np, counts, verts, layer, tris = _tall_bump_tubes(device)
+    user = Camera.look_at((0.3, 0.3, 1.4), (0.0, 0.2, 0.0), 40, 40, 35.0)
+    config = LayerConfig(**{**OFF, "history": 1, "views": "A", "fall_through_bad": True, "grow_visible": 1, "flood_rings": rings, "flood_reach": 0.15})
+    r = LayerResolver(tris, layer, config=config, device=device, resolution=40)
+    visible = r.resolve(verts, user).cpu().numpy()
+    views = r.views
+    u = views.user_index
+    vm, pj, orth = (t.cpu().numpy() for t in (views.viewmats, views.proj, views.ortho))
+    raw = KLayerRasterizer(config.layers, device=device).rasterize(verts, tris.to(device, torch.int32), views).cpu().numpy()
+    top, bad = reference.algorithm1(raw, verts_np, tris_np, layer.numpy(), vm, pj, orth, config.depth_tolerance, config.normal_cos)
+    processed = r.keys[u].cpu().numpy()
+    np.testing.assert_array_equal(np.where(processed[0] == -1, -1, processed[0] & 0xFFFFFFFF), top[u])
+    front = reference.in_front(processed, verts_np, tris_np, layer.numpy(), vm[u], pj[u], bool(orth[u]), config.flood_reach, config.normal_cos)
+    np.testing.assert_array_equal(r._front.cpu().numpy() != 0, front)
+    k = config.layers
+    bad_iter = np.full(len(tris_np), k)
+    bad_iter[sorted(bad)] = 1
+    flooded = set(np.nonzero(reference.flood(bad_iter, tris_np, layer.numpy(), front, k, rings) < k)[0].tolist())
+    assert flooded > bad  # the flood reaches past Algorithm 1's marks
+    seen = reference.mark_visible(top[u], len(tris_np), raw[u], flooded)
+    np.testing.assert_array_equal(visible, reference.grow(seen, tris_np, layer.numpy(), flooded, 1))
