@@ -21,7 +21,8 @@ Methods (``LayerConfig.method``, the paper's ablation of Fig. 10):
   ``grow_visible`` (rings of same-layer, non-bad edge neighbours of visible triangles shown too),
   ``flood_rings`` (``bad`` spreads over rings of same-layer edge neighbours lying in front of an
   outer layer in the user view, less than ``flood_reach`` before it: a protrusion's top farther
-  out than ε_d),
+  out than ε_d), ``bad_ring`` (then every same-layer edge neighbour of a bad triangle counts as
+  bad too, that many rings: a drawn triangle's Gaussians reach over its hidden neighbour),
   and two savings of the rig's cost: ``rig_proximity`` (the virtual views draw only the garments
   and the body triangles near them) and ``rig_refresh`` (the virtual views are redrawn in turn,
   the others keep their last keys; Algorithm 1 still runs over every view each frame);
@@ -101,8 +102,9 @@ def _check_config(cfg: LayerConfig, method: str) -> None:
         raise SplatwearError(f"layers.history must be ≥ 1 frame, got {cfg.history}")
     if not cfg.depth_tolerance > 0.0 or not 0.0 <= cfg.normal_angle_deg <= 180.0:
         raise SplatwearError(f"layers: depth_tolerance must be > 0 m and normal_angle_deg in [0, 180], got {cfg.depth_tolerance}, {cfg.normal_angle_deg}")
-    if cfg.bad_hold < 0 or cfg.grow_visible < 0 or cfg.flood_rings < 0:
-        raise SplatwearError(f"layers.bad_hold, layers.grow_visible and layers.flood_rings must be ≥ 0, got {cfg.bad_hold}, {cfg.grow_visible}, {cfg.flood_rings}")
+    if min(cfg.bad_hold, cfg.grow_visible, cfg.flood_rings, cfg.bad_ring) < 0:
+        raise SplatwearError("layers.bad_hold, grow_visible, flood_rings and bad_ring must be ≥ 0, got "
+                             f"{cfg.bad_hold}, {cfg.grow_visible}, {cfg.flood_rings}, {cfg.bad_ring}")
     if not cfg.flood_reach > 0.0:
         raise SplatwearError(f"layers.flood_reach must be > 0 m, got {cfg.flood_reach}")
     if not cfg.rig_proximity >= 0.0 or cfg.rig_refresh < 1:
@@ -152,6 +154,7 @@ class LayerResolver:
         self.bad_hold = int(cfg.bad_hold) if extended else 0
         self.grow_rings = int(cfg.grow_visible) if extended else 0
         self.flood_rings = int(cfg.flood_rings) if extended else 0
+        self.bad_rings = int(cfg.bad_ring) if extended else 0
         self.skip_always = extended and cfg.skip_always_visible and bool(self.always_visible.any())
         self.rig = VirtualCameraRig(rig_layout, self.resolution, cfg.frame_margin, device)
         has_rig = extended and self.rig.num_virtual > 0
@@ -164,6 +167,7 @@ class LayerResolver:
         self._launches: dict = {}  # recorded launches (see _launch)
         self._launches_keys = None
         self.keys: torch.Tensor | None = None  # last frame's processed maps (V, k, R, R)
+        self._shown_bad = None  # the Warp array of bad_iter entries the visibility stages read last frame
         self.views = None
         self.timings = {"rasterize": 0.0, "resolve": 0.0, "total": 0.0}
 
@@ -206,9 +210,10 @@ class LayerResolver:
         self._now = torch.zeros(self.num_triangles, dtype=torch.uint8, device=device)
         self._hold = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)  # frames left in `bad`
         self._bad_shown = torch.zeros(self.num_triangles, dtype=torch.int32, device=device)
-        self._neighbours = edge_neighbours(tris).to(device) if self.grow_rings or self.flood_rings else None
+        self._neighbours = edge_neighbours(tris).to(device) if self.grow_rings or self.flood_rings or self.bad_rings else None
         self._front = torch.zeros(self.num_triangles, dtype=torch.uint8, device=device)  # in front of an outer layer in the user view (flood)
-        self._flooded = [torch.zeros(self.num_triangles, dtype=torch.int32, device=device) for _ in range(2 if self.flood_rings else 0)]
+        self._every = torch.ones(self.num_triangles, dtype=torch.uint8, device=device)  # bad_ring: every neighbour may join
+        self._flooded = [torch.zeros(self.num_triangles, dtype=torch.int32, device=device) for _ in range(2 if self.flood_rings or self.bad_rings else 0)]
         self._reach_q = int(round(cfg.flood_reach * float(1 << 20)))
         self._active = None  # per triangle: bit 1 drawn in the virtual views, bit 2 in the user view (None: every triangle in every view)
         self._drawn_ids = self._drawn_vertex_ids = None  # None: every triangle and vertex
@@ -293,8 +298,9 @@ class LayerResolver:
             torch.mul(self._bad_iter, (self._hold == 0).to(torch.int32), out=self._bad_shown)  # held → 0 (in `bad` from the start)
             self._hold.sub_(1).clamp_(min=0).masked_fill_(self._bad_iter < k, self.bad_hold)
             bad_wp = wp.from_torch(self._bad_shown)
-        if self.flood_rings:
+        if self.flood_rings or self.bad_rings:
             bad_wp = self._flood(keys_wp, views, bad_wp)
+        self._shown_bad = bad_wp
         if self.skip_always:  # not drawn, so never a top: they count as seen (growth starts from them too)
             self._now.copy_(self.always_visible)
         else:
@@ -326,24 +332,27 @@ class LayerResolver:
     def _flood(self, keys_wp, views, bad_wp):
         """``bad`` (``bad_wp``) spread over ``flood_rings`` rings of edge neighbours that lie in
         front of an outer layer in the user view, less than ``flood_reach`` m before it (a
-        protrusion standing out farther than ε_d, whose rim Algorithm 1 caught); the Warp array
-        the visibility stages read."""
+        protrusion standing out farther than ε_d, whose rim Algorithm 1 caught), then over
+        ``bad_rings`` rings of every edge neighbour; the Warp array the visibility stages read."""
         wp, k = self._wp, self.config.layers
-        self._front.zero_()
-        res = views.resolution
-        run = res if self.device == "cpu" else 1
-        self._launch("front", self._kern.in_front_kernel, (res, res // run),
-                     lambda: [keys_wp, views.user_index, wp.from_torch(views.viewmats, dtype=wp.mat44), wp.from_torch(views.proj, dtype=wp.vec4),
-                              wp.from_torch(views.ortho), wp.from_torch(self.triangle_layer), wp.from_torch(self._normals, dtype=wp.vec3),
-                              wp.int64(self._reach_q), float(self.config.normal_cos), wp.from_torch(self._front), run, self.rasterizer.touched_warp])  # fmt: skip
+        if self.flood_rings:
+            self._front.zero_()
+            res = views.resolution
+            run = res if self.device == "cpu" else 1
+            self._launch("front", self._kern.in_front_kernel, (res, res // run),
+                         lambda: [keys_wp, views.user_index, wp.from_torch(views.viewmats, dtype=wp.mat44), wp.from_torch(views.proj, dtype=wp.vec4),
+                                  wp.from_torch(views.ortho), wp.from_torch(self.triangle_layer), wp.from_torch(self._normals, dtype=wp.vec3),
+                                  wp.int64(self._reach_q), float(self.config.normal_cos), wp.from_torch(self._front), run, self.rasterizer.touched_warp])  # fmt: skip
         buffers = [bad_wp] + [wp.from_torch(b) for b in self._flooded]
-        for ring in range(self.flood_rings):
+        rings = self.flood_rings + self.bad_rings
+        for ring in range(rings):
+            front = self._front if ring < self.flood_rings else self._every
             src, dst = buffers[0 if ring == 0 else 1 + (ring + 1) % 2], buffers[1 + ring % 2]
             if ring < 2 and self._drawn_ids is not None:  # the triangles no launch lists keep their entry in both buffers
                 wp.copy(dst, bad_wp)
             self._launch(("flood", ring), self._kern.flood_kernel, self._listed_triangles,
-                         lambda: [src, wp.from_torch(self._neighbours), wp.from_torch(self.triangle_layer), wp.from_torch(self._front), k, dst, self._drawn_ids_wp])  # fmt: skip
-        return buffers[1 + (self.flood_rings - 1) % 2]
+                         lambda: [src, wp.from_torch(self._neighbours), wp.from_torch(self.triangle_layer), wp.from_torch(front), k, dst, self._drawn_ids_wp])  # fmt: skip
+        return buffers[1 + (rings - 1) % 2]
 
     def _mark_rig_triangles(self, verts: torch.Tensor, lo: torch.Tensor) -> None:
         """Fill ``_active``: bit 1 (the virtual views draw it) for every garment triangle and the body
@@ -425,6 +434,13 @@ class LayerResolver:
     def bad_triangles(self) -> torch.Tensor:
         """(Ft,) bool: the set ``bad`` of the last :meth:`resolve` (after all iterations)."""
         return self._bad_iter < self.config.layers
+
+    def shown_bad(self) -> torch.Tensor:
+        """(Ft,) bool: the set the visibility stages of the last :meth:`resolve` took as ``bad`` —
+        Algorithm 1's, with the hold (``bad_hold``), the flood and ``bad_ring``."""
+        if self._shown_bad is None:
+            raise SplatwearError("LayerResolver.shown_bad: call resolve() first")
+        return self._wp.to_torch(self._shown_bad) < self.config.layers
 
     def gaussian_mask(self, visible: torch.Tensor | None = None) -> torch.Tensor:
         """(N,) bool: a Gaussian is drawn when its triangle is visible (default: the last mask)."""

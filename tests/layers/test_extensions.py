@@ -1,5 +1,5 @@
 """The extensions of method ``ours`` over ``ours_paper`` (LayerConfig.fall_through_bad,
-history_drops_bad, bad_hold, grow_visible, flood_rings): kernels vs references and their effect over frames."""
+history_drops_bad, bad_hold, grow_visible, flood_rings, bad_ring): kernels vs references and their effect over frames."""
 
 import numpy as np
 import pytest
@@ -12,7 +12,7 @@ from splatwear.layers import reference
 from splatwear.layers.synthetic import concat_meshes, grid_sheet, tube
 
 RES = 64
-OFF = {"fall_through_bad": False, "history_drops_bad": False, "bad_hold": 0, "grow_visible": 0, "flood_rings": 0, "rig_proximity": 0.0, "rig_refresh": 1}
+OFF = {"fall_through_bad": False, "history_drops_bad": False, "bad_hold": 0, "grow_visible": 0, "flood_rings": 0, "bad_ring": 0, "rig_proximity": 0.0, "rig_refresh": 1}
 
 
 def _user(eye=(0.0, 0.0, 1.5)):
@@ -218,13 +218,14 @@ def test_ours_and_ours_paper_rigs_by_default():
     assert LayerResolver(torch.from_numpy(tris), layer, config=LayerConfig(), method="ours_paper").rig.num_virtual == 17
 
 
-def _tall_bump_tubes(device, height: float = 0.14):
-    """Body tube (capped), a shirt tube with one bump ``height`` m high standing out through the
-    jacket tube (r = 0.19) towards +Z, its top farther than ε_d (5 cm) in front of the jacket."""
+def _tall_bump_tubes(device, height: float = 0.14, jacket_from: float = 0.03):
+    """Body tube (capped), a shirt tube (y 0.05–0.35) with one bump ``height`` m high at y = 0.2
+    standing out through the jacket tube (r = 0.19, y from ``jacket_from`` to 0.37) towards +Z,
+    its top farther than ε_d (5 cm) in front of the jacket."""
     def shirt(a, y):
         return 0.17 + height * np.exp(-((np.angle(np.exp(1j * a)) / 0.35) ** 2) - ((y - 0.2) / 0.07) ** 2)
 
-    verts_np, tris_np, counts = concat_meshes([tube(0.15, (0.0, 0.4), 48, 16, caps=True), tube(shirt, (0.05, 0.35), 48, 16), tube(0.19, (0.03, 0.37), 48, 16)])
+    verts_np, tris_np, counts = concat_meshes([tube(0.15, (0.0, 0.4), 48, 16, caps=True), tube(shirt, (0.05, 0.35), 48, 16), tube(0.19, (jacket_from, 0.37), 48, 16)])
     return verts_np, tris_np, counts, torch.from_numpy(verts_np).to(device), triangle_layers(counts), torch.from_numpy(tris_np)
 
 
@@ -253,16 +254,16 @@ def test_flood_hides_a_protrusion_standing_out_farther_than_the_depth_tolerance(
     assert shown[4][counts[0] + counts[1] :].sum() >= shown[0][counts[0] + counts[1] :].sum()  # the jacket behind it is shown instead
 
 
-@pytest.mark.parametrize("rings", [1, 3])
-def test_in_front_and_flood_kernels_match_references(device, rings):
+@pytest.mark.parametrize("rings,bad_ring", [(1, 0), (3, 0), (3, 1)])
+def test_in_front_and_flood_kernels_match_references(device, rings, bad_ring):
     """The tall bump: the user view's in-front flags = reference.in_front on its processed keys;
-    the visibility = the reference pipeline (Algorithm 1, the flood of its bad set, the
-    fall-through and one ring of growth, both with the flooded set)."""
+    the visibility = the reference pipeline (Algorithm 1, the flood of its bad set, ``bad_ring``
+    rings of every neighbour, the fall-through and one ring of growth with that set)."""
     from splatwear.layers import KLayerRasterizer
 
     verts_np, tris_np, counts, verts, layer, tris = _tall_bump_tubes(device)
     user = Camera.look_at((0.3, 0.3, 1.4), (0.0, 0.2, 0.0), 40, 40, 35.0)
-    config = LayerConfig(**{**OFF, "history": 1, "views": "A", "fall_through_bad": True, "grow_visible": 1, "flood_rings": rings, "flood_reach": 0.15})
+    config = LayerConfig(**{**OFF, "history": 1, "views": "A", "fall_through_bad": True, "grow_visible": 1, "flood_rings": rings, "flood_reach": 0.15, "bad_ring": bad_ring})
     r = LayerResolver(tris, layer, config=config, device=device, resolution=40)
     visible = r.resolve(verts, user).cpu().numpy()
     views = r.views
@@ -277,7 +278,28 @@ def test_in_front_and_flood_kernels_match_references(device, rings):
     k = config.layers
     bad_iter = np.full(len(tris_np), k)
     bad_iter[sorted(bad)] = 1
-    flooded = set(np.nonzero(reference.flood(bad_iter, tris_np, layer.numpy(), front, k, rings) < k)[0].tolist())
+    flooded_iter = reference.flood(bad_iter, tris_np, layer.numpy(), front, k, rings)
+    flooded_iter = reference.flood(flooded_iter, tris_np, layer.numpy(), np.ones(len(tris_np), dtype=bool), k, bad_ring)
+    flooded = set(np.nonzero(flooded_iter < k)[0].tolist())
     assert flooded > bad  # the flood reaches past Algorithm 1's marks
     seen = reference.mark_visible(top[u], len(tris_np), raw[u], flooded)
     np.testing.assert_array_equal(visible, reference.grow(seen, tris_np, layer.numpy(), flooded, 1))
+
+
+def test_bad_ring_hides_the_drawn_neighbours_of_bad_triangles(device):
+    """``bad_ring = 1``: no triangle sharing an edge with a flooded bad one of its layer is drawn
+    (it counts as bad itself) — with 0 some are (their Gaussians would reach over the hidden one).
+    The jacket ends at y = 0.17, so the shirt below its hem is drawn next to the bump's flanks."""
+    verts_np, tris_np, counts, verts, layer, tris = _tall_bump_tubes(device, jacket_from=0.17)
+    user = Camera.look_at((0.3, 0.3, 1.4), (0.0, 0.2, 0.0), RES, RES, 35.0)
+    nb = edge_neighbours(tris).numpy()
+    lay = layer.numpy()
+    shown = {}
+    for ring in (0, 1):
+        r = _resolver(tris, layer, device=device, views="A", fall_through_bad=True, flood_rings=4, flood_reach=0.15, bad_ring=ring)
+        shown[ring] = (r.resolve(verts, user).cpu().numpy(), r.shown_bad().cpu().numpy())
+    flooded = shown[0][1]
+    next_to = np.array([any(n >= 0 and flooded[n] and lay[n] == lay[t] for n in nb[t]) for t in range(len(tris_np))]) & ~flooded
+    assert np.array_equal(shown[1][1], flooded | next_to)
+    assert (shown[0][0] & next_to).any()
+    assert not (shown[1][0] & next_to).any()

@@ -29,7 +29,7 @@ def _scene(parts, layers, device):
     return torch.from_numpy(verts).to(device), torch.from_numpy(tris), layer, counts
 
 
-EXTENSIONS_OFF = {"fall_through_bad": False, "history_drops_bad": False, "bad_hold": 0, "grow_visible": 0, "flood_rings": 0}
+EXTENSIONS_OFF = {"fall_through_bad": False, "history_drops_bad": False, "bad_hold": 0, "grow_visible": 0, "flood_rings": 0, "bad_ring": 0}
 
 
 def _resolver(tris, layer, method, device, **cfg):

@@ -9,13 +9,15 @@ from splatwear.bench.layers.scenes import ARM_RAISE_EXTRA, HELD_OUT_SEEDS, Sampl
 
 ABLATION = ("naive", "single_view_visible", "single_view_processed", "ours_paper")
 LEVELSETS = ("levelset_inside", "levelset_exact")
-EXTENSION_FIELDS = {"fall_through_bad": False, "history_drops_bad": False, "bad_hold": 0, "grow_visible": 0, "flood_rings": 0}  # off = ours_paper
+EXTENSION_FIELDS = {"fall_through_bad": False, "history_drops_bad": False, "bad_hold": 0, "grow_visible": 0, "flood_rings": 0, "bad_ring": 0}  # off = ours_paper
 CANDIDATES = {  # extension sets on top of ours_paper; the tuning set picks one (LayerConfig's defaults are set to it)
     "ours_paper+fall_through": {"fall_through_bad": True},
     "ours_paper+fall_through+grow1": {"fall_through_bad": True, "grow_visible": 1},
     "ours_paper+fall_through+drop+hold2": {"fall_through_bad": True, "history_drops_bad": True, "bad_hold": 2},
     "ours_paper+fall_through+drop+hold2+grow1": {"fall_through_bad": True, "history_drops_bad": True, "bad_hold": 2, "grow_visible": 1},
     "ours_paper+fall_through+drop+hold2+grow1+flood4": {"fall_through_bad": True, "history_drops_bad": True, "bad_hold": 2, "grow_visible": 1, "flood_rings": 4},
+    "ours_paper+fall_through+drop+hold2+grow1+flood4+ring1": {"fall_through_bad": True, "history_drops_bad": True, "bad_hold": 2, "grow_visible": 1, "flood_rings": 4,
+                                                              "bad_ring": 1},
 }
 REPORTED = ABLATION + ("ours",) + LEVELSETS
 RIG_VARIANTS = {  # ours with other rig-saving settings (issue 17), scored beside it on the held-out set and timed with it
