@@ -262,6 +262,7 @@ class SessionConfig:
     transition_seconds: float = 0.5  # blend between joined clips
     contact_frames: int = 8  # frames on the contact sheet
     pipeline: bool = False  # CPU: simulate (and resolve) the next frame on a second thread while this one is skinned and splatted
+    pose_batch_frames: int = 8  # the clip's forward kinematics run for this many frames at once, each frame then skinned (one thread: 1 frame 1.09 ms, 8 frames 1.65 ms, 64 frames 8.6 ms: 8 keeps the frame that pays within ~0.6 ms of the others)
 
 
 @dataclass

@@ -218,7 +218,10 @@ class Body:
             SplatwearError: wrong shapes, non-finite values, matrices that are not rotations,
             translations beyond 100 m.
         """
-        transforms, joints = self._forward(rotations, root_translation)
+        return self.skinned(*self.forward_kinematics(rotations, root_translation))
+
+    def skinned(self, transforms: torch.Tensor, joints: torch.Tensor) -> BodyPose:
+        """The posed body of :meth:`forward_kinematics`' ``transforms`` (T,B,4,4) and ``joints`` (T,B,3)."""
         frames = joints.shape[0]
         # Bone transforms in our frame, as (4B, 3T): per bone the rows [R_bᵀ; t_bᵀ], frames side by side.
         ours = torch.empty((frames, self.num_bones, 4, 3), dtype=torch.float32, device=self.device)
@@ -235,10 +238,12 @@ class Body:
 
         Same arguments and errors as :meth:`pose`; equals ``pose(...).joints``.
         """
-        return self._forward(rotations, root_translation)[1]
+        return self.forward_kinematics(rotations, root_translation)[1]
 
-    def _forward(self, rotations, root_translation) -> tuple[torch.Tensor, torch.Tensor]:
-        """Checked inputs → anny's FK: bone transforms (T,B,4,4) in anny's frame, joints (T,B,3) ours."""
+    def forward_kinematics(self, rotations, root_translation=None) -> tuple[torch.Tensor, torch.Tensor]:
+        """Checked inputs → anny's FK: bone transforms (T,B,4,4) in anny's frame, joints (T,B,3)
+        metres in ours — :meth:`pose` without the skinning (batch many frames here, skin each
+        with :meth:`skinned`). Same arguments and errors as :meth:`pose`."""
         from anny.utils.kinematics import forward_kinematic
 
         rotations, translation = self._check_pose_inputs(rotations, root_translation)

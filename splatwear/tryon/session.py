@@ -194,6 +194,7 @@ class Session:
         self._unused_layers = None  # a prefetched frame's layers that its step did not draw
         self._prepared: deque = deque()  # PreparedFrames not drawn yet, in order
         self._prepare_slot = 0
+        self._clip_kinematics = None  # (clip, first frame, bone transforms, joints) of one batch of clip frames (_clip_pose)
         self.set_garments(garments)
 
     # ------------------------------------------------------------------ outfit
@@ -472,14 +473,24 @@ class Session:
     def _simulate(self, step: int, vertices: torch.Tensor, pose: tuple | None = None) -> None:
         """Pose the body at clip frame ``step`` (or as ``pose``, see :meth:`step`) and run one cloth
         frame; scene vertices into ``vertices``."""
-        k = self.clip.frame_index(step)
-        rotations, translation = pose if pose is not None else (self.clip.rotations[k], self.clip.root_translation[k])
-        pose = self.body.pose(rotations, translation)
+        pose = self._clip_pose(self.clip.frame_index(step)) if pose is None else self.body.pose(*pose)
         joints = pose.joints[0].to(self.device)
         vertices[self.scene.vertex_slices[0]] = pose.vertices[0]
         if self.solver is not None:
             vertices[self.scene.vertex_slices[1].start :] = self.solver.step(self._joints, joints)
         self._joints = joints
+
+    def _clip_pose(self, k: int):
+        """The body at clip frame ``k``: its forward kinematics from a batch of
+        ``session.pose_batch_frames`` clip frames starting at ``k`` (computed when ``k`` leaves the
+        batch held; a clip plays its frames in order), then skinned."""
+        held = self._clip_kinematics
+        if held is None or held[0] is not self.clip or not 0 <= k - held[1] < len(held[3]):
+            stop = min(k + max(1, int(self.config.session.pose_batch_frames)), self.clip.num_frames)
+            held = (self.clip, k, *self.body.forward_kinematics(self.clip.rotations[k:stop], self.clip.root_translation[k:stop]))
+            self._clip_kinematics = held  # one assignment: a thread that reads it sees one batch whole
+        i = k - held[1]
+        return self.body.skinned(held[2][i : i + 1], held[3][i : i + 1])
 
     # ------------------------------------------------------------------ pipelined frames
     @property

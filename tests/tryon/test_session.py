@@ -157,6 +157,21 @@ def test_set_clip_restarts_on_the_new_motion(tiny_scene, tiny_config):
     assert session.clip.name == clip.name  # a refused clip changes nothing
 
 
+def test_clip_frames_posed_in_batches_are_the_frames_posed_one_by_one(tiny_scene, tiny_config):
+    """The session poses the clip's forward kinematics session.pose_batch_frames frames at a time;
+    every step's body (across batch boundaries) is body.pose of its frame, bit for bit."""
+    import dataclasses
+
+    config = dataclasses.replace(tiny_config, session=dataclasses.replace(tiny_config.session, pose_batch_frames=3))
+    session = _session(tiny_scene, config, names=("singlet",))
+    clip = session.clip
+    for _ in range(8):
+        step = session.step(render=False).step
+        k = clip.frame_index(step)
+        expected = session.body.pose(clip.rotations[k], clip.root_translation[k]).vertices[0]
+        assert torch.equal(session.scene_vertices[session.vertex_slices[0]], expected.to(session.scene_vertices)), step
+
+
 def test_culling_by_opacity_draws_what_gathering_draws(tiny_scene, tiny_config, device):
     """render.cull = opacity (CUDA's default: every Gaussian skinned, the hidden ones made
     transparent, so no nonzero() and no size read back) gives gather's images and layers."""
