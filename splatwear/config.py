@@ -198,7 +198,7 @@ class LayerConfig:
     grow_visible: int = 1  # rings of edge neighbours (same layer, not in `bad`) of visible triangles also shown
     flood_rings: int = 4  # ours: rings over which `bad` spreads to edge neighbours lying in front of an outer layer in the user view (a protrusion whose rim Algorithm 1 caught)
     flood_reach: float = 0.12  # m, ours: the flood takes a neighbour lying less than this in front of the outer layer behind it (Algorithm 1 keeps ε_d = depth_tolerance)
-    bad_ring: int = 0  # ours, after the flood: rings of every same-layer edge neighbour of a bad triangle that count as bad too (a drawn triangle's Gaussians reach over its hidden neighbour); 1 is the tuning set's pick but adds 0.003 pp of holes held out (docs/layers.md)
+    bad_ring: int = 1  # ours, after the flood: rings of every same-layer edge neighbour of a bad triangle that count as bad too (a drawn triangle's Gaussians reach over its hidden neighbour); 1: the tuning set's pick (held out: leak 0.187 → 0.141 %, holes +0.003 pp; docs/layers.md)
     rig_proximity: float = 0.0  # m, ours (0.08 paid before skip_always_visible, no longer; docs/layers.md): the rig's virtual views draw only garment triangles and body triangles with a vertex within about
     # this of a garment vertex (cells of this size, 27-neighbourhood; the user view draws everything; 0 = every triangle); docs/layers.md
     rig_refresh: int = 4  # ours: the virtual views are redrawn in turn, 1/this of them per frame (all after reset()); the others keep their last keys
