@@ -64,13 +64,18 @@ class View:
 @dataclass
 class PosedImages:
     """A dataset: ``views`` in capture order; ``points`` (M, 3) metres and ``point_colours``
-    (M, 3) in [0, 1] from SfM, or ``None``; ``source`` the path it came from."""
+    (M, 3) in [0, 1] from SfM, or ``None``; ``source`` the path it came from;
+    ``point_track_lengths`` (M,) int64 (how many views observe each point) and
+    ``point_errors`` (M,) float32 (its mean reprojection error, px) when SfM made the points,
+    else ``None``."""
 
     views: list[View]
     points: torch.Tensor | None = None
     point_colours: torch.Tensor | None = None
     source: str = ""
     metadata: dict = field(default_factory=dict)
+    point_track_lengths: torch.Tensor | None = None
+    point_errors: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return len(self.views)
@@ -91,7 +96,8 @@ class PosedImages:
         if not factor >= 1.0:
             raise SplatwearError(f"downscale must be ≥ 1, got {factor}")
         views = [_downscale_view(v, factor) for v in self.views]
-        return PosedImages(views, self.points, self.point_colours, self.source, dict(self.metadata, downscale=factor))
+        return PosedImages(views, self.points, self.point_colours, self.source, dict(self.metadata, downscale=factor),
+                           self.point_track_lengths, self.point_errors)  # fmt: skip
 
     def digest(self) -> str:
         """A hex digest of what a fit learns from: every view's name, camera, image and mask
@@ -351,7 +357,7 @@ def load_colmap(path: str | Path, images: str | Path | None = None) -> PosedImag
     """A COLMAP sparse model, text or binary (``path`` = the project with ``sparse/0`` or
     ``sparse``, or the model folder), images from ``images`` (default: ``images/`` in the
     project). Camera models :data:`COLMAP_MODELS`; images undistorted on load; the model's 3D
-    points (with colours) become :attr:`PosedImages.points`."""
+    points (with colours, track lengths and reprojection errors) become :attr:`PosedImages.points`."""
     path = Path(path)
     model_dir = _colmap_model_dir(path)
     if model_dir is None:
@@ -393,19 +399,22 @@ def load_colmap(path: str | Path, images: str | Path | None = None) -> PosedImag
     _report_missing(model_dir, missing, len(entries))
     if not views:
         raise InputError(image_dir, f"no images of the COLMAP model found here ({len(entries)} registered)")
-    points = colours = None
+    points = colours = track_lengths = errors = None
     if len(rec.points3D):
         pts = [rec.points3D[i] for i in sorted(rec.points3D)]
         points = torch.tensor(np.array([p.xyz for p in pts]), dtype=torch.float32)
         colours = torch.tensor(np.array([p.color for p in pts]), dtype=torch.float32) / 255.0
-    return PosedImages(views, points, colours, str(path), {"format": "colmap"})
+        track_lengths = torch.tensor([p.track.length() for p in pts], dtype=torch.int64)
+        errors = torch.tensor([p.error for p in pts], dtype=torch.float32)
+    return PosedImages(views, points, colours, str(path), {"format": "colmap"}, track_lengths, errors)
 
 
 # ---------------------------------------------------------------------- our format
 def load_splatwear_dataset(folder: str | Path) -> PosedImages:
     """Our folder format: ``dataset.json`` = {format, version, frames: [{name, image, mask?,
     camera}], points?} with paths relative to the folder; ``points`` names an ``.npz`` with
-    ``xyz`` (M, 3) and ``rgb`` (M, 3) in [0, 1]."""
+    ``xyz`` (M, 3) and ``rgb`` (M, 3) in [0, 1], and, when SfM made them, ``track_length`` (M,)
+    and ``reprojection_error`` (M,) px (older files without them load with ``None``)."""
     folder = Path(folder)
     path = folder / "dataset.json"
     if not path.is_file():
@@ -431,15 +440,22 @@ def load_splatwear_dataset(folder: str | Path) -> PosedImages:
     _report_missing(path, missing, len(frames))
     if not views:
         raise InputError(path, f"none of the {len(frames)} frames' image files exist (first: {missing[0]})")
-    points = colours = None
+    points = colours = track_lengths = errors = None
     if data.get("points"):
         try:
             with np.load(folder / data["points"]) as npz:
                 points = torch.tensor(npz["xyz"], dtype=torch.float32)
                 colours = torch.tensor(npz["rgb"], dtype=torch.float32)
+                if "track_length" in npz and "reprojection_error" in npz:
+                    track_lengths = torch.tensor(npz["track_length"], dtype=torch.int64)
+                    errors = torch.tensor(npz["reprojection_error"], dtype=torch.float32)
         except (OSError, KeyError, ValueError) as exc:
             raise InputError(folder / data["points"], f"unreadable points file ({exc})") from None
-    return PosedImages(views, points, colours, str(folder), dict(data.get("metadata", {}), format=DATASET_FORMAT))
+        if track_lengths is not None and not len(track_lengths) == len(errors) == len(points):
+            raise InputError(folder / data["points"], f"{len(points)} points but {len(track_lengths)} track lengths and "
+                                                      f"{len(errors)} reprojection errors")  # fmt: skip
+    return PosedImages(views, points, colours, str(folder), dict(data.get("metadata", {}), format=DATASET_FORMAT), track_lengths,
+                       errors)  # fmt: skip
 
 
 def save_dataset(data: PosedImages | Iterable[View], folder: str | Path, metadata: dict | None = None, overwrite: bool = False,
@@ -470,7 +486,9 @@ def save_dataset(data: PosedImages | Iterable[View], folder: str | Path, metadat
         doc["metadata"].pop("format", None)
         if dataset.points is not None:
             colours = dataset.point_colours if dataset.point_colours is not None else torch.full_like(dataset.points, 0.5)
-            np.savez(tmp / "points.npz", xyz=dataset.points.cpu().numpy(), rgb=colours.cpu().numpy())
+            tracks = {} if dataset.point_track_lengths is None or dataset.point_errors is None else {
+                "track_length": dataset.point_track_lengths.cpu().numpy(), "reprojection_error": dataset.point_errors.cpu().numpy()}
+            np.savez(tmp / "points.npz", xyz=dataset.points.cpu().numpy(), rgb=colours.cpu().numpy(), **tracks)
             doc["points"] = "points.npz"
         (tmp / "dataset.json").write_text(json.dumps(doc, indent=1))
         if extras is not None:

@@ -457,16 +457,17 @@ def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None =
 
 
 # ---------------------------------------------------------------------- automatic masks
-def key_agreement(views: list[View], points: torch.Tensor | None, config: PrepareConfig) -> float:
+def key_agreement(views: list[View], points: torch.Tensor | None, config: PrepareConfig,
+                  track_lengths: torch.Tensor | None = None) -> float:  # fmt: skip
     """How well a colour key would work here, from 12 spread views: the key's foreground
     (everything unlike the backdrop colours sampled at the image border) should hold the
     object's SfM points (recall: the fraction of their projections inside it) and nothing far
     from them (precision: the fraction of it inside their convex hull grown by
     ``grabcut_margin``); returns the smaller of the two means. A plain backdrop scores near 1; a
     room, whose colours recur on and around the garment, scores low (0 when the key finds no
-    mannequin or garment at all)."""
+    mannequin or garment at all). ``track_lengths``: as for :func:`object_silhouettes`."""
     cv2 = import_cv2()
-    near = _object_points(views, points, config)
+    near = _object_points(views, points, config, track_lengths)
     sample = [views[i] for i in _spread(len(views), 12)]
     images = [v.image.numpy() for v in sample]
     try:
@@ -488,13 +489,15 @@ def key_agreement(views: list[View], points: torch.Tensor | None, config: Prepar
     return float(min(np.mean(recall), np.mean(precision))) if recall else 0.0
 
 
-def _object_points(views: list[View], points: torch.Tensor | None, config: PrepareConfig) -> np.ndarray:
+def _object_points(views: list[View], points: torch.Tensor | None, config: PrepareConfig,
+                   track_lengths: torch.Tensor | None = None) -> np.ndarray:  # fmt: skip
     """(N, 3) float32 SfM points on what the cameras orbit: within ``object_radius`` × the mean
     camera distance of the point the cameras look at, less a floor (:func:`_floor_height`) and
-    what lies below it, and less strays: points whose ``object_neighbours``-th nearest neighbour
-    is farther than ``object_stray_factor`` × the median such distance (SfM's mismatches, which
-    would stretch every view's hull of the points); an error when fewer than
-    ``object_min_points`` are left."""
+    what lies below it, less points seen in fewer than ``object_min_track`` views (with
+    ``track_lengths`` (M,), one per point: two-view points are where SfM's depth noise is) and
+    less strays: points whose ``object_neighbours``-th nearest neighbour is farther than
+    ``object_stray_factor`` × the median such distance (SfM's mismatches, which would stretch
+    every view's hull of the points); an error when fewer than ``object_min_points`` are left."""
     from splatwear.capture.trainer import _axes_meeting_point
     from splatwear.capture.world import up_from_cameras
 
@@ -503,13 +506,17 @@ def _object_points(views: list[View], points: torch.Tensor | None, config: Prepa
     centre = _axes_meeting_point(views).double().numpy()
     distance = float(np.mean([np.linalg.norm(v.camera.centre.double().numpy() - centre) for v in views]))
     pts = points.double().numpy()
-    near = pts[np.linalg.norm(pts - centre, axis=1) < config.object_radius * distance]
+    short = track_lengths.numpy() < config.object_min_track if track_lengths is not None else np.zeros(len(pts), bool)
+    inside = np.linalg.norm(pts - centre, axis=1) < config.object_radius * distance
+    near, short = pts[inside], short[inside]
     if len(near) >= config.object_min_points and len(views) >= 3:
         up = up_from_cameras([v.camera for v in views])
         height, radial = (near - centre) @ up, np.linalg.norm(np.cross(near - centre, up), axis=1)
         floor = _floor_height(height, radial, config.object_radius * distance, config.floor_tolerance * distance)
         if floor is not None:
-            near = near[height > floor + config.floor_tolerance * distance]
+            above = height > floor + config.floor_tolerance * distance
+            near, short = near[above], short[above]
+    near = near[~short]
     if len(near) > config.object_neighbours:  # stray points (SfM's mismatches) would stretch every view's hull
         from scipy.spatial import cKDTree
 
@@ -539,18 +546,19 @@ def _floor_height(height: np.ndarray, radial: np.ndarray, radius: float, toleran
     return level
 
 
-def object_silhouettes(views: list[View], points: torch.Tensor | None, config: PrepareConfig,
-                       show_progress: bool | None = None) -> tuple[list[np.ndarray], dict]:  # fmt: skip
+def object_silhouettes(views: list[View], points: torch.Tensor | None, config: PrepareConfig, show_progress: bool | None = None,
+                       track_lengths: torch.Tensor | None = None) -> tuple[list[np.ndarray], dict]:  # fmt: skip
     """Per view, the boolean (H, W) silhouette of what the cameras orbit (the garment on its
     mannequin), found from the geometry, not from a backdrop colour: the SfM points within
     ``object_radius`` × the mean camera distance of the point the cameras look at are the
     object; in each view (at ``grabcut_long_side``) their projections, drawn as discs of
     ``object_point_radius`` of the long side and closed, seed GrabCut as object, the rest of
     their convex hull as probable object, the hull grown by ``grabcut_margin`` as probable
-    background and everything outside it as background. Returns the silhouettes and a report
-    (object points)."""
+    background and everything outside it as background. ``track_lengths`` (M,): how many views
+    see each point (:attr:`~splatwear.capture.dataset.PosedImages.point_track_lengths`), when
+    known. Returns the silhouettes and a report (object points)."""
     cv2 = import_cv2()
-    near = _object_points(views, points, config)
+    near = _object_points(views, points, config, track_lengths)
     found = [_object_silhouette(view, near, config, cv2) for view in progress(views, "finding the object", total=len(views), enabled=show_progress)]
     return found, {"object_points": int(len(near))}
 

@@ -171,11 +171,11 @@ def automatic_masks(data: PosedImages, config: PrepareConfig, method: str = "aut
     ≥ ``key_agreement``: a plain backdrop), else ``geometry``. Returns the masks and the report's ``masks``."""
     report: dict = {"method": method, "automatic": True}
     if method == "auto":
-        report["key_agreement"] = round(key_agreement(data.views, data.points, config), 4)
+        report["key_agreement"] = round(key_agreement(data.views, data.points, config, data.point_track_lengths), 4)
         report["method"] = "key" if report["key_agreement"] >= config.key_agreement else "geometry"
     silhouettes = None
     if report["method"] == "geometry":
-        silhouettes, object_report = object_silhouettes(data.views, data.points, config, show_progress)
+        silhouettes, object_report = object_silhouettes(data.views, data.points, config, show_progress, data.point_track_lengths)
         report.update(object_report)
     found, key_report = key_masks(data.views, config, KeyColours(), show_progress=show_progress, silhouettes=silhouettes)
     return found, {**report, **key_report}
@@ -184,7 +184,8 @@ def automatic_masks(data: PosedImages, config: PrepareConfig, method: str = "aut
 def _with_masks(data: PosedImages, masks: list[torch.Tensor]) -> PosedImages:
     """``data`` with one (H, W) mask per view."""
     return PosedImages([View(v.name, v.image, v.camera, m) for v, m in zip(data.views, masks)],
-                       data.points, data.point_colours, data.source, data.metadata)  # fmt: skip
+                       data.points, data.point_colours, data.source, data.metadata, data.point_track_lengths,
+                       data.point_errors)  # fmt: skip
 
 
 def _key_text(key: KeyColours) -> str:

@@ -142,14 +142,15 @@ def test_automatic_masks_in_a_room_come_from_the_geometry(tmp_path):
     """A black tee on a white mannequin in a lived-in room (tests/data/capture/synth_room: 40
     frames, 288×512, half an orbit): no colour key can tell the room from the garment, the SfM
     points can. Measured (one thread, so every run is the same): 18 of 32 frames posed (the
-    tee's plain back loses SfM), mask IoU 0.964 mean / 0.909 worst (the worst: a poster beside an
-    arm, with only a half orbit to carve it)."""
+    tee's plain back loses SfM), mask IoU 0.966 mean / 0.924 worst with the object's two-view
+    points left out (prepare.object_min_track = 3; 0.964 / 0.909 with them: the worst then a
+    poster beside an arm, with only a half orbit to carve it)."""
     config = PrepareConfig(frames=32, init_min_inliers=60, register_min_inliers=20, sequential_overlap=4, threads=1)
     out = prepare_capture(ROOM / "orbit.mp4", tmp_path / "room", config, show_progress=False)
     report = json.loads((out / "prepare.json").read_text())
     assert report["masks"]["method"] == "geometry" and report["masks"]["key_agreement"] < 0.75
     scores = score_against_truth(out, ROOM)
-    assert scores["mask_iou"]["mean"] >= 0.95 and scores["mask_iou"]["min"] >= 0.88, scores["mask_iou"]
+    assert scores["mask_iou"]["mean"] >= 0.95 and scores["mask_iou"]["min"] >= 0.915, scores["mask_iou"]
     keyed = prepare_capture(ROOM / "orbit.mp4", tmp_path / "keyed", config, key="auto", show_progress=False)
     assert score_against_truth(keyed, ROOM)["mask_iou"]["mean"] < scores["mask_iou"]["mean"] - 0.1  # what the key alone does here
     assert any("orbit is covered" in w for w in report["warnings"])  # half an orbit: the report says so

@@ -371,18 +371,24 @@ def test_all_black_masks_are_refused(tmp_path, capsys):
     assert "every mask is empty" in capsys.readouterr().err and not (tmp_path / "o").exists()
 
 
+def _ring_of_views():
+    """12 empty 32×48 views on a ring of radius 3 m around the origin, looking at it."""
+    from splatwear.capture.dataset import View
+    from splatwear.core import Camera
+
+    cams = [Camera.look_at((3 * math.sin(a), 0.0, 3 * math.cos(a)), (0, 0, 0), 32, 48, fov_y_deg=40.0)
+            for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]  # fmt: skip
+    return [View(f"v{i}", torch.zeros(48, 32, 3), c, None) for i, c in enumerate(cams)]
+
+
 def test_object_points_leave_out_the_floor_and_strays():
     """The automatic masks' object: the SfM points near the orbit's centre, without the floor it
     stands on (a wide slab below the centre) and without isolated mismatches, which would stretch
     every view's hull of the points (a full-size room clip's silhouettes took in half the wall)."""
     from splatwear.capture.masks import _object_points
-    from splatwear.capture.dataset import View
-    from splatwear.core import Camera
 
     rng = np.random.default_rng(0)
-    cams = [Camera.look_at((3 * math.sin(a), 0.0, 3 * math.cos(a)), (0, 0, 0), 32, 48, fov_y_deg=40.0)
-            for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]  # fmt: skip
-    views = [View(f"v{i}", torch.zeros(48, 32, 3), c, None) for i, c in enumerate(cams)]
+    views = _ring_of_views()
     body = rng.normal(0, [0.15, 0.3, 0.12], (2000, 3))  # the garment on its mannequin, around the centre
     floor = np.c_[rng.uniform(-1.4, 1.4, 3000), np.full(3000, -0.9) + rng.normal(0, 0.01, 3000), rng.uniform(-1.4, 1.4, 3000)]
     strays = rng.uniform(-1.2, 1.2, (60, 3))
@@ -393,6 +399,47 @@ def test_object_points_leave_out_the_floor_and_strays():
     assert (kept[:, 1] < -0.85).sum() == 0  # no floor
     hull_before = np.ptp(np.concatenate([body, strays])[np.linalg.norm(np.concatenate([body, strays]), axis=1) < 1.5], 0)
     assert (np.ptp(kept, 0) < hull_before).all()  # strays no longer stretch the extent
+
+
+def test_object_points_leave_out_two_view_points():
+    """A halo of points seen in only two views, noisy in depth around the surface and as dense
+    as it (what SfM made of a full-size room clip), passes the density stray test but not the
+    track-length test; without track lengths (an older points.npz) every point is kept."""
+    from splatwear.capture.masks import _object_points
+
+    rng = np.random.default_rng(1)
+    views = _ring_of_views()
+    surface = rng.normal(0, 1, (2000, 3))
+    surface = surface / np.linalg.norm(surface, axis=1, keepdims=True) * [0.15, 0.3, 0.12]  # the garment's surface
+    halo = rng.normal(0, 1, (600, 3))
+    halo = halo / np.linalg.norm(halo, axis=1, keepdims=True) * [0.15, 0.3, 0.12] * rng.uniform(1.1, 1.6, (600, 1))  # off it in depth
+    points = torch.from_numpy(np.concatenate([surface, halo])).float()
+    lengths = torch.from_numpy(np.concatenate([rng.integers(3, 40, len(surface)), np.full(len(halo), 2)]))
+
+    def radial(p):
+        return np.linalg.norm(p / [0.15, 0.3, 0.12], axis=1)
+
+    assert (radial(_object_points(views, points, PrepareConfig())) > 1.05).sum() > 0.9 * len(halo)  # the density test keeps the halo
+    kept = _object_points(views, points, PrepareConfig(), lengths)
+    assert (radial(kept) > 1.05).sum() == 0 and len(kept) > 0.95 * len(surface)
+
+
+def test_points_keep_their_track_lengths_and_errors_through_a_dataset(tmp_path):
+    """points.npz carries SfM's per-point track length and reprojection error; an older file
+    without them still loads (with None)."""
+    from splatwear.capture import load_dataset, save_dataset
+    from splatwear.capture.dataset import PosedImages
+
+    views = load_dataset(_small_dataset(tmp_path / "a")).views
+    points, lengths, errors = torch.rand(30, 3), torch.arange(2, 32), torch.rand(30)
+    back = load_dataset(save_dataset(PosedImages(views, points, None, "", {}, lengths, errors), tmp_path / "b"))
+    assert torch.equal(back.point_track_lengths, lengths) and torch.allclose(back.point_errors, errors)
+    assert torch.allclose(back.points, points)
+    with np.load(tmp_path / "b" / "points.npz") as npz:
+        xyz, rgb = npz["xyz"], npz["rgb"]
+    np.savez(tmp_path / "b" / "points.npz", xyz=xyz, rgb=rgb)  # as written before track lengths
+    old = load_dataset(tmp_path / "b")
+    assert old.point_track_lengths is None and old.point_errors is None and torch.allclose(old.points, points)
 
 
 def test_heic_photos_without_pillow_heif_name_the_extra(tmp_path, monkeypatch):
