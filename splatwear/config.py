@@ -484,6 +484,7 @@ class PrepareConfig:
     key_agreement: float = 0.75  # auto: the key is used when its foreground holds the SfM object points and little else this well (key_agreement())
     object_radius: float = 0.5  # geometry masks: SfM points within this × the mean camera distance of the orbit's centre are the object
     object_min_points: int = 50  # ... and at least this many are needed
+    object_min_track: int = 3  # ... points seen in fewer views are left out (where SfM has them: points.npz track_length; docs/capture.md)
     object_neighbours: int = 8  # ... points whose 8th nearest neighbour is farther than
     object_stray_factor: float = 6.0  # ... this × the median such distance are strays (dropped)
     floor_tolerance: float = 0.02  # × the camera distance: a floor among those points is a slab this thick either side (it and below are dropped)
