@@ -4,7 +4,9 @@ Alternate two checkouts in one stretch of time (the machine's speed drifts):
     PYTHONPATH=/path/to/old python benchmarks/sim_stage_ab.py old
     PYTHONPATH=/path/to/new python benchmarks/sim_stage_ab.py new
 (argument 2: steps, default 160; the first 20 are not timed). BENCHMARKS.md quotes its output."""
-import sys, statistics, time
+import statistics
+import sys
+
 import splatwear
 from splatwear.config import Config
 from splatwear.body import Body
