@@ -203,7 +203,8 @@ def test_ctrl_c_stops_cleanly_and_loses_no_finished_garment(first_run, catalogue
     root, _ = catalogue
     out = tmp_path / "wardrobe"
     shutil.copytree(finished, out)
-    rows = [(str(root / source), *rest) for source, *rest in ROWS] + [(str(root / "alpha"), "singlet", "delta", "", "capture_build.seed=2")]
+    # delta's fit #1 runs 100× the test's iterations (~minutes), so that it is caught running (at 60 it could end between two polls)
+    rows = [(str(root / source), *rest) for source, *rest in ROWS] + [(str(root / "alpha"), "singlet", "delta", "", "capture_build.seed=2;capture_build.fit1_iterations=6000")]
     manifest = _manifest(tmp_path, rows, "more.csv")
     marker = uuid.uuid4().hex
     env = {**os.environ, "SPLATWEAR_BATCH_TEST": marker}
