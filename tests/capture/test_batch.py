@@ -48,6 +48,13 @@ def _processes_with(marker: str) -> list[int]:
     return found
 
 
+def _as_in_a_terminal() -> None:
+    """In the child before exec: SIGINT as a terminal's command has it (default). A test run started in
+    the background of a non-interactive shell (`cmd &`) inherits SIGINT ignored, and Python keeps an
+    ignored SIGINT ignored: the Ctrl-C below would then never arrive."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _gone(marker: str, seconds: float = 15.0) -> list[int]:
     """The processes still holding ``marker`` after waiting up to ``seconds`` for them to end."""
     deadline = time.time() + seconds
@@ -203,14 +210,15 @@ def test_ctrl_c_stops_cleanly_and_loses_no_finished_garment(first_run, catalogue
     root, _ = catalogue
     out = tmp_path / "wardrobe"
     shutil.copytree(finished, out)
-    # delta's fit #1 runs 100× the test's iterations (~minutes), so that it is caught running (at 60 it could end between two polls)
+    # delta's fit #1 runs 100× the test's iterations (minutes), a wide window to be caught running in
     rows = [(str(root / source), *rest) for source, *rest in ROWS] + [(str(root / "alpha"), "singlet", "delta", "", "capture_build.seed=2;capture_build.fit1_iterations=6000")]
     manifest = _manifest(tmp_path, rows, "more.csv")
     marker = uuid.uuid4().hex
     env = {**os.environ, "SPLATWEAR_BATCH_TEST": marker}
     command = [sys.executable, "-m", "splatwear", "capture", "batch", manifest, "--out", str(out),
                "--config", _tiny_json(tmp_path / "tiny.json")]  # fmt: skip
-    process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                               preexec_fn=_as_in_a_terminal)
     deadline = time.time() + 120
     while time.time() < deadline and process.poll() is None:
         live = {}
