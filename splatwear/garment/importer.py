@@ -133,8 +133,8 @@ class ImportReport:
             out.append(f"{self.made_for['line']}: on the avatar its girth is {tight:.2f}× the avatar's at its tightest; placed and relaxed on that body "
                        "(meta.body), draped onto the avatar when worn")  # fmt: skip
         if self.body_scale != 1.0:
-            out.append(f"scaled uniformly {self.body_scale:.3f}× about the back of the neckline: its tightest girth is still under "
-                       f"{ImportConfig().fit_min_ratio}× on " + ("the estimated body" if self.made_for else "the avatar"))  # fmt: skip
+            out.append(f"scaled uniformly {self.body_scale:.3f}× about the back of the neckline: its tightest girth was still under "
+                       "importer.fit_min_ratio × " + ("the estimated body's" if self.made_for else "the avatar's"))  # fmt: skip
         if self.drape:
             d = self.drape
             stretch = ", ".join(f"{k} {100 * v:+.1f} %" for k, v in d["stretch_mean_by_region"].items() if k in ("chest", "waist", "hips"))
