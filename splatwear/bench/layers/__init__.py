@@ -32,7 +32,10 @@ whose offsets come from the tuning set, are left out).
 ``--part lower``: the outfits with a bottom (issue 31; ``scenes.LOWER_BODY``): bumps on
 singlet < jeans < bad_books (the tee over the waistband) and singlet < bad_books < jeans (tucked
 in), jeans < skirt (the sample jeans are cut 1 cm off the skin) and four layers, scored like the held-out bump scenes with every reported
-method (level-set offsets and ``ours``' extensions as configured: no tuning).
+method (level-set offsets and ``ours``' extensions as configured: no tuning). Bumps only where the outer
+garment covers the inner one (``--lower-bumps covered``, default): a bump of the tee above the jeans'
+rim goes into the open, not through the jeans, and the unbumped truth is then not the right picture
+of it (``near`` keeps it, as the upper held-out scenes do).
 
 ``--scene synthetic``: bumps on the stand-in avatar of :mod:`splatwear.layers.synthetic`
 (tuning and held-out sets differ in seeds and cameras).
@@ -87,7 +90,7 @@ class LayersBenchOptions:
     sequence_garments: tuple[str, ...] = ()  # --part sequence: the outfit, inner → outer (names or .garment paths)
     sequence_clip: str = "walk"  # --part sequence: the motion clip
     sequence_azimuth: float = 30.0  # --part sequence: the fixed camera's azimuth, degrees
-    lower_bumps: str = "near"  # --part lower: bumps where the inner garment is near the outer one (as the held-out scenes) or only where it covers it
+    lower_bumps: str = "covered"  # --part lower: bumps only where the outer garment covers the inner one (a penetration, the truth known), or wherever it is near (as the upper held-out scenes)
 
 
 def add_arguments(parser) -> None:
@@ -114,7 +117,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--sequence-clip", default=d.sequence_clip, help="--part sequence: motion clip (default walk)")
     parser.add_argument("--sequence-azimuth", type=float, default=d.sequence_azimuth, help="--part sequence: camera azimuth in degrees (default 30)")
     parser.add_argument("--lower-bumps", choices=("near", "covered"), default=d.lower_bumps,
-                        help="--part lower: bump the inner garment where it lies within 5 cm of the outer one (near, as the held-out scenes) or only where the outer covers it (covered)")
+                        help="--part lower: bump the inner garment only where the outer one covers it (covered, default: every bump a penetration) or wherever it lies within 5 cm of it (near, as the upper held-out scenes: above a rim too, where the unbumped truth is no longer the right picture)")
 
 
 def options_from_args(args) -> LayersBenchOptions:

@@ -86,8 +86,9 @@ def _lower_body_lines(low: dict) -> list[str]:
         "## Outfits with a bottom (issue 31): tucked and untucked",
         "",
         f"Bump scenes on the anny body at rest: the second-outermost garment pushed out through the outermost "
-        + ("where it lies within 5 cm of it (as the held-out bump scenes: below a hem too), " if low.get("bumps_where", "near") == "near"
-           else "only where the outermost covers it (its ray from the skin meets it within 5 cm; `--lower-bumps covered`), ")
+        + ("where it lies within 5 cm of it (`--lower-bumps near`, as the upper held-out bump scenes: above a rim and below a hem too, into the open, "
+            "where the unbumped truth is not the right picture), " if low.get("bumps_where", "covered") == "near"
+           else "only where the outermost covers it (its ray from the skin meets it within 5 cm; `--lower-bumps covered`, the default: every bump a penetration), ")
         + f"seeds {low['seeds']} × {low['cameras']} cameras each; the rest meshes nested in the list order (a top before the jeans is tucked in, "
         f"after them it hangs over the waistband) and the legs under a bottom left to the layer rig. Layer rig {low['resolution']}², "
         f"Gaussian renders {low['eval_resolution']}²; level-set offsets as configured {low['levelset_offsets']}; ours = {low['ours_is'] or 'the configured extensions'}. "
