@@ -27,6 +27,8 @@ __all__ = [
     "ImportConfig",
     "CaptureConfig",
     "SynthCaptureConfig",
+    "PHONES",
+    "with_phone",
     "FitConfig",
     "WebcamConfig",
     "FromVideoConfig",
@@ -362,6 +364,22 @@ class SynthCaptureConfig:
     mannequin_pole: bool = False  # a stand: a steel pole from under the torso to the floor, on a round base
     mannequin_gloss: float = 0.0  # strength of the finish's highlight (Blinn-Phong, white): 0 matte … ~0.6 a glossy shop mannequin
     mannequin_shininess: float = 60.0  # Blinn-Phong exponent of that highlight (higher: smaller, sharper)
+
+
+PHONES: dict[str, dict[str, Any]] = {  # named phone settings of a synthetic clip (capture synth --phone, bench capture --phone)
+    "kind": {},  # the defaults: slow exposure and white-balance drift, noise, motion blur, H.264
+    # a harsh phone: 3 auto-exposure jumps (±25 %), 2 autofocus hunts (8 frames, σ 2 px), a 20 ms
+    # rolling shutter, ±6 % white-balance drift, portrait stored as landscape + a rotation flag
+    "harsh": {"video_exposure_jumps": 3, "video_defocus_runs": 2, "video_rolling_shutter": 0.02,
+              "white_balance_drift": 0.06, "video_rotation_flag": True},
+}  # fmt: skip
+
+
+def with_phone(config: SynthCaptureConfig, phone: str) -> SynthCaptureConfig:
+    """A copy of ``config`` with the named phone settings of :data:`PHONES` set."""
+    if phone not in PHONES:
+        raise SplatwearError(f"unknown phone {phone!r} (known: {', '.join(PHONES)})")
+    return dataclasses.replace(config, **PHONES[phone])
 
 
 @dataclass

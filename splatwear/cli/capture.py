@@ -27,6 +27,8 @@ def register(subparsers, common) -> None:
                    help="the mannequin's anny shape, [body] fields, e.g. gender=0.1,weight=0.7 (default: the avatar's); the garment is made on, or draped onto, it")
     p.add_argument("--mannequin-material", default=None, metavar="NAME", help="matte (default), white, black, glossy-white or glossy-black")
     p.add_argument("--pole", action="store_true", help="the mannequin stands on a pole and a round base")
+    p.add_argument("--phone", default=None, metavar="NAME", help="named phone settings of the clip, config.PHONES: kind (the defaults) or harsh "
+                   "(exposure jumps, autofocus hunts, rolling shutter, white-balance drift, rotation flag)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     p.set_defaults(handler=_synth)
 
@@ -104,6 +106,10 @@ def _prepare_options(args) -> dict:
 def _synth(args, config) -> int:
     from splatwear.capture.synth import synth_capture
 
+    if args.phone is not None:
+        from splatwear.config import with_phone
+
+        config.synth = with_phone(config.synth, args.phone)
     if args.video_frames is not None:
         config.synth.video_frames = args.video_frames
     if args.backdrop is not None:
