@@ -302,11 +302,17 @@ class ClothSolver:
                 raise SplatwearError(f"capsule radii must be ({array.shape[0]},) finite and ≥ 0, got shape {values.shape}")
             array.assign(values)
 
-    def step(self, joints_start, joints_end):
+    def step(self, joints_start, joints_end, beside=None):
         """Advance one frame (``config.dt``) in ``config.substeps`` substeps; returns :attr:`positions`.
 
         ``joints_start``, ``joints_end`` (B,3): joint positions at the frame's start and end; the
         capsules follow their linear interpolation across the substeps.
+
+        ``beside``: optional work of the caller's that reads nothing the solver writes (e.g. the
+        body's skinning for the frame's render), run during the substeps on the second thread with
+        :attr:`cpu_threads` = 2 — after the inner share when the outfit is split, whose substeps end
+        before the outer share's — else on the caller after them. It is done (its error raised)
+        when :meth:`step` returns.
 
         On the CPU with :attr:`cpu_threads` = 2 (``config.cpu_threads``; a caller whose own threads
         keep the cores busy already sets 1 between steps) two parts of the frame run on a second
@@ -340,10 +346,18 @@ class ClothSolver:
             if layers is not None:  # the layer query ran on the second thread: wait for it (and see its errors)
                 layers.result()
         if self._can_split and self.cpu_threads >= 2:
-            self._split_substeps()
+            self._split_substeps(beside)
             self._replay("finish")
+        elif beside is not None and self.cpu_threads >= 2 and not self._wp_device.is_cuda:
+            work = self._submit(beside)
+            try:
+                self._replay("substeps")
+            finally:
+                work.result()
         else:
             self._replay("substeps")
+            if beside is not None:
+                beside()
         self._report_health()
         if self._wp_device.is_cuda:  # consumers read positions on torch's stream: it waits for Warp's
             wp.stream_from_torch(self._torch_device).wait_stream(self._wp_device.stream)
@@ -435,15 +449,19 @@ class ClothSolver:
         self._replay("layers")
         return None
 
-    def _split_substeps(self) -> None:
+    def _split_substeps(self, beside=None) -> None:
         """The substeps as two shares (see :meth:`step`): the inner one on the second thread, the
-        outer one here, each of its substeps once the inner share has recorded it."""
+        outer one here, each of its substeps once the inner share has recorded it; then ``beside``
+        on the second thread (its queue runs in order)."""
         recorded = threading.Semaphore(0) if self._layer_enabled else None
         inner = self._submit(lambda: self._run_share(self._inner, "inner", recorded=recorded))
+        extra = self._submit(beside) if beside is not None else None
         try:
             self._run_share(self._outer, "outer", needs=recorded)
         finally:
             inner.result()
+            if extra is not None:
+                extra.result()
 
     def _frame_launches(self) -> None:
         """Every launch of a one-thread frame after its set-up: the substeps, then :meth:`_finish`."""

@@ -194,7 +194,7 @@ class Session:
         self._unused_layers = None  # a prefetched frame's layers that its step did not draw
         self._prepared: deque = deque()  # PreparedFrames not drawn yet, in order
         self._prepare_slot = 0
-        self._clip_kinematics = None  # (clip, first frame, bone transforms, joints) of one batch of clip frames (_clip_pose)
+        self._clip_kinematics = None  # (clip, first frame, bone transforms, joints) of one batch of clip frames (_clip_kinematics_at)
         self.set_garments(garments)
 
     # ------------------------------------------------------------------ outfit
@@ -473,24 +473,29 @@ class Session:
     def _simulate(self, step: int, vertices: torch.Tensor, pose: tuple | None = None) -> None:
         """Pose the body at clip frame ``step`` (or as ``pose``, see :meth:`step`) and run one cloth
         frame; scene vertices into ``vertices``."""
-        pose = self._clip_pose(self.clip.frame_index(step)) if pose is None else self.body.pose(*pose)
-        joints = pose.joints[0].to(self.device)
-        vertices[self.scene.vertex_slices[0]] = pose.vertices[0]
+        transforms, body_joints = self._clip_kinematics_at(self.clip.frame_index(step)) if pose is None else self.body.forward_kinematics(*pose)
+
+        def skin_body():  # the body's vertices, needed by the render only: skinned beside the cloth substeps
+            vertices[self.scene.vertex_slices[0]] = self.body.skinned(transforms, body_joints).vertices[0]
+
+        joints = body_joints[0].to(self.device)
         if self.solver is not None:
-            vertices[self.scene.vertex_slices[1].start :] = self.solver.step(self._joints, joints)
+            vertices[self.scene.vertex_slices[1].start :] = self.solver.step(self._joints, joints, beside=skin_body)
+        else:
+            skin_body()
         self._joints = joints
 
-    def _clip_pose(self, k: int):
-        """The body at clip frame ``k``: its forward kinematics from a batch of
-        ``session.pose_batch_frames`` clip frames starting at ``k`` (computed when ``k`` leaves the
-        batch held; a clip plays its frames in order), then skinned."""
+    def _clip_kinematics_at(self, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """Bone transforms (1,B,4,4) and joints (1,B,3) of clip frame ``k`` (:meth:`Body.forward_kinematics`),
+        from a batch of ``session.pose_batch_frames`` clip frames starting at ``k`` (computed when
+        ``k`` leaves the batch held; a clip plays its frames in order)."""
         held = self._clip_kinematics
         if held is None or held[0] is not self.clip or not 0 <= k - held[1] < len(held[3]):
             stop = min(k + max(1, int(self.config.session.pose_batch_frames)), self.clip.num_frames)
             held = (self.clip, k, *self.body.forward_kinematics(self.clip.rotations[k:stop], self.clip.root_translation[k:stop]))
             self._clip_kinematics = held  # one assignment: a thread that reads it sees one batch whole
         i = k - held[1]
-        return self.body.skinned(held[2][i : i + 1], held[3][i : i + 1])
+        return held[2][i : i + 1], held[3][i : i + 1]
 
     # ------------------------------------------------------------------ pipelined frames
     @property

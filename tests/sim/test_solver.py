@@ -94,6 +94,29 @@ def test_two_thread_frames_equal_one_thread_frames(scene, shares):
         assert (results[0] - torch.as_tensor(np.concatenate([g[0] for g in garments]), dtype=torch.float32)).abs().max() > 1e-3  # it moved
 
 
+@pytest.mark.parametrize("split_balance", [0.65, 0.55])  # the outfit split in two shares, and kept on one thread (best cut 60 %)
+def test_work_beside_the_substeps_runs_on_the_second_thread_and_changes_nothing(split_balance):
+    garments, capsules, joints = sleeve_scene(layers=3, around=16, rows=6)
+    moving = joints + torch.tensor([0.0, 0.03, 0.0])
+    results, ran_on = [], []
+    for threads in (2, 1):
+        solver = ClothSolver(garments, capsules, SimConfig(cpu_threads=threads, split_balance=split_balance), "cpu", rest_joints=joints)
+        assert (solver.thread_shares is None) == (split_balance == 0.55)
+        for f in range(4):
+            solver.step(joints if f % 2 else moving, moving if f % 2 else joints, beside=lambda: ran_on.append((threads, threading.current_thread().name)))
+        results.append(solver.positions.clone())
+    assert torch.equal(results[0], results[1])
+    assert [t for t, _ in ran_on] == [2] * 4 + [1] * 4  # once a step, done when it returns
+    assert all(name.startswith("splatwear-sim") for t, name in ran_on if t == 2)
+    assert all(name == threading.current_thread().name for t, name in ran_on if t == 1)
+
+    def fails():
+        raise ValueError("beside failed")
+
+    with pytest.raises(ValueError, match="beside failed"):  # its error reaches the caller
+        solver.step(joints, joints, beside=fails)
+
+
 def test_unbalanced_outfits_keep_the_substeps_on_one_thread_and_bad_joints_still_raise():
     garments, capsules, joints = sleeve_scene(layers=3, around=16, rows=6)
     assert ClothSolver(garments, capsules, SimConfig(split_balance=0.55), "cpu", rest_joints=joints).thread_shares is None  # best cut: 60 %
