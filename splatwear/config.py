@@ -356,7 +356,7 @@ class SynthCaptureConfig:
     video_rotation_flag: bool = False  # store the portrait clip as landscape pixels + a display rotation, as phones do
     video_rolling_shutter: float = 0.0  # s: sensor readout time across the frame (rolling shutter; phones ~0.01–0.03); 0: global shutter
     video_rolling_samples: int = 5  # camera poses along the readout (columns in between interpolated)
-    backdrop: str = "room"  # room (textured plaster box) | plain (a uniform studio backdrop, the keying setup)
+    backdrop: str = "room"  # room (textured plaster box) | plain (a uniform studio backdrop, the keying setup) | cluttered (the room with furniture)
     backdrop_colour: tuple[float, float, float] = (0.32, 0.5, 0.38)  # albedo of the plain backdrop
     # the mannequin (docs/capture.md, "Mannequins"): its body, form, stand and finish
     mannequin_body: str = ""  # its anny shape, "field=value,…" of [body] shape fields (e.g. "gender=0.1,weight=0.7"); "": the avatar's (default) body

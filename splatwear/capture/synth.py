@@ -36,7 +36,7 @@ from splatwear.outputs import check_output_folder
 from splatwear.progress import progress
 
 __all__ = ["SceneMeshes", "PhoneEffects", "build_scene", "orbit_cameras", "handheld_orbit", "render_view", "render_blurred_view",
-           "random_similarity", "synth_capture", "room_albedo", "mannequin_body_config", "MANNEQUIN_FORMS", "MANNEQUIN_MATERIALS"]  # fmt: skip
+           "random_similarity", "synth_capture", "room_albedo", "furniture_albedo", "mannequin_body_config", "BACKDROPS", "MANNEQUIN_FORMS", "MANNEQUIN_MATERIALS"]  # fmt: skip
 
 MANNEQUIN_PARTS = ("torso", "neck", "upperarm_l", "upperarm_r")
 MANNEQUIN_FORMS = {  # mannequin_form → the body parts it keeps
@@ -52,12 +52,28 @@ MANNEQUIN_MATERIALS = {  # capture synth --mannequin-material: (mannequin_colour
     "glossy-black": ((0.05, 0.05, 0.055), 0.6),
 }
 STAND = 3  # scene part of the stand pole and its base
+BACKDROPS = ("room", "plain", "cluttered")  # synth.backdrop: the textured room, a plain studio backdrop, the room with furniture
 _STAND_ALBEDO = (0.4, 0.41, 0.43)  # brushed steel
 _STAND_GLOSS = 0.3
 _POLE_RADIUS, _BASE_RADIUS, _BASE_HEIGHT = 0.015, 0.2, 0.02  # m
 _LIGHT = np.array([0.35, 0.75, 0.55]) / np.linalg.norm([0.35, 0.75, 0.55])
 _AMBIENT = 0.35
 _ROOM_HALF = 2.5  # m
+CLUTTER = 4  # scene part of the furniture of the cluttered room (ray cast, as the room)
+# The cluttered room's furniture: (kind, (x, z) of the footprint's centre relative to the
+# garment's vertical axis, (width x, height, depth z), base height), metres; all of it at least
+# 1.3 m from the axis (the camera ring is at 0.9 m), none above 1.95 m.
+_FURNITURE = (
+    ("wood", (1.7, -1.1), (1.0, 0.75, 0.7), 0.0),  # a sideboard
+    ("shelf", (-2.3, 0.4), (0.35, 1.9, 1.1), 0.0),  # a bookshelf against the wall
+    ("fabric", (-1.2, -1.75), (0.85, 0.85, 0.8), 0.0),  # an armchair
+    ("cardboard", (1.05, 1.75), (0.5, 0.4, 0.45), 0.0),  # a stack of boxes
+    ("cardboard", (1.1, 1.72), (0.38, 0.32, 0.36), 0.4),
+    ("steel", (1.95, 1.2), (0.05, 1.55, 0.05), 0.0),  # a floor lamp, its shade
+    ("fabric", (1.95, 1.2), (0.36, 0.28, 0.36), 1.55),
+    ("wood", (-0.3, 2.25), (1.4, 0.45, 0.4), 0.0),  # a low cabinet with a plant pot on it
+    ("pot", (-0.1, 2.25), (0.25, 0.3, 0.25), 0.45),
+)
 
 
 class SceneMeshes:
@@ -80,6 +96,11 @@ class SceneMeshes:
         self.body_height = float(bv[:, 1].max()) - floor  # m: the whole anny body's, head to floor, whatever the form keeps
         self.room_lo = torch.tensor([self.centre[0] - _ROOM_HALF, floor, self.centre[2] - _ROOM_HALF], dtype=torch.float64)
         self.room_hi = self.room_lo + torch.tensor([2 * _ROOM_HALF, 2 * _ROOM_HALF, 2 * _ROOM_HALF], dtype=torch.float64)
+        # The cluttered room's furniture as boxes [lo, hi] (K, 3) in the world, and their kinds.
+        c = self.centre.double()
+        self.furniture_kinds = [kind for kind, _, _, _ in _FURNITURE]
+        self.furniture_lo = torch.tensor([[c[0] + x - w / 2, floor + base, c[2] + z - d / 2] for _, (x, z), (w, h, d), base in _FURNITURE], dtype=torch.float64)
+        self.furniture_hi = self.furniture_lo + torch.tensor([size for _, _, size, _ in _FURNITURE], dtype=torch.float64)
         pieces = [(gv, gf, 0), (bv, bf, 1)]
         if config.mannequin_pole:
             used = bv[bf.unique()]
@@ -97,9 +118,9 @@ class SceneMeshes:
         self.garment_vertices, self.garment_triangles = gv.float(), gf
 
     def albedo(self, points: np.ndarray, normals: np.ndarray, part: np.ndarray, mannequin: tuple[float, float, float],
-               backdrop: tuple[float, float, float] | None = None) -> np.ndarray:  # fmt: skip
+               backdrop: tuple[float, float, float] | None = None, furniture: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
         """Albedo (P, 3) of surface points of the given parts; the room is one plain colour
-        ``backdrop`` when given."""
+        ``backdrop`` when given; ``furniture`` (P,): the piece of furniture each CLUTTER point lies on."""
         out = np.empty((len(points), 3))
         g = part == 0
         if g.any():
@@ -111,6 +132,9 @@ class SceneMeshes:
             out[r] = backdrop
         elif r.any():
             out[r] = room_albedo(points[r], normals[r])
+        if furniture is not None and (part == CLUTTER).any():
+            k = part == CLUTTER
+            out[k] = furniture_albedo(points[k], normals[k], [self.furniture_kinds[i] for i in furniture[k]])
         return np.clip(out, 0.0, 1.0)
 
 
@@ -171,6 +195,51 @@ def _room_hits(origin: torch.Tensor, dirs: torch.Tensor, lo: torch.Tensor, hi: t
     normals = torch.zeros_like(dirs)
     normals[torch.arange(len(dirs)), axis] = -torch.sign(safe[torch.arange(len(dirs)), axis])
     return origin + t[:, None] * dirs, normals
+
+
+def furniture_albedo(points: np.ndarray, normals: np.ndarray, kinds: list[str]) -> np.ndarray:
+    """Albedo (P, 3) of points (P, 3) m on the cluttered room's furniture of the given kinds:
+    wood with grain, book spines on a shelf's faces, fabric with a weave, cardboard with a tape
+    strip, steel, a terracotta pot — each with its own texture, as real furniture has."""
+    kinds = np.asarray(kinds)
+    noise = value_noise(points, 25.0, seed=21)
+    out = np.empty((len(points), 3))
+    table = {
+        "wood": lambda p, n: (0.42 + 0.12 * value_noise(p * np.array([2.0, 40.0, 2.0]), 3.0, seed=22))[:, None] * np.array([1.0, 0.68, 0.42]),
+        "fabric": lambda p, n: (0.55 + 0.1 * np.sign(np.sin(220 * p[:, 0]) * np.sin(220 * p[:, 1] + 220 * p[:, 2])))[:, None] * np.array([0.35, 0.45, 0.62]),
+        "cardboard": lambda p, n: np.where((np.abs(p[:, 0] - np.round(p[:, 0] * 4) / 4) < 0.025)[:, None], [0.8, 0.78, 0.7], [0.62, 0.48, 0.3]),
+        "steel": lambda p, n: np.tile([0.45, 0.46, 0.48], (len(p), 1)),
+        "pot": lambda p, n: np.tile([0.62, 0.32, 0.2], (len(p), 1)),
+    }
+    for kind in set(kinds.tolist()):
+        k = kinds == kind
+        if kind == "shelf":  # a spine per 3–5 cm along the shelf's length, a shelf board every 0.38 m
+            p = points[k]
+            spine = np.floor(p[:, 2] / 0.04).astype(np.int64)
+            board = np.floor(p[:, 1] / 0.38).astype(np.int64)
+            colour = np.stack([_cell_random(np.stack([spine, board], 1), 30 + c) for c in range(3)], 1) * 0.7 + 0.15
+            out[k] = np.where((np.abs(p[:, 1] / 0.38 - np.round(p[:, 1] / 0.38)) < 0.05)[:, None], [0.35, 0.24, 0.15], colour)
+        else:
+            out[k] = table[kind](points[k], normals[k])
+    return np.clip(out * (0.9 + 0.2 * noise)[:, None], 0.0, 1.0)
+
+
+def _box_hits(origin: torch.Tensor, dirs: torch.Tensor, lo: torch.Tensor, hi: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The nearest of the boxes [lo, hi] (K, 3) that rays from ``origin`` (3,) outside them along
+    ``dirs`` (P, 3) enter: distance (P,) (inf: none), the box (P,) and the outward normal (P, 3)
+    of the face entered (slab method)."""
+    safe = torch.where(dirs.abs() > 1e-12, dirs, torch.full_like(dirs, 1e-12))
+    t_lo = (lo[None] - origin) / safe[:, None]  # (P, K, 3)
+    t_hi = (hi[None] - origin) / safe[:, None]
+    near, far = torch.minimum(t_lo, t_hi), torch.maximum(t_lo, t_hi)
+    enter, axis = near.max(2)
+    hit = (enter <= far.min(2).values) & (enter > 0)
+    enter = torch.where(hit, enter, torch.full_like(enter, math.inf))
+    t, box = enter.min(1)
+    axis = axis[torch.arange(len(dirs)), box]
+    normals = torch.zeros_like(dirs)
+    normals[torch.arange(len(dirs)), axis] = -torch.sign(safe[torch.arange(len(dirs)), axis])
+    return t, box, normals
 
 
 def _stand(x: float, z: float, floor: float, top: float, segments: int = 16) -> tuple[torch.Tensor, torch.Tensor]:
@@ -295,8 +364,8 @@ def orbit_cameras(centre: torch.Tensor, config: SynthCaptureConfig, rng: np.rand
 def _render_full(scene: SceneMeshes, camera: Camera, config: SynthCaptureConfig) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Shaded image (H, W, 3), garment mask (H, W) and the world point seen at each pixel centre
     (H, W, 3), float64, of ``camera`` (already at the render size)."""
-    if config.backdrop not in ("room", "plain"):
-        raise SplatwearError(f"synth: backdrop must be room or plain, got {config.backdrop!r}")
+    if config.backdrop not in BACKDROPS:
+        raise SplatwearError(f"synth: backdrop must be one of {', '.join(BACKDROPS)}, got {config.backdrop!r}")
     ids = rasterize_triangles(scene.vertices, scene.triangles, camera)
     hit = ids >= 0
     x, bary = surface_points(ids, scene.vertices, scene.triangles, camera)
@@ -305,11 +374,20 @@ def _render_full(scene: SceneMeshes, camera: Camera, config: SynthCaptureConfig)
     rays = camera.pixel_rays()[~hit]
     dirs = torch.cat([rays, torch.ones(len(rays), 1, dtype=torch.float64)], 1) @ camera.viewmat[:3, :3].double()
     room_x, room_n = _room_hits(camera.centre.double(), dirs, scene.room_lo, scene.room_hi)
+    room_part = np.full(len(room_x), 2)
+    furniture = np.full(len(x) + len(room_x), -1)
+    if config.backdrop == "cluttered":  # furniture in front of the walls
+        t_box, box, box_n = _box_hits(camera.centre.double(), dirs, scene.furniture_lo, scene.furniture_hi)
+        on = torch.isfinite(t_box) & (t_box < (room_x - camera.centre.double()).norm(dim=1) / dirs.norm(dim=1))
+        room_x[on] = camera.centre.double() + t_box[on, None] * dirs[on]
+        room_n[on] = box_n[on]
+        room_part[on.numpy()] = CLUTTER
+        furniture[len(x):][on.numpy()] = box[on].numpy()
     pts = torch.cat([x, room_x]).numpy()
     nrm = torch.cat([normals, room_n]).numpy()
-    part = np.concatenate([scene.part[t].numpy(), np.full(len(room_x), 2)])
+    part = np.concatenate([scene.part[t].numpy(), room_part])
     backdrop = tuple(config.backdrop_colour) if config.backdrop == "plain" else None
-    albedo = scene.albedo(pts, nrm, part, config.mannequin_colour, backdrop)
+    albedo = scene.albedo(pts, nrm, part, config.mannequin_colour, backdrop, furniture)
     view = pts - camera.centre.double().numpy()
     colour = lambert(albedo, nrm, view, _LIGHT, _AMBIENT)
     gloss = np.where(part == 1, scene.gloss, np.where(part == STAND, _STAND_GLOSS, 0.0))

@@ -21,7 +21,7 @@ def register(subparsers, common) -> None:
     p.add_argument("--video", action="store_true", help="also write orbit.mp4")
     p.add_argument("--video-frames", type=number(int, 0), default=None,
                    help="orbit.mp4 is a continuous handheld orbit of this many frames (motion blur, H.264) with true masks")
-    p.add_argument("--backdrop", choices=("room", "plain"), default=None, help="textured room or a plain studio backdrop")
+    p.add_argument("--backdrop", choices=("room", "plain", "cluttered"), default=None, help="textured room, a plain studio backdrop, or the room with furniture (cluttered)")
     p.add_argument("--mannequin", default=None, metavar="FORM", help="torso (default: no head, upper arms), head (with a head) or dress_form (armless)")
     p.add_argument("--mannequin-body", default=None, metavar="FIELD=VALUE,...",
                    help="the mannequin's anny shape, [body] fields, e.g. gender=0.1,weight=0.7 (default: the avatar's); the garment is made on, or draped onto, it")

@@ -173,3 +173,23 @@ def test_a_garment_made_on_the_avatar_is_draped_onto_another_mannequin(tmp_path,
     surface = BodySurface(heavy)
     assert surface.signed_distance(tee.vertices.numpy().astype(np.float64))[0].min() < -0.003  # as made, it would cut into this mannequin
     assert surface.signed_distance(worn.astype(np.float64))[0].min() >= 0.0  # draped: outside its skin
+
+
+def test_cluttered_room_draws_furniture_only_around_the_mannequin():
+    """The cluttered backdrop: the room with furniture boxes; the garment, mannequin and mask are
+    the room's, the furniture covers part of what was wall and floor, textured."""
+    scene = synth.SceneMeshes(GARMENT, _toy_body(), SynthCaptureConfig())
+    eye = scene.centre.double().numpy() + np.array([-0.6, 0.1, -0.9])  # on the camera ring, looking past the toy towards the sideboard
+    camera = Camera.look_at(eye, scene.centre.double().numpy(), 90, 160, fov_y_deg=70.0)
+    room = synth.render_view(scene, camera, SynthCaptureConfig(backdrop="room", supersample=1, noise=0.0))
+    cluttered = synth.render_view(scene, camera, SynthCaptureConfig(backdrop="cluttered", supersample=1, noise=0.0))
+    assert torch.equal(room[1], cluttered[1]) and room[1].sum() > 20  # the same garment mask
+    changed = (room[0] - cluttered[0]).abs().amax(-1) > 0.02
+    assert 0.05 < changed.float().mean() < 0.6  # furniture in view, but not everywhere
+    assert not changed[room[1] > 0].any()  # never over the garment
+    assert cluttered[0][changed].std(0).mean() > 0.03  # textured, not one flat colour
+    inside = synth._box_hits(torch.zeros(3, dtype=torch.float64), torch.tensor([[1.0, 0.0, 0.0]], dtype=torch.float64),
+                             torch.tensor([[0.5, -1.0, -1.0]], dtype=torch.float64), torch.tensor([[1.5, 1.0, 1.0]], dtype=torch.float64))
+    assert float(inside[0][0]) == pytest.approx(0.5) and inside[2][0].tolist() == [-1.0, 0.0, 0.0]  # entered at x = 0.5 through its −x face
+    with pytest.raises(SplatwearError, match="backdrop must be one of room, plain, cluttered"):
+        synth.render_view(scene, camera, SynthCaptureConfig(backdrop="attic"))
