@@ -557,6 +557,7 @@ class CaptureBuildConfig:
     fit1_iterations: int = 2000  # fit #1 (3DGS with the scale regularisers, masks, black)
     fit1_max_gaussians: int = 30_000
     fit1_hull_fraction: float = 0.5  # fit #1's visual-hull test of the initial points (the mannequin hides garment points in some views)
+    world_object_radius: float = 1.0  # alignment to the avatar: SfM points within this × the mean camera distance of the orbit's centre (the room's walls and floor left out, prepare.object_*'s other rules too)
     world_trim: float = 0.95  # alignment to the avatar: fraction of points (nearest) each ICP step uses
     world_garment_trim: float = 0.7  # the same when garment points must be used (a looseness off the mannequin)
     world_iterations: int = 25  # ICP steps per start

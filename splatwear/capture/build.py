@@ -109,7 +109,8 @@ def stage_keys(dataset_digest: str, kind: str, height: float | None, transform, 
         return {f.name: getattr(build, f.name) for f in dataclasses.fields(build) if f.name.startswith(prefix)}
 
     fit1 = settings_digest("fit1", dataset_digest, config.fit, config.capture, fields("fit1_"))
-    world = settings_digest("world", fit1, kind, height, transform, fields("world_"), config.body, config.body_fit, config.garment)
+    orbited = {f.name: getattr(config.prepare, f.name) for f in dataclasses.fields(config.prepare) if f.name.startswith(("object_", "floor_"))}
+    world = settings_digest("world", fit1, kind, height, transform, fields("world_"), orbited, config.body, config.body_fit, config.garment)
     template = settings_digest("template", world, build, config.garment)  # the later stages: all of capture_build
     fit2 = settings_digest("fit2", template, config.fit, config.render, compare_unconditional)
     return {"fit1": fit1, "world": world, "template": template, "fit2": fit2}
@@ -302,7 +303,7 @@ def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height
     else:
         cameras = [v.camera for v in dataset.views]
         if dataset.points is not None and len(dataset.points) >= 50:
-            points = dataset.points.float()
+            points = _orbited_points(dataset, config)
             on_garment = inside_masks(points, dataset.views, 0.5).numpy()
             source = "sfm points"
         else:
@@ -319,6 +320,19 @@ def _stage_world(dataset, work: Path, kind: str, config: Config, surface, height
     _write_json(path, stored)
     stages.done()
     return sim, stored
+
+
+def _orbited_points(dataset, config: Config) -> torch.Tensor:
+    """(N, 3) the dataset's points on what the cameras orbit (the garment on its mannequin), by
+    the geometry masks' rule (``prepare.object_*``: above a floor, no strays) within
+    ``capture_build.world_object_radius`` × the mean camera distance of the orbit's centre (wider
+    than the masks' radius: a mannequin's legs below shorts reach farther): a video's SfM points
+    also lie on the room's walls and floor, which the alignment to the mannequin would pull in (a
+    room clip's cameras came out 8 cm from the axis, not 0.9 m)."""
+    from splatwear.capture.masks import _object_points
+
+    rule = dataclasses.replace(config.prepare, object_radius=config.capture_build.world_object_radius)
+    return torch.from_numpy(_object_points(dataset.views, dataset.points, rule, dataset.point_track_lengths)).float()
 
 
 def _mannequin_body(sim, points, config: Config, height):

@@ -121,3 +121,48 @@ def test_few_mannequin_points_among_many_garment_points_do_not_set_the_scale():
     old_rule = CaptureBuildConfig(world_min_mannequin_fraction=0.0)  # the 345 alone, as before
     _, before = align_to_avatar(true.points(points), cams, surface, old_rule, on_garment=on_garment, garment_gap=0.012)
     assert abs(before["scale"] * true.scale - 1) > abs(report["scale"] * true.scale - 1)
+
+
+def test_a_rooms_points_are_left_out_of_the_alignment():
+    """A video's SfM points lie on the room as well (walls, floor: the geometry masks' object
+    leaves them out); the world stage aligned them to the mannequin too, and a room clip's
+    cameras came out 8 cm from the axis instead of 0.9 m. The build now aligns only the points
+    on what the cameras orbit (``build._orbited_points``, the masks' object rule)."""
+    from types import SimpleNamespace
+
+    from scipy.spatial import cKDTree
+
+    from splatwear.body import Body
+    from splatwear.capture.build import _orbited_points
+    from splatwear.capture.synth import orbit_cameras
+    from splatwear.capture.world import align_to_avatar, mannequin_surface
+    from splatwear.config import CaptureBuildConfig, Config, SynthCaptureConfig
+    from splatwear.garment.geometry import triangle_normals
+    from splatwear.garment.procedural import BodySurface
+    from splatwear.garment.sampling import uniform_surface_sample
+
+    surface = BodySurface(Body())
+    mv, mf = mannequin_surface(surface)
+    rng = np.random.default_rng(2)
+    body, tri = uniform_surface_sample(mv, mf, 400, rng)
+    garment = np.arange(400) < 250  # the first 250: a garment 12 mm off the mannequin
+    body[garment] += 0.012 * triangle_normals(mv, mf)[tri[garment]]
+    body += rng.normal(0, 0.002, body.shape)
+    centre = mv[np.unique(mf)].mean(0)
+    walls = np.c_[rng.choice([-1.6, 1.6], 450), rng.uniform(0, 2.5, 450), rng.uniform(-1.6, 1.6, 450)]
+    walls[::2, [0, 2]] = walls[::2, [2, 0]]  # half on the other pair of walls
+    floor = np.c_[rng.uniform(-1.6, 1.6, 200), np.zeros(200), rng.uniform(-1.6, 1.6, 200)]
+    points = np.concatenate([body, walls, floor])
+    true = _random_similarity(8)
+    cams = [true.camera(c) for c in orbit_cameras(torch.from_numpy(centre).float(), SynthCaptureConfig(views_per_ring=8), rng)]
+    dataset = SimpleNamespace(views=[SimpleNamespace(camera=c) for c in cams], points=torch.from_numpy(true.points(points)).float(),
+                              point_track_lengths=None)  # fmt: skip
+    kept = _orbited_points(dataset, Config()).double().numpy()
+    index = cKDTree(true.points(points)).query(kept)[1]
+    assert set(index) <= set(range(400)) and len(index) > 0.95 * 400  # the garment and mannequin, no wall or floor
+    on_garment = garment[index]
+    sim, report = align_to_avatar(kept, cams, surface, CaptureBuildConfig(), on_garment=on_garment, garment_gap=0.012)
+    assert abs(report["scale"] * true.scale - 1) < 0.03, report
+    _, everything = align_to_avatar(true.points(points), cams, surface, CaptureBuildConfig(), on_garment=np.r_[garment, np.zeros(650, bool)],
+                                    garment_gap=0.012)  # fmt: skip
+    assert abs(everything["scale"] * true.scale - 1) > 0.2  # the room pulled in: what the build did before
