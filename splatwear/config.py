@@ -505,8 +505,9 @@ class PrepareConfig:
     object_min_track: int = 3  # ... points seen in fewer views are left out (where SfM has them: points.npz track_length; docs/capture.md)
     object_neighbours: int = 8  # ... points whose 8th nearest neighbour is farther than
     object_stray_factor: float = 6.0  # ... this × the median such distance are strays (dropped)
+    object_backdrop_components: int = 7  # geometry masks: clusters of the backdrop's colour model (all outside the silhouettes: a room has many colours)
     floor_tolerance: float = 0.02  # × the camera distance: a floor among those points is a slab this thick either side (it and below are dropped)
-    mannequin_shading_ratio: float = 1.8  # a cluster of the mannequin's chroma up to this × its lightness is the mannequin lit more brightly
+    mannequin_shading_ratio: float = 1.8  # a cluster of the mannequin's chroma within this × its lightness either way is the mannequin lit otherwise
     object_point_radius: float = 0.012  # fraction of the long side: each object point's disc in the GrabCut seed
     carve_min_views: float = 0.9  # a voxel stays when it lies inside this fraction of the silhouettes that see it
     carve_views: int = 16  # views (spread over the orbit) whose silhouettes carve the visual hull

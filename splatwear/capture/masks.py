@@ -184,6 +184,7 @@ class _ColourModel:
         return np.maximum(self.coefficients @ features, 0.0)
 
 
+_TOP = 0.06  # the mannequin's neck: the top this fraction of the silhouette's (or the object's) height
 _LAB_CENTRE = np.array([50.0, 0.0, 0.0])  # pixels and means are taken relative to mid-grey (smaller squares)
 
 
@@ -245,16 +246,21 @@ def _fill_holes(mask: np.ndarray, cv2, max_fraction: float | None = None) -> np.
 
 
 def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: PrepareConfig, key: KeyColours, cv2,
-                foregrounds: list[np.ndarray] | None = None) -> _Models:  # fmt: skip
+                foregrounds: list[np.ndarray] | None = None,
+                object_pixels: list[tuple[np.ndarray, np.ndarray]] | None = None) -> _Models:  # fmt: skip
     """Backdrop, mannequin and garment colour models from sample frames (Lab, valid pixels).
     The foreground (not backdrop, holes filled; or the given ``foregrounds``, boolean (H, W)
-    per frame, whose outside is then the backdrop's sample) is clustered; without an explicit
+    per frame, whose outside is then the backdrop's sample, in ``object_backdrop_components``
+    clusters: a room has many colours) is clustered; without an explicit
     mannequin colour, the mannequin's clusters are those concentrated at the top of the
     silhouettes (its neck): the one with the largest share of its pixels in the top 6 % (unless it
     is half the foreground or more: that is the garment), any
     with at least 3× as large a share there as the foreground has, and any cluster that is the
-    same material lit more brightly (:func:`_lit_alike`: the neck is often in shade, the arms
-    in the light)."""
+    same material lit otherwise (:func:`_lit_alike`: the neck is often in shade, the arms
+    in the light). With ``object_pixels`` (per frame two boolean (H, W) masks,
+    :func:`_object_pixels`: where the object's SfM points fall, and those of them at the
+    object's top) the clustered pixels are the first and the top is the second, not the
+    silhouettes' pixels and top rows (in a room a silhouette takes in a band of wall)."""
     rng = np.random.default_rng(0)
     if foregrounds is not None:
         backdrop_px = np.concatenate([lab[ok & ~fg] for lab, ok, fg in zip(labs, valid, foregrounds)])
@@ -271,7 +277,8 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
         backdrop_px = _chroma_samples(labs, key.backdrop, cv2)
     if len(backdrop_px) < 100:
         raise SplatwearError("keying found almost no backdrop pixels: give --key backdrop=#RRGGBB with the backdrop's colour")
-    backdrop = _ColourModel(_subsample(backdrop_px, 30000, rng), config.key_components, cv2)
+    components = config.key_components if foregrounds is None else config.object_backdrop_components
+    backdrop = _ColourModel(_subsample(backdrop_px, 30000, rng), components, cv2)
     pixels, in_top = [], []
     for i, (lab, ok) in enumerate(zip(labs, valid)):
         fg = _foreground(lab, ok, backdrop, config, cv2) if foregrounds is None else foregrounds[i] & ok
@@ -279,7 +286,9 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
         if not len(rows):
             continue
         top = np.zeros_like(fg)
-        top[rows[0] : rows[0] + max(2, int(0.06 * (rows[-1] - rows[0] + 1)))] = True
+        top[rows[0] : rows[0] + max(2, int(_TOP * (rows[-1] - rows[0] + 1)))] = True
+        if object_pixels is not None:
+            fg, top = object_pixels[i][0] & ok, object_pixels[i][1]
         pixels.append(lab[fg])
         in_top.append(top[fg])
     if not pixels:
@@ -306,14 +315,15 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
 
 
 def _lit_alike(chosen: np.ndarray, means: np.ndarray, ratio: float) -> np.ndarray:
-    """``chosen`` (K,) bool clusters plus every cluster of the same material lit more brightly:
+    """``chosen`` (K,) bool clusters plus every cluster of the same material lit otherwise:
     Lab means (K, 3) within ``_CHROMA_MATCH`` / 2 in chroma (a, b) of a chosen one, with a
-    lightness L from the chosen one's up to ``ratio`` × it. Only brighter: a garment's folds in
-    shade may share a mannequin's neutral chroma, its lit parts are what a shaded neck misses."""
+    lightness L from the chosen one's / ``ratio`` up to ``ratio`` × it (a neck in shade, arms
+    in the light, the side of the mannequin away from the room's light). Not beyond: a dark
+    garment's folds may share a white mannequin's neutral chroma."""
     out = chosen.copy()
     for j in np.flatnonzero(chosen):
         chroma = np.linalg.norm(means[:, 1:] - means[j, 1:], axis=1) < 0.5 * _CHROMA_MATCH
-        out |= chroma & (means[:, 0] >= means[j, 0]) & (means[:, 0] <= ratio * max(means[j, 0], 1.0))
+        out |= chroma & (means[:, 0] >= means[j, 0] / ratio) & (means[:, 0] <= ratio * max(means[j, 0], 1.0))
     return out
 
 
@@ -339,7 +349,11 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2,
     backdrop outside it and the mannequin; probable garment = garment, and backdrop-coloured
     holes inside the silhouette; certain garment = the garment label eroded by 2 px. With
     ``silhouette`` (boolean (H, W): garment and mannequin, e.g. :func:`object_silhouettes` in a
-    room) that is the foreground, and certain background is everything a margin outside it."""
+    room) that is the foreground, certain background is everything a margin outside it, and
+    pixels inside it labelled backdrop are probable background (not garment: the silhouette
+    may take in a band of the room); the foreground returned is then the garment and the pixels
+    labelled mannequin (for the visual hull: the silhouette's band of room is not carved
+    otherwise)."""
     h, w = image.shape[:2]
     scale = min(1.0, config.grabcut_long_side / max(h, w))
     small = cv2.resize(image, (max(1, round(w * scale)), max(1, round(h * scale))), interpolation=cv2.INTER_AREA) if scale < 1 else image
@@ -351,13 +365,14 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2,
     backdrop_score = (backdrop + models.backdrop.logdets).min(0)
     label = np.stack([backdrop_score, models.mannequin.score(features), models.garment.score(features)]).argmin(0).reshape(shape)
     backdrop_distance = backdrop.min(0).reshape(shape)
-    if silhouette is None:
+    keyed = silhouette is None
+    if keyed:
         silhouette = _foreground_of_distance(backdrop_distance, valid, config, cv2)
         near_backdrop = backdrop_distance < 0.5 * config.key_threshold
     else:
         silhouette = _resize_bool(silhouette, shape, cv2) & valid
         near_backdrop = ~_dilate(silhouette, max(2, round(config.grabcut_margin * max(shape))), cv2)
-    garment = silhouette & ((label == 2) | (label == 0))
+    garment = silhouette & ((label == 2) | ((label == 0) & keyed))  # keyed: backdrop-coloured holes may be garment
     garment = _largest_components(cv2.morphologyEx(garment.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool), cv2)
     seed = np.full(shape, cv2.GC_PR_BGD, np.uint8)
     seed[(~silhouette & near_backdrop) | ~valid] = cv2.GC_BGD
@@ -376,7 +391,7 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2,
             seed[crop] = seed_crop
         garment = _largest_components((seed == cv2.GC_FGD) | (seed == cv2.GC_PR_FGD), cv2)
     garment = _fill_holes(garment, cv2, config.key_hole_fraction)
-    foreground = garment | silhouette
+    foreground = garment | (silhouette if keyed else silhouette & (label == 1))
     return _resize_bool(garment, (h, w), cv2), _resize_bool(foreground, (h, w), cv2)
 
 
@@ -422,25 +437,53 @@ def _spread(n: int, k: int) -> list[int]:
 
 
 def _key_models(images: list[np.ndarray], config: PrepareConfig, key: KeyColours | None, cv2,
-               silhouettes: list[np.ndarray] | None = None) -> _Models:  # fmt: skip
+               silhouettes: list[np.ndarray] | None = None, views: list[View] | None = None,
+               object_points: np.ndarray | None = None) -> _Models:  # fmt: skip
     """The colour models of the key, fitted on 12 frames spread over ``images`` (RGB float)
-    (with ``silhouettes``, their foregrounds are those)."""
+    (with ``silhouettes``, their foregrounds are those; with the ``views`` and the object's
+    SfM points ``object_points`` (N, 3) too, the pixels those fall on, :func:`_object_pixels`)."""
     sample = _spread(len(images), 12)
     labs = [_lab(images[i], cv2) for i in sample]
     foregrounds = None if silhouettes is None else [silhouettes[i] for i in sample]
-    return _fit_models(labs, [images[i].sum(2) > 1e-3 for i in sample], config, key or KeyColours(), cv2, foregrounds)
+    pixels = None
+    if foregrounds is not None and object_points is not None:
+        from splatwear.capture.world import up_from_cameras
+
+        height = object_points.astype(np.float64) @ up_from_cameras([v.camera for v in views])
+        low, high = np.percentile(height, [1, 99])  # a few strays do not set the object's height
+        top = object_points[height >= high - _TOP * (high - low)]
+        pixels = [_object_pixels(views[i], object_points, top, silhouettes[i], config, cv2) for i in sample]
+    return _fit_models(labs, [images[i].sum(2) > 1e-3 for i in sample], config, key or KeyColours(), cv2, foregrounds, pixels)
+
+
+def _object_pixels(view: View, points: np.ndarray, top: np.ndarray, silhouette: np.ndarray, config: PrepareConfig,
+                   cv2) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Two boolean (H, W) masks of one view: the pixels within 1 px of the projections of the
+    object's points (N, 3) inside its ``silhouette`` (H, W) — the object's own colours, whichever
+    point is in front there —, and those of them within ``object_point_radius`` of the long side
+    of the projections of its ``top`` points (M, 3) (the mannequin's neck)."""
+    def near(pts, radius):
+        dots = np.zeros(silhouette.shape, np.uint8)
+        uv, _, ok = _project(view, pts)
+        dots[uv[ok, 1], uv[ok, 0]] = 1
+        return _dilate(dots, radius, cv2) & silhouette
+
+    on_object = near(points, 1)
+    return on_object, on_object & near(top, max(1, round(config.object_point_radius * max(silhouette.shape))))
 
 
 def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None = None, carve: bool = True,
-              show_progress: bool | None = None, silhouettes: list[np.ndarray] | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
+              show_progress: bool | None = None, silhouettes: list[np.ndarray] | None = None,
+              object_points: np.ndarray | None = None) -> tuple[list[torch.Tensor], dict]:  # fmt: skip
     """Keyed garment masks (H, W) float32 in [0, 1] (soft at the edges) of posed, undistorted views, and a report
     (colour model sizes, pixels removed by carving). ``carve`` needs at least 3 views. With
     ``silhouettes`` (boolean (H, W) per view, garment and mannequin: :func:`object_silhouettes`)
     the backdrop is whatever lies outside them, so it may be any room; only the garment and the
-    mannequin are told apart by colour."""
+    mannequin are told apart by colour, from the pixels the object's SfM points
+    ``object_points`` (N, 3) fall on when given (:func:`_object_pixels`)."""
     cv2 = import_cv2()
     images = [v.image.numpy() for v in views]
-    models = _key_models(images, config, key, cv2, silhouettes)
+    models = _key_models(images, config, key, cv2, silhouettes, views, object_points)
     garments, foregrounds = [], []
     for i, image in enumerate(progress(images, "keying masks", total=len(images), enabled=show_progress)):
         g, f = _key_one(image, models, config, cv2, None if silhouettes is None else silhouettes[i])
@@ -547,20 +590,20 @@ def _floor_height(height: np.ndarray, radial: np.ndarray, radius: float, toleran
 
 
 def object_silhouettes(views: list[View], points: torch.Tensor | None, config: PrepareConfig, show_progress: bool | None = None,
-                       track_lengths: torch.Tensor | None = None) -> tuple[list[np.ndarray], dict]:  # fmt: skip
+                       track_lengths: torch.Tensor | None = None) -> tuple[list[np.ndarray], np.ndarray]:  # fmt: skip
     """Per view, the boolean (H, W) silhouette of what the cameras orbit (the garment on its
     mannequin), found from the geometry, not from a backdrop colour: the SfM points within
     ``object_radius`` × the mean camera distance of the point the cameras look at are the
-    object; in each view (at ``grabcut_long_side``) their projections, drawn as discs of
+    object (:func:`_object_points`); in each view (at ``grabcut_long_side``) their projections, drawn as discs of
     ``object_point_radius`` of the long side and closed, seed GrabCut as object, the rest of
     their convex hull as probable object, the hull grown by ``grabcut_margin`` as probable
     background and everything outside it as background. ``track_lengths`` (M,): how many views
     see each point (:attr:`~splatwear.capture.dataset.PosedImages.point_track_lengths`), when
-    known. Returns the silhouettes and a report (object points)."""
+    known. Returns the silhouettes and the object's points (N, 3) float32."""
     cv2 = import_cv2()
     near = _object_points(views, points, config, track_lengths)
     found = [_object_silhouette(view, near, config, cv2) for view in progress(views, "finding the object", total=len(views), enabled=show_progress)]
-    return found, {"object_points": int(len(near))}
+    return found, near
 
 
 def _object_silhouette(view: View, points: np.ndarray, config: PrepareConfig, cv2) -> np.ndarray:

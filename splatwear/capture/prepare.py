@@ -173,11 +173,12 @@ def automatic_masks(data: PosedImages, config: PrepareConfig, method: str = "aut
     if method == "auto":
         report["key_agreement"] = round(key_agreement(data.views, data.points, config, data.point_track_lengths), 4)
         report["method"] = "key" if report["key_agreement"] >= config.key_agreement else "geometry"
-    silhouettes = None
+    silhouettes = near = None
     if report["method"] == "geometry":
-        silhouettes, object_report = object_silhouettes(data.views, data.points, config, show_progress, data.point_track_lengths)
-        report.update(object_report)
-    found, key_report = key_masks(data.views, config, KeyColours(), show_progress=show_progress, silhouettes=silhouettes)
+        silhouettes, near = object_silhouettes(data.views, data.points, config, show_progress, data.point_track_lengths)
+        report["object_points"] = int(len(near))
+    found, key_report = key_masks(data.views, config, KeyColours(), show_progress=show_progress, silhouettes=silhouettes,
+                                  object_points=near)  # fmt: skip
     return found, {**report, **key_report}
 
 
