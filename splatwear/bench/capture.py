@@ -225,7 +225,7 @@ def _mannequin_row(name: str, kind: str, mannequin: str, work: Path, body, joint
 
     from splatwear.body import Body
     from splatwear.capture.pipeline import run_capture
-    from splatwear.capture.synth import MANNEQUIN_MATERIALS, build_scene, synth_capture
+    from splatwear.capture.synth import MANNEQUIN_MATERIALS, mannequin_garment, synth_capture
     from splatwear.garment import load_garment
     from splatwear.garment.drape import garment_body_config, wear_on
 
@@ -247,7 +247,7 @@ def _mannequin_row(name: str, kind: str, mannequin: str, work: Path, body, joint
         worn = wear_on(captured, body, config, options.device)
     except SplatwearError as exc:
         return base | {"build": f"failed: {exc}", "wall_minutes_this_run": round((time.perf_counter() - t0) / 60, 2)}
-    truth_worn = wear_on(build_scene(name, synth).garment, body, config, options.device)
+    truth_worn = wear_on(mannequin_garment(name, synth)[0], body, config, options.device)
     row = _row(base["name"], kind, worn, (truth_worn.vertices.double().numpy(), truth_worn.triangles.numpy()), report, None,
                (time.perf_counter() - t0) / 60, body, joints, config, options, phone=base["phone"])  # fmt: skip
     estimate = report["stages"]["world"].get("mannequin") or {}
@@ -325,10 +325,12 @@ def to_markdown(result: dict) -> str:
     rows = [r for r in result["garments"] if "chamfer_mm" in r]
     if rows:
         lines += ["", f"Mean Chamfer {np.mean([r['chamfer_mm'] for r in rows]):.2f} mm."]
-    lines += ["", "As worn: the garment's mesh in the avatar's world (shape and placement) against the true mesh.", "",
-              "| garment | mannequin | phone | Chamfer as worn mm | masks (IoU mean / min) | posed | held-out PSNR fit #2 (fit #1) dB | "
-              "walk rollbacks | minutes |", "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
-    for r in [r for r in result["garments"] if "height_true_m" not in r]:
+    avatars = [r for r in result["garments"] if "height_true_m" not in r]
+    if avatars:
+        lines += ["", "As worn: the garment's mesh in the avatar's world (shape and placement) against the true mesh.", "",
+                  "| garment | mannequin | phone | Chamfer as worn mm | masks (IoU mean / min) | posed | held-out PSNR fit #2 (fit #1) dB | "
+                  "walk rollbacks | minutes |", "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in avatars:
         lines.append(f"| {r['name']} | {r['mannequin']} | {r['phone']} | {r['chamfer_avatar_mm']:.1f} | {_masks_cell(r)} | {_posed_cell(r)} | "
                      f"{r['psnr_heldout']:.2f} ({r['fit1_psnr_heldout']:.2f}) | {r['walk_rollbacks']} | {r['minutes']:.1f} |")
     rows = [r for r in result["garments"] if "height_true_m" in r]

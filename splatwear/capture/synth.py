@@ -285,20 +285,25 @@ def mannequin_body_config(config: SynthCaptureConfig):
 
 
 def build_scene(garment_name: str, config: SynthCaptureConfig | None = None) -> SceneMeshes:
-    """The scene of a sample garment name or ``.garment`` path on the mannequin of ``config``: a
-    sample is made on the mannequin's body; a ``.garment`` made on another body is draped onto it."""
+    """The scene of a sample garment name or ``.garment`` path on the mannequin of ``config``
+    (:func:`mannequin_garment`)."""
+    config = config or SynthCaptureConfig()
+    return SceneMeshes(*mannequin_garment(garment_name, config), config)
+
+
+def mannequin_garment(garment_name: str, config: SynthCaptureConfig):
+    """(the Garment as it sits on the mannequin, the mannequin's Body) for a sample garment name or
+    ``.garment`` path: a sample is made on the mannequin's body; a ``.garment`` made on another
+    body is draped onto it."""
     from splatwear.body import Body  # builds anny's model: only when a scene is made
     from splatwear.garment.drape import wear_on
 
-    config = config or SynthCaptureConfig()
     body_config = mannequin_body_config(config)
     body = Body(body_config)
     item = sample_item(garment_name)
     if item is not None and body_config != BodyConfig():  # a body only this clip uses: make the one sample, not its whole wardrobe
-        garment = make_sample(item, body)
-    else:
-        garment = wear_on(load_garment(resolve_garment(garment_name, body_config=body_config)), body)
-    return SceneMeshes(garment, body, config)
+        return make_sample(item, body), body
+    return wear_on(load_garment(resolve_garment(garment_name, body_config=body_config)), body), body
 
 
 def _portrait_lens(config: SynthCaptureConfig, long_side: int | None = None) -> tuple[int, int, float]:
