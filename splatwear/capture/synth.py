@@ -36,7 +36,7 @@ from splatwear.outputs import check_output_folder
 from splatwear.progress import progress
 
 __all__ = ["SceneMeshes", "PhoneEffects", "build_scene", "orbit_cameras", "handheld_orbit", "render_view", "render_blurred_view",
-           "random_similarity", "synth_capture", "room_albedo", "furniture_albedo", "mannequin_body_config", "BACKDROPS", "MANNEQUIN_FORMS", "MANNEQUIN_MATERIALS"]  # fmt: skip
+           "random_similarity", "synth_capture", "room_albedo", "furniture_albedo", "mannequin_body_config", "mannequin_garment", "BACKDROPS", "MANNEQUIN_FORMS", "MANNEQUIN_MATERIALS"]  # fmt: skip
 
 MANNEQUIN_PARTS = ("torso", "neck", "upperarm_l", "upperarm_r")
 MANNEQUIN_FORMS = {  # mannequin_form → the body parts it keeps
