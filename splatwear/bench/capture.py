@@ -304,17 +304,15 @@ def _row(name: str, kind: str, garment, truth_mesh: tuple[np.ndarray, np.ndarray
 
 
 def to_markdown(result: dict) -> str:
-    lines = [
-        "# Capture build (`splatwear bench capture`)",
-        "",
-        f"Machine: {result['device']}",
-        "",
-        "| garment | kind | Chamfer mm (p95) | template before fit mm | placement mm | held-out PSNR dB: scene, all drawn (fit #1) | "
-        "visible PSNR cond. / uncond. dB | V / F | min angle ° | self-int. | inside body | walk rollbacks | Gaussians | "
-        "iterations fit #1 / #2 | minutes (CPU) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in [r for r in result["garments"] if "chamfer_mm" in r]:
+    lines = ["# Capture build (`splatwear bench capture`)", "", f"Machine: {result['device']}"]
+    rows = [r for r in result["garments"] if "chamfer_mm" in r]
+    if rows:  # the stills' table (none when only mannequin cases ran)
+        lines += ["",
+                  "| garment | kind | Chamfer mm (p95) | template before fit mm | placement mm | held-out PSNR dB: scene, all drawn (fit #1) | "
+                  "visible PSNR cond. / uncond. dB | V / F | min angle ° | self-int. | inside body | walk rollbacks | Gaussians | "
+                  "iterations fit #1 / #2 | minutes (CPU) |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
         lines.append(
             f"| {r['name']} | {r['kind']} | {r['chamfer_mm']:.2f} ({r['chamfer_p95_mm']:.1f}) | {r['template_chamfer_mm']:.1f} | "
             f"{r['placement_mm']:.1f} | {r['psnr_heldout']:.2f}, {r['psnr_heldout_all_drawn']:.2f} ({r['fit1_psnr_heldout']:.2f}) | "
@@ -322,7 +320,6 @@ def to_markdown(result: dict) -> str:
             f"{r['min_angle_deg']:.1f} | {r['self_intersections']} | {r['vertices_inside_body']} | {r['walk_rollbacks']} | {r['gaussians']} | "
             f"{r['fit1_iterations']} / {r['fit2_iterations']} | {r['minutes']:.1f} ({r.get('cpu_minutes', float('nan')):.1f}) |"
         )
-    rows = [r for r in result["garments"] if "chamfer_mm" in r]
     if rows:
         lines += ["", f"Mean Chamfer {np.mean([r['chamfer_mm'] for r in rows]):.2f} mm."]
     avatars = [r for r in result["garments"] if "height_true_m" not in r]
