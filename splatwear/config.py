@@ -505,6 +505,7 @@ class PrepareConfig:
     object_min_track: int = 3  # ... points seen in fewer views are left out (where SfM has them: points.npz track_length; docs/capture.md)
     object_neighbours: int = 8  # ... points whose 8th nearest neighbour is farther than
     object_stray_factor: float = 6.0  # ... this × the median such distance are strays (dropped)
+    object_model_frames: int = 24  # geometry masks: frames (spread over the capture) the garment / mannequin / backdrop colours are fitted on
     object_backdrop_components: int = 7  # geometry masks: clusters of the backdrop's colour model (all outside the silhouettes: a room has many colours)
     floor_tolerance: float = 0.02  # × the camera distance: a floor among those points is a slab this thick either side (it and below are dropped)
     mannequin_shading_ratio: float = 1.8  # a cluster of the mannequin's chroma within this × its lightness either way is the mannequin lit otherwise

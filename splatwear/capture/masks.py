@@ -318,12 +318,16 @@ def _lit_alike(chosen: np.ndarray, means: np.ndarray, ratio: float) -> np.ndarra
     """``chosen`` (K,) bool clusters plus every cluster of the same material lit otherwise:
     Lab means (K, 3) within ``_CHROMA_MATCH`` / 2 in chroma (a, b) of a chosen one, with a
     lightness L from the chosen one's / ``ratio`` up to ``ratio`` × it (a neck in shade, arms
-    in the light, the side of the mannequin away from the room's light). Not beyond: a dark
-    garment's folds may share a white mannequin's neutral chroma."""
-    out = chosen.copy()
-    for j in np.flatnonzero(chosen):
-        chroma = np.linalg.norm(means[:, 1:] - means[j, 1:], axis=1) < 0.5 * _CHROMA_MATCH
-        out |= chroma & (means[:, 0] >= means[j, 0] / ratio) & (means[:, 0] <= ratio * max(means[j, 0], 1.0))
+    in the light, the side of the mannequin away from the room's light), and so on from each
+    cluster added (a lit arm chosen, its shade two steps down). Not beyond: a dark garment's
+    folds may share a white mannequin's neutral chroma."""
+    out, added = chosen.copy(), chosen.copy()
+    while added.any():
+        grown = out.copy()
+        for j in np.flatnonzero(added):
+            chroma = np.linalg.norm(means[:, 1:] - means[j, 1:], axis=1) < 0.5 * _CHROMA_MATCH
+            grown |= chroma & (means[:, 0] >= means[j, 0] / ratio) & (means[:, 0] <= ratio * max(means[j, 0], 1.0))
+        added, out = grown & ~out, grown
     return out
 
 
@@ -440,9 +444,10 @@ def _key_models(images: list[np.ndarray], config: PrepareConfig, key: KeyColours
                silhouettes: list[np.ndarray] | None = None, views: list[View] | None = None,
                object_points: np.ndarray | None = None) -> _Models:  # fmt: skip
     """The colour models of the key, fitted on 12 frames spread over ``images`` (RGB float)
-    (with ``silhouettes``, their foregrounds are those; with the ``views`` and the object's
-    SfM points ``object_points`` (N, 3) too, the pixels those fall on, :func:`_object_pixels`)."""
-    sample = _spread(len(images), 12)
+    (with ``silhouettes``, on ``object_model_frames`` frames, and their foregrounds are those;
+    with the ``views`` and the object's SfM points ``object_points`` (N, 3) too, the pixels
+    those fall on, :func:`_object_pixels`)."""
+    sample = _spread(len(images), 12 if silhouettes is None else config.object_model_frames)
     labs = [_lab(images[i], cv2) for i in sample]
     foregrounds = None if silhouettes is None else [silhouettes[i] for i in sample]
     pixels = None

@@ -142,7 +142,7 @@ def test_automatic_masks_in_a_room_come_from_the_geometry(tmp_path):
     """A black tee on a white mannequin in a lived-in room (tests/data/capture/synth_room: 40
     frames, 288×512, half an orbit): no colour key can tell the room from the garment, the SfM
     points can. Measured (one thread, so every run is the same): 18 of 32 frames posed (the
-    tee's plain back loses SfM), mask IoU 0.984 mean / 0.958 worst with the garment/mannequin
+    tee's plain back loses SfM), mask IoU 0.981 mean / 0.953 worst with the garment/mannequin
     split from the object's points (0.966 / 0.924 before it; 0.964 / 0.909 with the two-view
     points kept too: the worst then a poster beside an arm, with only a half orbit to carve it)."""
     config = PrepareConfig(frames=32, init_min_inliers=60, register_min_inliers=20, sequential_overlap=4, threads=1)
