@@ -162,7 +162,7 @@ class SimConfig:
     min_triangle_area: float = 1e-10  # m²: smaller triangles are rejected as degenerate
     graph_capture: bool = True  # record each part of a frame (capsule set-up, layer query, substeps) as a Warp graph (CPU and CUDA)
     cpu_threads: int = 2  # CPU: 2 runs the layer query, and the inner garments' substeps beside the outer ones', on a second thread (same results; a pipelined try-on session, whose threads keep the cores busy already, sets 1)
-    layer_query_second_share: float = 0.7  # cpu_threads 2: this fraction of the layer query on the second thread while the first sets up the capsules, then does the rest (four garments: ~3.1 ms of query beside ~1.3 ms of capsules, CPU)
+    layer_query_second_share: float = 0.9  # cpu_threads 2: this fraction of the layer query's springs on the second thread while the first computes the capsule ends and sets up the capsules, then does the rest (the outer garments' springs cost more each; four garments' sim stage 0.9 vs 0.7: 15.35 vs 16.46 ms alternated in one run, docs/cloth.md)
     split_balance: float = 0.65  # cpu_threads 2: the substeps are split only if the larger share holds ≤ this fraction of the particles (73 % was slower than one thread; docs/cloth.md)
     color_launches: str = "auto"  # auto | per_color | fused (CPU: one serial launch in colour order)
     capsule_block_size: int = 16  # particles per block of the exact capsule pre-selection (speed only, same candidates)
