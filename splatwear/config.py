@@ -509,6 +509,7 @@ class PrepareConfig:
     object_backdrop_components: int = 7  # geometry masks: clusters of the backdrop's colour model (all outside the silhouettes: a room has many colours)
     floor_tolerance: float = 0.02  # × the camera distance: a floor among those points is a slab this thick either side (it and below are dropped)
     mannequin_shading_ratio: float = 1.8  # a cluster of the mannequin's chroma within this × its lightness either way is the mannequin lit otherwise
+    mannequin_max_share: float = 0.5  # automatic masks: a mannequin holding more of the object's pixels is no mannequin (one material, or a garment of the mannequin's colour): the whole object is the garment
     object_point_radius: float = 0.012  # fraction of the long side: each object point's disc in the GrabCut seed
     carve_min_views: float = 0.9  # a voxel stays when it lies inside this fraction of the silhouettes that see it
     carve_views: int = 16  # views (spread over the orbit) whose silhouettes carve the visual hull

@@ -228,8 +228,9 @@ def _subsample(pixels: np.ndarray, limit: int, rng: np.random.Generator) -> np.n
 @dataclass
 class _Models:
     backdrop: _ColourModel
-    mannequin: _ColourModel
+    mannequin: _ColourModel | None  # None: no mannequin told apart from the garment
     garment: _ColourModel
+    mannequin_share: float  # of the clustered object pixels
 
 
 def _fill_holes(mask: np.ndarray, cv2, max_fraction: float | None = None) -> np.ndarray:
@@ -260,7 +261,10 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
     in the light). With ``object_pixels`` (per frame two boolean (H, W) masks,
     :func:`_object_pixels`: where the object's SfM points fall, and those of them at the
     object's top) the clustered pixels are the first and the top is the second, not the
-    silhouettes' pixels and top rows (in a room a silhouette takes in a band of wall)."""
+    silhouettes' pixels and top rows (in a room a silhouette takes in a band of wall). Clusters
+    so chosen that hold more than ``mannequin_max_share`` of the pixels are the object's main
+    material, not a mannequin (a skull, a white tee on a white mannequin): then there is no
+    mannequin model and the whole object is the garment."""
     rng = np.random.default_rng(0)
     if foregrounds is not None:
         backdrop_px = np.concatenate([lab[ok & ~fg] for lab, ok, fg in zip(labs, valid, foregrounds)])
@@ -303,15 +307,18 @@ def _fit_models(labs: list[np.ndarray], valid: list[np.ndarray], config: Prepare
         size = np.bincount(nearest, minlength=len(clusters.means)) / len(nearest)
         topmost = (share == share.max()) & (size < 0.5)  # the neck tops the silhouette; the garment is most of it
         is_mannequin = _lit_alike((share >= 3 * in_top.mean()) | topmost, np.array(clusters.means), config.mannequin_shading_ratio)
+        if size[is_mannequin].sum() > config.mannequin_max_share:  # the object's main material: no mannequin apart from it
+            is_mannequin[:] = False
     else:
         target = _lab(np.array([[key.mannequin]], np.float32), cv2)[0, 0]
         is_mannequin = np.array([np.linalg.norm(m[1:] - target[1:]) < _CHROMA_MATCH for m in clusters.means])
     mannequin_px, garment_px = pixels[is_mannequin[nearest]], pixels[~is_mannequin[nearest]]
-    if len(mannequin_px) < 50:
-        raise SplatwearError("keying found no mannequin: give --key mannequin=#RRGGBB with the mannequin's colour")
+    if len(mannequin_px) < 50 and key.mannequin is not None:
+        raise SplatwearError("keying found no mannequin of the colour given in --key mannequin=#RRGGBB: check it")
     if len(garment_px) < 100:
         raise SplatwearError("keying found no garment between backdrop and mannequin: check the --key colours")
-    return _Models(backdrop, _ColourModel(mannequin_px, 2, cv2), _ColourModel(garment_px, config.key_components + 2, cv2))
+    mannequin = _ColourModel(mannequin_px, 2, cv2) if len(mannequin_px) >= 50 else None
+    return _Models(backdrop, mannequin, _ColourModel(garment_px, config.key_components + 2, cv2), len(mannequin_px) / len(pixels))
 
 
 def _lit_alike(chosen: np.ndarray, means: np.ndarray, ratio: float) -> np.ndarray:
@@ -367,7 +374,8 @@ def _key_one(image: np.ndarray, models: _Models, config: PrepareConfig, cv2,
     features = _quadratic_features(lab.reshape(-1, 3))
     backdrop = models.backdrop.per_cluster(features)
     backdrop_score = (backdrop + models.backdrop.logdets).min(0)
-    label = np.stack([backdrop_score, models.mannequin.score(features), models.garment.score(features)]).argmin(0).reshape(shape)
+    mannequin_score = np.full(features.shape[1], np.inf) if models.mannequin is None else models.mannequin.score(features)
+    label = np.stack([backdrop_score, mannequin_score, models.garment.score(features)]).argmin(0).reshape(shape)
     backdrop_distance = backdrop.min(0).reshape(shape)
     keyed = silhouette is None
     if keyed:
@@ -494,7 +502,8 @@ def key_masks(views: list[View], config: PrepareConfig, key: KeyColours | None =
         g, f = _key_one(image, models, config, cv2, None if silhouettes is None else silhouettes[i])
         garments.append(g)
         foregrounds.append(f)
-    report = {"backdrop_clusters": len(models.backdrop.means), "mannequin_clusters": len(models.mannequin.means),
+    report = {"backdrop_clusters": len(models.backdrop.means), "mannequin_clusters": 0 if models.mannequin is None else len(models.mannequin.means),
+              "mannequin_share": round(models.mannequin_share, 4),
               "garment_clusters": len(models.garment.means), "carved_fraction": 0.0}  # fmt: skip
     if carve and len(views) >= 3 and config.carve_views >= 3:
         hulls = visual_hull_silhouettes(views, [torch.from_numpy(f) for f in foregrounds], config, cv2)

@@ -136,6 +136,15 @@ def _cut_off(views: list[View], config: CaptureReportConfig) -> dict | None:
             "frames": frames}  # fmt: skip
 
 
+def _masks(views: list[View], masks: dict) -> dict:
+    """The masks' method and, for colour masks (``key``, ``geometry``), whether a mannequin was
+    told apart from the garment (``mannequin_clusters`` > 0) and its share of the object's pixels."""
+    out = {"method": masks.get("method", "dataset" if views and views[0].mask is not None else "none")}
+    if "mannequin_clusters" in masks:
+        out |= {"mannequin_found": masks["mannequin_clusters"] > 0, "mannequin_share": masks.get("mannequin_share")}
+    return out
+
+
 def _warnings(findings: dict, config: CaptureReportConfig) -> list[str]:
     out = []
     orbit, reg, blur, cut = (findings[k] for k in ("orbit", "registration", "blur", "cut_off"))
@@ -161,6 +170,9 @@ def _warnings(findings: dict, config: CaptureReportConfig) -> list[str]:
         examples = ", ".join(cut["frames"][:3]) + (", …" if len(cut["frames"]) > 3 else "")
         out.append(f"the garment touches the frame edge in {100 * cut['fraction']:.0f} % of frames ({examples}): step back so all of it "
                    "stays in view")  # fmt: skip
+    if findings["masks"].get("mannequin_found") is False:
+        out.append("the masks found no mannequin of another colour than the garment, so they hold the whole object: if a mannequin "
+                   "is in view, give --key mannequin=#RRGGBB (its colour) or --masks DIR")  # fmt: skip
     return out
 
 
@@ -170,13 +182,13 @@ def capture_findings(data: PosedImages, prepare: dict | None, config: CaptureRep
     axis, degrees, and planar radius, m; covered degrees = 360 − the largest gap; gaps over
     ``max_orbit_gap_deg``), ``registration`` (posed / total, reprojection error px, runs of
     dropped frames), ``blur`` (per-view detail ratio, runs below ``blur_fraction`` × its median),
-    ``cut_off`` (masked frames whose garment touches the frame edge), ``masks`` (method) and
+    ``cut_off`` (masked frames whose garment touches the frame edge), ``masks`` (:func:`_masks`) and
     ``warnings`` (plain-language lines with the fix; empty for a good capture)."""
     prepare = prepare or {}
     views = data.views
     findings = {"frames": [v.name for v in views], "orbit": _orbit(views, config), "registration": _registration(views, prepare, config),
                 "blur": _blur(views, config), "cut_off": _cut_off(views, config),
-                "masks": {"method": prepare.get("masks", {}).get("method", "dataset" if views and views[0].mask is not None else "none")}}  # fmt: skip
+                "masks": _masks(views, prepare.get("masks", {}))}
     findings["warnings"] = _warnings(findings, config)
     return findings
 

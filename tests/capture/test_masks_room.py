@@ -98,9 +98,10 @@ def test_geometry_masks_split_the_garment_from_a_shaded_mannequin_and_the_walls_
         truths.append(torch.from_numpy(tee.astype(np.float32)))
         silhouettes.append(cv2.dilate(whole.astype(np.uint8), np.ones((17, 17), np.uint8)).astype(bool))  # + 8 px of wall
     points = _surface_points(np.random.default_rng(0), 3000)
-    masks, _ = key_masks(views, PrepareConfig(), silhouettes=silhouettes, object_points=points)
+    masks, report = key_masks(views, PrepareConfig(), silhouettes=silhouettes, object_points=points)
     ious = [mask_iou(m, t) for m, t in zip(masks, truths)]
     assert min(ious) >= 0.95 and np.mean(ious) >= 0.97, np.round(ious, 3)  # measured 0.991 / 0.996 (the split before: 0.46 / 0.50)
+    assert report["mannequin_clusters"] > 0 and 0.0 < report["mannequin_share"] <= PrepareConfig().mannequin_max_share
 
 
 def test_the_mannequin_lit_otherwise_either_way_but_not_a_dark_garment():

@@ -8,9 +8,10 @@ from pathlib import Path
 import pytest
 import torch
 
-from splatwear.capture import load_dataset
+from splatwear.capture import PosedImages, load_dataset
+from splatwear.capture.prepare import automatic_masks
 from splatwear.capture.trainer import GaussianTrainer, fit, initial_gaussians, scene_extent
-from splatwear.config import CaptureConfig, FitConfig
+from splatwear.config import CaptureConfig, FitConfig, PrepareConfig
 from splatwear.core import Camera
 
 pycolmap = pytest.importorskip("pycolmap")
@@ -101,3 +102,16 @@ def test_a_short_fit_from_the_sfm_points_raises_heldout_psnr(skull, tmp_path):
     assert result["iterations"] == 200 and result["heldout_views"] == 8
     assert result["psnr_heldout"] > before[0] + 2.5, (before, result["psnr_heldout"])
     assert result["ssim_heldout"] > before[1] + 0.1, (before, result["ssim_heldout"])
+
+
+def test_geometry_masks_keep_an_object_of_one_material_whole(skull):
+    """The skull is one material on a stand, no mannequin: the colour of its top, where a
+    mannequin's neck would be, is most of the object, so nothing is split off as mannequin and
+    each view's mask holds the whole skull (every 4th view; with the split forced,
+    ``mannequin_max_share`` = 1, its top's shades were taken: 11 % of a frame on average, 3 % at least)."""
+    views = PosedImages(skull.views[::4], skull.points, skull.point_colours, skull.source, skull.metadata,
+                        skull.point_track_lengths, skull.point_errors)  # fmt: skip
+    masks, report = automatic_masks(views, PrepareConfig(), "geometry", show_progress=False)
+    cover = [float((m >= 0.5).float().mean()) for m in masks]
+    assert report["mannequin_clusters"] == 0, report
+    assert min(cover) >= 0.1 and sum(cover) / len(cover) >= 0.2, [round(c, 3) for c in cover]  # measured 0.137 / 0.264

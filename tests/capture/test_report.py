@@ -112,6 +112,17 @@ def test_cut_off_garment_warns():
                              "stays in view"]  # fmt: skip
 
 
+def test_colour_masks_without_a_mannequin_warn():
+    """Automatic masks that told no mannequin apart (one material: the whole object is the
+    garment) warn with the fix; a split that found one does not."""
+    data = ring_capture()
+    for clusters, warned in ((0, True), (2, False)):
+        prepare = prepare_of(data) | {"masks": {"method": "geometry", "mannequin_clusters": clusters, "mannequin_share": 0.0}}
+        f = capture_findings(data, prepare, CONFIG)
+        assert f["masks"]["mannequin_found"] is not warned
+        assert any("no mannequin" in w for w in f["warnings"]) is warned, f["warnings"]
+
+
 def test_poor_registration_warns_posed_count_dropped_run_and_error():
     full = ring_capture(n=50)
     lost = [v.name for v in full.views[20:36]]  # 16 in a row
