@@ -557,6 +557,7 @@ MANNEQUIN_HEIGHT_M = (0.05, 5.0)  # the range `capture build --height` (the mann
 class CaptureBuildConfig:
     """``splatwear capture build``: fit #1 → avatar world → template mesh → fit #2 → garment."""
 
+    fit_long_side: int = 640  # px: the build works on views shrunk to at most this long side (a phone clip's 720p frames: 4× fewer pixels per fit iteration); 0: as they are
     fit1_iterations: int = 2000  # fit #1 (3DGS with the scale regularisers, masks, black)
     fit1_max_gaussians: int = 30_000
     fit1_hull_fraction: float = 0.5  # fit #1's visual-hull test of the initial points (the mannequin hides garment points in some views)

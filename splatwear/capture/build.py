@@ -216,13 +216,20 @@ def build_garment(data: str | Path, kind: str, out: str | Path, config: Config |
     stages = _Stages(show_progress)
     try:
         with work_in(work):
-            dataset = data if isinstance(data, PosedImages) else load_dataset(data, config.capture)
+            dataset = fit_size(data if isinstance(data, PosedImages) else load_dataset(data, config.capture), config.capture_build.fit_long_side)
             check_masks(dataset.views, config.capture, dataset.source or data)
             keys = stage_keys(dataset.digest(), kind, height, transform, compare_unconditional, config)
             return _run_stages(dataset, data, kind, out, work, name, height, transform, overwrite, compare_unconditional, device,
                                config, keys, stages, until)  # fmt: skip
     finally:
         stages.close()
+
+
+def fit_size(dataset: PosedImages, long_side: int) -> PosedImages:
+    """``dataset`` with its views shrunk (:meth:`~PosedImages.downscaled`) so that the longest
+    side of any is at most ``long_side`` px (0, or views already as small: unchanged)."""
+    longest = max(max(v.camera.width, v.camera.height) for v in dataset.views) if dataset.views else 0
+    return dataset.downscaled(longest / long_side) if long_side > 0 and longest > long_side else dataset
 
 
 def _run_stages(dataset, data, kind, out, work, name, height, transform, overwrite, compare_unconditional, device, config, keys,
@@ -232,7 +239,9 @@ def _run_stages(dataset, data, kind, out, work, name, height, transform, overwri
 
     body = Body(config.body)
     surface = BodySurface(body)
-    report = {"kind": kind, "dataset": str(dataset.source or data), "work": str(work), "keys": keys, "stages": {}}
+    view = dataset.views[0].camera
+    report = {"kind": kind, "dataset": str(dataset.source or data), "work": str(work), "keys": keys, "view_size": [view.width, view.height],
+              "stages": {}}  # fmt: skip
     report["stages"]["fit1"] = _stage_fit1(dataset, work, config, device, stages, keys["fit1"])
     if until == "fit1":
         return report

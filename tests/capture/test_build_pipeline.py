@@ -160,3 +160,24 @@ def test_overwrite_with_another_capture_rebuilds_every_stage_and_says_so(built, 
     assert (root / "mine.garment" / "gaussians.ply").read_bytes() != before
     err = capsys.readouterr().err
     assert "splatwear: capture build [1/5] fit #1" in err and "splatwear: capture build [5/5] cleanup and garment: done" in err
+
+
+def test_views_larger_than_fit_long_side_are_shrunk_for_the_build(built):
+    """A phone clip's 720×1280 views are built at ``capture_build.fit_long_side`` (640 px):
+    images, masks and cameras shrunk together; smaller views (the fixture's 48 px) as they are."""
+    from splatwear.capture import PosedImages, View
+    from splatwear.capture.build import fit_size
+    from splatwear.core import Camera
+
+    cam = Camera.look_at((0.0, 0.0, 0.9), (0.0, 0.0, 0.0), 720, 1280, fov_y_deg=60.0)
+    mask = torch.zeros(1280, 720)
+    mask[320:960, 180:540] = 1.0
+    data = PosedImages([View(f"{i:05d}", torch.rand(1280, 720, 3), cam, mask) for i in range(2)])
+    small = fit_size(data, 640)
+    view = small.views[0]
+    assert (view.camera.width, view.camera.height) == (360, 640) and view.image.shape == (640, 360, 3)
+    assert view.mask.shape == (640, 360) and float(view.mask.mean()) == pytest.approx(float(mask.mean()), abs=0.01)
+    assert float(view.camera.K[0, 0]) == pytest.approx(float(cam.K[0, 0]) / 2, rel=1e-3)
+    assert fit_size(data, 0) is data and fit_size(data, 1280) is data
+    _, _, config, report = built
+    assert config.capture_build.fit_long_side == 640 and report["view_size"] == [27, 48]
