@@ -11,6 +11,7 @@ plus ``masked/`` (images on black), ``contact_sheet.png``, ``camera_path.png`` a
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 import warnings
@@ -144,18 +145,22 @@ def prepare_capture(source, out, config: PrepareConfig | None = None, *, masks=N
     return folder
 
 
+SPEED_ONLY = ("threads", "write_threads", "png_compression")  # PrepareConfig fields left out of prepare_key: how fast, not what
+
+
 def prepare_key(source, config: PrepareConfig, **options) -> str:
     """A hex digest of what :func:`prepare_capture` makes a dataset from: the bytes of ``source``
     (a file, or every file in a folder) and of a mask folder or SAM2 checkpoint named in
     ``options``, the other ``options`` (those not None or False; a key or SAM2 box as text or
-    parsed) and ``config``."""
+    parsed) and ``config`` but for the fields of :data:`SPEED_ONLY`."""
     options = {k: v for k, v in options.items() if v is not None and v is not False}
     if isinstance(options.get("key"), str):
         options["key"] = parse_key(options["key"])
     if isinstance(options.get("sam2_box"), str):
         options["sam2_box"] = parse_box(options["sam2_box"])
     files = [Path(p) for p in (source, options.pop("masks", None), options.pop("sam2_checkpoint", None)) if p is not None]
-    return files_digest(files, settings_digest(config, options))
+    settings = {k: v for k, v in dataclasses.asdict(config).items() if k not in SPEED_ONLY}
+    return files_digest(files, settings_digest(settings, options))
 
 
 MASK_METHODS = ("auto", "key", "geometry", "none")

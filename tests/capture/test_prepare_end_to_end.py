@@ -15,6 +15,8 @@ IoU 0.951 / 0.933 (three identical runs)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 from pathlib import Path
 
@@ -91,6 +93,9 @@ def test_the_dataset_is_marked_with_its_inputs_key(prepared):
     marker = read_marker(prepared)
     assert marker["what"] == "dataset" and marker["key"] == prepare_key(VIDEO / "orbit.mp4", config, key=parse_key("auto"))
     assert marker["key"] != prepare_key(VIDEO / "orbit.mp4", config)  # no key: other masks, another dataset
+    faster = dataclasses.replace(config, threads=-1, write_threads=1, png_compression=6)
+    assert prepare_key(VIDEO / "orbit.mp4", faster, key=parse_key("auto")) == marker["key"]  # how fast, not what: the same dataset
+    assert prepare_key(VIDEO / "orbit.mp4", dataclasses.replace(config, frames=config.frames - 1), key=parse_key("auto")) != marker["key"]
 
 
 def test_capture_run_prepares_a_video_once_with_automatic_masks(tmp_path, monkeypatch):
