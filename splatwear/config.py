@@ -565,6 +565,7 @@ class CaptureBuildConfig:
     world_trim: float = 0.95  # alignment to the avatar: fraction of points (nearest) each ICP step uses
     world_garment_trim: float = 0.7  # the same when garment points must be used (a looseness off the mannequin)
     world_iterations: int = 25  # ICP steps per start
+    world_max_tilt_deg: float = 15.0  # each ICP step may tilt the cameras' up by up to this (a handheld orbit's ring may lean: 8° in a phone clip); beyond it, a turn about up only
     world_yaw_starts: int = 8  # starting yaws tried (evenly spaced); the best residual wins
     world_min_mannequin_fraction: float = 0.3  # the mannequin's own points (outside the garment masks) align alone only when at least this share of all
     world_scale_range: float = 1.6  # without --height: scales from 1/this to this × the height-span guess are tried
@@ -574,6 +575,7 @@ class CaptureBuildConfig:
     world_body_trim: float = 0.9  # fraction of the mannequin's points (nearest the surface) each round of the body fit uses
     world_body_prior: float = 0.02  # weak pull of each phenotype value towards 0.5 (per squared unit, against the data's RMS in cm²)
     world_body_rounds: int = 12  # Gauss-Newton ICP rounds of the body fit
+    world_body_tilt: bool = True  # the body fit refines the tilt of up too (a handheld orbit's camera ring may lean: 8° in a phone clip), not only the yaw
     world_body_damping: float = 0.1  # Levenberg-Marquardt damping of each round's normal equations (× their diagonal)
     world_body_margin: float = 0.1  # the fitted body replaces the avatar's only when its trimmed RMS residual is this fraction below the avatar's
     template_clearance: float = 0.01  # m: the body crop is offset this far from the skin before the fit

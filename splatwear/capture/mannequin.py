@@ -4,16 +4,16 @@ After :func:`~splatwear.capture.world.align_to_avatar` the capture's mannequin p
 outside the garment masks) lie in the avatar's world, roughly on the avatar's mannequin. A shop's
 mannequin is another body: :func:`estimate_mannequin` fits anny's phenotype z (gender, age,
 muscle, weight, height, proportions; age inside ``BodyFitConfig.age_range``) and refines the
-alignment's yaw, translation and scale (see below) by minimising the trimmed
-point-to-surface distance to that phenotype's rest mannequin (torso, neck, upper arms:
-``MANNEQUIN_PARTS``; the distance is one-sided, points → surface, so a headless or armless form
+alignment's rotation (yaw and, with ``world_body_tilt``, tilt), translation and scale (see
+below) by minimising the trimmed point-to-surface distance to that phenotype's rest mannequin
+(head, torso, neck, upper arms: ``ALIGN_PARTS``; the distance is one-sided, points → surface, so a headless or armless form
 simply has no points on the parts it lacks), with a weak pull of each value towards 0.5.
 
 The maths (Gauss-Newton ICP): each round projects the points x_i onto the current surface
 (closest point q_i on triangle T_i with barycentrics b_i, unit normal n_i) and keeps the
 ``world_body_trim`` fraction nearest. The residual r_i = n_i · (x_i − q_i(z)) with q_i(z) =
-Σ_k b_ik V_{T_ik}(z) is linear in a small yaw ω about the points' centre c and translation δ,
-x_i ← x_i + ω ŷ × (x_i − c) + δ, and its derivative in z is a forward difference of anny's rest
+Σ_k b_ik V_{T_ik}(z) is linear in a small rotation ω about the points' centre c and translation δ,
+x_i ← x_i + ω × (x_i − c) + δ, and its derivative in z is a forward difference of anny's rest
 vertices (one batched forward pass). The step solves the damped normal equations of
 [r_i / (σ √n); √w (z − 0.5)] (σ = 1 cm, w = ``world_body_prior``), clipped to the phenotype box.
 
@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from splatwear.capture.world import MANNEQUIN_PARTS, Similarity, _yaw
+from splatwear.capture.world import ALIGN_PARTS, Similarity, rotation_from_vector
 from splatwear.config import BodyConfig, BodyFitConfig, CaptureBuildConfig
 
 __all__ = ["MannequinEstimate", "estimate_mannequin", "PHENOTYPE"]
@@ -79,7 +79,7 @@ class _RestMannequin:
         self.shaper = _shaper()
         self.torch = torch
         surface = BodySurface(Body())  # anny's bodies share one topology
-        keep = np.isin(surface.outer_triangle_part, [part_index(p) for p in MANNEQUIN_PARTS])
+        keep = np.isin(surface.outer_triangle_part, [part_index(p) for p in ALIGN_PARTS])
         self.triangles = surface.outer_triangles[keep]
 
     def vertices(self, z: np.ndarray) -> np.ndarray:
@@ -120,12 +120,12 @@ def _fit(points: np.ndarray, z: np.ndarray, low: np.ndarray, high: np.ndarray, f
     rest = _rest()
     prior = math.sqrt(config.world_body_prior)
     centre = points.mean(0)
-    theta, shift, log_scale = 0.0, np.zeros(3), 0.0
-    up = np.array([0.0, 1.0, 0.0])
-    free = np.array([free_shape] * 6 + [True] * 4 + [free_scale])
+    rotation, shift, log_scale = np.eye(3), np.zeros(3), 0.0
+    axes = np.eye(3)  # small rotations about x, y (up: the yaw) and z
+    free = np.array([free_shape] * 6 + [config.world_body_tilt, True, config.world_body_tilt] + [True] * 3 + [free_scale])
 
     def placed() -> np.ndarray:
-        return math.exp(log_scale) * (points - centre) @ _yaw(theta).T + centre + shift
+        return math.exp(log_scale) * (points - centre) @ rotation.T + centre + shift
 
     def distances(v: np.ndarray, x: np.ndarray):
         projector = SurfaceProjector(v, rest.triangles, k=10)
@@ -138,7 +138,7 @@ def _fit(points: np.ndarray, z: np.ndarray, low: np.ndarray, high: np.ndarray, f
         return float(np.sqrt(np.mean(d[_trimmed(d, config.world_body_trim)] ** 2)))
 
     rms_start = rms(rest.vertices(z[None])[0], points)
-    best = (rms_start, z.copy(), theta, shift.copy(), log_scale)
+    best = (rms_start, z.copy(), rotation, shift.copy(), log_scale)
     rounds = 0
     for rounds in range(1, config.world_body_rounds + 1):
         steps = np.where(z + step <= high, step, -step)
@@ -151,9 +151,9 @@ def _fit(points: np.ndarray, z: np.ndarray, low: np.ndarray, high: np.ndarray, f
         if free_shape:
             q = np.einsum("kc,bkcd->bkd", bary, batch[:, rest.triangles[tri]])  # (1 + 6, K, 3)
             j_shape = -np.einsum("kd,bkd->kb", n, (q[1:] - q[:1])) / steps  # ∂r/∂z (K, 6)
-        j_yaw = np.einsum("kd,kd->k", n, np.cross(up, x - centre - shift))[:, None]
+        j_rotation = np.stack([np.einsum("kd,kd->k", n, np.cross(a, x - centre - shift)) for a in axes], axis=1)
         j_scale = np.einsum("kd,kd->k", n, x - centre - shift)[:, None]
-        j = np.hstack([j_shape, j_yaw, n, j_scale])[:, free]  # (K, free of 6 + 1 + 3 + 1)
+        j = np.hstack([j_shape, j_rotation, n, j_scale])[:, free]  # (K, free of 6 + 3 + 3 + 1)
         w = 1.0 / (_SIGMA_M * math.sqrt(len(d)))
         a = (w * j).T @ (w * j)
         g = (w * j).T @ (w * d)
@@ -161,19 +161,19 @@ def _fit(points: np.ndarray, z: np.ndarray, low: np.ndarray, high: np.ndarray, f
             a[:6, :6] += prior**2 * np.eye(6)
             g[:6] += prior**2 * (z - 0.5)
         a += config.world_body_damping * np.diag(np.diag(a)) + 1e-9 * np.eye(len(a))
-        delta = np.zeros(11)
+        delta = np.zeros(13)
         delta[free] = -np.linalg.solve(a, g)
         z = np.clip(z + delta[:6], low, high)
-        theta += float(delta[6])
-        shift, log_scale = shift + delta[7:10], log_scale + float(delta[10])
+        rotation = rotation_from_vector(delta[6:9]) @ rotation
+        shift, log_scale = shift + delta[9:12], log_scale + float(delta[12])
         now = rms(rest.vertices(z[None])[0], placed())
         if now < best[0]:
-            best = (now, z.copy(), theta, shift.copy(), log_scale)
+            best = (now, z.copy(), rotation, shift.copy(), log_scale)
         if np.abs(delta[:6]).max() < 1e-3 and np.abs(delta[6:]).max() < 1e-4:
             break
-    rms_best, z, theta, shift, log_scale = best
+    rms_best, z, rotation, shift, log_scale = best
     scale = math.exp(log_scale)
-    return rms_start, rms_best, z, Similarity(scale, _yaw(theta), centre + shift - scale * _yaw(theta) @ centre), rounds
+    return rms_start, rms_best, z, Similarity(scale, rotation, centre + shift - scale * rotation @ centre), rounds
 
 
 def estimate_mannequin(points: np.ndarray, start: BodyConfig | None = None, config: CaptureBuildConfig | None = None,

@@ -6,7 +6,7 @@ avatar on y = 0 facing +Z): a similarity x_world = s R x + t.
    sign is the one the cameras' own up vectors (−y of OpenCV cameras) agree with.
 2. **Scale, rotation about up, translation**: the capture's points (SfM points of garment and
    mannequin, else the opaque fit-#1 Gaussians) are aligned to the avatar's mannequin surface
-   (its rest torso, neck and upper arms) by trimmed ICP. Points inside the garment masks in
+   (its rest head, torso, neck and upper arms: :data:`ALIGN_PARTS`) by trimmed ICP. Points inside the garment masks in
    at least half the views that see them are the garment's (which lies a looseness outside
    the mannequin) and are left out when at least 50 others remain; when fewer remain (a long
    sleeve hides the mannequin) every point is used and the garment's are aligned the kind's
@@ -15,9 +15,10 @@ avatar on y = 0 facing +Z): a similarity x_world = s R x + t.
    height span to the mannequin's (``world_scale_steps`` scales from 1/``world_scale_range``
    to ``world_scale_range`` times it, then ``world_scale_refinements`` rounds of as many finer
    ones around the best) and from
-   ``world_yaw_starts`` yaws, with the centres matched, each step solves the closed-form
-   least-squares rotation about up and translation over the ``world_trim`` fraction of points
-   nearest the surface, at that fixed scale. The start with the smallest trimmed RMS residual
+   ``world_yaw_starts`` yaws, with the centres matched, each step solves the least-squares
+   rotation and translation over the ``world_trim`` fraction of points nearest the surface, at
+   that fixed scale: a rotation tilting up by at most ``world_max_tilt_deg`` (a handheld ring of
+   cameras may lean, so up from the cameras is off by as much), else the rotation about up alone. The start with the smallest trimmed RMS residual
    *relative to its scale* wins: in metres of the avatar's world a cloud shrunk into the body
    always sits closer to some surface (an ICP that fits the scale too collapses that way:
    a video capture once came out at half size, inside the body), relative to its own size it
@@ -41,9 +42,15 @@ from splatwear.core import Camera
 from splatwear.errors import SplatwearError
 from splatwear.garment.geometry import SurfaceProjector
 
-__all__ = ["Similarity", "up_from_cameras", "rotation_onto_y", "align_to_avatar", "mannequin_surface", "MANNEQUIN_PARTS"]
+__all__ = ["Similarity", "up_from_cameras", "rotation_onto_y", "align_to_avatar", "mannequin_surface", "MANNEQUIN_PARTS", "ALIGN_PARTS",
+           "rotation_from_vector"]
 
 MANNEQUIN_PARTS = ("torso", "neck", "upperarm_l", "upperarm_r")
+# what a capture's points are aligned to: a shop's mannequin may have a head (a phenotype clip's
+# mannequin points were mostly on it: aligned to a headless surface, the cameras came out at
+# 0.68 × their distance and the yaw 176° off); the distance is one-sided, so a headless form
+# just has no points there
+ALIGN_PARTS = ("head",) + MANNEQUIN_PARTS
 
 
 @dataclass
@@ -125,6 +132,16 @@ def up_from_cameras(cameras: list[Camera]) -> np.ndarray:
     return up if up @ mean_up >= 0 else -up
 
 
+def rotation_from_vector(w: np.ndarray) -> np.ndarray:
+    """Rotation (3, 3) of the rotation vector w (3,): about w / |w| by |w| rad (Rodrigues)."""
+    angle = float(np.linalg.norm(w))
+    if angle < 1e-12:
+        return np.eye(3)
+    k = np.asarray(w, dtype=np.float64) / angle
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * kx @ kx
+
+
 def rotation_onto_y(up: np.ndarray) -> np.ndarray:
     """Rotation (3, 3) taking the unit vector ``up`` onto +Y (the shortest arc)."""
     u = np.asarray(up, dtype=np.float64) / np.linalg.norm(up)
@@ -133,9 +150,7 @@ def rotation_onto_y(up: np.ndarray) -> np.ndarray:
     s, c = np.linalg.norm(axis), float(u @ y)
     if s < 1e-12:
         return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    k = axis / s
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + s * kx + (1 - c) * kx @ kx
+    return rotation_from_vector(axis / s * math.atan2(s, c))
 
 
 def _yaw(theta: float) -> np.ndarray:
@@ -155,6 +170,23 @@ def _yaw_similarity(p: np.ndarray, q: np.ndarray, fixed_scale: float | None) -> 
     return scale, theta, t
 
 
+def _tilted_rotation(p: np.ndarray, q: np.ndarray, scale: float, max_tilt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares rotation (3, 3) and translation (3,) with scale · R p + t ≈ q at a fixed
+    scale (Kabsch), when R tilts up by at most ``max_tilt`` rad; otherwise the rotation about up
+    alone (:func:`_yaw_similarity`)."""
+    pc, qc = p - p.mean(0), q - q.mean(0)
+    u, _, vt = np.linalg.svd(qc.T @ pc)
+    rotation = u @ np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))]) @ vt
+    if rotation[1, 1] < math.cos(max_tilt):
+        rotation = _yaw(_yaw_similarity(p, q, scale)[1])
+    return rotation, q.mean(0) - scale * rotation @ p.mean(0)
+
+
+def _yaw_of(rotation: np.ndarray) -> float:
+    """The rotation's turn about up (rad, 0 to 2π): where it takes +Z, seen from above."""
+    return math.atan2(rotation[0, 2], rotation[2, 2]) % (2 * math.pi)
+
+
 def _targets(projector: SurfaceProjector, x: np.ndarray, gap: np.ndarray) -> np.ndarray:
     """Where the points x (N, 3) belong: their nearest mannequin point, moved ``gap`` (N,) m
     out along its outward normal (the garment's clearance; 0 for mannequin points)."""
@@ -162,12 +194,12 @@ def _targets(projector: SurfaceProjector, x: np.ndarray, gap: np.ndarray) -> np.
     return q + gap[:, None] * projector.normals[tri]
 
 
-def mannequin_surface(surface) -> tuple[np.ndarray, np.ndarray]:
-    """The avatar's rest mannequin (torso, neck, upper arms) from a
+def mannequin_surface(surface, parts: tuple[str, ...] = MANNEQUIN_PARTS) -> tuple[np.ndarray, np.ndarray]:
+    """The avatar's rest mannequin (``parts``: torso, neck, upper arms) from a
     :class:`~splatwear.garment.procedural.BodySurface`: vertices (V, 3), triangles (F, 3)."""
     from splatwear.body.parts import part_index
 
-    keep = np.isin(surface.outer_triangle_part, [part_index(p) for p in MANNEQUIN_PARTS])
+    keep = np.isin(surface.outer_triangle_part, [part_index(p) for p in parts])
     return surface.vertices, surface.outer_triangles[keep]
 
 
@@ -199,8 +231,8 @@ def align_to_avatar(points: np.ndarray, cameras: list[Camera], surface, config: 
     up = up_from_cameras(cameras)
     level = rotation_onto_y(up)
     p = points @ level.T
-    mv, mf = mannequin_surface(surface)
-    used = np.unique(mf)
+    mv, mf = mannequin_surface(surface, ALIGN_PARTS)
+    used = np.unique(mannequin_surface(surface)[1])  # the start scale and centre: the headless mannequin's
     lo, hi = np.percentile(p[:, 1], [1, 99])
     m_lo, m_hi = np.percentile(mv[used, 1], [1, 99])
     span = (m_hi - m_lo) if height is None else float(height)
@@ -212,17 +244,21 @@ def align_to_avatar(points: np.ndarray, cameras: list[Camera], surface, config: 
     mannequin_only = not bool(gap.any())
     keep = max(10, int((config.world_trim if mannequin_only else config.world_garment_trim) * len(p)))
 
-    def icp(theta: float, scale: float) -> tuple[float, float, float, np.ndarray]:
-        """Trimmed ICP at a fixed scale from yaw ``theta``: (residual relative to the scale, yaw, scale, t)."""
-        t = target_centre - scale * source_centre @ _yaw(theta).T
+    max_tilt = math.radians(config.world_max_tilt_deg)
+
+    def icp(theta: float, scale: float) -> tuple[float, float, float, np.ndarray, np.ndarray]:
+        """Trimmed ICP at a fixed scale from yaw ``theta``: (residual relative to the scale, yaw,
+        scale, t, rotation: about up, tilted by up to ``world_max_tilt_deg``)."""
+        rotation = _yaw(theta)
+        t = target_centre - scale * rotation @ source_centre
         for _ in range(config.world_iterations):
-            x = scale * p @ _yaw(theta).T + t
+            x = scale * p @ rotation.T + t
             q = _targets(projector, x, gap)
             near = np.argsort(np.linalg.norm(x - q, axis=1))[:keep]
-            _, theta, t = _yaw_similarity(p[near], q[near], scale)
-        x = scale * p @ _yaw(theta).T + t
+            rotation, t = _tilted_rotation(p[near], q[near], scale, max_tilt)
+        x = scale * p @ rotation.T + t
         d = np.linalg.norm(x - _targets(projector, x, gap), axis=1)
-        return float(np.sqrt(np.mean(np.sort(d)[:keep] ** 2))) / scale, theta % (2 * math.pi), scale, t
+        return float(np.sqrt(np.mean(np.sort(d)[:keep] ** 2))) / scale, _yaw_of(rotation), scale, t, rotation
 
     coarse = [scale0] if height is not None else scale0 * np.geomspace(1 / config.world_scale_range, config.world_scale_range,
                                                                       config.world_scale_steps)  # fmt: skip
@@ -236,8 +272,9 @@ def align_to_avatar(points: np.ndarray, cameras: list[Camera], surface, config: 
     best = results[0]
     other = [r for r in results[1:] if abs((r[1] - best[1] + math.pi) % (2 * math.pi) - math.pi) > math.radians(30)]
     level_sim = Similarity(1.0, level, np.zeros(3))
-    sim = level_sim.then(Similarity(best[2], _yaw(best[1]), best[3]))
-    report = {"up_in_capture": up.tolist(), "start_scale": scale0, "scale": best[2], "yaw_deg": math.degrees(best[1]),
+    sim = level_sim.then(Similarity(best[2], best[4], best[3]))
+    tilt = math.degrees(math.acos(min(1.0, best[4][1, 1])))
+    report = {"up_in_capture": up.tolist(), "start_scale": scale0, "scale": best[2], "yaw_deg": math.degrees(best[1]), "tilt_deg": tilt,
               "trimmed_rms_m": best[0] * best[2], "second_yaw_rms_m": other[0][0] * best[2] if other else None,
               "points": int(len(points)), "height_given": height}  # fmt: skip
     return sim, report
