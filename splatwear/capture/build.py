@@ -346,13 +346,14 @@ def _orbited_points(dataset, config: Config) -> torch.Tensor:
 
 def _mannequin_body(sim, points, config: Config, height):
     """The mannequin's own anny body fitted to its points (splatwear/capture/mannequin.py): the
-    similarity refined by it when it beats the avatar's body by ``world_body_margin``, and its report."""
+    similarity refined by it when it beats the avatar's body by ``world_body_margin``, else
+    refined on the avatar's body, and its report."""
     from splatwear.capture.mannequin import estimate_mannequin
     from splatwear.garment.drape import body_record
 
     estimate = estimate_mannequin(sim.points(points), config.body, config.capture_build, config.body_fit, free_scale=height is None)
     record = estimate.report() | {"body": body_record(estimate.body)}
-    return (sim.then(estimate.refine) if estimate.accepted else sim), record
+    return sim.then(estimate.refine), record  # refine: the fitted body's when accepted, else the avatar's (docs/capture.md)
 
 
 def _stage_template(work: Path, kind: str, config: Config, surface, sim, stages: _Stages, key: str):

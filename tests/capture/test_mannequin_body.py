@@ -12,7 +12,7 @@ import pytest
 
 @pytest.fixture(scope="module")
 def estimates(tmp_path_factory):
-    """mannequin_body → (estimate, the alignment's similarity, truth.json) on a test-size capture."""
+    """mannequin_body → (estimate, the alignment's similarity, truth.json, (points, on_garment)) on a test-size capture."""
     return {body: _estimate(tmp_path_factory.mktemp("mannequin"), body) for body in ("weight=0.9", "")}
 
 
@@ -35,7 +35,7 @@ def _estimate(root, mannequin_body: str):
     config = CaptureBuildConfig(world_yaw_starts=4, world_scale_refinements=1)  # fewer ICP starts: the test's time
     sim, _ = align_to_avatar(points.double().numpy(), [v.camera for v in data.views], BodySurface(Body()), config,
                              on_garment=on_garment, garment_gap=0.02)  # fmt: skip
-    return estimate_mannequin(sim.points(points.double().numpy())[~on_garment], BodyConfig(), config), sim, truth
+    return estimate_mannequin(sim.points(points.double().numpy())[~on_garment], BodyConfig(), config), sim, truth, (points, on_garment)
 
 
 def test_heavier_mannequin_body_is_recovered(estimates):
@@ -43,7 +43,7 @@ def test_heavier_mannequin_body_is_recovered(estimates):
     from splatwear.body.measure import measure_body
     from splatwear.config import BodyConfig
 
-    estimate, sim, truth = estimates["weight=0.9"]
+    estimate, sim, truth, _ = estimates["weight=0.9"]
     assert estimate.accepted and estimate.rms_after < 0.85 * estimate.rms_start < 0.5 * estimate.rms_before  # measured 2.6, 3.4, 16.3 mm
     assert estimate.body.weight > 0.65  # the truth 0.9, the start 0.5
     true_body = dataclasses.replace(BodyConfig(), **{k: v for k, v in truth["mannequin"]["body"].items() if hasattr(BodyConfig, k)})
@@ -61,7 +61,7 @@ def test_the_avatars_own_body_is_kept_and_the_scale_refined(estimates):
     alignment's scale (measured, over the truth's: 1.136 → 1.000 with the test's 4 ICP starts)."""
     from splatwear.config import BodyConfig
 
-    estimate, sim, truth = estimates[""]
+    estimate, sim, truth, _ = estimates[""]
     assert not estimate.accepted and estimate.rms_start < 0.5 * estimate.rms_before
     assert abs(estimate.refine.scale * sim.scale * truth["scale"] - 1) < 0.02
     assert abs(sim.scale * truth["scale"] - 1) > abs(estimate.refine.scale * sim.scale * truth["scale"] - 1)
@@ -82,3 +82,16 @@ def test_the_garment_records_the_accepted_body(estimates):
         made_on = garment_body_config(SimpleNamespace(meta={"body": _made_on(world, SimpleNamespace(config=BodyConfig()))}))
         assert same_body(made_on, estimate.body if estimate.accepted else BodyConfig()), name
     assert not same_body(garment_body_config(SimpleNamespace(meta={"body": body_record(estimates["weight=0.9"][0].body)})), BodyConfig())
+
+
+def test_the_world_stage_keeps_the_refined_similarity_when_the_body_is_not_accepted(estimates):
+    """capture build's world stage applies the similarity refined on the avatar's body even when
+    the fitted body is not accepted (before, it kept the alignment's scale then: 1.136 × the
+    truth on this capture)."""
+    from splatwear.capture.build import _mannequin_body
+    from splatwear.config import Config
+
+    _, sim, truth, (points, on_garment) = estimates[""]
+    refined, record = _mannequin_body(sim, points.double().numpy()[~on_garment], Config(), None)
+    assert not record["accepted"]
+    assert abs(refined.scale * truth["scale"] - 1) < 0.02 < abs(sim.scale * truth["scale"] - 1)
