@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from splatwear.capture.world import ALIGN_PARTS, Similarity, rotation_from_vector
+from splatwear.capture.world import ALIGN_PARTS, Similarity, mannequin_surface, rotation_from_vector
 from splatwear.config import BodyConfig, BodyFitConfig, CaptureBuildConfig
 
 __all__ = ["MannequinEstimate", "estimate_mannequin", "PHENOTYPE"]
@@ -72,15 +72,13 @@ class _RestMannequin:
         import torch
 
         from splatwear.body import Body
-        from splatwear.body.parts import part_index
         from splatwear.body.fit import _shaper
         from splatwear.garment.procedural import BodySurface
 
         self.shaper = _shaper()
         self.torch = torch
         surface = BodySurface(Body())  # anny's bodies share one topology
-        keep = np.isin(surface.outer_triangle_part, [part_index(p) for p in ALIGN_PARTS])
-        self.triangles = surface.outer_triangles[keep]
+        self.triangles = mannequin_surface(surface, ALIGN_PARTS)[1]
 
     def vertices(self, z: np.ndarray) -> np.ndarray:
         """z (B, 6) phenotypes in PHENOTYPE order → rest vertices (B, V, 3), m."""
